@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+project(lsproj VERSION 0.1.0 LANGUAGES CXX)
+
+# Least-squares projection of points onto point clouds: library, CLI, tests, benchmarks.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(LSPROJ_BUILD_TESTS "Build the doctest suites" ON)
+option(LSPROJ_BUILD_PERF "Build the benchmarks in perf/" ON)
+
+include(GNUInstallDirs)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_library(lsproj
+  kernels/weights.cpp
+  engine/cloud.cpp
+  engine/params.cpp
+  engine/lsp.cpp
+  engine/spacing.cpp
+  engine/scheduler.cpp
+  engine/thin.cpp
+  engine/synthetic.cpp
+  io/errors.cpp
+  io/atomic_file.cpp
+  io/byte_reader.cpp
+  io/text.cpp
+  io/ply.cpp
+  io/xyz.cpp
+  io/las.cpp
+  io/format.cpp
+)
+add_library(lsproj::lsproj ALIAS lsproj)
+target_include_directories(lsproj PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/lsproj>)
+target_link_libraries(lsproj
+  PUBLIC Eigen3::Eigen
+  PRIVATE TBB::tbb nanoflann::nanoflann nlohmann_json::nlohmann_json)
+target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
+set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(lsproj_cli engine/cli/main.cpp engine/cli/commands.cpp)
+set_target_properties(lsproj_cli PROPERTIES OUTPUT_NAME lsproj)
+target_link_libraries(lsproj_cli PRIVATE lsproj nlohmann_json::nlohmann_json)
+target_compile_options(lsproj_cli PRIVATE -Wall -Wextra -Wpedantic)
+
+if(LSPROJ_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(LSPROJ_BUILD_PERF)
+  add_subdirectory(perf)
+endif()
+
+# Installation: headers under include/lsproj/{engine,kernels,io}, the library, the CLI and a
+# find_package(lsproj) config.
+install(TARGETS lsproj EXPORT lsprojTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS lsproj_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(dir engine kernels io)
+  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lsproj/${dir}
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "cli" EXCLUDE)
+endforeach()
+include(CMakePackageConfigHelpers)
+install(EXPORT lsprojTargets NAMESPACE lsproj:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lsproj)
+configure_package_config_file(cmake/lsprojConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/lsprojConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lsproj)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lsprojConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lsprojConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/lsprojConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lsproj)

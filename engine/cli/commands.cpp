@@ -1,0 +1,460 @@
+#include "engine/cli/commands.hpp"
+
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+#include "engine/spacing.hpp"
+#include "engine/synthetic.hpp"
+#include "engine/thin.hpp"
+#include "io/atomic_file.hpp"
+#include "io/errors.hpp"
+#include "io/format.hpp"
+#include "io/ply.hpp"
+
+#include <nlohmann/json.hpp>
+#include <tbb/info.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <unistd.h>
+
+namespace lsproj::cli {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+using Clock = std::chrono::steady_clock;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+constexpr const char* kUsageText = R"(usage:
+  lsproj info FILE
+  lsproj project --cloud CLOUD --queries QUERIES -o OUT.ply [--direction X,Y,Z] [options]
+  lsproj thin INPUT -o OUTPUT [options]
+  lsproj demo [--points N] [--noise SIGMA] [--out DIR] [options]
+options:
+  --scale H|auto      weight scale h in cloud units (default auto: 2 x the median point spacing)
+  --eps E             convergence tolerance on t in cloud units (default 1e-4 x h)
+  --max-iters K       pass limit (default 100)
+  --min-support M     stop before the working set drops below M points (default 24; 0: never)
+  --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support (the paper exactly)
+  --threads T         worker threads (default: all)
+  --exact             force the direct evaluation of spec section 4
+  --chunk-size N      points per I/O chunk (default 65536)
+  --report FILE.json  parameters, counts, seconds per stage, queries per second, stop reasons
+  --quiet             no progress line and no summary
+formats by extension: .ply .xyz .txt .pts .csv .las
+exit codes: 0 ok, 2 usage, 3 bad input, 4 cannot write
+)";
+
+// ---- argument parsing ----
+
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> values;
+  std::map<std::string, bool> flags;
+};
+
+const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "--output", "--direction", "--scale", "--eps",
+                                                "--max-iters", "--min-support", "--preset", "--threads", "--report",
+                                                "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed"};
+const std::vector<std::string> kFlagOptions = {"--exact", "--quiet"};
+
+Args parse(const std::vector<std::string>& argv, std::size_t first) {
+  Args a;
+  for (std::size_t i = first; i < argv.size(); ++i) {
+    std::string key = argv[i], value;
+    const bool has_eq = key.rfind("--", 0) == 0 && key.find('=') != std::string::npos;
+    if (has_eq) {
+      value = key.substr(key.find('=') + 1);
+      key = key.substr(0, key.find('='));
+    }
+    if (std::find(kFlagOptions.begin(), kFlagOptions.end(), key) != kFlagOptions.end()) {
+      a.flags[key] = true;
+    } else if (std::find(kValueOptions.begin(), kValueOptions.end(), key) != kValueOptions.end()) {
+      if (!has_eq) {
+        if (i + 1 >= argv.size()) throw UsageError("option " + key + " needs a value");
+        value = argv[++i];
+      }
+      if (key == "--output") key = "-o";
+      a.values[key] = value;
+    } else if (key.size() > 1 && key[0] == '-' && !std::isdigit(static_cast<unsigned char>(key[1]))) {
+      throw UsageError("unknown option '" + key + "'");
+    } else {
+      a.positional.push_back(key);
+    }
+  }
+  return a;
+}
+
+double number(const Args& a, const std::string& key, double fallback) {
+  const auto it = a.values.find(key);
+  if (it == a.values.end()) return fallback;
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(it->second, &used);
+    if (used != it->second.size() || !std::isfinite(v)) throw std::invalid_argument("");
+    return v;
+  } catch (const std::exception&) {
+    throw UsageError(key + " expects a number, got '" + it->second + "'");
+  }
+}
+
+std::size_t count(const Args& a, const std::string& key, std::size_t fallback) {
+  const double v = number(a, key, static_cast<double>(fallback));
+  if (v < 0 || v != std::floor(v) || v > 1e15) throw UsageError(key + " expects a non-negative integer");
+  return static_cast<std::size_t>(v);
+}
+
+std::optional<std::string> value(const Args& a, const std::string& key) {
+  const auto it = a.values.find(key);
+  return it == a.values.end() ? std::nullopt : std::optional(it->second);
+}
+
+std::string required(const Args& a, const std::string& key) {
+  auto v = value(a, key);
+  if (!v || v->empty()) throw UsageError("missing " + key);
+  return *v;
+}
+
+Params params_from(const Args& a) {
+  Params p;
+  if (auto preset = value(a, "--preset")) {
+    if (*preset != "paper") throw UsageError("unknown preset '" + *preset + "' (known: paper)");
+    p = Params::paper();
+  }
+  if (auto s = value(a, "--scale")) {
+    if (*s == "auto") p.scale.reset();
+    else p.scale = number(a, "--scale", 1.0);
+  }
+  if (a.values.count("--eps")) p.eps = number(a, "--eps", 0.0);
+  if (a.values.count("--max-iters")) {
+    const double k = number(a, "--max-iters", 100);
+    if (k < 1 || k != std::floor(k) || k > 1e9) throw UsageError("--max-iters expects an integer >= 1");
+    p.max_iters = static_cast<int>(k);
+  }
+  p.min_support = count(a, "--min-support", p.min_support);
+  if (auto err = validate(p); !err.empty()) throw UsageError(err);
+  return p;
+}
+
+struct Common {
+  Params params;
+  RunOptions run;
+  std::size_t chunk = 1 << 16;
+  std::optional<std::string> report;
+  bool quiet = false;
+  bool exact = false;
+};
+
+Common common_from(const Args& a) {
+  Common c;
+  c.params = params_from(a);
+  c.run.threads = static_cast<int>(count(a, "--threads", 0));
+  c.run.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
+  c.chunk = std::max<std::size_t>(1, count(a, "--chunk-size", c.chunk));
+  c.report = value(a, "--report");
+  c.quiet = a.flags.count("--quiet") > 0;
+  c.exact = a.flags.count("--exact") > 0;
+  if (!c.quiet && ::isatty(2)) {
+    c.run.progress = [start = Clock::now()](std::size_t done, std::size_t total) {
+      const double s = std::chrono::duration<double>(Clock::now() - start).count();
+      std::fprintf(stderr, "\rprojecting %zu / %zu (%.0f%%), %.1f s", done, total, 100.0 * done / total, s);
+      if (done == total) std::fputc('\n', stderr);
+    };
+  }
+  return c;
+}
+
+// ---- reporting ----
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+json params_json(const ResolvedParams& r) {
+  return {{"h", r.h}, {"auto_scale", r.auto_scale}, {"spacing", r.spacing}, {"eps", r.eps},
+          {"max_iters", r.max_iters}, {"min_support", r.min_support}};
+}
+
+json stats_json(const std::vector<Projection>& results, double project_seconds) {
+  const auto s = summarize(results);
+  const double n = static_cast<double>(results.size());
+  return {{"queries", results.size()},
+          {"queries_per_second", project_seconds > 0 ? n / project_seconds : 0.0},
+          {"evaluation", "direct"},
+          {"stop_reasons", {{"converged", s.stops[0]}, {"max_iters", s.stops[1]}, {"min_support", s.stops[2]}}},
+          {"mean_iterations", n > 0 ? s.iterations_total / n : 0.0},
+          {"mean_support", n > 0 ? s.support_total / n : 0.0}};
+}
+
+int threads_of(const RunOptions& r) { return r.threads > 0 ? r.threads : tbb::info::default_concurrency(); }
+
+// The report file is opened before the work, so an unwritable path fails fast; written at the end.
+struct ReportFile {
+  explicit ReportFile(const std::optional<std::string>& path) {
+    if (path) file.emplace(*path);
+  }
+  void write(const json& j) {
+    if (!file) return;
+    file->write(j.dump(2) + "\n");
+    file->commit();
+  }
+  std::optional<io::AtomicFile> file;
+};
+
+ResolvedParams resolve_for(const Params& p, const Cloud& cloud) {
+  return resolve(p, p.scale ? 0.0 : estimate_spacing(cloud.view()));
+}
+
+io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
+  auto loaded = io::read_cloud(path, chunk);
+  if (loaded.cloud.empty()) throw io::InputError(path, "", "the cloud has no points");
+  return loaded;
+}
+
+// ---- commands ----
+
+int cmd_info(const Args& a) {
+  if (a.positional.size() != 1) throw UsageError("info takes one FILE");
+  const std::string path = a.positional[0];
+  const auto loaded = io::read_cloud(path, std::max<std::size_t>(1, count(a, "--chunk-size", 1 << 16)));
+  const Cloud& c = loaded.cloud;
+  const auto b = c.bounds();
+  std::cout << "file: " << path << "\n";
+  std::cout << "points: " << c.size() << "\n";
+  if (!b.empty) {
+    std::cout.precision(17);
+    std::cout << "bounds: min " << b.min.x() << " " << b.min.y() << " " << b.min.z() << "  max " << b.max.x() << " "
+              << b.max.y() << " " << b.max.z() << "\n";
+    std::cout.precision(6);
+    std::cout << "diagonal: " << b.diagonal() << "\n";
+  }
+  std::cout << "attributes:";
+  if (c.attributes.empty()) std::cout << " (none)";
+  for (const auto& at : c.attributes) std::cout << " " << at.name() << ":" << name_of(at.type());
+  std::cout << "\n";
+  std::cout << "spacing: " << estimate_spacing(c.view())
+            << " (median distance to the nearest distinct neighbour, sampled)\n";
+  return kOk;
+}
+
+// Reads, thins and writes one file; fills `report` (shared by thin and demo).
+std::vector<Projection> thin_file(const std::string& input, const std::string& output, const Common& c, json& report) {
+  auto t0 = Clock::now();
+  auto loaded = load_nonempty(input, c.chunk);
+  const double read_s = seconds_since(t0);
+  Cloud& cloud = loaded.cloud;
+  const auto bounds = cloud.bounds();
+
+  t0 = Clock::now();
+  const auto params = resolve_for(c.params, cloud);
+  const double spacing_s = seconds_since(t0);
+
+  auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, bounds);
+  t0 = Clock::now();
+  auto results = thin_in_place(cloud, params, c.run);
+  const double project_s = seconds_since(t0);
+
+  t0 = Clock::now();
+  io::write_chunks(*sink, cloud, c.chunk);
+  const double write_s = seconds_since(t0);
+
+  report["command"] = "thin";
+  report["input"] = input;
+  report["output"] = output;
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(params);
+  report["points"] = cloud.size();
+  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"project", project_s}, {"write", write_s},
+                       {"total", read_s + spacing_s + project_s + write_s}};
+  report["projection"] = stats_json(results, project_s);
+  return results;
+}
+
+void print_summary(const Common& c, const json& r) {
+  if (c.quiet) return;
+  const auto& p = r["projection"];
+  std::fprintf(stderr, "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads (converged %zu, max-iters %zu, min-support %zu)\n",
+               r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(), r["params"]["h"].get<double>(),
+               p["queries_per_second"].get<double>(), r["threads"].get<int>(),
+               p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
+               p["stop_reasons"]["min_support"].get<std::size_t>());
+}
+
+int cmd_thin(const Args& a) {
+  if (a.positional.size() != 1) throw UsageError("thin takes one INPUT");
+  const Common c = common_from(a);
+  ReportFile report_file(c.report);
+  json report;
+  thin_file(a.positional[0], required(a, "-o"), c, report);
+  report_file.write(report);
+  print_summary(c, report);
+  return kOk;
+}
+
+std::optional<Vec3> direction_from(const Args& a) {
+  auto d = value(a, "--direction");
+  if (!d) return std::nullopt;
+  std::stringstream ss(*d);
+  std::string part;
+  std::vector<double> v;
+  while (std::getline(ss, part, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw UsageError("--direction expects X,Y,Z");
+    }
+  }
+  if (v.size() != 3) throw UsageError("--direction expects X,Y,Z");
+  const Vec3 n(v[0], v[1], v[2]);
+  if (!(std::isfinite(n.norm()) && n.norm() > 0)) throw UsageError("--direction must be finite and non-zero");
+  return n;
+}
+
+Cloud projection_cloud(const std::vector<Projection>& results) {
+  Cloud out;
+  const std::size_t nx = out.add_attribute("nx", ScalarType::f64), ny = out.add_attribute("ny", ScalarType::f64),
+                    nz = out.add_attribute("nz", ScalarType::f64), t = out.add_attribute("t", ScalarType::f64),
+                    it = out.add_attribute("iterations", ScalarType::u32),
+                    sup = out.add_attribute("support", ScalarType::u32), stop = out.add_attribute("stop", ScalarType::u8);
+  out.resize(results.size());
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const auto& r = results[i];
+    out.x[i] = r.point.x();
+    out.y[i] = r.point.y();
+    out.z[i] = r.point.z();
+    out.attributes[nx].set(i, r.direction.x());
+    out.attributes[ny].set(i, r.direction.y());
+    out.attributes[nz].set(i, r.direction.z());
+    out.attributes[t].set(i, r.t);
+    out.attributes[it].set(i, r.iterations);
+    out.attributes[sup].set(i, static_cast<double>(r.support));
+    out.attributes[stop].set(i, static_cast<double>(r.stop));
+  }
+  return out;
+}
+
+int cmd_project(const Args& a) {
+  if (!a.positional.empty()) throw UsageError("project takes no positional arguments");
+  const Common c = common_from(a);
+  const auto direction = direction_from(a);
+  const std::string cloud_path = required(a, "--cloud"), query_path = required(a, "--queries"), output = required(a, "-o");
+  ReportFile report_file(c.report);
+  auto t0 = Clock::now();
+  const auto cloud = load_nonempty(cloud_path, c.chunk);
+  const auto queries = io::read_cloud(query_path, c.chunk);
+  const double read_s = seconds_since(t0);
+  t0 = Clock::now();
+  const auto params = resolve_for(c.params, cloud.cloud);
+  const double spacing_s = seconds_since(t0);
+  Cloud schema = projection_cloud({});
+  auto sink = io::open_sink(output, schema, queries.cloud.size(), io::Layout{}, {});
+  t0 = Clock::now();
+  const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), params, direction, c.run);
+  const double project_s = seconds_since(t0);
+  t0 = Clock::now();
+  sink->write(projection_cloud(results));
+  sink->commit();
+  const double write_s = seconds_since(t0);
+
+  json report;
+  report["command"] = "project";
+  report["cloud"] = cloud_path;
+  report["queries"] = query_path;
+  report["output"] = output;
+  report["mode"] = direction ? "dp" : "lsp";
+  if (direction) report["direction"] = {direction->x(), direction->y(), direction->z()};
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(params);
+  report["points"] = cloud.cloud.size();
+  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"project", project_s}, {"write", write_s},
+                       {"total", read_s + spacing_s + project_s + write_s}};
+  report["projection"] = stats_json(results, project_s);
+  report_file.write(report);
+  print_summary(c, report);
+  return kOk;
+}
+
+double mean_distance_to_sphere(const Cloud& c, double radius) {
+  double sum = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) sum += distance_to_sphere(c.point(i), radius);
+  return c.empty() ? 0.0 : sum / static_cast<double>(c.size());
+}
+
+// The main job on a generated default: a noisy scan of a sphere, thinned through the same file
+// path as `lsproj thin`, with the error to the true surface before and after.
+int cmd_demo(const Args& a) {
+  const Common c = common_from(a);
+  const std::size_t n = count(a, "--points", 20000);
+  const double sigma = number(a, "--noise", 0.01);
+  const double radius = 1.0;
+  if (n < 2) throw UsageError("--points must be at least 2");
+  const std::string dir = value(a, "--out").value_or("lsproj-demo");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw io::OutputError(dir, "cannot create directory: " + ec.message());
+  const std::string scan = dir + "/scan.ply", thinned = dir + "/thinned.ply";
+  ReportFile report_file(c.report ? c.report : std::optional<std::string>(dir + "/report.json"));
+
+  const Cloud generated = noisy_sphere(n, radius, sigma, count(a, "--seed", 1));
+  io::write_cloud(scan, generated, io::Layout{}, c.chunk);
+  json report;
+  thin_file(scan, thinned, c, report);
+  const Cloud result = io::read_cloud(thinned, c.chunk).cloud;
+  const double before = mean_distance_to_sphere(generated, radius), after = mean_distance_to_sphere(result, radius);
+  report["demo"] = {{"surface", "sphere"}, {"radius", radius}, {"noise_sigma", sigma},
+                    {"mean_distance_before", before}, {"mean_distance_after", after}};
+  report_file.write(report);
+  const auto& p = report["projection"];
+  std::printf("demo: sphere of radius %g, %zu points, Gaussian noise sigma %g along the normals\n", radius, n, sigma);
+  std::printf("mean distance to the true surface: before %.6g, after %.6g (%.2fx closer)\n", before, after,
+              after > 0 ? before / after : 0.0);
+  std::printf("thinned %zu points in %.3f s: %.0f points/s on %d threads (h = %.4g, min-support %zu)\n", n,
+              report["seconds"]["project"].get<double>(), p["queries_per_second"].get<double>(), threads_of(c.run),
+              report["params"]["h"].get<double>(), report["params"]["min_support"].get<std::size_t>());
+  std::printf("files: %s, %s, %s\n", scan.c_str(), thinned.c_str(), (c.report ? *c.report : dir + "/report.json").c_str());
+  return kOk;
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& argv) {
+  try {
+    if (argv.empty() || argv[0] == "-h" || argv[0] == "--help" || argv[0] == "help") {
+      std::fputs(kUsageText, argv.empty() ? stderr : stdout);
+      return argv.empty() ? kUsage : kOk;
+    }
+    const Args a = parse(argv, 1);
+    const std::string& cmd = argv[0];
+    if (cmd == "info") return cmd_info(a);
+    if (cmd == "project") return cmd_project(a);
+    if (cmd == "thin") return cmd_thin(a);
+    if (cmd == "demo") return cmd_demo(a);
+    throw UsageError("unknown command '" + cmd + "'");
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "lsproj: %s\n%s", e.what(), kUsageText);
+    return kUsage;
+  } catch (const io::InputError& e) {
+    std::fprintf(stderr, "lsproj: %s\n", e.what());
+    return kBadInput;
+  } catch (const io::OutputError& e) {
+    std::fprintf(stderr, "lsproj: %s\n", e.what());
+    return kCannotWrite;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "lsproj: out of memory\n");
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lsproj: %s\n", e.what());
+    return kBadInput;
+  }
+}
+
+}  // namespace lsproj::cli

@@ -1,0 +1,105 @@
+// The structure-of-arrays cloud store: x, y, z columns in double plus typed attribute columns.
+// Readers fill it chunk by chunk; kernels read its coordinate columns as spans (CloudView).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace lsproj {
+
+using Vec3 = Eigen::Vector3d;
+
+enum class ScalarType : std::uint8_t { i8, u8, i16, u16, i32, u32, i64, u64, f32, f64 };
+
+std::size_t size_of(ScalarType t);
+std::string_view name_of(ScalarType t);  // "int8", "uint16", "float64", ...
+bool is_float(ScalarType t);
+// Native bytes of type t at p, converted to double / from double (integers rounded and clamped).
+double load_as(ScalarType t, const std::uint8_t* p);
+void store_as(ScalarType t, double v, std::uint8_t* p);
+
+// One per-point attribute, stored as raw native values of its type so that every value passes
+// through a read and a write unchanged.
+class AttributeColumn {
+ public:
+  AttributeColumn(std::string name, ScalarType type) : name_(std::move(name)), type_(type) {}
+
+  const std::string& name() const { return name_; }
+  ScalarType type() const { return type_; }
+  std::size_t size() const { return bytes_.size() / size_of(type_); }
+  void resize(std::size_t n) { bytes_.resize(n * size_of(type_)); }
+  void reserve(std::size_t n) { bytes_.reserve(n * size_of(type_)); }
+
+  std::uint8_t* raw(std::size_t i) { return bytes_.data() + i * size_of(type_); }
+  const std::uint8_t* raw(std::size_t i) const { return bytes_.data() + i * size_of(type_); }
+
+  // The value converted to double (exact for every type but 64-bit integers above 2^53).
+  double get(std::size_t i) const { return load_as(type_, raw(i)); }
+  // Stores v converted to the column's type (integers are rounded and clamped to the type's range).
+  void set(std::size_t i, double v) { store_as(type_, v, raw(i)); }
+
+  template <class T>
+  T value(std::size_t i) const {
+    T v;
+    std::memcpy(&v, raw(i), sizeof(T));
+    return v;
+  }
+
+  void append_from(const AttributeColumn& other);
+
+ private:
+  std::string name_;
+  ScalarType type_;
+  std::vector<std::uint8_t> bytes_;
+};
+
+struct Bounds {
+  Vec3 min = Vec3::Constant(0.0);
+  Vec3 max = Vec3::Constant(0.0);
+  bool empty = true;
+  double diagonal() const { return empty ? 0.0 : (max - min).norm(); }
+};
+
+// Read-only spans over the coordinate columns of a cloud (what kernels and projections take).
+struct CloudView {
+  std::span<const double> x, y, z;
+  std::size_t size() const { return x.size(); }
+  Vec3 point(std::size_t i) const { return {x[i], y[i], z[i]}; }
+};
+
+class Cloud {
+ public:
+  std::vector<double> x, y, z;
+  std::vector<AttributeColumn> attributes;
+
+  std::size_t size() const { return x.size(); }
+  bool empty() const { return x.empty(); }
+  CloudView view() const { return {x, y, z}; }
+  Vec3 point(std::size_t i) const { return {x[i], y[i], z[i]}; }
+
+  // Adds an attribute column (sized to the current point count) and returns its index.
+  std::size_t add_attribute(std::string name, ScalarType type);
+  const AttributeColumn* find(std::string_view name) const;
+  AttributeColumn* find(std::string_view name);
+
+  void resize(std::size_t n);
+  void reserve(std::size_t n);
+  void clear_points() { resize(0); }
+  void push_point(double px, double py, double pz);  // attributes are resized, values zero
+
+  // Appends the points of a chunk with the same attribute schema.
+  void append(const Cloud& chunk);
+  // Same schema, no points.
+  Cloud empty_like() const;
+
+  Bounds bounds() const;
+};
+
+}  // namespace lsproj

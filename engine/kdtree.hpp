@@ -1,0 +1,24 @@
+// The nanoflann adaptor over the SoA coordinate columns, and the k-d tree type built on it: the one
+// spatial-search interface of the engine (nearest and radius search).
+#pragma once
+
+#include "engine/cloud.hpp"
+
+#include <nanoflann.hpp>
+
+namespace lsproj {
+
+struct CloudAdaptor {
+  CloudView cloud;
+  std::size_t kdtree_get_point_count() const { return cloud.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const {
+    return dim == 0 ? cloud.x[i] : dim == 1 ? cloud.y[i] : cloud.z[i];
+  }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const { return false; }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
+                                                   CloudAdaptor, 3, std::size_t>;
+
+}  // namespace lsproj

@@ -1,0 +1,106 @@
+#include "engine/lsp.hpp"
+
+#include "kernels/weights.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+#include <stdexcept>
+
+namespace lsproj {
+
+const char* name_of(StopReason r) {
+  switch (r) {
+    case StopReason::converged: return "converged";
+    case StopReason::max_iters: return "max_iters";
+    case StopReason::min_support: return "min_support";
+  }
+  return "?";
+}
+
+double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max) {
+  const double divisor = K < 11 ? 12.0 - K : 2.0;
+  return std::min(alpha_mean + (alpha_max - alpha_mean) / divisor, alpha_max);
+}
+
+namespace {
+
+// p*, n and t* of one pass from its moments: LSP when dir is null, DP along the unit *dir otherwise.
+void step_from_moments(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Projection& out) {
+  const Vec3 m(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0);
+  if (dir) {
+    out.t = m.dot(*dir);
+    out.direction = *dir;
+    out.point = q + out.t * *dir;
+    return;
+  }
+  const double len = m.norm();
+  out.t = len;
+  out.direction = len > 0.0 ? Vec3(m / len) : Vec3::Zero();
+  out.point = q + m;
+}
+
+// Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
+// working set S is then gathered into the scratch columns with its weights and shrinks in place.
+Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+                     DirectScratch& s) {
+  const std::size_t n = cloud.size();
+  if (n == 0) throw std::invalid_argument("cannot project onto an empty cloud");
+  const double qa[3] = {q.x(), q.y(), q.z()};
+  const auto scale = kernels::weight_scale(kernels::min_squared_distance(cloud.x, cloud.y, cloud.z, qa), prm.h);
+  s.alpha.resize(n);
+  kernels::inverse_quartic_weights(cloud.x, cloud.y, cloud.z, qa, scale, s.alpha);
+
+  std::span<const double> sx = cloud.x, sy = cloud.y, sz = cloud.z;
+  std::span<const double> sa = s.alpha;
+  Projection out;
+  double t = 0.0;
+  for (std::uint32_t K = 1;; ++K) {
+    const auto mom = kernels::weighted_moments(sx, sy, sz, sa, qa);
+    step_from_moments(mom, q, dir, out);
+    out.iterations = K;
+    out.support = sx.size();
+    if (std::abs(t - out.t) < prm.eps) {
+      out.stop = StopReason::converged;
+      return out;
+    }
+    const double limit = alpha_limit(K, mom.c0 / static_cast<double>(sx.size()), mom.alpha_max);
+    const std::size_t kept = kernels::count_at_least(sa, limit);
+    if (kept < prm.min_support) {
+      out.stop = StopReason::min_support;
+      return out;
+    }
+    if (K >= static_cast<std::uint32_t>(prm.max_iters)) {
+      out.stop = StopReason::max_iters;
+      return out;
+    }
+    if (sx.data() == cloud.x.data()) {  // first shrink: gather S_2 out of the cloud
+      s.x.resize(kept);
+      s.y.resize(kept);
+      s.z.resize(kept);
+    }
+    kernels::keep_at_least(sx, sy, sz, sa, limit, s.x, s.y, s.z, s.alpha);
+    sx = std::span<const double>(s.x.data(), kept);
+    sy = std::span<const double>(s.y.data(), kept);
+    sz = std::span<const double>(s.z.data(), kept);
+    sa = std::span<const double>(s.alpha.data(), kept);
+    t = out.t;
+  }
+}
+
+}  // namespace
+
+Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
+                              DirectScratch& scratch) {
+  return point_lsp(cloud, q, nullptr, params, scratch);
+}
+
+Projection project_dp_direct(const CloudView& cloud, const Vec3& q, const Vec3& direction,
+                             const ResolvedParams& params, DirectScratch& scratch) {
+  const double len = direction.norm();
+  if (!(std::isfinite(len) && len > 0.0)) throw std::invalid_argument("projection direction must be finite and non-zero");
+  const Vec3 unit = direction / len;
+  return point_lsp(cloud, q, &unit, params, scratch);
+}
+
+}  // namespace lsproj

@@ -1,0 +1,45 @@
+// Direct evaluation of PointLSP (spec §4) and of directed projection (spec §2): the plain, exact
+// oracle every fast path is tested against. One query at a time; the scheduler runs many.
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/params.hpp"
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+namespace lsproj {
+
+enum class StopReason : std::uint8_t { converged = 0, max_iters = 1, min_support = 2 };
+const char* name_of(StopReason r);
+
+struct Projection {
+  Vec3 point = Vec3::Zero();      // p*
+  Vec3 direction = Vec3::Zero();  // n: unit m / |m| for LSP (zero where m = 0); the unit DP direction
+  double t = 0.0;                 // t* of the returned pass
+  std::uint32_t iterations = 0;   // K of the returned pass
+  std::uint64_t support = 0;      // |S| of the set p* was computed on
+  StopReason stop = StopReason::converged;
+};
+
+// Reusable per-thread buffers of the direct evaluation (no allocation once they are large enough).
+struct DirectScratch {
+  std::vector<double> x, y, z, alpha;
+};
+
+// alpha_lim of spec Eq. 16 for pass K, never above alpha_max (rounding could otherwise drop every
+// point of the set when the divisor is 1).
+double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
+
+// PointLSP of query q onto the cloud, evaluated directly (pass 1 over every point).
+Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
+                              DirectScratch& scratch);
+
+// Directed projection along `direction` (any non-zero vector; it is normalised, so t is a signed
+// distance): the same iteration as PointLSP with the direction held fixed, t(n) = m . n. With
+// max_iters = 1 it is spec §2's single formula over the whole cloud.
+Projection project_dp_direct(const CloudView& cloud, const Vec3& q, const Vec3& direction,
+                             const ResolvedParams& params, DirectScratch& scratch);
+
+}  // namespace lsproj

@@ -1,0 +1,45 @@
+// Parameters of PointLSP (spec §4, §6): scale h, tolerance eps, iteration cap and min-support, with
+// the unit-free defaults and the paper preset, and their resolution against a cloud's spacing.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+
+namespace lsproj {
+
+struct Params {
+  // Scale h in cloud units; unset means automatic: h = scale_factor * spacing (median distance
+  // from a point to its nearest distinct neighbour), which makes the result independent of units.
+  std::optional<double> scale;
+  double scale_factor = 2.0;
+  // Convergence tolerance on t in cloud units; unset means eps_factor * h.
+  std::optional<double> eps;
+  double eps_factor = 1e-4;
+  int max_iters = 100;
+  // Stop before the working set would hold fewer than this many points (0: never; spec §6).
+  std::size_t min_support = 24;
+
+  // h = 1, eps = 1e-4, 100 passes, no min-support: the paper exactly (spec §4).
+  static Params paper();
+};
+
+// Parameters with every automatic choice made, as the projections use them.
+struct ResolvedParams {
+  double h = 1.0;
+  double eps = 1e-4;
+  int max_iters = 100;
+  std::size_t min_support = 0;
+  double spacing = 0.0;     // the spacing estimate used (0 when h was given)
+  bool auto_scale = false;
+};
+
+// Makes the automatic choices. `spacing` is only used when the scale is automatic; a zero spacing
+// (a single point or only duplicates) falls back to h = 1. Throws std::invalid_argument on values
+// out of range (h <= 0, eps < 0, max_iters < 1, non-finite numbers).
+ResolvedParams resolve(const Params& params, double spacing);
+
+// Checks a user-given parameter set; returns an empty string or what is wrong.
+std::string validate(const Params& params);
+
+}  // namespace lsproj

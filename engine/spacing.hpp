@@ -1,0 +1,15 @@
+// Spacing of a cloud: the median distance from a point to its nearest distinct neighbour, over a
+// deterministic sample. It sets the automatic scale h, so it must scale exactly with the units.
+#pragma once
+
+#include "engine/cloud.hpp"
+
+#include <cstddef>
+
+namespace lsproj {
+
+// Median over up to `samples` points (evenly strided, so deterministic) of the distance to the
+// nearest point at a non-zero distance. 0 for clouds with fewer than two distinct points.
+double estimate_spacing(const CloudView& cloud, std::size_t samples = 4096);
+
+}  // namespace lsproj

@@ -1,0 +1,15 @@
+#include "engine/thin.hpp"
+
+namespace lsproj {
+
+std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options) {
+  auto projections = project_queries(cloud.view(), cloud.view(), params, std::nullopt, options);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    cloud.x[i] = projections[i].point.x();
+    cloud.y[i] = projections[i].point.y();
+    cloud.z[i] = projections[i].point.z();
+  }
+  return projections;
+}
+
+}  // namespace lsproj

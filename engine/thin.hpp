@@ -1,0 +1,15 @@
+// Thinning (spec §5.1): every point moves to its projection onto the original cloud. All
+// projections read the unmodified cloud; the points move only once every projection is known.
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/scheduler.hpp"
+
+#include <vector>
+
+namespace lsproj {
+
+// Projects each point of `cloud` onto `cloud`, then moves it there. Returns the projections.
+std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options);
+
+}  // namespace lsproj

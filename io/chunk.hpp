@@ -1,0 +1,83 @@
+// The stage interfaces of the I/O layer, after PDAL's streaming mode: a ChunkSource hands out
+// points in fixed-size chunks, a ChunkSink takes them; a Layout remembers how a file was encoded.
+#pragma once
+
+#include "engine/cloud.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace lsproj::io {
+
+// ---- What a reader learns about a file beyond its points, so a writer can reproduce it. ----
+
+enum class PlyEncoding { ascii, binary_le, binary_be };
+
+struct PlyProperty {
+  std::string name;
+  ScalarType type = ScalarType::f32;       // the item type for lists
+  std::string type_name;                   // as spelled in the header ("float", "float32", ...)
+  bool is_list = false;
+  ScalarType count_type = ScalarType::u8;  // lists only
+  std::string count_type_name;
+};
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+  std::vector<std::uint8_t> data;  // elements other than vertex: raw body (bytes, or ascii lines)
+};
+
+struct PlyLayout {
+  PlyEncoding encoding = PlyEncoding::binary_le;
+  std::vector<std::string> comments;  // "comment ..." and "obj_info ..." header lines, verbatim
+  std::vector<PlyElement> elements;
+  std::size_t vertex = 0;  // index of the vertex element
+};
+
+struct XyzLayout {
+  char delimiter = ' ';                // ' ' (any whitespace on input) or ','
+  std::optional<std::string> header;   // the header line, verbatim
+  std::vector<std::string> columns;    // one name per column
+  std::size_t ix = 0, iy = 1, iz = 2;  // coordinate columns
+};
+
+struct LasLayout {
+  std::uint8_t version_minor = 4;
+  std::uint8_t point_format = 6;
+  std::uint16_t record_length = 30;
+  double scale[3] = {0.001, 0.001, 0.001};
+  double offset[3] = {0.0, 0.0, 0.0};
+  std::vector<std::uint8_t> head;  // header and VLRs: bytes [0, offset to point data)
+  std::vector<std::uint8_t> tail;  // everything after the point records (waveforms, EVLRs)
+};
+
+using Layout = std::variant<std::monostate, PlyLayout, XyzLayout, LasLayout>;
+
+// ---- Stages. ----
+
+class ChunkSource {
+ public:
+  virtual ~ChunkSource() = default;
+  // An empty cloud with this source's attribute columns.
+  virtual Cloud schema() const = 0;
+  // Replaces chunk's points with up to max_points next points; returns how many (0 at the end).
+  virtual std::size_t read(Cloud& chunk, std::size_t max_points) = 0;
+  // The file's layout; complete once read() has returned 0.
+  virtual Layout layout() const = 0;
+};
+
+class ChunkSink {
+ public:
+  virtual ~ChunkSink() = default;
+  virtual void write(const Cloud& chunk) = 0;
+  // Finishes the file and renames it into place; without it nothing is left behind.
+  virtual void commit() = 0;
+};
+
+}  // namespace lsproj::io

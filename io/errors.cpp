@@ -1,0 +1,19 @@
+#include "io/errors.hpp"
+
+namespace lsproj::io {
+
+namespace {
+std::string join(const std::string& file, const std::string& position, const std::string& problem) {
+  std::string s = file;
+  if (!position.empty()) s += ": " + position;
+  return s + ": " + problem;
+}
+}  // namespace
+
+InputError::InputError(const std::string& file, const std::string& position, const std::string& problem)
+    : std::runtime_error(join(file, position, problem)) {}
+
+OutputError::OutputError(const std::string& file, const std::string& problem)
+    : std::runtime_error(join(file, "", problem)) {}
+
+}  // namespace lsproj::io

@@ -1,0 +1,92 @@
+#include "io/format.hpp"
+
+#include "io/errors.hpp"
+#include "io/las.hpp"
+#include "io/ply.hpp"
+#include "io/xyz.hpp"
+
+#include <algorithm>
+#include <cctype>
+
+namespace lsproj::io {
+
+Format format_of(const std::string& path) {
+  const auto dot = path.find_last_of('.');
+  std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == "ply") return Format::ply;
+  if (ext == "xyz" || ext == "txt" || ext == "pts") return Format::xyz;
+  if (ext == "csv") return Format::csv;
+  if (ext == "las") return Format::las;
+  if (ext == "laz") throw InputError(path, "", "compressed LAZ files are not supported; decompress to .las first");
+  throw InputError(path, "", "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las)");
+}
+
+std::unique_ptr<ChunkSource> open_source(const std::string& path) {
+  switch (format_of(path)) {
+    case Format::ply: return open_ply_source(path);
+    case Format::xyz: return open_xyz_source(path, ' ');
+    case Format::csv: return open_xyz_source(path, ',');
+    case Format::las: return open_las_source(path);
+  }
+  return nullptr;
+}
+
+std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schema, std::uint64_t count,
+                                     const Layout& like, const Bounds& bounds) {
+  Format f;
+  try {
+    f = format_of(path);
+  } catch (const InputError& e) {
+    throw OutputError(path, "cannot write this format: " + std::string(e.what()));
+  }
+  switch (f) {
+    case Format::ply: {
+      const auto* l = std::get_if<PlyLayout>(&like);
+      return open_ply_sink(path, l ? *l : ply_layout_for(schema), schema, count);
+    }
+    case Format::xyz:
+    case Format::csv: {
+      const auto* l = std::get_if<XyzLayout>(&like);
+      const char delimiter = f == Format::csv ? ',' : ' ';
+      if (l && l->delimiter == delimiter) return open_xyz_sink(path, *l, schema);
+      return open_xyz_sink(path, xyz_layout_for(schema, delimiter), schema);
+    }
+    case Format::las: {
+      const auto* l = std::get_if<LasLayout>(&like);
+      return open_las_sink(path, l ? *l : las_layout_for(schema, bounds), schema, count);
+    }
+  }
+  return nullptr;
+}
+
+LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size) {
+  auto source = open_source(path);
+  LoadedCloud out{source->schema(), {}};
+  Cloud chunk = source->schema();
+  while (source->read(chunk, chunk_size) > 0) out.cloud.append(chunk);
+  out.layout = source->layout();
+  return out;
+}
+
+void write_chunks(ChunkSink& sink, const Cloud& cloud, std::size_t chunk_size) {
+  Cloud chunk = cloud.empty_like();
+  for (std::size_t start = 0; start < cloud.size(); start += chunk_size) {
+    const std::size_t n = std::min(chunk_size, cloud.size() - start);
+    chunk.resize(n);
+    std::copy_n(cloud.x.begin() + start, n, chunk.x.begin());
+    std::copy_n(cloud.y.begin() + start, n, chunk.y.begin());
+    std::copy_n(cloud.z.begin() + start, n, chunk.z.begin());
+    for (std::size_t k = 0; k < cloud.attributes.size(); ++k)
+      std::memcpy(chunk.attributes[k].raw(0), cloud.attributes[k].raw(start), n * size_of(cloud.attributes[k].type()));
+    sink.write(chunk);
+  }
+  sink.commit();
+}
+
+void write_cloud(const std::string& path, const Cloud& cloud, const Layout& like, std::size_t chunk_size) {
+  auto sink = open_sink(path, cloud, cloud.size(), like, cloud.bounds());
+  write_chunks(*sink, cloud, chunk_size);
+}
+
+}  // namespace lsproj::io

@@ -1,0 +1,38 @@
+// Formats by file extension, and whole-file helpers over the chunk stages: read a cloud with its
+// layout, write a cloud in the format its path names (reusing a layout of the same format).
+#pragma once
+
+#include "io/chunk.hpp"
+
+#include <memory>
+#include <string>
+
+namespace lsproj::io {
+
+enum class Format { ply, xyz, csv, las };
+
+// .ply, .xyz/.txt/.pts, .csv, .las (case-insensitive); throws InputError otherwise (.laz included).
+Format format_of(const std::string& path);
+
+std::unique_ptr<ChunkSource> open_source(const std::string& path);
+
+// A sink for `count` points at `path`. Where `like` was read from a file of the same format, the
+// output keeps its encoding, header, other elements and field layout; otherwise a fresh layout.
+std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schema, std::uint64_t count,
+                                     const Layout& like, const Bounds& bounds);
+
+struct LoadedCloud {
+  Cloud cloud;
+  Layout layout;
+};
+
+// Reads a whole file in chunks of chunk_size points.
+LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size = 1 << 16);
+
+// Passes a whole cloud to a sink in chunks of chunk_size points, then commits it.
+void write_chunks(ChunkSink& sink, const Cloud& cloud, std::size_t chunk_size = 1 << 16);
+
+// Writes a whole cloud in chunks (atomically).
+void write_cloud(const std::string& path, const Cloud& cloud, const Layout& like, std::size_t chunk_size = 1 << 16);
+
+}  // namespace lsproj::io

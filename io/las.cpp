@@ -1,0 +1,376 @@
+#include "io/las.hpp"
+
+#include "io/atomic_file.hpp"
+#include "io/byte_reader.hpp"
+#include "io/errors.hpp"
+
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace lsproj::io {
+
+namespace {
+
+// One per-point field: where it sits in the record, and for bit fields which bits.
+struct Field {
+  const char* name;
+  ScalarType type;
+  std::uint16_t offset;
+  std::uint8_t bit_shift = 0;
+  std::uint8_t bit_count = 0;  // 0: the whole value
+};
+
+constexpr std::array<std::uint16_t, 11> kRecordSize = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
+
+void add_wave(std::vector<Field>& f, std::uint16_t at) {
+  f.push_back({"wave_packet_descriptor_index", ScalarType::u8, at});
+  f.push_back({"wave_byte_offset", ScalarType::u64, static_cast<std::uint16_t>(at + 1)});
+  f.push_back({"wave_packet_size", ScalarType::u32, static_cast<std::uint16_t>(at + 9)});
+  f.push_back({"wave_return_location", ScalarType::f32, static_cast<std::uint16_t>(at + 13)});
+  f.push_back({"wave_xt", ScalarType::f32, static_cast<std::uint16_t>(at + 17)});
+  f.push_back({"wave_yt", ScalarType::f32, static_cast<std::uint16_t>(at + 21)});
+  f.push_back({"wave_zt", ScalarType::f32, static_cast<std::uint16_t>(at + 25)});
+}
+
+void add_rgb(std::vector<Field>& f, std::uint16_t at) {
+  f.push_back({"red", ScalarType::u16, at});
+  f.push_back({"green", ScalarType::u16, static_cast<std::uint16_t>(at + 2)});
+  f.push_back({"blue", ScalarType::u16, static_cast<std::uint16_t>(at + 4)});
+}
+
+// The fields after X, Y, Z (bytes 0-11) of each point format, per the LAS 1.4 R15 tables.
+std::vector<Field> fields_of(std::uint8_t format) {
+  std::vector<Field> f;
+  f.push_back({"intensity", ScalarType::u16, 12});
+  if (format <= 5) {
+    f.push_back({"return_number", ScalarType::u8, 14, 0, 3});
+    f.push_back({"number_of_returns", ScalarType::u8, 14, 3, 3});
+    f.push_back({"scan_direction_flag", ScalarType::u8, 14, 6, 1});
+    f.push_back({"edge_of_flight_line", ScalarType::u8, 14, 7, 1});
+    f.push_back({"classification", ScalarType::u8, 15, 0, 5});
+    f.push_back({"synthetic", ScalarType::u8, 15, 5, 1});
+    f.push_back({"key_point", ScalarType::u8, 15, 6, 1});
+    f.push_back({"withheld", ScalarType::u8, 15, 7, 1});
+    f.push_back({"scan_angle_rank", ScalarType::i8, 16});
+    f.push_back({"user_data", ScalarType::u8, 17});
+    f.push_back({"point_source_id", ScalarType::u16, 18});
+    if (format == 1 || format >= 3) f.push_back({"gps_time", ScalarType::f64, 20});
+    if (format == 2) add_rgb(f, 20);
+    if (format == 3 || format == 5) add_rgb(f, 28);
+    if (format == 4) add_wave(f, 28);
+    if (format == 5) add_wave(f, 34);
+    return f;
+  }
+  f.push_back({"return_number", ScalarType::u8, 14, 0, 4});
+  f.push_back({"number_of_returns", ScalarType::u8, 14, 4, 4});
+  f.push_back({"synthetic", ScalarType::u8, 15, 0, 1});
+  f.push_back({"key_point", ScalarType::u8, 15, 1, 1});
+  f.push_back({"withheld", ScalarType::u8, 15, 2, 1});
+  f.push_back({"overlap", ScalarType::u8, 15, 3, 1});
+  f.push_back({"scanner_channel", ScalarType::u8, 15, 4, 2});
+  f.push_back({"scan_direction_flag", ScalarType::u8, 15, 6, 1});
+  f.push_back({"edge_of_flight_line", ScalarType::u8, 15, 7, 1});
+  f.push_back({"classification", ScalarType::u8, 16});
+  f.push_back({"user_data", ScalarType::u8, 17});
+  f.push_back({"scan_angle", ScalarType::i16, 18});
+  f.push_back({"point_source_id", ScalarType::u16, 20});
+  f.push_back({"gps_time", ScalarType::f64, 22});
+  if (format == 7 || format == 8 || format == 10) add_rgb(f, 30);
+  if (format == 8 || format == 10) f.push_back({"nir", ScalarType::u16, 36});
+  if (format == 9) add_wave(f, 30);
+  if (format == 10) add_wave(f, 38);
+  return f;
+}
+
+// Header offsets (LAS 1.4 R15, Table 3).
+constexpr std::size_t kVersionMinor = 25, kHeaderSize = 94, kPointOffset = 96, kFormat = 104, kRecordLength = 105,
+                      kLegacyCount = 107, kLegacyByReturn = 111, kScale = 131, kOffset = 155, kMaxX = 179,
+                      kWaveformStart = 227, kEvlrStart = 235, kCount = 247, kByReturn = 255;
+
+template <class T>
+T get(const std::vector<std::uint8_t>& b, std::size_t at) {
+  return load<T>(b.data() + at, false);
+}
+template <class T>
+void put(std::vector<std::uint8_t>& b, std::size_t at, T v) {
+  store<T>(b.data() + at, v, false);
+}
+
+std::string byte_pos(std::uint64_t at) { return "byte " + std::to_string(at); }
+
+class LasSource final : public ChunkSource {
+ public:
+  explicit LasSource(const std::string& path) : in_(path) {
+    const std::string& file = in_.path();
+    if (in_.size() < 227) throw InputError(file, "header", "too short for a LAS header (" + std::to_string(in_.size()) + " bytes)");
+    std::vector<std::uint8_t> h(227);
+    in_.read_exact(h.data(), h.size(), "LAS header");
+    if (std::memcmp(h.data(), "LASF", 4) != 0) throw InputError(file, "byte 0", "not a LAS file (missing 'LASF' signature)");
+    const int major = h[24], minor = h[kVersionMinor];
+    if (major != 1 || minor < 2 || minor > 4) throw InputError(file, "byte 24", "unsupported LAS version " + std::to_string(major) + "." + std::to_string(minor) + " (1.2-1.4 are)");
+    const std::uint16_t header_size = get<std::uint16_t>(h, kHeaderSize);
+    const std::uint32_t point_offset = get<std::uint32_t>(h, kPointOffset);
+    const std::uint8_t raw_format = h[kFormat];
+    if (raw_format & 0xC0) throw InputError(file, byte_pos(kFormat), "compressed (LAZ) point data is not supported; decompress it first");
+    const std::uint8_t format = raw_format;
+    if (format > 10) throw InputError(file, byte_pos(kFormat), "unknown point data format " + std::to_string(format));
+    const std::uint16_t record_length = get<std::uint16_t>(h, kRecordLength);
+    if (record_length < kRecordSize[format])
+      throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " is shorter than format " + std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
+    const std::size_t min_header = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
+    if (header_size < min_header || point_offset < header_size || point_offset > in_.size())
+      throw InputError(file, "header", "inconsistent header size " + std::to_string(header_size) + " / offset to point data " + std::to_string(point_offset));
+    layout_.version_minor = static_cast<std::uint8_t>(minor);
+    layout_.point_format = format;
+    layout_.record_length = record_length;
+    layout_.head.resize(point_offset);
+    in_.seek(0);
+    in_.read_exact(layout_.head.data(), point_offset, "LAS header and VLRs");
+    for (int a = 0; a < 3; ++a) {
+      layout_.scale[a] = get<double>(layout_.head, kScale + 8 * a);
+      layout_.offset[a] = get<double>(layout_.head, kOffset + 8 * a);
+      if (!(std::isfinite(layout_.scale[a]) && layout_.scale[a] != 0.0 && std::isfinite(layout_.offset[a])))
+        throw InputError(file, byte_pos(kScale + 8 * a), "scale or offset is zero or not finite");
+    }
+    count_ = get<std::uint32_t>(layout_.head, kLegacyCount);
+    if (minor >= 4) {
+      const auto count64 = get<std::uint64_t>(layout_.head, kCount);
+      if (count64 != 0 || format >= 6) count_ = count64;
+    }
+    if (count_ > (in_.size() - point_offset) / record_length)
+      throw InputError(file, "header", "header claims " + std::to_string(count_) + " points of " + std::to_string(record_length) + " bytes but only " + std::to_string(in_.size() - point_offset) + " bytes follow the header");
+    fields_ = fields_of(format);
+    for (const auto& f : fields_) schema_.add_attribute(f.name, f.type);
+    for (std::size_t k = kRecordSize[format]; k < record_length; ++k) schema_.add_attribute("extra_byte_" + std::to_string(k - kRecordSize[format]), ScalarType::u8);
+  }
+
+  Cloud schema() const override { return schema_.empty_like(); }
+  Layout layout() const override { return layout_; }
+
+  std::size_t read(Cloud& chunk, std::size_t max_points) override {
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(max_points, count_ - done_));
+    if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
+    chunk.resize(n);
+    const std::size_t rec = layout_.record_length;
+    buffer_.resize(n * rec);
+    in_.read_exact(buffer_.data(), buffer_.size(), "point records");
+    for (std::size_t r = 0; r < n; ++r) decode(buffer_.data() + r * rec, chunk, r);
+    done_ += n;
+    if (n == 0 && !tail_read_) {
+      layout_.tail.resize(in_.remaining());
+      in_.read_exact(layout_.tail.data(), layout_.tail.size(), "data after the point records");
+      tail_read_ = true;
+    }
+    return n;
+  }
+
+ private:
+  void decode(const std::uint8_t* p, Cloud& chunk, std::size_t r) const {
+    chunk.x[r] = load<std::int32_t>(p, false) * layout_.scale[0] + layout_.offset[0];
+    chunk.y[r] = load<std::int32_t>(p + 4, false) * layout_.scale[1] + layout_.offset[1];
+    chunk.z[r] = load<std::int32_t>(p + 8, false) * layout_.scale[2] + layout_.offset[2];
+    std::size_t k = 0;
+    for (const auto& f : fields_) {
+      auto& col = chunk.attributes[k++];
+      if (f.bit_count) {
+        *col.raw(r) = static_cast<std::uint8_t>((p[f.offset] >> f.bit_shift) & ((1u << f.bit_count) - 1));
+      } else {
+        std::memcpy(col.raw(r), p + f.offset, size_of(f.type));  // LAS is little-endian, as is the host
+      }
+    }
+    for (std::size_t b = kRecordSize[layout_.point_format]; b < layout_.record_length; ++b) *chunk.attributes[k++].raw(r) = p[b];
+  }
+
+  ByteReader in_;
+  LasLayout layout_;
+  Cloud schema_;
+  std::vector<Field> fields_;
+  std::uint64_t count_ = 0, done_ = 0;
+  bool tail_read_ = false;
+  std::vector<std::uint8_t> buffer_;
+};
+
+class LasSink final : public ChunkSink {
+ public:
+  LasSink(const std::string& path, LasLayout layout, const Cloud& schema, std::uint64_t count)
+      : out_(path), layout_(std::move(layout)), count_(count) {
+    fields_ = fields_of(layout_.point_format);
+    const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
+    for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
+    for (std::size_t b = 0; b < extra; ++b) columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
+    for (const auto& a : schema.attributes) {
+      bool used = false;
+      for (int c : columns_) used = used || (c >= 0 && schema.attributes[c].name() == a.name());
+      if (!used) dropped_.push_back(a.name());
+    }
+    out_.write(layout_.head.data(), layout_.head.size());  // rewritten with the final counts on commit
+    if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() && layout_.version_minor < 4)
+      throw OutputError(path, "more than 2^32 points need LAS 1.4");
+  }
+
+  const std::vector<std::string>& dropped() const { return dropped_; }
+
+  void write(const Cloud& chunk) override {
+    const std::size_t rec = layout_.record_length;
+    buffer_.assign(chunk.size() * rec, 0);
+    for (std::size_t r = 0; r < chunk.size(); ++r) encode(chunk, r, buffer_.data() + r * rec);
+    out_.write(buffer_.data(), buffer_.size());
+    written_ += chunk.size();
+  }
+
+  void commit() override {
+    if (written_ != count_) throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " + std::to_string(count_) + " declared");
+    out_.write(layout_.tail.data(), layout_.tail.size());
+    patch_header();
+    out_.commit();
+  }
+
+ private:
+  static int find(const Cloud& schema, const std::string& name, ScalarType) {
+    for (std::size_t k = 0; k < schema.attributes.size(); ++k)
+      if (schema.attributes[k].name() == name) return static_cast<int>(k);
+    return -1;  // written as zero
+  }
+
+  std::int32_t quantize(double v, int axis) {
+    const double q = std::nearbyint((v - layout_.offset[axis]) / layout_.scale[axis]);
+    if (!(q >= std::numeric_limits<std::int32_t>::min() && q <= std::numeric_limits<std::int32_t>::max()))
+      throw OutputError(out_.path(), std::string("coordinate ") + "xyz"[axis] + " = " + std::to_string(v) + " does not fit the LAS scale " + std::to_string(layout_.scale[axis]) + " and offset " + std::to_string(layout_.offset[axis]));
+    const auto i = static_cast<std::int32_t>(q);
+    const double back = i * layout_.scale[axis] + layout_.offset[axis];
+    if (first_) {
+      min_[axis] = max_[axis] = back;
+    } else {
+      min_[axis] = std::min(min_[axis], back);
+      max_[axis] = std::max(max_[axis], back);
+    }
+    return i;
+  }
+
+  void encode(const Cloud& chunk, std::size_t r, std::uint8_t* p) {
+    store<std::int32_t>(p, quantize(chunk.x[r], 0), false);
+    store<std::int32_t>(p + 4, quantize(chunk.y[r], 1), false);
+    store<std::int32_t>(p + 8, quantize(chunk.z[r], 2), false);
+    first_ = false;
+    std::size_t k = 0;
+    for (const auto& f : fields_) {
+      const int c = columns_[k++];
+      if (c < 0) continue;
+      const auto& col = chunk.attributes[c];
+      std::uint8_t value[8];
+      if (col.type() == f.type) std::memcpy(value, col.raw(r), size_of(f.type));
+      else store_as(f.type, col.get(r), value);
+      if (f.bit_count) {
+        const std::uint8_t mask = static_cast<std::uint8_t>(((1u << f.bit_count) - 1) << f.bit_shift);
+        p[f.offset] = static_cast<std::uint8_t>((p[f.offset] & ~mask) | ((value[0] << f.bit_shift) & mask));
+        if (std::string_view(f.name) == "return_number") count_return(value[0]);
+      } else {
+        std::memcpy(p + f.offset, value, size_of(f.type));
+      }
+    }
+    for (std::size_t b = kRecordSize[layout_.point_format]; b < layout_.record_length; ++b) {
+      const int c = columns_[k++];
+      if (c >= 0) p[b] = *chunk.attributes[c].raw(r);
+    }
+  }
+
+  void count_return(std::uint8_t n) {
+    if (n >= 1 && n <= 15) ++by_return_[n - 1];
+  }
+
+  void patch_header() {
+    auto& h = layout_.head;
+    const bool legacy_ok = layout_.point_format <= 5 && count_ <= std::numeric_limits<std::uint32_t>::max();
+    put<std::uint32_t>(h, kLegacyCount, legacy_ok ? static_cast<std::uint32_t>(count_) : 0);
+    for (int k = 0; k < 5; ++k)
+      put<std::uint32_t>(h, kLegacyByReturn + 4 * k, legacy_ok ? static_cast<std::uint32_t>(by_return_[k]) : 0);
+    for (int a = 0; a < 3; ++a) {
+      put<double>(h, kMaxX + 16 * a, count_ ? max_[a] : 0.0);
+      put<double>(h, kMaxX + 16 * a + 8, count_ ? min_[a] : 0.0);
+    }
+    if (layout_.version_minor >= 4) {
+      put<std::uint64_t>(h, kCount, count_);
+      for (int k = 0; k < 15; ++k) put<std::uint64_t>(h, kByReturn + 8 * k, by_return_[k]);
+    }
+    // Offsets into the tail move when the number of points differs from the template's.
+    const std::uint64_t point_end = h.size() + count_ * layout_.record_length;
+    const std::uint64_t old_end = point_end_of_template_();
+    auto shift = [&](std::size_t at) {
+      const auto v = get<std::uint64_t>(h, at);
+      if (v >= old_end && v != 0) put<std::uint64_t>(h, at, v - old_end + point_end);
+    };
+    if (layout_.version_minor >= 3) shift(kWaveformStart);
+    if (layout_.version_minor >= 4) shift(kEvlrStart);
+    out_.rewrite_at(0, h.data(), h.size());
+  }
+
+  std::uint64_t point_end_of_template_() const {
+    const auto& h = layout_.head;
+    std::uint64_t n = get<std::uint32_t>(h, kLegacyCount);
+    if (layout_.version_minor >= 4) {
+      const auto n64 = get<std::uint64_t>(h, kCount);
+      if (n64 != 0 || layout_.point_format >= 6) n = n64;
+    }
+    return h.size() + n * layout_.record_length;
+  }
+
+  AtomicFile out_;
+  LasLayout layout_;
+  std::uint64_t count_ = 0, written_ = 0;
+  std::vector<Field> fields_;
+  std::vector<int> columns_;
+  std::vector<std::string> dropped_;
+  std::vector<std::uint8_t> buffer_;
+  std::array<std::uint64_t, 15> by_return_{};
+  double min_[3] = {0, 0, 0}, max_[3] = {0, 0, 0};
+  bool first_ = true;
+};
+
+}  // namespace
+
+std::vector<std::pair<std::string, ScalarType>> las_fields(std::uint8_t point_format) {
+  std::vector<std::pair<std::string, ScalarType>> r;
+  for (const auto& f : fields_of(point_format)) r.emplace_back(f.name, f.type);
+  return r;
+}
+
+std::unique_ptr<ChunkSource> open_las_source(const std::string& path) { return std::make_unique<LasSource>(path); }
+
+std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout, const Cloud& schema,
+                                         std::uint64_t count) {
+  return std::make_unique<LasSink>(path, layout, schema, count);
+}
+
+LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds) {
+  LasLayout l;
+  l.version_minor = 4;
+  l.point_format = schema.find("nir") ? 8 : schema.find("red") ? 7 : 6;
+  l.record_length = kRecordSize[l.point_format];
+  for (int a = 0; a < 3; ++a) {
+    const double lo = bounds.empty ? 0.0 : bounds.min[a], hi = bounds.empty ? 0.0 : bounds.max[a];
+    const double extent = hi > lo ? hi - lo : std::max(std::abs(lo), 1.0);
+    // About 1e7-1e8 steps over the largest magnitude: int32 holds it, precision stays relative.
+    l.scale[a] = std::pow(10.0, std::floor(std::log10(extent)) - 7);
+    l.offset[a] = std::nearbyint((lo + hi) / 2 / l.scale[a]) * l.scale[a];
+  }
+  l.head.assign(375, 0);
+  auto& h = l.head;
+  std::memcpy(h.data(), "LASF", 4);
+  h[24] = 1;
+  h[kVersionMinor] = 4;
+  const char software[] = "lsproj";
+  std::memcpy(h.data() + 58, software, sizeof software - 1);
+  put<std::uint16_t>(h, kHeaderSize, 375);
+  put<std::uint32_t>(h, kPointOffset, 375);
+  h[kFormat] = l.point_format;
+  put<std::uint16_t>(h, kRecordLength, l.record_length);
+  for (int a = 0; a < 3; ++a) {
+    put<double>(h, kScale + 8 * a, l.scale[a]);
+    put<double>(h, kOffset + 8 * a, l.offset[a]);
+  }
+  put<std::uint16_t>(h, 6, 0x10);  // global encoding: WKT bit, required for formats 6-10
+  return l;
+}
+
+}  // namespace lsproj::io

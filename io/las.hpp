@@ -1,0 +1,26 @@
+// LAS 1.2-1.4 reader and writer, uncompressed point formats 0-10. Coordinates are scaled and
+// offset integers; every per-point field, the VLRs and the EVLRs pass through unchanged.
+#pragma once
+
+#include "io/chunk.hpp"
+
+#include <memory>
+#include <string>
+
+namespace lsproj::io {
+
+std::unique_ptr<ChunkSource> open_las_source(const std::string& path);
+
+// A writer of `count` points shaped like `layout`; the header's counts, per-return counts and
+// bounds are recomputed from the points written.
+std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout, const Cloud& schema,
+                                         std::uint64_t count);
+
+// A fresh LAS 1.4 layout for a cloud: point format 6, 7 or 8 by the attributes present (matched
+// by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.
+LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds);
+
+// The attribute columns the reader produces for a point format (name and type), in record order.
+std::vector<std::pair<std::string, ScalarType>> las_fields(std::uint8_t point_format);
+
+}  // namespace lsproj::io

@@ -1,0 +1,54 @@
+// Weight and moment kernels of least-squares projection (spec §1): pure functions over spans of
+// structure-of-arrays coordinates. No I/O, no threads, no allocation; the scheduler owns parallelism.
+#pragma once
+
+#include <cstddef>
+#include <span>
+
+namespace lsproj::kernels {
+
+// The weight of spec Eq. 15, alpha_i = 1 / (1 + (d_i / h)^4), multiplied by one positive constant per
+// query: alpha'_i = 1 / (bias + (d_i^2 * inv_r2)^2). PointLSP only uses ratios of weights (c / c0,
+// alpha_mean, alpha_max and alpha_lim all scale together), so the constant changes no decision. It
+// keeps queries far from the cloud (d / h > 1e77) from underflowing every weight to zero.
+struct WeightScale {
+  double inv_r2 = 1.0;  // 1 / r^2, where r = max(h, distance to the nearest point)
+  double bias = 1.0;    // (h^2 / r^2)^2; 1 when r = h, which is then exactly Eq. 15
+};
+
+// The scale for a query whose nearest cloud point lies at squared distance d2_min, for scale h.
+WeightScale weight_scale(double d2_min, double h);
+
+// Weighted sums over a working set, with coordinates taken relative to the query q so that
+// georeferenced clouds (offsets of 1e6) keep their precision: c = sum alpha_i (p_i - q).
+struct Moments {
+  double c0 = 0.0;
+  double cx = 0.0, cy = 0.0, cz = 0.0;
+  double alpha_max = 0.0;
+};
+
+// Smallest squared distance from q to the points (x, y, z); +inf for an empty span.
+double min_squared_distance(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> z, const double q[3]);
+
+// alpha[i] = weight of point i for query q. All spans have the same length.
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y,
+                             std::span<const double> z, const double q[3], WeightScale scale,
+                             std::span<double> alpha);
+
+// c0, c (relative to q) and alpha_max over the points, summed in index order.
+Moments weighted_moments(std::span<const double> x, std::span<const double> y,
+                         std::span<const double> z, std::span<const double> alpha,
+                         const double q[3]);
+
+// Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
+// to the front of the output spans, which may alias the inputs. Returns how many were kept.
+std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,
+                          std::span<const double> z, std::span<const double> alpha, double limit,
+                          std::span<double> ox, std::span<double> oy, std::span<double> oz,
+                          std::span<double> oalpha);
+
+// Number of entries with alpha >= limit.
+std::size_t count_at_least(std::span<const double> alpha, double limit);
+
+}  // namespace lsproj::kernels
