@@ -46,10 +46,13 @@ target_link_libraries(lsproj
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
 set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_executable(lsproj_cli engine/cli/main.cpp engine/cli/commands.cpp)
+# The command line as a library too, so the tests drive it in-process.
+add_library(lsproj_cli_lib STATIC engine/cli/commands.cpp)
+target_link_libraries(lsproj_cli_lib PUBLIC lsproj PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+target_compile_options(lsproj_cli_lib PRIVATE -Wall -Wextra -Wpedantic)
+add_executable(lsproj_cli engine/cli/main.cpp)
 set_target_properties(lsproj_cli PROPERTIES OUTPUT_NAME lsproj)
-target_link_libraries(lsproj_cli PRIVATE lsproj nlohmann_json::nlohmann_json)
-target_compile_options(lsproj_cli PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(lsproj_cli PRIVATE lsproj_cli_lib)
 
 if(LSPROJ_BUILD_TESTS)
   enable_testing()

@@ -60,12 +60,17 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
     step_from_moments(mom, q, dir, out);
     out.iterations = K;
     out.support = sx.size();
+    if (s.trace) s.trace->push_back({K, sx.size(), out.t, 0.0, 0});
     if (std::abs(t - out.t) < prm.eps) {
       out.stop = StopReason::converged;
       return out;
     }
     const double limit = alpha_limit(K, mom.c0 / static_cast<double>(sx.size()), mom.alpha_max);
     const std::size_t kept = kernels::count_at_least(sa, limit);
+    if (s.trace) {
+      s.trace->back().alpha_limit = limit;
+      s.trace->back().kept = kept;
+    }
     if (kept < prm.min_support) {
       out.stop = StopReason::min_support;
       return out;

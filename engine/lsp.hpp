@@ -23,9 +23,19 @@ struct Projection {
   StopReason stop = StopReason::converged;
 };
 
+// One pass of PointLSP as it happened: for tests and for walking an example through spec §4.
+struct PassTrace {
+  std::uint32_t K = 0;
+  std::size_t set_size = 0;  // |S| the pass computed on
+  double t = 0.0;            // t* of the pass
+  double alpha_limit = 0.0;  // alpha_lim of the pass (0 when it stopped before computing it)
+  std::size_t kept = 0;      // |S'|
+};
+
 // Reusable per-thread buffers of the direct evaluation (no allocation once they are large enough).
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
+  std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };
 
 // alpha_lim of spec Eq. 16 for pass K, never above alpha_max (rounding could otherwise drop every

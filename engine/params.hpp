@@ -12,13 +12,13 @@ struct Params {
   // Scale h in cloud units; unset means automatic: h = scale_factor * spacing (median distance
   // from a point to its nearest distinct neighbour), which makes the result independent of units.
   std::optional<double> scale;
-  double scale_factor = 2.0;
+  double scale_factor = 4.0;
   // Convergence tolerance on t in cloud units; unset means eps_factor * h.
   std::optional<double> eps;
   double eps_factor = 1e-4;
   int max_iters = 100;
   // Stop before the working set would hold fewer than this many points (0: never; spec §6).
-  std::size_t min_support = 24;
+  std::size_t min_support = 16;
 
   // h = 1, eps = 1e-4, 100 passes, no min-support: the paper exactly (spec §4).
   static Params paper();

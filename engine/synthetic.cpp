@@ -32,4 +32,68 @@ Cloud noisy_sphere(std::size_t n, double radius, double sigma, std::uint64_t see
 
 double distance_to_sphere(const Vec3& p, double radius) { return std::abs(p.norm() - radius); }
 
+namespace {
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+struct WaveJet {  // value and first/second derivatives of the height field at (u, v)
+  double f, fu, fv, fuu, fvv, fuv;
+};
+
+WaveJet wave_at(double a, double u, double v) {
+  const double su = std::sin(kTwoPi * u), cu = std::cos(kTwoPi * u), sv = std::sin(kTwoPi * v), cv = std::cos(kTwoPi * v);
+  const double k = kTwoPi, k2 = k * k;
+  return {a * su * sv, a * k * cu * sv, a * k * su * cv, -a * k2 * su * sv, -a * k2 * su * sv, a * k2 * cu * cv};
+}
+}  // namespace
+
+Cloud noisy_wave(std::size_t n, double amplitude, double sigma, std::uint64_t seed) {
+  Random rng(seed);
+  Cloud c;
+  c.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u = rng.uniform(), v = rng.uniform();
+    const auto j = wave_at(amplitude, u, v);
+    const Vec3 normal = Vec3(-j.fu, -j.fv, 1.0).normalized();
+    const Vec3 p = Vec3(u, v, j.f) + sigma * rng.normal() * normal;
+    c.x[i] = p.x();
+    c.y[i] = p.y();
+    c.z[i] = p.z();
+  }
+  return c;
+}
+
+double distance_to_wave(const Vec3& p, double amplitude) {
+  // Minimise g(u, v) = |S(u, v) - p|^2 / 2 with Newton's method; the gradient is (S - p) . S_u etc.
+  double u = p.x(), v = p.y();
+  for (int it = 0; it < 30; ++it) {
+    const auto j = wave_at(amplitude, u, v);
+    const Vec3 r(u - p.x(), v - p.y(), j.f - p.z());
+    const Vec3 Su(1, 0, j.fu), Sv(0, 1, j.fv);
+    const double gu = r.dot(Su), gv = r.dot(Sv);
+    const double huu = Su.dot(Su) + r.z() * j.fuu, hvv = Sv.dot(Sv) + r.z() * j.fvv, huv = Su.dot(Sv) + r.z() * j.fuv;
+    const double det = huu * hvv - huv * huv;
+    if (!(det > 0)) break;
+    const double du = (hvv * gu - huv * gv) / det, dv = (huu * gv - huv * gu) / det;
+    u -= du;
+    v -= dv;
+    if (std::abs(du) + std::abs(dv) < 1e-15) break;
+  }
+  const auto j = wave_at(amplitude, u, v);
+  return (Vec3(u, v, j.f) - p).norm();
+}
+
+Cloud fibonacci_sphere(std::size_t n, double radius) {
+  Cloud c;
+  c.resize(n);
+  const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = 1.0 - (2.0 * i + 1.0) / static_cast<double>(n);
+    const double r = std::sqrt(1.0 - z * z), phi = golden * static_cast<double>(i);
+    c.x[i] = radius * r * std::cos(phi);
+    c.y[i] = radius * r * std::sin(phi);
+    c.z[i] = radius * z;
+  }
+  return c;
+}
+
 }  // namespace lsproj

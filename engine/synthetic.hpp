@@ -27,4 +27,14 @@ Cloud noisy_sphere(std::size_t n, double radius, double sigma, std::uint64_t see
 // Unsigned distance from p to the sphere of the given radius about the origin.
 double distance_to_sphere(const Vec3& p, double radius);
 
+// An open surface with boundary: the height field z = a sin(2 pi x) sin(2 pi y) over the unit
+// square, n points uniform in (x, y), each moved along the surface normal by N(0, sigma^2).
+Cloud noisy_wave(std::size_t n, double amplitude, double sigma, std::uint64_t seed);
+
+// Distance from p to that height field (closest point by Newton's method from the point below p).
+double distance_to_wave(const Vec3& p, double amplitude);
+
+// Points evenly spread on the unit sphere (Fibonacci lattice): symmetric, with no sampling noise.
+Cloud fibonacci_sphere(std::size_t n, double radius);
+
 }  // namespace lsproj

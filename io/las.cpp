@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace lsproj::io {
 
@@ -342,35 +343,48 @@ std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayou
   return std::make_unique<LasSink>(path, layout, schema, count);
 }
 
-LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds) {
+LasLayout las_layout(std::uint8_t version_minor, std::uint8_t point_format, std::uint16_t extra_bytes,
+                     const double scale[3], const double offset[3]) {
+  if (version_minor < 2 || version_minor > 4) throw std::invalid_argument("LAS version must be 1.2, 1.3 or 1.4");
+  if (point_format > 10 || (point_format > 5 && version_minor < 4) || (point_format > 3 && version_minor < 3))
+    throw std::invalid_argument("LAS point format " + std::to_string(point_format) + " needs a later version");
   LasLayout l;
-  l.version_minor = 4;
-  l.point_format = schema.find("nir") ? 8 : schema.find("red") ? 7 : 6;
-  l.record_length = kRecordSize[l.point_format];
-  for (int a = 0; a < 3; ++a) {
-    const double lo = bounds.empty ? 0.0 : bounds.min[a], hi = bounds.empty ? 0.0 : bounds.max[a];
-    const double extent = hi > lo ? hi - lo : std::max(std::abs(lo), 1.0);
-    // About 1e7-1e8 steps over the largest magnitude: int32 holds it, precision stays relative.
-    l.scale[a] = std::pow(10.0, std::floor(std::log10(extent)) - 7);
-    l.offset[a] = std::nearbyint((lo + hi) / 2 / l.scale[a]) * l.scale[a];
-  }
-  l.head.assign(375, 0);
+  l.version_minor = version_minor;
+  l.point_format = point_format;
+  l.record_length = static_cast<std::uint16_t>(kRecordSize[point_format] + extra_bytes);
+  const std::uint16_t header_size = version_minor >= 4 ? 375 : version_minor == 3 ? 235 : 227;
+  l.head.assign(header_size, 0);
   auto& h = l.head;
   std::memcpy(h.data(), "LASF", 4);
   h[24] = 1;
-  h[kVersionMinor] = 4;
+  h[kVersionMinor] = version_minor;
   const char software[] = "lsproj";
   std::memcpy(h.data() + 58, software, sizeof software - 1);
-  put<std::uint16_t>(h, kHeaderSize, 375);
-  put<std::uint32_t>(h, kPointOffset, 375);
-  h[kFormat] = l.point_format;
+  put<std::uint16_t>(h, kHeaderSize, header_size);
+  put<std::uint32_t>(h, kPointOffset, header_size);
+  h[kFormat] = point_format;
   put<std::uint16_t>(h, kRecordLength, l.record_length);
   for (int a = 0; a < 3; ++a) {
-    put<double>(h, kScale + 8 * a, l.scale[a]);
-    put<double>(h, kOffset + 8 * a, l.offset[a]);
+    l.scale[a] = scale[a];
+    l.offset[a] = offset[a];
+    put<double>(h, kScale + 8 * a, scale[a]);
+    put<double>(h, kOffset + 8 * a, offset[a]);
   }
-  put<std::uint16_t>(h, 6, 0x10);  // global encoding: WKT bit, required for formats 6-10
+  if (point_format >= 6) put<std::uint16_t>(h, 6, 0x10);  // global encoding: WKT bit, required for 6-10
   return l;
+}
+
+LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds) {
+  double scale[3], offset[3];
+  for (int a = 0; a < 3; ++a) {
+    const double lo = bounds.empty ? 0.0 : bounds.min[a], hi = bounds.empty ? 0.0 : bounds.max[a];
+    const double extent = hi > lo ? hi - lo : std::max(std::abs(lo), 1.0);
+    // About 1e7-1e8 steps over the extent: int32 holds it, and precision stays relative to it.
+    scale[a] = std::pow(10.0, std::floor(std::log10(extent)) - 7);
+    offset[a] = std::nearbyint((lo + hi) / 2 / scale[a]) * scale[a];
+  }
+  const std::uint8_t format = schema.find("nir") ? 8 : schema.find("red") ? 7 : 6;
+  return las_layout(4, format, 0, scale, offset);
 }
 
 }  // namespace lsproj::io

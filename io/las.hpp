@@ -20,6 +20,11 @@ std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayou
 // by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.
 LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds);
 
+// A fresh layout of a given version (1.2-1.4), point format (0-10; 6-10 need 1.4), extra bytes
+// per record, scale and offset. Throws std::invalid_argument for impossible combinations.
+LasLayout las_layout(std::uint8_t version_minor, std::uint8_t point_format, std::uint16_t extra_bytes,
+                     const double scale[3], const double offset[3]);
+
 // The attribute columns the reader produces for a point format (name and type), in record order.
 std::vector<std::pair<std::string, ScalarType>> las_fields(std::uint8_t point_format);
 

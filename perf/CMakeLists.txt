@@ -1,1 +1,3 @@
-
+# Benchmarks and the paper's experiments: programs, not tests. Each prints a table.
+add_executable(defaults_sweep defaults_sweep.cpp)
+target_link_libraries(defaults_sweep PRIVATE lsproj)

@@ -40,10 +40,10 @@ constexpr const char* kUsageText = R"(usage:
   lsproj thin INPUT -o OUTPUT [options]
   lsproj demo [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
-  --scale H|auto      weight scale h in cloud units (default auto: 2 x the median point spacing)
+  --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
   --eps E             convergence tolerance on t in cloud units (default 1e-4 x h)
   --max-iters K       pass limit (default 100)
-  --min-support M     stop before the working set drops below M points (default 24; 0: never)
+  --min-support M     stop before the working set drops below M points (default 16; 0: never)
   --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support (the paper exactly)
   --threads T         worker threads (default: all)
   --exact             force the direct evaluation of spec section 4

@@ -1,0 +1,102 @@
+#include "support.hpp"
+
+#include "engine/cli/commands.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace lsproj::test {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const fs::path dir = fs::path(LSPROJ_TEST_TMP) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out << bytes;
+}
+
+bool exists(const std::string& path) { return fs::exists(path); }
+
+std::vector<std::string> list_dir(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+Cloud make_cloud(const std::vector<Vec3>& points) {
+  Cloud c;
+  for (const auto& p : points) c.push_point(p.x(), p.y(), p.z());
+  return c;
+}
+
+Cloud grid_plane(int n) {
+  Cloud c;
+  const double half = (n - 1) / 2.0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) c.push_point(i - half, j - half, 0.0);
+  return c;
+}
+
+LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& prm) {
+  std::vector<Vec3> S = cloud;
+  double t = 0.0;
+  LiteralResult r{p, 0, 0, StopReason::converged, {}};
+  std::uint32_t K = 0;
+  while (K < static_cast<std::uint32_t>(prm.max_iters)) {
+    K = K + 1;
+    std::vector<double> alpha;
+    double c0 = 0.0;
+    Vec3 c = Vec3::Zero();
+    for (const auto& q : S) {
+      const double d = (p - q).norm() / prm.h;
+      alpha.push_back(1.0 / (1.0 + d * d * d * d));
+      c0 += alpha.back();
+      c += alpha.back() * q;
+    }
+    const Vec3 m = c / c0 - p;
+    const double t_star = m.norm();
+    r.point = c / c0;
+    r.K = K;
+    r.support = S.size();
+    r.set_sizes.push_back(S.size());
+    if (std::abs(t - t_star) < prm.eps) {
+      r.stop = StopReason::converged;
+      return r;
+    }
+    const double a_max = *std::max_element(alpha.begin(), alpha.end());
+    const double a_mean = c0 / S.size();
+    const double a_lim = K < 11 ? a_mean + (a_max - a_mean) / (12 - K) : a_mean + (a_max - a_mean) / 2;
+    std::vector<Vec3> next;
+    for (std::size_t i = 0; i < S.size(); ++i)
+      if (alpha[i] >= std::min(a_lim, a_max)) next.push_back(S[i]);
+    if (next.size() < prm.min_support) {
+      r.stop = StopReason::min_support;
+      return r;
+    }
+    S = next;
+    t = t_star;
+  }
+  r.stop = StopReason::max_iters;
+  return r;
+}
+
+int run_cli(const std::vector<std::string>& args) { return cli::run(args); }
+
+}  // namespace lsproj::test

@@ -1,0 +1,38 @@
+// Shared test helpers: a scratch directory, small clouds, whole-file reads, and the reference
+// implementation of spec §4 written as literally as possible (sets of points, weights recomputed).
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/lsp.hpp"
+
+#include <string>
+#include <vector>
+
+namespace lsproj::test {
+
+// A fresh empty directory for one test case.
+std::string temp_dir(const std::string& name);
+std::string read_bytes(const std::string& path);
+void write_bytes(const std::string& path, const std::string& bytes);
+bool exists(const std::string& path);
+// Files in dir (names only), to check that nothing was left behind.
+std::vector<std::string> list_dir(const std::string& dir);
+
+Cloud make_cloud(const std::vector<Vec3>& points);
+// A regular n x n grid in the plane z = 0 with spacing 1, centred on the origin.
+Cloud grid_plane(int n);
+
+struct LiteralResult {
+  Vec3 point;
+  std::uint32_t K;
+  std::size_t support;
+  StopReason stop;
+  std::vector<std::size_t> set_sizes;
+};
+// Spec §4 line by line: the plain formula 1 / (1 + (d/h)^4), sums over explicit point lists.
+LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& params);
+
+// Runs the CLI in-process, capturing nothing; returns the exit code.
+int run_cli(const std::vector<std::string>& args);
+
+}  // namespace lsproj::test
