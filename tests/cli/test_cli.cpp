@@ -1,0 +1,179 @@
+#include "engine/lsp.hpp"
+#include "engine/params.hpp"
+#include "engine/spacing.hpp"
+#include "engine/synthetic.hpp"
+#include "io/format.hpp"
+#include "io/las.hpp"
+#include "io/ply.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+using namespace lsproj;
+using lsproj::test::exists;
+using lsproj::test::list_dir;
+using lsproj::test::read_bytes;
+using lsproj::test::run_cli;
+using lsproj::test::temp_dir;
+
+namespace {
+
+// A small noisy scan with attributes, as PLY (binary), CSV and LAS.
+void write_scans(const std::string& dir) {
+  Cloud c = noisy_wave(1500, 0.1, 0.004, 3);
+  auto& red = c.attributes[c.add_attribute("red", ScalarType::u8)];
+  auto& q = c.attributes[c.add_attribute("quality", ScalarType::f32)];
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    red.set(i, static_cast<double>(i % 256));
+    q.set(i, 0.5 * static_cast<double>(i));
+  }
+  io::write_cloud(dir + "/scan.ply", c, io::Layout{});
+  io::write_cloud(dir + "/scan.csv", c, io::Layout{});
+  Cloud l = noisy_wave(1500, 0.1, 0.004, 3);
+  for (const auto& [name, type] : io::las_fields(3)) l.add_attribute(name, type);
+  for (std::size_t i = 0; i < l.size(); ++i) l.find("intensity")->set(i, static_cast<double>(i));
+  const double scale[3] = {1e-6, 1e-6, 1e-6}, offset[3] = {0.5, 0.5, 0.0};
+  auto sink = io::open_las_sink(dir + "/scan.las", io::las_layout(2, 3, 0, scale, offset), l, l.size());
+  io::write_chunks(*sink, l);
+}
+
+nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_bytes(path)); }
+
+}  // namespace
+
+TEST_CASE("thin: the same output bytes for 1 and 2 threads and any chunk size, in every format") {
+  const auto dir = temp_dir("cli_thin_det");
+  write_scans(dir);
+  for (const std::string ext : {"ply", "csv", "las"}) {
+    CAPTURE(ext);
+    const std::string in = dir + "/scan." + ext, a = dir + "/a." + ext, b = dir + "/b." + ext;
+    REQUIRE(run_cli({"thin", in, "-o", a, "--threads", "1", "--quiet"}) == 0);
+    REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--chunk-size", "7", "--block-size", "3", "--quiet"}) == 0);
+    CHECK(read_bytes(a) == read_bytes(b));
+    CHECK(read_bytes(a) != read_bytes(in));  // points did move
+  }
+}
+
+TEST_CASE("thin keeps every attribute, the point order and the format") {
+  const auto dir = temp_dir("cli_thin_keep");
+  write_scans(dir);
+  for (const std::string ext : {"ply", "csv", "las"}) {
+    CAPTURE(ext);
+    const std::string in = dir + "/scan." + ext, out = dir + "/out." + ext;
+    REQUIRE(run_cli({"thin", in, "-o", out, "--quiet"}) == 0);
+    const auto before = io::read_cloud(in), after = io::read_cloud(out);
+    REQUIRE(after.cloud.size() == before.cloud.size());
+    REQUIRE(after.cloud.attributes.size() == before.cloud.attributes.size());
+    CHECK(after.layout.index() == before.layout.index());
+    for (std::size_t k = 0; k < before.cloud.attributes.size(); ++k)
+      for (std::size_t i = 0; i < before.cloud.size(); ++i)
+        REQUIRE(before.cloud.attributes[k].get(i) == after.cloud.attributes[k].get(i));
+    // Order: each output point is the projection of the input point at the same index.
+    const auto prm = resolve(Params{}, estimate_spacing(before.cloud.view()));
+    DirectScratch s;
+    for (std::size_t i = 0; i < before.cloud.size(); i += 97) {
+      const auto r = project_lsp_direct(before.cloud.view(), before.cloud.point(i), prm, s);
+      CHECK((r.point - after.cloud.point(i)).norm() < (ext == "las" ? 1e-6 : 1e-15));
+    }
+  }
+}
+
+TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per query, in order") {
+  const auto dir = temp_dir("cli_project");
+  write_scans(dir);
+  std::ofstream(dir + "/q.xyz") << "0.5 0.5 0.3\n0.25 0.7 -0.2\n0.9 0.1 0.05\n5 5 5\n";
+  REQUIRE(run_cli({"project", "--cloud", dir + "/scan.ply", "--queries", dir + "/q.xyz", "-o", dir + "/p.ply", "--report",
+                   dir + "/r.json", "--quiet"}) == 0);
+  const auto out = io::read_cloud(dir + "/p.ply");
+  const auto& layout = std::get<io::PlyLayout>(out.layout);
+  std::vector<std::string> names;
+  for (const auto& p : layout.elements[layout.vertex].properties) names.push_back(p.name + ":" + p.type_name);
+  CHECK(names == std::vector<std::string>{"x:double", "y:double", "z:double", "nx:double", "ny:double", "nz:double",
+                                          "t:double", "iterations:uint", "support:uint", "stop:uchar"});
+  const auto cloud = io::read_cloud(dir + "/scan.ply").cloud;
+  const auto queries = io::read_cloud(dir + "/q.xyz").cloud;
+  const auto prm = resolve(Params{}, estimate_spacing(cloud.view()));
+  DirectScratch s;
+  REQUIRE(out.cloud.size() == 4);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto r = project_lsp_direct(cloud.view(), queries.point(i), prm, s);
+    CHECK(out.cloud.point(i) == r.point);
+    CHECK(out.cloud.find("t")->get(i) == r.t);
+    CHECK(out.cloud.find("nz")->get(i) == r.direction.z());
+    CHECK(out.cloud.find("iterations")->get(i) == r.iterations);
+    CHECK(out.cloud.find("support")->get(i) == static_cast<double>(r.support));
+    CHECK(out.cloud.find("stop")->get(i) == static_cast<double>(r.stop));
+  }
+  const auto report = read_json(dir + "/r.json");
+  CHECK(report["projection"]["queries"] == 4);
+  CHECK(report["mode"] == "lsp");
+  CHECK(report["params"]["min_support"] == 16);
+  CHECK(report["projection"]["stop_reasons"]["converged"].get<int>() + report["projection"]["stop_reasons"]["max_iters"].get<int>() +
+            report["projection"]["stop_reasons"]["min_support"].get<int>() == 4);
+  CHECK(report["seconds"].contains("project"));
+
+  // DP along -z: points move only in z.
+  REQUIRE(run_cli({"project", "--cloud", dir + "/scan.ply", "--queries", dir + "/q.xyz", "-o", dir + "/d.ply",
+                   "--direction", "0,0,-2", "--quiet"}) == 0);
+  const auto dp = io::read_cloud(dir + "/d.ply").cloud;
+  for (std::size_t i = 0; i < 4; ++i) {
+    CHECK(dp.x[i] == queries.x[i]);
+    CHECK(dp.y[i] == queries.y[i]);
+    CHECK(dp.find("nz")->get(i) == -1.0);
+  }
+}
+
+TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
+  const auto dir = temp_dir("cli_paper");
+  write_scans(dir);
+  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--report", dir + "/r.json", "--quiet"}) == 0);
+  const auto r = read_json(dir + "/r.json");
+  CHECK(r["params"]["h"] == 1.0);
+  CHECK(r["params"]["eps"] == 1e-4);
+  CHECK(r["params"]["max_iters"] == 100);
+  CHECK(r["params"]["min_support"] == 0);
+  CHECK(r["params"]["auto_scale"] == false);
+  // Explicit options override the preset.
+  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--min-support", "5", "--report", dir + "/r.json", "--quiet"}) == 0);
+  CHECK(read_json(dir + "/r.json")["params"]["min_support"] == 5);
+}
+
+TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write; a failed run leaves no file") {
+  const auto dir = temp_dir("cli_exit");
+  write_scans(dir);
+  const std::string scan = dir + "/scan.ply";
+  CHECK(run_cli({}) == 2);
+  CHECK(run_cli({"frobnicate"}) == 2);
+  CHECK(run_cli({"thin", scan}) == 2);                                   // no -o
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--bogus"}) == 2);  // unknown option
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--eps", "abc"}) == 2);
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--scale", "-3"}) == 2);
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--preset", "nope"}) == 2);
+  CHECK(run_cli({"project", "--cloud", scan, "--queries", scan, "-o", dir + "/x.ply", "--direction", "0,0,0"}) == 2);
+
+  CHECK(run_cli({"thin", dir + "/missing.ply", "-o", dir + "/x.ply"}) == 3);
+  std::ofstream(dir + "/empty.xyz") << "# nothing here\n";
+  CHECK(run_cli({"thin", dir + "/empty.xyz", "-o", dir + "/x.xyz"}) == 3);
+  std::ofstream(dir + "/bad.xyz") << "1 2 3\n4 5 nan\n";
+  CHECK(run_cli({"thin", dir + "/bad.xyz", "-o", dir + "/x.xyz"}) == 3);
+
+  CHECK(run_cli({"thin", scan, "-o", dir + "/no/such/dir/x.ply", "--quiet"}) == 4);
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--report", dir + "/no/such/r.json", "--quiet"}) == 4);
+  CHECK(run_cli({"thin", scan, "-o", dir + "/x.unknown", "--quiet"}) == 4);
+  CHECK(!exists(dir + "/x.ply"));
+  CHECK(!exists(dir + "/x.xyz"));
+  CHECK(list_dir(dir) == std::vector<std::string>{"bad.xyz", "empty.xyz", "scan.csv", "scan.las", "scan.ply"});
+  CHECK(run_cli({"info", scan}) == 0);
+  CHECK(run_cli({"--help"}) == 0);
+}
+
+TEST_CASE("the demo job thins a generated scan and reports the error before and after") {
+  const auto dir = temp_dir("cli_demo");
+  REQUIRE(run_cli({"demo", "--points", "3000", "--out", dir, "--quiet"}) == 0);
+  const auto r = read_json(dir + "/report.json");
+  CHECK(r["demo"]["mean_distance_after"].get<double>() < r["demo"]["mean_distance_before"].get<double>());
+  CHECK(exists(dir + "/thinned.ply"));
+}
