@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The test command: installs what is missing, builds, runs every doctest suite through ctest, and
+# checks that an installed lsproj is usable from another CMake project via find_package(lsproj).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+build_dir=${LSPROJ_BUILD_DIR:-build}
+(cd "$build_dir" && ctest --output-on-failure -j"$(nproc)")
+scripts/check-install.sh "$build_dir"
