@@ -35,7 +35,7 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     if (options.progress) {
       std::unique_lock lock(progress_mutex, std::try_to_lock);
       const auto now = std::chrono::steady_clock::now();
-      if (lock.owns_lock() && (now - last_report > std::chrono::milliseconds(500) || now_done == n)) {
+      if (lock.owns_lock() && now - last_report > std::chrono::milliseconds(500) && now_done < n) {
         last_report = now;
         options.progress(now_done, n);
       }
@@ -47,6 +47,7 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, block), body, tbb::simple_partitioner());
   });
+  if (options.progress) options.progress(n, n);
   return results;
 }
 

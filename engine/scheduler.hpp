@@ -17,7 +17,7 @@ namespace lsproj {
 struct RunOptions {
   int threads = 0;               // 0: all hardware threads
   std::size_t block_size = 256;  // queries per task
-  // Called now and then with (queries done, total), from a worker thread, never concurrently.
+  // Called about twice a second with (queries done, total), never concurrently, and once at the end.
   std::function<void(std::size_t, std::size_t)> progress;
 };
 

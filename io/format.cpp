@@ -32,6 +32,22 @@ std::unique_ptr<ChunkSource> open_source(const std::string& path) {
   return nullptr;
 }
 
+std::string describe(const Layout& layout) {
+  if (const auto* p = std::get_if<PlyLayout>(&layout)) {
+    std::string s = p->encoding == PlyEncoding::ascii ? "PLY ascii" : p->encoding == PlyEncoding::binary_le ? "PLY binary_little_endian" : "PLY binary_big_endian";
+    for (std::size_t i = 0; i < p->elements.size(); ++i)
+      if (i != p->vertex) s += ", element " + p->elements[i].name + " x" + std::to_string(p->elements[i].count) + " carried";
+    return s;
+  }
+  if (const auto* x = std::get_if<XyzLayout>(&layout))
+    return std::string("text, ") + (x->delimiter == ',' ? "comma" : "whitespace") + "-separated, " +
+           std::to_string(x->columns.size()) + " columns" + (x->header ? ", header line" : "");
+  if (const auto* l = std::get_if<LasLayout>(&layout))
+    return "LAS 1." + std::to_string(l->version_minor) + " point format " + std::to_string(l->point_format) + " (" +
+           std::to_string(l->record_length) + "-byte records)";
+  return "unknown";
+}
+
 std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schema, std::uint64_t count,
                                      const Layout& like, const Bounds& bounds) {
   Format f;

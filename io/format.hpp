@@ -16,6 +16,9 @@ Format format_of(const std::string& path);
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path);
 
+// One line naming a layout: "PLY binary_little_endian", "LAS 1.4 point format 6 (30-byte records)", ...
+std::string describe(const Layout& layout);
+
 // A sink for `count` points at `path`. Where `like` was read from a file of the same format, the
 // output keeps its encoding, header, other elements and field layout; otherwise a fresh layout.
 std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schema, std::uint64_t count,

@@ -1,3 +1,5 @@
 # Benchmarks and the paper's experiments: programs, not tests. Each prints a table.
 add_executable(defaults_sweep defaults_sweep.cpp)
 target_link_libraries(defaults_sweep PRIVATE lsproj)
+add_executable(throughput throughput.cpp)
+target_link_libraries(throughput PRIVATE lsproj TBB::tbb nlohmann_json::nlohmann_json)

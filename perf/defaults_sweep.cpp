@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
                      [](const Vec3& p) { return distance_to_wave(p, 0.1); }});
   const double factors[] = {2, 3, 4, 6, 8};
   const std::size_t supports[] = {8, 16, 24, 32, 48};
+  std::vector<std::vector<double>> worst(std::size(factors), std::vector<double>(std::size(supports), 0.0));
   std::printf("defaults sweep: %zu points per cloud; cell = mean distance to the true surface after / before thinning\n", n);
   for (const auto& c : cases) {
     double before = 0;
@@ -38,9 +39,11 @@ int main(int argc, char** argv) {
     std::printf("\n%s (mean distance before %.5g, spacing %.4g)\n   f \\ m", c.name.c_str(), before, spacing);
     for (auto m : supports) std::printf("  %6zu", m);
     std::printf("\n");
-    for (double f : factors) {
+    for (std::size_t fi = 0; fi < std::size(factors); ++fi) {
+      const double f = factors[fi];
       std::printf("  %5.1f", f);
-      for (auto m : supports) {
+      for (std::size_t mi = 0; mi < std::size(supports); ++mi) {
+        const std::size_t m = supports[mi];
         Params p;
         p.scale_factor = f;
         p.min_support = m;
@@ -48,11 +51,21 @@ int main(int argc, char** argv) {
         thin_in_place(thinned, resolve(p, spacing), RunOptions{});
         double after = 0;
         for (std::size_t i = 0; i < thinned.size(); ++i) after += c.distance(thinned.point(i));
-        std::printf("  %6.3f", after / static_cast<double>(thinned.size()) / before);
+        const double ratio = after / static_cast<double>(thinned.size()) / before;
+        worst[fi][mi] = std::max(worst[fi][mi], ratio);
+        std::printf("  %6.3f", ratio);
       }
       std::printf("\n");
       std::fflush(stdout);
     }
+  }
+  std::printf("\nworst case over the %zu scans\n   f \\ m", cases.size());
+  for (auto m : supports) std::printf("  %6zu", m);
+  std::printf("\n");
+  for (std::size_t fi = 0; fi < std::size(factors); ++fi) {
+    std::printf("  %5.1f", factors[fi]);
+    for (double w : worst[fi]) std::printf("  %6.3f", w);
+    std::printf("\n");
   }
   return 0;
 }

@@ -9,6 +9,7 @@
 #include "io/errors.hpp"
 #include "io/format.hpp"
 #include "io/ply.hpp"
+#include "io/text.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
@@ -227,12 +228,14 @@ int cmd_info(const Args& a) {
   const Cloud& c = loaded.cloud;
   const auto b = c.bounds();
   std::cout << "file: " << path << "\n";
+  std::cout << "format: " << io::describe(loaded.layout) << "\n";
   std::cout << "points: " << c.size() << "\n";
   if (!b.empty) {
-    std::cout.precision(17);
-    std::cout << "bounds: min " << b.min.x() << " " << b.min.y() << " " << b.min.z() << "  max " << b.max.x() << " "
-              << b.max.y() << " " << b.max.z() << "\n";
-    std::cout.precision(6);
+    std::string line = "bounds: min";
+    for (int a = 0; a < 3; ++a) io::append_double(line += ' ', b.min[a]);
+    line += "  max";
+    for (int a = 0; a < 3; ++a) io::append_double(line += ' ', b.max[a]);
+    std::cout << line << "\n";
     std::cout << "diagonal: " << b.diagonal() << "\n";
   }
   std::cout << "attributes:";
