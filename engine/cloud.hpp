@@ -84,7 +84,8 @@ class Cloud {
   CloudView view() const { return {x, y, z}; }
   Vec3 point(std::size_t i) const { return {x[i], y[i], z[i]}; }
 
-  // Adds an attribute column (sized to the current point count) and returns its index.
+  // Adds an attribute column (sized to the current point count) and returns its index. Like
+  // std::vector, it invalidates references to the other columns.
   std::size_t add_attribute(std::string name, ScalarType type);
   const AttributeColumn* find(std::string_view name) const;
   AttributeColumn* find(std::string_view name);

@@ -24,8 +24,10 @@ namespace {
 // A small noisy scan with attributes, as PLY (binary), CSV and LAS.
 void write_scans(const std::string& dir) {
   Cloud c = noisy_wave(1500, 0.1, 0.004, 3);
-  auto& red = c.attributes[c.add_attribute("red", ScalarType::u8)];
-  auto& q = c.attributes[c.add_attribute("quality", ScalarType::f32)];
+  const std::size_t red_index = c.add_attribute("red", ScalarType::u8);
+  const std::size_t quality_index = c.add_attribute("quality", ScalarType::f32);
+  auto& red = c.attributes[red_index];  // references taken after the last add_attribute
+  auto& q = c.attributes[quality_index];
   for (std::size_t i = 0; i < c.size(); ++i) {
     red.set(i, static_cast<double>(i % 256));
     q.set(i, 0.5 * static_cast<double>(i));
