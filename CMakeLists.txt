@@ -23,6 +23,8 @@ add_library(lsproj
   engine/cloud.cpp
   engine/params.cpp
   engine/lsp.cpp
+  engine/index.cpp
+  engine/fast_lsp.cpp
   engine/spacing.cpp
   engine/scheduler.cpp
   engine/thin.cpp

@@ -3,22 +3,89 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/info.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
 #include <chrono>
 #include <mutex>
 
 namespace lsproj {
 
+namespace {
+
+int thread_count(const RunOptions& o) { return o.threads > 0 ? o.threads : tbb::info::default_concurrency(); }
+
+// Spreads the low 21 bits of v to every third bit.
+std::uint64_t spread_bits(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> spatial_order(const CloudView& queries) {
+  const std::size_t n = queries.size();
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  if (n < 2) return order;
+  Vec3 lo = queries.point(0), hi = lo;
+  for (std::size_t i = 1; i < n; ++i) {
+    lo = lo.cwiseMin(queries.point(i));
+    hi = hi.cwiseMax(queries.point(i));
+  }
+  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  std::vector<std::uint64_t> code(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t c = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double f = (queries.point(i)[a] - lo[a]) / extent[a];
+      c |= spread_bits(static_cast<std::uint64_t>(std::clamp(f, 0.0, 1.0) * 2097151.0)) << a;
+    }
+    code[i] = c;
+  }
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b] || (code[a] == code[b] && a < b); });
+  return order;
+}
+
+SpatialIndex build_index(const CloudView& cloud, const RunOptions& options) {
+  tbb::task_arena arena(thread_count(options));
+  return arena.execute([&] { return SpatialIndex(cloud); });
+}
+
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
                                         const ResolvedParams& params,
-                                        const std::optional<Vec3>& direction, const RunOptions& options) {
+                                        const std::optional<Vec3>& direction, const RunOptions& options,
+                                        const SpatialIndex* index, FastCounters* counters) {
   const std::size_t n = queries.size();
   std::vector<Projection> results(n);
   if (n == 0) return results;
+  if (cloud.size() == 0) throw std::invalid_argument("cannot project onto an empty cloud");
+  std::optional<SpatialIndex> own_index;
+  if (!options.exact && !index) index = &own_index.emplace(build_index(cloud, options));
+  std::optional<Vec3> unit;
+  if (direction) {
+    const double len = direction->norm();
+    if (!(std::isfinite(len) && len > 0.0)) throw std::invalid_argument("projection direction must be finite and non-zero");
+    unit = *direction / len;
+  }
+  const auto order = spatial_order(queries);
 
-  tbb::enumerable_thread_specific<DirectScratch> scratch;
+  struct Scratch {
+    DirectScratch direct;
+    FastScratch fast;
+    FastCounters counters;
+  };
+  tbb::enumerable_thread_specific<Scratch> scratch;
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
   auto last_report = std::chrono::steady_clock::now();
@@ -26,10 +93,11 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
 
   auto body = [&](const tbb::blocked_range<std::size_t>& range) {
     auto& s = scratch.local();
-    for (std::size_t i = range.begin(); i < range.end(); ++i) {
+    for (std::size_t k = range.begin(); k < range.end(); ++k) {
+      const std::size_t i = order[k];
       const Vec3 q = queries.point(i);
-      results[i] = direction ? project_dp_direct(cloud, q, *direction, params, s)
-                             : project_lsp_direct(cloud, q, params, s);
+      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters)) continue;
+      results[i] = unit ? project_dp_direct(cloud, q, *unit, params, s.direct) : project_lsp_direct(cloud, q, params, s.direct);
     }
     const std::size_t now_done = done.fetch_add(range.size()) + range.size();
     if (options.progress) {
@@ -42,12 +110,13 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     }
   };
 
-  const int threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
-  tbb::task_arena arena(threads);
+  tbb::task_arena arena(thread_count(options));
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, block), body, tbb::simple_partitioner());
   });
   if (options.progress) options.progress(n, n);
+  if (counters)
+    for (const auto& s : scratch) counters->add(s.counters);
   return results;
 }
 

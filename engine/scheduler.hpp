@@ -3,6 +3,8 @@
 #pragma once
 
 #include "engine/cloud.hpp"
+#include "engine/fast_lsp.hpp"
+#include "engine/index.hpp"
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"
 
@@ -17,6 +19,7 @@ namespace lsproj {
 struct RunOptions {
   int threads = 0;               // 0: all hardware threads
   std::size_t block_size = 256;  // queries per task
+  bool exact = false;            // the direct evaluation for every query (no index, no bounds)
   // Called about twice a second with (queries done, total), never concurrently, and once at the end.
   std::function<void(std::size_t, std::size_t)> progress;
 };
@@ -27,10 +30,20 @@ struct RunStats {
   std::size_t support_total = 0;
 };
 
+// Builds the spatial index of a cloud on options.threads threads.
+SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
+
 // Projects every query (LSP, or DP along *direction) onto the cloud; results in query order.
+// Unless options.exact, queries take the certified fast path over `index` (built here when null),
+// falling back to the direct evaluation per query; `counters` (if given) receives its statistics.
+// Queries are processed in spatial (Morton) order; the results do not depend on it.
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
                                         const ResolvedParams& params,
-                                        const std::optional<Vec3>& direction, const RunOptions& options);
+                                        const std::optional<Vec3>& direction, const RunOptions& options,
+                                        const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
+
+// Query indices sorted along a Z-order (Morton) curve over the queries' bounding box.
+std::vector<std::uint32_t> spatial_order(const CloudView& queries);
 
 RunStats summarize(const std::vector<Projection>& results);
 

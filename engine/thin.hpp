@@ -10,6 +10,8 @@
 namespace lsproj {
 
 // Projects each point of `cloud` onto `cloud`, then moves it there. Returns the projections.
-std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options);
+// `index` and `counters` are as for project_queries.
+std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
+                                      const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
 
 }  // namespace lsproj

@@ -47,7 +47,7 @@ options:
   --min-support M     stop before the working set drops below M points (default 16; 0: never)
   --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support (the paper exactly)
   --threads T         worker threads (default: all)
-  --exact             force the direct evaluation of spec section 4
+  --exact             the direct evaluation of spec section 4 for every query (no fast path)
   --chunk-size N      points per I/O chunk (default 65536)
   --report FILE.json  parameters, counts, seconds per stage, queries per second, stop reasons
   --quiet             no progress line and no summary
@@ -164,6 +164,7 @@ Common common_from(const Args& a) {
   c.report = value(a, "--report");
   c.quiet = a.flags.count("--quiet") > 0;
   c.exact = a.flags.count("--exact") > 0;
+  c.run.exact = c.exact;
   if (!c.quiet && ::isatty(2)) {
     c.run.progress = [start = Clock::now()](std::size_t done, std::size_t total) {
       const double s = std::chrono::duration<double>(Clock::now() - start).count();
@@ -183,12 +184,16 @@ json params_json(const ResolvedParams& r) {
           {"max_iters", r.max_iters}, {"min_support", r.min_support}};
 }
 
-json stats_json(const std::vector<Projection>& results, double project_seconds) {
+json stats_json(const std::vector<Projection>& results, double project_seconds, bool exact, const FastCounters& fast) {
   const auto s = summarize(results);
   const double n = static_cast<double>(results.size());
   return {{"queries", results.size()},
           {"queries_per_second", project_seconds > 0 ? n / project_seconds : 0.0},
-          {"evaluation", "direct"},
+          {"evaluation", exact ? "direct" : "fast"},
+          {"fast_path", {{"certified_decisions", fast.certified_decisions}, {"tightened", fast.tightened},
+                         {"fallbacks", fast.fallbacks},
+                         {"fallbacks_pass_one_returned", fast.fallback_pass_one},
+                         {"fallbacks_uncertain", fast.fallback_uncertain}}},
           {"stop_reasons", {{"converged", s.stops[0]}, {"max_iters", s.stops[1]}, {"min_support", s.stops[2]}}},
           {"mean_iterations", n > 0 ? s.iterations_total / n : 0.0},
           {"mean_support", n > 0 ? s.support_total / n : 0.0}};
@@ -261,7 +266,13 @@ std::vector<Projection> thin_file(const std::string& input, const std::string& o
 
   auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, bounds);
   t0 = Clock::now();
-  auto results = thin_in_place(cloud, params, c.run);
+  std::optional<SpatialIndex> index;
+  if (!c.exact) index.emplace(build_index(cloud.view(), c.run));
+  const double index_s = seconds_since(t0);
+  t0 = Clock::now();
+  FastCounters fast;
+  auto results = thin_in_place(cloud, params, c.run, index ? &*index : nullptr, &fast);
+  index.reset();
   const double project_s = seconds_since(t0);
 
   t0 = Clock::now();
@@ -274,18 +285,19 @@ std::vector<Projection> thin_file(const std::string& input, const std::string& o
   report["threads"] = threads_of(c.run);
   report["params"] = params_json(params);
   report["points"] = cloud.size();
-  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"project", project_s}, {"write", write_s},
-                       {"total", read_s + spacing_s + project_s + write_s}};
-  report["projection"] = stats_json(results, project_s);
+  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"index", index_s}, {"project", project_s},
+                       {"write", write_s}, {"total", read_s + spacing_s + index_s + project_s + write_s}};
+  report["projection"] = stats_json(results, project_s, c.exact, fast);
   return results;
 }
 
 void print_summary(const Common& c, const json& r) {
   if (c.quiet) return;
   const auto& p = r["projection"];
-  std::fprintf(stderr, "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads (converged %zu, max-iters %zu, min-support %zu)\n",
+  std::fprintf(stderr, "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads, %s path, %zu fallbacks (converged %zu, max-iters %zu, min-support %zu)\n",
                r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(), r["params"]["h"].get<double>(),
-               p["queries_per_second"].get<double>(), r["threads"].get<int>(),
+               p["queries_per_second"].get<double>(), r["threads"].get<int>(), p["evaluation"].get<std::string>().c_str(),
+               p["fast_path"]["fallbacks"].get<std::size_t>(),
                p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
                p["stop_reasons"]["min_support"].get<std::size_t>());
 }
@@ -361,7 +373,13 @@ int cmd_project(const Args& a) {
   Cloud schema = projection_cloud({});
   auto sink = io::open_sink(output, schema, queries.cloud.size(), io::Layout{}, {});
   t0 = Clock::now();
-  const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), params, direction, c.run);
+  std::optional<SpatialIndex> index;
+  if (!c.exact) index.emplace(build_index(cloud.cloud.view(), c.run));
+  const double index_s = seconds_since(t0);
+  t0 = Clock::now();
+  FastCounters fast;
+  const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), params, direction, c.run,
+                                       index ? &*index : nullptr, &fast);
   const double project_s = seconds_since(t0);
   t0 = Clock::now();
   sink->write(projection_cloud(results));
@@ -378,9 +396,9 @@ int cmd_project(const Args& a) {
   report["threads"] = threads_of(c.run);
   report["params"] = params_json(params);
   report["points"] = cloud.cloud.size();
-  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"project", project_s}, {"write", write_s},
-                       {"total", read_s + spacing_s + project_s + write_s}};
-  report["projection"] = stats_json(results, project_s);
+  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"index", index_s}, {"project", project_s},
+                       {"write", write_s}, {"total", read_s + spacing_s + index_s + project_s + write_s}};
+  report["projection"] = stats_json(results, project_s, c.exact, fast);
   report_file.write(report);
   print_summary(c, report);
   return kOk;

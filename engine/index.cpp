@@ -1,0 +1,160 @@
+#include "engine/index.hpp"
+
+#include "kernels/weights.hpp"
+
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+namespace lsproj {
+
+namespace {
+
+// Depth of the perfect binary tree whose leaves hold at most leaf_size points when every split
+// halves a range (sizes at one depth differ by at most one, so all leaves share the last level).
+std::size_t tree_depth(std::size_t n, std::size_t leaf_size) {
+  std::size_t depth = 0;
+  while ((n + (std::size_t{1} << depth) - 1) >> depth > leaf_size) ++depth;
+  return depth;
+}
+
+}  // namespace
+
+SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
+  const std::size_t n = cloud.size();
+  if (n == 0) throw std::invalid_argument("cannot index an empty cloud");
+  if (n > std::numeric_limits<std::uint32_t>::max()) throw std::invalid_argument("the index holds at most 2^32 - 1 points");
+  leaf_size = std::max<std::size_t>(1, leaf_size);
+  const std::size_t depth = tree_depth(n, leaf_size);
+  first_leaf_ = (std::size_t{1} << depth) - 1;
+  nodes_.resize((std::size_t{1} << (depth + 1)) - 1);
+
+  Bounds b;
+  b.min = b.max = cloud.point(0);
+  for (std::size_t i = 1; i < n; ++i) {
+    b.min = b.min.cwiseMin(cloud.point(i));
+    b.max = b.max.cwiseMax(cloud.point(i));
+  }
+  origin_ = (b.min + b.max) / 2;
+
+  order_.resize(n);
+  std::iota(order_.begin(), order_.end(), 0u);
+  const double* col[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
+
+  // Top-down: split each node's range at its median along the longest axis of its points' box.
+  auto split = [&](auto&& self, std::size_t node, std::uint32_t begin, std::uint32_t end) -> void {
+    nodes_[node].begin = begin;
+    nodes_[node].end = end;
+    if (node >= first_leaf_) return;
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = col[a][order_[begin]];
+    for (std::uint32_t k = begin; k < end; ++k)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], col[a][order_[k]]);
+        hi[a] = std::max(hi[a], col[a][order_[k]]);
+      }
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+    const std::uint32_t mid = begin + (end - begin) / 2;
+    const double* c = col[axis];
+    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+                     [c](std::uint32_t i, std::uint32_t j) { return c[i] < c[j] || (c[i] == c[j] && i < j); });
+    if (end - begin > 65536) {
+      tbb::parallel_invoke([&] { self(self, 2 * node + 1, begin, mid); }, [&] { self(self, 2 * node + 2, mid, end); });
+    } else {
+      self(self, 2 * node + 1, begin, mid);
+      self(self, 2 * node + 2, mid, end);
+    }
+  };
+  split(split, 0, 0, static_cast<std::uint32_t>(n));
+
+  x_.resize(n);
+  y_.resize(n);
+  z_.resize(n);
+  tbb::parallel_for(std::size_t{0}, n, std::size_t{4096}, [&](std::size_t start) {
+    for (std::size_t k = start; k < std::min(n, start + 4096); ++k) {
+      x_[k] = cloud.x[order_[k]];
+      y_[k] = cloud.y[order_[k]];
+      z_[k] = cloud.z[order_[k]];
+    }
+  });
+
+  // Bottom-up: boxes and sums of the leaves from their points, of inner nodes from their children.
+  const std::size_t leaves = nodes_.size() - first_leaf_;
+  tbb::parallel_for(std::size_t{0}, leaves, [&](std::size_t l) {
+    IndexNode& nd = nodes_[first_leaf_ + l];
+    const double* p[3] = {x_.data(), y_.data(), z_.data()};
+    for (int a = 0; a < 3; ++a) {
+      nd.lo[a] = std::numeric_limits<double>::infinity();
+      nd.hi[a] = -std::numeric_limits<double>::infinity();
+      nd.sum[a] = 0.0;
+    }
+    for (std::uint32_t k = nd.begin; k < nd.end; ++k)
+      for (int a = 0; a < 3; ++a) {
+        nd.lo[a] = std::min(nd.lo[a], p[a][k]);
+        nd.hi[a] = std::max(nd.hi[a], p[a][k]);
+        nd.sum[a] += p[a][k] - origin_[a];
+      }
+  });
+  for (std::size_t i = first_leaf_; i-- > 0;) {
+    const IndexNode &l = nodes_[2 * i + 1], &r = nodes_[2 * i + 2];
+    for (int a = 0; a < 3; ++a) {
+      nodes_[i].lo[a] = std::min(l.lo[a], r.lo[a]);
+      nodes_[i].hi[a] = std::max(l.hi[a], r.hi[a]);
+      nodes_[i].sum[a] = l.sum[a] + r.sum[a];
+    }
+  }
+}
+
+double box_min_squared_distance(const IndexNode& n, const double q[3]) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = q[a] < n.lo[a] ? n.lo[a] - q[a] : q[a] > n.hi[a] ? q[a] - n.hi[a] : 0.0;
+    d2 += d * d;
+  }
+  return d2;
+}
+
+double box_max_squared_distance(const IndexNode& n, const double q[3]) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = std::max(std::abs(q[a] - n.lo[a]), std::abs(n.hi[a] - q[a]));
+    d2 += d * d;
+  }
+  return d2;
+}
+
+double SpatialIndex::nearest_squared_distance(const double q[3]) const {
+  double best = std::numeric_limits<double>::infinity();
+  // Depth-first, nearer child first, pruning boxes that cannot hold a nearer point.
+  std::size_t stack[64];
+  std::size_t top = 0;
+  stack[top++] = 0;
+  while (top) {
+    const std::size_t i = stack[--top];
+    const IndexNode& nd = nodes_[i];
+    if (nd.begin == nd.end || box_min_squared_distance(nd, q) > best) continue;
+    if (is_leaf(i)) {
+      const std::size_t len = nd.end - nd.begin;
+      best = std::min(best, kernels::min_squared_distance({x_.data() + nd.begin, len}, {y_.data() + nd.begin, len},
+                                                          {z_.data() + nd.begin, len}, q));
+      continue;
+    }
+    const double dl = box_min_squared_distance(nodes_[2 * i + 1], q), dr = box_min_squared_distance(nodes_[2 * i + 2], q);
+    if (dl <= dr) {
+      stack[top++] = 2 * i + 2;
+      stack[top++] = 2 * i + 1;
+    } else {
+      stack[top++] = 2 * i + 1;
+      stack[top++] = 2 * i + 2;
+    }
+  }
+  return best;
+}
+
+}  // namespace lsproj

@@ -1,0 +1,52 @@
+// The spatial index of the fast path: a balanced k-d tree over a reordered copy of the SoA
+// coordinates, so every node is one contiguous range, with per-node count, bounding box and sum.
+#pragma once
+
+#include "engine/cloud.hpp"
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace lsproj {
+
+struct IndexNode {
+  double lo[3], hi[3];  // bounding box of the node's points
+  double sum[3];        // sum of (p_i - origin) over the node's points
+  std::uint32_t begin = 0, end = 0;  // range in the reordered columns
+};
+
+class SpatialIndex {
+ public:
+  // Builds the tree in parallel (deterministically: the shape depends only on the point count,
+  // splits are medians under a total order). Leaves hold at most leaf_size points.
+  explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = 32);
+
+  std::size_t size() const { return x_.size(); }
+  // Reordered coordinates; order()[k] is the original index of reordered point k.
+  CloudView points() const { return {x_, y_, z_}; }
+  std::span<const std::uint32_t> order() const { return order_; }
+  const Vec3& origin() const { return origin_; }
+
+  // Nodes in heap order: root 0, children of i at 2i + 1 and 2i + 2; leaves are the last level.
+  const std::vector<IndexNode>& nodes() const { return nodes_; }
+  bool is_leaf(std::size_t i) const { return i >= first_leaf_; }
+  std::size_t first_leaf() const { return first_leaf_; }
+
+  // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
+  double nearest_squared_distance(const double q[3]) const;
+
+ private:
+  std::vector<double> x_, y_, z_;
+  std::vector<std::uint32_t> order_;
+  std::vector<IndexNode> nodes_;
+  std::size_t first_leaf_ = 0;
+  Vec3 origin_ = Vec3::Zero();
+};
+
+// Squared distance from q to a node's box, nearest and farthest corner, per axis in the order the
+// kernels sum distances (so a point of the box is never outside [min, max] after rounding).
+double box_min_squared_distance(const IndexNode& n, const double q[3]);
+double box_max_squared_distance(const IndexNode& n, const double q[3]);
+
+}  // namespace lsproj
