@@ -45,82 +45,165 @@ Interval distance_to(Interval v, double c) {
 struct PassOne {
   Interval c0;
   Interval c[3];
-  std::size_t n = 0;  // cloud size
+  kernels::Moments exact;  // valid when nothing is bounded any more: the sums themselves (leaf order)
+  bool is_exact = false;
+  std::size_t n = 0;       // cloud size
 };
 
-// Pass 1: points of every leaf whose box reaches into the ball of squared radius r2 are weighed
-// exactly, and those inside the ball are gathered; every other node contributes an interval,
-// unless its weights spread by more than theta (relative), in which case it is opened. With
-// gather false the ball already gathered is left as it is.
-PassOne bound_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
-                       double theta, bool gather, FastScratch& s) {
-  const auto& nodes = index.nodes();
-  const CloudView pts = index.points();
-  const auto order = index.order();
-  const Vec3& o = index.origin();
-  double near_c0 = 0.0, near_c[3] = {0.0, 0.0, 0.0};
-  Interval far_c0, far_c[3];
-  double magnitude[3] = {0.0, 0.0, 0.0};  // bound on sum |alpha_i (p_i - q)| for the rounding pad
-  if (gather) s.ball.clear();
-  s.stack.clear();
-  s.stack.push_back(0);
-  while (!s.stack.empty()) {
-    const std::size_t i = s.stack.back();
-    s.stack.pop_back();
-    const IndexNode& nd = nodes[i];
-    const std::size_t count = nd.end - nd.begin;
-    if (count == 0) continue;
-    const double dmin2 = box_min_squared_distance(nd, q);
-    if (dmin2 > r2) {
-      const double a_hi = weight(dmin2, scale), a_lo = weight(box_max_squared_distance(nd, q), scale);
-      if (a_hi - a_lo <= theta * a_hi || a_hi * static_cast<double>(count) * 1e6 < near_c0 * kUnit) {
-        const double cnt = static_cast<double>(count), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
-        far_c0.lo += cnt * a_lo;
-        far_c0.hi += cnt * a_hi;
-        for (int a = 0; a < 3; ++a) {
-          const double reach = std::max(std::abs(nd.lo[a] - q[a]), std::abs(nd.hi[a] - q[a]));
-          const double sum = nd.sum[a] - cnt * (q[a] - o[a]);  // sum of (p_i - q) over the node
-          const double pad = half * cnt * reach + 1e-9 * a_hi * (cnt * reach + std::abs(sum));
-          far_c[a].lo += mid * sum - pad;
-          far_c[a].hi += mid * sum + pad;
-          magnitude[a] += a_hi * cnt * reach;
-        }
-        continue;
+// Pass 1 as exact near field plus bounded far field. Every leaf whose box reaches into the ball of
+// squared radius r2 is weighed exactly (its points inside the ball gathered as S2 candidates);
+// every other node is kept whole with intervals for its share of c0 and c. refine() opens the node
+// whose intervals are widest, so bounds tighten where they matter until a decision is certain.
+class PassOneBounds {
+ public:
+  PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
+                FastScratch& s, FastCounters& counters)
+      : index_(index), q_(q), scale_(scale), r2_(r2), s_(s), counters_(counters) {
+    s_.ball.clear();
+    s_.far.clear();
+    s_.stack.assign(1, 0);
+    descend();
+  }
+
+  bool exact() const { return s_.far.empty(); }
+
+  // Opens up to `count` of the widest far nodes; false when nothing is left to open.
+  bool refine(std::size_t count) {
+    for (std::size_t k = 0; k < count && !s_.far.empty(); ++k) {
+      std::pop_heap(s_.far.begin(), s_.far.end(), narrower);
+      const std::uint32_t i = s_.far.back().node;
+      account(s_.far.back(), -1.0);
+      s_.far.pop_back();
+      if (index_.is_leaf(i)) {
+        weigh_leaf(i);
+      } else {
+        s_.stack.push_back(2 * i + 2);
+        s_.stack.push_back(2 * i + 1);
+        descend();
       }
     }
-    if (!index.is_leaf(i)) {
-      s.stack.push_back(2 * i + 2);
-      s.stack.push_back(2 * i + 1);
-      continue;
+    return !s_.far.empty();
+  }
+
+  void open_all() {
+    while (refine(s_.far.size())) {
     }
+  }
+
+  PassOne bounds() const {
+    PassOne p;
+    p.n = index_.size();
+    p.is_exact = exact();
+    p.exact = {near_c0_, near_c_[0], near_c_[1], near_c_[2], 0.0};
+    // The far totals are kept by adding and removing nodes; `drift` pads their rounding. The direct
+    // evaluation sums n terms in another order: its result lies within n u sum|terms|.
+    const double sum_error = 2.0 * static_cast<double>(p.n) * kUnit;
+    const bool far = !p.is_exact;
+    p.c0 = {(near_c0_ + (far ? far_c0_.lo - drift_ * far_c0_.hi : 0.0)) * (1 - sum_error),
+            (near_c0_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
+    for (int a = 0; a < 3; ++a) {
+      const double magnitude = near_abs_[a] + far_abs_[a];
+      const double pad = sum_error * magnitude + (far ? drift_ * far_abs_[a] : 0.0);
+      p.c[a] = {near_c_[a] + (far ? far_c_[a].lo : 0.0) - pad, near_c_[a] + (far ? far_c_[a].hi : 0.0) + pad};
+    }
+    return p;
+  }
+
+ private:
+  static bool narrower(const FastScratch::FarNode& a, const FastScratch::FarNode& b) { return a.width < b.width; }
+
+  void descend() {
+    const auto& nodes = index_.nodes();
+    while (!s_.stack.empty()) {
+      const std::uint32_t i = s_.stack.back();
+      s_.stack.pop_back();
+      const IndexNode& nd = nodes[i];
+      if (nd.end == nd.begin) continue;
+      const double dmin2 = box_min_squared_distance(nd, q_);
+      if (dmin2 > r2_) {
+        bound_far(i, dmin2);
+      } else if (index_.is_leaf(i)) {
+        weigh_leaf(i);
+      } else {
+        s_.stack.push_back(2 * i + 2);
+        s_.stack.push_back(2 * i + 1);
+      }
+    }
+  }
+
+  // A node beyond the ball: every weight lies in [alpha(dmax), alpha(dmin)] (the kernel's rounding is
+  // monotone), and sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
+  void bound_far(std::uint32_t i, double dmin2) {
+    const IndexNode& nd = index_.nodes()[i];
+    const double a_hi = weight(dmin2, scale_), a_lo = weight(box_max_squared_distance(nd, q_), scale_);
+    const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
+    const Vec3& o = index_.origin();
+    ++counters_.nodes_bounded;
+    FastScratch::FarNode f;
+    f.node = i;
+    f.c0 = {cnt * a_lo, cnt * a_hi};
+    double width2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double reach = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
+      const double sum = nd.sum[a] - cnt * (q_[a] - o[a]);  // sum of (p_i - q) over the node
+      const double pad = half * cnt * reach + 1e-9 * a_hi * (cnt * reach + std::abs(sum));
+      f.c[a] = {mid * sum - pad, mid * sum + pad};
+      f.magnitude[a] = a_hi * cnt * reach;
+      width2 += pad * pad;
+    }
+    f.width = std::sqrt(width2) + (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_);
+    account(f, 1.0);
+    s_.far.push_back(f);
+    std::push_heap(s_.far.begin(), s_.far.end(), narrower);
+  }
+
+  // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
+  void account(const FastScratch::FarNode& f, double sign) {
+    far_c0_.lo += sign * f.c0.lo;
+    far_c0_.hi += sign * f.c0.hi;
+    for (int a = 0; a < 3; ++a) {
+      far_c_[a].lo += sign * f.c[a].lo;
+      far_c_[a].hi += sign * f.c[a].hi;
+      far_abs_[a] += sign * f.magnitude[a];
+    }
+    drift_ += 4 * kUnit;
+  }
+
+  void weigh_leaf(std::uint32_t i) {
+    ++counters_.leaves_weighed;
+    const IndexNode& nd = index_.nodes()[i];
+    const std::size_t count = nd.end - nd.begin;
+    const CloudView pts = index_.points();
     const std::span<const double> x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count),
                                   z = pts.z.subspan(nd.begin, count);
-    s.alpha.resize(count);
-    kernels::inverse_quartic_weights(x, y, z, q, scale, s.alpha);
-    const auto m = kernels::weighted_moments(x, y, z, s.alpha, q);
-    near_c0 += m.c0;
-    near_c[0] += m.cx;
-    near_c[1] += m.cy;
-    near_c[2] += m.cz;
+    s_.alpha.resize(count);
+    kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
+    const auto m = kernels::weighted_moments(x, y, z, s_.alpha, q_);
+    near_c0_ += m.c0;
+    near_c_[0] += m.cx;
+    near_c_[1] += m.cy;
+    near_c_[2] += m.cz;
+    const auto order = index_.order();
     for (std::size_t k = 0; k < count; ++k) {
-      const double dx = x[k] - q[0], dy = y[k] - q[1], dz = z[k] - q[2];
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      for (int a = 0; a < 3; ++a) magnitude[a] += s.alpha[k] * std::abs(a == 0 ? dx : a == 1 ? dy : dz);
-      if (gather && d2 <= r2) s.ball.push_back({s.alpha[k], dx, dy, dz, order[nd.begin + k]});
+      const double dx = x[k] - q_[0], dy = y[k] - q_[1], dz = z[k] - q_[2];
+      near_abs_[0] += s_.alpha[k] * std::abs(dx);
+      near_abs_[1] += s_.alpha[k] * std::abs(dy);
+      near_abs_[2] += s_.alpha[k] * std::abs(dz);
+      if (dx * dx + dy * dy + dz * dz <= r2_) s_.ball.push_back({s_.alpha[k], dx, dy, dz, order[nd.begin + k]});
     }
   }
-  PassOne p;
-  p.n = index.size();
-  // The direct evaluation sums n terms in another order: its result lies within n u sum|terms|.
-  const double sum_error = 2.0 * static_cast<double>(p.n) * kUnit;
-  p.c0 = {near_c0 + far_c0.lo, near_c0 + far_c0.hi};
-  p.c0 = {p.c0.lo * (1 - sum_error), p.c0.hi * (1 + sum_error)};
-  for (int a = 0; a < 3; ++a) {
-    const double pad = sum_error * magnitude[a];
-    p.c[a] = {near_c[a] + far_c[a].lo - pad, near_c[a] + far_c[a].hi + pad};
-  }
-  return p;
-}
+
+  const SpatialIndex& index_;
+  const double* q_;
+  kernels::WeightScale scale_;
+  double r2_;
+  FastScratch& s_;
+  FastCounters& counters_;
+  double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
+  Interval far_c0_, far_c_[3];
+  double far_abs_[3] = {0.0, 0.0, 0.0};
+  double drift_ = 0.0;  // relative rounding accumulated by the running far totals
+};
 
 // Interval of t_1: |m| for LSP, m . n for DP, from the intervals of c and c0.
 Interval t_interval(const PassOne& p, const Vec3* dir) {
@@ -196,11 +279,6 @@ void sort_ball(FastScratch& s, std::size_t kept) {
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
                   Projection& out, FastCounters& counters) {
   ++counters.queries;
-  if (prm.max_iters < 2) {
-    ++counters.fallbacks;
-    ++counters.fallback_pass_one;
-    return false;
-  }
   const double qa[3] = {q.x(), q.y(), q.z()};
   const double d2_min = index.nearest_squared_distance(qa);
   const auto scale = kernels::weight_scale(d2_min, prm.h);
@@ -210,54 +288,81 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
   const double u_min = d2_min * scale.inv_r2;
   const double r2 = std::sqrt(10.0 * scale.bias + 11.0 * u_min * u_min) / scale.inv_r2 * (1.0 + 1e-9);
 
-  // Pass-1 decisions from bounds, tightened once before giving the query to the direct path.
+  // Pass-1 decisions from bounds that are tightened, widest node first, until each is certain or
+  // nothing is left to open; what the exact sums leave within rounding goes to the direct path.
+  PassOneBounds pass_one(index, qa, scale, r2, s, counters);
   std::size_t kept = 0;
-  bool sorted = false, certified = false, pass_one_stop = false;
+  bool sorted = false, certified = false, counted_exact = false;
   Projection second;  // pass 2, computed exactly on S2 once S2 is known
   int converged2 = -1;
-  for (double theta : {0.25, 0.02}) {
-    if (theta != 0.25) ++counters.tightened;
-    const PassOne p1 = bound_pass_one(index, qa, scale, r2, theta, !sorted, s);
+  for (std::size_t round = 0;; ++round) {
+    ++counters.refinement_rounds;
+    const PassOne p1 = pass_one.bounds();
+    if (p1.is_exact && !counted_exact) {
+      ++counters.tightened;
+      counted_exact = true;
+    }
+    // Opens more of the far field; past a budget, all of it. False when it was exact already.
+    auto tighten = [&](bool all) {
+      if (p1.is_exact) return false;
+      if (all || round >= 32) pass_one.open_all();
+      else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 4));
+      return true;
+    };
     const Interval t1 = t_interval(p1, dir);
-    // K = 1: eps-test against t = 0. A pass-1 stop returns pass 1's p*: leave it to the direct path.
+    auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
+      kernels::Moments m = p1.exact;
+      m.alpha_max = alpha_max;
+      step(m, q, dir, out);
+      out.iterations = 1;
+      out.support = p1.n;
+      out.stop = why;
+      return true;
+    };
+    // K = 1: eps-test against t = 0.
     const int converged1 = below(dir ? distance_to(t1, 0.0) : t1, prm.eps);
-    if (converged1 == 1) {
-      pass_one_stop = true;
+    if (converged1 < 0 || (converged1 == 1 && !p1.is_exact)) {
+      if (tighten(converged1 == 1)) continue;
       break;
     }
-    if (converged1 < 0) continue;
+    if (converged1 == 1) return return_pass_one(StopReason::converged);
     if (!sorted) {
       // S2 = { alpha >= alpha_lim(1) }, alpha_lim monotone in alpha_mean = c0 / N (a few ulps of pad).
       const double n = static_cast<double>(p1.n);
       const double lim_lo = alpha_limit(1, p1.c0.lo / n, alpha_max) * (1 - 8 * kUnit);
       const double lim_hi = alpha_limit(1, p1.c0.hi / n, alpha_max) * (1 + 8 * kUnit);
-      if (weight(r2, scale) >= lim_lo) continue;  // the ball might miss part of S2
+      if (weight(r2, scale) >= lim_lo) break;  // cannot happen: r2 holds the largest possible S2
       bool ambiguous = false;
       kept = 0;
       for (const auto& c : s.ball) {
         ambiguous = ambiguous || (c.alpha >= lim_lo && c.alpha <= lim_hi);
         kept += c.alpha > lim_hi;
       }
-      if (ambiguous) continue;
-      counters.certified_decisions += 2;
-      if (kept < prm.min_support) {  // min-support at K = 1: pass 1's p* is returned
-        pass_one_stop = true;
+      if (ambiguous) {
+        if (tighten(false)) continue;
         break;
       }
+      if (kept < prm.min_support || prm.max_iters < 2) {
+        if (tighten(true)) continue;
+        return return_pass_one(kept < prm.min_support ? StopReason::min_support : StopReason::max_iters);
+      }
+      counters.certified_decisions += 2;
       sort_ball(s, kept);
       sorted = true;
       step(prefix_moments(s, kept), q, dir, second);
     }
-    // K = 2: the eps-test of t_2 against t_1, known only as an interval.
+    // K = 2: the eps-test of t_2 against t_1.
     converged2 = below(distance_to(t1, second.t), prm.eps);
-    if (converged2 < 0) continue;
+    if (converged2 < 0) {
+      if (tighten(false)) continue;
+      break;
+    }
     ++counters.certified_decisions;
     certified = true;
     break;
   }
   if (!certified) {
     ++counters.fallbacks;
-    ++(pass_one_stop ? counters.fallback_pass_one : counters.fallback_uncertain);
     return false;
   }
   if (converged2 == 1) {

@@ -14,17 +14,19 @@ namespace lsproj {
 struct FastCounters {
   std::size_t queries = 0;
   std::size_t certified_decisions = 0;  // pass-1 decisions proved by the bounds (eps at K = 1, S2, eps at K = 2)
-  std::size_t tightened = 0;            // queries that needed a second, tighter far-field traversal
-  std::size_t fallbacks = 0;            // queries handed to the direct evaluation, of which:
-  std::size_t fallback_pass_one = 0;    //   pass 1 is the returned pass (K = 1 stop, or max_iters = 1)
-  std::size_t fallback_uncertain = 0;   //   a decision stayed uncertain after tightening
+  std::size_t tightened = 0;            // queries whose pass 1 had to be opened completely (exact)
+  std::size_t fallbacks = 0;            // queries handed to the direct evaluation (a tie within rounding)
+  std::size_t leaves_weighed = 0;       // leaves evaluated exactly in pass 1
+  std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
+  std::size_t refinement_rounds = 0;
   void add(const FastCounters& o) {
+    leaves_weighed += o.leaves_weighed;
+    nodes_bounded += o.nodes_bounded;
+    refinement_rounds += o.refinement_rounds;
     queries += o.queries;
     certified_decisions += o.certified_decisions;
     tightened += o.tightened;
     fallbacks += o.fallbacks;
-    fallback_pass_one += o.fallback_pass_one;
-    fallback_uncertain += o.fallback_uncertain;
   }
 };
 
@@ -35,14 +37,24 @@ struct FastScratch {
     std::uint32_t index;       // original index, the tie-break of the sort
   };
   std::vector<Candidate> ball;
+  struct FarNode {  // a node of the far field, kept whole with interval bounds
+    double width;   // how much it widens the bounds on c: the refinement order
+    double magnitude[3];
+    struct {
+      double lo, hi;
+    } c0, c[3];
+    std::uint32_t node;
+  };
+  std::vector<FarNode> far;  // a max-heap on width
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
 
-// Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Returns false
-// when a decision could not be certified or pass 1 is the returned pass (K = 1 convergence or
-// min-support, max_iters = 1): the caller then runs the direct evaluation. On true, `out` equals the
-// direct evaluation's result up to floating-point re-association.
+// Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
+// bounded (exact near field, interval far field); where that decides nothing it is evaluated
+// exactly through the index. Returns false only when a decision lies within rounding of its
+// threshold even then: the caller runs the direct evaluation. On true, `out` equals the direct
+// evaluation's result up to floating-point re-association.
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* direction, const ResolvedParams& params,
                   FastScratch& scratch, Projection& out, FastCounters& counters);
 

@@ -102,9 +102,11 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   REQUIRE(out.cloud.size() == 4);
   for (std::size_t i = 0; i < 4; ++i) {
     const auto r = project_lsp_direct(cloud.view(), queries.point(i), prm, s);
-    CHECK(out.cloud.point(i) == r.point);
-    CHECK(out.cloud.find("t")->get(i) == r.t);
-    CHECK(out.cloud.find("nz")->get(i) == r.direction.z());
+    // The fast path equals the direct evaluation up to re-association (queries reach x = 5).
+    const double tol = 1e-12 * 10.0;
+    CHECK((out.cloud.point(i) - r.point).norm() < tol);
+    CHECK(out.cloud.find("t")->get(i) == doctest::Approx(r.t).epsilon(1e-12));
+    CHECK(out.cloud.find("nz")->get(i) == doctest::Approx(r.direction.z()).epsilon(1e-9));
     CHECK(out.cloud.find("iterations")->get(i) == r.iterations);
     CHECK(out.cloud.find("support")->get(i) == static_cast<double>(r.support));
     CHECK(out.cloud.find("stop")->get(i) == static_cast<double>(r.stop));
@@ -116,6 +118,8 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   CHECK(report["projection"]["stop_reasons"]["converged"].get<int>() + report["projection"]["stop_reasons"]["max_iters"].get<int>() +
             report["projection"]["stop_reasons"]["min_support"].get<int>() == 4);
   CHECK(report["seconds"].contains("project"));
+  CHECK(report["projection"]["evaluation"] == "fast");
+  CHECK(report["projection"]["fast_path"].contains("fallbacks"));
 
   // DP along -z: points move only in z.
   REQUIRE(run_cli({"project", "--cloud", dir + "/scan.ply", "--queries", dir + "/q.xyz", "-o", dir + "/d.ply",

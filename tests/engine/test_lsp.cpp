@@ -261,7 +261,9 @@ TEST_CASE("thinning reads the original cloud and moves points towards the surfac
   Cloud c = noisy_sphere(8000, 1.0, 0.01, 12);
   const Cloud original = c;
   const auto prm = resolve(Params{}, estimate_spacing(c.view()));
-  const auto results = thin_in_place(c, prm, RunOptions{});
+  RunOptions exact;
+  exact.exact = true;
+  const auto results = thin_in_place(c, prm, exact);
   double before = 0, after = 0;
   DirectScratch s;
   for (std::size_t i = 0; i < c.size(); ++i) {

@@ -1,0 +1,184 @@
+// The certified fast path against the direct evaluation (the oracle): equal passes, support and
+// stop reason for every query, coordinates within 1e-12 of the bounding-box diagonal.
+#include "engine/fast_lsp.hpp"
+#include "engine/index.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+#include "engine/spacing.hpp"
+#include "engine/synthetic.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace lsproj;
+
+namespace {
+
+struct Comparison {
+  std::size_t queries = 0, mismatches = 0;
+  FastCounters counters;
+};
+
+// Runs both paths over the queries and counts every query whose result differs.
+Comparison compare(const Cloud& cloud, const Cloud& queries, const ResolvedParams& prm,
+                   const std::optional<Vec3>& dir = std::nullopt) {
+  RunOptions exact;
+  exact.exact = true;
+  RunOptions fast;
+  fast.block_size = 17;
+  Comparison c;
+  const auto a = project_queries(cloud.view(), queries.view(), prm, dir, exact);
+  const auto b = project_queries(cloud.view(), queries.view(), prm, dir, fast, nullptr, &c.counters);
+  // The bounding box of cloud and queries together: p* = q + m cancels digits of a far query's q.
+  Cloud both = cloud;
+  both.append(queries);
+  const double tol = 1e-12 * std::max(both.bounds().diagonal(), 1e-300);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ++c.queries;
+    const bool same = a[i].iterations == b[i].iterations && a[i].support == b[i].support && a[i].stop == b[i].stop &&
+                      (a[i].point - b[i].point).norm() <= tol && std::abs(a[i].t - b[i].t) <= tol &&
+                      (a[i].direction - b[i].direction).norm() <= 1e-9;
+    if (!same) {
+      ++c.mismatches;
+      if (c.mismatches <= 3)
+        MESSAGE("query " << i << ": direct K=" << a[i].iterations << " |S|=" << a[i].support << " stop=" << int(a[i].stop)
+                         << "  fast K=" << b[i].iterations << " |S|=" << b[i].support << " stop=" << int(b[i].stop)
+                         << " dp=" << (a[i].point - b[i].point).norm());
+    }
+  }
+  return c;
+}
+
+Cloud every_kth(const Cloud& c, std::size_t k) {
+  Cloud q;
+  for (std::size_t i = 0; i < c.size(); i += k) q.push_point(c.x[i], c.y[i], c.z[i]);
+  return q;
+}
+
+ResolvedParams with_defaults(const Cloud& c) { return resolve(Params{}, estimate_spacing(c.view())); }
+
+}  // namespace
+
+TEST_CASE("index: leaf order is a permutation, nodes bound their points, nearest is exact") {
+  const Cloud c = noisy_sphere(5000, 2.0, 0.05, 3);
+  const SpatialIndex index(c.view(), 16);
+  std::vector<bool> seen(c.size(), false);
+  for (auto i : index.order()) seen[i] = true;
+  CHECK(std::all_of(seen.begin(), seen.end(), [](bool b) { return b; }));
+  for (std::size_t n = 0; n < index.nodes().size(); ++n) {
+    const auto& nd = index.nodes()[n];
+    if (index.is_leaf(n)) CHECK(nd.end - nd.begin <= 16);
+    for (std::uint32_t k = nd.begin; k < nd.end; ++k)
+      for (int a = 0; a < 3; ++a) {
+        const double v = a == 0 ? index.points().x[k] : a == 1 ? index.points().y[k] : index.points().z[k];
+        REQUIRE(v >= nd.lo[a]);
+        REQUIRE(v <= nd.hi[a]);
+      }
+  }
+  Random rng(4);
+  for (int k = 0; k < 50; ++k) {
+    const double q[3] = {rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-3, 3)};
+    double best = 1e300;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const double dx = c.x[i] - q[0], dy = c.y[i] - q[1], dz = c.z[i] - q[2];
+      best = std::min(best, dx * dx + dy * dy + dz * dz);
+    }
+    CHECK(index.nearest_squared_distance(q) == best);
+  }
+}
+
+TEST_CASE("fast path = direct: thinning noisy surfaces with the defaults and the paper preset") {
+  for (const auto& cloud : {noisy_sphere(6000, 1.0, 0.01, 1), noisy_wave(6000, 0.1, 0.004, 2)}) {
+    const auto queries = every_kth(cloud, 3);
+    for (const auto& prm : {with_defaults(cloud), resolve(Params::paper(), 0.0)}) {
+      const auto c = compare(cloud, queries, prm);
+      CHECK(c.mismatches == 0);
+      CHECK(c.counters.queries == queries.size());
+      MESSAGE("h=" << prm.h << ": " << c.counters.fallbacks << " fallbacks, " << c.counters.tightened << " exact pass 1, "
+                   << c.counters.certified_decisions << " certified decisions");
+    }
+  }
+}
+
+TEST_CASE("fast path = direct: duplicates, ties, queries on cloud points and far away") {
+  Random rng(7);
+  Cloud c;
+  for (int i = 0; i < 1500; ++i) c.push_point(std::floor(rng.uniform(0, 30)) * 0.1, std::floor(rng.uniform(0, 30)) * 0.1, 0.0);  // many exact duplicates on a grid
+  const Cloud grid = test::grid_plane(25);
+  c.append(grid);
+  Cloud q = every_kth(c, 5);
+  for (int i = 0; i < 100; ++i) q.push_point(rng.uniform(-5, 8), rng.uniform(-5, 8), rng.uniform(-3, 3));
+  for (double far : {50.0, 1e4, 1e8}) q.push_point(far, -far, far);
+  Params p;
+  for (const auto& prm : {with_defaults(c), resolve(Params::paper(), 0.0), resolve(p, 0.05)}) {
+    const auto cmp = compare(c, q, prm);
+    CHECK(cmp.mismatches == 0);
+  }
+}
+
+TEST_CASE("fast path = direct: anisotropic, tiny and huge coordinates, georeferenced offsets") {
+  const Cloud base = noisy_wave(3000, 0.1, 0.003, 5);
+  struct Variant {
+    const char* name;
+    Vec3 scale, offset;
+  };
+  for (const Variant v : {Variant{"anisotropic", Vec3(1000, 1, 0.01), Vec3::Zero()}, Variant{"tiny", Vec3::Constant(1e-9), Vec3::Zero()},
+                          Variant{"huge", Vec3::Constant(1e9), Vec3::Zero()}, Variant{"offset", Vec3::Ones(), Vec3(5e5, 5e6, 300)}}) {
+    CAPTURE(v.name);
+    Cloud c = base;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      c.x[i] = c.x[i] * v.scale.x() + v.offset.x();
+      c.y[i] = c.y[i] * v.scale.y() + v.offset.y();
+      c.z[i] = c.z[i] * v.scale.z() + v.offset.z();
+    }
+    const auto q = every_kth(c, 4);
+    CHECK(compare(c, q, with_defaults(c)).mismatches == 0);
+  }
+}
+
+TEST_CASE("fast path = direct: off-cloud queries, DP, min-support and pass limits") {
+  const Cloud c = noisy_sphere(4000, 1.0, 0.01, 9);
+  Random rng(10);
+  Cloud q;
+  for (int i = 0; i < 400; ++i) {
+    const Vec3 d = Vec3(rng.normal(), rng.normal(), rng.normal()).normalized() * rng.uniform(0.7, 1.5);
+    q.push_point(d.x(), d.y(), d.z());
+  }
+  auto prm = with_defaults(c);
+  CHECK(compare(c, q, prm).mismatches == 0);
+  CHECK(compare(c, q, prm, Vec3(0.3, -0.2, 1.0)).mismatches == 0);
+  for (std::size_t m : {0u, 4u, 64u}) {
+    auto p = prm;
+    p.min_support = m;
+    CHECK(compare(c, q, p).mismatches == 0);
+  }
+  for (int k : {1, 2, 3}) {
+    auto p = prm;
+    p.max_iters = k;
+    CHECK(compare(c, q, p).mismatches == 0);
+  }
+}
+
+TEST_CASE("randomised: fast path = direct over many small clouds and parameters") {
+  Random rng(2024);
+  std::size_t total = 0, mismatches = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const std::size_t n = 50 + static_cast<std::size_t>(rng.uniform() * 3000);
+    Cloud c = trial % 2 ? noisy_sphere(n, rng.uniform(0.1, 10), rng.uniform(0, 0.05), trial) : noisy_wave(n, 0.1, rng.uniform(0, 0.01), trial);
+    for (int d = 0; d < 5; ++d) c.push_point(c.x[d], c.y[d], c.z[d]);
+    Cloud q = every_kth(c, 7);
+    for (int i = 0; i < 20; ++i) q.push_point(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2));
+    ResolvedParams p = with_defaults(c);
+    p.h *= rng.uniform(0.3, 3.0);
+    p.eps = p.h * std::pow(10.0, rng.uniform(-8, -2));
+    p.min_support = static_cast<std::size_t>(rng.uniform() * 40);
+    p.max_iters = 1 + static_cast<int>(rng.uniform() * 30);
+    const auto cmp = compare(c, q, p);
+    total += cmp.queries;
+    mismatches += cmp.mismatches;
+  }
+  MESSAGE(total << " queries compared");
+  CHECK(mismatches == 0);
+}
