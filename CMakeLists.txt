@@ -11,12 +11,20 @@ endif()
 
 option(LSPROJ_BUILD_TESTS "Build the doctest suites" ON)
 option(LSPROJ_BUILD_PERF "Build the benchmarks in perf/" ON)
+option(LSPROJ_SIMD "Vectorise the weight/moment kernels with xsimd (OFF: the scalar loops)" ON)
+set(LSPROJ_ARCH "" CACHE STRING "Target instruction set passed as -march= (e.g. x86-64-v3, native); empty: the compiler's default")
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+if(LSPROJ_SIMD)
+  find_package(xsimd REQUIRED)
+endif()
+if(LSPROJ_ARCH)
+  add_compile_options(-march=${LSPROJ_ARCH})
+endif()
 
 add_library(lsproj
   kernels/weights.cpp
@@ -46,6 +54,11 @@ target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
   PRIVATE TBB::tbb nanoflann::nanoflann nlohmann_json::nlohmann_json)
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
+if(LSPROJ_SIMD)
+  # Header-only; its imported target drags in xtl, which the kernels do not use.
+  target_include_directories(lsproj PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_compile_definitions(lsproj PRIVATE LSPROJ_SIMD=1)
+endif()
 set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The command line as a library too, so the tests drive it in-process.
