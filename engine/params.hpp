@@ -13,9 +13,11 @@ struct Params {
   // from a point to its nearest distinct neighbour), which makes the result independent of units.
   std::optional<double> scale;
   double scale_factor = 4.0;
-  // Convergence tolerance on t in cloud units; unset means eps_factor * h.
+  // Convergence tolerance on t in cloud units; unset means eps_factor * h. The default 0 never
+  // converges by eps: the min-support count ends the iteration (thinning strength as a neighbour
+  // count), and the fast path needs no far-field precision for eps-tests (README: defaults).
   std::optional<double> eps;
-  double eps_factor = 1e-4;
+  double eps_factor = 0.0;
   int max_iters = 100;
   // Stop before the working set would hold fewer than this many points (0: never; spec §6).
   std::size_t min_support = 16;

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -39,10 +40,10 @@ constexpr const char* kUsageText = R"(usage:
   lsproj info FILE
   lsproj project --cloud CLOUD --queries QUERIES -o OUT.ply [--direction X,Y,Z] [options]
   lsproj thin INPUT -o OUTPUT [options]
-  lsproj demo [--points N] [--noise SIGMA] [--out DIR] [options]
+  lsproj demo [--surface sphere|wave] [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
   --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
-  --eps E             convergence tolerance on t in cloud units (default 1e-4 x h)
+  --eps E             convergence tolerance on t in cloud units (default 0: stop by min-support)
   --max-iters K       pass limit (default 100)
   --min-support M     stop before the working set drops below M points (default 16; 0: never)
   --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support (the paper exactly)
@@ -65,7 +66,7 @@ struct Args {
 
 const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "--output", "--direction", "--scale", "--eps",
                                                 "--max-iters", "--min-support", "--preset", "--threads", "--report",
-                                                "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed"};
+                                                "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface"};
 const std::vector<std::string> kFlagOptions = {"--exact", "--quiet"};
 
 Args parse(const std::vector<std::string>& argv, std::size_t first) {
@@ -405,9 +406,27 @@ int cmd_project(const Args& a) {
   return kOk;
 }
 
-double mean_distance_to_sphere(const Cloud& c, double radius) {
+// A generated surface of the demo: its scan and its exact distance function.
+struct DemoSurface {
+  std::string name;
+  std::function<Cloud(std::size_t, double, std::uint64_t)> scan;
+  std::function<double(const Vec3&)> distance;
+  std::string description;
+};
+
+DemoSurface demo_surface(const std::string& name) {
+  if (name == "sphere")
+    return {name, [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_sphere(n, 1.0, sigma, seed); },
+            [](const Vec3& p) { return distance_to_sphere(p, 1.0); }, "sphere of radius 1"};
+  if (name == "wave")
+    return {name, [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_wave(n, 0.1, sigma, seed); },
+            [](const Vec3& p) { return distance_to_wave(p, 0.1); }, "height field z = 0.1 sin 2pi x sin 2pi y on the unit square"};
+  throw UsageError("unknown --surface '" + name + "' (known: sphere, wave)");
+}
+
+double mean_distance(const Cloud& c, const DemoSurface& surface) {
   double sum = 0.0;
-  for (std::size_t i = 0; i < c.size(); ++i) sum += distance_to_sphere(c.point(i), radius);
+  for (std::size_t i = 0; i < c.size(); ++i) sum += surface.distance(c.point(i));
   return c.empty() ? 0.0 : sum / static_cast<double>(c.size());
 }
 
@@ -417,7 +436,7 @@ int cmd_demo(const Args& a) {
   const Common c = common_from(a);
   const std::size_t n = count(a, "--points", 20000);
   const double sigma = number(a, "--noise", 0.01);
-  const double radius = 1.0;
+  const DemoSurface surface = demo_surface(value(a, "--surface").value_or("sphere"));
   if (n < 2) throw UsageError("--points must be at least 2");
   const std::string dir = value(a, "--out").value_or("lsproj-demo");
   std::error_code ec;
@@ -426,17 +445,17 @@ int cmd_demo(const Args& a) {
   const std::string scan = dir + "/scan.ply", thinned = dir + "/thinned.ply";
   ReportFile report_file(c.report ? c.report : std::optional<std::string>(dir + "/report.json"));
 
-  const Cloud generated = noisy_sphere(n, radius, sigma, count(a, "--seed", 1));
+  const Cloud generated = surface.scan(n, sigma, count(a, "--seed", 1));
   io::write_cloud(scan, generated, io::Layout{}, c.chunk);
   json report;
   thin_file(scan, thinned, c, report);
   const Cloud result = io::read_cloud(thinned, c.chunk).cloud;
-  const double before = mean_distance_to_sphere(generated, radius), after = mean_distance_to_sphere(result, radius);
-  report["demo"] = {{"surface", "sphere"}, {"radius", radius}, {"noise_sigma", sigma},
+  const double before = mean_distance(generated, surface), after = mean_distance(result, surface);
+  report["demo"] = {{"surface", surface.name}, {"noise_sigma", sigma},
                     {"mean_distance_before", before}, {"mean_distance_after", after}};
   report_file.write(report);
   const auto& p = report["projection"];
-  std::printf("demo: sphere of radius %g, %zu points, Gaussian noise sigma %g along the normals\n", radius, n, sigma);
+  std::printf("demo: %s, %zu points, Gaussian noise sigma %g along the normals\n", surface.description.c_str(), n, sigma);
   std::printf("mean distance to the true surface: before %.6g, after %.6g (%.2fx closer)\n", before, after,
               after > 0 ? before / after : 0.0);
   std::printf("thinned %zu points in %.3f s: %.0f points/s on %d threads (h = %.4g, min-support %zu)\n", n,

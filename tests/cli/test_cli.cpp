@@ -78,7 +78,8 @@ TEST_CASE("thin keeps every attribute, the point order and the format") {
     DirectScratch s;
     for (std::size_t i = 0; i < before.cloud.size(); i += 97) {
       const auto r = project_lsp_direct(before.cloud.view(), before.cloud.point(i), prm, s);
-      CHECK((r.point - after.cloud.point(i)).norm() < (ext == "las" ? 1e-6 : 1e-15));
+      // LAS stores 1e-6 steps; elsewhere the fast path equals the direct one up to re-association.
+      CHECK((r.point - after.cloud.point(i)).norm() < (ext == "las" ? 1e-6 : 1e-12 * before.cloud.bounds().diagonal()));
     }
   }
 }
