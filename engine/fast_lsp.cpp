@@ -290,7 +290,17 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
 
   // Pass-1 decisions from bounds that are tightened, widest node first, until each is certain or
   // nothing is left to open; what the exact sums leave within rounding goes to the direct path.
+  // A ball holding much of the cloud (a far query, or h large against the cloud) makes pass 2 as
+  // costly as the direct evaluation: leave such queries to it.
+  if (box_max_squared_distance(index.nodes()[0], qa) <= r2) {
+    ++counters.direct_by_cost;
+    return false;
+  }
   PassOneBounds pass_one(index, qa, scale, r2, s, counters);
+  if (s.ball.size() > index.size() / 4) {
+    ++counters.direct_by_cost;
+    return false;
+  }
   std::size_t kept = 0;
   bool sorted = false, certified = false, counted_exact = false;
   Projection second;  // pass 2, computed exactly on S2 once S2 is known

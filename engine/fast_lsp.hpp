@@ -16,6 +16,7 @@ struct FastCounters {
   std::size_t certified_decisions = 0;  // pass-1 decisions proved by the bounds (eps at K = 1, S2, eps at K = 2)
   std::size_t tightened = 0;            // queries whose pass 1 had to be opened completely (exact)
   std::size_t fallbacks = 0;            // queries handed to the direct evaluation (a tie within rounding)
+  std::size_t direct_by_cost = 0;       // queries whose S2 ball holds over a quarter of the cloud: direct is cheaper
   std::size_t leaves_weighed = 0;       // leaves evaluated exactly in pass 1
   std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
   std::size_t refinement_rounds = 0;
@@ -27,6 +28,7 @@ struct FastCounters {
     certified_decisions += o.certified_decisions;
     tightened += o.tightened;
     fallbacks += o.fallbacks;
+    direct_by_cost += o.direct_by_cost;
   }
 };
 
@@ -52,8 +54,9 @@ struct FastScratch {
 
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated
-// exactly through the index. Returns false only when a decision lies within rounding of its
-// threshold even then: the caller runs the direct evaluation. On true, `out` equals the direct
+// exactly through the index. Returns false when a decision lies within rounding of its threshold
+// even then, or when S2's ball holds over a quarter of the cloud: the caller runs the direct
+// evaluation. On true, `out` equals the direct
 // evaluation's result up to floating-point re-association.
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* direction, const ResolvedParams& params,
                   FastScratch& scratch, Projection& out, FastCounters& counters);

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
       for (int t = 0; t < 2; ++t) {
         RunOptions run;
         run.threads = t == 0 ? 1 : all;
+        run.exact = true;
         const auto t0 = std::chrono::steady_clock::now();
         const auto res = project_queries(cloud.view(), queries.view(), r, std::nullopt, run);
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
