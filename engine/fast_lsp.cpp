@@ -56,9 +56,10 @@ struct PassOne {
 // whose intervals are widest, so bounds tighten where they matter until a decision is certain.
 class PassOneBounds {
  public:
+  // Gathering stops early once the ball holds more than ball_limit points (see overflowed()).
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
-                FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), r2_(r2), s_(s), counters_(counters) {
+                std::size_t ball_limit, FastScratch& s, FastCounters& counters)
+      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), s_(s), counters_(counters) {
     s_.ball.clear();
     s_.far.clear();
     s_.stack.assign(1, 0);
@@ -66,6 +67,7 @@ class PassOneBounds {
   }
 
   bool exact() const { return s_.far.empty(); }
+  bool overflowed() const { return s_.ball.size() > ball_limit_; }
 
   // Opens up to `count` of the widest far nodes; false when nothing is left to open.
   bool refine(std::size_t count) {
@@ -114,7 +116,7 @@ class PassOneBounds {
 
   void descend() {
     const auto& nodes = index_.nodes();
-    while (!s_.stack.empty()) {
+    while (!s_.stack.empty() && !overflowed()) {
       const std::uint32_t i = s_.stack.back();
       s_.stack.pop_back();
       const IndexNode& nd = nodes[i];
@@ -197,6 +199,7 @@ class PassOneBounds {
   const double* q_;
   kernels::WeightScale scale_;
   double r2_;
+  std::size_t ball_limit_;
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
@@ -296,8 +299,8 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     ++counters.direct_by_cost;
     return false;
   }
-  PassOneBounds pass_one(index, qa, scale, r2, s, counters);
-  if (s.ball.size() > index.size() / 4) {
+  PassOneBounds pass_one(index, qa, scale, r2, index.size() / 4, s, counters);
+  if (pass_one.overflowed()) {
     ++counters.direct_by_cost;
     return false;
   }
