@@ -237,20 +237,6 @@ kernels::Moments prefix_moments(const FastScratch& s, std::size_t n) {
   return {s.c0[n], s.cx[n], s.cy[n], s.cz[n], s.ball[0].alpha};
 }
 
-void step(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Projection& out) {
-  const Vec3 m(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0);
-  if (dir) {
-    out.t = m.dot(*dir);
-    out.direction = *dir;
-    out.point = q + out.t * *dir;
-    return;
-  }
-  const double len = m.norm();
-  out.t = len;
-  out.direction = len > 0.0 ? Vec3(m / len) : Vec3::Zero();
-  out.point = q + m;
-}
-
 // Number of leading entries of the sorted ball with alpha >= limit.
 std::size_t kept_prefix(const FastScratch& s, std::size_t n, double limit) {
   const auto end = s.ball.begin() + static_cast<std::ptrdiff_t>(n);
@@ -326,7 +312,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
       kernels::Moments m = p1.exact;
       m.alpha_max = alpha_max;
-      step(m, q, dir, out);
+      pass_result(m, q, dir, out);
       out.iterations = 1;
       out.support = p1.n;
       out.stop = why;
@@ -362,7 +348,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
       counters.certified_decisions += 2;
       sort_ball(s, kept);
       sorted = true;
-      step(prefix_moments(s, kept), q, dir, second);
+      pass_result(prefix_moments(s, kept), q, dir, second);
     }
     // K = 2: the eps-test of t_2 against t_1.
     converged2 = below(distance_to(t1, second.t), prm.eps);
@@ -391,7 +377,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
   double t = 0.0;
   for (std::uint32_t K = 2;; ++K) {
     const auto mom = prefix_moments(s, size);
-    step(mom, q, dir, out);
+    pass_result(mom, q, dir, out);
     out.iterations = K;
     out.support = size;
     if (K > 2 && std::abs(t - out.t) < prm.eps) {

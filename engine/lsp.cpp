@@ -23,10 +23,7 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max) {
   return std::min(alpha_mean + (alpha_max - alpha_mean) / divisor, alpha_max);
 }
 
-namespace {
-
-// p*, n and t* of one pass from its moments: LSP when dir is null, DP along the unit *dir otherwise.
-void step_from_moments(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Projection& out) {
+void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Projection& out) {
   const Vec3 m(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0);
   if (dir) {
     out.t = m.dot(*dir);
@@ -39,6 +36,8 @@ void step_from_moments(const kernels::Moments& mom, const Vec3& q, const Vec3* d
   out.direction = len > 0.0 ? Vec3(m / len) : Vec3::Zero();
   out.point = q + m;
 }
+
+namespace {
 
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
 // working set S is then gathered into the scratch columns with its weights and shrinks in place.
@@ -57,7 +56,7 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
   double t = 0.0;
   for (std::uint32_t K = 1;; ++K) {
     const auto mom = kernels::weighted_moments(sx, sy, sz, sa, qa);
-    step_from_moments(mom, q, dir, out);
+    pass_result(mom, q, dir, out);
     out.iterations = K;
     out.support = sx.size();
     if (s.trace) s.trace->push_back({K, sx.size(), out.t, 0.0, 0});

@@ -4,6 +4,7 @@
 
 #include "engine/cloud.hpp"
 #include "engine/params.hpp"
+#include "kernels/weights.hpp"
 
 #include <cstdint>
 #include <optional>
@@ -41,6 +42,10 @@ struct DirectScratch {
 // alpha_lim of spec Eq. 16 for pass K, never above alpha_max (rounding could otherwise drop every
 // point of the set when the divisor is 1).
 double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
+
+// p*, n and t* of one pass from its moments (c relative to q): LSP when dir is null (n = m / |m|,
+// zero where m = 0), DP along the unit vector *dir otherwise. Shared by both evaluations.
+void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir, Projection& out);
 
 // PointLSP of query q onto the cloud, evaluated directly (pass 1 over every point).
 Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
