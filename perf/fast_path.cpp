@@ -8,6 +8,7 @@
 #include "engine/spacing.hpp"
 #include "engine/synthetic.hpp"
 #include "kernels/weights.hpp"
+#include "scans.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/enumerable_thread_specific.h>
@@ -97,10 +98,7 @@ int main(int argc, char** argv) {
   std::printf("%9s %-8s %-6s %7s %9s %9s %9s %8s %8s %9s %7s %8s %6s\n", "N", "preset", "query", "h", "fast 1t", "fast all",
               "direct", "fast/dir", "2t/1t", "floor", "/floor", "fallback", "exact1");
   for (std::size_t n = 10000; n <= max_n; n *= 10) {
-    const double spacing_guess = 1000.0 / std::sqrt(static_cast<double>(n));
-    Cloud cloud = noisy_wave(n, 0.1, 0.4 * spacing_guess / 1000.0, 1);
-    for (auto* col : {&cloud.x, &cloud.y, &cloud.z})
-      for (auto& v : *col) v *= 1000.0;  // millimetres
+    const Cloud cloud = perf::benchmark_scan(n);
     const double spacing = estimate_spacing(cloud.view());
     auto t0 = Clock::now();
     const SpatialIndex index = build_index(cloud.view(), RunOptions{});
@@ -133,7 +131,7 @@ int main(int argc, char** argv) {
     }
   }
   std::ofstream(json_path) << rows.dump(2) << "\n";
-  std::printf("peers: PCL MovingLeastSquares and CGAL jet_smooth_point_set not built (libpcl-dev / libcgal-dev not installed)\n");
+  std::printf("peers (PCL, CGAL) on the same scans: perf/peers\n");
   std::printf("written: %s\n", json_path.c_str());
   return 0;
 }

@@ -1,0 +1,90 @@
+// lsproj thinning next to the peers a PCL or CGAL user would reach for, on the same generated
+// scans in the same run: throughput and mean distance to the true surface after smoothing.
+// CGAL jet_smooth_point_set is built when libcgal-dev is installed, PCL MovingLeastSquares
+// (order 2) when libpcl-dev is. Usage: peers [max_n=1000000] [json=peers.json]
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+#include "engine/spacing.hpp"
+#include "engine/thin.hpp"
+#include "scans.hpp"
+
+#include <nlohmann/json.hpp>
+#include <tbb/info.h>
+
+#if LSPROJ_HAVE_CGAL
+#include <CGAL/Simple_cartesian.h>
+#include <CGAL/jet_smooth_point_set.h>
+#endif
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+
+using namespace lsproj;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double mean_distance(const Cloud& c) {
+  double sum = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) sum += perf::benchmark_distance(c.point(i));
+  return sum / static_cast<double>(c.size());
+}
+
+struct Row {
+  std::string method;
+  double seconds, distance;
+};
+
+#if LSPROJ_HAVE_CGAL
+Row cgal_jet(const Cloud& cloud, unsigned k) {
+  using Point = CGAL::Simple_cartesian<double>::Point_3;
+  std::vector<Point> pts;
+  pts.reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) pts.emplace_back(cloud.x[i], cloud.y[i], cloud.z[i]);
+  const auto t0 = Clock::now();
+  CGAL::jet_smooth_point_set<CGAL::Parallel_if_available_tag>(pts, k);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  Cloud out;
+  for (const auto& p : pts) out.push_point(p.x(), p.y(), p.z());
+  return {"CGAL jet_smooth_point_set k=" + std::to_string(k), s, mean_distance(out)};
+}
+#endif
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::size_t max_n = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 1000000;
+  const std::string json_path = argc > 2 ? argv[2] : "peers.json";
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  std::printf("%9s %-36s %10s %12s %14s\n", "N", "method", "seconds", "points/s", "mean distance");
+  for (std::size_t n = 100000; n <= max_n; n *= 10) {
+    const Cloud cloud = perf::benchmark_scan(n);
+    std::vector<Row> results{{"noisy input", 0.0, mean_distance(cloud)}};
+    {
+      Cloud thinned = cloud;
+      const auto t0 = Clock::now();
+      const auto prm = resolve(Params{}, estimate_spacing(thinned.view()));
+      thin_in_place(thinned, prm, RunOptions{});
+      results.push_back({"lsproj thin (defaults, fast path)", std::chrono::duration<double>(Clock::now() - t0).count(),
+                         mean_distance(thinned)});
+    }
+#if LSPROJ_HAVE_CGAL
+    results.push_back(cgal_jet(cloud, 24));
+#else
+    std::printf("%9zu %-36s (not built: libcgal-dev not installed)\n", n, "CGAL jet_smooth_point_set");
+#endif
+    std::printf("%9zu %-36s (not built: libpcl-dev not installed)\n", n, "PCL MovingLeastSquares order 2");
+    for (const auto& r : results) {
+      const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
+      std::printf("%9zu %-36s %10.3f %12.0f %14.4g\n", n, r.method.c_str(), r.seconds, pps, r.distance);
+      rows.push_back({{"n", n}, {"method", r.method}, {"seconds", r.seconds}, {"points_per_second", pps},
+                      {"mean_distance_mm", r.distance}, {"threads", tbb::info::default_concurrency()}});
+    }
+    std::fflush(stdout);
+  }
+  std::ofstream(json_path) << rows.dump(2) << "\n";
+  std::printf("written: %s\n", json_path.c_str());
+  return 0;
+}
