@@ -57,9 +57,10 @@ struct PassOne {
 class PassOneBounds {
  public:
   // Gathering stops early once the ball holds more than ball_limit points (see overflowed()).
+  // c0_only: order the refinement by the c0 bounds alone (eps = 0: no decision reads t_1).
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
-                std::size_t ball_limit, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), s_(s), counters_(counters) {
+                std::size_t ball_limit, bool c0_only, FastScratch& s, FastCounters& counters)
+      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(c0_only), s_(s), counters_(counters) {
     s_.ball.clear();
     s_.far.clear();
     s_.stack.assign(1, 0);
@@ -153,7 +154,8 @@ class PassOneBounds {
       f.magnitude[a] = a_hi * cnt * reach;
       width2 += pad * pad;
     }
-    f.width = std::sqrt(width2) + (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_);
+    // With eps = 0 only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
+    f.width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
     account(f, 1.0);
     s_.far.push_back(f);
     std::push_heap(s_.far.begin(), s_.far.end(), narrower);
@@ -200,6 +202,7 @@ class PassOneBounds {
   kernels::WeightScale scale_;
   double r2_;
   std::size_t ball_limit_;
+  bool c0_only_;
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
@@ -285,7 +288,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     ++counters.direct_by_cost;
     return false;
   }
-  PassOneBounds pass_one(index, qa, scale, r2, index.size() / 4, s, counters);
+  PassOneBounds pass_one(index, qa, scale, r2, index.size() / 4, prm.eps == 0.0, s, counters);
   if (pass_one.overflowed()) {
     ++counters.direct_by_cost;
     return false;
