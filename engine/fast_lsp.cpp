@@ -63,6 +63,7 @@ class PassOneBounds {
       : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(c0_only), s_(s), counters_(counters) {
     s_.ball.clear();
     s_.far.clear();
+    s_.far_nodes.clear();
     s_.stack.assign(1, 0);
     descend();
   }
@@ -74,8 +75,9 @@ class PassOneBounds {
   bool refine(std::size_t count) {
     for (std::size_t k = 0; k < count && !s_.far.empty(); ++k) {
       std::pop_heap(s_.far.begin(), s_.far.end(), narrower);
-      const std::uint32_t i = s_.far.back().node;
-      account(s_.far.back(), -1.0);
+      const FastScratch::FarNode& f = s_.far_nodes[s_.far.back().slot];
+      const std::uint32_t i = f.node;
+      account(f, -1.0);
       s_.far.pop_back();
       if (index_.is_leaf(i)) {
         weigh_leaf(i);
@@ -113,7 +115,7 @@ class PassOneBounds {
   }
 
  private:
-  static bool narrower(const FastScratch::FarNode& a, const FastScratch::FarNode& b) { return a.width < b.width; }
+  static bool narrower(const FastScratch::FarEntry& a, const FastScratch::FarEntry& b) { return a.width < b.width; }
 
   void descend() {
     const auto& nodes = index_.nodes();
@@ -142,7 +144,7 @@ class PassOneBounds {
     const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
     const Vec3& o = index_.origin();
     ++counters_.nodes_bounded;
-    FastScratch::FarNode f;
+    FastScratch::FarNode& f = s_.far_nodes.emplace_back();
     f.node = i;
     f.c0 = {cnt * a_lo, cnt * a_hi};
     double width2 = 0.0;
@@ -155,9 +157,9 @@ class PassOneBounds {
       width2 += pad * pad;
     }
     // With eps = 0 only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
-    f.width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
+    const double width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
     account(f, 1.0);
-    s_.far.push_back(f);
+    s_.far.push_back({width, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
     std::push_heap(s_.far.begin(), s_.far.end(), narrower);
   }
 

@@ -40,14 +40,18 @@ struct FastScratch {
   };
   std::vector<Candidate> ball;
   struct FarNode {  // a node of the far field, kept whole with interval bounds
-    double width;   // how much it widens the bounds on c: the refinement order
     double magnitude[3];
     struct {
       double lo, hi;
     } c0, c[3];
     std::uint32_t node;
   };
-  std::vector<FarNode> far;  // a max-heap on width
+  struct FarEntry {  // heap entry: how much the node widens the bounds, and where its data is
+    double width;
+    std::uint32_t slot;
+  };
+  std::vector<FarNode> far_nodes;  // every far node bounded for the current query
+  std::vector<FarEntry> far;       // the ones still bounded: a max-heap on width
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
