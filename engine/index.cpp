@@ -129,7 +129,8 @@ double box_max_squared_distance(const IndexNode& n, const double q[3]) {
   return d2;
 }
 
-double SpatialIndex::nearest_squared_distance(const double q[3]) const {
+template <class LeafMin>
+double SpatialIndex::nearest(const double q[3], LeafMin leaf_min) const {
   double best = std::numeric_limits<double>::infinity();
   // Depth-first, nearer child first, pruning boxes that cannot hold a nearer point.
   std::size_t stack[64];
@@ -140,21 +141,32 @@ double SpatialIndex::nearest_squared_distance(const double q[3]) const {
     const IndexNode& nd = nodes_[i];
     if (nd.begin == nd.end || box_min_squared_distance(nd, q) > best) continue;
     if (is_leaf(i)) {
-      const std::size_t len = nd.end - nd.begin;
-      best = std::min(best, kernels::min_squared_distance({x_.data() + nd.begin, len}, {y_.data() + nd.begin, len},
-                                                          {z_.data() + nd.begin, len}, q));
+      best = std::min(best, leaf_min(nd.begin, nd.end - nd.begin));
       continue;
     }
     const double dl = box_min_squared_distance(nodes_[2 * i + 1], q), dr = box_min_squared_distance(nodes_[2 * i + 2], q);
-    if (dl <= dr) {
-      stack[top++] = 2 * i + 2;
-      stack[top++] = 2 * i + 1;
-    } else {
-      stack[top++] = 2 * i + 1;
-      stack[top++] = 2 * i + 2;
-    }
+    stack[top++] = dl <= dr ? 2 * i + 2 : 2 * i + 1;
+    stack[top++] = dl <= dr ? 2 * i + 1 : 2 * i + 2;
   }
   return best;
+}
+
+double SpatialIndex::nearest_squared_distance(const double q[3]) const {
+  return nearest(q, [&](std::size_t begin, std::size_t len) {
+    return kernels::min_squared_distance({x_.data() + begin, len}, {y_.data() + begin, len}, {z_.data() + begin, len}, q);
+  });
+}
+
+double SpatialIndex::nearest_distinct_squared_distance(const double q[3]) const {
+  return nearest(q, [&](std::size_t begin, std::size_t len) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t k = begin; k < begin + len; ++k) {
+      const double dx = x_[k] - q[0], dy = y_[k] - q[1], dz = z_[k] - q[2];
+      const double d2 = dx * dx + dy * dy + dz * dz;
+      if (d2 > 0.0) best = std::min(best, d2);
+    }
+    return best;
+  });
 }
 
 }  // namespace lsproj

@@ -35,8 +35,13 @@ class SpatialIndex {
 
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
   double nearest_squared_distance(const double q[3]) const;
+  // The same over points at a non-zero distance (duplicates of q skipped); +inf if there are none.
+  double nearest_distinct_squared_distance(const double q[3]) const;
 
  private:
+  template <class LeafMin>
+  double nearest(const double q[3], LeafMin leaf_min) const;
+
   std::vector<double> x_, y_, z_;
   std::vector<std::uint32_t> order_;
   std::vector<IndexNode> nodes_;

@@ -3,13 +3,18 @@
 #pragma once
 
 #include "engine/cloud.hpp"
+#include "engine/index.hpp"
 
 #include <cstddef>
 
 namespace lsproj {
 
-// Median over up to `samples` points (evenly strided, so deterministic) of the distance to the
-// nearest point at a non-zero distance. 0 for clouds with fewer than two distinct points.
+// Median over up to `samples` points of the cloud (evenly strided in its order, so deterministic)
+// of the distance to the nearest point at a non-zero distance, searched in `index` (built over
+// the same cloud). 0 for clouds with fewer than two distinct points.
+double estimate_spacing(const CloudView& cloud, const SpatialIndex& index, std::size_t samples = 4096);
+
+// The same, building the index first.
 double estimate_spacing(const CloudView& cloud, std::size_t samples = 4096);
 
 }  // namespace lsproj

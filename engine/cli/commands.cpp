@@ -217,8 +217,11 @@ struct ReportFile {
   std::optional<io::AtomicFile> file;
 };
 
-ResolvedParams resolve_for(const Params& p, const Cloud& cloud) {
-  return resolve(p, p.scale ? 0.0 : estimate_spacing(cloud.view()));
+// Resolves the parameters against the cloud; the spacing search reuses the fast path's index
+// when there is one.
+ResolvedParams resolve_for(const Params& p, const Cloud& cloud, const SpatialIndex* index) {
+  if (p.scale) return resolve(p, 0.0);
+  return resolve(p, index ? estimate_spacing(cloud.view(), *index) : estimate_spacing(cloud.view()));
 }
 
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
@@ -263,15 +266,14 @@ std::vector<Projection> thin_file(const std::string& input, const std::string& o
   Cloud& cloud = loaded.cloud;
   const auto bounds = cloud.bounds();
 
-  t0 = Clock::now();
-  const auto params = resolve_for(c.params, cloud);
-  const double spacing_s = seconds_since(t0);
-
   auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, bounds);
   t0 = Clock::now();
   std::optional<SpatialIndex> index;
   if (!c.exact) index.emplace(build_index(cloud.view(), c.run));
   const double index_s = seconds_since(t0);
+  t0 = Clock::now();
+  const auto params = resolve_for(c.params, cloud, index ? &*index : nullptr);
+  const double spacing_s = seconds_since(t0);
   t0 = Clock::now();
   FastCounters fast;
   auto results = thin_in_place(cloud, params, c.run, index ? &*index : nullptr, &fast);
@@ -370,15 +372,15 @@ int cmd_project(const Args& a) {
   const auto cloud = load_nonempty(cloud_path, c.chunk);
   const auto queries = io::read_cloud(query_path, c.chunk);
   const double read_s = seconds_since(t0);
-  t0 = Clock::now();
-  const auto params = resolve_for(c.params, cloud.cloud);
-  const double spacing_s = seconds_since(t0);
   Cloud schema = projection_cloud({});
   auto sink = io::open_sink(output, schema, queries.cloud.size(), io::Layout{}, {});
   t0 = Clock::now();
   std::optional<SpatialIndex> index;
   if (!c.exact) index.emplace(build_index(cloud.cloud.view(), c.run));
   const double index_s = seconds_since(t0);
+  t0 = Clock::now();
+  const auto params = resolve_for(c.params, cloud.cloud, index ? &*index : nullptr);
+  const double spacing_s = seconds_since(t0);
   t0 = Clock::now();
   FastCounters fast;
   const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), params, direction, c.run,
