@@ -32,8 +32,12 @@ Interval widen(Interval v, double relative) {
   return {v.lo - pad, v.hi + pad};
 }
 
-// Three-way answer of "x < eps" for x in an interval: 1 yes, 0 no, -1 unknown.
-int below(Interval x, double eps) { return x.hi < eps ? 1 : x.lo >= eps ? 0 : -1; }
+// Three-way answer of "x < eps" for a non-negative x (a distance) in an interval: 1 yes, 0 no,
+// -1 unknown. With eps = 0 the answer is no whatever the interval (padding may reach below 0).
+int below(Interval x, double eps) {
+  if (eps <= 0.0) return 0;
+  return x.hi < eps ? 1 : x.lo >= eps ? 0 : -1;
+}
 
 // Interval of |x - c| for x in v.
 Interval distance_to(Interval v, double c) {
@@ -282,8 +286,6 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
   const double u_min = d2_min * scale.inv_r2;
   const double r2 = std::sqrt(10.0 * scale.bias + 11.0 * u_min * u_min) / scale.inv_r2 * (1.0 + 1e-9);
 
-  // Pass-1 decisions from bounds that are tightened, widest node first, until each is certain or
-  // nothing is left to open; what the exact sums leave within rounding goes to the direct path.
   // A ball holding much of the cloud (a far query, or h large against the cloud) makes pass 2 as
   // costly as the direct evaluation: leave such queries to it.
   if (box_max_squared_distance(index.nodes()[0], qa) <= r2) {
@@ -295,6 +297,8 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     ++counters.direct_by_cost;
     return false;
   }
+  // Pass-1 decisions from bounds that are tightened, widest node first, until each is certain or
+  // nothing is left to open; what the exact sums leave within rounding goes to the direct path.
   std::size_t kept = 0;
   bool sorted = false, certified = false, counted_exact = false;
   Projection second;  // pass 2, computed exactly on S2 once S2 is known
