@@ -2,6 +2,7 @@
 
 #include "io/errors.hpp"
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <sys/stat.h>
@@ -11,7 +12,30 @@ namespace lsproj::io {
 
 namespace {
 std::string reason() { return std::strerror(errno); }
+
+// Paths of the open temporaries, for remove_open_temporaries (a signal handler may read them).
+constexpr std::size_t kSlots = 64;
+std::atomic<const char*> open_temporaries[kSlots];
+
+void track(const char* path) {
+  for (auto& slot : open_temporaries) {
+    const char* empty = nullptr;
+    if (slot.compare_exchange_strong(empty, path)) return;
+  }
+}
+
+void untrack(const char* path) {
+  for (auto& slot : open_temporaries) {
+    const char* expected = path;
+    if (slot.compare_exchange_strong(expected, nullptr)) return;
+  }
+}
 }  // namespace
+
+void remove_open_temporaries() noexcept {
+  for (auto& slot : open_temporaries)
+    if (const char* p = slot.load()) ::unlink(p);
+}
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
   temp_ = path_ + ".lsproj-XXXXXX";
@@ -25,9 +49,11 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
     throw OutputError(path_, "cannot open output file: " + why);
   }
   std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
+  track(temp_.c_str());
 }
 
 AtomicFile::~AtomicFile() {
+  untrack(temp_.c_str());
   if (file_) std::fclose(file_);
   if (!committed_) ::unlink(temp_.c_str());
 }
@@ -52,6 +78,7 @@ void AtomicFile::commit() {
   file_ = nullptr;
   if (rc != 0) throw OutputError(path_, "write failed: " + reason());
   if (std::rename(temp_.c_str(), path_.c_str()) != 0) throw OutputError(path_, "cannot rename into place: " + reason());
+  untrack(temp_.c_str());
   committed_ = true;
 }
 

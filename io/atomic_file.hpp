@@ -30,6 +30,10 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+// Removes the temporary files of every AtomicFile still open. Async-signal-safe: a program's
+// SIGINT/SIGTERM handler calls it so that an interrupted run leaves nothing behind either.
+void remove_open_temporaries() noexcept;
+
 // Writes a whole text (a report, a JSON file) atomically.
 void write_file_atomically(const std::string& path, std::string_view contents);
 

@@ -15,6 +15,7 @@
 #include <tbb/info.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -470,7 +471,17 @@ int cmd_demo(const Args& a) {
 
 }  // namespace
 
+namespace {
+// An interrupted run removes its temporaries, then dies of the signal as it would have.
+extern "C" void on_fatal_signal(int sig) {
+  io::remove_open_temporaries();
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+}  // namespace
+
 int run(const std::vector<std::string>& argv) {
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, on_fatal_signal);
   try {
     if (argv.empty() || argv[0] == "-h" || argv[0] == "--help" || argv[0] == "help") {
       std::fputs(kUsageText, argv.empty() ? stderr : stdout);

@@ -1,4 +1,5 @@
 #include "engine/synthetic.hpp"
+#include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 #include "io/format.hpp"
 #include "io/las.hpp"
@@ -318,6 +319,14 @@ TEST_CASE("unwritable outputs raise OutputError and leave nothing behind") {
     // destroyed without commit: no file, no temporary
   }
   CHECK(test::list_dir(dir).empty());
+  {
+    // What a SIGINT/SIGTERM handler does: the temporary of an open output disappears.
+    AtomicFile open_output(dir + "/interrupted.ply");
+    open_output.write("partial");
+    CHECK(test::list_dir(dir).size() == 1);
+    remove_open_temporaries();
+    CHECK(test::list_dir(dir).empty());
+  }
   // A coordinate that the LAS scale cannot hold is an output error, not a silent wrap.
   const double scale[3] = {1e-9, 1e-9, 1e-9}, offset[3] = {0, 0, 0};
   Cloud far = test::make_cloud({{1e6, 0, 0}});
