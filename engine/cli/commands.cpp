@@ -218,11 +218,31 @@ struct ReportFile {
   std::optional<io::AtomicFile> file;
 };
 
-// Resolves the parameters against the cloud; the spacing search reuses the fast path's index
-// when there is one.
-ResolvedParams resolve_for(const Params& p, const Cloud& cloud, const SpatialIndex* index) {
-  if (p.scale) return resolve(p, 0.0);
-  return resolve(p, index ? estimate_spacing(cloud.view(), *index) : estimate_spacing(cloud.view()));
+// The stages between reading and projecting, shared by thin and project: the fast path's index
+// (none with --exact) and the parameters resolved against the cloud, whose spacing search reuses
+// that index when there is one.
+struct Prepared {
+  std::optional<SpatialIndex> index;
+  ResolvedParams params;
+  double index_s = 0.0, spacing_s = 0.0;
+  const SpatialIndex* index_or_null() const { return index ? &*index : nullptr; }
+};
+
+Prepared prepare(const Cloud& cloud, const Common& c) {
+  Prepared p;
+  auto t0 = Clock::now();
+  if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
+  p.index_s = seconds_since(t0);
+  t0 = Clock::now();
+  if (c.params.scale) p.params = resolve(c.params, 0.0);
+  else p.params = resolve(c.params, p.index ? estimate_spacing(cloud.view(), *p.index) : estimate_spacing(cloud.view()));
+  p.spacing_s = seconds_since(t0);
+  return p;
+}
+
+json seconds_json(double read_s, const Prepared& p, double project_s, double write_s) {
+  return {{"read", read_s}, {"spacing", p.spacing_s}, {"index", p.index_s}, {"project", project_s}, {"write", write_s},
+          {"total", read_s + p.spacing_s + p.index_s + project_s + write_s}};
 }
 
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
@@ -268,17 +288,11 @@ std::vector<Projection> thin_file(const std::string& input, const std::string& o
   const auto bounds = cloud.bounds();
 
   auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, bounds);
-  t0 = Clock::now();
-  std::optional<SpatialIndex> index;
-  if (!c.exact) index.emplace(build_index(cloud.view(), c.run));
-  const double index_s = seconds_since(t0);
-  t0 = Clock::now();
-  const auto params = resolve_for(c.params, cloud, index ? &*index : nullptr);
-  const double spacing_s = seconds_since(t0);
+  Prepared prep = prepare(cloud, c);
   t0 = Clock::now();
   FastCounters fast;
-  auto results = thin_in_place(cloud, params, c.run, index ? &*index : nullptr, &fast);
-  index.reset();
+  auto results = thin_in_place(cloud, prep.params, c.run, prep.index_or_null(), &fast);
+  prep.index.reset();  // its memory is not needed for writing
   const double project_s = seconds_since(t0);
 
   t0 = Clock::now();
@@ -289,10 +303,9 @@ std::vector<Projection> thin_file(const std::string& input, const std::string& o
   report["input"] = input;
   report["output"] = output;
   report["threads"] = threads_of(c.run);
-  report["params"] = params_json(params);
+  report["params"] = params_json(prep.params);
   report["points"] = cloud.size();
-  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"index", index_s}, {"project", project_s},
-                       {"write", write_s}, {"total", read_s + spacing_s + index_s + project_s + write_s}};
+  report["seconds"] = seconds_json(read_s, prep, project_s, write_s);
   report["projection"] = stats_json(results, project_s, c.exact, fast);
   return results;
 }
@@ -375,17 +388,11 @@ int cmd_project(const Args& a) {
   const double read_s = seconds_since(t0);
   Cloud schema = projection_cloud({});
   auto sink = io::open_sink(output, schema, queries.cloud.size(), io::Layout{}, {});
-  t0 = Clock::now();
-  std::optional<SpatialIndex> index;
-  if (!c.exact) index.emplace(build_index(cloud.cloud.view(), c.run));
-  const double index_s = seconds_since(t0);
-  t0 = Clock::now();
-  const auto params = resolve_for(c.params, cloud.cloud, index ? &*index : nullptr);
-  const double spacing_s = seconds_since(t0);
+  const Prepared prep = prepare(cloud.cloud, c);
   t0 = Clock::now();
   FastCounters fast;
-  const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), params, direction, c.run,
-                                       index ? &*index : nullptr, &fast);
+  const auto results = project_queries(cloud.cloud.view(), queries.cloud.view(), prep.params, direction, c.run,
+                                       prep.index_or_null(), &fast);
   const double project_s = seconds_since(t0);
   t0 = Clock::now();
   sink->write(projection_cloud(results));
@@ -400,10 +407,9 @@ int cmd_project(const Args& a) {
   report["mode"] = direction ? "dp" : "lsp";
   if (direction) report["direction"] = {direction->x(), direction->y(), direction->z()};
   report["threads"] = threads_of(c.run);
-  report["params"] = params_json(params);
+  report["params"] = params_json(prep.params);
   report["points"] = cloud.cloud.size();
-  report["seconds"] = {{"read", read_s}, {"spacing", spacing_s}, {"index", index_s}, {"project", project_s},
-                       {"write", write_s}, {"total", read_s + spacing_s + index_s + project_s + write_s}};
+  report["seconds"] = seconds_json(read_s, prep, project_s, write_s);
   report["projection"] = stats_json(results, project_s, c.exact, fast);
   report_file.write(report);
   print_summary(c, report);
