@@ -92,7 +92,6 @@ class Cloud {
 
   void resize(std::size_t n);
   void reserve(std::size_t n);
-  void clear_points() { resize(0); }
   void push_point(double px, double py, double pz);  // attributes are resized, values zero
 
   // Appends the points of a chunk with the same attribute schema.

@@ -82,10 +82,4 @@ void AtomicFile::commit() {
   committed_ = true;
 }
 
-void write_file_atomically(const std::string& path, std::string_view contents) {
-  AtomicFile f(path);
-  f.write(contents);
-  f.commit();
-}
-
 }  // namespace lsproj::io

@@ -34,7 +34,5 @@ class AtomicFile {
 // SIGINT/SIGTERM handler calls it so that an interrupted run leaves nothing behind either.
 void remove_open_temporaries() noexcept;
 
-// Writes a whole text (a report, a JSON file) atomically.
-void write_file_atomically(const std::string& path, std::string_view contents);
 
 }  // namespace lsproj::io

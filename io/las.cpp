@@ -200,17 +200,10 @@ class LasSink final : public ChunkSink {
     const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
     for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
     for (std::size_t b = 0; b < extra; ++b) columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
-    for (const auto& a : schema.attributes) {
-      bool used = false;
-      for (int c : columns_) used = used || (c >= 0 && schema.attributes[c].name() == a.name());
-      if (!used) dropped_.push_back(a.name());
-    }
     out_.write(layout_.head.data(), layout_.head.size());  // rewritten with the final counts on commit
     if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() && layout_.version_minor < 4)
       throw OutputError(path, "more than 2^32 points need LAS 1.4");
   }
-
-  const std::vector<std::string>& dropped() const { return dropped_; }
 
   void write(const Cloud& chunk) override {
     const std::size_t rec = layout_.record_length;
@@ -321,7 +314,6 @@ class LasSink final : public ChunkSink {
   std::uint64_t count_ = 0, written_ = 0;
   std::vector<Field> fields_;
   std::vector<int> columns_;
-  std::vector<std::string> dropped_;
   std::vector<std::uint8_t> buffer_;
   std::array<std::uint64_t, 15> by_return_{};
   double min_[3] = {0, 0, 0}, max_[3] = {0, 0, 0};

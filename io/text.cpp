@@ -81,12 +81,6 @@ void append_raw(std::string& out, ScalarType t, const std::uint8_t* p) {
 
 void append_value(std::string& out, const AttributeColumn& c, std::size_t i) { append_raw(out, c.type(), c.raw(i)); }
 
-void append_as(std::string& out, ScalarType t, double v) {
-  std::uint8_t buf[8];
-  store_as(t, v, buf);
-  append_raw(out, t, buf);
-}
-
 void split_fields(std::string_view line, char delimiter, std::vector<std::string_view>& fields) {
   fields.clear();
   if (delimiter == ',') {

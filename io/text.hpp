@@ -21,8 +21,6 @@ void append_double(std::string& out, double v);
 void append_raw(std::string& out, ScalarType t, const std::uint8_t* p);
 // Appends the value of column `col` at row i in its own type.
 void append_value(std::string& out, const AttributeColumn& col, std::size_t i);
-// Appends a value of type t given as double (floats shortest, integers rounded).
-void append_as(std::string& out, ScalarType t, double v);
 
 // Splits on runs of whitespace (delimiter ' ') or on single commas (delimiter ','), trimming
 // whitespace around comma-separated fields.
