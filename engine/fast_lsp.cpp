@@ -46,6 +46,80 @@ Interval distance_to(Interval v, double c) {
   return {std::min(a, b), std::max(a, b)};
 }
 
+// Second-order Taylor bounds of a far node's c0 and c about its mean mu, intersected into f. In
+// units x = (p - q) / r (r^2 = 1 / inv_r2), alpha = phi(|x|^2) with phi(s) = 1 / (bias + s^2); the
+// first-order term vanishes about the mean, the second is exact from the node's scatter M, and the
+// remainder is at most (1/6) sup|D^3| |delta_max| tr(M). Far nodes have bias <= s^2 / 10, which
+// gives sup|D^3 alpha| <= 266.4 rho^-7 and sup|D^3 (alpha x)| <= 352.8 rho^-6 at the box's nearest
+// distance rho. The mean's own rounding (pairwise sums) is padded to first order.
+void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3], const kernels::WeightScale& scale_, double dmin2,
+                         FastScratch::FarNode& f) {
+  const double k = scale_.inv_r2, sk = std::sqrt(k), b = scale_.bias;
+  const double cnt = static_cast<double>(nd.end - nd.begin);
+  double x[3], delta2 = 0.0, offset2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double mean = nd.sum[a] / cnt;  // relative to the origin
+    x[a] = (mean - (q_[a] - o[a])) * sk;
+    const double spread = std::max(std::abs(nd.lo[a] - o[a] - mean), std::abs(nd.hi[a] - o[a] - mean));
+    delta2 += spread * spread;
+    const double where = std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
+    offset2 += where * where;
+  }
+  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], d = b + s * s;
+  const double phi = 1.0 / d, phi1 = -2.0 * s / (d * d), phi2 = (6.0 * s * s - 2.0 * b) / (d * d * d);
+  double m[6];
+  for (int e = 0; e < 6; ++e) m[e] = nd.scatter[e] * k;
+  const double tr = m[0] + m[3] + m[5];
+  const double mx[3] = {m[0] * x[0] + m[1] * x[1] + m[2] * x[2], m[1] * x[0] + m[3] * x[1] + m[4] * x[2],
+                        m[2] * x[0] + m[4] * x[1] + m[5] * x[2]};
+  const double xmx = x[0] * mx[0] + x[1] * mx[1] + x[2] * mx[2];
+  const double rho2 = dmin2 * k, rho = std::sqrt(rho2), rho4 = rho2 * rho2, rho6 = rho4 * rho2;
+  const double spread = std::sqrt(delta2) * sk * (1 + 1e-12);
+  const double mean_error = 128.0 * kUnit * std::sqrt(offset2);  // |computed mean - mean|, real units
+  const double rounding = 1e-12;
+  {
+    const double est = cnt * phi + phi1 * tr + 2.0 * phi2 * xmx;
+    const double pad = 1.0001 * 266.4 / 6.0 / (rho6 * rho) * spread * tr + cnt * 4.0 / (rho4 * rho) * mean_error * sk +
+                       rounding * (cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2 * xmx));
+    f.c0 = {std::max(f.c0.lo, est - pad), std::min(f.c0.hi, est + pad)};
+  }
+  for (int a = 0; a < 3; ++a) {
+    const double terms = cnt * phi * x[a] + 2.0 * phi1 * mx[a] + phi1 * tr * x[a] + 2.0 * phi2 * x[a] * xmx;
+    const double size = std::abs(cnt * phi * x[a]) + std::abs(2.0 * phi1 * mx[a]) + std::abs(phi1 * tr * x[a]) +
+                        std::abs(2.0 * phi2 * x[a] * xmx);
+    const double est = terms / sk;
+    const double pad = 1.0001 * 352.8 / 6.0 / rho6 * spread * tr / sk + cnt * 5.0 / rho4 * mean_error + rounding * size / sk;
+    f.c[a] = {std::max(f.c[a].lo, est - pad), std::min(f.c[a].hi, est + pad)};
+  }
+}
+
+}  // namespace
+
+// Bounds of a far node, the first-order and the second-order ones intersected. First order: every
+// weight lies in [alpha(dmax), alpha(dmin)] (the kernel's rounding is monotone), and
+// sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
+FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q_[3],
+                                    const kernels::WeightScale& scale_, double dmin2) {
+  const IndexNode& nd = index.nodes()[i];
+  const double a_hi = weight(dmin2, scale_), a_lo = weight(box_max_squared_distance(nd, q_), scale_);
+  const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
+  const Vec3& o = index.origin();
+  FastScratch::FarNode f;
+  f.node = i;
+  f.c0 = {cnt * a_lo, cnt * a_hi};
+  for (int a = 0; a < 3; ++a) {
+    const double reach = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
+    const double sum = nd.sum[a] - cnt * (q_[a] - o[a]);  // sum of (p_i - q) over the node
+    const double pad = half * cnt * reach + 1e-9 * a_hi * (cnt * reach + std::abs(sum));
+    f.c[a] = {mid * sum - pad, mid * sum + pad};
+    f.magnitude[a] = a_hi * cnt * reach;
+  }
+  second_order_bounds(nd, o, q_, scale_, dmin2, f);
+  return f;
+}
+
+namespace {
+
 struct PassOne {
   Interval c0;
   Interval c[3];
@@ -140,27 +214,13 @@ class PassOneBounds {
     }
   }
 
-  // A node beyond the ball: every weight lies in [alpha(dmax), alpha(dmin)] (the kernel's rounding is
-  // monotone), and sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
+  // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
   void bound_far(std::uint32_t i, double dmin2) {
-    const IndexNode& nd = index_.nodes()[i];
-    const double a_hi = weight(dmin2, scale_), a_lo = weight(box_max_squared_distance(nd, q_), scale_);
-    const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
-    const Vec3& o = index_.origin();
     ++counters_.nodes_bounded;
-    FastScratch::FarNode& f = s_.far_nodes.emplace_back();
-    f.node = i;
-    f.c0 = {cnt * a_lo, cnt * a_hi};
-    double width2 = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      const double reach = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
-      const double sum = nd.sum[a] - cnt * (q_[a] - o[a]);  // sum of (p_i - q) over the node
-      const double pad = half * cnt * reach + 1e-9 * a_hi * (cnt * reach + std::abs(sum));
-      f.c[a] = {mid * sum - pad, mid * sum + pad};
-      f.magnitude[a] = a_hi * cnt * reach;
-      width2 += pad * pad;
-    }
+    FastScratch::FarNode& f = s_.far_nodes.emplace_back(bound_far_node(index_, i, q_, scale_, dmin2));
     // With eps = 0 only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
+    double width2 = 0.0;
+    for (int a = 0; a < 3; ++a) width2 += (f.c[a].hi - f.c[a].lo) * (f.c[a].hi - f.c[a].lo) / 4;
     const double width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
     account(f, 1.0);
     s_.far.push_back({width, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
@@ -274,6 +334,13 @@ void sort_ball(FastScratch& s, std::size_t kept) {
 
 }  // namespace
 
+double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale) {
+  // alpha_lim of pass 1 is at least alpha_max / 11, so S2 lies in the ball where
+  // bias + u^2 <= 11 (bias + u_min^2); a relative margin keeps rounding on the safe side.
+  const double u_min = d2_min * scale.inv_r2;
+  return std::sqrt(10.0 * scale.bias + 11.0 * u_min * u_min) / scale.inv_r2 * (1.0 + 1e-9);
+}
+
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
                   Projection& out, FastCounters& counters) {
   ++counters.queries;
@@ -281,10 +348,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
   const double d2_min = index.nearest_squared_distance(qa);
   const auto scale = kernels::weight_scale(d2_min, prm.h);
   const double alpha_max = weight(d2_min, scale);
-  // alpha_lim of pass 1 is at least alpha_max / 11, so S2 lies in the ball where
-  // bias + u^2 <= 11 (bias + u_min^2); a relative margin keeps rounding on the safe side.
-  const double u_min = d2_min * scale.inv_r2;
-  const double r2 = std::sqrt(10.0 * scale.bias + 11.0 * u_min * u_min) / scale.inv_r2 * (1.0 + 1e-9);
+  const double r2 = gathered_ball_squared_radius(d2_min, scale);
 
   // A ball holding much of the cloud (a far query, or h large against the cloud) makes pass 2 as
   // costly as the direct evaluation: leave such queries to it.

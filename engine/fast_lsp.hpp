@@ -4,6 +4,7 @@
 
 #include "engine/index.hpp"
 #include "engine/lsp.hpp"
+#include "kernels/weights.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -55,6 +56,16 @@ struct FastScratch {
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
+
+// Squared radius of the ball around q that holds every possible S2 (q's nearest point at squared
+// distance d2_min): the fast path weighs it exactly and bounds what lies beyond.
+double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale);
+
+// Intervals holding node i's exact share of c0 and of c (relative to q) for query q: the first-order
+// bounds intersected with a second-order Taylor expansion about the node's mean. Valid for a node
+// beyond the ball project_fast gathers (its squared box distance dmin2 exceeds that ball's).
+FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
+                                    const kernels::WeightScale& scale, double dmin2);
 
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated

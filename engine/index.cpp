@@ -100,15 +100,37 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
         nd.hi[a] = std::max(nd.hi[a], p[a][k]);
         nd.sum[a] += p[a][k] - origin_[a];
       }
+    const Vec3 mean = node_mean(nd);
+    std::fill(nd.scatter, nd.scatter + 6, 0.0);
+    for (std::uint32_t k = nd.begin; k < nd.end; ++k) {
+      const double d[3] = {p[0][k] - origin_[0] - mean[0], p[1][k] - origin_[1] - mean[1], p[2][k] - origin_[2] - mean[2]};
+      for (int e = 0; e < 6; ++e) nd.scatter[e] += d[kScatterRow[e]] * d[kScatterCol[e]];
+    }
   });
+  // Inner nodes from their children; scatter by the parallel-axis rule (no cancellation).
   for (std::size_t i = first_leaf_; i-- > 0;) {
     const IndexNode &l = nodes_[2 * i + 1], &r = nodes_[2 * i + 2];
+    IndexNode& nd = nodes_[i];
     for (int a = 0; a < 3; ++a) {
-      nodes_[i].lo[a] = std::min(l.lo[a], r.lo[a]);
-      nodes_[i].hi[a] = std::max(l.hi[a], r.hi[a]);
-      nodes_[i].sum[a] = l.sum[a] + r.sum[a];
+      nd.lo[a] = std::min(l.lo[a], r.lo[a]);
+      nd.hi[a] = std::max(l.hi[a], r.hi[a]);
+      nd.sum[a] = l.sum[a] + r.sum[a];
+    }
+    std::fill(nd.scatter, nd.scatter + 6, 0.0);
+    if (nd.end == nd.begin) continue;
+    const Vec3 mean = node_mean(nd);
+    for (const IndexNode* child : {&l, &r}) {
+      if (child->end == child->begin) continue;
+      const Vec3 d = node_mean(*child) - mean;
+      const double cnt = static_cast<double>(child->end - child->begin);
+      for (int e = 0; e < 6; ++e) nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
     }
   }
+}
+
+Vec3 node_mean(const IndexNode& n) {
+  const double cnt = static_cast<double>(n.end - n.begin);
+  return Vec3(n.sum[0], n.sum[1], n.sum[2]) / cnt;
 }
 
 double box_min_squared_distance(const IndexNode& n, const double q[3]) {

@@ -1,5 +1,5 @@
 // The spatial index of the fast path: a balanced k-d tree over a reordered copy of the SoA
-// coordinates, so every node is one contiguous range, with per-node count, bounding box and sum.
+// coordinates, so every node is one contiguous range, with per-node count, bounding box, sum and scatter matrix.
 #pragma once
 
 #include "engine/cloud.hpp"
@@ -13,6 +13,7 @@ namespace lsproj {
 struct IndexNode {
   double lo[3], hi[3];  // bounding box of the node's points
   double sum[3];        // sum of (p_i - origin) over the node's points
+  double scatter[6];    // sum of (p_i - mean)(p_i - mean)^T: xx, xy, xz, yy, yz, zz (second-order far-field bounds)
   std::uint32_t begin = 0, end = 0;  // range in the reordered columns
 };
 
@@ -48,6 +49,11 @@ class SpatialIndex {
   std::size_t first_leaf_ = 0;
   Vec3 origin_ = Vec3::Zero();
 };
+
+// Mean of a non-empty node's points, relative to the index origin.
+Vec3 node_mean(const IndexNode& n);
+// Row and column of each scatter entry.
+inline constexpr int kScatterRow[6] = {0, 0, 0, 1, 1, 2}, kScatterCol[6] = {0, 1, 2, 1, 2, 2};
 
 // Squared distance from q to a node's box, nearest and farthest corner, per axis in the order the
 // kernels sum distances (so a point of the box is never outside [min, max] after rounding).

@@ -1,7 +1,7 @@
 // Throughput of the certified fast path against the direct evaluation and against the gather floor
 // (a radius search that only collects each query's candidate pass-2 ball), on generated noisy scans
 // of a known surface, for thinning queries (cloud points) and off-cloud queries, 1 thread and all.
-// Usage: fast_path [max_n=1000000] [queries=20000] [json=fast_path.json]
+// Usage: fast_path [max_n=1000000] [queries=20000] [json=fast_path.json] [min_n=10000] [presets=default,paper]
 #include "engine/kdtree.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -57,9 +57,7 @@ double gather_floor_qps(const Cloud& cloud, const Cloud& queries, const Resolved
       std::size_t idx;
       double d2_min;
       tree.knnSearch(q, 1, &idx, &d2_min);
-      const auto s = kernels::weight_scale(d2_min, prm.h);
-      const double u = d2_min * s.inv_r2;
-      const double r2 = std::sqrt(10.0 * s.bias + 11.0 * u * u) / s.inv_r2;
+      const double r2 = gathered_ball_squared_radius(d2_min, kernels::weight_scale(d2_min, prm.h));
       auto& f = found.local();
       total += tree.radiusSearch(q, r2, f, nanoflann::SearchParams(32, 0, false));
     });
@@ -92,18 +90,21 @@ int main(int argc, char** argv) {
   const std::size_t max_n = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 1000000;
   const std::size_t n_queries = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 20000;
   const std::string json_path = argc > 3 ? argv[3] : "fast_path.json";
+  const std::size_t min_n = argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 10000;
+  const std::string presets = argc > 5 ? argv[5] : "default,paper";
   const int all = tbb::info::default_concurrency();
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("surface: z = 100 sin(2 pi x/1000) sin(2 pi y/1000) mm over 1000 x 1000 mm, noise sigma = 0.4 x spacing along the normal\n");
   std::printf("%9s %-8s %-6s %7s %9s %9s %9s %8s %8s %9s %7s %8s %6s\n", "N", "preset", "query", "h", "fast 1t", "fast all",
               "direct", "fast/dir", "2t/1t", "floor", "/floor", "fallback", "exact1");
-  for (std::size_t n = 10000; n <= max_n; n *= 10) {
+  for (std::size_t n = min_n; n <= max_n; n *= 10) {
     const Cloud cloud = perf::benchmark_scan(n);
     const double spacing = estimate_spacing(cloud.view());
     auto t0 = Clock::now();
     const SpatialIndex index = build_index(cloud.view(), RunOptions{});
     const double index_s = seconds_since(t0);
     for (const auto& [preset, params] : {std::pair{"default", Params{}}, std::pair{"paper", Params::paper()}}) {
+      if (presets.find(preset) == std::string::npos) continue;
       const auto prm = resolve(params, spacing);
       for (const char* kind : {"thin", "off"}) {
         const double lift = std::string(kind) == "off" ? 2.0 * prm.h : 0.0;

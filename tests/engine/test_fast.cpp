@@ -182,3 +182,63 @@ TEST_CASE("randomised: fast path = direct over many small clouds and parameters"
   MESSAGE(total << " queries compared");
   CHECK(mismatches == 0);
 }
+
+TEST_CASE("far-node bounds hold the exact sums (first and second order, every node beyond the ball)") {
+  // Adversarial shapes: a noisy surface, a strongly anisotropic copy, duplicates, a far offset.
+  Cloud wave = noisy_wave(4000, 0.1, 0.004, 12);
+  Cloud stretched = wave, shifted = wave;
+  for (std::size_t i = 0; i < wave.size(); ++i) {
+    stretched.x[i] *= 1000.0;
+    stretched.z[i] *= 0.01;
+    shifted.x[i] += 5e5;
+    shifted.y[i] += 5e6;
+  }
+  Cloud dups = wave;
+  for (std::size_t i = 0; i < 500; ++i) dups.push_point(wave.x[i % 7], wave.y[i % 7], wave.z[i % 7]);
+  Random rng(13);
+  std::size_t checked = 0, tighter = 0;
+  for (const Cloud* c : {&wave, &stretched, &shifted, &dups}) {
+    const SpatialIndex index(c->view(), 8);
+    const CloudView pts = index.points();
+    const double spacing = estimate_spacing(c->view());
+    for (int k = 0; k < 12; ++k) {
+      const std::size_t at = static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
+      const double lift = k % 3 == 0 ? 0.0 : rng.uniform(-20, 20) * spacing;
+      const double q[3] = {c->x[at], c->y[at], c->z[at] + lift};
+      const double h = spacing * rng.uniform(0.5, 8.0);
+      const double d2_min = index.nearest_squared_distance(q);
+      const auto scale = kernels::weight_scale(d2_min, h);
+      const double r2 = gathered_ball_squared_radius(d2_min, scale);
+      for (std::uint32_t i = 0; i < index.nodes().size(); ++i) {
+        const IndexNode& nd = index.nodes()[i];
+        const double dmin2 = box_min_squared_distance(nd, q);
+        if (nd.end == nd.begin || dmin2 <= r2) continue;
+        const FastScratch::FarNode f = bound_far_node(index, i, q, scale, dmin2);
+        double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
+        for (std::uint32_t j = nd.begin; j < nd.end; ++j) {
+          const double d[3] = {pts.x[j] - q[0], pts.y[j] - q[1], pts.z[j] - q[2]};
+          const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2;
+          const double w = 1.0 / (scale.bias + u * u);
+          c0 += w;
+          for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
+        }
+        ++checked;
+        const double cnt = static_cast<double>(nd.end - nd.begin);
+        const double slack = 1e-13 * cnt;  // the brute-force sums' own rounding
+        REQUIRE(c0 >= f.c0.lo - slack * c0);
+        REQUIRE(c0 <= f.c0.hi + slack * c0);
+        for (int a = 0; a < 3; ++a) {
+          REQUIRE(cs[a] >= f.c[a].lo - slack * f.magnitude[a]);
+          REQUIRE(cs[a] <= f.c[a].hi + slack * f.magnitude[a]);
+        }
+        // The second order must be doing something: narrower than the first-order box alone.
+        auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
+        const double w = cnt * (alpha(dmin2) - alpha(box_max_squared_distance(nd, q)));
+        tighter += (f.c0.hi - f.c0.lo) < 0.5 * w;
+      }
+    }
+  }
+  MESSAGE(checked << " far nodes checked, " << tighter << " with c0 bounds under half the first-order width");
+  CHECK(checked > 1000);
+  CHECK(tighter > checked / 10);
+}
