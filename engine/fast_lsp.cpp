@@ -151,6 +151,8 @@ class PassOneBounds {
 
   // Opens up to `count` of the widest far nodes; false when nothing is left to open.
   bool refine(std::size_t count) {
+    if (!heap_) std::make_heap(s_.far.begin(), s_.far.end(), narrower);  // most queries never refine
+    heap_ = true;
     for (std::size_t k = 0; k < count && !s_.far.empty(); ++k) {
       std::pop_heap(s_.far.begin(), s_.far.end(), narrower);
       const FastScratch::FarNode& f = s_.far_nodes[s_.far.back().slot];
@@ -203,7 +205,7 @@ class PassOneBounds {
       const IndexNode& nd = nodes[i];
       if (nd.end == nd.begin) continue;
       const double dmin2 = box_min_squared_distance(nd, q_);
-      if (dmin2 > r2_) {
+      if (dmin2 > r2_ && (c0_only_ || well_separated(nd, dmin2))) {
         bound_far(i, dmin2);
       } else if (index_.is_leaf(i)) {
         weigh_leaf(i);
@@ -212,6 +214,22 @@ class PassOneBounds {
         s_.stack.push_back(2 * i + 1);
       }
     }
+  }
+
+  // Whether the second-order remainder of a far node's c (in units of r, see second_order_bounds)
+  // is already below open_tolerance_: nodes that are not get opened during the descent, which is
+  // cheaper than bounding them and opening them in the refinement rounds later.
+  bool well_separated(const IndexNode& nd, double dmin2) const {
+    const double k = scale_.inv_r2, cnt = static_cast<double>(nd.end - nd.begin);
+    double spread2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double mean = index_.origin()[a] + nd.sum[a] / cnt;
+      const double spread = std::max(mean - nd.lo[a], nd.hi[a] - mean);
+      spread2 += spread * spread;
+    }
+    const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
+    const double bound = 58.8 * tr, limit = open_tolerance_ * rho2 * rho2 * rho2;  // compared squared: no sqrt
+    return bound * bound * spread2 * k < limit * limit;
   }
 
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
@@ -224,7 +242,7 @@ class PassOneBounds {
     const double width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
     account(f, 1.0);
     s_.far.push_back({width, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
-    std::push_heap(s_.far.begin(), s_.far.end(), narrower);
+    if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);
   }
 
   // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
@@ -269,6 +287,8 @@ class PassOneBounds {
   double r2_;
   std::size_t ball_limit_;
   bool c0_only_;
+  double open_tolerance_ = 1e-3;  // measured best on the 1M benchmark scan, paper preset (1e-4..1e-2 within 25 %)
+  bool heap_ = false;  // s_.far is a heap once refinement has begun
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
