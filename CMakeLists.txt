@@ -36,6 +36,7 @@ add_library(lsproj
   engine/spacing.cpp
   engine/scheduler.cpp
   engine/thin.cpp
+  engine/normals.cpp
   engine/synthetic.cpp
   io/errors.cpp
   io/atomic_file.cpp

@@ -57,6 +57,14 @@ std::vector<std::uint32_t> spatial_order(const CloudView& queries) {
   return order;
 }
 
+void for_each_block(std::size_t n, const RunOptions& options, const std::function<void(std::size_t, std::size_t)>& body) {
+  tbb::task_arena arena(thread_count(options));
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(1, options.block_size)),
+                      [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); }, tbb::simple_partitioner());
+  });
+}
+
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options) {
   tbb::task_arena arena(thread_count(options));
   return arena.execute([&] { return SpatialIndex(cloud); });

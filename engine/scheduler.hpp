@@ -42,6 +42,10 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
                                         const std::optional<Vec3>& direction, const RunOptions& options,
                                         const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
 
+// Runs body(begin, end) over [0, n) cut into blocks of options.block_size, on options.threads
+// threads; the scheduler of every per-point operation whose results do not depend on the order.
+void for_each_block(std::size_t n, const RunOptions& options, const std::function<void(std::size_t, std::size_t)>& body);
+
 // Query indices sorted along a Z-order (Morton) curve over the queries' bounding box.
 std::vector<std::uint32_t> spatial_order(const CloudView& queries);
 

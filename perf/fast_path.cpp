@@ -30,14 +30,14 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// Evenly strided subsample of a cloud's points, optionally lifted along z.
-Cloud subsample(const Cloud& c, std::size_t n, double lift) {
+// The queries of a thinning job as its Morton-ordered blocks see them: the cloud points in a square
+// window of the scan (away from its edges) holding about n points, optionally lifted along z.
+Cloud window(const Cloud& c, std::size_t n, double lift) {
+  const double side = 1000.0 * std::sqrt(std::min(1.0, static_cast<double>(n) / static_cast<double>(c.size())));
+  const double x0 = 300.0, y0 = 200.0;  // mm: inside the 1000 x 1000 mm scan when side <= 700 mm
   Cloud q;
-  n = std::min(n, c.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t k = i * c.size() / n;
-    q.push_point(c.x[k], c.y[k], c.z[k] + lift);
-  }
+  for (std::size_t k = 0; k < c.size() && q.size() < n; ++k)
+    if (c.x[k] >= x0 && c.x[k] < x0 + side && c.y[k] >= y0 && c.y[k] < y0 + side) q.push_point(c.x[k], c.y[k], c.z[k] + lift);
   return q;
 }
 
@@ -108,8 +108,8 @@ int main(int argc, char** argv) {
       const auto prm = resolve(params, spacing);
       for (const char* kind : {"thin", "off"}) {
         const double lift = std::string(kind) == "off" ? 2.0 * prm.h : 0.0;
-        const Cloud queries = subsample(cloud, n_queries, lift);
-        const Cloud direct_queries = subsample(cloud, std::max<std::size_t>(20, std::min<std::size_t>(n_queries, 2e8 / n)), lift);
+        const Cloud queries = window(cloud, n_queries, lift);
+        const Cloud direct_queries = window(cloud, std::max<std::size_t>(20, std::min<std::size_t>(n_queries, 2e8 / n)), lift);
         const Run f1 = run(cloud, queries, prm, false, 1, &index);
         const Run fa = run(cloud, queries, prm, false, all, &index);
         const Run d = run(cloud, direct_queries, prm, true, all, nullptr);

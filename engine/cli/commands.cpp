@@ -1,5 +1,6 @@
 #include "engine/cli/commands.hpp"
 
+#include "engine/normals.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
@@ -41,6 +42,7 @@ constexpr const char* kUsageText = R"(usage:
   lsproj info FILE
   lsproj project --cloud CLOUD --queries QUERIES -o OUT.ply [--direction X,Y,Z] [options]
   lsproj thin INPUT -o OUTPUT [options]
+  lsproj normals INPUT -o OUTPUT [--orient none|mst] [--method pca|projection] [--neighbours K] [options]
   lsproj demo [--surface sphere|wave] [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
   --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
@@ -53,6 +55,11 @@ options:
   --chunk-size N      points per I/O chunk (default 65536)
   --report FILE.json  parameters, counts, seconds per stage, queries per second, stop reasons
   --quiet             no progress line and no summary
+normals options:
+  --method pca        PCA of each point's final LSP working set (default); projection: the paper's
+                      direction p* - p, PCA only where p* = p
+  --orient mst|none   propagate a consistent sign over the k-neighbour graph's MST (default mst)
+  --neighbours K      k of that graph, and the fewest points a PCA uses (default 10)
 formats by extension: .ply .xyz .txt .pts .csv .las
 exit codes: 0 ok, 2 usage, 3 bad input, 4 cannot write
 )";
@@ -67,7 +74,8 @@ struct Args {
 
 const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "--output", "--direction", "--scale", "--eps",
                                                 "--max-iters", "--min-support", "--preset", "--threads", "--report",
-                                                "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface"};
+                                                "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface",
+                                                "--orient", "--method", "--neighbours"};
 const std::vector<std::string> kFlagOptions = {"--exact", "--quiet"};
 
 Args parse(const std::vector<std::string>& argv, std::size_t first) {
@@ -332,6 +340,73 @@ int cmd_thin(const Args& a) {
   return kOk;
 }
 
+// Oriented normals (spec §5.2): every input attribute kept, nx ny nz added (float32, PLY's custom)
+// or overwritten where the input has them.
+NormalOptions normal_options_from(const Args& a) {
+  NormalOptions o;
+  const std::string orient = value(a, "--orient").value_or("mst"), method = value(a, "--method").value_or("pca");
+  if (orient == "none") o.orient = Orientation::none;
+  else if (orient != "mst") throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
+  if (method == "projection") o.method = NormalMethod::projection;
+  else if (method != "pca") throw UsageError("unknown --method '" + method + "' (known: projection, pca)");
+  o.neighbours = count(a, "--neighbours", o.neighbours);
+  if (o.neighbours < 2 || o.neighbours > 1000) throw UsageError("--neighbours expects an integer in [2, 1000]");
+  return o;
+}
+
+int cmd_normals(const Args& a) {
+  if (a.positional.size() != 1) throw UsageError("normals takes one INPUT");
+  const Common c = common_from(a);
+  const NormalOptions options = normal_options_from(a);
+  const std::string input = a.positional[0], output = required(a, "-o");
+  if (io::format_of(output) == io::Format::las) throw UsageError("LAS point records have no normal fields: write .ply, .xyz or .csv");
+  ReportFile report_file(c.report);
+  auto t0 = Clock::now();
+  auto loaded = load_nonempty(input, c.chunk);
+  const double read_s = seconds_since(t0);
+  Cloud& cloud = loaded.cloud;
+  std::size_t column[3];
+  for (int k = 0; k < 3; ++k) {
+    const std::string name = std::string("n") + "xyz"[k];
+    column[k] = cloud.find(name) ? static_cast<std::size_t>(cloud.find(name) - cloud.attributes.data())
+                                 : cloud.add_attribute(name, ScalarType::f32);
+  }
+  auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, cloud.bounds());
+  Prepared prep = prepare(cloud, c);
+  t0 = Clock::now();
+  FastCounters fast;
+  NormalStats stats;
+  const auto normals = estimate_normals(cloud.view(), prep.params, options, c.run, prep.index_or_null(), &stats, &fast);
+  prep.index.reset();
+  const double normals_s = seconds_since(t0);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    for (int k = 0; k < 3; ++k) cloud.attributes[column[k]].set(i, normals[i][k]);
+  t0 = Clock::now();
+  io::write_chunks(*sink, cloud, c.chunk);
+  const double write_s = seconds_since(t0);
+
+  json report;
+  report["command"] = "normals";
+  report["input"] = input;
+  report["output"] = output;
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(prep.params);
+  report["method"] = options.method == NormalMethod::pca ? "pca" : "projection";
+  report["orient"] = options.orient == Orientation::mst ? "mst" : "none";
+  report["neighbours"] = options.neighbours;
+  report["points"] = cloud.size();
+  report["seconds"] = seconds_json(read_s, prep, normals_s, write_s);
+  report["normals"] = {{"from_projection", stats.from_projection}, {"from_pca", stats.from_pca},
+                       {"flipped", stats.flipped}, {"components", stats.components},
+                       {"points_per_second", normals_s > 0 ? cloud.size() / normals_s : 0.0}};
+  report_file.write(report);
+  if (!c.quiet)
+    std::fprintf(stderr, "normals: %zu points, h = %.6g, %zu from the projection, %zu by PCA, %zu flipped, %zu components, %.0f points/s\n",
+                 cloud.size(), prep.params.h, stats.from_projection, stats.from_pca, stats.flipped, stats.components,
+                 report["normals"]["points_per_second"].get<double>());
+  return kOk;
+}
+
 std::optional<Vec3> direction_from(const Args& a) {
   auto d = value(a, "--direction");
   if (!d) return std::nullopt;
@@ -498,6 +573,7 @@ int run(const std::vector<std::string>& argv) {
     if (cmd == "info") return cmd_info(a);
     if (cmd == "project") return cmd_project(a);
     if (cmd == "thin") return cmd_thin(a);
+    if (cmd == "normals") return cmd_normals(a);
     if (cmd == "demo") return cmd_demo(a);
     throw UsageError("unknown command '" + cmd + "'");
   } catch (const UsageError& e) {

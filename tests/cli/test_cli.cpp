@@ -184,3 +184,32 @@ TEST_CASE("the demo job thins a generated scan and reports the error before and 
   CHECK(r["demo"]["mean_distance_after"].get<double>() < r["demo"]["mean_distance_before"].get<double>());
   CHECK(exists(dir + "/thinned.ply"));
 }
+
+TEST_CASE("normals: adds nx ny nz, keeps every attribute, deterministic, refuses LAS output and bad options") {
+  const auto dir = temp_dir("cli_normals");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", a = dir + "/a.ply", b = dir + "/b.ply";
+  REQUIRE(run_cli({"normals", in, "-o", a, "--threads", "1", "--quiet", "--report", dir + "/r.json"}) == 0);
+  REQUIRE(run_cli({"normals", in, "-o", b, "--threads", "2", "--chunk-size", "5", "--block-size", "3", "--quiet"}) == 0);
+  CHECK(read_bytes(a) == read_bytes(b));
+  const auto out = io::read_cloud(a).cloud;
+  const auto src = io::read_cloud(in).cloud;
+  REQUIRE(out.size() == src.size());
+  for (const char* name : {"red", "quality", "nx", "ny", "nz"}) CHECK(out.find(name) != nullptr);
+  double min_len = 1e9;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    CHECK(out.x[i] == src.x[i]);
+    CHECK(out.find("red")->get(i) == src.find("red")->get(i));
+    const Vec3 n(out.find("nx")->get(i), out.find("ny")->get(i), out.find("nz")->get(i));
+    min_len = std::min(min_len, n.norm());
+  }
+  CHECK(min_len > 0.999);
+  const auto r = read_json(dir + "/r.json");
+  CHECK(r["normals"]["from_pca"].get<std::size_t>() + r["normals"]["from_projection"].get<std::size_t>() == src.size());
+  CHECK(run_cli({"normals", in, "-o", dir + "/n.las", "--quiet"}) == 2);
+  CHECK(run_cli({"normals", in, "-o", dir + "/n.ply", "--orient", "sideways", "--quiet"}) == 2);
+  CHECK(run_cli({"normals", in, "-o", dir + "/n.ply", "--method", "magic", "--quiet"}) == 2);
+  CHECK(run_cli({"normals", dir + "/missing.ply", "-o", dir + "/n.ply", "--quiet"}) == 3);
+  CHECK(!exists(dir + "/n.ply"));
+  CHECK(!exists(dir + "/n.las"));
+}
