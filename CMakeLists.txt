@@ -37,6 +37,7 @@ add_library(lsproj
   engine/scheduler.cpp
   engine/thin.cpp
   engine/normals.cpp
+  engine/register.cpp
   engine/synthetic.cpp
   io/errors.cpp
   io/atomic_file.cpp
@@ -46,6 +47,7 @@ add_library(lsproj
   io/xyz.cpp
   io/las.cpp
   io/format.cpp
+  io/transform.cpp
 )
 add_library(lsproj::lsproj ALIAS lsproj)
 target_include_directories(lsproj PUBLIC

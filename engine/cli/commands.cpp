@@ -2,6 +2,7 @@
 
 #include "engine/normals.hpp"
 #include "engine/params.hpp"
+#include "engine/register.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
 #include "engine/synthetic.hpp"
@@ -11,6 +12,7 @@
 #include "io/format.hpp"
 #include "io/ply.hpp"
 #include "io/text.hpp"
+#include "io/transform.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
@@ -43,6 +45,7 @@ constexpr const char* kUsageText = R"(usage:
   lsproj project --cloud CLOUD --queries QUERIES -o OUT.ply [--direction X,Y,Z] [options]
   lsproj thin INPUT -o OUTPUT [options]
   lsproj normals INPUT -o OUTPUT [--orient none|mst] [--method pca|projection] [--neighbours K] [options]
+  lsproj register --source A --target B -o TRANSFORM.txt [--pairing lsp|closest] [--init T.txt] [--icp-iters N] [options]
   lsproj demo [--surface sphere|wave] [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
   --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
@@ -75,7 +78,8 @@ struct Args {
 const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "--output", "--direction", "--scale", "--eps",
                                                 "--max-iters", "--min-support", "--preset", "--threads", "--report",
                                                 "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface",
-                                                "--orient", "--method", "--neighbours"};
+                                                "--orient", "--method", "--neighbours",
+                                                "--source", "--target", "--pairing", "--init", "--icp-iters"};
 const std::vector<std::string> kFlagOptions = {"--exact", "--quiet"};
 
 Args parse(const std::vector<std::string>& argv, std::size_t first) {
@@ -407,6 +411,57 @@ int cmd_normals(const Args& a) {
   return kOk;
 }
 
+// ICP of source onto target with LSP (or closest-point) pairs; writes the 4 x 4 transform.
+int cmd_register(const Args& a) {
+  if (!a.positional.empty()) throw UsageError("register takes no positional arguments");
+  const Common c = common_from(a);
+  const std::string source_path = required(a, "--source"), target_path = required(a, "--target"), output = required(a, "-o");
+  IcpOptions o;
+  const std::string pairing = value(a, "--pairing").value_or("lsp");
+  if (pairing == "closest") o.pairing = Correspondence::closest_point;
+  else if (pairing != "lsp") throw UsageError("unknown --pairing '" + pairing + "' (known: lsp, closest)");
+  const std::size_t iters = count(a, "--icp-iters", static_cast<std::size_t>(o.max_iters));
+  if (iters < 1 || iters > 100000) throw UsageError("--icp-iters expects an integer in [1, 100000]");
+  o.max_iters = static_cast<int>(iters);
+  if (auto init = value(a, "--init")) o.initial = io::read_transform(*init);
+  ReportFile report_file(c.report);
+  io::AtomicFile out(output);  // fails before the work when the output cannot be written
+  auto t0 = Clock::now();
+  const auto source = load_nonempty(source_path, c.chunk);
+  const auto target = load_nonempty(target_path, c.chunk);
+  const double read_s = seconds_since(t0);
+  Common for_target = c;
+  for_target.exact = c.exact || o.pairing == Correspondence::closest_point;  // no LSP index needed then
+  const Prepared prep = prepare(target.cloud, for_target);
+  t0 = Clock::now();
+  const IcpResult r = register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, c.run, prep.index_or_null());
+  const double icp_s = seconds_since(t0);
+  out.write(io::format_transform(r.transform));
+  out.commit();
+  std::fputs(io::format_transform(r.transform).c_str(), stdout);
+  std::printf("rms %.9g after %d iterations (%s)\n", r.rms, r.iterations, r.converged ? "converged" : "iteration limit");
+
+  json report;
+  report["command"] = "register";
+  report["source"] = source_path;
+  report["target"] = target_path;
+  report["output"] = output;
+  report["pairing"] = pairing;
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(prep.params);
+  report["points"] = {{"source", source.cloud.size()}, {"target", target.cloud.size()}};
+  report["seconds"] = seconds_json(read_s, prep, icp_s, 0.0);
+  json rows = json::array();
+  for (int i = 0; i < 4; ++i) rows.push_back({r.transform(i, 0), r.transform(i, 1), r.transform(i, 2), r.transform(i, 3)});
+  report["transform"] = rows;
+  report["rms"] = r.rms;
+  report["iterations"] = r.iterations;
+  report["converged"] = r.converged;
+  report["rms_history"] = r.rms_history;
+  report_file.write(report);
+  return kOk;
+}
+
 std::optional<Vec3> direction_from(const Args& a) {
   auto d = value(a, "--direction");
   if (!d) return std::nullopt;
@@ -574,6 +629,7 @@ int run(const std::vector<std::string>& argv) {
     if (cmd == "project") return cmd_project(a);
     if (cmd == "thin") return cmd_thin(a);
     if (cmd == "normals") return cmd_normals(a);
+    if (cmd == "register") return cmd_register(a);
     if (cmd == "demo") return cmd_demo(a);
     throw UsageError("unknown command '" + cmd + "'");
   } catch (const UsageError& e) {

@@ -5,6 +5,7 @@
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
+#include "io/transform.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -212,4 +213,21 @@ TEST_CASE("normals: adds nx ny nz, keeps every attribute, deterministic, refuses
   CHECK(run_cli({"normals", dir + "/missing.ply", "-o", dir + "/n.ply", "--quiet"}) == 3);
   CHECK(!exists(dir + "/n.ply"));
   CHECK(!exists(dir + "/n.las"));
+}
+
+TEST_CASE("register: writes the transform atomically; a bad --init is bad input and leaves nothing") {
+  const auto dir = temp_dir("cli_register");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply";
+  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/t.txt", "--quiet", "--report", dir + "/r.json"}) == 0);
+  const Eigen::Matrix4d t = io::read_transform(dir + "/t.txt");
+  // LSP pairs are surface points (the cloud thinned), so a scan onto itself lands near, not at, identity.
+  CHECK((t - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff() < 1e-2);
+  CHECK(read_json(dir + "/r.json")["rms"].get<double>() < 0.05);
+  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/c.txt", "--pairing", "closest", "--quiet"}) == 0);
+  CHECK((io::read_transform(dir + "/c.txt") - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff() < 1e-12);
+  test::write_bytes(dir + "/init.txt", "1 0 0\n");
+  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--init", dir + "/init.txt", "--quiet"}) == 3);
+  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--pairing", "nearest", "--quiet"}) == 2);
+  CHECK(!exists(dir + "/u.txt"));
 }

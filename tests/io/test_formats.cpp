@@ -5,6 +5,8 @@
 #include "io/las.hpp"
 #include "io/ply.hpp"
 #include "io/xyz.hpp"
+#include "io/transform.hpp"
+#include <Eigen/Geometry>
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -333,4 +335,36 @@ TEST_CASE("unwritable outputs raise OutputError and leave nothing behind") {
   for (const auto& [name, type] : las_fields(0)) far.add_attribute(name, type);
   auto sink = open_las_sink(dir + "/far.las", las_layout(2, 0, 0, scale, offset), far, 1);
   CHECK_THROWS_AS(write_chunks(*sink, far), OutputError);
+}
+
+TEST_CASE("transform files: round trip, and every malformed file named with its line") {
+  const auto dir = lsproj::test::temp_dir("transform");
+  Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
+  t.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Vec3(0, 0.6, 0.8)).toRotationMatrix();
+  t.topRightCorner<3, 1>() = Vec3(1.5, -2e6, 1e-9);
+  io::write_transform(dir + "/t.txt", t);
+  CHECK(io::read_transform(dir + "/t.txt") == t);
+  auto bad = [&](const std::string& text, const std::string& expect) {
+    lsproj::test::write_bytes(dir + "/b.txt", text);
+    try {
+      io::read_transform(dir + "/b.txt");
+      FAIL("accepted: " << text);
+    } catch (const io::InputError& e) {
+      CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
+      CHECK(std::string(e.what()).find(dir + "/b.txt") != std::string::npos);
+    }
+  };
+  bad("1 0 0 0\n0 1 0 0\n0 0 1 0\n", "needs 4 rows");
+  bad("1 0 0 0\n0 1 0\n0 0 1 0\n0 0 0 1\n", "line 2");
+  bad("1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n", "'x' is not a finite number");
+  bad("1 0 0 0\n0 1 0 0\n0 0 1 nan\n0 0 0 1\n", "not a finite number");
+  bad("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n", "last row");
+  bad("2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", "not a rotation");
+  bad("-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", "not a rotation");
+  bad("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n0 0 0 1\n", "more than 4 rows");
+  bad("1 0 0 0 0\n", "more than 4 numbers");
+  bad(std::string(5000, '1'), "too long");
+  lsproj::test::write_bytes(dir + "/c.txt", "# a comment\n1 0 0 0\n\n0 1 0 0 # x\n0 0 1 0\n0 0 0 1\n");
+  CHECK(io::read_transform(dir + "/c.txt") == Eigen::Matrix4d::Identity());
+  CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), io::InputError);
 }

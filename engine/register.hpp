@@ -1,0 +1,43 @@
+// Rigid registration by ICP (spec §5.5): each iteration pairs every source point with its LSP
+// projection onto the target (or, as the classic baseline, its closest target point) and solves the
+// rigid motion in closed form (Umeyama / Kabsch), until the RMS stops improving.
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/index.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+namespace lsproj {
+
+enum class Correspondence { lsp, closest_point };
+
+struct IcpOptions {
+  Correspondence pairing = Correspondence::lsp;
+  int max_iters = 60;
+  double tolerance = 1e-9;  // stop once the RMS improves by less than this fraction of itself
+  Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
+};
+
+struct IcpResult {
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // maps source coordinates onto the target
+  double rms = 0.0;                                         // of the final pairs, after the transform
+  int iterations = 0;
+  bool converged = false;                                   // false: stopped by max_iters
+  std::vector<double> rms_history;                          // per iteration, before its update
+};
+
+// Registers source onto target. `target_index` (LSP pairing) is built when null.
+IcpResult register_icp(const CloudView& source, const CloudView& target, const ResolvedParams& params,
+                       const IcpOptions& options, const RunOptions& run, const SpatialIndex* target_index = nullptr);
+
+// Angle (radians) of the rotation that takes a's rotation to b's, and the distance of their translations.
+double rotation_angle_between(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b);
+double translation_between(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b);
+
+}  // namespace lsproj
