@@ -19,6 +19,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
 if(LSPROJ_SIMD)
   find_package(xsimd REQUIRED)
 endif()
@@ -38,6 +39,8 @@ add_library(lsproj
   engine/thin.cpp
   engine/normals.cpp
   engine/register.cpp
+  engine/curve.cpp
+  engine/contour.cpp
   engine/synthetic.cpp
   io/errors.cpp
   io/atomic_file.cpp
@@ -48,6 +51,8 @@ add_library(lsproj
   io/las.cpp
   io/format.cpp
   io/transform.cpp
+  io/image.cpp
+  io/bspline.cpp
 )
 add_library(lsproj::lsproj ALIAS lsproj)
 target_include_directories(lsproj PUBLIC
@@ -55,7 +60,8 @@ target_include_directories(lsproj PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/lsproj>)
 target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
-  PRIVATE TBB::tbb nanoflann::nanoflann nlohmann_json::nlohmann_json)
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE TBB::tbb nanoflann::nanoflann PNG::PNG)
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
 if(LSPROJ_SIMD)
   # Header-only; its imported target drags in xtl, which the kernels do not use.

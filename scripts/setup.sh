@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev)
+packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

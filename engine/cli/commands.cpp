@@ -1,6 +1,8 @@
 #include "engine/cli/commands.hpp"
 
 #include "engine/normals.hpp"
+#include "engine/contour.hpp"
+#include "engine/curve.hpp"
 #include "engine/params.hpp"
 #include "engine/register.hpp"
 #include "engine/scheduler.hpp"
@@ -9,7 +11,9 @@
 #include "engine/thin.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
+#include "io/bspline.hpp"
 #include "io/format.hpp"
+#include "io/image.hpp"
 #include "io/ply.hpp"
 #include "io/text.hpp"
 #include "io/transform.hpp"
@@ -46,6 +50,8 @@ constexpr const char* kUsageText = R"(usage:
   lsproj thin INPUT -o OUTPUT [options]
   lsproj normals INPUT -o OUTPUT [--orient none|mst] [--method pca|projection] [--neighbours K] [options]
   lsproj register --source A --target B -o TRANSFORM.txt [--pairing lsp|closest] [--init T.txt] [--icp-iters N] [options]
+  lsproj curve --cloud CLOUD --curve CURVE.xyz|CURVE.json -o OUT.json [--samples N] [--smooth L] [--xyz OUT.xyz] [options]
+  lsproj contour --image IMAGE.pgm|png --threshold T -o OUT.json [--circle CX,CY,R] [--boundary] [--png OUT.png] [options]
   lsproj demo [--surface sphere|wave] [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
   --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
@@ -79,8 +85,10 @@ const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "-
                                                 "--max-iters", "--min-support", "--preset", "--threads", "--report",
                                                 "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface",
                                                 "--orient", "--method", "--neighbours",
-                                                "--source", "--target", "--pairing", "--init", "--icp-iters"};
-const std::vector<std::string> kFlagOptions = {"--exact", "--quiet"};
+                                                "--source", "--target", "--pairing", "--init", "--icp-iters",
+                                                "--curve", "--samples", "--smooth", "--xyz", "--image", "--threshold",
+                                                "--circle", "--tolerance", "--rounds", "--png"};
+const std::vector<std::string> kFlagOptions = {"--exact", "--quiet", "--boundary"};
 
 Args parse(const std::vector<std::string>& argv, std::size_t first) {
   Args a;
@@ -462,8 +470,9 @@ int cmd_register(const Args& a) {
   return kOk;
 }
 
-std::optional<Vec3> direction_from(const Args& a) {
-  auto d = value(a, "--direction");
+// A comma-separated list of `n` finite numbers ("X,Y,Z"), or nullopt when the option is absent.
+std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n, const char* form) {
+  auto d = value(a, key);
   if (!d) return std::nullopt;
   std::stringstream ss(*d);
   std::string part;
@@ -472,14 +481,20 @@ std::optional<Vec3> direction_from(const Args& a) {
     try {
       std::size_t used = 0;
       v.push_back(std::stod(part, &used));
-      if (used != part.size()) throw std::invalid_argument("");
+      if (used != part.size() || !std::isfinite(v.back())) throw std::invalid_argument("");
     } catch (const std::exception&) {
-      throw UsageError("--direction expects X,Y,Z");
+      throw UsageError(key + " expects " + form);
     }
   }
-  if (v.size() != 3) throw UsageError("--direction expects X,Y,Z");
-  const Vec3 n(v[0], v[1], v[2]);
-  if (!(std::isfinite(n.norm()) && n.norm() > 0)) throw UsageError("--direction must be finite and non-zero");
+  if (v.size() != n) throw UsageError(key + " expects " + form);
+  return v;
+}
+
+std::optional<Vec3> direction_from(const Args& a) {
+  const auto v = numbers_of(a, "--direction", 3, "X,Y,Z");
+  if (!v) return std::nullopt;
+  const Vec3 n((*v)[0], (*v)[1], (*v)[2]);
+  if (!(n.norm() > 0)) throw UsageError("--direction must be non-zero");
   return n;
 }
 
@@ -543,6 +558,170 @@ int cmd_project(const Args& a) {
   report["projection"] = stats_json(results, project_s, c.exact, fast);
   report_file.write(report);
   print_summary(c, report);
+  return kOk;
+}
+
+// The path beside `path` with its extension replaced ("out.json" -> "out.xyz").
+std::string with_extension(const std::string& path, const std::string& ext) {
+  return std::filesystem::path(path).replace_extension(ext).string();
+}
+
+Cloud cloud_of(const std::vector<Vec3>& points) {
+  Cloud c;
+  for (const auto& p : points) c.push_point(p.x(), p.y(), p.z());
+  return c;
+}
+
+double smoothing_of(const Args& a) {
+  const double l = number(a, "--smooth", 1.0);
+  if (l < 0) throw UsageError("--smooth expects a number >= 0");
+  return l;
+}
+
+std::size_t samples_of(const Args& a, std::size_t fallback) {
+  const std::size_t n = count(a, "--samples", fallback);
+  if (n < 4 || n > 10000000) throw UsageError("--samples expects an integer in [4, 10^7]");
+  return n;
+}
+
+// A curve onto a cloud (spec §5.3): sample, LSP-project, smooth, interpolate by a B-spline.
+int cmd_curve(const Args& a) {
+  if (!a.positional.empty()) throw UsageError("curve takes no positional arguments");
+  const Common c = common_from(a);
+  const std::string cloud_path = required(a, "--cloud"), curve_path = required(a, "--curve"), output = required(a, "-o");
+  const std::string xyz = value(a, "--xyz").value_or(with_extension(output, ".xyz"));
+  const std::size_t samples = samples_of(a, 200);
+  const double lambda = smoothing_of(a);
+  ReportFile report_file(c.report);
+  io::AtomicFile out(output);
+  auto t0 = Clock::now();
+  const auto cloud = load_nonempty(cloud_path, c.chunk);
+  std::vector<Vec3> sampled;
+  std::string curve_kind;
+  if (std::filesystem::path(curve_path).extension() == ".json") {
+    sampled = sample_curve(io::read_bspline(curve_path), samples);
+    curve_kind = "bspline";
+  } else {
+    const auto poly = io::read_cloud(curve_path, c.chunk).cloud;
+    if (poly.size() < 2) throw io::InputError(curve_path, "", "a polyline needs at least 2 points");
+    std::vector<Vec3> pts;
+    for (std::size_t i = 0; i < poly.size(); ++i) pts.push_back(poly.point(i));
+    sampled = sample_polyline(pts, samples);
+    curve_kind = "polyline";
+  }
+  const double read_s = seconds_since(t0);
+  auto sink = io::open_sink(xyz, Cloud{}, samples * 10, io::Layout{}, {});
+  const Prepared prep = prepare(cloud.cloud, c);
+  t0 = Clock::now();
+  const auto projected = project_points(cloud.cloud.view(), sampled, prep.params, c.run, prep.index_or_null());
+  const auto smoothed = smooth_polyline(projected, lambda);
+  const BSplineCurve fitted = interpolate_bspline(smoothed);
+  const double work_s = seconds_since(t0);
+  t0 = Clock::now();
+  json doc;
+  doc["samples"] = io::points_json(sampled);
+  doc["projected"] = io::points_json(projected);
+  doc["smoothed"] = io::points_json(smoothed);
+  doc["bspline"] = io::bspline_json(fitted);
+  out.write(doc.dump(1) + "\n");
+  sink->write(cloud_of(sample_curve(fitted, samples * 10)));
+  sink->commit();
+  out.commit();
+  const double write_s = seconds_since(t0);
+
+  json report;
+  report["command"] = "curve";
+  report["cloud"] = cloud_path;
+  report["curve"] = curve_path;
+  report["curve_kind"] = curve_kind;
+  report["output"] = output;
+  report["sampled_output"] = xyz;
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(prep.params);
+  report["samples"] = samples;
+  report["smoothing"] = lambda;
+  report["points"] = cloud.cloud.size();
+  report["seconds"] = seconds_json(read_s, prep, work_s, write_s);
+  report_file.write(report);
+  if (!c.quiet) std::fprintf(stderr, "curve: %zu samples projected onto %zu points, B-spline with %zu control points\n", samples, cloud.cloud.size(), fitted.control.size());
+  return kOk;
+}
+
+// The contour of an image (spec §5.4): thresholded pixels as a 2-D cloud, a circle projected onto
+// it round after round, a closed B-spline, and the contour drawn over the image.
+int cmd_contour(const Args& a) {
+  if (!a.positional.empty()) throw UsageError("contour takes no positional arguments");
+  const Common c = common_from(a);
+  const std::string image_path = required(a, "--image"), output = required(a, "-o");
+  const std::string png = value(a, "--png").value_or(with_extension(output, ".png"));
+  if (!value(a, "--threshold")) throw UsageError("missing --threshold");
+  const double threshold = number(a, "--threshold", 0.0);
+  ContourOptions o;
+  o.samples = samples_of(a, o.samples);
+  o.smoothing = smoothing_of(a);
+  o.tolerance = number(a, "--tolerance", o.tolerance);
+  if (!(o.tolerance > 0)) throw UsageError("--tolerance expects a number > 0");
+  const std::size_t rounds = count(a, "--rounds", static_cast<std::size_t>(o.max_rounds));
+  if (rounds < 1 || rounds > 100000) throw UsageError("--rounds expects an integer in [1, 100000]");
+  o.max_rounds = static_cast<int>(rounds);
+  const auto circle = numbers_of(a, "--circle", 3, "CX,CY,R");
+  if (circle && !((*circle)[2] > 0)) throw UsageError("--circle radius must be > 0");
+  ReportFile report_file(c.report);
+  io::AtomicFile out(output);
+  auto t0 = Clock::now();
+  const io::GreyImage image = io::read_grey_image(image_path);
+  const Cloud pixels = io::image_cloud(image, threshold, a.flags.count("--boundary") > 0);
+  if (pixels.empty()) throw io::InputError(image_path, "", "no pixel is at or above the threshold " + std::to_string(threshold));
+  const double read_s = seconds_since(t0);
+  const Prepared prep = prepare(pixels, c);
+  // Default start: the circle about the cloud's bounding box centre through its corners' reach.
+  const Bounds b = pixels.bounds();
+  const Vec3 centre = circle ? Vec3((*circle)[0], (*circle)[1], 0.0) : Vec3((b.min + b.max) / 2);
+  const double radius = circle ? (*circle)[2] : std::max(0.5, 0.5 * (b.max - b.min).head<2>().maxCoeff());
+  t0 = Clock::now();
+  const ContourResult r = fit_contour(pixels.view(), circle_points(centre, radius, o.samples), prep.params, o, c.run, prep.index_or_null());
+  const double work_s = seconds_since(t0);
+  t0 = Clock::now();
+  io::Picture picture = io::Picture::from_grey(image);
+  auto draw = [&](const std::vector<Vec3>& poly, io::Rgb colour) {
+    for (std::size_t i = 0; i < poly.size(); ++i) {
+      const Vec3 &p = poly[i], &q = poly[(i + 1) % poly.size()];
+      picture.line(p.x(), p.y(), q.x(), q.y(), 1.5, colour);
+    }
+  };
+  draw(r.start, {60, 120, 255});
+  draw(sample_curve(r.curve, 8 * o.samples), {255, 40, 40});
+  json doc;
+  doc["image"] = image_path;
+  doc["threshold"] = threshold;
+  doc["rounds"] = r.rounds;
+  doc["converged"] = r.converged;
+  doc["start"] = io::points_json(r.start);
+  doc["points"] = io::points_json(r.points);
+  doc["bspline"] = io::bspline_json(r.curve);
+  picture.write_png(png);
+  out.write(doc.dump(1) + "\n");
+  out.commit();
+  const double write_s = seconds_since(t0);
+
+  json report;
+  report["command"] = "contour";
+  report["image"] = image_path;
+  report["size"] = {image.width, image.height};
+  report["threshold"] = threshold;
+  report["pixels"] = pixels.size();
+  report["output"] = output;
+  report["picture"] = png;
+  report["threads"] = threads_of(c.run);
+  report["params"] = params_json(prep.params);
+  report["rounds"] = r.rounds;
+  report["converged"] = r.converged;
+  report["changes"] = r.changes;
+  report["seconds"] = seconds_json(read_s, prep, work_s, write_s);
+  report_file.write(report);
+  if (!c.quiet)
+    std::fprintf(stderr, "contour: %zu pixels, %d rounds (%s), last change %.3g\n", pixels.size(), r.rounds,
+                 r.converged ? "converged" : "round limit", r.changes.empty() ? 0.0 : r.changes.back());
   return kOk;
 }
 
@@ -630,6 +809,8 @@ int run(const std::vector<std::string>& argv) {
     if (cmd == "thin") return cmd_thin(a);
     if (cmd == "normals") return cmd_normals(a);
     if (cmd == "register") return cmd_register(a);
+    if (cmd == "curve") return cmd_curve(a);
+    if (cmd == "contour") return cmd_contour(a);
     if (cmd == "demo") return cmd_demo(a);
     throw UsageError("unknown command '" + cmd + "'");
   } catch (const UsageError& e) {

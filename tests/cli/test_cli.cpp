@@ -6,6 +6,7 @@
 #include "io/las.hpp"
 #include "io/ply.hpp"
 #include "io/transform.hpp"
+#include "io/image.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -230,4 +231,40 @@ TEST_CASE("register: writes the transform atomically; a bad --init is bad input 
   CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--init", dir + "/init.txt", "--quiet"}) == 3);
   CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--pairing", "nearest", "--quiet"}) == 2);
   CHECK(!exists(dir + "/u.txt"));
+}
+
+TEST_CASE("curve and contour: outputs written together, bad curve and image files are bad input and leave nothing") {
+  const auto dir = temp_dir("cli_curve");
+  write_scans(dir);
+  const std::string cloud = dir + "/scan.ply";
+  test::write_bytes(dir + "/line.xyz", "0.1 0.2 0.3\n0.9 0.8 0.3\n");
+  REQUIRE(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/line.xyz", "-o", dir + "/c.json", "--samples", "50", "--quiet"}) == 0);
+  const auto doc = read_json(dir + "/c.json");
+  CHECK(doc["projected"].size() == 50);
+  CHECK(doc["bspline"]["degree"] == 3);
+  CHECK(io::read_cloud(dir + "/c.xyz").cloud.size() == 500);
+  // The projected points lie on the scan (z within its noise of the wave), the straight line did not.
+  for (const auto& p : doc["projected"]) CHECK(std::abs(p[2].get<double>() - 0.1 * std::sin(2 * M_PI * p[0].get<double>()) * std::sin(2 * M_PI * p[1].get<double>())) < 0.02);
+  test::write_bytes(dir + "/bad.json", R"({"degree": 3, "knots": [0, 1], "control_points": [[0, 0, 0]]})");
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/bad.json", "-o", dir + "/d.json", "--quiet"}) == 3);
+  test::write_bytes(dir + "/one.xyz", "0.1 0.2 0.3\n");
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/one.xyz", "-o", dir + "/d.json", "--quiet"}) == 3);
+  CHECK(!exists(dir + "/d.json"));
+  CHECK(!exists(dir + "/d.xyz"));
+
+  std::string pgm = "P5 60 50 255\n";
+  for (int y = 0; y < 50; ++y)
+    for (int x = 0; x < 60; ++x) pgm += static_cast<char>(std::abs(std::hypot(x - 30.0, y - 25.0) - 15.0) < 3.0 ? 220 : 20);
+  test::write_bytes(dir + "/ring.pgm", pgm);
+  REQUIRE(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "-o", dir + "/ring.json", "--quiet", "--report", dir + "/r.json"}) == 0);
+  CHECK(read_json(dir + "/ring.json")["bspline"]["closed"] == true);
+  CHECK(io::read_grey_image(dir + "/ring.png").width == 60);
+  CHECK(read_json(dir + "/r.json")["rounds"].get<int>() >= 1);
+  test::write_bytes(dir + "/cut.pgm", pgm.substr(0, 400));
+  CHECK(run_cli({"contour", "--image", dir + "/cut.pgm", "--threshold", "128", "-o", dir + "/cut.json", "--quiet"}) == 3);
+  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "250", "-o", dir + "/cut.json", "--quiet"}) == 3);
+  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "-o", dir + "/cut.json", "--quiet"}) == 2);
+  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "--circle", "1,2", "-o", dir + "/cut.json", "--quiet"}) == 2);
+  CHECK(!exists(dir + "/cut.json"));
+  CHECK(!exists(dir + "/cut.png"));
 }

@@ -6,6 +6,8 @@
 #include "io/ply.hpp"
 #include "io/xyz.hpp"
 #include "io/transform.hpp"
+#include "io/image.hpp"
+#include "io/bspline.hpp"
 #include <Eigen/Geometry>
 #include "support.hpp"
 
@@ -367,4 +369,70 @@ TEST_CASE("transform files: round trip, and every malformed file named with its 
   lsproj::test::write_bytes(dir + "/c.txt", "# a comment\n1 0 0 0\n\n0 1 0 0 # x\n0 0 1 0\n0 0 0 1\n");
   CHECK(io::read_transform(dir + "/c.txt") == Eigen::Matrix4d::Identity());
   CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), io::InputError);
+}
+
+TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read; bad images named with their position") {
+  const auto dir = lsproj::test::temp_dir("images");
+  lsproj::test::write_bytes(dir + "/a.pgm", "P2\n# c\n3 2\n9\n0 1 2\n3 4 9\n");
+  const auto a = io::read_grey_image(dir + "/a.pgm");
+  CHECK(a.width == 3);
+  CHECK(a.height == 2);
+  CHECK(a.max_value == 9);
+  CHECK(a.at(2, 1) == 9);
+  CHECK(a.at(1, 0) == 1);
+  lsproj::test::write_bytes(dir + "/b.pgm", std::string("P5 2 1 65535\n") + '\x01' + '\x02' + '\xff' + '\xfe');
+  const auto b = io::read_grey_image(dir + "/b.pgm");
+  CHECK(b.at(0, 0) == 258);
+  CHECK(b.at(1, 0) == 65534);
+  io::Picture pic(4, 3, {10, 10, 10});
+  pic.dot(1, 1, 0.0, {200, 200, 200});
+  pic.write_png(dir + "/c.png");
+  const auto c = io::read_grey_image(dir + "/c.png");
+  CHECK(c.width == 4);
+  CHECK(c.at(1, 1) == 200);
+  CHECK(c.at(0, 0) == 10);
+  const Cloud on = io::image_cloud(c, 100);
+  REQUIRE(on.size() == 1);
+  CHECK(on.x[0] == 1.0);
+  auto bad = [&](const std::string& name, const std::string& bytes, const std::string& expect) {
+    lsproj::test::write_bytes(dir + "/" + name, bytes);
+    try {
+      io::read_grey_image(dir + "/" + name);
+      FAIL("accepted " << name);
+    } catch (const io::InputError& e) {
+      CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
+    }
+  };
+  bad("t.pgm", "P5 4 4 255\nabc", "truncated");
+  bad("h.pgm", "P5 99999999 99999999 255\n", "out of range");
+  bad("m.pgm", "P6 1 1 255\n\x01", "not a PGM");
+  bad("v.pgm", "P2 2 1 9\n1 10\n", "above the maximum");
+  bad("z.pgm", "P2 0 1 9\n", "out of range");
+  const std::string png = lsproj::test::read_bytes(dir + "/c.png");
+  bad("t.png", png.substr(0, png.size() / 2), "bad PNG");
+  bad("x.png", "not a png at all", "not a PNG");
+  bad("x.bmp", "BM", "unknown image extension");
+}
+
+TEST_CASE("curve files: B-spline JSON read and checked") {
+  const auto dir = lsproj::test::temp_dir("bspline");
+  lsproj::test::write_bytes(dir + "/c.json", R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0, 0], [1, 1], [2, 0, 3]]})");
+  const auto c = io::read_bspline(dir + "/c.json");
+  CHECK(c.degree == 2);
+  CHECK(c.control[1] == Vec3(1, 1, 0));
+  auto bad = [&](const std::string& text, const std::string& expect) {
+    lsproj::test::write_bytes(dir + "/b.json", text);
+    try {
+      io::read_bspline(dir + "/b.json");
+      FAIL("accepted: " << text);
+    } catch (const io::InputError& e) {
+      CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
+    }
+  };
+  bad("{\"degree\": 2,", "not valid JSON");
+  bad(R"({"knots": [0, 1], "control_points": []})", "'degree'");
+  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})", "expected 6 knots");
+  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0], [1, "a"], [2, 0]]})", "control_points[1]");
+  bad(R"({"degree": 2, "knots": [0, 0, 1, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})", "decrease");
+  bad(R"([1, 2])", "JSON object");
 }

@@ -5,9 +5,14 @@
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
+#include "io/bspline.hpp"
+#include "io/image.hpp"
+#include "io/transform.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
+
+#include <functional>
 
 using namespace lsproj;
 using namespace lsproj::io;
@@ -35,14 +40,19 @@ std::string mutate(const std::string& seed, Random& rng) {
   return s;
 }
 
-void fuzz(const std::string& dir, const std::string& name, const std::string& seed, int rounds) {
+// Reads a file the way one reader does; throws InputError on bad input.
+using Reader = std::function<void(const std::string& path, Random& rng)>;
+
+void read_points(const std::string& path, Random& rng) { read_cloud(path, 1 + static_cast<std::size_t>(rng.uniform() * 64)); }
+
+void fuzz(const std::string& dir, const std::string& name, const std::string& seed, int rounds, const Reader& reader = read_points) {
   Random rng(std::hash<std::string>{}(name));
   const std::string path = dir + "/" + name;
   int read_ok = 0, rejected = 0;
   for (int k = 0; k < rounds; ++k) {
     test::write_bytes(path, mutate(seed, rng));
     try {
-      read_cloud(path, 1 + static_cast<std::size_t>(rng.uniform() * 64));
+      reader(path, rng);
       ++read_ok;
     } catch (const InputError& e) {
       ++rejected;
@@ -90,4 +100,30 @@ TEST_CASE("fuzz: every reader survives damaged files") {
     }
     fuzz(dir, "fuzz_" + std::to_string(format) + ".las", test::read_bytes(dir + "/seed.las"), 3000);
   }
+}
+
+TEST_CASE("fuzz: image, curve and transform readers survive damaged files") {
+  const auto dir = test::temp_dir("fuzz_other");
+  GreyImage g;
+  g.width = 9;
+  g.height = 7;
+  for (int i = 0; i < 63; ++i) g.pixel.push_back(static_cast<std::uint16_t>(i * 4));
+  std::string p5 = "P5\n# seed\n9 7\n255\n", p2 = "P2\n9 7\n255\n", p16 = "P5 9 7 65535\n";
+  for (auto v : g.pixel) {
+    p5 += static_cast<char>(v);
+    p2 += std::to_string(v) + " ";
+    p16 += static_cast<char>(0);
+    p16 += static_cast<char>(v);
+  }
+  auto image = [](const std::string& path, Random&) { read_grey_image(path); };
+  fuzz(dir, "fuzz5.pgm", p5, 2000, image);
+  fuzz(dir, "fuzz2.pgm", p2, 2000, image);
+  fuzz(dir, "fuzz16.pgm", p16, 2000, image);
+  Picture pic(9, 7);
+  pic.line(0, 0, 8, 6, 1.0, {200, 10, 10});
+  pic.write_png(dir + "/seed.png");
+  fuzz(dir, "fuzz.png", test::read_bytes(dir + "/seed.png"), 3000, image);
+  const std::string curve = R"({"degree": 3, "knots": [0, 0, 0, 0, 1, 2, 2, 2, 2], "control_points": [[0, 0, 0], [1, 2, 0], [2, 0, 1], [3, 1, 0], [4, 0]], "closed": false})";
+  fuzz(dir, "fuzz.json", curve, 2000, [](const std::string& path, Random&) { read_bspline(path); });
+  fuzz(dir, "fuzz_t.txt", "1 0 0 0.5\n0 1 0 0\n0 0 1 -2e3\n0 0 0 1\n", 2000, [](const std::string& path, Random&) { read_transform(path); });
 }

@@ -1,0 +1,174 @@
+#include "engine/curve.hpp"
+
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <unsupported/Eigen/Splines>
+
+#include <algorithm>
+#include <cmath>
+
+namespace lsproj {
+
+Vec3 BSplineCurve::at(double u) const {
+  const int p = degree;
+  const std::size_t n = control.size();
+  u = std::clamp(u, first(), last());
+  // The span k with knots[k] <= u < knots[k + 1], k in [p, n - 1].
+  std::size_t k = static_cast<std::size_t>(std::upper_bound(knots.begin() + p, knots.begin() + static_cast<std::ptrdiff_t>(n), u) - knots.begin()) - 1;
+  k = std::clamp<std::size_t>(k, static_cast<std::size_t>(p), n - 1);
+  std::vector<Vec3> d(static_cast<std::size_t>(p) + 1);
+  for (int j = 0; j <= p; ++j) d[static_cast<std::size_t>(j)] = control[k - static_cast<std::size_t>(p) + static_cast<std::size_t>(j)];
+  for (int r = 1; r <= p; ++r)
+    for (int j = p; j >= r; --j) {
+      const std::size_t i = k - static_cast<std::size_t>(p) + static_cast<std::size_t>(j);
+      const double den = knots[i + static_cast<std::size_t>(p - r) + 1] - knots[i];
+      const double a = den > 0 ? (u - knots[i]) / den : 0.0;
+      d[static_cast<std::size_t>(j)] = (1 - a) * d[static_cast<std::size_t>(j) - 1] + a * d[static_cast<std::size_t>(j)];
+    }
+  return d[static_cast<std::size_t>(p)];
+}
+
+std::string BSplineCurve::check() const {
+  if (degree < 1 || degree > 10) return "degree must be 1..10";
+  if (control.size() < static_cast<std::size_t>(degree) + 1) return "a degree-" + std::to_string(degree) + " curve needs at least " + std::to_string(degree + 1) + " control points";
+  if (knots.size() != control.size() + static_cast<std::size_t>(degree) + 1)
+    return "expected " + std::to_string(control.size() + degree + 1) + " knots (control points + degree + 1), found " + std::to_string(knots.size());
+  for (std::size_t i = 0; i < knots.size(); ++i) {
+    if (!std::isfinite(knots[i])) return "knot " + std::to_string(i) + " is not finite";
+    if (i && knots[i] < knots[i - 1]) return "knots decrease at " + std::to_string(i);
+  }
+  if (!(last() > first())) return "the knot vector spans an empty domain";
+  for (std::size_t i = 0; i < control.size(); ++i)
+    if (!control[i].allFinite()) return "control point " + std::to_string(i) + " is not finite";
+  return "";
+}
+
+std::vector<Vec3> sample_curve(const BSplineCurve& c, std::size_t n) {
+  std::vector<Vec3> out;
+  const double a = c.first(), b = c.last();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = c.closed ? static_cast<double>(i) / static_cast<double>(n) : n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+    out.push_back(c.at(a + t * (b - a)));
+  }
+  return out;
+}
+
+std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, bool closed) {
+  std::vector<Vec3> path = poly;
+  if (closed && !poly.empty()) path.push_back(poly.front());
+  std::vector<double> at(path.size(), 0.0);
+  for (std::size_t i = 1; i < path.size(); ++i) at[i] = at[i - 1] + (path[i] - path[i - 1]).norm();
+  std::vector<Vec3> out;
+  if (path.empty()) return out;
+  const double total = at.back();
+  std::size_t seg = 1;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double s = total * (closed ? static_cast<double>(k) / static_cast<double>(n) : n > 1 ? static_cast<double>(k) / static_cast<double>(n - 1) : 0.0);
+    while (seg + 1 < path.size() && at[seg] < s) ++seg;
+    if (path.size() == 1) {
+      out.push_back(path[0]);
+      continue;
+    }
+    const double len = at[seg] - at[seg - 1];
+    const double t = len > 0 ? std::clamp((s - at[seg - 1]) / len, 0.0, 1.0) : 0.0;
+    out.push_back(path[seg - 1] + t * (path[seg] - path[seg - 1]));
+  }
+  return out;
+}
+
+std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points, const ResolvedParams& params,
+                                 const RunOptions& run, const SpatialIndex* index) {
+  Cloud q;
+  for (const auto& p : points) q.push_point(p.x(), p.y(), p.z());
+  const auto r = project_queries(cloud, q.view(), params, std::nullopt, run, index);
+  std::vector<Vec3> out;
+  for (const auto& p : r) out.push_back(p.point);
+  return out;
+}
+
+std::vector<Vec3> smooth_polyline(const std::vector<Vec3>& p, double lambda, bool closed) {
+  const auto n = static_cast<Eigen::Index>(p.size());
+  if (lambda <= 0 || n < 3) return p;
+  // (I + lambda D^T D) x = p with D the second-difference operator: banded, symmetric positive definite.
+  std::vector<Eigen::Triplet<double>> t;
+  for (Eigen::Index i = 0; i < n; ++i) t.emplace_back(i, i, 1.0);
+  const Eigen::Index rows = closed ? n : n - 2;
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    const Eigen::Index idx[3] = {r % n, (r + 1) % n, (r + 2) % n};
+    const double w[3] = {1.0, -2.0, 1.0};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) t.emplace_back(idx[a], idx[b], lambda * w[a] * w[b]);
+  }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  Eigen::MatrixX3d rhs(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) rhs.row(i) = p[static_cast<std::size_t>(i)].transpose();
+  const Eigen::MatrixX3d x = solver.solve(rhs);
+  std::vector<Vec3> out(p.size());
+  for (Eigen::Index i = 0; i < n; ++i) out[static_cast<std::size_t>(i)] = x.row(i).transpose();
+  return out;
+}
+
+namespace {
+
+// Closed: control points c solving (c_{i-1} + 4 c_i + c_{i+1}) / 6 = p_i cyclically (the uniform
+// cubic B-spline at its knots), then wrapped into the standard form with 3 repeated controls.
+BSplineCurve periodic_cubic(const std::vector<Vec3>& p) {
+  const auto n = static_cast<Eigen::Index>(p.size());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixX3d rhs(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    A(i, (i + n - 1) % n) += 1.0 / 6;
+    A(i, i) += 4.0 / 6;
+    A(i, (i + 1) % n) += 1.0 / 6;
+    rhs.row(i) = p[static_cast<std::size_t>(i)].transpose();
+  }
+  const Eigen::MatrixX3d c = A.partialPivLu().solve(rhs);
+  BSplineCurve s;
+  s.degree = 3;
+  s.closed = true;
+  // The control point of span i is centred on sample i: controls c_{n-1}, c_0, ..., c_{n-1}, c_0, c_1.
+  for (Eigen::Index k = -1; k < n + 2; ++k) s.control.push_back(c.row((k + n) % n).transpose());
+  for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(s.control.size()) + 4; ++k) s.knots.push_back(static_cast<double>(k) - 3.0);
+  // Domain [knots[3], knots[n + 3]] = [0, n]: sample i sits at u = i.
+  return s;
+}
+
+}  // namespace
+
+BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed) {
+  if (closed && points.size() >= 3) return periodic_cubic(points);
+  using Spline = Eigen::Spline<double, 3>;
+  const auto n = static_cast<Eigen::Index>(points.size());
+  Eigen::Matrix3Xd pts(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) pts.col(i) = points[static_cast<std::size_t>(i)];
+  const int degree = static_cast<int>(std::min<Eigen::Index>(3, n - 1));
+  Spline::KnotVectorType params;
+  Eigen::ChordLengths(pts, params);
+  const Spline s = Eigen::SplineFitting<Spline>::Interpolate(pts, degree, params);
+  BSplineCurve c;
+  c.degree = degree;
+  for (Eigen::Index i = 0; i < s.knots().size(); ++i) c.knots.push_back(s.knots()(i));
+  for (Eigen::Index i = 0; i < s.ctrls().cols(); ++i) c.control.push_back(s.ctrls().col(i));
+  return c;
+}
+
+double max_distance_to_polyline(const std::vector<Vec3>& a, const std::vector<Vec3>& b, bool closed) {
+  double worst = 0.0;
+  const std::size_t segs = closed ? b.size() : b.size() - 1;
+  for (const Vec3& p : a) {
+    double best = b.empty() ? 0.0 : (p - b[0]).norm();
+    for (std::size_t s = 0; s < segs && b.size() > 1; ++s) {
+      const Vec3 &u = b[s], &v = b[(s + 1) % b.size()];
+      const Vec3 d = v - u;
+      const double len2 = d.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((p - u).dot(d) / len2, 0.0, 1.0) : 0.0;
+      best = std::min(best, (p - (u + t * d)).norm());
+    }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+}  // namespace lsproj

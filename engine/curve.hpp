@@ -1,0 +1,49 @@
+// Curves onto clouds (spec §5.3) and their B-splines: sampling, LSP projection of the samples,
+// smoothing of the projected polyline (least-squares fairing), and B-spline interpolation (open
+// curves by Eigen's SplineFitting, closed ones as uniform periodic cubics).
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/index.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+
+#include <vector>
+
+namespace lsproj {
+
+// A B-spline curve in the standard (non-periodic) form: control.size() + degree + 1 knots, domain
+// [knots[degree], knots[control.size()]]. A closed curve repeats its first `degree` control points.
+struct BSplineCurve {
+  int degree = 3;
+  std::vector<double> knots;
+  std::vector<Vec3> control;
+  bool closed = false;
+  double first() const { return knots[static_cast<std::size_t>(degree)]; }
+  double last() const { return knots[control.size()]; }
+  Vec3 at(double u) const;  // de Boor; u clamped to the domain
+  // An empty string when valid, else what is wrong (degree, knot count and order, finiteness).
+  std::string check() const;
+};
+
+// n points of the curve at parameters evenly spread over its domain (closed: the end excluded).
+std::vector<Vec3> sample_curve(const BSplineCurve& c, std::size_t n);
+// n points evenly spread by arc length along a polyline (both ends included), n >= 2.
+std::vector<Vec3> sample_polyline(const std::vector<Vec3>& polyline, std::size_t n, bool closed = false);
+
+// Each point LSP-projected onto the cloud (through the fast path over `index` when given).
+std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points, const ResolvedParams& params,
+                                 const RunOptions& run, const SpatialIndex* index = nullptr);
+
+// Smoothing of a projected polyline after Azariadis & Sapidis: the points x minimising
+// sum |x_i - p_i|^2 + lambda sum |x_{i-1} - 2 x_i + x_{i+1}|^2 (cyclic when closed); lambda = 0 is p.
+std::vector<Vec3> smooth_polyline(const std::vector<Vec3>& points, double lambda, bool closed = false);
+
+// Interpolating cubic (or lower, for few points) B-spline through the points: chord-length
+// parameters and averaged knots when open; a uniform periodic cubic when closed.
+BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed = false);
+
+// Largest distance from a point of `a` to the polyline `b` (closed: with its last segment back).
+double max_distance_to_polyline(const std::vector<Vec3>& a, const std::vector<Vec3>& b, bool closed);
+
+}  // namespace lsproj

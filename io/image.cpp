@@ -1,0 +1,227 @@
+#include "io/image.hpp"
+
+#include "io/atomic_file.hpp"
+#include "io/errors.hpp"
+#include "io/format.hpp"
+
+#include <png.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <csetjmp>
+#include <fstream>
+#include <iterator>
+
+namespace lsproj::io {
+
+namespace {
+
+constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 28;
+
+std::string extension_of(const std::string& path) {
+  const auto dot = path.find_last_of('.');
+  std::string e = dot == std::string::npos ? "" : path.substr(dot + 1);
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot open the image");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// PGM: "P2" or "P5", width, height, maxval (1..65535), '#' comments between header tokens.
+GreyImage read_pgm(const std::string& path) {
+  const std::string data = read_all(path);
+  std::size_t pos = 0;
+  auto skip = [&] {
+    while (pos < data.size()) {
+      if (std::isspace(static_cast<unsigned char>(data[pos]))) ++pos;
+      else if (data[pos] == '#') while (pos < data.size() && data[pos] != '\n') ++pos;
+      else break;
+    }
+  };
+  auto number = [&](const char* what) -> std::uint64_t {
+    skip();
+    const std::size_t start = pos;
+    std::uint64_t v = 0;
+    while (pos < data.size() && std::isdigit(static_cast<unsigned char>(data[pos])) && pos - start < 12) v = v * 10 + (data[pos++] - '0');
+    if (pos == start) throw InputError(path, "byte " + std::to_string(start), std::string("expected the ") + what);
+    return v;
+  };
+  if (data.size() < 2 || data[0] != 'P' || (data[1] != '2' && data[1] != '5')) throw InputError(path, "header", "not a PGM file (P2 or P5)");
+  const bool binary = data[1] == '5';
+  pos = 2;
+  GreyImage g;
+  const std::uint64_t w = number("width"), h = number("height"), maxval = number("maximum grey value");
+  if (w == 0 || h == 0 || w * h > kMaxPixels) throw InputError(path, "header", "image size " + std::to_string(w) + " x " + std::to_string(h) + " out of range");
+  if (maxval == 0 || maxval > 65535) throw InputError(path, "header", "maximum grey value " + std::to_string(maxval) + " not in 1..65535");
+  g.width = static_cast<int>(w);
+  g.height = static_cast<int>(h);
+  g.max_value = static_cast<int>(maxval);
+  const std::size_t n = w * h;
+  if (binary) {
+    ++pos;  // the single whitespace after maxval
+    const std::size_t bytes = maxval > 255 ? 2 : 1;
+    if (data.size() < pos || data.size() - pos < n * bytes)
+      throw InputError(path, "byte " + std::to_string(data.size()), "truncated: " + std::to_string(n) + " pixels need " + std::to_string(n * bytes) + " bytes");
+    g.pixel.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto* p = reinterpret_cast<const unsigned char*>(data.data() + pos + i * bytes);
+      g.pixel[i] = static_cast<std::uint16_t>(bytes == 2 ? (p[0] << 8 | p[1]) : p[0]);
+    }
+  } else {
+    g.pixel.reserve(std::min<std::size_t>(n, data.size()));
+    for (std::size_t i = 0; i < n; ++i) {
+      skip();
+      if (pos >= data.size()) throw InputError(path, "pixel " + std::to_string(i), "truncated: fewer pixels than width x height");
+      const std::uint64_t v = number("grey value");
+      if (v > maxval) throw InputError(path, "pixel " + std::to_string(i), "grey value " + std::to_string(v) + " above the maximum");
+      g.pixel.push_back(static_cast<std::uint16_t>(v));
+    }
+  }
+  for (auto& v : g.pixel)
+    if (v > maxval) throw InputError(path, "pixels", "a grey value exceeds the maximum " + std::to_string(maxval));
+  return g;
+}
+
+struct PngReadState {
+  const std::string* data;
+  std::size_t pos = 0;
+  std::string path, error;
+};
+
+GreyImage read_png(const std::string& path) {
+  const std::string data = read_all(path);
+  if (data.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(data.data()), 0, 8)) throw InputError(path, "header", "not a PNG file");
+  PngReadState st{&data, 0, path, ""};
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &st,
+                                           [](png_structp p, png_const_charp msg) {
+                                             static_cast<PngReadState*>(png_get_error_ptr(p))->error = msg;
+                                             png_longjmp(p, 1);
+                                           },
+                                           [](png_structp, png_const_charp) {});
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!info) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    throw InputError(path, "", "out of memory reading the PNG");
+  }
+  GreyImage g;
+  std::vector<png_bytep> rows;  // declared before setjmp: a libpng error longjmps back here
+  std::vector<png_byte> buffer;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw InputError(path, "", "bad PNG: " + st.error);
+  }
+  png_set_read_fn(png, &st, [](png_structp p, png_bytep out, png_size_t n) {
+    auto* s = static_cast<PngReadState*>(png_get_io_ptr(p));
+    if (s->data->size() - s->pos < n) png_error(p, ("truncated at byte " + std::to_string(s->data->size())).c_str());
+    std::copy_n(s->data->data() + s->pos, n, reinterpret_cast<char*>(out));
+    s->pos += n;
+  });
+  png_set_user_limits(png, 1 << 20, 1 << 20);
+  png_read_info(png, info);
+  const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
+  if (std::uint64_t{w} * h > kMaxPixels) png_error(png, "image too large");
+  const int colour = png_get_color_type(png, info);
+  if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+  if (colour == PNG_COLOR_TYPE_GRAY && png_get_bit_depth(png, info) < 8) png_set_expand_gray_1_2_4_to_8(png);
+  if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+  png_set_strip_alpha(png);
+  if (colour & PNG_COLOR_MASK_COLOR || colour == PNG_COLOR_TYPE_PALETTE) png_set_rgb_to_gray_fixed(png, 1, -1, -1);
+  png_set_swap(png);  // 16-bit samples in host (little-endian) order
+  png_read_update_info(png, info);
+  const int depth = png_get_bit_depth(png, info);
+  const std::size_t row_bytes = png_get_rowbytes(png, info);
+  buffer.resize(row_bytes * h);
+  rows.resize(h);
+  for (png_uint_32 y = 0; y < h; ++y) rows[y] = buffer.data() + y * row_bytes;
+  png_read_image(png, rows.data());
+  png_destroy_read_struct(&png, &info, nullptr);
+  g.width = static_cast<int>(w);
+  g.height = static_cast<int>(h);
+  g.max_value = depth == 16 ? 65535 : 255;
+  g.pixel.resize(std::size_t{w} * h);
+  for (std::size_t i = 0; i < g.pixel.size(); ++i)
+    g.pixel[i] = depth == 16 ? static_cast<std::uint16_t>(buffer[2 * i] | buffer[2 * i + 1] << 8) : buffer[i];
+  return g;
+}
+
+}  // namespace
+
+GreyImage read_grey_image(const std::string& path) {
+  const std::string e = extension_of(path);
+  if (e == "pgm") return read_pgm(path);
+  if (e == "png") return read_png(path);
+  throw InputError(path, "", "unknown image extension '." + e + "' (known: .pgm, .png)");
+}
+
+Cloud image_cloud(const GreyImage& g, double threshold, bool boundary_only) {
+  Cloud c;
+  auto on = [&](int x, int y) { return x >= 0 && y >= 0 && x < g.width && y < g.height && g.at(x, y) >= threshold; };
+  for (int y = 0; y < g.height; ++y)
+    for (int x = 0; x < g.width; ++x) {
+      if (!on(x, y)) continue;
+      if (boundary_only && on(x - 1, y) && on(x + 1, y) && on(x, y - 1) && on(x, y + 1)) continue;
+      c.push_point(x, y, 0.0);
+    }
+  return c;
+}
+
+Picture::Picture(int width, int height, Rgb background)
+    : width_(width), height_(height), pixels_(static_cast<std::size_t>(width) * height, background) {}
+
+Picture Picture::from_grey(const GreyImage& g) {
+  Picture p(g.width, g.height);
+  for (std::size_t i = 0; i < g.pixel.size(); ++i) {
+    const auto v = static_cast<std::uint8_t>(std::lround(255.0 * g.pixel[i] / g.max_value));
+    p.pixels_[i] = {v, v, v};
+  }
+  return p;
+}
+
+void Picture::set(int x, int y, Rgb c) {
+  if (x >= 0 && y >= 0 && x < width_ && y < height_) pixels_[static_cast<std::size_t>(y) * width_ + x] = c;
+}
+
+void Picture::dot(double x, double y, double radius, Rgb colour) {
+  const int r = static_cast<int>(std::ceil(radius));
+  for (int dy = -r; dy <= r; ++dy)
+    for (int dx = -r; dx <= r; ++dx)
+      if (dx * dx + dy * dy <= radius * radius + 0.25) set(static_cast<int>(std::lround(x)) + dx, static_cast<int>(std::lround(y)) + dy, colour);
+}
+
+void Picture::line(double x0, double y0, double x1, double y1, double thickness, Rgb colour) {
+  const double len = std::hypot(x1 - x0, y1 - y0);
+  if (!std::isfinite(len)) return;
+  const int steps = std::max(1, static_cast<int>(std::min(len * 2, 1e6)));
+  for (int k = 0; k <= steps; ++k) {
+    const double t = static_cast<double>(k) / steps;
+    dot(x0 + t * (x1 - x0), y0 + t * (y1 - y0), thickness / 2, colour);
+  }
+}
+
+void Picture::write_png(const std::string& path) const {
+  AtomicFile file(path);
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!info) throw OutputError(path, "cannot start the PNG encoder");
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    throw OutputError(path, "PNG encoding failed");
+  }
+  png_set_write_fn(png, &file, [](png_structp p, png_bytep d, png_size_t n) { static_cast<AtomicFile*>(png_get_io_ptr(p))->write(d, n); },
+                   [](png_structp) {});
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width_), static_cast<png_uint_32>(height_), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  for (int y = 0; y < height_; ++y)
+    png_write_row(png, reinterpret_cast<png_const_bytep>(pixels_.data() + static_cast<std::size_t>(y) * width_));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  file.commit();
+}
+
+}  // namespace lsproj::io
