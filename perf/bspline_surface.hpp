@@ -78,4 +78,18 @@ class BSplineSurface {
   Vec3 ctrl_[7][7];
 };
 
+// The 20 test points of Table 1 on a curve 0.5 above the surface (a cubic arc in parameter space,
+// lifted in z), and their orthogonal projections onto the surface (the ground truth).
+inline Cloud test_points(const BSplineSurface& surface, std::vector<Vec3>& feet) {
+  Cloud queries;
+  feet.clear();
+  for (int k = 0; k < 20; ++k) {
+    const double s = (k + 0.5) / 20;
+    const Vec3 q = surface.at(0.15 + 0.7 * s, 0.3 + 0.4 * s * s * (3 - 2 * s)) + Vec3(0, 0, 0.5);
+    queries.push_point(q.x(), q.y(), q.z());
+    feet.push_back(surface.foot(q));
+  }
+  return queries;
+}
+
 }  // namespace lsproj::perf

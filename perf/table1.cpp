@@ -20,15 +20,8 @@ using namespace lsproj;
 int main(int argc, char** argv) {
   const std::string json_path = argc > 1 ? argv[1] : "table1.json";
   const perf::BSplineSurface surface;
-  // 20 test points on a curve 0.5 above the surface (a cubic arc in parameter space, lifted in z).
-  Cloud queries;
   std::vector<Vec3> feet;
-  for (int k = 0; k < 20; ++k) {
-    const double s = (k + 0.5) / 20;
-    const Vec3 q = surface.at(0.15 + 0.7 * s, 0.3 + 0.4 * s * s * (3 - 2 * s)) + Vec3(0, 0, 0.5);
-    queries.push_point(q.x(), q.y(), q.z());
-    feet.push_back(surface.foot(q));
-  }
+  const Cloud queries = perf::test_points(surface, feet);
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("Table 1: bicubic B-spline surface over 10 x 10 units, 20 test points 0.5 above it\n");
   std::printf("%8s %-8s %7s %8s %12s %12s %10s\n", "N", "preset", "passes", "sub-cloud", "direct s", "fast s", "rel. error");
