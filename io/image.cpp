@@ -18,6 +18,7 @@ namespace lsproj::io {
 namespace {
 
 constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 28;
+static_assert(sizeof(Rgb) == 3, "PNG rows are written straight from the pixel array");
 
 std::string extension_of(const std::string& path) {
   const auto dot = path.find_last_of('.');
@@ -203,16 +204,16 @@ void Picture::line(double x0, double y0, double x1, double y1, double thickness,
   }
 }
 
-void Picture::write_png(const std::string& path) const {
-  AtomicFile file(path);
+std::string Picture::png() const {
+  std::string bytes;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
-  if (!info) throw OutputError(path, "cannot start the PNG encoder");
+  if (!info) throw std::runtime_error("cannot start the PNG encoder");
   if (setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
-    throw OutputError(path, "PNG encoding failed");
+    throw std::runtime_error("PNG encoding failed");
   }
-  png_set_write_fn(png, &file, [](png_structp p, png_bytep d, png_size_t n) { static_cast<AtomicFile*>(png_get_io_ptr(p))->write(d, n); },
+  png_set_write_fn(png, &bytes, [](png_structp p, png_bytep d, png_size_t n) { static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<const char*>(d), n); },
                    [](png_structp) {});
   png_set_IHDR(png, info, static_cast<png_uint_32>(width_), static_cast<png_uint_32>(height_), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
@@ -221,6 +222,12 @@ void Picture::write_png(const std::string& path) const {
     png_write_row(png, reinterpret_cast<png_const_bytep>(pixels_.data() + static_cast<std::size_t>(y) * width_));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
+  return bytes;
+}
+
+void Picture::write_png(const std::string& path) const {
+  AtomicFile file(path);
+  file.write(png());
   file.commit();
 }
 

@@ -39,6 +39,7 @@ class Picture {
   Rgb at(int x, int y) const { return pixels_[static_cast<std::size_t>(y) * width_ + x]; }
   void dot(double x, double y, double radius, Rgb colour);
   void line(double x0, double y0, double x1, double y1, double thickness, Rgb colour);
+  std::string png() const;                        // the encoded PNG file
   void write_png(const std::string& path) const;  // atomically
 
  private:

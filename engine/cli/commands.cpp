@@ -667,7 +667,7 @@ int cmd_contour(const Args& a) {
   const auto circle = numbers_of(a, "--circle", 3, "CX,CY,R");
   if (circle && !((*circle)[2] > 0)) throw UsageError("--circle radius must be > 0");
   ReportFile report_file(c.report);
-  io::AtomicFile out(output);
+  io::AtomicFile out(output), picture_file(png);  // both fail before the work when unwritable
   auto t0 = Clock::now();
   const io::GreyImage image = io::read_grey_image(image_path);
   const Cloud pixels = io::image_cloud(image, threshold, a.flags.count("--boundary") > 0);
@@ -699,8 +699,9 @@ int cmd_contour(const Args& a) {
   doc["start"] = io::points_json(r.start);
   doc["points"] = io::points_json(r.points);
   doc["bspline"] = io::bspline_json(r.curve);
-  picture.write_png(png);
+  picture_file.write(picture.png());
   out.write(doc.dump(1) + "\n");
+  picture_file.commit();
   out.commit();
   const double write_s = seconds_since(t0);
 
