@@ -100,7 +100,8 @@ GreyImage read_png(const std::string& path) {
   PngReadState st{&data, 0, path, ""};
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &st,
                                            [](png_structp p, png_const_charp msg) {
-                                             static_cast<PngReadState*>(png_get_error_ptr(p))->error = msg;
+                                             auto* st = static_cast<PngReadState*>(png_get_error_ptr(p));
+                                             if (st->error.empty()) st->error = msg;  // a reader's own message comes first
                                              png_longjmp(p, 1);
                                            },
                                            [](png_structp, png_const_charp) {});
@@ -118,7 +119,11 @@ GreyImage read_png(const std::string& path) {
   }
   png_set_read_fn(png, &st, [](png_structp p, png_bytep out, png_size_t n) {
     auto* s = static_cast<PngReadState*>(png_get_io_ptr(p));
-    if (s->data->size() - s->pos < n) png_error(p, ("truncated at byte " + std::to_string(s->data->size())).c_str());
+    if (s->data->size() - s->pos < n) {
+      // png_error longjmps: nothing with a destructor may be alive in this frame when it does.
+      s->error = "truncated at byte " + std::to_string(s->data->size());
+      png_error(p, "truncated");
+    }
     std::copy_n(s->data->data() + s->pos, n, reinterpret_cast<char*>(out));
     s->pos += n;
   });

@@ -2,9 +2,9 @@
 // and the bicubic B-spline surface, at several noise levels (sigma = level x point spacing along the
 // normal). Columns: mean angle error of the unoriented line (degrees), the fraction oriented like the
 // truth (outwards; upwards for the open surface), points/s. Methods: lsproj's self-projection
-// direction (PCA where p* = p), lsproj's PCA of the final working set, and plain PCA on k nearest
-// neighbours (Hoppe et al.), all oriented by the same MST propagation. Open3D and PCL are not in
-// this build (no Debian package installed), so they are not compared.
+// direction (PCA where p* = p), lsproj's PCA of the final working set, plain PCA on k nearest
+// neighbours (Hoppe et al.) and, built with -DLSPROJ_WITH_PCL=ON, PCL's NormalEstimationOMP on the
+// same k, all oriented by the same MST propagation. (Open3D has no Debian 12 C++ package.)
 // Usage: normals [points=100000] [json=normals.json]
 #include "bspline_surface.hpp"
 #include "engine/normals.hpp"
@@ -12,6 +12,11 @@
 #include "engine/synthetic.hpp"
 
 #include <nlohmann/json.hpp>
+
+#if LSPROJ_HAVE_PCL
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/point_types.h>
+#endif
 
 #include <chrono>
 #include <cmath>
@@ -62,6 +67,21 @@ void on_torus(Random& rng, Vec3& p, Vec3& n) {  // R = 1, r = 0.4, uniform by ar
   p = Vec3((R + r * std::cos(phi)) * std::cos(theta), (R + r * std::cos(phi)) * std::sin(theta), r * std::sin(phi));
 }
 
+#if LSPROJ_HAVE_PCL
+std::vector<Vec3> pcl_normals(const Cloud& c, std::size_t k) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t i = 0; i < c.size(); ++i) in->push_back(pcl::PointXYZ(static_cast<float>(c.x[i]), static_cast<float>(c.y[i]), static_cast<float>(c.z[i])));
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(in);
+  ne.setKSearch(static_cast<int>(k) + 1);  // PCL's neighbourhood includes the point itself
+  pcl::PointCloud<pcl::Normal> out;
+  ne.compute(out);
+  std::vector<Vec3> n;
+  for (const auto& p : out) n.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+  return n;
+}
+#endif
+
 struct Score {
   double angle_deg = 0, oriented = 0, points_per_second = 0;
 };
@@ -103,13 +123,22 @@ int main(int argc, char** argv) {
     for (double level : {0.0, 0.25, 0.5, 1.0}) {
       const Shape s = sample(at, n, level * spacing, 7);
       const auto prm = resolve(Params{}, estimate_spacing(s.cloud.view()));
-      for (const char* method : {"lsp-projection", "lsp-working-set-pca", "pca-knn"}) {
+      std::vector<const char*> methods = {"lsp-projection", "lsp-working-set-pca", "pca-knn"};
+#if LSPROJ_HAVE_PCL
+      methods.push_back("pcl-normal-estimation");
+#endif
+      for (const char* method : methods) {
         const auto t0 = Clock::now();
         std::vector<Vec3> normals;
         if (std::string(method) == "pca-knn") {
           const Neighbours g = nearest_neighbours(s.cloud.view(), k, run);
           normals = pca_normals(s.cloud.view(), g, run);
           orient_mst(s.cloud.view(), g, normals);
+#if LSPROJ_HAVE_PCL
+        } else if (std::string(method) == "pcl-normal-estimation") {
+          normals = pcl_normals(s.cloud, k);
+          orient_mst(s.cloud.view(), nearest_neighbours(s.cloud.view(), k, run), normals);
+#endif
         } else {
           NormalOptions o;
           o.neighbours = k;

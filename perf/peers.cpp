@@ -1,7 +1,8 @@
 // lsproj thinning next to the peers a PCL or CGAL user would reach for, on the same generated
 // scans in the same run: throughput and mean distance to the true surface after smoothing.
 // CGAL jet_smooth_point_set is built when libcgal-dev is installed, PCL MovingLeastSquares
-// (order 2) when libpcl-dev is. Usage: peers [max_n=1000000] [json=peers.json]
+// (order 2, search radius 3 x spacing) with -DLSPROJ_WITH_PCL=ON (scripts/peers.sh installs both).
+// Usage: peers [max_n=1000000] [json=peers.json]
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
@@ -14,6 +15,12 @@
 #if LSPROJ_HAVE_CGAL
 #include <CGAL/Simple_cartesian.h>
 #include <CGAL/jet_smooth_point_set.h>
+#endif
+
+#if LSPROJ_HAVE_PCL
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
 #endif
 
 #include <chrono>
@@ -52,6 +59,30 @@ Row cgal_jet(const Cloud& cloud, unsigned k) {
 }
 #endif
 
+#if LSPROJ_HAVE_PCL
+// PCL's MovingLeastSquares, order 2, projecting every point (no upsampling), on all threads. PCL
+// stores float coordinates: at 1000 mm that is 6e-5 mm, far below the noise.
+Row pcl_mls(const Cloud& cloud, double radius) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t i = 0; i < cloud.size(); ++i) in->push_back(pcl::PointXYZ(static_cast<float>(cloud.x[i]), static_cast<float>(cloud.y[i]), static_cast<float>(cloud.z[i])));
+  pcl::PointCloud<pcl::PointXYZ> out;
+  const auto t0 = Clock::now();
+  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
+  mls.setInputCloud(in);
+  mls.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  mls.setPolynomialOrder(2);
+  mls.setSearchRadius(radius);
+  mls.setNumberOfThreads(static_cast<unsigned>(tbb::info::default_concurrency()));
+  mls.process(out);
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  Cloud smoothed;
+  for (const auto& p : out) smoothed.push_point(p.x, p.y, p.z);
+  char name[96];
+  std::snprintf(name, sizeof name, "PCL MovingLeastSquares order 2 r=%.3g (%zu out)", radius, smoothed.size());
+  return {name, s, mean_distance(smoothed)};
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,7 +106,11 @@ int main(int argc, char** argv) {
 #else
     std::printf("%9zu %-36s (not built: libcgal-dev not installed)\n", n, "CGAL jet_smooth_point_set");
 #endif
-    std::printf("%9zu %-36s (not built: libpcl-dev not installed)\n", n, "PCL MovingLeastSquares order 2");
+#if LSPROJ_HAVE_PCL
+    results.push_back(pcl_mls(cloud, 3.0 * estimate_spacing(cloud.view())));
+#else
+    std::printf("%9zu %-36s (not built: configure with -DLSPROJ_WITH_PCL=ON, scripts/peers.sh)\n", n, "PCL MovingLeastSquares order 2");
+#endif
     for (const auto& r : results) {
       const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
       std::printf("%9zu %-36s %10.3f %12.0f %14.4g\n", n, r.method.c_str(), r.seconds, pps, r.distance);

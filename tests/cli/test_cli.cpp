@@ -150,7 +150,7 @@ TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
   CHECK(read_json(dir + "/r.json")["params"]["min_support"] == 5);
 }
 
-TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write; a failed run leaves no file") {
+TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves no file") {
   const auto dir = temp_dir("cli_exit");
   write_scans(dir);
   const std::string scan = dir + "/scan.ply";
@@ -216,7 +216,7 @@ TEST_CASE("normals: adds nx ny nz, keeps every attribute, deterministic, refuses
   CHECK(!exists(dir + "/n.las"));
 }
 
-TEST_CASE("register: writes the transform atomically; a bad --init is bad input and leaves nothing") {
+TEST_CASE("register: writes the transform atomically, a bad --init is bad input and leaves nothing") {
   const auto dir = temp_dir("cli_register");
   write_scans(dir);
   const std::string in = dir + "/scan.ply";

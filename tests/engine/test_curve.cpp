@@ -12,7 +12,7 @@
 
 using namespace lsproj;
 
-TEST_CASE("curve: de Boor evaluation equals Eigen's spline; check() names what is wrong") {
+TEST_CASE("curve: de Boor evaluation equals Eigen's spline, check() names what is wrong") {
   BSplineCurve c;
   c.degree = 3;
   c.knots = {0, 0, 0, 0, 0.3, 0.7, 1, 1, 1, 1};
@@ -49,7 +49,7 @@ TEST_CASE("curve: interpolation passes through its points, open and closed") {
   CHECK((closed.at(closed.last()) - closed.at(closed.first())).norm() < 1e-9);
 }
 
-TEST_CASE("curve: arc-length sampling is even; smoothing keeps lines and damps zig-zags") {
+TEST_CASE("curve: arc-length sampling is even, smoothing keeps lines and damps zig-zags") {
   const std::vector<Vec3> l = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 3, 0)};
   const auto s = sample_polyline(l, 5);
   REQUIRE(s.size() == 5);

@@ -25,7 +25,7 @@ double outward_fraction(const Cloud& c, const std::vector<Vec3>& normals) {
 
 }  // namespace
 
-TEST_CASE("normals: PCA of a plane's points is its normal; fewer than 3 points give zero") {
+TEST_CASE("normals: PCA of a plane's points is its normal, fewer than 3 points give zero") {
   const Cloud plane = test::grid_plane(6);
   std::vector<std::uint32_t> all(plane.size());
   for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
@@ -71,7 +71,7 @@ TEST_CASE("normals: working-set PCA with MST orientation on a noisy sphere is ac
   CHECK(stats.from_pca == c.size());
 }
 
-TEST_CASE("normals: MST orientation turns every normal of a torus the same way; separate parts each get a seed") {
+TEST_CASE("normals: MST orientation turns every normal of a torus the same way, separate parts each get a seed") {
   Random rng(5);
   Cloud torus, truth_dir;
   std::vector<Vec3> truth;

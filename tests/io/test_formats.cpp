@@ -371,7 +371,7 @@ TEST_CASE("transform files: round trip, and every malformed file named with its 
   CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), io::InputError);
 }
 
-TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read; bad images named with their position") {
+TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read, bad images named with their position") {
   const auto dir = lsproj::test::temp_dir("images");
   lsproj::test::write_bytes(dir + "/a.pgm", "P2\n# c\n3 2\n9\n0 1 2\n3 4 9\n");
   const auto a = io::read_grey_image(dir + "/a.pgm");
