@@ -328,9 +328,13 @@ json fig11(const std::string& out) {
     const Vec3 p = f(rng.uniform(-2, 2)) + Vec3(0, rng.normal(), 0) * 0.06;
     noisy.push_point(p.x(), p.y(), 0);
   }
+  // Both methods on neighbourhoods of about 100 points: the band is thick against the spacing
+  // (sigma = 0.06, about 20 spacings), so the defaults' 16 neighbours barely thin it.
+  Params p;
+  p.min_support = 100;
   Cloud lsp = noisy;
-  thin_in_place(lsp, resolve(Params{}, estimate_spacing(noisy.view())), RunOptions{});
-  const auto mls = mls_2d(noisy, 24);
+  thin_in_place(lsp, resolve(p, estimate_spacing(noisy.view())), RunOptions{});
+  const auto mls = mls_2d(noisy, 100);
   const auto before = points_of(noisy), after = points_of(lsp);
   const double d0 = mean_distance_to(before, truth, false), dm = mean_distance_to(mls, truth, false), dl = mean_distance_to(after, truth, false);
   io::Picture pic(1000, 420);
@@ -342,7 +346,7 @@ json fig11(const std::string& out) {
   v.dots(pic, mls, 1.6, kGreen, 0);
   v.dots(pic, after, 1.6, kRed, 500);
   pic.write_png(out + "/fig11.png");
-  std::printf("fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 24) %.4g, LSP %.4g\n", d0, dm, dl);
+  std::printf("fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 100) %.4g, LSP (min-support 100) %.4g\n", d0, dm, dl);
   return {{"figure", 11}, {"points", 1511}, {"mean_distance_input", d0}, {"mean_distance_mls", dm}, {"mean_distance_lsp", dl}};
 }
 
