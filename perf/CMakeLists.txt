@@ -30,19 +30,22 @@ endif()
 add_executable(normals normals.cpp)
 target_link_libraries(normals PRIVATE lsproj nlohmann_json::nlohmann_json)
 
-# PCL (MovingLeastSquares in peers, NormalEstimationOMP in normals) on request only: its CMake
-# package pulls in VTK and Boost and is slow to configure. scripts/peers.sh turns it on.
+# PCL (MovingLeastSquares in peers, NormalEstimationOMP in normals) on request only. Its CMake
+# package drags in VTK, whose Debian config names an MPI target that is not installed, so the few
+# PCL libraries needed are found directly. scripts/peers.sh turns it on.
 option(LSPROJ_WITH_PCL "Build the PCL peers (needs libpcl-dev)" OFF)
 if(LSPROJ_WITH_PCL)
-  find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search surface features)
+  find_path(LSPROJ_PCL_INCLUDE pcl/surface/mls.h PATH_SUFFIXES pcl-1.13 pcl-1.12 REQUIRED)
+  set(pcl_libs "")
+  foreach(name pcl_common pcl_kdtree pcl_octree pcl_search pcl_surface pcl_features)
+    find_library(LSPROJ_${name} ${name} REQUIRED)
+    list(APPEND pcl_libs ${LSPROJ_${name}})
+  endforeach()
+  find_package(OpenMP REQUIRED)
   foreach(target peers normals)
-    target_include_directories(${target} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-    target_link_libraries(${target} PRIVATE ${PCL_LIBRARIES})
+    target_include_directories(${target} SYSTEM PRIVATE ${LSPROJ_PCL_INCLUDE})
+    target_link_libraries(${target} PRIVATE ${pcl_libs} OpenMP::OpenMP_CXX)
     target_compile_definitions(${target} PRIVATE LSPROJ_HAVE_PCL=1)
   endforeach()
-  message(STATUS "perf: with PCL ${PCL_VERSION}")
+  message(STATUS "perf: with PCL from ${LSPROJ_PCL_INCLUDE}")
 endif()
-add_executable(register register.cpp)
-target_link_libraries(register PRIVATE lsproj nlohmann_json::nlohmann_json)
-add_executable(figures figures.cpp)
-target_link_libraries(figures PRIVATE lsproj nlohmann_json::nlohmann_json)

@@ -1,7 +1,7 @@
 // lsproj thinning next to the peers a PCL or CGAL user would reach for, on the same generated
 // scans in the same run: throughput and mean distance to the true surface after smoothing.
 // CGAL jet_smooth_point_set is built when libcgal-dev is installed, PCL MovingLeastSquares
-// (order 2, search radius 3 x spacing) with -DLSPROJ_WITH_PCL=ON (scripts/peers.sh installs both).
+// (order 2, search radius 3 and 6 x spacing: about 28 and 113 neighbours) with -DLSPROJ_WITH_PCL=ON (scripts/peers.sh installs both).
 // Usage: peers [max_n=1000000] [json=peers.json]
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
     std::printf("%9zu %-36s (not built: libcgal-dev not installed)\n", n, "CGAL jet_smooth_point_set");
 #endif
 #if LSPROJ_HAVE_PCL
-    results.push_back(pcl_mls(cloud, 3.0 * estimate_spacing(cloud.view())));
+    for (double r : {3.0, 6.0}) results.push_back(pcl_mls(cloud, r * estimate_spacing(cloud.view())));
 #else
     std::printf("%9zu %-36s (not built: configure with -DLSPROJ_WITH_PCL=ON, scripts/peers.sh)\n", n, "PCL MovingLeastSquares order 2");
 #endif
