@@ -11,6 +11,9 @@ namespace lsproj {
 namespace {
 
 constexpr double kUnit = std::numeric_limits<double>::epsilon();
+// The second-order remainder (units of r) a far node may keep without being opened: measured best
+// on the 1M benchmark scan with the paper preset (1e-4 .. 1e-2 all within 25 %).
+constexpr double kOpenTolerance = 1e-3;
 
 struct Interval {
   double lo = 0.0, hi = 0.0;
@@ -95,6 +98,21 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
 
 }  // namespace
 
+// Whether the second-order remainder of a node's c (in units of r, inv_r2 = 1 / r^2; see
+// second_order_bounds) is below `tolerance` for every query at squared distance >= dmin2 from its box.
+bool well_separated(const IndexNode& nd, const Vec3& origin, double dmin2, double inv_r2, double tolerance) {
+  const double k = inv_r2, cnt = static_cast<double>(nd.end - nd.begin);
+  double spread2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double mean = origin[a] + nd.sum[a] / cnt;
+    const double spread = std::max(mean - nd.lo[a], nd.hi[a] - mean);
+    spread2 += spread * spread;
+  }
+  const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
+  const double bound = 58.8 * tr, limit = tolerance * rho2 * rho2 * rho2;  // compared squared: no sqrt
+  return bound * bound * spread2 * k < limit * limit;
+}
+
 // Bounds of a far node, the first-order and the second-order ones intersected. First order: every
 // weight lies in [alpha(dmax), alpha(dmin)] (the kernel's rounding is monotone), and
 // sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
@@ -143,6 +161,24 @@ class PassOneBounds {
     s_.far.clear();
     s_.far_nodes.clear();
     s_.stack.assign(1, 0);
+    descend();
+  }
+
+  // The same, starting from a block plan: its near leaves weighed, its far nodes bounded where
+  // they lie beyond this query's ball (else descended into), which skips the walk from the root.
+  PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
+                std::size_t ball_limit, const BlockPlan& plan, FastScratch& s, FastCounters& counters)
+      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(false), s_(s), counters_(counters) {
+    s_.ball.clear();
+    s_.far.clear();
+    s_.far_nodes.clear();
+    s_.stack.clear();
+    for (const std::uint32_t leaf : plan.near_leaves) weigh_leaf(leaf);
+    for (const std::uint32_t i : plan.far_nodes) {
+      const double dmin2 = box_min_squared_distance(index_.nodes()[i], q_);
+      if (dmin2 > r2_) bound_far(i, dmin2);
+      else s_.stack.push_back(i);
+    }
     descend();
   }
 
@@ -216,20 +252,10 @@ class PassOneBounds {
     }
   }
 
-  // Whether the second-order remainder of a far node's c (in units of r, see second_order_bounds)
-  // is already below open_tolerance_: nodes that are not get opened during the descent, which is
-  // cheaper than bounding them and opening them in the refinement rounds later.
+  // Nodes not well separated get opened during the descent, which is cheaper than bounding them
+  // and opening them in the refinement rounds later.
   bool well_separated(const IndexNode& nd, double dmin2) const {
-    const double k = scale_.inv_r2, cnt = static_cast<double>(nd.end - nd.begin);
-    double spread2 = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      const double mean = index_.origin()[a] + nd.sum[a] / cnt;
-      const double spread = std::max(mean - nd.lo[a], nd.hi[a] - mean);
-      spread2 += spread * spread;
-    }
-    const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-    const double bound = 58.8 * tr, limit = open_tolerance_ * rho2 * rho2 * rho2;  // compared squared: no sqrt
-    return bound * bound * spread2 * k < limit * limit;
+    return lsproj::well_separated(nd, index_.origin(), dmin2, scale_.inv_r2, kOpenTolerance);
   }
 
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
@@ -287,7 +313,6 @@ class PassOneBounds {
   double r2_;
   std::size_t ball_limit_;
   bool c0_only_;
-  double open_tolerance_ = 1e-3;  // measured best on the 1M benchmark scan, paper preset (1e-4..1e-2 within 25 %)
   bool heap_ = false;  // s_.far is a heap once refinement has begun
   FastScratch& s_;
   FastCounters& counters_;
@@ -361,8 +386,34 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
   return std::sqrt(10.0 * scale.bias + 11.0 * u_min * u_min) / scale.inv_r2 * (1.0 + 1e-9);
 }
 
+void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi, double h, BlockPlan& plan) {
+  plan.near_leaves.clear();
+  plan.far_nodes.clear();
+  plan.stack.assign(1, 0);
+  const double inv_r2 = 1.0 / (h * h);
+  while (!plan.stack.empty()) {
+    const std::uint32_t i = plan.stack.back();
+    plan.stack.pop_back();
+    const IndexNode& nd = index.nodes()[i];
+    if (nd.end == nd.begin) continue;
+    double d2 = 0.0;  // squared distance between the node's box and the block's
+    for (int a = 0; a < 3; ++a) {
+      const double gap = std::max({nd.lo[a] - hi[a], lo[a] - nd.hi[a], 0.0});
+      d2 += gap * gap;
+    }
+    if (d2 > 0.0 && well_separated(nd, index.origin(), d2, inv_r2, kOpenTolerance)) {
+      plan.far_nodes.push_back(i);
+    } else if (index.is_leaf(i)) {
+      plan.near_leaves.push_back(i);
+    } else {
+      plan.stack.push_back(2 * i + 2);
+      plan.stack.push_back(2 * i + 1);
+    }
+  }
+}
+
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
-                  Projection& out, FastCounters& counters) {
+                  Projection& out, FastCounters& counters, const BlockPlan* plan) {
   ++counters.queries;
   const double qa[3] = {q.x(), q.y(), q.z()};
   const double d2_min = index.nearest_squared_distance(qa);
@@ -376,7 +427,8 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     ++counters.direct_by_cost;
     return false;
   }
-  PassOneBounds pass_one(index, qa, scale, r2, index.size() / 4, prm.eps == 0.0, s, counters);
+  PassOneBounds pass_one = plan && prm.eps > 0.0 ? PassOneBounds(index, qa, scale, r2, index.size() / 4, *plan, s, counters)
+                                                 : PassOneBounds(index, qa, scale, r2, index.size() / 4, prm.eps == 0.0, s, counters);
   if (pass_one.overflowed()) {
     ++counters.direct_by_cost;
     return false;

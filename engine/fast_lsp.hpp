@@ -33,6 +33,16 @@ struct FastCounters {
   }
 };
 
+// The partition of the index shared by a block of nearby queries: the nodes well separated from
+// the block's box (for the scale h), bounded as wholes, and the leaves that are not, weighed.
+struct BlockPlan {
+  std::vector<std::uint32_t> near_leaves, far_nodes;
+  std::vector<std::uint32_t> stack;
+};
+
+// Builds the plan for queries inside the box [lo, hi]. Only a speed-up: any plan gives the same results.
+void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi, double h, BlockPlan& plan);
+
 // Reusable per-thread buffers (no allocation once they are large enough).
 struct FastScratch {
   struct Candidate {
@@ -73,7 +83,8 @@ FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, 
 // even then, or when S2's ball holds over a quarter of the cloud: the caller runs the direct
 // evaluation. On true, `out` equals the direct
 // evaluation's result up to floating-point re-association.
+// With a plan (built for a box holding q) pass 1 starts from it instead of walking from the root.
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* direction, const ResolvedParams& params,
-                  FastScratch& scratch, Projection& out, FastCounters& counters);
+                  FastScratch& scratch, Projection& out, FastCounters& counters, const BlockPlan* plan = nullptr);
 
 }  // namespace lsproj

@@ -91,8 +91,13 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
   struct Scratch {
     DirectScratch direct;
     FastScratch fast;
+    BlockPlan plan;
     FastCounters counters;
   };
+  // With eps > 0 pass 1 needs the far field tightly, and nearby queries share its partition:
+  // groups of kGroup Morton-consecutive queries get one plan (results do not depend on it).
+  constexpr std::size_t kGroup = 32;
+  const bool plans = index && params.eps > 0.0;
   tbb::enumerable_thread_specific<Scratch> scratch;
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
@@ -104,7 +109,15 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     for (std::size_t k = range.begin(); k < range.end(); ++k) {
       const std::size_t i = order[k];
       const Vec3 q = queries.point(i);
-      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters)) continue;
+      if (plans && (k - range.begin()) % kGroup == 0) {
+        Vec3 lo = q, hi = q;
+        for (std::size_t j = k; j < std::min(range.end(), k + kGroup); ++j) {
+          lo = lo.cwiseMin(queries.point(order[j]));
+          hi = hi.cwiseMax(queries.point(order[j]));
+        }
+        build_block_plan(*index, lo, hi, params.h, s.plan);
+      }
+      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters, plans ? &s.plan : nullptr)) continue;
       results[i] = unit ? project_dp_direct(cloud, q, *unit, params, s.direct) : project_lsp_direct(cloud, q, params, s.direct);
     }
     const std::size_t now_done = done.fetch_add(range.size()) + range.size();

@@ -149,6 +149,10 @@ TEST_CASE("fast path = direct: off-cloud queries, DP, min-support and pass limit
   auto prm = with_defaults(c);
   CHECK(compare(c, q, prm).mismatches == 0);
   CHECK(compare(c, q, prm, Vec3(0.3, -0.2, 1.0)).mismatches == 0);
+  auto with_eps = prm;  // eps > 0: pass 1 starts from shared block plans
+  with_eps.eps = 1e-4;
+  CHECK(compare(c, q, with_eps).mismatches == 0);
+  CHECK(compare(c, q, with_eps, Vec3(0.3, -0.2, 1.0)).mismatches == 0);
   for (std::size_t m : {0u, 4u, 64u}) {
     auto p = prm;
     p.min_support = m;
@@ -241,4 +245,25 @@ TEST_CASE("far-node bounds hold the exact sums (first and second order, every no
   MESSAGE(checked << " far nodes checked, " << tighter << " with c0 bounds under half the first-order width");
   CHECK(checked > 1000);
   CHECK(tighter > checked / 10);
+}
+
+TEST_CASE("fast path: the same bits for any block size and thread count, block plans included") {
+  const Cloud c = noisy_wave(6000, 0.1, 0.004, 41);
+  const Cloud q = every_kth(c, 2);
+  for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c)}) {
+    std::vector<std::vector<Projection>> runs;
+    for (const auto& [threads, block] : {std::pair{1, 1u}, std::pair{2, 17u}, std::pair{2, 256u}, std::pair{1, 5000u}}) {
+      RunOptions o;
+      o.threads = threads;
+      o.block_size = block;
+      runs.push_back(project_queries(c.view(), q.view(), prm, std::nullopt, o));
+    }
+    for (std::size_t r = 1; r < runs.size(); ++r) {
+      bool same = true;
+      for (std::size_t i = 0; i < q.size(); ++i)
+        same = same && runs[r][i].point == runs[0][i].point && runs[r][i].iterations == runs[0][i].iterations &&
+               runs[r][i].support == runs[0][i].support && runs[r][i].t == runs[0][i].t;
+      CHECK(same);
+    }
+  }
 }
