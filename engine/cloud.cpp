@@ -154,4 +154,11 @@ Bounds Cloud::bounds() const {
   return b;
 }
 
+Cloud cloud_of(std::span<const Vec3> points) {
+  Cloud c;
+  c.reserve(points.size());
+  for (const auto& p : points) c.push_point(p.x(), p.y(), p.z());
+  return c;
+}
+
 }  // namespace lsproj

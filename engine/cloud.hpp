@@ -67,6 +67,10 @@ struct Bounds {
   double diagonal() const { return empty ? 0.0 : (max - min).norm(); }
 };
 
+class Cloud;
+// A cloud of the given points, no attributes (curves' samples, transformed copies).
+Cloud cloud_of(std::span<const Vec3> points);
+
 // Read-only spans over the coordinate columns of a cloud (what kernels and projections take).
 struct CloudView {
   std::span<const double> x, y, z;

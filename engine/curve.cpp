@@ -78,9 +78,7 @@ std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, 
 
 std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points, const ResolvedParams& params,
                                  const RunOptions& run, const SpatialIndex* index) {
-  Cloud q;
-  for (const auto& p : points) q.push_point(p.x(), p.y(), p.z());
-  const auto r = project_queries(cloud, q.view(), params, std::nullopt, run, index);
+  const auto r = project_queries(cloud, cloud_of(points).view(), params, std::nullopt, run, index);
   std::vector<Vec3> out;
   for (const auto& p : r) out.push_back(p.point);
   return out;

@@ -10,15 +10,23 @@
 
 namespace lsproj {
 
-Neighbours nearest_neighbours(const CloudView& cloud, std::size_t k, const RunOptions& run) {
+namespace {
+
+// The nanoflann tree over a cloud's coordinates (the adaptor lives beside the tree that reads it).
+struct CloudTree {
+  explicit CloudTree(const CloudView& cloud) : adaptor{cloud}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+    tree.buildIndex();
+  }
+  CloudAdaptor adaptor;
+  KdTree tree;
+};
+
+Neighbours nearest_neighbours(const CloudView& cloud, const KdTree& tree, std::size_t k, const RunOptions& run) {
   Neighbours g;
   const std::size_t n = cloud.size();
   g.k = std::min(k, n > 0 ? n - 1 : 0);
   g.index.resize(n * g.k);
   if (g.k == 0) return g;
-  CloudAdaptor adaptor{cloud};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
   for_each_block(n, run, [&](std::size_t begin, std::size_t end) {
     std::vector<std::size_t> found(g.k + 1);
     std::vector<double> d2(g.k + 1);
@@ -33,6 +41,14 @@ Neighbours nearest_neighbours(const CloudView& cloud, std::size_t k, const RunOp
     }
   });
   return g;
+}
+
+}  // namespace
+
+Neighbours nearest_neighbours(const CloudView& cloud, std::size_t k, const RunOptions& run) {
+  if (cloud.size() < 2) return {};  // no neighbours to find: k = 0
+  const CloudTree t(cloud);
+  return nearest_neighbours(cloud, t.tree, k, run);
 }
 
 Vec3 pca_normal(const CloudView& cloud, std::span<const std::uint32_t> points) {
@@ -146,16 +162,15 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
                                    const RunOptions& run, const SpatialIndex* index, NormalStats* stats,
                                    FastCounters* counters) {
   const std::size_t n = cloud.size();
+  if (n == 0) return {};
   const auto projections = project_queries(cloud, cloud, params, std::nullopt, run, index, counters);
-  const Neighbours graph = nearest_neighbours(cloud, options.neighbours, run);
+  const CloudTree t(cloud);  // one tree for the neighbourhood graph and the working sets
+  const Neighbours graph = nearest_neighbours(cloud, t.tree, options.neighbours, run);
   std::vector<Vec3> normals(n, Vec3::Zero());
   std::vector<std::uint8_t> from_pca(n, 0);
   // The final working set is a ball around p (spec §4): its |S| nearest points, p among them. A
   // PCA needs a few: sets smaller than the graph's k (or over 4096 points) are replaced by p and its
   // k neighbours.
-  CloudAdaptor adaptor{cloud};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
   for_each_block(n, run, [&](std::size_t begin, std::size_t end) {
     std::vector<std::size_t> found;
     std::vector<double> d2;
@@ -176,7 +191,7 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
         found.resize(k);
         d2.resize(k);
         const double q[3] = {cloud.x[i], cloud.y[i], cloud.z[i]};
-        const std::size_t got = tree.knnSearch(q, k, found.data(), d2.data());
+        const std::size_t got = t.tree.knnSearch(q, k, found.data(), d2.data());
         set.assign(found.begin(), found.begin() + static_cast<std::ptrdiff_t>(got));
       }
       normals[i] = pca_normal(cloud, set);

@@ -566,12 +566,6 @@ std::string with_extension(const std::string& path, const std::string& ext) {
   return std::filesystem::path(path).replace_extension(ext).string();
 }
 
-Cloud cloud_of(const std::vector<Vec3>& points) {
-  Cloud c;
-  for (const auto& p : points) c.push_point(p.x(), p.y(), p.z());
-  return c;
-}
-
 double smoothing_of(const Args& a) {
   const double l = number(a, "--smooth", 1.0);
   if (l < 0) throw UsageError("--smooth expects a number >= 0");
