@@ -69,6 +69,14 @@ normals options:
                       direction p* - p, PCA only where p* = p
   --orient mst|none   propagate a consistent sign over the k-neighbour graph's MST (default mst)
   --neighbours K      k of that graph, and the fewest points a PCA uses (default 10)
+curve and contour options:
+  --samples N         points along the curve (curve: 200, contour: 128)
+  --smooth L          lambda of the second-difference fairing of the projected points (default 1)
+  --tolerance D       contour: stop when no sample moves farther than D pixels (default 0.01)
+  --rounds K          contour: round limit (default 200)
+register options:
+  --pairing lsp       pairs: LSP projections onto the target (default) or closest target points
+  --init T.txt        start from this 4 x 4 transform; --icp-iters N: iteration limit (default 60)
 formats by extension: .ply .xyz .txt .pts .csv .las
 exit codes: 0 ok, 2 usage, 3 bad input, 4 cannot write
 )";
