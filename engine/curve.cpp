@@ -136,6 +136,16 @@ BSplineCurve periodic_cubic(const std::vector<Vec3>& p) {
 }  // namespace
 
 BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed) {
+  // Coincident points have no chord-length parameters: the curve is that point (degree 1, two
+  // equal controls), which keeps the result a valid B-spline instead of NaNs.
+  const bool one_point = std::all_of(points.begin(), points.end(), [&](const Vec3& p) { return p == points.front(); });
+  if (points.size() < 2 || one_point) {
+    BSplineCurve c;
+    c.degree = 1;
+    c.knots = {0, 0, 1, 1};
+    c.control.assign(2, points.empty() ? Vec3::Zero() : points.front());
+    return c;
+  }
   if (closed && points.size() >= 3) return periodic_cubic(points);
   using Spline = Eigen::Spline<double, 3>;
   const auto n = static_cast<Eigen::Index>(points.size());

@@ -40,7 +40,8 @@ std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>
 std::vector<Vec3> smooth_polyline(const std::vector<Vec3>& points, double lambda, bool closed = false);
 
 // Interpolating cubic (or lower, for few points) B-spline through the points: chord-length
-// parameters and averaged knots when open; a uniform periodic cubic when closed.
+// parameters and averaged knots when open; a uniform periodic cubic when closed. Points that all
+// coincide give the constant curve (degree 1).
 BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed = false);
 
 // Largest distance from a point of `a` to the polyline `b` (closed: with its last segment back).

@@ -606,6 +606,9 @@ int cmd_curve(const Args& a) {
   } else {
     const auto poly = io::read_cloud(curve_path, c.chunk).cloud;
     if (poly.size() < 2) throw io::InputError(curve_path, "", "a polyline needs at least 2 points");
+    bool moves = false;
+    for (std::size_t i = 1; i < poly.size() && !moves; ++i) moves = poly.point(i) != poly.point(0);
+    if (!moves) throw io::InputError(curve_path, "", "the polyline has zero length (all its points coincide)");
     std::vector<Vec3> pts;
     for (std::size_t i = 0; i < poly.size(); ++i) pts.push_back(poly.point(i));
     sampled = sample_polyline(pts, samples);

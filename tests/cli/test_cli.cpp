@@ -247,6 +247,8 @@ TEST_CASE("curve and contour: outputs written together, bad curve and image file
   for (const auto& p : doc["projected"]) CHECK(std::abs(p[2].get<double>() - 0.1 * std::sin(2 * M_PI * p[0].get<double>()) * std::sin(2 * M_PI * p[1].get<double>())) < 0.02);
   test::write_bytes(dir + "/bad.json", R"({"degree": 3, "knots": [0, 1], "control_points": [[0, 0, 0]]})");
   CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/bad.json", "-o", dir + "/d.json", "--quiet"}) == 3);
+  test::write_bytes(dir + "/flat.xyz", "0.1 0.2 0.3\n0.1 0.2 0.3\n");
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/flat.xyz", "-o", dir + "/d.json", "--quiet"}) == 3);
   test::write_bytes(dir + "/one.xyz", "0.1 0.2 0.3\n");
   CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/one.xyz", "-o", dir + "/d.json", "--quiet"}) == 3);
   CHECK(!exists(dir + "/d.json"));

@@ -47,6 +47,12 @@ TEST_CASE("curve: interpolation passes through its points, open and closed") {
   CHECK(closed.check().empty());
   for (std::size_t i = 0; i < pts.size(); ++i) CHECK((closed.at(static_cast<double>(i)) - pts[i]).norm() < 1e-9);
   CHECK((closed.at(closed.last()) - closed.at(closed.first())).norm() < 1e-9);
+  const std::vector<Vec3> same(5, Vec3(1, 2, 3));
+  for (bool c : {false, true}) {
+    const BSplineCurve point = interpolate_bspline(same, c);
+    CHECK(point.check().empty());
+    CHECK(point.at(0.5) == Vec3(1, 2, 3));
+  }
 }
 
 TEST_CASE("curve: arc-length sampling is even, smoothing keeps lines and damps zig-zags") {
