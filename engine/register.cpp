@@ -64,7 +64,7 @@ IcpResult register_icp(const CloudView& source, const CloudView& target, const R
     }
     r.rms = std::sqrt(sum / static_cast<double>(moved.size()));
     r.rms_history.push_back(r.rms);
-    if (previous - r.rms < options.tolerance * r.rms) {  // includes a worsening step: keep the previous transform's pairs
+    if (previous - r.rms <= options.tolerance * r.rms) {  // also a worsening step, and an exact fit (rms 0)
       r.converged = true;
       break;
     }

@@ -19,6 +19,12 @@ Cloud moved_sample(const Eigen::Matrix4d& motion) {
   return s;
 }
 
+Cloud test_single_point() {
+  Cloud c;
+  c.push_point(0.5, -0.25, 2.0);
+  return c;
+}
+
 }  // namespace
 
 TEST_CASE("register: both pairings recover a 6 degree rotation and a shift of a noisy surface") {
@@ -50,6 +56,17 @@ TEST_CASE("register: a source already in place stays in place, and the initial t
   IcpOptions o;
   const IcpResult same = register_icp(target.view(), target.view(), prm, o, RunOptions{});
   CHECK(rotation_angle_between(same.transform, Eigen::Matrix4d::Identity()) < 1e-3);
+  o.pairing = Correspondence::closest_point;  // every pair exact: rms 0 must count as converged
+  const IcpResult exact = register_icp(target.view(), target.view(), prm, o, RunOptions{});
+  CHECK(exact.rms < 1e-12);
+  CHECK(exact.converged);
+  CHECK(exact.iterations <= 3);
+  const Cloud single = test_single_point();
+  const IcpResult still = register_icp(single.view(), single.view(), prm, o, RunOptions{});
+  CHECK(still.rms == 0.0);
+  CHECK(still.converged);  // rms 0 from the start: converged, not run to the iteration limit
+  CHECK(still.iterations == 2);
+  o.pairing = Correspondence::lsp;
   CHECK(translation_between(same.transform, Eigen::Matrix4d::Identity()) < 1e-3);
   Eigen::Matrix4d shift = Eigen::Matrix4d::Identity();
   shift(0, 3) = 0.05;
