@@ -21,4 +21,14 @@ struct CloudAdaptor {
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
                                                    CloudAdaptor, 3, std::size_t>;
 
+// A tree built over a cloud, with the adaptor it reads kept beside it (the tree holds a reference).
+struct CloudTree {
+  explicit CloudTree(const CloudView& cloud, std::size_t leaf_size = 16)
+      : adaptor{cloud}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size)) {
+    tree.buildIndex();
+  }
+  CloudAdaptor adaptor;
+  KdTree tree;
+};
+
 }  // namespace lsproj

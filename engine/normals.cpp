@@ -12,15 +12,6 @@ namespace lsproj {
 
 namespace {
 
-// The nanoflann tree over a cloud's coordinates (the adaptor lives beside the tree that reads it).
-struct CloudTree {
-  explicit CloudTree(const CloudView& cloud) : adaptor{cloud}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
-    tree.buildIndex();
-  }
-  CloudAdaptor adaptor;
-  KdTree tree;
-};
-
 Neighbours nearest_neighbours(const CloudView& cloud, const KdTree& tree, std::size_t k, const RunOptions& run) {
   Neighbours g;
   const std::size_t n = cloud.size();

@@ -32,13 +32,9 @@ IcpResult register_icp(const CloudView& source, const CloudView& target, const R
   IcpResult r;
   r.transform = options.initial;
   std::optional<SpatialIndex> own;
-  std::optional<KdTree> tree;
-  CloudAdaptor adaptor{target};
+  std::optional<CloudTree> nearest;
   if (options.pairing == Correspondence::lsp && !target_index) target_index = &own.emplace(build_index(target, run));
-  if (options.pairing == Correspondence::closest_point) {
-    tree.emplace(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-    tree->buildIndex();
-  }
+  if (options.pairing == Correspondence::closest_point) nearest.emplace(target);
   Eigen::Matrix3Xd from(3, source.size()), to(3, source.size());
   double previous = std::numeric_limits<double>::infinity();
   for (r.iterations = 1;; ++r.iterations) {
@@ -52,7 +48,7 @@ IcpResult register_icp(const CloudView& source, const CloudView& target, const R
           const double q[3] = {moved.x[i], moved.y[i], moved.z[i]};
           std::size_t idx;
           double d2;
-          tree->knnSearch(q, 1, &idx, &d2);
+          nearest->tree.knnSearch(q, 1, &idx, &d2);
           to.col(static_cast<Eigen::Index>(i)) = target.point(idx);
         }
       });

@@ -44,9 +44,8 @@ Cloud window(const Cloud& c, std::size_t n, double lift) {
 // The gather floor: for each query, the ball the fast path gathers (every point that can be in S2,
 // radius from the nearest distance as in engine/fast_lsp.cpp), collected by nanoflann, nothing else.
 double gather_floor_qps(const Cloud& cloud, const Cloud& queries, const ResolvedParams& prm, int threads, double* mean_ball) {
-  CloudAdaptor adaptor{cloud.view()};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(32));
-  tree.buildIndex();
+  const CloudTree nearest(cloud.view(), 32);
+  const KdTree& tree = nearest.tree;
   tbb::enumerable_thread_specific<std::vector<std::pair<std::size_t, double>>> found;
   std::atomic<std::size_t> total{0};
   tbb::task_arena arena(threads);
