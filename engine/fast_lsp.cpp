@@ -59,12 +59,10 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
                          FastScratch::FarNode& f) {
   const double k = scale_.inv_r2, sk = std::sqrt(k), b = scale_.bias;
   const double cnt = static_cast<double>(nd.end - nd.begin);
-  double x[3], delta2 = 0.0, offset2 = 0.0;
+  double x[3], offset2 = 0.0;
   for (int a = 0; a < 3; ++a) {
     const double mean = nd.sum[a] / cnt;  // relative to the origin
     x[a] = (mean - (q_[a] - o[a])) * sk;
-    const double spread = std::max(std::abs(nd.lo[a] - o[a] - mean), std::abs(nd.hi[a] - o[a] - mean));
-    delta2 += spread * spread;
     const double where = std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
     offset2 += where * where;
   }
@@ -77,7 +75,7 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
                         m[2] * x[0] + m[4] * x[1] + m[5] * x[2]};
   const double xmx = x[0] * mx[0] + x[1] * mx[1] + x[2] * mx[2];
   const double rho2 = dmin2 * k, rho = std::sqrt(rho2), rho4 = rho2 * rho2, rho6 = rho4 * rho2;
-  const double spread = std::sqrt(delta2) * sk * (1 + 1e-12);
+  const double spread = nd.spread * sk;
   const double mean_error = 128.0 * kUnit * std::sqrt(offset2);  // |computed mean - mean|, real units
   const double rounding = 1e-12;
   {
@@ -100,17 +98,10 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
 
 // Whether the second-order remainder of a node's c (in units of r, inv_r2 = 1 / r^2; see
 // second_order_bounds) is below `tolerance` for every query at squared distance >= dmin2 from its box.
-bool well_separated(const IndexNode& nd, const Vec3& origin, double dmin2, double inv_r2, double tolerance) {
-  const double k = inv_r2, cnt = static_cast<double>(nd.end - nd.begin);
-  double spread2 = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    const double mean = origin[a] + nd.sum[a] / cnt;
-    const double spread = std::max(mean - nd.lo[a], nd.hi[a] - mean);
-    spread2 += spread * spread;
-  }
+bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tolerance) {
+  const double k = inv_r2;
   const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  const double bound = 58.8 * tr, limit = tolerance * rho2 * rho2 * rho2;  // compared squared: no sqrt
-  return bound * bound * spread2 * k < limit * limit;
+  return 58.8 * nd.spread * std::sqrt(k) * tr < tolerance * rho2 * rho2 * rho2;
 }
 
 // Bounds of a far node, the first-order and the second-order ones intersected. First order: every
@@ -141,7 +132,6 @@ namespace {
 struct PassOne {
   Interval c0;
   Interval c[3];
-  kernels::Moments exact;  // valid when nothing is bounded any more: the sums themselves (leaf order)
   bool is_exact = false;
   std::size_t n = 0;       // cloud size
 };
@@ -215,7 +205,6 @@ class PassOneBounds {
     PassOne p;
     p.n = index_.size();
     p.is_exact = exact();
-    p.exact = {near_c0_, near_c_[0], near_c_[1], near_c_[2], 0.0};
     // The far totals are kept by adding and removing nodes; `drift` pads their rounding. The direct
     // evaluation sums n terms in another order: its result lies within n u sum|terms|.
     const double sum_error = 2.0 * static_cast<double>(p.n) * kUnit;
@@ -255,7 +244,7 @@ class PassOneBounds {
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
   // and opening them in the refinement rounds later.
   bool well_separated(const IndexNode& nd, double dmin2) const {
-    return lsproj::well_separated(nd, index_.origin(), dmin2, scale_.inv_r2, kOpenTolerance);
+    return lsproj::well_separated(nd, dmin2, scale_.inv_r2, kOpenTolerance);
   }
 
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
@@ -379,6 +368,31 @@ void sort_ball(FastScratch& s, std::size_t kept) {
 
 }  // namespace
 
+namespace {
+
+// Pass 1's sums over the whole cloud, leaf by leaf in index order: the same bits whatever the
+// bounds opened for this query (the result must not depend on block plans or refinement order).
+kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, FastScratch& s) {
+  kernels::Moments total{0.0, 0.0, 0.0, 0.0, 0.0};
+  const CloudView pts = index.points();
+  for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i) {
+    const IndexNode& nd = index.nodes()[i];
+    const std::size_t count = nd.end - nd.begin;
+    if (count == 0) continue;
+    s.alpha.resize(count);
+    const auto x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count), z = pts.z.subspan(nd.begin, count);
+    kernels::inverse_quartic_weights(x, y, z, q, scale, s.alpha);
+    const auto m = kernels::weighted_moments(x, y, z, s.alpha, q);
+    total.c0 += m.c0;
+    total.cx += m.cx;
+    total.cy += m.cy;
+    total.cz += m.cz;
+  }
+  return total;
+}
+
+}  // namespace
+
 double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale) {
   // alpha_lim of pass 1 is at least alpha_max / 11, so S2 lies in the ball where
   // bias + u^2 <= 11 (bias + u_min^2); a relative margin keeps rounding on the safe side.
@@ -401,7 +415,7 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
       const double gap = std::max({nd.lo[a] - hi[a], lo[a] - nd.hi[a], 0.0});
       d2 += gap * gap;
     }
-    if (d2 > 0.0 && well_separated(nd, index.origin(), d2, inv_r2, kOpenTolerance)) {
+    if (d2 > 0.0 && well_separated(nd, d2, inv_r2, kOpenTolerance)) {
       plan.far_nodes.push_back(i);
     } else if (index.is_leaf(i)) {
       plan.near_leaves.push_back(i);
@@ -447,15 +461,16 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
       counted_exact = true;
     }
     // Opens more of the far field; past a budget, all of it. False when it was exact already.
-    auto tighten = [&](bool all) {
+    auto tighten = [&] {
       if (p1.is_exact) return false;
-      if (all || round >= 32) pass_one.open_all();
+      if (round >= 32) pass_one.open_all();
       else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 4));
       return true;
     };
     const Interval t1 = t_interval(p1, dir);
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
-      kernels::Moments m = p1.exact;
+      if (!counted_exact) ++counters.tightened;
+      kernels::Moments m = exact_pass_one(index, qa, scale, s);
       m.alpha_max = alpha_max;
       pass_result(m, q, dir, out);
       out.iterations = 1;
@@ -465,8 +480,8 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     };
     // K = 1: eps-test against t = 0.
     const int converged1 = below(dir ? distance_to(t1, 0.0) : t1, prm.eps);
-    if (converged1 < 0 || (converged1 == 1 && !p1.is_exact)) {
-      if (tighten(converged1 == 1)) continue;
+    if (converged1 < 0) {
+      if (tighten()) continue;
       break;
     }
     if (converged1 == 1) return return_pass_one(StopReason::converged);
@@ -483,13 +498,11 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
         kept += c.alpha > lim_hi;
       }
       if (ambiguous) {
-        if (tighten(false)) continue;
+        if (tighten()) continue;
         break;
       }
-      if (kept < prm.min_support || prm.max_iters < 2) {
-        if (tighten(true)) continue;
+      if (kept < prm.min_support || prm.max_iters < 2)
         return return_pass_one(kept < prm.min_support ? StopReason::min_support : StopReason::max_iters);
-      }
       counters.certified_decisions += 2;
       sort_ball(s, kept);
       sorted = true;
@@ -498,7 +511,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     // K = 2: the eps-test of t_2 against t_1.
     converged2 = below(distance_to(t1, second.t), prm.eps);
     if (converged2 < 0) {
-      if (tighten(false)) continue;
+      if (tighten()) continue;
       break;
     }
     ++counters.certified_decisions;

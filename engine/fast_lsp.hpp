@@ -15,7 +15,7 @@ namespace lsproj {
 struct FastCounters {
   std::size_t queries = 0;
   std::size_t certified_decisions = 0;  // pass-1 decisions proved by the bounds (eps at K = 1, S2, eps at K = 2)
-  std::size_t tightened = 0;            // queries whose pass 1 had to be opened completely (exact)
+  std::size_t tightened = 0;            // queries whose pass 1 was evaluated exactly (opened completely, or returned)
   std::size_t fallbacks = 0;            // queries handed to the direct evaluation (a tie within rounding)
   std::size_t direct_by_cost = 0;       // queries whose S2 ball holds over a quarter of the cloud: direct is cheaper
   std::size_t leaves_weighed = 0;       // leaves evaluated exactly in pass 1

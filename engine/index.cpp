@@ -22,6 +22,17 @@ std::size_t tree_depth(std::size_t n, std::size_t leaf_size) {
   return depth;
 }
 
+// The mean to the box's farthest corner, per axis from the mean relative to the origin.
+double corner_spread(const IndexNode& nd, const Vec3& origin) {
+  const Vec3 mean = node_mean(nd);
+  double spread2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double spread = std::max(std::abs(nd.lo[a] - origin[a] - mean[a]), std::abs(nd.hi[a] - origin[a] - mean[a]));
+    spread2 += spread * spread;
+  }
+  return std::sqrt(spread2) * (1 + 1e-12);
+}
+
 }  // namespace
 
 SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
@@ -126,6 +137,7 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
       for (int e = 0; e < 6; ++e) nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
     }
   }
+  for (auto& nd : nodes_) nd.spread = nd.end == nd.begin ? 0.0 : corner_spread(nd, origin_);
 }
 
 Vec3 node_mean(const IndexNode& n) {

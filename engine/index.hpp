@@ -14,6 +14,7 @@ struct IndexNode {
   double lo[3], hi[3];  // bounding box of the node's points
   double sum[3];        // sum of (p_i - origin) over the node's points
   double scatter[6];    // sum of (p_i - mean)(p_i - mean)^T: xx, xy, xz, yy, yz, zz (second-order far-field bounds)
+  double spread;        // distance from the mean to the box's farthest corner, rounded up (bounds every |p_i - mean|)
   std::uint32_t begin = 0, end = 0;  // range in the reordered columns
 };
 

@@ -250,7 +250,11 @@ TEST_CASE("far-node bounds hold the exact sums (first and second order, every no
 TEST_CASE("fast path: the same bits for any block size and thread count, block plans included") {
   const Cloud c = noisy_wave(6000, 0.1, 0.004, 41);
   const Cloud q = every_kth(c, 2);
-  for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c)}) {
+  // The third set stops many queries at K = 1 (min-support 400 > |S2|): pass 1 is then returned.
+  ResolvedParams pass_one_returned = with_defaults(c);
+  pass_one_returned.eps = 1e-4 * pass_one_returned.h;
+  pass_one_returned.min_support = 400;
+  for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c), pass_one_returned}) {
     std::vector<std::vector<Projection>> runs;
     for (const auto& [threads, block] : {std::pair{1, 1u}, std::pair{2, 17u}, std::pair{2, 256u}, std::pair{1, 5000u}}) {
       RunOptions o;
