@@ -34,6 +34,7 @@ add_library(lsproj
   engine/lsp.cpp
   engine/index.cpp
   engine/fast_lsp.cpp
+  engine/far_field.cpp
   engine/spacing.cpp
   engine/scheduler.cpp
   engine/thin.cpp

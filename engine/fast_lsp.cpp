@@ -14,6 +14,10 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 // The second-order remainder (units of r) a far node may keep without being opened: measured best
 // on the 1M benchmark scan with the paper preset (1e-4 .. 1e-2 all within 25 %).
 constexpr double kOpenTolerance = 1e-3;
+// The remainder (units of h) a node may bring into a block's local expansion.
+constexpr double kExpansionTolerance = 1e-3;
+// The node id of a block's local expansion among the far nodes of a query.
+constexpr std::uint32_t kExpansionNode = std::numeric_limits<std::uint32_t>::max();
 
 struct Interval {
   double lo = 0.0, hi = 0.0;
@@ -53,7 +57,7 @@ Interval distance_to(Interval v, double c) {
 // units x = (p - q) / r (r^2 = 1 / inv_r2), alpha = phi(|x|^2) with phi(s) = 1 / (bias + s^2); the
 // first-order term vanishes about the mean, the second is exact from the node's scatter M, and the
 // remainder is at most (1/6) sup|D^3| |delta_max| tr(M). Far nodes have bias <= s^2 / 10, which
-// gives sup|D^3 alpha| <= 266.4 rho^-7 and sup|D^3 (alpha x)| <= 352.8 rho^-6 at the box's nearest
+// gives sup|D^3 alpha| <= 128 rho^-7 and sup|D^3 (alpha x)| <= 64 rho^-6 at the box's nearest
 // distance rho. The mean's own rounding (pairwise sums) is padded to first order.
 void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3], const kernels::WeightScale& scale_, double dmin2,
                          FastScratch::FarNode& f) {
@@ -80,7 +84,7 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
   const double rounding = 1e-12;
   {
     const double est = cnt * phi + phi1 * tr + 2.0 * phi2 * xmx;
-    const double pad = 1.0001 * 266.4 / 6.0 / (rho6 * rho) * spread * tr + cnt * 4.0 / (rho4 * rho) * mean_error * sk +
+    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 / (rho6 * rho) * spread * tr + cnt * 4.0 / (rho4 * rho) * mean_error * sk +
                        rounding * (cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2 * xmx));
     f.c0 = {std::max(f.c0.lo, est - pad), std::min(f.c0.hi, est + pad)};
   }
@@ -89,7 +93,7 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
     const double size = std::abs(cnt * phi * x[a]) + std::abs(2.0 * phi1 * mx[a]) + std::abs(phi1 * tr * x[a]) +
                         std::abs(2.0 * phi2 * x[a] * xmx);
     const double est = terms / sk;
-    const double pad = 1.0001 * 352.8 / 6.0 / rho6 * spread * tr / sk + cnt * 5.0 / rho4 * mean_error + rounding * size / sk;
+    const double pad = 1.0001 * kernels::kThirdDerivativeMoment / 6.0 / rho6 * spread * tr / sk + cnt * 5.0 / rho4 * mean_error + rounding * size / sk;
     f.c[a] = {std::max(f.c[a].lo, est - pad), std::min(f.c[a].hi, est + pad)};
   }
 }
@@ -101,7 +105,7 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
 bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tolerance) {
   const double k = inv_r2;
   const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  return 58.8 * nd.spread * std::sqrt(k) * tr < tolerance * rho2 * rho2 * rho2;
+  return 1.0001 * kernels::kThirdDerivativeMoment / 6.0 * nd.spread * std::sqrt(k) * tr < tolerance * rho2 * rho2 * rho2;
 }
 
 // Bounds of a far node, the first-order and the second-order ones intersected. First order: every
@@ -158,12 +162,17 @@ class PassOneBounds {
   // they lie beyond this query's ball (else descended into), which skips the walk from the root.
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
                 std::size_t ball_limit, const BlockPlan& plan, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(false), s_(s), counters_(counters) {
+      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
     s_.ball.clear();
     s_.far.clear();
     s_.far_nodes.clear();
     s_.stack.clear();
     for (const std::uint32_t leaf : plan.near_leaves) weigh_leaf(leaf);
+    FarFieldBounds expansion;
+    if (!plan.expansion.empty()) {
+      if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion)) keep_expansion(expansion);
+      else open_expansion();
+    }
     for (const std::uint32_t i : plan.far_nodes) {
       const double dmin2 = box_min_squared_distance(index_.nodes()[i], q_);
       if (dmin2 > r2_) bound_far(i, dmin2);
@@ -185,7 +194,10 @@ class PassOneBounds {
       const std::uint32_t i = f.node;
       account(f, -1.0);
       s_.far.pop_back();
-      if (index_.is_leaf(i)) {
+      if (i == kExpansionNode) {
+        open_expansion();
+        descend();
+      } else if (index_.is_leaf(i)) {
         weigh_leaf(i);
       } else {
         s_.stack.push_back(2 * i + 2);
@@ -250,7 +262,33 @@ class PassOneBounds {
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
   void bound_far(std::uint32_t i, double dmin2) {
     ++counters_.nodes_bounded;
-    FastScratch::FarNode& f = s_.far_nodes.emplace_back(bound_far_node(index_, i, q_, scale_, dmin2));
+    keep(bound_far_node(index_, i, q_, scale_, dmin2));
+  }
+
+  // The block's local expansion, kept as one far entry until the refinement opens it.
+  void keep_expansion(const FarFieldBounds& b) {
+    ++counters_.expansions;
+    FastScratch::FarNode f;
+    f.node = kExpansionNode;
+    f.c0 = {b.c0_lo, b.c0_hi};
+    for (int a = 0; a < 3; ++a) {
+      f.c[a] = {b.c_lo[a], b.c_hi[a]};
+      f.magnitude[a] = b.magnitude[a];
+    }
+    keep(f);
+  }
+
+  // The expansion's nodes, bounded one by one (or descended into where this query's ball reaches them).
+  void open_expansion() {
+    for (const std::uint32_t i : plan_->expansion.nodes()) {
+      const double dmin2 = box_min_squared_distance(index_.nodes()[i], q_);
+      if (dmin2 > r2_) bound_far(i, dmin2);
+      else s_.stack.push_back(i);
+    }
+  }
+
+  void keep(const FastScratch::FarNode& node) {
+    FastScratch::FarNode& f = s_.far_nodes.emplace_back(node);
     // With eps = 0 only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
     double width2 = 0.0;
     for (int a = 0; a < 3; ++a) width2 += (f.c[a].hi - f.c[a].lo) * (f.c[a].hi - f.c[a].lo) / 4;
@@ -302,6 +340,7 @@ class PassOneBounds {
   double r2_;
   std::size_t ball_limit_;
   bool c0_only_;
+  const BlockPlan* plan_ = nullptr;
   bool heap_ = false;  // s_.far is a heap once refinement has begun
   FastScratch& s_;
   FastCounters& counters_;
@@ -401,6 +440,7 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
 }
 
 void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi, double h, BlockPlan& plan) {
+  plan.expansion.reset(lo, hi, h, index.origin());
   plan.near_leaves.clear();
   plan.far_nodes.clear();
   plan.stack.assign(1, 0);
@@ -410,12 +450,10 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
     plan.stack.pop_back();
     const IndexNode& nd = index.nodes()[i];
     if (nd.end == nd.begin) continue;
-    double d2 = 0.0;  // squared distance between the node's box and the block's
-    for (int a = 0; a < 3; ++a) {
-      const double gap = std::max({nd.lo[a] - hi[a], lo[a] - nd.hi[a], 0.0});
-      d2 += gap * gap;
-    }
-    if (d2 > 0.0 && well_separated(nd, d2, inv_r2, kOpenTolerance)) {
+    const double d2 = box_to_box_squared_distance(nd, lo, hi);
+    if (d2 > 0.0 && plan.expansion.accepts(nd, d2, kExpansionTolerance)) {
+      plan.expansion.add(nd, i, d2);
+    } else if (d2 > 0.0 && well_separated(nd, d2, inv_r2, kOpenTolerance)) {
       plan.far_nodes.push_back(i);
     } else if (index.is_leaf(i)) {
       plan.near_leaves.push_back(i);
@@ -463,8 +501,9 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     // Opens more of the far field; past a budget, all of it. False when it was exact already.
     auto tighten = [&] {
       if (p1.is_exact) return false;
-      if (round >= 32) pass_one.open_all();
-      else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 4));
+      // Rounds are cheap (running totals): small steps open few nodes beyond what is needed.
+      if (round >= 200) pass_one.open_all();
+      else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 32));
       return true;
     };
     const Interval t1 = t_interval(p1, dir);

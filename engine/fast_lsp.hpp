@@ -2,6 +2,7 @@
 // interval bounds on the far field, later passes as prefixes of the sorted pass-2 ball.
 #pragma once
 
+#include "engine/far_field.hpp"
 #include "engine/index.hpp"
 #include "engine/lsp.hpp"
 #include "kernels/weights.hpp"
@@ -21,7 +22,9 @@ struct FastCounters {
   std::size_t leaves_weighed = 0;       // leaves evaluated exactly in pass 1
   std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
   std::size_t refinement_rounds = 0;
+  std::size_t expansions = 0;           // queries that took a block's far field from its local expansion
   void add(const FastCounters& o) {
+    expansions += o.expansions;
     leaves_weighed += o.leaves_weighed;
     nodes_bounded += o.nodes_bounded;
     refinement_rounds += o.refinement_rounds;
@@ -33,9 +36,11 @@ struct FastCounters {
   }
 };
 
-// The partition of the index shared by a block of nearby queries: the nodes well separated from
-// the block's box (for the scale h), bounded as wholes, and the leaves that are not, weighed.
+// The partition of the index shared by a block of nearby queries: the nodes farthest from the
+// block's box summed into one local expansion, the nodes well separated from it (for the scale h)
+// bounded as wholes per query, and the leaves that are not, weighed.
 struct BlockPlan {
+  BlockExpansion expansion;
   std::vector<std::uint32_t> near_leaves, far_nodes;
   std::vector<std::uint32_t> stack;
 };

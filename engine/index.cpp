@@ -163,6 +163,15 @@ double box_max_squared_distance(const IndexNode& n, const double q[3]) {
   return d2;
 }
 
+double box_to_box_squared_distance(const IndexNode& n, const Vec3& lo, const Vec3& hi) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double gap = std::max({n.lo[a] - hi[a], lo[a] - n.hi[a], 0.0});
+    d2 += gap * gap;
+  }
+  return d2;
+}
+
 template <class LeafMin>
 double SpatialIndex::nearest(const double q[3], LeafMin leaf_min) const {
   double best = std::numeric_limits<double>::infinity();

@@ -60,5 +60,7 @@ inline constexpr int kScatterRow[6] = {0, 0, 0, 1, 1, 2}, kScatterCol[6] = {0, 1
 // kernels sum distances (so a point of the box is never outside [min, max] after rounding).
 double box_min_squared_distance(const IndexNode& n, const double q[3]);
 double box_max_squared_distance(const IndexNode& n, const double q[3]);
+// Squared distance between a node's box and the box [lo, hi] (0 where they touch or overlap).
+double box_to_box_squared_distance(const IndexNode& n, const Vec3& lo, const Vec3& hi);
 
 }  // namespace lsproj

@@ -126,7 +126,8 @@ int main(int argc, char** argv) {
                         {"gather_floor_qps", floor}, {"gather_floor_mean_ball", ball}, {"fraction_of_floor", fa.qps / floor},
                         {"fallback_rate", fb}, {"exact_pass_one_rate", ex},
                         {"mean_leaves_weighed", static_cast<double>(fa.counters.leaves_weighed) / queries.size()},
-                        {"mean_nodes_bounded", static_cast<double>(fa.counters.nodes_bounded) / queries.size()}});
+                        {"mean_nodes_bounded", static_cast<double>(fa.counters.nodes_bounded) / queries.size()},
+                        {"expansion_rate", static_cast<double>(fa.counters.expansions) / queries.size()}});
       }
     }
   }

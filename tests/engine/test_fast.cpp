@@ -59,6 +59,21 @@ Cloud every_kth(const Cloud& c, std::size_t k) {
 
 ResolvedParams with_defaults(const Cloud& c) { return resolve(Params{}, estimate_spacing(c.view())); }
 
+// Adversarial shapes for the far-field bounds: a noisy surface of n points, a strongly anisotropic
+// copy, a copy at a georeferenced offset, and one with `extra` duplicates of its first `distinct` points.
+std::vector<Cloud> adversarial_clouds(std::size_t n, std::uint64_t seed, std::size_t extra, std::size_t distinct) {
+  const Cloud wave = noisy_wave(n, 0.1, 0.004, seed);
+  Cloud stretched = wave, shifted = wave, dups = wave;
+  for (std::size_t i = 0; i < wave.size(); ++i) {
+    stretched.x[i] *= 1000.0;
+    stretched.z[i] *= 0.01;
+    shifted.x[i] += 5e5;
+    shifted.y[i] += 5e6;
+  }
+  for (std::size_t i = 0; i < extra; ++i) dups.push_point(wave.x[i % distinct], wave.y[i % distinct], wave.z[i % distinct]);
+  return {wave, stretched, shifted, dups};
+}
+
 }  // namespace
 
 TEST_CASE("index: leaf order is a permutation, nodes bound their points, nearest is exact") {
@@ -165,6 +180,23 @@ TEST_CASE("fast path = direct: off-cloud queries, DP, min-support and pass limit
   }
 }
 
+TEST_CASE("fast path = direct: the paper preset on a millimetre scan, where blocks use local expansions") {
+  // 20,000 points over 140 x 140 mm: h = 1 mm is small against the scan, so far fields are expanded.
+  Cloud c = noisy_wave(20000, 0.1, 0.0012, 31);
+  for (auto* col : {&c.x, &c.y, &c.z})
+    for (auto& v : *col) v *= 140.0;
+  const ResolvedParams prm = resolve(Params::paper(), 0.0);
+  Cloud on = every_kth(c, 23), off = on, dp = on;
+  for (std::size_t i = 0; i < off.size(); ++i) off.z[i] += (i % 3 + 1) * 1.5;  // beyond h: scaled weights
+  const auto thin = compare(c, on, prm), lifted = compare(c, off, prm), directed = compare(c, dp, prm, Vec3(0.1, 0.2, 1.0));
+  CHECK(thin.mismatches == 0);
+  CHECK(lifted.mismatches == 0);
+  CHECK(directed.mismatches == 0);
+  for (const auto* r : {&thin, &lifted, &directed}) CHECK(r->counters.expansions > r->queries / 2);
+  MESSAGE(thin.counters.expansions << "/" << thin.queries << " thinning queries took the block expansion, "
+                                   << lifted.counters.expansions << "/" << lifted.queries << " lifted ones");
+}
+
 TEST_CASE("randomised: fast path = direct over many small clouds and parameters") {
   Random rng(2024);
   std::size_t total = 0, mismatches = 0;
@@ -188,20 +220,10 @@ TEST_CASE("randomised: fast path = direct over many small clouds and parameters"
 }
 
 TEST_CASE("far-node bounds hold the exact sums (first and second order, every node beyond the ball)") {
-  // Adversarial shapes: a noisy surface, a strongly anisotropic copy, duplicates, a far offset.
-  Cloud wave = noisy_wave(4000, 0.1, 0.004, 12);
-  Cloud stretched = wave, shifted = wave;
-  for (std::size_t i = 0; i < wave.size(); ++i) {
-    stretched.x[i] *= 1000.0;
-    stretched.z[i] *= 0.01;
-    shifted.x[i] += 5e5;
-    shifted.y[i] += 5e6;
-  }
-  Cloud dups = wave;
-  for (std::size_t i = 0; i < 500; ++i) dups.push_point(wave.x[i % 7], wave.y[i % 7], wave.z[i % 7]);
   Random rng(13);
   std::size_t checked = 0, tighter = 0;
-  for (const Cloud* c : {&wave, &stretched, &shifted, &dups}) {
+  const auto clouds = adversarial_clouds(4000, 12, 500, 7);
+  for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     const SpatialIndex index(c->view(), 8);
     const CloudView pts = index.points();
     const double spacing = estimate_spacing(c->view());
@@ -270,4 +292,76 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
       CHECK(same);
     }
   }
+}
+
+TEST_CASE("block expansions hold the exact sums of their nodes for every query of the block") {
+  Random rng(29);
+  std::size_t checked = 0, narrow = 0, nodes = 0;
+  BlockExpansion e;
+  const auto clouds = adversarial_clouds(6000, 21, 800, 5);
+  for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
+    const SpatialIndex index(c->view(), 8);
+    const CloudView pts = index.points();
+    const double spacing = estimate_spacing(c->view());
+    for (int k = 0; k < 16; ++k) {
+      const std::size_t at = static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
+      const Vec3 centre(c->x[at], c->y[at], c->z[at] + (k % 4 == 0 ? rng.uniform(-30, 30) * spacing : 0.0));
+      const Vec3 half(rng.uniform(0, 5) * spacing, rng.uniform(0, 5) * spacing, rng.uniform(0, 2) * spacing);
+      const double h = spacing * rng.uniform(0.5, 8.0), tolerance = std::pow(10.0, -rng.uniform(2.5, 4));
+      e.reset(centre - half, centre + half, h, index.origin());
+      std::vector<std::uint32_t> stack = {0};
+      while (!stack.empty()) {
+        const std::uint32_t i = stack.back();
+        stack.pop_back();
+        const IndexNode& nd = index.nodes()[i];
+        if (nd.end == nd.begin) continue;
+        const double d2 = box_to_box_squared_distance(nd, centre - half, centre + half);
+        if (e.accepts(nd, d2, tolerance)) e.add(nd, i, d2);
+        else if (!index.is_leaf(i)) stack.insert(stack.end(), {2 * i + 2, 2 * i + 1});
+      }
+      if (e.empty()) continue;
+      nodes += e.nodes().size();
+      for (int j = 0; j < 12; ++j) {
+        Vec3 qv = centre;  // corners, then random points of the box
+        for (int a = 0; a < 3; ++a) qv[a] += half[a] * (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1));
+        const double q[3] = {qv.x(), qv.y(), qv.z()};
+        const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
+        FarFieldBounds b;
+        REQUIRE(e.bounds(q, scale, b));
+        double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
+        std::size_t count = 0;
+        for (const std::uint32_t i : e.nodes()) {
+          const IndexNode& nd = index.nodes()[i];
+          for (std::uint32_t p = nd.begin; p < nd.end; ++p, ++count) {
+            const double d[3] = {pts.x[p] - q[0], pts.y[p] - q[1], pts.z[p] - q[2]};
+            const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2, w = 1.0 / (scale.bias + u * u);
+            c0 += w;
+            for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
+          }
+        }
+        ++checked;
+        const double slack = 1e-13 * static_cast<double>(count);  // the brute-force sums' own rounding
+        REQUIRE(c0 >= b.c0_lo - slack * c0);
+        REQUIRE(c0 <= b.c0_hi + slack * c0);
+        for (int a = 0; a < 3; ++a) {
+          REQUIRE(cs[a] >= b.c_lo[a] - slack * b.magnitude[a]);
+          REQUIRE(cs[a] <= b.c_hi[a] + slack * b.magnitude[a]);
+        }
+        // The expansion must be doing something: narrower than the nodes' first-order boxes.
+        auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
+        double first_order = 0.0;
+        for (const std::uint32_t i : e.nodes()) {
+          const IndexNode& nd = index.nodes()[i];
+          first_order += (nd.end - nd.begin) * (alpha(box_min_squared_distance(nd, q)) - alpha(box_max_squared_distance(nd, q)));
+        }
+        narrow += b.c0_hi - b.c0_lo < 0.25 * first_order;
+      }
+      const double outside[3] = {centre.x() + 2 * half.x() + spacing, centre.y(), centre.z()};
+      FarFieldBounds b;
+      CHECK_FALSE(e.bounds(outside, kernels::weight_scale(0.0, h), b));
+    }
+  }
+  MESSAGE(checked << " queries checked against " << nodes << " expanded nodes, " << narrow << " with c0 under a quarter of the first-order width");
+  CHECK(checked > 400);
+  CHECK(narrow > checked / 3);
 }

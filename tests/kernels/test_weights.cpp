@@ -67,3 +67,64 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
   CHECK(z[2] == 8);
   CHECK(a[2] == 0.7);
 }
+
+namespace {
+
+// Third derivatives at t = 0 of alpha(x + t u) and of (alpha x)(x + t u) (its length), for
+// alpha = 1 / (bias + s^2), s = |x + t u|^2: from the Taylor series of s, s^2 and 1 / (bias + s^2).
+std::pair<double, double> third_derivatives(const double x[3], const double u[3], double bias) {
+  const double a = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], b = x[0] * u[0] + x[1] * u[1] + x[2] * u[2];
+  const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+  const double s[4] = {a, 2 * b, uu, 0.0};
+  double q[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; i + j < 4; ++j) q[i + j] += s[i] * s[j];
+  q[0] += bias;
+  double p[4] = {1.0 / q[0], 0.0, 0.0, 0.0};  // series of 1 / q
+  for (int n = 1; n < 4; ++n) {
+    double v = 0.0;
+    for (int k = 1; k <= n; ++k) v += q[k] * p[n - k];
+    p[n] = -v / q[0];
+  }
+  double moment2 = 0.0;  // t^3 coefficient of (x + t u) / q is x p3 + u p2
+  for (int c = 0; c < 3; ++c) moment2 += (x[c] * p[3] + u[c] * p[2]) * (x[c] * p[3] + u[c] * p[2]);
+  return {6.0 * std::abs(p[3]), 6.0 * std::sqrt(moment2)};
+}
+
+}  // namespace
+
+TEST_CASE("the third-derivative constants of the far-field remainders bound the kernel (rho^4 >= 10 bias)") {
+  // The series against central differences, so the scan below measures the right thing.
+  const double x0[3] = {2.1, -0.7, 0.4}, u0[3] = {0.6, 0.0, 0.8};
+  auto along = [&](double t, int which) {
+    const double y[3] = {x0[0] + t * u0[0], x0[1] + t * u0[1], x0[2] + t * u0[2]};
+    const double s = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], alpha = 1.0 / (1.0 + s * s);
+    return which < 0 ? alpha : alpha * y[which];
+  };
+  const double e = 1e-3;
+  auto fd3 = [&](int which) { return (along(2 * e, which) - 2 * along(e, which) + 2 * along(-e, which) - along(-2 * e, which)) / (2 * e * e * e); };
+  const auto [w3, m3] = third_derivatives(x0, u0, 1.0);
+  CHECK(w3 == doctest::Approx(std::abs(fd3(-1))).epsilon(1e-4));
+  CHECK(m3 == doctest::Approx(std::hypot(fd3(0), fd3(1), fd3(2))).epsilon(1e-4));
+
+  // By symmetry the values depend on |x| = rho and the angle between x and u only.
+  for (const double bias : {1.0, 1e-2}) {
+    double sup_w = 0.0, sup_m = 0.0;
+    const double rho_min = std::pow(10.0 * bias, 0.25), rho_max = 1e6 * rho_min;
+    for (int i = 0; i <= 2000; ++i) {
+      const double rho = rho_min * std::pow(rho_max / rho_min, i / 2000.0);
+      for (int j = 0; j <= 2000; ++j) {
+        const double angle = M_PI * j / 2000.0, x[3] = {rho, 0.0, 0.0}, u[3] = {std::cos(angle), std::sin(angle), 0.0};
+        const auto [w, m] = third_derivatives(x, u, bias);
+        sup_w = std::max(sup_w, w * std::pow(rho, 7));
+        sup_m = std::max(sup_m, m * std::pow(rho, 6));
+      }
+    }
+    MESSAGE("bias " << bias << ": sup rho^7 |D3 alpha| = " << sup_w << ", sup rho^6 |D3 alpha x| = " << sup_m);
+    CHECK(sup_w <= kThirdDerivativeWeight);
+    CHECK(sup_m <= kThirdDerivativeMoment);
+    // Not loose by much: the suprema are the pure power's 120 and 60.
+    CHECK(sup_w > 0.9 * kThirdDerivativeWeight);
+    CHECK(sup_m > 0.9 * kThirdDerivativeMoment);
+  }
+}

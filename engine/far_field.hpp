@@ -1,0 +1,66 @@
+// The far field of a block of nearby queries as one local expansion: each node well separated from
+// the block's box adds its second-order multipole, re-expanded about the box's centre, so a query
+// gets the whole far field's bounds in O(1) instead of bounding every node.
+#pragma once
+
+#include "engine/index.hpp"
+#include "kernels/weights.hpp"
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace lsproj {
+
+// Intervals holding the exact shares of c0 and c (relative to the query) of a set of nodes, and a
+// bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
+struct FarFieldBounds {
+  double c0_lo = 0.0, c0_hi = 0.0;
+  double c_lo[3] = {0.0, 0.0, 0.0}, c_hi[3] = {0.0, 0.0, 0.0};
+  double magnitude[3] = {0.0, 0.0, 0.0};
+};
+
+// In units of h (the weights of spec Eq. 15, bias 1) and of delta = (q - centre) / h, the joined
+// nodes' c0 and c are quadratic polynomials of delta plus a remainder that is a cubic in |delta|:
+// a node's points p_i = mu + a_i give y_i = (mu - centre) / h + (a_i / h - delta), and the Taylor
+// expansion of the kernel about (mu - centre) / h to second order in (a_i / h - delta) sums, with
+// sum a_i = 0 and sum a_i a_i^T = M, to terms in the node's count, mean and scatter only.
+class BlockExpansion {
+ public:
+  // Starts an empty expansion for queries inside the box [lo, hi], for the index's origin.
+  void reset(const Vec3& lo, const Vec3& hi, double h, const Vec3& origin);
+
+  // Whether a node at squared box-to-box distance box_d2 from the block may join: beyond 2h and
+  // with a remainder in c below `tolerance` (units of h) for every query of the box.
+  bool accepts(const IndexNode& nd, double box_d2, double tolerance) const;
+  void add(const IndexNode& nd, std::uint32_t node, double box_d2);
+
+  bool empty() const { return nodes_.empty(); }
+  std::span<const std::uint32_t> nodes() const { return nodes_; }
+  // Smallest squared distance from the box to a joined node: a query whose gathered ball reaches
+  // it cannot use the expansion.
+  double nearest_squared_distance() const { return nearest_d2_; }
+
+  // Bounds of the joined nodes' shares for query q (inside the box), in the query's weight scale.
+  // False when the scale is too extreme to rescale the expansion into (then bound node by node).
+  bool bounds(const double q[3], const kernels::WeightScale& scale, FarFieldBounds& out) const;
+
+ private:
+  double h_ = 1.0, inv_h_ = 1.0;
+  Vec3 lo_ = Vec3::Zero(), hi_ = Vec3::Zero(), centre_ = Vec3::Zero(), origin_ = Vec3::Zero();
+  double half_diagonal_ = 0.0;  // |delta| <= this (units of h) for every query of the box
+  double position_error_ = 0.0; // bound on the rounding of means and offsets (units of h)
+  // c0 = a0 + b0 . delta + w |delta|^2 + delta^T U delta
+  double a0_ = 0.0, b0_[3] = {0.0, 0.0, 0.0}, w_ = 0.0, u_[3][3] = {};
+  // c / h = a + B delta + v |delta|^2 + T[delta, delta] + 2 delta (v . delta)
+  double a_[3] = {0.0, 0.0, 0.0}, b_[3][3] = {}, v_[3] = {0.0, 0.0, 0.0}, t_[3][3][3] = {};
+  // Remainders: sum_k rem[k] D^k with D = |delta| + position_error; and padding for rounding.
+  double rem_c0_[4] = {0.0, 0.0, 0.0, 0.0}, rem_c_[4] = {0.0, 0.0, 0.0, 0.0};
+  double pad_c0_ = 0.0, pad_c_ = 0.0;       // first-order padding of the means' rounding
+  double size_c0_ = 0.0, size_c_[3] = {0.0, 0.0, 0.0};  // sums of |terms|, for the evaluation's rounding
+  double magnitude_[3] = {0.0, 0.0, 0.0};
+  double nearest_d2_ = 0.0;
+  std::vector<std::uint32_t> nodes_;
+};
+
+}  // namespace lsproj
