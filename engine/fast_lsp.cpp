@@ -186,7 +186,10 @@ class PassOneBounds {
 
   // Opens up to `count` of the widest far nodes; false when nothing is left to open.
   bool refine(std::size_t count) {
-    if (!heap_) std::make_heap(s_.far.begin(), s_.far.end(), narrower);  // most queries never refine
+    if (!heap_) {  // most queries never refine: widths are only computed here
+      for (auto& e : s_.far) e.width = width(s_.far_nodes[e.slot]);
+      std::make_heap(s_.far.begin(), s_.far.end(), narrower);
+    }
     heap_ = true;
     for (std::size_t k = 0; k < count && !s_.far.empty(); ++k) {
       std::pop_heap(s_.far.begin(), s_.far.end(), narrower);
@@ -288,14 +291,18 @@ class PassOneBounds {
   }
 
   void keep(const FastScratch::FarNode& node) {
-    FastScratch::FarNode& f = s_.far_nodes.emplace_back(node);
-    // With eps = 0 only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
+    const FastScratch::FarNode& f = s_.far_nodes.emplace_back(node);
+    account(f, 1.0);
+    s_.far.push_back({heap_ ? width(f) : 0.0, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
+    if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);
+  }
+
+  // How much a far node widens the bounds: the refinement opens the widest first. With eps = 0
+  // only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
+  double width(const FastScratch::FarNode& f) const {
     double width2 = 0.0;
     for (int a = 0; a < 3; ++a) width2 += (f.c[a].hi - f.c[a].lo) * (f.c[a].hi - f.c[a].lo) / 4;
-    const double width = (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
-    account(f, 1.0);
-    s_.far.push_back({width, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
-    if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);
+    return (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
   }
 
   // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
@@ -324,12 +331,12 @@ class PassOneBounds {
     near_c_[0] += m.cx;
     near_c_[1] += m.cy;
     near_c_[2] += m.cz;
+    // sum alpha_i |p_i - q| only pads rounding: the leaf's c0 times its farthest reach bounds it.
+    for (int a = 0; a < 3; ++a) near_abs_[a] += m.c0 * std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a])) * (1 + 1e-9);
+    if (box_min_squared_distance(nd, q_) > r2_) return;
     const auto order = index_.order();
     for (std::size_t k = 0; k < count; ++k) {
       const double dx = x[k] - q_[0], dy = y[k] - q_[1], dz = z[k] - q_[2];
-      near_abs_[0] += s_.alpha[k] * std::abs(dx);
-      near_abs_[1] += s_.alpha[k] * std::abs(dy);
-      near_abs_[2] += s_.alpha[k] * std::abs(dz);
       if (dx * dx + dy * dy + dz * dz <= r2_) s_.ball.push_back({s_.alpha[k], dx, dy, dz, order[nd.begin + k]});
     }
   }
