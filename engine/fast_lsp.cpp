@@ -324,16 +324,20 @@ class PassOneBounds {
     const CloudView pts = index_.points();
     const std::span<const double> x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count),
                                   z = pts.z.subspan(nd.begin, count);
-    s_.alpha.resize(count);
-    kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
-    const auto m = kernels::weighted_moments(x, y, z, s_.alpha, q_);
+    // Only a leaf reaching into the ball needs its weights kept (its S2 candidates).
+    const bool in_ball = box_min_squared_distance(nd, q_) <= r2_;
+    if (in_ball) {
+      s_.alpha.resize(count);
+      kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
+    }
+    const auto m = in_ball ? kernels::weighted_moments(x, y, z, s_.alpha, q_) : kernels::weighted_moments_at(x, y, z, q_, scale_);
     near_c0_ += m.c0;
     near_c_[0] += m.cx;
     near_c_[1] += m.cy;
     near_c_[2] += m.cz;
     // sum alpha_i |p_i - q| only pads rounding: the leaf's c0 times its farthest reach bounds it.
     for (int a = 0; a < 3; ++a) near_abs_[a] += m.c0 * std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a])) * (1 + 1e-9);
-    if (box_min_squared_distance(nd, q_) > r2_) return;
+    if (!in_ball) return;
     const auto order = index_.order();
     for (std::size_t k = 0; k < count; ++k) {
       const double dx = x[k] - q_[0], dy = y[k] - q_[1], dz = z[k] - q_[2];
@@ -418,17 +422,15 @@ namespace {
 
 // Pass 1's sums over the whole cloud, leaf by leaf in index order: the same bits whatever the
 // bounds opened for this query (the result must not depend on block plans or refinement order).
-kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, FastScratch& s) {
+kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale) {
   kernels::Moments total{0.0, 0.0, 0.0, 0.0, 0.0};
   const CloudView pts = index.points();
   for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i) {
     const IndexNode& nd = index.nodes()[i];
     const std::size_t count = nd.end - nd.begin;
     if (count == 0) continue;
-    s.alpha.resize(count);
     const auto x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count), z = pts.z.subspan(nd.begin, count);
-    kernels::inverse_quartic_weights(x, y, z, q, scale, s.alpha);
-    const auto m = kernels::weighted_moments(x, y, z, s.alpha, q);
+    const auto m = kernels::weighted_moments_at(x, y, z, q, scale);
     total.c0 += m.c0;
     total.cx += m.cx;
     total.cy += m.cy;
@@ -516,7 +518,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     const Interval t1 = t_interval(p1, dir);
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
       if (!counted_exact) ++counters.tightened;
-      kernels::Moments m = exact_pass_one(index, qa, scale, s);
+      kernels::Moments m = exact_pass_one(index, qa, scale);
       m.alpha_max = alpha_max;
       pass_result(m, q, dir, out);
       out.iterations = 1;

@@ -108,6 +108,49 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
   return m;
 }
 
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> z, const double q[3], WeightScale scale) {
+  Moments m;
+  std::size_t i = 0;
+#if LSPROJ_SIMD
+  using B = xsimd::batch<double>;
+  constexpr std::size_t W = B::size;
+  if (x.size() >= W) {
+    const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
+    B c0(0.0), cx(0.0), cy(0.0), cz(0.0), amax(0.0);
+    for (; i + W <= x.size(); i += W) {
+      const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
+              dz = B::load_unaligned(z.data() + i) - qz;
+      const B u = (dx * dx + dy * dy + dz * dz) * g;
+      const B a = one / (bias + u * u);
+      c0 += a;
+      cx += a * dx;
+      cy += a * dy;
+      cz += a * dz;
+      amax = xsimd::max(amax, a);
+    }
+    m.c0 = xsimd::hadd(c0);
+    m.cx = xsimd::hadd(cx);
+    m.cy = xsimd::hadd(cy);
+    m.cz = xsimd::hadd(cz);
+    alignas(64) double lanes[W];
+    amax.store_aligned(lanes);
+    for (double v : lanes) m.alpha_max = std::max(m.alpha_max, v);
+  }
+#endif
+  for (; i < x.size(); ++i) {
+    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
+    const double u = (dx * dx + dy * dy + dz * dz) * scale.inv_r2;
+    const double a = 1.0 / (scale.bias + u * u);
+    m.c0 += a;
+    m.cx += a * dx;
+    m.cy += a * dy;
+    m.cz += a * dz;
+    m.alpha_max = std::max(m.alpha_max, a);
+  }
+  return m;
+}
+
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,
                           std::span<const double> z, std::span<const double> alpha, double limit,
                           std::span<double> ox, std::span<double> oy, std::span<double> oz,

@@ -49,6 +49,11 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
                          std::span<const double> z, std::span<const double> alpha,
                          const double q[3]);
 
+// The same Moments for query q with the weights computed on the fly: the same operations in the
+// same order as inverse_quartic_weights then weighted_moments, so the same bits, without the store.
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
+                            std::span<const double> z, const double q[3], WeightScale scale);
+
 // Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
 // to the front of the output spans, which may alias the inputs. Returns how many were kept.
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,

@@ -55,6 +55,29 @@ TEST_CASE("moments are taken relative to the query and summed in order") {
   CHECK(m.alpha_max == 0.75);
 }
 
+TEST_CASE("weighted_moments_at gives the bits of the weights then the moments, for every tail length") {
+  std::vector<double> x, y, z;
+  for (int i = 0; i < 37; ++i) {
+    x.push_back(1e3 + std::sin(i * 1.7) * 3.0);
+    y.push_back(-2e3 + std::cos(i * 0.9) * 2.0);
+    z.push_back(std::sin(i * 0.3));
+  }
+  const double q[3] = {1e3 + 0.1, -2e3 - 0.2, 0.05};
+  for (const WeightScale scale : {weight_scale(0.0, 1.5), weight_scale(400.0, 1.0)}) {
+    for (std::size_t n = 0; n <= x.size(); ++n) {
+      const std::span<const double> sx(x.data(), n), sy(y.data(), n), sz(z.data(), n);
+      std::vector<double> a(n);
+      inverse_quartic_weights(sx, sy, sz, q, scale, a);
+      const Moments two = weighted_moments(sx, sy, sz, a, q), one = weighted_moments_at(sx, sy, sz, q, scale);
+      CHECK(one.c0 == two.c0);
+      CHECK(one.cx == two.cx);
+      CHECK(one.cy == two.cy);
+      CHECK(one.cz == two.cz);
+      CHECK(one.alpha_max == two.alpha_max);
+    }
+  }
+}
+
 TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
   std::vector<double> x = {0, 1, 2, 3, 4}, y = {0, 0, 0, 0, 0}, z = {5, 6, 7, 8, 9};
   std::vector<double> a = {0.5, 0.2, 0.5, 0.7, 0.1};
