@@ -61,39 +61,41 @@ Interval distance_to(Interval v, double c) {
 // distance rho. The mean's own rounding (pairwise sums) is padded to first order.
 void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3], const kernels::WeightScale& scale_, double dmin2,
                          FastScratch::FarNode& f) {
-  const double k = scale_.inv_r2, sk = std::sqrt(k), b = scale_.bias;
-  const double cnt = static_cast<double>(nd.end - nd.begin);
-  double x[3], offset2 = 0.0;
+  // One division per reciprocal, products after: the pads below absorb their few ulps.
+  const double k = scale_.inv_r2, sk = std::sqrt(k), r = 1.0 / sk, b = scale_.bias;
+  const double cnt = static_cast<double>(nd.end - nd.begin), inv_cnt = 1.0 / cnt;
+  double x[3], offset = 0.0;
   for (int a = 0; a < 3; ++a) {
-    const double mean = nd.sum[a] / cnt;  // relative to the origin
+    const double mean = nd.sum[a] * inv_cnt;  // relative to the origin
     x[a] = (mean - (q_[a] - o[a])) * sk;
-    const double where = std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
-    offset2 += where * where;
+    offset += std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
   }
-  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], d = b + s * s;
-  const double phi = 1.0 / d, phi1 = -2.0 * s / (d * d), phi2 = (6.0 * s * s - 2.0 * b) / (d * d * d);
+  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], inv_d = 1.0 / (b + s * s), inv_d2 = inv_d * inv_d;
+  const double phi = inv_d, phi1 = -2.0 * s * inv_d2, phi2 = (6.0 * s * s - 2.0 * b) * inv_d2 * inv_d;
   double m[6];
   for (int e = 0; e < 6; ++e) m[e] = nd.scatter[e] * k;
   const double tr = m[0] + m[3] + m[5];
   const double mx[3] = {m[0] * x[0] + m[1] * x[1] + m[2] * x[2], m[1] * x[0] + m[3] * x[1] + m[4] * x[2],
                         m[2] * x[0] + m[4] * x[1] + m[5] * x[2]};
   const double xmx = x[0] * mx[0] + x[1] * mx[1] + x[2] * mx[2];
-  const double rho2 = dmin2 * k, rho = std::sqrt(rho2), rho4 = rho2 * rho2, rho6 = rho4 * rho2;
+  const double inv_rho = 1.0 / std::sqrt(dmin2 * k), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
+               inv_rho6 = inv_rho4 * inv_rho2;
   const double spread = nd.spread * sk;
-  const double mean_error = 128.0 * kUnit * std::sqrt(offset2);  // |computed mean - mean|, real units
+  const double mean_error = 128.0 * kUnit * offset;  // |computed mean - mean|, real units (offset >= its L2 norm)
   const double rounding = 1e-12;
   {
     const double est = cnt * phi + phi1 * tr + 2.0 * phi2 * xmx;
-    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 / (rho6 * rho) * spread * tr + cnt * 4.0 / (rho4 * rho) * mean_error * sk +
-                       rounding * (cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2 * xmx));
+    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 * inv_rho6 * inv_rho * spread * tr +
+                       cnt * 4.0 * inv_rho4 * inv_rho * mean_error * sk + rounding * (cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2 * xmx));
     f.c0 = {std::max(f.c0.lo, est - pad), std::min(f.c0.hi, est + pad)};
   }
+  const double remainder = 1.0001 * kernels::kThirdDerivativeMoment / 6.0 * inv_rho6 * spread * tr * r + cnt * 5.0 * inv_rho4 * mean_error;
   for (int a = 0; a < 3; ++a) {
     const double terms = cnt * phi * x[a] + 2.0 * phi1 * mx[a] + phi1 * tr * x[a] + 2.0 * phi2 * x[a] * xmx;
     const double size = std::abs(cnt * phi * x[a]) + std::abs(2.0 * phi1 * mx[a]) + std::abs(phi1 * tr * x[a]) +
                         std::abs(2.0 * phi2 * x[a] * xmx);
-    const double est = terms / sk;
-    const double pad = 1.0001 * kernels::kThirdDerivativeMoment / 6.0 / rho6 * spread * tr / sk + cnt * 5.0 / rho4 * mean_error + rounding * size / sk;
+    const double est = terms * r;
+    const double pad = remainder + rounding * size * r;
     f.c[a] = {std::max(f.c[a].lo, est - pad), std::min(f.c[a].hi, est + pad)};
   }
 }
@@ -113,11 +115,17 @@ bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tol
 // sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
 FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q_[3],
                                     const kernels::WeightScale& scale_, double dmin2) {
+  FastScratch::FarNode f;
+  bound_far_node(index, i, q_, scale_, dmin2, f);
+  return f;
+}
+
+void bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q_[3], const kernels::WeightScale& scale_,
+                    double dmin2, FastScratch::FarNode& f) {
   const IndexNode& nd = index.nodes()[i];
   const double a_hi = weight(dmin2, scale_), a_lo = weight(box_max_squared_distance(nd, q_), scale_);
   const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
   const Vec3& o = index.origin();
-  FastScratch::FarNode f;
   f.node = i;
   f.c0 = {cnt * a_lo, cnt * a_hi};
   for (int a = 0; a < 3; ++a) {
@@ -128,7 +136,6 @@ FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, 
     f.magnitude[a] = a_hi * cnt * reach;
   }
   second_order_bounds(nd, o, q_, scale_, dmin2, f);
-  return f;
 }
 
 namespace {
@@ -265,7 +272,8 @@ class PassOneBounds {
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
   void bound_far(std::uint32_t i, double dmin2) {
     ++counters_.nodes_bounded;
-    keep(bound_far_node(index_, i, q_, scale_, dmin2));
+    bound_far_node(index_, i, q_, scale_, dmin2, s_.far_nodes.emplace_back());
+    keep_last();
   }
 
   // The block's local expansion, kept as one far entry until the refinement opens it.
@@ -278,7 +286,8 @@ class PassOneBounds {
       f.c[a] = {b.c_lo[a], b.c_hi[a]};
       f.magnitude[a] = b.magnitude[a];
     }
-    keep(f);
+    s_.far_nodes.push_back(f);
+    keep_last();
   }
 
   // The expansion's nodes, bounded one by one (or descended into where this query's ball reaches them).
@@ -290,8 +299,9 @@ class PassOneBounds {
     }
   }
 
-  void keep(const FastScratch::FarNode& node) {
-    const FastScratch::FarNode& f = s_.far_nodes.emplace_back(node);
+  // Adds the far node last stored to the totals and to the refinement's entries.
+  void keep_last() {
+    const FastScratch::FarNode& f = s_.far_nodes.back();
     account(f, 1.0);
     s_.far.push_back({heap_ ? width(f) : 0.0, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
     if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);

@@ -81,6 +81,9 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
 // beyond the ball project_fast gathers (its squared box distance dmin2 exceeds that ball's).
 FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
                                     const kernels::WeightScale& scale, double dmin2);
+// The same, written into f.
+void bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3], const kernels::WeightScale& scale,
+                    double dmin2, FastScratch::FarNode& f);
 
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated
