@@ -21,8 +21,10 @@ struct IndexNode {
 class SpatialIndex {
  public:
   // Builds the tree in parallel (deterministically: the shape depends only on the point count,
-  // splits are medians under a total order). Leaves hold at most leaf_size points.
-  explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = 32);
+  // splits are medians under a total order). Leaves hold at most leaf_size points. Pass 1 weighs
+  // near leaves exactly and bounds the rest: 128 measured fastest on perf/fast_path's scans
+  // (against 32, 64 and 256), most of all with the paper preset.
+  explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = 128);
 
   std::size_t size() const { return x_.size(); }
   // Reordered coordinates; order()[k] is the original index of reordered point k.
