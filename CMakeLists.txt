@@ -27,8 +27,32 @@ if(LSPROJ_ARCH)
   add_compile_options(-march=${LSPROJ_ARCH})
 endif()
 
+# The kernels once per instruction set (kernels/weights_isa.cpp), chosen at run time: on x86-64
+# the baseline, AVX2 and AVX-512, all without contracted multiply-adds so that they agree bit for bit.
+set(LSPROJ_KERNEL_OBJECTS "")
+function(lsproj_kernel_isa name)
+  add_library(lsproj_kernels_${name} OBJECT kernels/weights_isa.cpp)
+  target_compile_definitions(lsproj_kernels_${name} PRIVATE LSPROJ_ISA_NAME=${name} $<$<BOOL:${LSPROJ_SIMD}>:LSPROJ_SIMD=1>)
+  target_compile_options(lsproj_kernels_${name} PRIVATE -ffp-contract=off -Wall -Wextra -Wpedantic ${ARGN})
+  target_include_directories(lsproj_kernels_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(LSPROJ_SIMD)
+    target_include_directories(lsproj_kernels_${name} PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
+  endif()
+  set_target_properties(lsproj_kernels_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  list(APPEND LSPROJ_KERNEL_OBJECTS $<TARGET_OBJECTS:lsproj_kernels_${name}>)
+  set(LSPROJ_KERNEL_OBJECTS "${LSPROJ_KERNEL_OBJECTS}" PARENT_SCOPE)
+endfunction()
+lsproj_kernel_isa(baseline)
+set(LSPROJ_X86_ISAS OFF)
+if(LSPROJ_SIMD AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(LSPROJ_X86_ISAS ON)
+  lsproj_kernel_isa(avx2 -mavx2)
+  lsproj_kernel_isa(avx512 -mavx512f -Wno-maybe-uninitialized)  # GCC 12's _mm512_min_pd reads an undefined register on purpose
+endif()
+
 add_library(lsproj
   kernels/weights.cpp
+  ${LSPROJ_KERNEL_OBJECTS}
   engine/cloud.cpp
   engine/params.cpp
   engine/lsp.cpp
@@ -68,6 +92,9 @@ if(LSPROJ_SIMD)
   # Header-only; its imported target drags in xtl, which the kernels do not use.
   target_include_directories(lsproj PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
   target_compile_definitions(lsproj PRIVATE LSPROJ_SIMD=1)
+endif()
+if(LSPROJ_X86_ISAS)
+  target_compile_definitions(lsproj PRIVATE LSPROJ_X86_ISAS=1)
 endif()
 set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -1,17 +1,13 @@
 #include "kernels/weights.hpp"
 
-#include <algorithm>
-#include <limits>
+#include "kernels/isa.hpp"
 
-#if LSPROJ_SIMD
-#include <xsimd/xsimd.hpp>
-#endif
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
 
 namespace lsproj::kernels {
-
-// With LSPROJ_SIMD the loops run on xsimd batches of the widest instruction set the build targets,
-// and a scalar tail; weights and distances are the same IEEE operations in either path, so every
-// weight has the same bits. Only the order of the moment sums differs (lanes, then the tail).
 
 WeightScale weight_scale(double d2_min, double h) {
   const double h2 = h * h;
@@ -20,135 +16,76 @@ WeightScale weight_scale(double d2_min, double h) {
   return {1.0 / d2_min, ratio * ratio};
 }
 
-double min_squared_distance(std::span<const double> x, std::span<const double> y,
-                            std::span<const double> z, const double q[3]) {
-  double best = std::numeric_limits<double>::infinity();
-  std::size_t i = 0;
-#if LSPROJ_SIMD
-  using B = xsimd::batch<double>;
-  constexpr std::size_t W = B::size;
-  if (x.size() >= W) {
-    B vbest(best);
-    const B qx(q[0]), qy(q[1]), qz(q[2]);
-    for (; i + W <= x.size(); i += W) {
-      const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
-              dz = B::load_unaligned(z.data() + i) - qz;
-      vbest = xsimd::min(vbest, dx * dx + dy * dy + dz * dz);
-    }
-    alignas(64) double lanes[W];
-    vbest.store_aligned(lanes);
-    for (double v : lanes) best = std::min(best, v);
-  }
+namespace {
+
+// The instruction sets this CPU runs, widest first; kernel_tables()[0] is the one used by default.
+std::vector<KernelTable> kernel_tables() {
+  std::vector<KernelTable> tables;
+#if LSPROJ_X86_ISAS
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f")) tables.push_back(kernel_table_avx512());
+  if (__builtin_cpu_supports("avx2")) tables.push_back(kernel_table_avx2());
 #endif
-  for (; i < x.size(); ++i) {
-    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
-    best = std::min(best, dx * dx + dy * dy + dz * dz);
-  }
-  return best;
+  tables.push_back(kernel_table_baseline());
+  return tables;
 }
 
-void inverse_quartic_weights(std::span<const double> x, std::span<const double> y,
-                             std::span<const double> z, const double q[3], WeightScale scale,
-                             std::span<double> alpha) {
-  std::size_t i = 0;
-#if LSPROJ_SIMD
-  using B = xsimd::batch<double>;
-  constexpr std::size_t W = B::size;
-  const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
-  for (; i + W <= x.size(); i += W) {
-    const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
-            dz = B::load_unaligned(z.data() + i) - qz;
-    const B u = (dx * dx + dy * dy + dz * dz) * g;
-    (one / (bias + u * u)).store_unaligned(alpha.data() + i);
-  }
-#endif
-  for (; i < x.size(); ++i) {
-    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
-    const double u = (dx * dx + dy * dy + dz * dz) * scale.inv_r2;
-    alpha[i] = 1.0 / (scale.bias + u * u);
-  }
+const std::vector<KernelTable>& available() {
+  static const std::vector<KernelTable> tables = kernel_tables();
+  return tables;
 }
 
-Moments weighted_moments(std::span<const double> x, std::span<const double> y,
-                         std::span<const double> z, std::span<const double> alpha,
-                         const double q[3]) {
-  Moments m;
-  std::size_t i = 0;
-#if LSPROJ_SIMD
-  using B = xsimd::batch<double>;
-  constexpr std::size_t W = B::size;
-  if (x.size() >= W) {
-    const B qx(q[0]), qy(q[1]), qz(q[2]);
-    B c0(0.0), cx(0.0), cy(0.0), cz(0.0), amax(0.0);
-    for (; i + W <= x.size(); i += W) {
-      const B a = B::load_unaligned(alpha.data() + i);
-      c0 += a;
-      cx += a * (B::load_unaligned(x.data() + i) - qx);
-      cy += a * (B::load_unaligned(y.data() + i) - qy);
-      cz += a * (B::load_unaligned(z.data() + i) - qz);
-      amax = xsimd::max(amax, a);
-    }
-    m.c0 = xsimd::hadd(c0);
-    m.cx = xsimd::hadd(cx);
-    m.cy = xsimd::hadd(cy);
-    m.cz = xsimd::hadd(cz);
-    alignas(64) double lanes[W];
-    amax.store_aligned(lanes);
-    for (double v : lanes) m.alpha_max = std::max(m.alpha_max, v);
-  }
-#endif
-  for (; i < x.size(); ++i) {
-    const double a = alpha[i];
-    m.c0 += a;
-    m.cx += a * (x[i] - q[0]);
-    m.cy += a * (y[i] - q[1]);
-    m.cz += a * (z[i] - q[2]);
-    m.alpha_max = std::max(m.alpha_max, a);
-  }
-  return m;
+// LSPROJ_KERNELS=<name> in the environment picks a set (for profiling); otherwise the widest.
+const KernelTable* initial() {
+  if (const char* want = std::getenv("LSPROJ_KERNELS"))
+    for (const auto& t : available())
+      if (std::strcmp(t.name, want) == 0) return &t;
+  return &available().front();
 }
 
-Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
-                            std::span<const double> z, const double q[3], WeightScale scale) {
-  Moments m;
-  std::size_t i = 0;
-#if LSPROJ_SIMD
-  using B = xsimd::batch<double>;
-  constexpr std::size_t W = B::size;
-  if (x.size() >= W) {
-    const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
-    B c0(0.0), cx(0.0), cy(0.0), cz(0.0), amax(0.0);
-    for (; i + W <= x.size(); i += W) {
-      const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
-              dz = B::load_unaligned(z.data() + i) - qz;
-      const B u = (dx * dx + dy * dy + dz * dz) * g;
-      const B a = one / (bias + u * u);
-      c0 += a;
-      cx += a * dx;
-      cy += a * dy;
-      cz += a * dz;
-      amax = xsimd::max(amax, a);
+std::atomic<const KernelTable*>& active() {
+  static std::atomic<const KernelTable*> table{initial()};
+  return table;
+}
+
+const KernelTable& table() { return *active().load(std::memory_order_relaxed); }
+
+}  // namespace
+
+std::vector<std::string> kernel_isas() {
+  std::vector<std::string> names;
+  for (const auto& t : available()) names.emplace_back(t.name);
+  return names;
+}
+
+const char* kernel_isa() { return table().name; }
+
+bool use_kernel_isa(const std::string& name) {
+  for (const auto& t : available())
+    if (name == t.name) {
+      active().store(&t);
+      return true;
     }
-    m.c0 = xsimd::hadd(c0);
-    m.cx = xsimd::hadd(cx);
-    m.cy = xsimd::hadd(cy);
-    m.cz = xsimd::hadd(cz);
-    alignas(64) double lanes[W];
-    amax.store_aligned(lanes);
-    for (double v : lanes) m.alpha_max = std::max(m.alpha_max, v);
-  }
-#endif
-  for (; i < x.size(); ++i) {
-    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
-    const double u = (dx * dx + dy * dy + dz * dz) * scale.inv_r2;
-    const double a = 1.0 / (scale.bias + u * u);
-    m.c0 += a;
-    m.cx += a * dx;
-    m.cy += a * dy;
-    m.cz += a * dz;
-    m.alpha_max = std::max(m.alpha_max, a);
-  }
-  return m;
+  return false;
+}
+
+double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3]) {
+  return table().min_squared_distance(x, y, z, q);
+}
+
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
+                             WeightScale scale, std::span<double> alpha) {
+  table().inverse_quartic_weights(x, y, z, q, scale, alpha);
+}
+
+Moments weighted_moments(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                         std::span<const double> alpha, const double q[3]) {
+  return table().weighted_moments(x, y, z, alpha, q);
+}
+
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
+                            WeightScale scale) {
+  return table().weighted_moments_at(x, y, z, q, scale);
 }
 
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,

@@ -4,6 +4,8 @@
 
 #include <cstddef>
 #include <span>
+#include <string>
+#include <vector>
 
 namespace lsproj::kernels {
 
@@ -53,6 +55,13 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
 // same order as inverse_quartic_weights then weighted_moments, so the same bits, without the store.
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
                             std::span<const double> z, const double q[3], WeightScale scale);
+
+// The vectorised kernels exist once per instruction set (baseline, and on x86-64 avx2 and
+// avx512); the widest this CPU runs is used unless LSPROJ_KERNELS names another. All give the
+// same bits: they sum in the same 8 lanes with the same operations (kernels/weights_isa.cpp).
+std::vector<std::string> kernel_isas();  // the sets this CPU runs, widest first
+const char* kernel_isa();                // the set in use
+bool use_kernel_isa(const std::string& name);  // false (and no change) when this CPU lacks it
 
 // Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
 // to the front of the output spans, which may alias the inputs. Returns how many were kept.

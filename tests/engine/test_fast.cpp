@@ -294,6 +294,29 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
   }
 }
 
+TEST_CASE("fast path and direct: the same bits on every instruction set this CPU runs") {
+  const Cloud c = noisy_wave(5000, 0.1, 0.004, 43);
+  const Cloud q = every_kth(c, 3);
+  const std::string before = kernels::kernel_isa();
+  for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c)}) {
+    for (const bool exact : {false, true}) {
+      RunOptions o;
+      o.exact = exact;
+      std::vector<std::vector<Projection>> runs;
+      for (const auto& isa : kernels::kernel_isas()) {
+        REQUIRE(kernels::use_kernel_isa(isa));
+        runs.push_back(project_queries(c.view(), q.view(), prm, std::nullopt, o));
+      }
+      for (std::size_t r = 1; r < runs.size(); ++r) {
+        bool same = true;
+        for (std::size_t i = 0; i < q.size(); ++i) same = same && runs[r][i].point == runs[0][i].point && runs[r][i].t == runs[0][i].t;
+        CHECK(same);
+      }
+    }
+  }
+  REQUIRE(kernels::use_kernel_isa(before));
+}
+
 TEST_CASE("block expansions hold the exact sums of their nodes for every query of the block") {
   Random rng(29);
   std::size_t checked = 0, narrow = 0, nodes = 0;

@@ -151,3 +151,54 @@ TEST_CASE("the third-derivative constants of the far-field remainders bound the 
     CHECK(sup_m > 0.9 * kThirdDerivativeMoment);
   }
 }
+
+TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
+  const auto isas = kernel_isas();
+  REQUIRE(!isas.empty());
+  CHECK(isas.back() == "baseline");
+  const std::string before = kernel_isa();
+  std::vector<double> x, y, z;
+  for (int i = 0; i < 75; ++i) {
+    x.push_back(5e5 + std::sin(i * 2.3) * 40.0);
+    y.push_back(std::cos(i * 1.1) * 30.0);
+    z.push_back(std::sin(i * 0.7) * std::cos(i * 0.2));
+  }
+  const double q[3] = {5e5 + 1.5, -0.25, 0.125};
+  struct Result {
+    double min2;
+    std::vector<double> alpha;
+    Moments given, at;
+  };
+  auto run = [&](std::size_t n, WeightScale scale) {
+    const std::span<const double> sx(x.data(), n), sy(y.data(), n), sz(z.data(), n);
+    Result r;
+    r.min2 = min_squared_distance(sx, sy, sz, q);
+    r.alpha.resize(n);
+    inverse_quartic_weights(sx, sy, sz, q, scale, r.alpha);
+    r.given = weighted_moments(sx, sy, sz, r.alpha, q);
+    r.at = weighted_moments_at(sx, sy, sz, q, scale);
+    return r;
+  };
+  auto same = [](const Moments& a, const Moments& b) {
+    return a.c0 == b.c0 && a.cx == b.cx && a.cy == b.cy && a.cz == b.cz && a.alpha_max == b.alpha_max;
+  };
+  for (const WeightScale scale : {weight_scale(0.0, 3.0), weight_scale(2500.0, 1.0)}) {
+    for (std::size_t n = 0; n <= x.size(); ++n) {
+      REQUIRE(use_kernel_isa("baseline"));
+      const Result base = run(n, scale);
+      for (const auto& isa : isas) {
+        CAPTURE(isa);
+        CAPTURE(n);
+        REQUIRE(use_kernel_isa(isa));
+        const Result r = run(n, scale);
+        CHECK(r.min2 == base.min2);
+        CHECK(r.alpha == base.alpha);
+        CHECK(same(r.given, base.given));
+        CHECK(same(r.at, base.at));
+      }
+    }
+  }
+  CHECK_FALSE(use_kernel_isa("no-such-set"));
+  REQUIRE(use_kernel_isa(before));
+  MESSAGE("instruction sets compared: " << isas.size() << ", in use: " << std::string(kernel_isa()));
+}

@@ -1,0 +1,27 @@
+// The vectorised kernels of one instruction set, as a table of functions: kernels/weights_isa.cpp
+// is compiled once per instruction set and kernels/weights.cpp picks the widest the CPU runs.
+#pragma once
+
+#include "kernels/weights.hpp"
+
+namespace lsproj::kernels {
+
+struct KernelTable {
+  const char* name;
+  double (*min_squared_distance)(std::span<const double>, std::span<const double>, std::span<const double>, const double*);
+  void (*inverse_quartic_weights)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
+                                  WeightScale, std::span<double>);
+  Moments (*weighted_moments)(std::span<const double>, std::span<const double>, std::span<const double>,
+                              std::span<const double>, const double*);
+  Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
+                                 WeightScale);
+};
+
+// One per compiled instruction set (LSPROJ_ISA_NAME of kernels/weights_isa.cpp).
+KernelTable kernel_table_baseline();
+#if LSPROJ_X86_ISAS
+KernelTable kernel_table_avx2();
+KernelTable kernel_table_avx512();
+#endif
+
+}  // namespace lsproj::kernels

@@ -1,0 +1,180 @@
+// The kernels for one instruction set: compiled once per set, with LSPROJ_ISA_NAME naming it and
+// the compiler flags choosing xsimd's batch width (2, 4 or 8 doubles; the scalar loops without
+// LSPROJ_SIMD). Every width sums in the same 8 logical lanes (element i into lane i % 8, lanes
+// combined in one fixed tree, then the tail in order), and the file is compiled without contracted
+// multiply-adds, so every instruction set and the scalar build give the same bits.
+#include "kernels/isa.hpp"
+
+#include <limits>
+
+#if LSPROJ_SIMD
+#include <xsimd/xsimd.hpp>
+#endif
+
+#ifndef LSPROJ_ISA_NAME
+#error "LSPROJ_ISA_NAME must name the instruction set this file is compiled for"
+#endif
+#define LSPROJ_CONCAT2(a, b) a##b
+#define LSPROJ_CONCAT(a, b) LSPROJ_CONCAT2(a, b)
+#define LSPROJ_STRING2(a) #a
+#define LSPROJ_STRING(a) LSPROJ_STRING2(a)
+
+namespace lsproj::kernels {
+
+namespace this_isa {
+namespace {  // internal linkage: each instruction set's copies stay apart
+
+constexpr std::size_t kLanes = 8;
+#if LSPROJ_SIMD
+using B = xsimd::batch<double>;
+constexpr std::size_t W = B::size;
+static_assert(kLanes % W == 0, "the logical lanes must be whole batches");
+constexpr std::size_t K = kLanes / W;  // batches per 8 logical lanes
+#endif
+
+double max_of(double a, double b) { return a < b ? b : a; }
+double min_of(double a, double b) { return b < a ? b : a; }
+
+// Lanes combined in the one fixed order every instruction set uses.
+double lane_sum(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+
+double weight_of(double dx, double dy, double dz, WeightScale s) {
+  const double u = (dx * dx + dy * dy + dz * dz) * s.inv_r2;
+  return 1.0 / (s.bias + u * u);
+}
+
+double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q) {
+  double best = std::numeric_limits<double>::infinity();  // a minimum: any order gives the same bits
+  std::size_t i = 0;
+#if LSPROJ_SIMD
+  if (x.size() >= W) {
+    B vbest(best);
+    const B qx(q[0]), qy(q[1]), qz(q[2]);
+    for (; i + W <= x.size(); i += W) {
+      const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
+              dz = B::load_unaligned(z.data() + i) - qz;
+      vbest = xsimd::min(vbest, dx * dx + dy * dy + dz * dz);
+    }
+    alignas(64) double lanes[W];
+    vbest.store_aligned(lanes);
+    for (double v : lanes) best = min_of(best, v);
+  }
+#endif
+  for (; i < x.size(); ++i) {
+    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
+    best = min_of(best, dx * dx + dy * dy + dz * dz);
+  }
+  return best;
+}
+
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q,
+                             WeightScale scale, std::span<double> alpha) {
+  std::size_t i = 0;
+#if LSPROJ_SIMD
+  const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
+  for (; i + W <= x.size(); i += W) {
+    const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
+            dz = B::load_unaligned(z.data() + i) - qz;
+    const B u = (dx * dx + dy * dy + dz * dz) * g;
+    (one / (bias + u * u)).store_unaligned(alpha.data() + i);
+  }
+#endif
+  for (; i < x.size(); ++i) alpha[i] = weight_of(x[i] - q[0], y[i] - q[1], z[i] - q[2], scale);
+}
+
+// Sums of the 8 logical lanes; `weigh(j, dx, dy, dz)` gives element j's weight.
+struct Lanes {
+  alignas(64) double c0[kLanes] = {}, cx[kLanes] = {}, cy[kLanes] = {}, cz[kLanes] = {}, amax[kLanes] = {};
+  Moments finish() const {
+    Moments m{lane_sum(c0), lane_sum(cx), lane_sum(cy), lane_sum(cz), 0.0};
+    for (double v : amax) m.alpha_max = max_of(m.alpha_max, v);
+    return m;
+  }
+};
+
+void add_tail(Moments& m, double a, double dx, double dy, double dz) {
+  m.c0 += a;
+  m.cx += a * dx;
+  m.cy += a * dy;
+  m.cz += a * dz;
+  m.alpha_max = max_of(m.alpha_max, a);
+}
+
+template <bool kGiven>
+Moments moments(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* alpha,
+                const double* q, WeightScale scale) {
+  Lanes lanes;
+  const std::size_t whole = x.size() / kLanes * kLanes;
+  std::size_t i = 0;
+#if LSPROJ_SIMD
+  {
+    const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
+    B c0[K], cx[K], cy[K], cz[K], amax[K];
+    for (std::size_t k = 0; k < K; ++k) c0[k] = cx[k] = cy[k] = cz[k] = amax[k] = B(0.0);
+    for (; i < whole; i += kLanes) {
+      for (std::size_t k = 0; k < K; ++k) {
+        const std::size_t at = i + k * W;
+        const B dx = B::load_unaligned(x.data() + at) - qx, dy = B::load_unaligned(y.data() + at) - qy,
+                dz = B::load_unaligned(z.data() + at) - qz;
+        B a;
+        if constexpr (kGiven) {
+          a = B::load_unaligned(alpha + at);
+        } else {
+          const B u = (dx * dx + dy * dy + dz * dz) * g;
+          a = one / (bias + u * u);
+        }
+        c0[k] += a;
+        cx[k] += a * dx;
+        cy[k] += a * dy;
+        cz[k] += a * dz;
+        amax[k] = xsimd::max(amax[k], a);
+      }
+    }
+    for (std::size_t k = 0; k < K; ++k) {
+      c0[k].store_aligned(lanes.c0 + k * W);
+      cx[k].store_aligned(lanes.cx + k * W);
+      cy[k].store_aligned(lanes.cy + k * W);
+      cz[k].store_aligned(lanes.cz + k * W);
+      amax[k].store_aligned(lanes.amax + k * W);
+    }
+  }
+#else
+  for (; i < whole; i += kLanes) {
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      const double dx = x[i + l] - q[0], dy = y[i + l] - q[1], dz = z[i + l] - q[2];
+      const double a = kGiven ? alpha[i + l] : weight_of(dx, dy, dz, scale);
+      lanes.c0[l] += a;
+      lanes.cx[l] += a * dx;
+      lanes.cy[l] += a * dy;
+      lanes.cz[l] += a * dz;
+      lanes.amax[l] = max_of(lanes.amax[l], a);
+    }
+  }
+#endif
+  Moments m = lanes.finish();
+  for (; i < x.size(); ++i) {
+    const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
+    add_tail(m, kGiven ? alpha[i] : weight_of(dx, dy, dz, scale), dx, dy, dz);
+  }
+  return m;
+}
+
+Moments weighted_moments(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                         std::span<const double> alpha, const double* q) {
+  return moments<true>(x, y, z, alpha.data(), q, WeightScale{});
+}
+
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q,
+                            WeightScale scale) {
+  return moments<false>(x, y, z, nullptr, q, scale);
+}
+
+}  // namespace
+}  // namespace this_isa
+
+KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
+  return {LSPROJ_STRING(LSPROJ_ISA_NAME), &this_isa::min_squared_distance, &this_isa::inverse_quartic_weights,
+          &this_isa::weighted_moments, &this_isa::weighted_moments_at};
+}
+
+}  // namespace lsproj::kernels
