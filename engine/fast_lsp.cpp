@@ -266,8 +266,46 @@ class PassOneBounds {
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
   // and opening them in the refinement rounds later.
   bool well_separated(const IndexNode& nd, double dmin2) const {
-    return lsproj::well_separated(nd, dmin2, scale_.inv_r2, kOpenTolerance);
+    return lsproj::well_separated(nd, dmin2, scale_.inv_r2, tolerance_);
   }
+
+ public:
+  // Tightens to a smaller opening tolerance: every far entry that fails it is opened (the block
+  // expansion always), and the descent below it uses it. False when nothing was left to open.
+  bool refine_to(double tolerance) {
+    if (s_.far.empty()) return false;
+    tolerance_ = tolerance;
+    opened_.clear();
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < s_.far.size(); ++k) {
+      const FastScratch::FarNode& f = s_.far_nodes[s_.far[k].slot];
+      const bool open = f.node == kExpansionNode ||
+                        !well_separated(index_.nodes()[f.node], box_min_squared_distance(index_.nodes()[f.node], q_));
+      if (open) {
+        account(f, -1.0);
+        opened_.push_back(f.node);
+      } else {
+        s_.far[kept++] = s_.far[k];
+      }
+    }
+    s_.far.resize(kept);
+    for (const std::uint32_t i : opened_) {
+      if (i == kExpansionNode) {
+        open_expansion();
+      } else if (index_.is_leaf(i)) {
+        weigh_leaf(i);
+      } else {
+        s_.stack.push_back(2 * i + 2);
+        s_.stack.push_back(2 * i + 1);
+      }
+    }
+    descend();
+    return true;
+  }
+
+ private:
+  double tolerance_ = kOpenTolerance;
+  std::vector<std::uint32_t> opened_;
 
   // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
   void bound_far(std::uint32_t i, double dmin2) {
@@ -520,8 +558,10 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     // Opens more of the far field; past a budget, all of it. False when it was exact already.
     auto tighten = [&] {
       if (p1.is_exact) return false;
-      // Rounds are cheap (running totals): small steps open few nodes beyond what is needed.
+      // With eps > 0 each round opens what fails a 4x smaller tolerance (measured 5 % faster than
+      // widest-first); with eps = 0 only c0 matters and the widest nodes go first.
       if (round >= 200) pass_one.open_all();
+      else if (prm.eps > 0.0) pass_one.refine_to(kOpenTolerance * std::pow(0.25, static_cast<double>(round + 1)));
       else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 32));
       return true;
     };

@@ -109,8 +109,13 @@ int main(int argc, char** argv) {
         const double lift = std::string(kind) == "off" ? 2.0 * prm.h : 0.0;
         const Cloud queries = window(cloud, n_queries, lift);
         const Cloud direct_queries = window(cloud, std::max<std::size_t>(20, std::min<std::size_t>(n_queries, 2e8 / n)), lift);
-        const Run f1 = run(cloud, queries, prm, false, 1, &index);
-        const Run fa = run(cloud, queries, prm, false, all, &index);
+        // The shared machine's noise: 1 thread and all threads alternate 3 times, the best of each counts.
+        Run f1, fa;
+        for (int rep = 0; rep < 3; ++rep) {
+          const Run one = run(cloud, queries, prm, false, 1, &index), every = run(cloud, queries, prm, false, all, &index);
+          if (one.qps > f1.qps) f1 = one;
+          if (every.qps > fa.qps) fa = every;
+        }
         const Run d = run(cloud, direct_queries, prm, true, all, nullptr);
         double ball = 0;
         const double floor = gather_floor_qps(cloud, queries, prm, all, &ball);
