@@ -17,6 +17,7 @@
 #include "io/ply.hpp"
 #include "io/text.hpp"
 #include "io/transform.hpp"
+#include "kernels/weights.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
@@ -220,6 +221,7 @@ json stats_json(const std::vector<Projection>& results, double project_seconds, 
   return {{"queries", results.size()},
           {"queries_per_second", project_seconds > 0 ? n / project_seconds : 0.0},
           {"evaluation", exact ? "direct" : "fast"},
+          {"kernels", kernels::kernel_isa()},
           {"fast_path", {{"certified_decisions", fast.certified_decisions}, {"exact_pass_one", fast.tightened},
                          {"fallbacks", fast.fallbacks},
                          {"direct_by_cost", fast.direct_by_cost},

@@ -7,6 +7,7 @@
 #include "io/ply.hpp"
 #include "io/transform.hpp"
 #include "io/image.hpp"
+#include "kernels/weights.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -122,6 +123,7 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
             report["projection"]["stop_reasons"]["min_support"].get<int>() == 4);
   CHECK(report["seconds"].contains("project"));
   CHECK(report["projection"]["evaluation"] == "fast");
+  CHECK(report["projection"]["kernels"] == std::string(lsproj::kernels::kernel_isa()));
   CHECK(report["projection"]["fast_path"].contains("fallbacks"));
 
   // DP along -z: points move only in z.
