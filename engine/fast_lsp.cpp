@@ -204,18 +204,23 @@ class PassOneBounds {
       const std::uint32_t i = f.node;
       account(f, -1.0);
       s_.far.pop_back();
-      if (i == kExpansionNode) {
-        open_expansion();
-        descend();
-      } else if (index_.is_leaf(i)) {
-        weigh_leaf(i);
-      } else {
-        s_.stack.push_back(2 * i + 2);
-        s_.stack.push_back(2 * i + 1);
-        descend();
-      }
+      open(i);
+      descend();
     }
     return !s_.far.empty();
+  }
+
+  // Opens a far entry taken out of the totals: the expansion's nodes are bounded, a leaf is
+  // weighed, an inner node's children go to the descent's stack.
+  void open(std::uint32_t i) {
+    if (i == kExpansionNode) {
+      open_expansion();
+    } else if (index_.is_leaf(i)) {
+      weigh_leaf(i);
+    } else {
+      s_.stack.push_back(2 * i + 2);
+      s_.stack.push_back(2 * i + 1);
+    }
   }
 
   void open_all() {
@@ -289,16 +294,7 @@ class PassOneBounds {
       }
     }
     s_.far.resize(kept);
-    for (const std::uint32_t i : opened_) {
-      if (i == kExpansionNode) {
-        open_expansion();
-      } else if (index_.is_leaf(i)) {
-        weigh_leaf(i);
-      } else {
-        s_.stack.push_back(2 * i + 2);
-        s_.stack.push_back(2 * i + 1);
-      }
-    }
+    for (const std::uint32_t i : opened_) open(i);
     descend();
     return true;
   }
