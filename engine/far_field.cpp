@@ -16,13 +16,37 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 constexpr double kMinSeparation2 = 4.0;
 constexpr double kThird0 = 1.0001 * kernels::kThirdDerivativeWeight / 6.0, kThird1 = 1.0001 * kernels::kThirdDerivativeMoment / 6.0;
 
-double remainder_c(double rho2, double spread, double tr, double cnt, double dmax) {
-  return kThird1 / (rho2 * rho2 * rho2) * (spread + dmax) * (tr + cnt * dmax * dmax);
-}
-
 double cubic(const double k[4], double d) { return k[0] + d * (k[1] + d * (k[2] + d * k[3])); }
 
 }  // namespace
+
+Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias) {
+  Multipole p;
+  const double cnt = static_cast<double>(nd.end - nd.begin);
+  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], inv_d = 1.0 / (bias + s * s), inv_d2 = inv_d * inv_d;
+  p.phi = inv_d;
+  p.phi1 = -2.0 * s * inv_d2;
+  p.phi2 = (6.0 * s * s - 2.0 * bias) * inv_d2 * inv_d;
+  double m[6];
+  for (int e = 0; e < 6; ++e) m[e] = nd.scatter[e] * k;
+  p.tr = m[0] + m[3] + m[5];
+  p.mx[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
+  p.mx[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
+  p.mx[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
+  p.xmx = x[0] * p.mx[0] + x[1] * p.mx[1] + x[2] * p.mx[2];
+  p.c0 = cnt * p.phi + p.phi1 * p.tr + 2.0 * p.phi2 * p.xmx;
+  p.c0_size = cnt * p.phi + std::abs(p.phi1) * p.tr + 2.0 * std::abs(p.phi2 * p.xmx);
+  for (int a = 0; a < 3; ++a) {
+    p.c[a] = cnt * p.phi * x[a] + 2.0 * p.phi1 * p.mx[a] + p.phi1 * p.tr * x[a] + 2.0 * p.phi2 * x[a] * p.xmx;
+    p.c_size[a] = std::abs(cnt * p.phi * x[a]) + std::abs(2.0 * p.phi1 * p.mx[a]) + std::abs(p.phi1 * p.tr * x[a]) +
+                  std::abs(2.0 * p.phi2 * x[a] * p.xmx);
+  }
+  return p;
+}
+
+double moment_remainder(double rho2, double spread, double tr, double cnt, double d) {
+  return kThird1 / (rho2 * rho2 * rho2) * (spread + d) * (tr + cnt * d * d);
+}
 
 void BlockExpansion::reset(const Vec3& lo, const Vec3& hi, double h, const Vec3& origin) {
   std::vector<std::uint32_t> nodes = std::move(nodes_);  // keeps its capacity: no allocation per block
@@ -42,7 +66,7 @@ bool BlockExpansion::accepts(const IndexNode& nd, double box_d2, double toleranc
   const double k = inv_h_ * inv_h_, rho2 = box_d2 * k;
   if (!(rho2 >= kMinSeparation2)) return false;
   const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  return remainder_c(rho2, nd.spread * inv_h_, tr, static_cast<double>(nd.end - nd.begin), half_diagonal_) < tolerance;
+  return moment_remainder(rho2, nd.spread * inv_h_, tr, static_cast<double>(nd.end - nd.begin), half_diagonal_) < tolerance;
 }
 
 void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2) {
@@ -61,28 +85,19 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
   const double eta = 128.0 * kUnit * std::sqrt(offset2) * inv_h_;
   position_error_ = std::max(position_error_, eta);
 
-  const double s = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], d = 1.0 + s * s;
-  const double phi = 1.0 / d, phi1 = -2.0 * s / (d * d), phi2 = (6.0 * s * s - 2.0) / (d * d * d);
-  double m[3][3];
-  for (int e = 0; e < 6; ++e) m[kScatterRow[e]][kScatterCol[e]] = m[kScatterCol[e]][kScatterRow[e]] = nd.scatter[e] * k;
-  const double tr = m[0][0] + m[1][1] + m[2][2];
-  double my[3], ymy = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    my[a] = m[a][0] * y[0] + m[a][1] * y[1] + m[a][2] * y[2];
-    ymy += y[a] * my[a];
-  }
-  const double second = phi1 * tr + 2.0 * phi2 * ymy;  // (1/2) D^2 alpha [M]
+  // At delta = 0 the expansion is the node's multipole at the box's centre; the delta terms reuse its derivatives.
+  const Multipole p = node_multipole(nd, y, k, 1.0);
+  const double phi = p.phi, phi1 = p.phi1, phi2 = p.phi2, tr = p.tr;
+  const double s = y[0] * y[0] + y[1] * y[1] + y[2] * y[2];
 
-  a0_ += cnt * phi + second;
+  a0_ += p.c0;
   w_ += cnt * phi1;
-  size_c0_ += cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2) * ymy + 2.0 * cnt * std::abs(phi1) * std::sqrt(s) * dmax +
-              cnt * (std::abs(phi1) + 2.0 * std::abs(phi2) * s) * dmax * dmax;
+  size_c0_ += p.c0_size + 2.0 * cnt * std::abs(phi1) * std::sqrt(s) * dmax + cnt * (std::abs(phi1) + 2.0 * std::abs(phi2) * s) * dmax * dmax;
   for (int a = 0; a < 3; ++a) {
     b0_[a] -= 2.0 * cnt * phi1 * y[a];
-    a_[a] += cnt * phi * y[a] + second * y[a] + 2.0 * phi1 * my[a];
+    a_[a] += p.c[a];
     v_[a] += cnt * phi1 * y[a];
-    size_c_[a] += std::abs(cnt * phi * y[a]) + std::abs(phi1 * tr * y[a]) + 2.0 * std::abs(phi2 * ymy * y[a]) +
-                  2.0 * std::abs(phi1 * my[a]) + cnt * (2.0 * std::abs(phi1 * y[a]) * std::sqrt(s) + phi) * dmax +
+    size_c_[a] += p.c_size[a] + cnt * (2.0 * std::abs(phi1 * y[a]) * std::sqrt(s) + phi) * dmax +
                   cnt * (std::abs(phi1 * y[a]) + 2.0 * std::abs(phi2 * y[a]) * s + 2.0 * std::abs(phi1) * std::sqrt(s)) * dmax * dmax;
     for (int b = 0; b < 3; ++b) {
       u_[a][b] += 2.0 * cnt * phi2 * y[a] * y[b];

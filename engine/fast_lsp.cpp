@@ -70,32 +70,21 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
     x[a] = (mean - (q_[a] - o[a])) * sk;
     offset += std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
   }
-  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], inv_d = 1.0 / (b + s * s), inv_d2 = inv_d * inv_d;
-  const double phi = inv_d, phi1 = -2.0 * s * inv_d2, phi2 = (6.0 * s * s - 2.0 * b) * inv_d2 * inv_d;
-  double m[6];
-  for (int e = 0; e < 6; ++e) m[e] = nd.scatter[e] * k;
-  const double tr = m[0] + m[3] + m[5];
-  const double mx[3] = {m[0] * x[0] + m[1] * x[1] + m[2] * x[2], m[1] * x[0] + m[3] * x[1] + m[4] * x[2],
-                        m[2] * x[0] + m[4] * x[1] + m[5] * x[2]};
-  const double xmx = x[0] * mx[0] + x[1] * mx[1] + x[2] * mx[2];
-  const double inv_rho = 1.0 / std::sqrt(dmin2 * k), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
+  const Multipole p = node_multipole(nd, x, k, b);
+  const double rho2 = dmin2 * k, inv_rho = 1.0 / std::sqrt(rho2), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
                inv_rho6 = inv_rho4 * inv_rho2;
   const double spread = nd.spread * sk;
   const double mean_error = 128.0 * kUnit * offset;  // |computed mean - mean|, real units (offset >= its L2 norm)
   const double rounding = 1e-12;
   {
-    const double est = cnt * phi + phi1 * tr + 2.0 * phi2 * xmx;
-    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 * inv_rho6 * inv_rho * spread * tr +
-                       cnt * 4.0 * inv_rho4 * inv_rho * mean_error * sk + rounding * (cnt * phi + std::abs(phi1) * tr + 2.0 * std::abs(phi2 * xmx));
-    f.c0 = {std::max(f.c0.lo, est - pad), std::min(f.c0.hi, est + pad)};
+    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 * inv_rho6 * inv_rho * spread * p.tr +
+                       cnt * 4.0 * inv_rho4 * inv_rho * mean_error * sk + rounding * p.c0_size;
+    f.c0 = {std::max(f.c0.lo, p.c0 - pad), std::min(f.c0.hi, p.c0 + pad)};
   }
-  const double remainder = 1.0001 * kernels::kThirdDerivativeMoment / 6.0 * inv_rho6 * spread * tr * r + cnt * 5.0 * inv_rho4 * mean_error;
+  const double remainder = moment_remainder(rho2, spread, p.tr, cnt, 0.0) * r + cnt * 5.0 * inv_rho4 * mean_error;
   for (int a = 0; a < 3; ++a) {
-    const double terms = cnt * phi * x[a] + 2.0 * phi1 * mx[a] + phi1 * tr * x[a] + 2.0 * phi2 * x[a] * xmx;
-    const double size = std::abs(cnt * phi * x[a]) + std::abs(2.0 * phi1 * mx[a]) + std::abs(phi1 * tr * x[a]) +
-                        std::abs(2.0 * phi2 * x[a] * xmx);
-    const double est = terms * r;
-    const double pad = remainder + rounding * size * r;
+    const double est = p.c[a] * r;
+    const double pad = remainder + rounding * p.c_size[a] * r;
     f.c[a] = {std::max(f.c[a].lo, est - pad), std::min(f.c[a].hi, est + pad)};
   }
 }
@@ -105,9 +94,8 @@ void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3],
 // Whether the second-order remainder of a node's c (in units of r, inv_r2 = 1 / r^2; see
 // second_order_bounds) is below `tolerance` for every query at squared distance >= dmin2 from its box.
 bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tolerance) {
-  const double k = inv_r2;
-  const double rho2 = dmin2 * k, tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  return 1.0001 * kernels::kThirdDerivativeMoment / 6.0 * nd.spread * std::sqrt(k) * tr < tolerance * rho2 * rho2 * rho2;
+  const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * inv_r2;
+  return moment_remainder(dmin2 * inv_r2, nd.spread * std::sqrt(inv_r2), tr, 0.0, 0.0) < tolerance;
 }
 
 // Bounds of a far node, the first-order and the second-order ones intersected. First order: every
