@@ -14,38 +14,14 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 // where sup|D^3 alpha| and sup|D^3 (alpha y)| are bounded by kernels/weights.hpp's constants,
 // |D alpha| <= 4 rho^-5, |D (alpha y)| <= 5 rho^-4, |D^2 alpha| <= 28 rho^-6, |D^2 (alpha y)| <= 36 rho^-5.
 constexpr double kMinSeparation2 = 4.0;
-constexpr double kThird0 = 1.0001 * kernels::kThirdDerivativeWeight / 6.0, kThird1 = 1.0001 * kernels::kThirdDerivativeMoment / 6.0;
+constexpr double kThird0 = kernels::kThirdWeightTerm, kThird1 = kernels::kThirdMomentTerm;
 
 double cubic(const double k[4], double d) { return k[0] + d * (k[1] + d * (k[2] + d * k[3])); }
 
 }  // namespace
 
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias) {
-  Multipole p;
-  const double cnt = static_cast<double>(nd.end - nd.begin);
-  const double s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], inv_d = 1.0 / (bias + s * s), inv_d2 = inv_d * inv_d;
-  p.phi = inv_d;
-  p.phi1 = -2.0 * s * inv_d2;
-  p.phi2 = (6.0 * s * s - 2.0 * bias) * inv_d2 * inv_d;
-  double m[6];
-  for (int e = 0; e < 6; ++e) m[e] = nd.scatter[e] * k;
-  p.tr = m[0] + m[3] + m[5];
-  p.mx[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
-  p.mx[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
-  p.mx[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
-  p.xmx = x[0] * p.mx[0] + x[1] * p.mx[1] + x[2] * p.mx[2];
-  p.c0 = cnt * p.phi + p.phi1 * p.tr + 2.0 * p.phi2 * p.xmx;
-  p.c0_size = cnt * p.phi + std::abs(p.phi1) * p.tr + 2.0 * std::abs(p.phi2 * p.xmx);
-  for (int a = 0; a < 3; ++a) {
-    p.c[a] = cnt * p.phi * x[a] + 2.0 * p.phi1 * p.mx[a] + p.phi1 * p.tr * x[a] + 2.0 * p.phi2 * x[a] * p.xmx;
-    p.c_size[a] = std::abs(cnt * p.phi * x[a]) + std::abs(2.0 * p.phi1 * p.mx[a]) + std::abs(p.phi1 * p.tr * x[a]) +
-                  std::abs(2.0 * p.phi2 * x[a] * p.xmx);
-  }
-  return p;
-}
-
-double moment_remainder(double rho2, double spread, double tr, double cnt, double d) {
-  return kThird1 / (rho2 * rho2 * rho2) * (spread + d) * (tr + cnt * d * d);
+  return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, x, k, bias);
 }
 
 void BlockExpansion::reset(const Vec3& lo, const Vec3& hi, double h, const Vec3& origin) {
@@ -66,7 +42,8 @@ bool BlockExpansion::accepts(const IndexNode& nd, double box_d2, double toleranc
   const double k = inv_h_ * inv_h_, rho2 = box_d2 * k;
   if (!(rho2 >= kMinSeparation2)) return false;
   const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  return moment_remainder(rho2, nd.spread * inv_h_, tr, static_cast<double>(nd.end - nd.begin), half_diagonal_) < tolerance;
+  return kernels::moment_remainder(1.0 / (rho2 * rho2 * rho2), nd.spread * inv_h_, tr, static_cast<double>(nd.end - nd.begin),
+                                   half_diagonal_) < tolerance;
 }
 
 void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "engine/index.hpp"
+#include "kernels/multipole.hpp"
 #include "kernels/weights.hpp"
 
 #include <cstdint>
@@ -12,22 +13,10 @@
 
 namespace lsproj {
 
-// A node's second-order multipole for the weights 1 / (bias + s^2), s = |x|^2, at the offset
-// x = (mean - q) / r of its mean from the query (units r, k = 1 / r^2): the expansion about the
-// mean has no first-order term, and its second-order term is exact from the scatter matrix M.
-struct Multipole {
-  double phi, phi1, phi2;     // phi(s) and its first two derivatives in s
-  double tr, mx[3], xmx;      // tr M, M x and x^T M x, M scaled by k
-  double c0, c[3];            // the estimates of c0 and of c / r
-  double c0_size, c_size[3];  // the sums of their terms' magnitudes (for rounding pads)
-};
+// A node's second-order multipole (kernels/multipole.hpp) at the offset x = (mean - q) / r of its
+// mean from the query, k = 1 / r^2.
+using Multipole = kernels::Multipole<double>;
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias);
-
-// Bound of the third-order Taylor remainder of a node's c (units of r) for every query whose
-// offset from the expansion point is at most d: (1/6) sup|D^3 (alpha x)| (spread + d)(tr M + cnt d^2),
-// spread and d in units of r, tr M scaled by 1 / r^2, rho the node's distance (units of r) beyond the
-// gathered ball (kernels/weights.hpp).
-double moment_remainder(double rho2, double spread, double tr, double cnt, double d);
 
 // Intervals holding the exact shares of c0 and c (relative to the query) of a set of nodes, and a
 // bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).

@@ -53,77 +53,62 @@ Interval distance_to(Interval v, double c) {
   return {std::min(a, b), std::max(a, b)};
 }
 
-// Second-order Taylor bounds of a far node's c0 and c about its mean mu, intersected into f. In
-// units x = (p - q) / r (r^2 = 1 / inv_r2), alpha = phi(|x|^2) with phi(s) = 1 / (bias + s^2); the
-// first-order term vanishes about the mean, the second is exact from the node's scatter M, and the
-// remainder is at most (1/6) sup|D^3| |delta_max| tr(M). Far nodes have bias <= s^2 / 10, which
-// gives sup|D^3 alpha| <= 128 rho^-7 and sup|D^3 (alpha x)| <= 64 rho^-6 at the box's nearest
-// distance rho. The mean's own rounding (pairwise sums) is padded to first order.
-void second_order_bounds(const IndexNode& nd, const Vec3& o, const double q_[3], const kernels::WeightScale& scale_, double dmin2,
-                         FastScratch::FarNode& f) {
-  // One division per reciprocal, products after: the pads below absorb their few ulps.
-  const double k = scale_.inv_r2, sk = std::sqrt(k), r = 1.0 / sk, b = scale_.bias;
-  const double cnt = static_cast<double>(nd.end - nd.begin), inv_cnt = 1.0 / cnt;
-  double x[3], offset = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    const double mean = nd.sum[a] * inv_cnt;  // relative to the origin
-    x[a] = (mean - (q_[a] - o[a])) * sk;
-    offset += std::max(std::abs(nd.lo[a] - o[a]), std::abs(nd.hi[a] - o[a])) + std::abs(q_[a] - o[a]);
-  }
-  const Multipole p = node_multipole(nd, x, k, b);
-  const double rho2 = dmin2 * k, inv_rho = 1.0 / std::sqrt(rho2), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
-               inv_rho6 = inv_rho4 * inv_rho2;
-  const double spread = nd.spread * sk;
-  const double mean_error = 128.0 * kUnit * offset;  // |computed mean - mean|, real units (offset >= its L2 norm)
-  const double rounding = 1e-12;
-  {
-    const double pad = 1.0001 * kernels::kThirdDerivativeWeight / 6.0 * inv_rho6 * inv_rho * spread * p.tr +
-                       cnt * 4.0 * inv_rho4 * inv_rho * mean_error * sk + rounding * p.c0_size;
-    f.c0 = {std::max(f.c0.lo, p.c0 - pad), std::min(f.c0.hi, p.c0 + pad)};
-  }
-  const double remainder = moment_remainder(rho2, spread, p.tr, cnt, 0.0) * r + cnt * 5.0 * inv_rho4 * mean_error;
-  for (int a = 0; a < 3; ++a) {
-    const double est = p.c[a] * r;
-    const double pad = remainder + rounding * p.c_size[a] * r;
-    f.c[a] = {std::max(f.c[a].lo, est - pad), std::min(f.c[a].hi, est + pad)};
-  }
-}
-
 }  // namespace
 
 // Whether the second-order remainder of a node's c (in units of r, inv_r2 = 1 / r^2; see
 // second_order_bounds) is below `tolerance` for every query at squared distance >= dmin2 from its box.
 bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tolerance) {
   const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * inv_r2;
-  return moment_remainder(dmin2 * inv_r2, nd.spread * std::sqrt(inv_r2), tr, 0.0, 0.0) < tolerance;
+  const double rho2 = dmin2 * inv_r2;
+  return kernels::moment_remainder(1.0 / (rho2 * rho2 * rho2), nd.spread * std::sqrt(inv_r2), tr, 0.0, 0.0) < tolerance;
 }
 
-// Bounds of a far node, the first-order and the second-order ones intersected. First order: every
-// weight lies in [alpha(dmax), alpha(dmin)] (the kernel's rounding is monotone), and
-// sum alpha_i (p_i - q) = mid * sum(p_i - q) + sum (alpha_i - mid)(p_i - q).
-FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q_[3],
-                                    const kernels::WeightScale& scale_, double dmin2) {
-  FastScratch::FarNode f;
-  bound_far_node(index, i, q_, scale_, dmin2, f);
+void FastScratch::FarRows::resize(std::size_t n) {
+  size_ = n;
+  if (n + kernels::kBoundBatch <= node.size()) return;  // the kernel writes whole batches past the end
+  const std::size_t grown = std::max<std::size_t>(n + kernels::kBoundBatch, 2 * node.size());
+  for (auto* c : {&dmin2, &c0_lo, &c0_hi, &c_lo[0], &c_lo[1], &c_lo[2], &c_hi[0], &c_hi[1], &c_hi[2], &magnitude[0],
+                  &magnitude[1], &magnitude[2]})
+    c->resize(grown);
+  node.resize(grown);
+}
+
+kernels::NodeBoundColumns FastScratch::FarRows::from(std::size_t row) {
+  return {dmin2.data() + row,
+          c0_lo.data() + row,
+          c0_hi.data() + row,
+          {c_lo[0].data() + row, c_lo[1].data() + row, c_lo[2].data() + row},
+          {c_hi[0].data() + row, c_hi[1].data() + row, c_hi[2].data() + row},
+          {magnitude[0].data() + row, magnitude[1].data() + row, magnitude[2].data() + row}};
+}
+
+FastScratch::FarNode FastScratch::FarRows::operator[](std::size_t row) const {
+  FarNode f;
+  f.node = node[row];
+  f.c0 = {c0_lo[row], c0_hi[row]};
+  for (int a = 0; a < 3; ++a) {
+    f.c[a] = {c_lo[a][row], c_hi[a][row]};
+    f.magnitude[a] = magnitude[a][row];
+  }
   return f;
 }
 
-void bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q_[3], const kernels::WeightScale& scale_,
-                    double dmin2, FastScratch::FarNode& f) {
-  const IndexNode& nd = index.nodes()[i];
-  const double a_hi = weight(dmin2, scale_), a_lo = weight(box_max_squared_distance(nd, q_), scale_);
-  const double cnt = static_cast<double>(nd.end - nd.begin), mid = (a_hi + a_lo) / 2, half = (a_hi - a_lo) / 2;
+namespace {
+
+kernels::FarQuery far_query(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale) {
   const Vec3& o = index.origin();
-  f.node = i;
-  f.c0 = {cnt * a_lo, cnt * a_hi};
-  for (int a = 0; a < 3; ++a) {
-    const double reach = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
-    const double sum = nd.sum[a] - cnt * (q_[a] - o[a]);  // sum of (p_i - q) over the node
-    const double pad = half * cnt * reach + 1e-9 * a_hi * (cnt * reach + std::abs(sum));
-    f.c[a] = {mid * sum - pad, mid * sum + pad};
-    f.magnitude[a] = a_hi * cnt * reach;
-  }
-  second_order_bounds(nd, o, q_, scale_, dmin2, f);
+  return {{q[0], q[1], q[2]}, {o[0], o[1], o[2]}, scale};
+}
+
+}  // namespace
+
+FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
+                                    const kernels::WeightScale& scale) {
+  FastScratch::FarRows rows;
+  rows.resize(1);
+  kernels::far_node_bounds(index.records(), {&i, 1}, far_query(index, q, scale), rows.from(0));
+  rows.node[0] = i;
+  return rows[0];
 }
 
 namespace {
@@ -145,10 +130,9 @@ class PassOneBounds {
   // c0_only: order the refinement by the c0 bounds alone (eps = 0: no decision reads t_1).
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
                 std::size_t ball_limit, bool c0_only, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(c0_only), s_(s), counters_(counters) {
-    s_.ball.clear();
-    s_.far.clear();
-    s_.far_nodes.clear();
+      : index_(index), q_(q), scale_(scale), query_(far_query(index, q, scale)), r2_(r2), ball_limit_(ball_limit),
+        c0_only_(c0_only), s_(s), counters_(counters) {
+    clear_scratch();
     s_.stack.assign(1, 0);
     descend();
   }
@@ -157,10 +141,9 @@ class PassOneBounds {
   // they lie beyond this query's ball (else descended into), which skips the walk from the root.
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
                 std::size_t ball_limit, const BlockPlan& plan, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), r2_(r2), ball_limit_(ball_limit), c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
-    s_.ball.clear();
-    s_.far.clear();
-    s_.far_nodes.clear();
+      : index_(index), q_(q), scale_(scale), query_(far_query(index, q, scale)), r2_(r2), ball_limit_(ball_limit),
+        c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
+    clear_scratch();
     s_.stack.clear();
     for (const std::uint32_t leaf : plan.near_leaves) weigh_leaf(leaf);
     FarFieldBounds expansion;
@@ -168,11 +151,7 @@ class PassOneBounds {
       if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion)) keep_expansion(expansion);
       else open_expansion();
     }
-    for (const std::uint32_t i : plan.far_nodes) {
-      const double dmin2 = box_min_squared_distance(index_.nodes()[i], q_);
-      if (dmin2 > r2_) bound_far(i, dmin2);
-      else s_.stack.push_back(i);
-    }
+    bound_nodes(plan.far_nodes);
     descend();
   }
 
@@ -182,15 +161,14 @@ class PassOneBounds {
   // Opens up to `count` of the widest far nodes; false when nothing is left to open.
   bool refine(std::size_t count) {
     if (!heap_) {  // most queries never refine: widths are only computed here
-      for (auto& e : s_.far) e.width = width(s_.far_nodes[e.slot]);
+      for (auto& e : s_.far) e.width = width(e.slot);
       std::make_heap(s_.far.begin(), s_.far.end(), narrower);
     }
     heap_ = true;
     for (std::size_t k = 0; k < count && !s_.far.empty(); ++k) {
       std::pop_heap(s_.far.begin(), s_.far.end(), narrower);
-      const FastScratch::FarNode& f = s_.far_nodes[s_.far.back().slot];
-      const std::uint32_t i = f.node;
-      account(f, -1.0);
+      const std::uint32_t slot = s_.far.back().slot, i = s_.far_rows.node[slot];
+      account(slot, -1.0);
       s_.far.pop_back();
       open(i);
       descend();
@@ -237,8 +215,16 @@ class PassOneBounds {
  private:
   static bool narrower(const FastScratch::FarEntry& a, const FastScratch::FarEntry& b) { return a.width < b.width; }
 
+  // Walks the stack: far nodes are collected and bounded together, the rest weighed or split.
   void descend() {
+    while (walk()) {
+    }
+  }
+
+  // One pass of the descent; true when bounding the far nodes it found sent some back to the stack.
+  bool walk() {
     const auto& nodes = index_.nodes();
+    s_.pending.clear();
     while (!s_.stack.empty() && !overflowed()) {
       const std::uint32_t i = s_.stack.back();
       s_.stack.pop_back();
@@ -246,7 +232,7 @@ class PassOneBounds {
       if (nd.end == nd.begin) continue;
       const double dmin2 = box_min_squared_distance(nd, q_);
       if (dmin2 > r2_ && (c0_only_ || well_separated(nd, dmin2))) {
-        bound_far(i, dmin2);
+        s_.pending.push_back(i);
       } else if (index_.is_leaf(i)) {
         weigh_leaf(i);
       } else {
@@ -254,6 +240,9 @@ class PassOneBounds {
         s_.stack.push_back(2 * i + 1);
       }
     }
+    if (s_.pending.empty()) return false;
+    bound_nodes(s_.pending);
+    return !s_.stack.empty() && !overflowed();
   }
 
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
@@ -271,12 +260,11 @@ class PassOneBounds {
     opened_.clear();
     std::size_t kept = 0;
     for (std::size_t k = 0; k < s_.far.size(); ++k) {
-      const FastScratch::FarNode& f = s_.far_nodes[s_.far[k].slot];
-      const bool open = f.node == kExpansionNode ||
-                        !well_separated(index_.nodes()[f.node], box_min_squared_distance(index_.nodes()[f.node], q_));
+      const std::uint32_t slot = s_.far[k].slot, node = s_.far_rows.node[slot];
+      const bool open = node == kExpansionNode || !well_separated(index_.nodes()[node], s_.far_rows.dmin2[slot]);
       if (open) {
-        account(f, -1.0);
-        opened_.push_back(f.node);
+        account(slot, -1.0);
+        opened_.push_back(node);
       } else {
         s_.far[kept++] = s_.far[k];
       }
@@ -291,60 +279,77 @@ class PassOneBounds {
   double tolerance_ = kOpenTolerance;
   std::vector<std::uint32_t> opened_;
 
-  // A node beyond the ball: kept whole, with intervals for its share of c0 and c.
-  void bound_far(std::uint32_t i, double dmin2) {
-    ++counters_.nodes_bounded;
-    bound_far_node(index_, i, q_, scale_, dmin2, s_.far_nodes.emplace_back());
-    keep_last();
+  // Bounds the nodes (kernels/far_field.hpp) and keeps those beyond the ball as far entries; the
+  // ones the ball reaches go to the descent's stack.
+  void bound_nodes(std::span<const std::uint32_t> ids) {
+    FastScratch::FarRows& rows = s_.far_rows;
+    const std::size_t first = rows.size();
+    rows.resize(first + ids.size());
+    kernels::far_node_bounds(index_.records(), ids, query_, rows.from(first));
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+      if (rows.dmin2[first + k] > r2_) {
+        ++counters_.nodes_bounded;
+        rows.node[first + k] = ids[k];
+        keep(first + k);
+      } else {
+        s_.stack.push_back(ids[k]);
+      }
+    }
   }
 
   // The block's local expansion, kept as one far entry until the refinement opens it.
   void keep_expansion(const FarFieldBounds& b) {
     ++counters_.expansions;
-    FastScratch::FarNode f;
-    f.node = kExpansionNode;
-    f.c0 = {b.c0_lo, b.c0_hi};
+    FastScratch::FarRows& rows = s_.far_rows;
+    const std::size_t row = rows.size();
+    rows.resize(row + 1);
+    rows.node[row] = kExpansionNode;
+    rows.dmin2[row] = plan_->expansion.nearest_squared_distance();
+    rows.c0_lo[row] = b.c0_lo;
+    rows.c0_hi[row] = b.c0_hi;
     for (int a = 0; a < 3; ++a) {
-      f.c[a] = {b.c_lo[a], b.c_hi[a]};
-      f.magnitude[a] = b.magnitude[a];
+      rows.c_lo[a][row] = b.c_lo[a];
+      rows.c_hi[a][row] = b.c_hi[a];
+      rows.magnitude[a][row] = b.magnitude[a];
     }
-    s_.far_nodes.push_back(f);
-    keep_last();
+    keep(row);
   }
 
   // The expansion's nodes, bounded one by one (or descended into where this query's ball reaches them).
-  void open_expansion() {
-    for (const std::uint32_t i : plan_->expansion.nodes()) {
-      const double dmin2 = box_min_squared_distance(index_.nodes()[i], q_);
-      if (dmin2 > r2_) bound_far(i, dmin2);
-      else s_.stack.push_back(i);
-    }
+  void open_expansion() { bound_nodes(plan_->expansion.nodes()); }
+
+  // Adds a row's far node to the totals and to the refinement's entries.
+  void keep(std::size_t row) {
+    account(row, 1.0);
+    const auto slot = static_cast<std::uint32_t>(row);
+    s_.far.push_back({heap_ ? width(slot) : 0.0, slot});
+    if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);
   }
 
-  // Adds the far node last stored to the totals and to the refinement's entries.
-  void keep_last() {
-    const FastScratch::FarNode& f = s_.far_nodes.back();
-    account(f, 1.0);
-    s_.far.push_back({heap_ ? width(f) : 0.0, static_cast<std::uint32_t>(s_.far_nodes.size() - 1)});
-    if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);
+  void clear_scratch() {
+    s_.ball.clear();
+    s_.far.clear();
+    s_.far_rows.resize(0);
   }
 
   // How much a far node widens the bounds: the refinement opens the widest first. With eps = 0
   // only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
-  double width(const FastScratch::FarNode& f) const {
+  double width(std::uint32_t row) const {
+    const FastScratch::FarRows& f = s_.far_rows;
     double width2 = 0.0;
-    for (int a = 0; a < 3; ++a) width2 += (f.c[a].hi - f.c[a].lo) * (f.c[a].hi - f.c[a].lo) / 4;
-    return (f.c0.hi - f.c0.lo) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
+    for (int a = 0; a < 3; ++a) width2 += (f.c_hi[a][row] - f.c_lo[a][row]) * (f.c_hi[a][row] - f.c_lo[a][row]) / 4;
+    return (f.c0_hi[row] - f.c0_lo[row]) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
   }
 
   // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
-  void account(const FastScratch::FarNode& f, double sign) {
-    far_c0_.lo += sign * f.c0.lo;
-    far_c0_.hi += sign * f.c0.hi;
+  void account(std::size_t row, double sign) {
+    const FastScratch::FarRows& f = s_.far_rows;
+    far_c0_.lo += sign * f.c0_lo[row];
+    far_c0_.hi += sign * f.c0_hi[row];
     for (int a = 0; a < 3; ++a) {
-      far_c_[a].lo += sign * f.c[a].lo;
-      far_c_[a].hi += sign * f.c[a].hi;
-      far_abs_[a] += sign * f.magnitude[a];
+      far_c_[a].lo += sign * f.c_lo[a][row];
+      far_c_[a].hi += sign * f.c_hi[a][row];
+      far_abs_[a] += sign * f.magnitude[a][row];
     }
     drift_ += 4 * kUnit;
   }
@@ -380,6 +385,7 @@ class PassOneBounds {
   const SpatialIndex& index_;
   const double* q_;
   kernels::WeightScale scale_;
+  kernels::FarQuery query_;
   double r2_;
   std::size_t ball_limit_;
   bool c0_only_;

@@ -62,12 +62,24 @@ struct FastScratch {
     } c0, c[3];
     std::uint32_t node;
   };
-  struct FarEntry {  // heap entry: how much the node widens the bounds, and where its data is
+  // The far nodes bounded for the current query, one row each, in the columns the bound kernel
+  // writes (kernels/far_field.hpp).
+  struct FarRows {
+    std::vector<double> dmin2, c0_lo, c0_hi, c_lo[3], c_hi[3], magnitude[3];
+    std::vector<std::uint32_t> node;
+    std::size_t size() const { return size_; }
+    void resize(std::size_t n);  // grows the columns only past their largest size so far
+    std::size_t size_ = 0;
+    kernels::NodeBoundColumns from(std::size_t row);  // the columns from `row` on
+    FarNode operator[](std::size_t row) const;
+  };
+  struct FarEntry {  // heap entry: how much the node widens the bounds, and its row
     double width;
     std::uint32_t slot;
   };
-  std::vector<FarNode> far_nodes;  // every far node bounded for the current query
-  std::vector<FarEntry> far;       // the ones still bounded: a max-heap on width
+  FarRows far_rows;             // every far node bounded for the current query
+  std::vector<FarEntry> far;    // the ones still bounded: a max-heap on width once refinement begins
+  std::vector<std::uint32_t> pending;  // nodes the descent found far, bounded together
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
@@ -77,13 +89,11 @@ struct FastScratch {
 double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale);
 
 // Intervals holding node i's exact share of c0 and of c (relative to q) for query q: the first-order
-// bounds intersected with a second-order Taylor expansion about the node's mean. Valid for a node
-// beyond the ball project_fast gathers (its squared box distance dmin2 exceeds that ball's).
+// bounds intersected with a second-order Taylor expansion about the node's mean (the kernel of
+// kernels/far_field.hpp on one node). Valid for a node beyond the ball project_fast gathers (its
+// squared box distance exceeds that ball's).
 FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
-                                    const kernels::WeightScale& scale, double dmin2);
-// The same, written into f.
-void bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3], const kernels::WeightScale& scale,
-                    double dmin2, FastScratch::FarNode& f);
+                                    const kernels::WeightScale& scale);
 
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated

@@ -6,6 +6,7 @@
 #include <tbb/parallel_invoke.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -138,6 +139,25 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
     }
   }
   for (auto& nd : nodes_) nd.spread = nd.end == nd.begin ? 0.0 : corner_spread(nd, origin_);
+  build_records();
+}
+
+void SpatialIndex::build_records() {
+  records_.assign(nodes_.size(), kernels::NodeRecord{});
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const IndexNode& nd = nodes_[i];
+    kernels::NodeRecord& r = records_[i];
+    r.count = static_cast<double>(nd.end - nd.begin);
+    r.spread = nd.spread;
+    const Vec3 mean = nd.end == nd.begin ? Vec3::Zero() : node_mean(nd);
+    for (int a = 0; a < 3; ++a) {
+      r.lo[a] = nd.lo[a];
+      r.hi[a] = nd.hi[a];
+      r.mean[a] = mean[a];
+      r.origin_reach += std::max(std::abs(nd.lo[a] - origin_[a]), std::abs(nd.hi[a] - origin_[a]));
+    }
+    std::copy(nd.scatter, nd.scatter + 6, r.scatter);
+  }
 }
 
 Vec3 node_mean(const IndexNode& n) {

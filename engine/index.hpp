@@ -3,6 +3,7 @@
 #pragma once
 
 #include "engine/cloud.hpp"
+#include "kernels/far_field.hpp"
 
 #include <cstdint>
 #include <span>
@@ -35,6 +36,8 @@ class SpatialIndex {
   // Nodes in heap order: root 0, children of i at 2i + 1 and 2i + 2; leaves are the last level.
   const std::vector<IndexNode>& nodes() const { return nodes_; }
   bool is_leaf(std::size_t i) const { return i >= first_leaf_; }
+  // The nodes' data as the far-field bound kernel reads it (kernels/far_field.hpp), in the same order.
+  std::span<const kernels::NodeRecord> records() const { return records_; }
   std::size_t first_leaf() const { return first_leaf_; }
 
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
@@ -43,12 +46,14 @@ class SpatialIndex {
   double nearest_distinct_squared_distance(const double q[3]) const;
 
  private:
+  void build_records();
   template <class LeafMin>
   double nearest(const double q[3], LeafMin leaf_min) const;
 
   std::vector<double> x_, y_, z_;
   std::vector<std::uint32_t> order_;
   std::vector<IndexNode> nodes_;
+  std::vector<kernels::NodeRecord> records_;
   std::size_t first_leaf_ = 0;
   Vec3 origin_ = Vec3::Zero();
 };

@@ -2,6 +2,7 @@
 // is compiled once per instruction set and kernels/weights.cpp picks the widest the CPU runs.
 #pragma once
 
+#include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 
 namespace lsproj::kernels {
@@ -15,7 +16,13 @@ struct KernelTable {
                               std::span<const double>, const double*);
   Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
                                  WeightScale);
+  void (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
 };
+
+// The far-node bounds of each set (kernels/far_field_isa.cpp), entered into its table.
+void far_node_bounds_baseline(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
+void far_node_bounds_avx2(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
+void far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
 
 // One per compiled instruction set (LSPROJ_ISA_NAME of kernels/weights_isa.cpp).
 KernelTable kernel_table_baseline();

@@ -88,6 +88,11 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return table().weighted_moments_at(x, y, z, q, scale);
 }
 
+void far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                     const NodeBoundColumns& out) {
+  table().far_node_bounds(records, nodes, query, out);
+}
+
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,
                           std::span<const double> z, std::span<const double> alpha, double limit,
                           std::span<double> ox, std::span<double> oy, std::span<double> oz,

@@ -174,7 +174,7 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
 
 KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
   return {LSPROJ_STRING(LSPROJ_ISA_NAME), &this_isa::min_squared_distance, &this_isa::inverse_quartic_weights,
-          &this_isa::weighted_moments, &this_isa::weighted_moments_at};
+          &this_isa::weighted_moments, &this_isa::weighted_moments_at, &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
 }
 
 }  // namespace lsproj::kernels

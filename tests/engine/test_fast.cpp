@@ -239,7 +239,7 @@ TEST_CASE("far-node bounds hold the exact sums (first and second order, every no
         const IndexNode& nd = index.nodes()[i];
         const double dmin2 = box_min_squared_distance(nd, q);
         if (nd.end == nd.begin || dmin2 <= r2) continue;
-        const FastScratch::FarNode f = bound_far_node(index, i, q, scale, dmin2);
+        const FastScratch::FarNode f = bound_far_node(index, i, q, scale);
         double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
         for (std::uint32_t j = nd.begin; j < nd.end; ++j) {
           const double d[3] = {pts.x[j] - q[0], pts.y[j] - q[1], pts.z[j] - q[2]};

@@ -1,0 +1,52 @@
+// Interval bounds of far nodes' shares of c0 and c for one query, a batch of nodes at a time: the
+// first-order bounds of each node's box intersected with its second-order multipole's Taylor bounds.
+#pragma once
+
+#include "kernels/weights.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace lsproj::kernels {
+
+// Per-node data, one record per index node (engine/index builds them; a node's fields together,
+// for the kernel's gathers). Means are relative to the index's origin; scatter is
+// sum (p - mean)(p - mean)^T as xx, xy, xz, yy, yz, zz; spread bounds every |p - mean|;
+// origin_reach is sum over axes of the box's farthest |corner - origin|.
+struct NodeRecord {
+  double lo[3], hi[3], mean[3];
+  double count;
+  double scatter[6];
+  double spread, origin_reach;
+};
+
+// One output row per bounded node. A row is a bound only where dmin2 (the squared distance from the
+// query to the node's box, computed as index.hpp's box_min_squared_distance) exceeds the squared
+// radius of the query's gathered ball (engine/fast_lsp); other rows hold no meaning.
+struct NodeBoundColumns {
+  double* dmin2;
+  double* c0_lo;
+  double* c0_hi;
+  double* c_lo[3];
+  double* c_hi[3];
+  double* magnitude[3];  // bounds sum alpha_i |p_i - q| per axis (the rounding pads' measure)
+};
+
+// The query: its point, the index's origin and the weight scale.
+struct FarQuery {
+  double q[3];
+  double origin[3];
+  WeightScale scale;
+};
+
+// Rows are written in whole batches: each output column needs room for nodes.size() rounded up to a
+// multiple of kBoundBatch (the rows past nodes.size() are scratch).
+inline constexpr std::size_t kBoundBatch = 8;
+
+// Writes row k of `out` for node nodes[k]: its box distance, intervals holding its exact shares of
+// c0 and of c = sum alpha_i (p_i - q), and the magnitude bound. The same bits on every instruction set.
+void far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                     const NodeBoundColumns& out);
+
+}  // namespace lsproj::kernels

@@ -1,0 +1,166 @@
+// The far-node bounds for one instruction set (compiled with kernels/weights_isa.cpp, once per
+// set, without contracted multiply-adds): a batch of nodes per SIMD register, each lane a node,
+// with the same operations per lane as the scalar build, so every set gives the same bits.
+#include "kernels/far_field.hpp"
+#include "kernels/multipole.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#if LSPROJ_SIMD
+#include <xsimd/xsimd.hpp>
+#endif
+
+#ifndef LSPROJ_ISA_NAME
+#error "LSPROJ_ISA_NAME must name the instruction set this file is compiled for"
+#endif
+#define LSPROJ_CONCAT2(a, b) a##b
+#define LSPROJ_CONCAT(a, b) LSPROJ_CONCAT2(a, b)
+
+namespace lsproj::kernels {
+
+namespace {  // internal linkage: each instruction set's copies stay apart
+
+constexpr double kUnit = std::numeric_limits<double>::epsilon();
+
+// The same choice per lane in the scalar build and in every batch width.
+#if LSPROJ_SIMD
+using B = xsimd::batch<double>;
+B max_of(const B& a, const B& b) { return xsimd::select(a < b, b, a); }
+B min_of(const B& a, const B& b) { return xsimd::select(b < a, b, a); }
+#else
+double max_of(double a, double b) { return a < b ? b : a; }
+double min_of(double a, double b) { return b < a ? b : a; }
+#endif
+
+// A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), spread, origin_reach.
+constexpr int kInputs = 18;
+void flatten(const NodeRecord& r, double* v, std::size_t stride) {
+  for (int a = 0; a < 3; ++a) {
+    v[a * stride] = r.lo[a];
+    v[(3 + a) * stride] = r.hi[a];
+    v[(6 + a) * stride] = r.mean[a];
+  }
+  v[9 * stride] = r.count;
+  for (int e = 0; e < 6; ++e) v[(10 + e) * stride] = r.scatter[e];
+  v[16 * stride] = r.spread;
+  v[17 * stride] = r.origin_reach;
+}
+// The output columns: dmin2, c0_lo, c0_hi, c_lo (3), c_hi (3), magnitude (3).
+constexpr int kOutputs = 12;
+
+// Where each field sits among a flattened record's kInputs values.
+enum Field { kLo = 0, kHi = 3, kMean = 6, kCount = 9, kScatter = 10, kSpread = 16, kOriginReach = 17 };
+
+// What every node of one query shares.
+struct QueryTerms {
+  double q[3], qo[3];  // the query, and relative to the origin
+  double q_offset;     // sum |q - origin| over axes
+  double k, sk, r, bias;
+  explicit QueryTerms(const FarQuery& f) {
+    q_offset = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      q[a] = f.q[a];
+      qo[a] = f.q[a] - f.origin[a];
+      q_offset += std::abs(qo[a]);
+    }
+    k = f.scale.inv_r2;
+    sk = std::sqrt(k);
+    r = 1.0 / sk;  // one division per reciprocal, products after: the pads absorb their few ulps
+    bias = f.scale.bias;
+  }
+};
+
+// One node's bounds (a lane of T). First order: every weight lies in [alpha(dmax), alpha(dmin)] (the
+// kernel's rounding is monotone) and sum alpha_i (p_i - q) = mid sum (p_i - q) + sum (alpha_i - mid)(p_i - q).
+// Second order, in units x = (p - q) / r: about the mean the first-order term vanishes, the second
+// is exact from the scatter M, and the remainder is at most (1/6) sup|D^3| spread tr(M) at the
+// box's distance rho (beyond the gathered ball, where kernels/weights.hpp's constants hold). The
+// mean's rounding moves the expansion point: padded to first order, with |D alpha| <= 4 rho^-5 and
+// |D (alpha x)| <= 5 rho^-4.
+template <class T>
+void bound(const T* v, const QueryTerms& qt, T* out) {
+  using std::abs;
+  using std::sqrt;
+  const T k(qt.k), sk(qt.sk), r(qt.r), bias(qt.bias), zero(0.0), one(1.0);
+  const T* lo = v + kLo;
+  const T* hi = v + kHi;
+  const T* mean = v + kMean;
+  const T& cnt = v[kCount];
+  T dmin2 = zero, dmax2 = zero, reach[3];
+  for (int a = 0; a < 3; ++a) {  // per axis in the order the weight kernels sum distances
+    const T q(qt.q[a]);
+    const T d = max_of(lo[a] - q, zero) + max_of(q - hi[a], zero);
+    dmin2 = dmin2 + d * d;
+    reach[a] = max_of(abs(lo[a] - q), abs(hi[a] - q));
+    dmax2 = dmax2 + reach[a] * reach[a];
+  }
+  const T u_min = dmin2 * k, u_max = dmax2 * k;
+  const T a_hi = one / (bias + u_min * u_min), a_lo = one / (bias + u_max * u_max);
+  const T mid = (a_hi + a_lo) / T(2.0), half = (a_hi - a_lo) / T(2.0);
+  const T mean_error = T(128.0 * kUnit) * (v[kOriginReach] + T(qt.q_offset));  // |computed mean - mean|, real units
+
+  T x[3], c_lo[3], c_hi[3];
+  for (int a = 0; a < 3; ++a) {
+    const T rel = mean[a] - T(qt.qo[a]), sum = cnt * rel;  // mean - q, and sum (p_i - q)
+    x[a] = rel * sk;
+    const T pad = half * cnt * reach[a] + T(1e-9) * a_hi * (cnt * reach[a] + abs(sum)) + a_hi * cnt * mean_error;
+    c_lo[a] = mid * sum - pad;
+    c_hi[a] = mid * sum + pad;
+    out[9 + a] = a_hi * cnt * reach[a];
+  }
+
+  const Multipole<T> p = multipole(cnt, v + kScatter, x, k, bias);
+  const T inv_rho = one / sqrt(u_min), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
+          inv_rho6 = inv_rho4 * inv_rho2;
+  const T spread = v[kSpread] * sk;
+  const T rounding(1e-12);
+  const T pad0 = T(kThirdWeightTerm) * inv_rho6 * inv_rho * spread * p.tr + cnt * T(4.0) * inv_rho4 * inv_rho * mean_error * sk +
+                 rounding * p.c0_size;
+  out[0] = dmin2;
+  out[1] = max_of(cnt * a_lo, p.c0 - pad0);
+  out[2] = min_of(cnt * a_hi, p.c0 + pad0);
+  const T remainder = moment_remainder(inv_rho6, spread, p.tr, cnt, zero) * r + cnt * T(5.0) * inv_rho4 * mean_error;
+  for (int a = 0; a < 3; ++a) {
+    const T est = p.c[a] * r, pad = remainder + rounding * p.c_size[a] * r;
+    out[3 + a] = max_of(c_lo[a], est - pad);
+    out[6 + a] = min_of(c_hi[a], est + pad);
+  }
+}
+
+void bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                     const NodeBoundColumns& o) {
+  const QueryTerms qt(query);
+  double* out[kOutputs] = {o.dmin2,   o.c0_lo,   o.c0_hi,   o.c_lo[0],      o.c_lo[1],      o.c_lo[2],
+                           o.c_hi[0], o.c_hi[1], o.c_hi[2], o.magnitude[0], o.magnitude[1], o.magnitude[2]};
+#if LSPROJ_SIMD
+  constexpr std::size_t W = B::size;
+  alignas(64) double lanes_in[kInputs][W];
+  for (std::size_t i = 0; i < nodes.size(); i += W) {
+    const std::size_t n = std::min(W, nodes.size() - i);
+    for (std::size_t l = 0; l < W; ++l)  // lanes past the end repeat the last node
+      flatten(records[nodes[i + std::min(l, n - 1)]], &lanes_in[0][l], W);
+    B v[kInputs], r[kOutputs];
+    for (int j = 0; j < kInputs; ++j) v[j] = B::load_aligned(lanes_in[j]);
+    bound(v, qt, r);
+    for (int j = 0; j < kOutputs; ++j) r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
+  }
+#else
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    double v[kInputs], r[kOutputs];
+    flatten(records[nodes[i]], v, 1);
+    bound(v, qt, r);
+    for (int j = 0; j < kOutputs; ++j) out[j][i] = r[j];
+  }
+#endif
+}
+
+}  // namespace
+
+void LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
+                                                       const FarQuery& query, const NodeBoundColumns& out) {
+  bounds_of_nodes(records, nodes, query, out);
+}
+
+}  // namespace lsproj::kernels
