@@ -55,13 +55,21 @@ Interval distance_to(Interval v, double c) {
 
 }  // namespace
 
-// Whether the second-order remainder of a node's c (in units of r, inv_r2 = 1 / r^2; see
-// second_order_bounds) is below `tolerance` for every query at squared distance >= dmin2 from its box.
-bool well_separated(const IndexNode& nd, double dmin2, double inv_r2, double tolerance) {
-  const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * inv_r2;
-  const double rho2 = dmin2 * inv_r2;
-  return kernels::moment_remainder(1.0 / (rho2 * rho2 * rho2), nd.spread * std::sqrt(inv_r2), tr, 0.0, 0.0) < tolerance;
-}
+// Whether a node's second-order remainder in c (kernels::moment_remainder at d = 0, units of r,
+// r^2 = 1 / inv_r2) is below `tolerance` for every query at squared distance >= dmin2 from its box.
+// Multiplied out, so that the test costs no division: it only chooses what to open, any answer is exact.
+class SeparationTest {
+ public:
+  SeparationTest(double inv_r2, double tolerance)
+      : limit_(tolerance * inv_r2 * std::sqrt(inv_r2) / kernels::kThirdMomentTerm) {}
+  bool operator()(const IndexNode& nd, double dmin2) const {
+    const double tr = nd.scatter[0] + nd.scatter[3] + nd.scatter[5];
+    return nd.spread * tr < limit_ * (dmin2 * dmin2 * dmin2);
+  }
+
+ private:
+  double limit_;  // tolerance r^-3 / (1/6 sup|D^3 (alpha x)|)
+};
 
 void FastScratch::FarRows::resize(std::size_t n) {
   size_ = n;
@@ -247,16 +255,14 @@ class PassOneBounds {
 
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
   // and opening them in the refinement rounds later.
-  bool well_separated(const IndexNode& nd, double dmin2) const {
-    return lsproj::well_separated(nd, dmin2, scale_.inv_r2, tolerance_);
-  }
+  bool well_separated(const IndexNode& nd, double dmin2) const { return separated_(nd, dmin2); }
 
  public:
   // Tightens to a smaller opening tolerance: every far entry that fails it is opened (the block
   // expansion always), and the descent below it uses it. False when nothing was left to open.
   bool refine_to(double tolerance) {
     if (s_.far.empty()) return false;
-    tolerance_ = tolerance;
+    separated_ = SeparationTest(scale_.inv_r2, tolerance);
     opened_.clear();
     std::size_t kept = 0;
     for (std::size_t k = 0; k < s_.far.size(); ++k) {
@@ -276,7 +282,6 @@ class PassOneBounds {
   }
 
  private:
-  double tolerance_ = kOpenTolerance;
   std::vector<std::uint32_t> opened_;
 
   // Bounds the nodes (kernels/far_field.hpp) and keeps those beyond the ball as far entries; the
@@ -375,18 +380,20 @@ class PassOneBounds {
     // sum alpha_i |p_i - q| only pads rounding: the leaf's c0 times its farthest reach bounds it.
     for (int a = 0; a < 3; ++a) near_abs_[a] += m.c0 * std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a])) * (1 + 1e-9);
     if (!in_ball) return;
+    // The ball's points by their weights (the weight's rounding is monotone in the distance): this
+    // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
     const auto order = index_.order();
-    for (std::size_t k = 0; k < count; ++k) {
-      const double dx = x[k] - q_[0], dy = y[k] - q_[1], dz = z[k] - q_[2];
-      if (dx * dx + dy * dy + dz * dz <= r2_) s_.ball.push_back({s_.alpha[k], dx, dy, dz, order[nd.begin + k]});
-    }
+    for (std::size_t k = 0; k < count; ++k)
+      if (s_.alpha[k] >= edge_alpha_) s_.ball.push_back({s_.alpha[k], x[k] - q_[0], y[k] - q_[1], z[k] - q_[2], order[nd.begin + k]});
   }
 
   const SpatialIndex& index_;
   const double* q_;
   kernels::WeightScale scale_;
   kernels::FarQuery query_;
+  SeparationTest separated_{scale_.inv_r2, kOpenTolerance};  // the opening tolerance of the descent
   double r2_;
+  double edge_alpha_ = weight(r2_, scale_);  // the weight at the ball's edge
   std::size_t ball_limit_;
   bool c0_only_;
   const BlockPlan* plan_ = nullptr;
@@ -491,7 +498,7 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
   plan.near_leaves.clear();
   plan.far_nodes.clear();
   plan.stack.assign(1, 0);
-  const double inv_r2 = 1.0 / (h * h);
+  const SeparationTest well_separated(1.0 / (h * h), kOpenTolerance);
   while (!plan.stack.empty()) {
     const std::uint32_t i = plan.stack.back();
     plan.stack.pop_back();
@@ -500,7 +507,7 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
     const double d2 = box_to_box_squared_distance(nd, lo, hi);
     if (d2 > 0.0 && plan.expansion.accepts(nd, d2, kExpansionTolerance)) {
       plan.expansion.add(nd, i, d2);
-    } else if (d2 > 0.0 && well_separated(nd, d2, inv_r2, kOpenTolerance)) {
+    } else if (d2 > 0.0 && well_separated(nd, d2)) {
       plan.far_nodes.push_back(i);
     } else if (index.is_leaf(i)) {
       plan.near_leaves.push_back(i);
