@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #if LSPROJ_SIMD
@@ -36,7 +37,7 @@ double min_of(double a, double b) { return b < a ? b : a; }
 
 // A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), spread, origin_reach.
 constexpr int kInputs = 18;
-void flatten(const NodeRecord& r, double* v, std::size_t stride) {
+[[maybe_unused]] void flatten(const NodeRecord& r, double* v, std::size_t stride) {
   for (int a = 0; a < 3; ++a) {
     v[a * stride] = r.lo[a];
     v[(3 + a) * stride] = r.hi[a];
@@ -135,14 +136,20 @@ void bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::u
   double* out[kOutputs] = {o.dmin2,   o.c0_lo,   o.c0_hi,   o.c_lo[0],      o.c_lo[1],      o.c_lo[2],
                            o.c_hi[0], o.c_hi[1], o.c_hi[2], o.magnitude[0], o.magnitude[1], o.magnitude[2]};
 #if LSPROJ_SIMD
+  // Each field of W records gathered into one register: records are kInputs doubles apart.
+  static_assert(sizeof(NodeRecord) == kInputs * sizeof(double), "a record is its fields, in order");
+  using I = xsimd::batch<std::int64_t>;
   constexpr std::size_t W = B::size;
-  alignas(64) double lanes_in[kInputs][W];
+  static_assert(I::size == W, "one index per lane");
+  const double* base = &records.data()->lo[0];
+  alignas(64) std::int64_t at[W];
   for (std::size_t i = 0; i < nodes.size(); i += W) {
     const std::size_t n = std::min(W, nodes.size() - i);
     for (std::size_t l = 0; l < W; ++l)  // lanes past the end repeat the last node
-      flatten(records[nodes[i + std::min(l, n - 1)]], &lanes_in[0][l], W);
+      at[l] = static_cast<std::int64_t>(nodes[i + std::min(l, n - 1)]) * kInputs;
+    const I index = I::load_aligned(at);
     B v[kInputs], r[kOutputs];
-    for (int j = 0; j < kInputs; ++j) v[j] = B::load_aligned(lanes_in[j]);
+    for (int j = 0; j < kInputs; ++j) v[j] = B::gather(base + j, index);
     bound(v, qt, r);
     for (int j = 0; j < kOutputs; ++j) r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
   }
