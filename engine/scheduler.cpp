@@ -1,6 +1,7 @@
 #include "engine/scheduler.hpp"
 
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_sort.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/info.h>
@@ -45,15 +46,17 @@ std::vector<std::uint32_t> spatial_order(const CloudView& queries) {
   }
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
   std::vector<std::uint64_t> code(n);
-  for (std::size_t i = 0; i < n; ++i) {
+  // In parallel (in the caller's arena): with many threads a serial sort would cap the scaling.
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
     std::uint64_t c = 0;
     for (int a = 0; a < 3; ++a) {
       const double f = (queries.point(i)[a] - lo[a]) / extent[a];
       c |= spread_bits(static_cast<std::uint64_t>(std::clamp(f, 0.0, 1.0) * 2097151.0)) << a;
     }
     code[i] = c;
-  }
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b] || (code[a] == code[b] && a < b); });
+  });
+  // A total order (ties by index): the same result whatever the sort's schedule.
+  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b] || (code[a] == code[b] && a < b); });
   return order;
 }
 
@@ -86,7 +89,8 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     if (!(std::isfinite(len) && len > 0.0)) throw std::invalid_argument("projection direction must be finite and non-zero");
     unit = *direction / len;
   }
-  const auto order = spatial_order(queries);
+  tbb::task_arena arena(thread_count(options));
+  const auto order = arena.execute([&] { return spatial_order(queries); });
 
   struct Scratch {
     DirectScratch direct;
@@ -131,7 +135,6 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     }
   };
 
-  tbb::task_arena arena(thread_count(options));
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, block), body, tbb::simple_partitioner());
   });

@@ -46,7 +46,8 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
 // threads; the scheduler of every per-point operation whose results do not depend on the order.
 void for_each_block(std::size_t n, const RunOptions& options, const std::function<void(std::size_t, std::size_t)>& body);
 
-// Query indices sorted along a Z-order (Morton) curve over the queries' bounding box.
+// Query indices sorted along a Z-order (Morton) curve over the queries' bounding box (in parallel,
+// in the calling task arena; the order is unique: ties go by index).
 std::vector<std::uint32_t> spatial_order(const CloudView& queries);
 
 RunStats summarize(const std::vector<Projection>& results);
