@@ -153,7 +153,7 @@ class PassOneBounds {
         c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
     clear_scratch();
     s_.stack.clear();
-    for (const std::uint32_t leaf : plan.near_leaves) weigh_leaf(leaf);
+    weigh_leaves(plan.near_leaves);
     FarFieldBounds expansion;
     if (!plan.expansion.empty()) {
       if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion)) keep_expansion(expansion);
@@ -360,31 +360,71 @@ class PassOneBounds {
   }
 
   void weigh_leaf(std::uint32_t i) {
-    ++counters_.leaves_weighed;
     const IndexNode& nd = index_.nodes()[i];
+    if (box_min_squared_distance(nd, q_) > r2_) return weigh_run(nd.begin, nd.end, reach(nd), 1);
+    // A leaf reaching into the ball keeps its weights: its S2 candidates.
+    ++counters_.leaves_weighed;
     const std::size_t count = nd.end - nd.begin;
     const CloudView pts = index_.points();
     const std::span<const double> x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count),
                                   z = pts.z.subspan(nd.begin, count);
-    // Only a leaf reaching into the ball needs its weights kept (its S2 candidates).
-    const bool in_ball = box_min_squared_distance(nd, q_) <= r2_;
-    if (in_ball) {
-      s_.alpha.resize(count);
-      kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
-    }
-    const auto m = in_ball ? kernels::weighted_moments(x, y, z, s_.alpha, q_) : kernels::weighted_moments_at(x, y, z, q_, scale_);
-    near_c0_ += m.c0;
-    near_c_[0] += m.cx;
-    near_c_[1] += m.cy;
-    near_c_[2] += m.cz;
-    // sum alpha_i |p_i - q| only pads rounding: the leaf's c0 times its farthest reach bounds it.
-    for (int a = 0; a < 3; ++a) near_abs_[a] += m.c0 * std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a])) * (1 + 1e-9);
-    if (!in_ball) return;
+    s_.alpha.resize(count);
+    kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
+    add_near(kernels::weighted_moments(x, y, z, s_.alpha, q_), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
     const auto order = index_.order();
     for (std::size_t k = 0; k < count; ++k)
       if (s_.alpha[k] >= edge_alpha_) s_.ball.push_back({s_.alpha[k], x[k] - q_[0], y[k] - q_[1], z[k] - q_[2], order[nd.begin + k]});
+  }
+
+  // Weighs leaves given in increasing order. Consecutive leaves beyond the ball hold contiguous
+  // points: each such run is one kernel call (the call's lane combination costs about 10 % of a
+  // 128-point leaf).
+  void weigh_leaves(std::span<const std::uint32_t> leaves) {
+    const auto& nodes = index_.nodes();
+    for (std::size_t k = 0; k < leaves.size();) {
+      const IndexNode& first = nodes[leaves[k++]];
+      if (box_min_squared_distance(first, q_) <= r2_) {
+        weigh_leaf(leaves[k - 1]);
+        continue;
+      }
+      std::uint32_t end = first.end, count = 1;
+      Reach r = reach(first);
+      while (k < leaves.size() && nodes[leaves[k]].begin == end && box_min_squared_distance(nodes[leaves[k]], q_) > r2_) {
+        const Reach next = reach(nodes[leaves[k++]]);
+        for (int a = 0; a < 3; ++a) r.v[a] = std::max(r.v[a], next.v[a]);
+        end = nodes[leaves[k - 1]].end;
+        ++count;
+      }
+      weigh_run(first.begin, end, r, count);
+    }
+  }
+
+  struct Reach {
+    double v[3];  // per axis, the farthest |p - q| of a box
+  };
+  Reach reach(const IndexNode& nd) const {
+    Reach r;
+    for (int a = 0; a < 3; ++a) r.v[a] = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
+    return r;
+  }
+
+  // Points [begin, end) (`leaves` leaves beyond the ball) into the near sums.
+  void weigh_run(std::uint32_t begin, std::uint32_t end, const Reach& r, std::uint32_t leaves) {
+    counters_.leaves_weighed += leaves;
+    const CloudView pts = index_.points();
+    const std::size_t count = end - begin;
+    add_near(kernels::weighted_moments_at(pts.x.subspan(begin, count), pts.y.subspan(begin, count), pts.z.subspan(begin, count), q_, scale_), r);
+  }
+
+  void add_near(const kernels::Moments& m, const Reach& r) {
+    near_c0_ += m.c0;
+    near_c_[0] += m.cx;
+    near_c_[1] += m.cy;
+    near_c_[2] += m.cz;
+    // sum alpha_i |p_i - q| only pads rounding: c0 times the farthest reach bounds it.
+    for (int a = 0; a < 3; ++a) near_abs_[a] += m.c0 * r.v[a] * (1 + 1e-9);
   }
 
   const SpatialIndex& index_;
