@@ -16,6 +16,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -118,7 +119,8 @@ int main(int argc, char** argv) {
         }
         const Run d = run(cloud, direct_queries, prm, true, all, nullptr);
         double ball = 0;
-        const double floor = gather_floor_qps(cloud, queries, prm, all, &ball);
+        double floor = 0;  // best of 3 as well, like the fast path's runs
+        for (int rep = 0; rep < 3; ++rep) floor = std::max(floor, gather_floor_qps(cloud, queries, prm, all, &ball));
         const double fb = static_cast<double>(fa.counters.fallbacks) / static_cast<double>(queries.size());
         const double ex = static_cast<double>(fa.counters.tightened) / static_cast<double>(queries.size());
         std::printf("%9zu %-8s %-6s %7.3g %9.0f %9.0f %9.0f %8.1f %8.2f %9.0f %7.3f %8.4f %6.3f\n", n, preset, kind, prm.h,
