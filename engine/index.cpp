@@ -165,24 +165,6 @@ Vec3 node_mean(const IndexNode& n) {
   return Vec3(n.sum[0], n.sum[1], n.sum[2]) / cnt;
 }
 
-double box_min_squared_distance(const IndexNode& n, const double q[3]) {
-  double d2 = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    const double d = q[a] < n.lo[a] ? n.lo[a] - q[a] : q[a] > n.hi[a] ? q[a] - n.hi[a] : 0.0;
-    d2 += d * d;
-  }
-  return d2;
-}
-
-double box_max_squared_distance(const IndexNode& n, const double q[3]) {
-  double d2 = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    const double d = std::max(std::abs(q[a] - n.lo[a]), std::abs(n.hi[a] - q[a]));
-    d2 += d * d;
-  }
-  return d2;
-}
-
 double box_to_box_squared_distance(const IndexNode& n, const Vec3& lo, const Vec3& hi) {
   double d2 = 0.0;
   for (int a = 0; a < 3; ++a) {

@@ -5,6 +5,8 @@
 #include "engine/cloud.hpp"
 #include "kernels/far_field.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -65,8 +67,23 @@ inline constexpr int kScatterRow[6] = {0, 0, 0, 1, 1, 2}, kScatterCol[6] = {0, 1
 
 // Squared distance from q to a node's box, nearest and farthest corner, per axis in the order the
 // kernels sum distances (so a point of the box is never outside [min, max] after rounding).
-double box_min_squared_distance(const IndexNode& n, const double q[3]);
-double box_max_squared_distance(const IndexNode& n, const double q[3]);
+// (Inline: the descents call them for every node they visit.)
+inline double box_min_squared_distance(const IndexNode& n, const double q[3]) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = q[a] < n.lo[a] ? n.lo[a] - q[a] : q[a] > n.hi[a] ? q[a] - n.hi[a] : 0.0;
+    d2 += d * d;
+  }
+  return d2;
+}
+inline double box_max_squared_distance(const IndexNode& n, const double q[3]) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = std::max(std::abs(q[a] - n.lo[a]), std::abs(n.hi[a] - q[a]));
+    d2 += d * d;
+  }
+  return d2;
+}
 // Squared distance between a node's box and the box [lo, hi] (0 where they touch or overlap).
 double box_to_box_squared_distance(const IndexNode& n, const Vec3& lo, const Vec3& hi);
 
