@@ -114,7 +114,7 @@ FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, 
                                     const kernels::WeightScale& scale) {
   FastScratch::FarRows rows;
   rows.resize(1);
-  kernels::far_node_bounds(index.records(), {&i, 1}, far_query(index, q, scale), rows.from(0));
+  kernels::far_node_bounds(index.records(), {&i, 1}, far_query(index, q, scale), 0.0, rows.from(0));
   rows.node[0] = i;
   return rows[0];
 }
@@ -290,12 +290,22 @@ class PassOneBounds {
     FastScratch::FarRows& rows = s_.far_rows;
     const std::size_t first = rows.size();
     rows.resize(first + ids.size());
-    kernels::far_node_bounds(index_.records(), ids, query_, rows.from(first));
+    // The kernel's totals, not the rows just written, feed the sums (reading them back stalls).
+    const kernels::NodeBoundTotals t = kernels::far_node_bounds(index_.records(), ids, query_, r2_, rows.from(first));
+    far_c0_.lo += t.c0_lo;
+    far_c0_.hi += t.c0_hi;
+    for (int a = 0; a < 3; ++a) {
+      far_c_[a].lo += t.c_lo[a];
+      far_c_[a].hi += t.c_hi[a];
+      far_abs_[a] += t.magnitude[a];
+    }
+    drift_ += 4 * kUnit * static_cast<double>(t.count);  // as account() per node: a sum of count terms, then one addition
+    counters_.nodes_bounded += t.count;
     for (std::size_t k = 0; k < ids.size(); ++k) {
-      if (rows.dmin2[first + k] > r2_) {
-        ++counters_.nodes_bounded;
-        rows.node[first + k] = ids[k];
-        keep(first + k);
+      const std::size_t row = first + k;
+      if (t.count == ids.size() || rows.dmin2[row] > r2_) {
+        rows.node[row] = ids[k];
+        enter(row);
       } else {
         s_.stack.push_back(ids[k]);
       }
@@ -326,6 +336,11 @@ class PassOneBounds {
   // Adds a row's far node to the totals and to the refinement's entries.
   void keep(std::size_t row) {
     account(row, 1.0);
+    enter(row);
+  }
+
+  // Makes a row (already in the totals) a far entry of the refinement.
+  void enter(std::size_t row) {
     const auto slot = static_cast<std::uint32_t>(row);
     s_.far.push_back({heap_ ? width(slot) : 0.0, slot});
     if (heap_) std::push_heap(s_.far.begin(), s_.far.end(), narrower);

@@ -44,9 +44,18 @@ struct FarQuery {
 // multiple of kBoundBatch (the rows past nodes.size() are scratch).
 inline constexpr std::size_t kBoundBatch = 8;
 
+// The sums of the rows that are bounds (dmin2 > r2), in 8 logical lanes combined in a fixed tree as
+// the weight kernels sum (the same bits on every set); count is their number.
+struct NodeBoundTotals {
+  double c0_lo = 0.0, c0_hi = 0.0;
+  double c_lo[3] = {0.0, 0.0, 0.0}, c_hi[3] = {0.0, 0.0, 0.0}, magnitude[3] = {0.0, 0.0, 0.0};
+  std::size_t count = 0;
+};
+
 // Writes row k of `out` for node nodes[k]: its box distance, intervals holding its exact shares of
-// c0 and of c = sum alpha_i (p_i - q), and the magnitude bound. The same bits on every instruction set.
-void far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                     const NodeBoundColumns& out);
+// c0 and of c = sum alpha_i (p_i - q), and the magnitude bound; returns the totals of the rows
+// beyond the squared radius r2 (the caller's ball). The same bits on every instruction set.
+NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                                double r2, const NodeBoundColumns& out);
 
 }  // namespace lsproj::kernels

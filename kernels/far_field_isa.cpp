@@ -130,19 +130,41 @@ void bound(const T* v, const QueryTerms& qt, T* out) {
   }
 }
 
-void bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                     const NodeBoundColumns& o) {
+// The totals' 8 logical lanes (node k into lane k % 8), combined as kernels/weights_isa.cpp combines.
+constexpr std::size_t kLanes = 8;
+double lane_sum(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+
+// Output columns 1 .. 11 (c0_lo .. magnitude) summed over the bound rows.
+NodeBoundTotals finish(const double (&lanes)[kOutputs][kLanes], double count) {
+  NodeBoundTotals t;
+  double* field[kOutputs - 1] = {&t.c0_lo,   &t.c0_hi,   &t.c_lo[0],      &t.c_lo[1],      &t.c_lo[2],     &t.c_hi[0],
+                                 &t.c_hi[1], &t.c_hi[2], &t.magnitude[0], &t.magnitude[1], &t.magnitude[2]};
+  for (int j = 1; j < kOutputs; ++j) *field[j - 1] = lane_sum(lanes[j]);
+  t.count = static_cast<std::size_t>(count);
+  return t;
+}
+
+NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                                double r2, const NodeBoundColumns& o) {
   const QueryTerms qt(query);
   double* out[kOutputs] = {o.dmin2,   o.c0_lo,   o.c0_hi,   o.c_lo[0],      o.c_lo[1],      o.c_lo[2],
                            o.c_hi[0], o.c_hi[1], o.c_hi[2], o.magnitude[0], o.magnitude[1], o.magnitude[2]};
+  alignas(64) double lanes[kOutputs][kLanes] = {};
+  double count = 0.0;
 #if LSPROJ_SIMD
   // Each field of W records gathered into one register: records are kInputs doubles apart.
   static_assert(sizeof(NodeRecord) == kInputs * sizeof(double), "a record is its fields, in order");
   using I = xsimd::batch<std::int64_t>;
-  constexpr std::size_t W = B::size;
-  static_assert(I::size == W, "one index per lane");
+  constexpr std::size_t W = B::size, K = kLanes / W;
+  static_assert(I::size == W && kLanes % W == 0, "one index per lane, whole batches per 8 lanes");
   const double* base = &records.data()->lo[0];
   alignas(64) std::int64_t at[W];
+  alignas(64) double lane_index[W];
+  for (std::size_t l = 0; l < W; ++l) lane_index[l] = static_cast<double>(l);
+  const B lane = B::load_aligned(lane_index), radius2(r2), zero(0.0), one(1.0);
+  B acc[K][kOutputs], counted(0.0);
+  for (auto& a : acc)
+    for (auto& v : a) v = zero;
   for (std::size_t i = 0; i < nodes.size(); i += W) {
     const std::size_t n = std::min(W, nodes.size() - i);
     for (std::size_t l = 0; l < W; ++l)  // lanes past the end repeat the last node
@@ -152,22 +174,36 @@ void bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::u
     for (int j = 0; j < kInputs; ++j) v[j] = B::gather(base + j, index);
     bound(v, qt, r);
     for (int j = 0; j < kOutputs; ++j) r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
+    const auto bounded = (r[0] > radius2) & (lane < B(static_cast<double>(n)));
+    B* a = acc[(i / W) % K];
+    for (int j = 1; j < kOutputs; ++j) a[j] += xsimd::select(bounded, r[j], zero);
+    counted += xsimd::select(bounded, one, zero);
   }
+  for (std::size_t k = 0; k < K; ++k)
+    for (int j = 1; j < kOutputs; ++j) acc[k][j].store_aligned(&lanes[j][k * W]);
+  alignas(64) double counts[W];
+  counted.store_aligned(counts);
+  for (double c : counts) count += c;
 #else
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     double v[kInputs], r[kOutputs];
     flatten(records[nodes[i]], v, 1);
     bound(v, qt, r);
     for (int j = 0; j < kOutputs; ++j) out[j][i] = r[j];
+    const bool bounded = r[0] > r2;
+    for (int j = 1; j < kOutputs; ++j) lanes[j][i % kLanes] += bounded ? r[j] : 0.0;
+    count += bounded ? 1.0 : 0.0;
   }
 #endif
+  return finish(lanes, count);
 }
 
 }  // namespace
 
-void LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
-                                                       const FarQuery& query, const NodeBoundColumns& out) {
-  bounds_of_nodes(records, nodes, query, out);
+NodeBoundTotals LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)(std::span<const NodeRecord> records,
+                                                                  std::span<const std::uint32_t> nodes, const FarQuery& query,
+                                                                  double r2, const NodeBoundColumns& out) {
+  return bounds_of_nodes(records, nodes, query, r2, out);
 }
 
 }  // namespace lsproj::kernels

@@ -16,13 +16,17 @@ struct KernelTable {
                               std::span<const double>, const double*);
   Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
                                  WeightScale);
-  void (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
+  NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
+                                     const NodeBoundColumns&);
 };
 
 // The far-node bounds of each set (kernels/far_field_isa.cpp), entered into its table.
-void far_node_bounds_baseline(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
-void far_node_bounds_avx2(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
-void far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_baseline(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
+                                         const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_avx2(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
+                                         const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
+                                         const NodeBoundColumns&);
 
 // One per compiled instruction set (LSPROJ_ISA_NAME of kernels/weights_isa.cpp).
 KernelTable kernel_table_baseline();

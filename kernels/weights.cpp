@@ -88,9 +88,9 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return table().weighted_moments_at(x, y, z, q, scale);
 }
 
-void far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                     const NodeBoundColumns& out) {
-  table().far_node_bounds(records, nodes, query, out);
+NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
+                                double r2, const NodeBoundColumns& out) {
+  return table().far_node_bounds(records, nodes, query, r2, out);
 }
 
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,

@@ -1,5 +1,5 @@
-// The far-node bound kernel: bounds that hold the brute-force sums, the same bits on every
-// instruction set, and rows that do not depend on a node's place in the batch.
+// The far-node bound kernel: bounds that hold the brute-force sums, the same bits (rows and totals)
+// on every instruction set, and rows that do not depend on a node's place in the batch.
 #include "engine/synthetic.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
@@ -94,12 +94,32 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       const std::span<const std::uint32_t> batch(ids.data(), n);
       REQUIRE(use_kernel_isa("baseline"));
       Rows base(n);
-      far_node_bounds(records, batch, query, base.out());
+      const NodeBoundTotals base_totals = far_node_bounds(records, batch, query, r2, base.out());
+      // The totals: the bound rows' sums and count.
+      std::size_t count = 0;
+      double c0_hi = 0.0, c_lo0 = 0.0;
+      for (std::size_t j = 0; j < n; ++j)
+        if (base.col[0][j] > r2) {
+          ++count;
+          c0_hi += base.col[2][j];
+          c_lo0 += base.col[3][j];
+        }
+      CHECK(base_totals.count == count);
+      CHECK(std::abs(base_totals.c0_hi - c0_hi) <= 1e-12 * c0_hi);
+      CHECK(std::abs(base_totals.c_lo[0] - c_lo0) <= 1e-12 * base_totals.magnitude[0]);
       for (const auto& isa : kernel_isas()) {
         CAPTURE(isa);
         REQUIRE(use_kernel_isa(isa));
         Rows r(n);
-        far_node_bounds(records, batch, query, r.out());
+        const NodeBoundTotals totals = far_node_bounds(records, batch, query, r2, r.out());
+        CHECK(totals.count == base_totals.count);
+        CHECK(totals.c0_lo == base_totals.c0_lo);
+        CHECK(totals.c0_hi == base_totals.c0_hi);
+        for (int a = 0; a < 3; ++a) {
+          CHECK(totals.c_lo[a] == base_totals.c_lo[a]);
+          CHECK(totals.c_hi[a] == base_totals.c_hi[a]);
+          CHECK(totals.magnitude[a] == base_totals.magnitude[a]);
+        }
         for (int c = 0; c < 12; ++c)
           for (std::size_t j = 0; j < n; ++j) {
             CHECK(r.col[c][j] == base.col[c][j]);
@@ -109,12 +129,12 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       // A node's row does not depend on its place: the last one equals it bounded alone.
       if (n == 0) continue;
       Rows alone(1);
-      far_node_bounds(records, batch.subspan(n - 1), query, alone.out());
+      far_node_bounds(records, batch.subspan(n - 1), query, r2, alone.out());
       for (int c = 0; c < 12; ++c) CHECK(alone.col[c][0] == base.col[c][n - 1]);
     }
     // The bounds against the brute-force sums, for the nodes beyond the ball.
     Rows all(ids.size());
-    far_node_bounds(records, ids, query, all.out());
+    far_node_bounds(records, ids, query, r2, all.out());
     for (std::size_t j = 0; j < ids.size(); ++j) {
       if (!(all.col[0][j] > r2)) continue;
       const Cluster& c = clusters[ids[j]];
