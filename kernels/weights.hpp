@@ -51,8 +51,9 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
                          std::span<const double> z, std::span<const double> alpha,
                          const double q[3]);
 
-// The same Moments for query q with the weights computed on the fly: the same operations in the
-// same order as inverse_quartic_weights then weighted_moments, so the same bits, without the store.
+// c0 and c for query q with the weights computed on the fly: the same operations in the same order
+// as inverse_quartic_weights then weighted_moments, so the same bits, without the store. alpha_max
+// is not computed (0): the callers (pass 1's sums) take it from the nearest point.
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
                             std::span<const double> z, const double q[3], WeightScale scale);
 

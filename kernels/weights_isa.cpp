@@ -127,7 +127,7 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
         cx[k] += a * dx;
         cy[k] += a * dy;
         cz[k] += a * dz;
-        amax[k] = xsimd::max(amax[k], a);
+        if constexpr (kGiven) amax[k] = xsimd::max(amax[k], a);
       }
     }
     for (std::size_t k = 0; k < K; ++k) {
@@ -147,7 +147,7 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
       lanes.cx[l] += a * dx;
       lanes.cy[l] += a * dy;
       lanes.cz[l] += a * dz;
-      lanes.amax[l] = max_of(lanes.amax[l], a);
+      if (kGiven) lanes.amax[l] = max_of(lanes.amax[l], a);
     }
   }
 #endif
@@ -156,6 +156,7 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
     const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
     add_tail(m, kGiven ? alpha[i] : weight_of(dx, dy, dz, scale), dx, dy, dz);
   }
+  if constexpr (!kGiven) m.alpha_max = 0.0;  // not needed by its callers: one operation less per element
   return m;
 }
 

@@ -55,7 +55,7 @@ TEST_CASE("moments are taken relative to the query and summed in order") {
   CHECK(m.alpha_max == 0.75);
 }
 
-TEST_CASE("weighted_moments_at gives the bits of the weights then the moments, for every tail length") {
+TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c0, c), for every tail length") {
   std::vector<double> x, y, z;
   for (int i = 0; i < 37; ++i) {
     x.push_back(1e3 + std::sin(i * 1.7) * 3.0);
@@ -73,7 +73,7 @@ TEST_CASE("weighted_moments_at gives the bits of the weights then the moments, f
       CHECK(one.cx == two.cx);
       CHECK(one.cy == two.cy);
       CHECK(one.cz == two.cz);
-      CHECK(one.alpha_max == two.alpha_max);
+      CHECK(one.alpha_max == 0.0);  // not computed
     }
   }
 }
