@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -36,8 +37,12 @@ double min_of(double a, double b) { return b < a ? b : a; }
 #endif
 
 // A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), spread, origin_reach.
+// The batches gather them straight from the records, which hold exactly these doubles in this order.
 constexpr int kInputs = 18;
-[[maybe_unused]] void flatten(const NodeRecord& r, double* v, std::size_t stride) {
+static_assert(sizeof(NodeRecord) == kInputs * sizeof(double) && offsetof(NodeRecord, origin_reach) == 17 * sizeof(double),
+              "a record is its fields, in order");
+#if !LSPROJ_SIMD
+void flatten(const NodeRecord& r, double* v, std::size_t stride) {
   for (int a = 0; a < 3; ++a) {
     v[a * stride] = r.lo[a];
     v[(3 + a) * stride] = r.hi[a];
@@ -48,6 +53,7 @@ constexpr int kInputs = 18;
   v[16 * stride] = r.spread;
   v[17 * stride] = r.origin_reach;
 }
+#endif
 // The output columns: dmin2, c0_lo, c0_hi, c_lo (3), c_hi (3), magnitude (3).
 constexpr int kOutputs = 12;
 
@@ -153,7 +159,6 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
   double count = 0.0;
 #if LSPROJ_SIMD
   // Each field of W records gathered into one register: records are kInputs doubles apart.
-  static_assert(sizeof(NodeRecord) == kInputs * sizeof(double), "a record is its fields, in order");
   using I = xsimd::batch<std::int64_t>;
   constexpr std::size_t W = B::size, K = kLanes / W;
   static_assert(I::size == W && kLanes % W == 0, "one index per lane, whole batches per 8 lanes");
