@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The reader and engine suites (fuzzing included) built with AddressSanitizer and UBSan, in
+# The reader, engine and kernel suites (fuzzing included) built with AddressSanitizer and UBSan, in
 # build-asan/. Any memory error or undefined behaviour fails the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null  # dependencies (and the normal build)
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSPROJ_BUILD_PERF=OFF \
   -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
-cmake --build build-asan -j"$(nproc)" --target test_io test_engine
-(cd build-asan && ctest --output-on-failure -j"$(nproc)" -R "^(io|engine):")
+cmake --build build-asan -j"$(nproc)" --target test_io test_engine test_kernels
+(cd build-asan && ctest --output-on-failure -j"$(nproc)" -R "^(io|engine|kernels):")
