@@ -2,6 +2,7 @@
 // set, without contracted multiply-adds): a batch of nodes per SIMD register, each lane a node,
 // with the same operations per lane as the scalar build, so every set gives the same bits.
 #include "kernels/far_field.hpp"
+#include "kernels/isa_unit.hpp"
 #include "kernels/multipole.hpp"
 
 #include <algorithm>
@@ -14,11 +15,6 @@
 #include <xsimd/xsimd.hpp>
 #endif
 
-#ifndef LSPROJ_ISA_NAME
-#error "LSPROJ_ISA_NAME must name the instruction set this file is compiled for"
-#endif
-#define LSPROJ_CONCAT2(a, b) a##b
-#define LSPROJ_CONCAT(a, b) LSPROJ_CONCAT2(a, b)
 
 namespace lsproj::kernels {
 
@@ -136,10 +132,7 @@ void bound(const T* v, const QueryTerms& qt, T* out) {
   }
 }
 
-// The totals' 8 logical lanes (node k into lane k % 8), combined as kernels/weights_isa.cpp combines.
-constexpr std::size_t kLanes = 8;
-double lane_sum(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
-
+// The totals go into the 8 logical lanes of kernels/isa_unit.hpp (node k into lane k % 8).
 // Output columns 1 .. 11 (c0_lo .. magnitude) summed over the bound rows.
 NodeBoundTotals finish(const double (&lanes)[kOutputs][kLanes], double count) {
   NodeBoundTotals t;

@@ -4,6 +4,7 @@
 // combined in one fixed tree, then the tail in order), and the file is compiled without contracted
 // multiply-adds, so every instruction set and the scalar build give the same bits.
 #include "kernels/isa.hpp"
+#include "kernels/isa_unit.hpp"
 
 #include <limits>
 
@@ -11,20 +12,12 @@
 #include <xsimd/xsimd.hpp>
 #endif
 
-#ifndef LSPROJ_ISA_NAME
-#error "LSPROJ_ISA_NAME must name the instruction set this file is compiled for"
-#endif
-#define LSPROJ_CONCAT2(a, b) a##b
-#define LSPROJ_CONCAT(a, b) LSPROJ_CONCAT2(a, b)
-#define LSPROJ_STRING2(a) #a
-#define LSPROJ_STRING(a) LSPROJ_STRING2(a)
 
 namespace lsproj::kernels {
 
 namespace this_isa {
 namespace {  // internal linkage: each instruction set's copies stay apart
 
-constexpr std::size_t kLanes = 8;
 #if LSPROJ_SIMD
 using B = xsimd::batch<double>;
 constexpr std::size_t W = B::size;
@@ -34,9 +27,6 @@ constexpr std::size_t K = kLanes / W;  // batches per 8 logical lanes
 
 double max_of(double a, double b) { return a < b ? b : a; }
 double min_of(double a, double b) { return b < a ? b : a; }
-
-// Lanes combined in the one fixed order every instruction set uses.
-double lane_sum(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
 double weight_of(double dx, double dy, double dz, WeightScale s) {
   const double u = (dx * dx + dy * dy + dz * dz) * s.inv_r2;
