@@ -1,5 +1,7 @@
-// The far-node bound kernel: bounds that hold the brute-force sums, the same bits (rows and totals)
-// on every instruction set, and rows that do not depend on a node's place in the batch.
+// The far-node bound kernel on the index's own records: bounds that hold the brute-force sums, the
+// same bits (rows and totals) on every instruction set, and rows that do not depend on a node's
+// place in the batch.
+#include "engine/index.hpp"
 #include "engine/synthetic.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
@@ -17,44 +19,6 @@ using namespace lsproj::kernels;
 
 namespace {
 
-struct Cluster {
-  std::vector<double> x, y, z;
-  NodeRecord record{};
-};
-
-// A cluster of n points around centre (an elongated, noisy patch) and its record, origin `o`.
-Cluster make_cluster(Random& rng, std::size_t n, const double centre[3], double size, const double o[3]) {
-  Cluster c;
-  for (std::size_t i = 0; i < n; ++i) {
-    c.x.push_back(centre[0] + rng.uniform(-size, size));
-    c.y.push_back(centre[1] + rng.uniform(-size, size) * 0.5);
-    c.z.push_back(centre[2] + rng.uniform(-size, size) * 0.05);
-  }
-  NodeRecord& r = c.record;
-  r.count = static_cast<double>(n);
-  const std::vector<double>* col[3] = {&c.x, &c.y, &c.z};
-  for (int a = 0; a < 3; ++a) {
-    r.lo[a] = *std::min_element(col[a]->begin(), col[a]->end());
-    r.hi[a] = *std::max_element(col[a]->begin(), col[a]->end());
-    double sum = 0.0;
-    for (double v : *col[a]) sum += v - o[a];
-    r.mean[a] = sum / r.count;
-    r.origin_reach += std::max(std::abs(r.lo[a] - o[a]), std::abs(r.hi[a] - o[a]));
-  }
-  const int row[6] = {0, 0, 0, 1, 1, 2}, column[6] = {0, 1, 2, 1, 2, 2};
-  double spread2 = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    const double s = std::max(std::abs(r.lo[a] - o[a] - r.mean[a]), std::abs(r.hi[a] - o[a] - r.mean[a]));
-    spread2 += s * s;
-  }
-  r.spread = std::sqrt(spread2) * (1 + 1e-12);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double d[3] = {c.x[i] - o[0] - r.mean[0], c.y[i] - o[1] - r.mean[1], c.z[i] - o[2] - r.mean[2]};
-    for (int e = 0; e < 6; ++e) r.scatter[e] += d[row[e]] * d[column[e]];
-  }
-  return c;
-}
-
 struct Rows {
   std::vector<double> col[12];
   explicit Rows(std::size_t n) {
@@ -70,26 +34,30 @@ struct Rows {
 
 TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on every set and batch position") {
   Random rng(71);
-  const double o[3] = {5e5, -2e3, 10.0};  // a georeferenced origin
-  std::vector<Cluster> clusters;
-  std::vector<NodeRecord> records;
-  for (int k = 0; k < 29; ++k) {
-    const double centre[3] = {o[0] + rng.uniform(-60, 60), o[1] + rng.uniform(-60, 60), o[2] + rng.uniform(-2, 2)};
-    clusters.push_back(make_cluster(rng, 1 + static_cast<std::size_t>(rng.uniform() * 200), centre, rng.uniform(0.5, 6.0), o));
-    records.push_back(clusters.back().record);
+  // The index's own records (engine/index builds them) over a noisy patch at georeferenced coordinates.
+  Cloud cloud = noisy_wave(3000, 0.1, 0.004, 72);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    cloud.x[i] = 5e5 + 120.0 * cloud.x[i];
+    cloud.y[i] = -2e3 + 60.0 * cloud.y[i];
+    cloud.z[i] = 10.0 + 4.0 * cloud.z[i];
   }
+  const SpatialIndex index(cloud.view(), 8);
+  const std::span<const NodeRecord> records = index.records();
+  const Vec3& o = index.origin();
+  std::vector<std::uint32_t> nodes;  // 29 nodes of every depth, leaves included
+  for (std::uint32_t i = 1; nodes.size() < 29; i += 37) nodes.push_back(i % static_cast<std::uint32_t>(index.nodes().size()));
   const std::string before = kernel_isa();
   std::size_t checked = 0, rows_compared = 0;
   for (int k = 0; k < 6; ++k) {
-    const double q[3] = {o[0] + rng.uniform(-80, 80), o[1] + rng.uniform(-80, 80), o[2] + rng.uniform(-5, 5)};
+    const double q[3] = {5e5 + rng.uniform(-20, 140), -2e3 + rng.uniform(-20, 80), 10.0 + rng.uniform(-5, 5)};
     const double h = rng.uniform(0.3, 3.0);
     // The gathered ball's radius for a nearest distance of 0 (kernels/weights.hpp's scale).
     const WeightScale scale = weight_scale(0.0, h);
     const double r2 = std::sqrt(10.0) / scale.inv_r2 * (1 + 1e-9);
     const FarQuery query{{q[0], q[1], q[2]}, {o[0], o[1], o[2]}, scale};
     // Every batch length 0..29 of a shuffled order, under every set, against the baseline.
-    std::vector<std::uint32_t> ids(records.size());
-    for (std::uint32_t i = 0; i < ids.size(); ++i) ids[i] = (i * 7 + static_cast<std::uint32_t>(k)) % ids.size();
+    std::vector<std::uint32_t> ids(nodes.size());
+    for (std::uint32_t i = 0; i < ids.size(); ++i) ids[i] = nodes[(i * 7 + static_cast<std::uint32_t>(k)) % ids.size()];
     for (std::size_t n = 0; n <= ids.size(); ++n) {
       const std::span<const std::uint32_t> batch(ids.data(), n);
       REQUIRE(use_kernel_isa("baseline"));
@@ -137,16 +105,17 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
     far_node_bounds(records, ids, query, r2, all.out());
     for (std::size_t j = 0; j < ids.size(); ++j) {
       if (!(all.col[0][j] > r2)) continue;
-      const Cluster& c = clusters[ids[j]];
+      const IndexNode& nd = index.nodes()[ids[j]];
+      const CloudView pts = index.points();
       double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
-      for (std::size_t i = 0; i < c.x.size(); ++i) {
-        const double d[3] = {c.x[i] - q[0], c.y[i] - q[1], c.z[i] - q[2]};
+      for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
+        const double d[3] = {pts.x[i] - q[0], pts.y[i] - q[1], pts.z[i] - q[2]};
         const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2;
         const double w = 1.0 / (scale.bias + u * u);
         c0 += w;
         for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
       }
-      const double slack = 1e-13 * static_cast<double>(c.x.size());  // the brute-force sums' own rounding
+      const double slack = 1e-13 * static_cast<double>(nd.end - nd.begin);  // the brute-force sums' own rounding
       CHECK(c0 >= all.col[1][j] - slack * c0);
       CHECK(c0 <= all.col[2][j] + slack * c0);
       for (int a = 0; a < 3; ++a) {
@@ -158,5 +127,6 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
   }
   REQUIRE(use_kernel_isa(before));
   MESSAGE(checked << " nodes checked against brute force, " << rows_compared << " row values compared across sets");
+  CHECK(rows_compared > 10000);
   CHECK(checked > 50);
 }
