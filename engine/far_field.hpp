@@ -1,5 +1,5 @@
 // The far field of a block of nearby queries as one local expansion: each node well separated from
-// the block's box adds its second-order multipole, re-expanded about the box's centre, so a query
+// the block's box adds its third-order multipole, re-expanded about the box's centre, so a query
 // gets the whole far field's bounds in O(1) instead of bounding every node.
 #pragma once
 
@@ -13,7 +13,7 @@
 
 namespace lsproj {
 
-// A node's second-order multipole (kernels/multipole.hpp) at the offset x = (mean - q) / r of its
+// A node's third-order multipole (kernels/multipole.hpp) at the offset x = (mean - q) / r of its
 // mean from the query, k = 1 / r^2.
 using Multipole = kernels::Multipole<double>;
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias);
@@ -27,10 +27,11 @@ struct FarFieldBounds {
 };
 
 // In units of h (the weights of spec Eq. 15, bias 1) and of delta = (q - centre) / h, the joined
-// nodes' c0 and c are quadratic polynomials of delta plus a remainder that is a cubic in |delta|:
-// a node's points p_i = mu + a_i give y_i = (mu - centre) / h + (a_i / h - delta), and the Taylor
-// expansion of the kernel about (mu - centre) / h to second order in (a_i / h - delta) sums, with
-// sum a_i = 0 and sum a_i a_i^T = M, to terms in the node's count, mean and scatter only.
+// nodes' c0 and c are cubic polynomials of delta plus a remainder of fourth order: a node's points
+// p_i = mu + a_i give y_i = (mu - centre) / h + e_i, e_i = a_i / h - delta, and the Taylor expansion
+// of the kernel about (mu - centre) / h to third order in e_i sums, with sum a_i = 0,
+// sum a_i a_i^T = M and sum a_i^(x3) = T, to terms in the node's count, mean, scatter and third
+// moments; the remainder (1/24) sup|D^4| sum |e_i|^4 is a quartic in delta, from sum |a_i|^4 too.
 class BlockExpansion {
  public:
   // Starts an empty expansion for queries inside the box [lo, hi], for the index's origin.
@@ -51,19 +52,30 @@ class BlockExpansion {
   // False when the scale is too extreme to rescale the expansion into (then bound node by node).
   bool bounds(const double q[3], const kernels::WeightScale& scale, FarFieldBounds& out) const;
 
+  // The coefficients of a polynomial of delta up to degree 3: 1; x, y, z; the six products of two
+  // axes (the scatter's order); the ten of three (the third moments' order).
+  static constexpr int kTerms = 20;
+
  private:
+  // Sums over the joined nodes of kappa times a node's terms of sum |e_i|^4 (kappa the fourth-order
+  // constant times rho^-8 for c0, rho^-7 for c), and what pads them.
+  struct Quartic {
+    double s4 = 0.0, t[3] = {0.0, 0.0, 0.0}, m[6] = {}, tr = 0.0, cnt = 0.0, abs3 = 0.0, cnt_spread = 0.0;
+    void add(double kappa, const IndexNode& nd, double k, double sk);
+    double at(const double delta[3], double dlen, double eta) const;  // bounds kappa sum |e_i|^4
+  };
+
   double h_ = 1.0, inv_h_ = 1.0;
   Vec3 lo_ = Vec3::Zero(), hi_ = Vec3::Zero(), centre_ = Vec3::Zero(), origin_ = Vec3::Zero();
   double half_diagonal_ = 0.0;  // |delta| <= this (units of h) for every query of the box
   double position_error_ = 0.0; // bound on the rounding of means and offsets (units of h)
-  // c0 = a0 + b0 . delta + w |delta|^2 + delta^T U delta
-  double a0_ = 0.0, b0_[3] = {0.0, 0.0, 0.0}, w_ = 0.0, u_[3][3] = {};
-  // c / h = a + B delta + v |delta|^2 + T[delta, delta] + 2 delta (v . delta)
-  double a_[3] = {0.0, 0.0, 0.0}, b_[3][3] = {}, v_[3] = {0.0, 0.0, 0.0}, t_[3][3][3] = {};
-  // Remainders: sum_k rem[k] D^k with D = |delta| + position_error; and padding for rounding.
-  double rem_c0_[4] = {0.0, 0.0, 0.0, 0.0}, rem_c_[4] = {0.0, 0.0, 0.0, 0.0};
-  double pad_c0_ = 0.0, pad_c_ = 0.0;       // first-order padding of the means' rounding
-  double size_c0_ = 0.0, size_c_[3] = {0.0, 0.0, 0.0};  // sums of |terms|, for the evaluation's rounding
+  double c0_[kTerms] = {}, c_[3][kTerms] = {};  // c0 and c / h as polynomials of delta
+  // Sums of |terms| as polynomials of |delta| (degree 0..3), for the evaluation's rounding.
+  double size_c0_[4] = {}, size_c_[4] = {};
+  Quartic rem_c0_, rem_c_;
+  // The means' rounding: first and second order (pad_*), third order (shift_*: tr M, cnt terms).
+  double pad_c0_ = 0.0, pad_c_ = 0.0;
+  double shift_c0_[2] = {0.0, 0.0}, shift_c_[2] = {0.0, 0.0};
   double magnitude_[3] = {0.0, 0.0, 0.0};
   double nearest_d2_ = 0.0;
   std::vector<std::uint32_t> nodes_;

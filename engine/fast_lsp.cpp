@@ -11,7 +11,7 @@ namespace lsproj {
 namespace {
 
 constexpr double kUnit = std::numeric_limits<double>::epsilon();
-// The second-order remainder (units of r) a far node may keep without being opened: measured best
+// The fourth-order remainder (units of r) a far node may keep without being opened: measured best
 // on the 1M benchmark scan with the paper preset (1e-4 .. 1e-2 all within 25 %).
 constexpr double kOpenTolerance = 1e-3;
 // The remainder (units of h) a node may bring into a block's local expansion.
@@ -55,20 +55,22 @@ Interval distance_to(Interval v, double c) {
 
 }  // namespace
 
-// Whether a node's second-order remainder in c (kernels::moment_remainder at d = 0, units of r,
-// r^2 = 1 / inv_r2) is below `tolerance` for every query at squared distance >= dmin2 from its box.
-// Multiplied out, so that the test costs no division: it only chooses what to open, any answer is exact.
+// Whether a node's fourth-order remainder in c (kernels::moment_remainder at d = 0, units of r,
+// r^2 = 1 / inv_r2) is below `tolerance` for every query at squared distance >= dmin2 from its box:
+// C rho^-7 S4 < tolerance with rho^2 = dmin2 / r^2, squared so that the test costs no division or
+// root. It only chooses what to open: any answer is exact.
 class SeparationTest {
  public:
   SeparationTest(double inv_r2, double tolerance)
-      : limit_(tolerance * inv_r2 * std::sqrt(inv_r2) / kernels::kThirdMomentTerm) {}
+      : k_(inv_r2), limit_((tolerance / kernels::kFourthMomentTerm) * (tolerance / kernels::kFourthMomentTerm)) {}
   bool operator()(const IndexNode& nd, double dmin2) const {
-    const double tr = nd.scatter[0] + nd.scatter[3] + nd.scatter[5];
-    return nd.spread * tr < limit_ * (dmin2 * dmin2 * dmin2);
+    const double u = dmin2 * k_, u2 = u * u, s4 = nd.fourth * k_ * k_;
+    return s4 * s4 < limit_ * (u2 * u2 * u2 * u);
   }
 
  private:
-  double limit_;  // tolerance r^-3 / (1/6 sup|D^3 (alpha x)|)
+  double k_;
+  double limit_;  // (tolerance / ((1/24) sup|D^4 (alpha x)|))^2
 };
 
 void FastScratch::FarRows::resize(std::size_t n) {

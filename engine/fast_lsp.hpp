@@ -89,7 +89,7 @@ struct FastScratch {
 double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale);
 
 // Intervals holding node i's exact share of c0 and of c (relative to q) for query q: the first-order
-// bounds intersected with a second-order Taylor expansion about the node's mean (the kernel of
+// bounds intersected with a third-order Taylor expansion about the node's mean (the kernel of
 // kernels/far_field.hpp on one node). Valid for a node beyond the ball project_fast gathers (its
 // squared box distance exceeds that ball's).
 FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],

@@ -1,5 +1,6 @@
 #include "engine/index.hpp"
 
+#include "kernels/multipole.hpp"
 #include "kernels/weights.hpp"
 
 #include <tbb/parallel_for.h>
@@ -32,6 +33,60 @@ double corner_spread(const IndexNode& nd, const Vec3& origin) {
     spread2 += spread * spread;
   }
   return std::sqrt(spread2) * (1 + 1e-12);
+}
+
+using kernels::kThirdAxes;
+using kernels::kThirdIndex;
+
+// Spread, and the fourth-moment bound: the one computed, capped by spread^2 tr M (which also bounds it).
+void finish_moments(IndexNode& nd, const Vec3& origin, double fourth) {
+  if (nd.end == nd.begin) {
+    nd.spread = nd.fourth = 0.0;
+    return;
+  }
+  nd.spread = corner_spread(nd, origin);
+  const double tr = nd.scatter[0] + nd.scatter[3] + nd.scatter[5];
+  nd.fourth = std::min(fourth, nd.spread * nd.spread * tr * (1 + 1e-12));
+}
+
+// A node's box, sum and moments from its children's. About the node's mean, a child's offsets are
+// a + d (d the child's mean from the node's, a its own offsets, sum a = 0):
+//   scatter += M + n d d^T,   third += T + 3 sym(M d) + n d^(x3),
+//   sum |a + d|^4 = S4 + 4 t . d + 4 d^T M d + 2 |d|^2 tr M + n |d|^4   (t_a = sum_b T_abb),
+// the last padded for its rounding (|t| <= spread tr M bounds t and its rounding).
+void merge_children(const IndexNode& l, const IndexNode& r, const Vec3& origin, IndexNode& nd) {
+  for (int a = 0; a < 3; ++a) {
+    nd.lo[a] = std::min(l.lo[a], r.lo[a]);
+    nd.hi[a] = std::max(l.hi[a], r.hi[a]);
+    nd.sum[a] = l.sum[a] + r.sum[a];
+  }
+  std::fill(nd.scatter, nd.scatter + 6, 0.0);
+  std::fill(nd.third, nd.third + 10, 0.0);
+  double fourth = 0.0, magnitude = 0.0;
+  if (nd.end != nd.begin) {
+    const Vec3 mean = node_mean(nd);
+    for (const IndexNode* child : {&l, &r}) {
+      if (child->end == child->begin) continue;
+      const Vec3 d = node_mean(*child) - mean;
+      const double cnt = static_cast<double>(child->end - child->begin);
+      double m[3][3];
+      for (int e = 0; e < 6; ++e) m[kScatterRow[e]][kScatterCol[e]] = m[kScatterCol[e]][kScatterRow[e]] = child->scatter[e];
+      for (int e = 0; e < 6; ++e) nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
+      for (int e = 0; e < 10; ++e) {
+        const int i = kThirdAxes[e][0], j = kThirdAxes[e][1], k = kThirdAxes[e][2];
+        nd.third[e] += child->third[e] + m[i][j] * d[k] + m[i][k] * d[j] + m[j][k] * d[i] + cnt * d[i] * d[j] * d[k];
+      }
+      double td = 0.0, dmd = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        td += (child->third[kThirdIndex[a][0][0]] + child->third[kThirdIndex[a][1][1]] + child->third[kThirdIndex[a][2][2]]) * d[a];
+        for (int b = 0; b < 3; ++b) dmd += d[a] * m[a][b] * d[b];
+      }
+      const double tr = m[0][0] + m[1][1] + m[2][2], d2 = d.squaredNorm();
+      fourth += child->fourth + 4.0 * td + 4.0 * dmd + 2.0 * d2 * tr + cnt * d2 * d2;
+      magnitude += child->fourth + 4.0 * child->spread * tr * std::sqrt(d2) + 6.0 * d2 * tr + cnt * d2 * d2;
+    }
+  }
+  finish_moments(nd, origin, fourth + 1e-12 * magnitude);
 }
 
 }  // namespace
@@ -114,31 +169,19 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
       }
     const Vec3 mean = node_mean(nd);
     std::fill(nd.scatter, nd.scatter + 6, 0.0);
+    std::fill(nd.third, nd.third + 10, 0.0);
+    nd.fourth = 0.0;
     for (std::uint32_t k = nd.begin; k < nd.end; ++k) {
       const double d[3] = {p[0][k] - origin_[0] - mean[0], p[1][k] - origin_[1] - mean[1], p[2][k] - origin_[2] - mean[2]};
       for (int e = 0; e < 6; ++e) nd.scatter[e] += d[kScatterRow[e]] * d[kScatterCol[e]];
+      for (int e = 0; e < 10; ++e) nd.third[e] += d[kThirdAxes[e][0]] * d[kThirdAxes[e][1]] * d[kThirdAxes[e][2]];
+      const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      nd.fourth += d2 * d2;
     }
+    finish_moments(nd, origin_, nd.fourth * (1 + 1e-12));
   });
-  // Inner nodes from their children; scatter by the parallel-axis rule (no cancellation).
-  for (std::size_t i = first_leaf_; i-- > 0;) {
-    const IndexNode &l = nodes_[2 * i + 1], &r = nodes_[2 * i + 2];
-    IndexNode& nd = nodes_[i];
-    for (int a = 0; a < 3; ++a) {
-      nd.lo[a] = std::min(l.lo[a], r.lo[a]);
-      nd.hi[a] = std::max(l.hi[a], r.hi[a]);
-      nd.sum[a] = l.sum[a] + r.sum[a];
-    }
-    std::fill(nd.scatter, nd.scatter + 6, 0.0);
-    if (nd.end == nd.begin) continue;
-    const Vec3 mean = node_mean(nd);
-    for (const IndexNode* child : {&l, &r}) {
-      if (child->end == child->begin) continue;
-      const Vec3 d = node_mean(*child) - mean;
-      const double cnt = static_cast<double>(child->end - child->begin);
-      for (int e = 0; e < 6; ++e) nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
-    }
-  }
-  for (auto& nd : nodes_) nd.spread = nd.end == nd.begin ? 0.0 : corner_spread(nd, origin_);
+  // Inner nodes from their children, moments by the parallel-axis rules.
+  for (std::size_t i = first_leaf_; i-- > 0;) merge_children(nodes_[2 * i + 1], nodes_[2 * i + 2], origin_, nodes_[i]);
   build_records();
 }
 
@@ -157,6 +200,8 @@ void SpatialIndex::build_records() {
       r.origin_reach += std::max(std::abs(nd.lo[a] - origin_[a]), std::abs(nd.hi[a] - origin_[a]));
     }
     std::copy(nd.scatter, nd.scatter + 6, r.scatter);
+    std::copy(nd.third, nd.third + 10, r.third);
+    r.fourth = nd.fourth;
   }
 }
 

@@ -1,5 +1,5 @@
 // The spatial index of the fast path: a balanced k-d tree over a reordered copy of the SoA
-// coordinates, so every node is one contiguous range, with per-node count, bounding box, sum and scatter matrix.
+// coordinates, so every node is one contiguous range, with per-node count, bounding box and moments.
 #pragma once
 
 #include "engine/cloud.hpp"
@@ -16,9 +16,11 @@ namespace lsproj {
 struct IndexNode {
   double lo[3], hi[3];  // bounding box of the node's points
   double sum[3];        // sum of (p_i - origin) over the node's points
-  double scatter[6];    // sum of (p_i - mean)(p_i - mean)^T: xx, xy, xz, yy, yz, zz (second-order far-field bounds)
+  double scatter[6];    // sum of (p_i - mean)(p_i - mean)^T: xx, xy, xz, yy, yz, zz (far-field bounds)
   double spread;        // distance from the mean to the box's farthest corner, rounded up (bounds every |p_i - mean|)
   std::uint32_t begin = 0, end = 0;  // range in the reordered columns
+  double third[10];     // sum of (p_i - mean)^(x3): xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz (third-order bounds)
+  double fourth;        // bounds sum |p_i - mean|^4 (the fourth-order remainder)
 };
 
 class SpatialIndex {

@@ -1,5 +1,5 @@
 // Interval bounds of far nodes' shares of c0 and c for one query, a batch of nodes at a time: the
-// first-order bounds of each node's box intersected with its second-order multipole's Taylor bounds.
+// first-order bounds of each node's box intersected with its third-order multipole's Taylor bounds.
 #pragma once
 
 #include "kernels/weights.hpp"
@@ -12,12 +12,15 @@ namespace lsproj::kernels {
 
 // Per-node data, one record per index node (engine/index builds them; a node's fields together,
 // for the kernel's gathers). Means are relative to the index's origin; scatter is
-// sum (p - mean)(p - mean)^T as xx, xy, xz, yy, yz, zz; spread bounds every |p - mean|;
-// origin_reach is sum over axes of the box's farthest |corner - origin|.
+// sum (p - mean)(p - mean)^T as xx, xy, xz, yy, yz, zz; third is sum (p - mean)^(x3) as xxx, xxy,
+// xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz; fourth bounds sum |p - mean|^4; spread bounds every
+// |p - mean|; origin_reach is sum over axes of the box's farthest |corner - origin|.
 struct NodeRecord {
   double lo[3], hi[3], mean[3];
   double count;
   double scatter[6];
+  double third[10];
+  double fourth;
   double spread, origin_reach;
 };
 

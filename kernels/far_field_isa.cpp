@@ -32,10 +32,11 @@ double max_of(double a, double b) { return a < b ? b : a; }
 double min_of(double a, double b) { return b < a ? b : a; }
 #endif
 
-// A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), spread, origin_reach.
-// The batches gather them straight from the records, which hold exactly these doubles in this order.
-constexpr int kInputs = 18;
-static_assert(sizeof(NodeRecord) == kInputs * sizeof(double) && offsetof(NodeRecord, origin_reach) == 17 * sizeof(double),
+// A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), third (10), fourth,
+// spread, origin_reach. The batches gather them straight from the records, which hold exactly these
+// doubles in this order.
+constexpr int kInputs = 29;
+static_assert(sizeof(NodeRecord) == kInputs * sizeof(double) && offsetof(NodeRecord, origin_reach) == 28 * sizeof(double),
               "a record is its fields, in order");
 #if !LSPROJ_SIMD
 void flatten(const NodeRecord& r, double* v, std::size_t stride) {
@@ -46,15 +47,17 @@ void flatten(const NodeRecord& r, double* v, std::size_t stride) {
   }
   v[9 * stride] = r.count;
   for (int e = 0; e < 6; ++e) v[(10 + e) * stride] = r.scatter[e];
-  v[16 * stride] = r.spread;
-  v[17 * stride] = r.origin_reach;
+  for (int e = 0; e < 10; ++e) v[(16 + e) * stride] = r.third[e];
+  v[26 * stride] = r.fourth;
+  v[27 * stride] = r.spread;
+  v[28 * stride] = r.origin_reach;
 }
 #endif
 // The output columns: dmin2, c0_lo, c0_hi, c_lo (3), c_hi (3), magnitude (3).
 constexpr int kOutputs = 12;
 
 // Where each field sits among a flattened record's kInputs values.
-enum Field { kLo = 0, kHi = 3, kMean = 6, kCount = 9, kScatter = 10, kSpread = 16, kOriginReach = 17 };
+enum Field { kLo = 0, kHi = 3, kMean = 6, kCount = 9, kScatter = 10, kThird = 16, kFourth = 26, kSpread = 27, kOriginReach = 28 };
 
 // What every node of one query shares.
 struct QueryTerms {
@@ -77,11 +80,13 @@ struct QueryTerms {
 
 // One node's bounds (a lane of T). First order: every weight lies in [alpha(dmax), alpha(dmin)] (the
 // kernel's rounding is monotone) and sum alpha_i (p_i - q) = mid sum (p_i - q) + sum (alpha_i - mid)(p_i - q).
-// Second order, in units x = (p - q) / r: about the mean the first-order term vanishes, the second
-// is exact from the scatter M, and the remainder is at most (1/6) sup|D^3| spread tr(M) at the
-// box's distance rho (beyond the gathered ball, where kernels/weights.hpp's constants hold). The
-// mean's rounding moves the expansion point: padded to first order, with |D alpha| <= 4 rho^-5 and
-// |D (alpha x)| <= 5 rho^-4.
+// Third order, in units x = (p - q) / r: about the mean the first-order term vanishes, the second
+// and third are exact from the scatter M and third moments T, and the remainder is at most
+// (1/24) sup|D^4| sum |a_i|^4 at the box's distance rho (beyond the gathered ball, where
+// kernels/weights.hpp's constants hold). The mean's rounding eta moves the expansion point: the
+// terms it changes are padded (|D alpha| <= 4 rho^-5, |D (alpha x)| <= 5 rho^-4 in the first order,
+// |D^2 alpha| <= 28 rho^-6, |D^2 (alpha x)| <= 36 rho^-5 in the second, the third-order constants
+// times tr M eta in the third), and the remainder is taken for offsets a_i - eta.
 template <class T>
 void bound(const T* v, const QueryTerms& qt, T* out) {
   using std::abs;
@@ -114,17 +119,20 @@ void bound(const T* v, const QueryTerms& qt, T* out) {
     out[9 + a] = a_hi * cnt * reach[a];
   }
 
-  const Multipole<T> p = multipole(cnt, v + kScatter, x, k, bias);
+  const T spread = v[kSpread] * sk, eta = mean_error * sk;
+  const T tr = (v[kScatter] + v[kScatter + 3] + v[kScatter + 5]) * k, abs3 = spread * tr;  // sum |a|^3 <= spread tr M
+  const Multipole<T> p = multipole(cnt, v + kScatter, v + kThird, x, k, sk, bias, abs3);
   const T inv_rho = one / sqrt(u_min), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
-          inv_rho6 = inv_rho4 * inv_rho2;
-  const T spread = v[kSpread] * sk;
+          inv_rho5 = inv_rho4 * inv_rho, inv_rho6 = inv_rho4 * inv_rho2, inv_rho7 = inv_rho6 * inv_rho;
+  const T fourth = fourth_moment_bound(v[kFourth] * k * k, abs3, p.tr, cnt, eta);
   const T rounding(1e-12);
-  const T pad0 = T(kThirdWeightTerm) * inv_rho6 * inv_rho * spread * p.tr + cnt * T(4.0) * inv_rho4 * inv_rho * mean_error * sk +
-                 rounding * p.c0_size;
+  const T shift0 = cnt * eta * (T(4.0) * inv_rho5 + T(14.0) * eta * inv_rho6) + T(kThirdDerivativeWeight / 2.0) * inv_rho7 * p.tr * eta;
+  const T pad0 = T(kFourthWeightTerm) * inv_rho4 * inv_rho4 * fourth + shift0 + rounding * p.c0_size;
   out[0] = dmin2;
   out[1] = max_of(cnt * a_lo, p.c0 - pad0);
   out[2] = min_of(cnt * a_hi, p.c0 + pad0);
-  const T remainder = moment_remainder(inv_rho6, spread, p.tr, cnt, zero) * r + cnt * T(5.0) * inv_rho4 * mean_error;
+  const T shift = cnt * eta * (T(5.0) * inv_rho4 + T(18.0) * eta * inv_rho5) + T(kThirdDerivativeMoment / 2.0) * inv_rho6 * p.tr * eta;
+  const T remainder = (T(kFourthMomentTerm) * inv_rho7 * fourth + shift) * r;
   for (int a = 0; a < 3; ++a) {
     const T est = p.c[a] * r, pad = remainder + rounding * p.c_size[a] * r;
     out[3 + a] = max_of(c_lo[a], est - pad);

@@ -18,13 +18,17 @@ struct WeightScale {
   double bias = 1.0;    // (h^2 / r^2)^2; 1 when r = h, which is then exactly Eq. 15
 };
 
-// Bounds on the kernel's third directional derivatives, for the far-field Taylor remainders. In
-// units x = (p_i - q) / r, alpha(x) = 1 / (bias + |x|^4); for |x| >= rho with rho^4 >= 10 bias:
+// Bounds on the kernel's third and fourth directional derivatives, for the far-field Taylor
+// remainders. In units x = (p_i - q) / r, alpha(x) = 1 / (bias + |x|^4); for |x| >= rho with
+// rho^4 >= 10 bias and unit u:
 //   |d^3/dt^3 alpha(x + t u)| <= kThirdDerivativeWeight rho^-7,
-//   |d^3/dt^3 (alpha x)(x + t u)| <= kThirdDerivativeMoment rho^-6   (unit u).
-// Both products are scale-free (x -> bias^(1/4) z maps bias to 1). Their suprema are the limits of
-// the pure power |x|^-4 along the radius, 120 and 60: tests/kernels scans rho and the angle of u.
+//   |d^3/dt^3 (alpha x)(x + t u)| <= kThirdDerivativeMoment rho^-6,
+//   |d^4/dt^4 alpha(x + t u)| <= kFourthDerivativeWeight rho^-8,
+//   |d^4/dt^4 (alpha x)(x + t u)| <= kFourthDerivativeMoment rho^-7   (lengths of vectors).
+// All are scale-free (x -> bias^(1/4) z maps bias to 1). Their suprema are the limits of the pure
+// power |x|^-4 along the radius, 120, 60, 840 and 360: tests/kernels scans rho and the angle of u.
 inline constexpr double kThirdDerivativeWeight = 128.0, kThirdDerivativeMoment = 64.0;
+inline constexpr double kFourthDerivativeWeight = 896.0, kFourthDerivativeMoment = 384.0;
 
 // The scale for a query whose nearest cloud point lies at squared distance d2_min, for scale h.
 WeightScale weight_scale(double d2_min, double h);

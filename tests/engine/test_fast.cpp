@@ -219,7 +219,7 @@ TEST_CASE("randomised: fast path = direct over many small clouds and parameters"
   CHECK(mismatches == 0);
 }
 
-TEST_CASE("far-node bounds hold the exact sums (first and second order, every node beyond the ball)") {
+TEST_CASE("far-node bounds hold the exact sums (first and third order, every node beyond the ball)") {
   Random rng(13);
   std::size_t checked = 0, tighter = 0;
   const auto clouds = adversarial_clouds(4000, 12, 500, 7);
@@ -257,7 +257,7 @@ TEST_CASE("far-node bounds hold the exact sums (first and second order, every no
           REQUIRE(cs[a] >= f.c[a].lo - slack * f.magnitude[a]);
           REQUIRE(cs[a] <= f.c[a].hi + slack * f.magnitude[a]);
         }
-        // The second order must be doing something: narrower than the first-order box alone.
+        // The third order must be doing something: narrower than the first-order box alone.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         const double w = cnt * (alpha(dmin2) - alpha(box_max_squared_distance(nd, q)));
         tighter += (f.c0.hi - f.c0.lo) < 0.5 * w;
@@ -320,14 +320,18 @@ TEST_CASE("fast path and direct: the same bits on every instruction set this CPU
 TEST_CASE("block expansions hold the exact sums of their nodes for every query of the block") {
   Random rng(29);
   std::size_t checked = 0, narrow = 0, nodes = 0;
+  double worst = 0.0;
   BlockExpansion e;
   const auto clouds = adversarial_clouds(6000, 21, 800, 5);
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     const SpatialIndex index(c->view(), 8);
     const CloudView pts = index.points();
     const double spacing = estimate_spacing(c->view());
+    // The point of least x: a block on the cloud's edge has its whole far field on one side, where
+    // the odd-order terms of the expansion add up instead of cancelling.
+    const std::size_t edge = static_cast<std::size_t>(std::min_element(c->x.begin(), c->x.end()) - c->x.begin());
     for (int k = 0; k < 16; ++k) {
-      const std::size_t at = static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
+      const std::size_t at = k % 4 == 1 ? edge : static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
       const Vec3 centre(c->x[at], c->y[at], c->z[at] + (k % 4 == 0 ? rng.uniform(-30, 30) * spacing : 0.0));
       const Vec3 half(rng.uniform(0, 5) * spacing, rng.uniform(0, 5) * spacing, rng.uniform(0, 2) * spacing);
       const double h = spacing * rng.uniform(0.5, 8.0), tolerance = std::pow(10.0, -rng.uniform(2.5, 4));
@@ -370,6 +374,10 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
           REQUIRE(cs[a] >= b.c_lo[a] - slack * b.magnitude[a]);
           REQUIRE(cs[a] <= b.c_hi[a] + slack * b.magnitude[a]);
         }
+        for (int a = 0; a < 3; ++a) {  // how far inside its interval the exact sum lies
+          const double mid = (b.c_lo[a] + b.c_hi[a]) / 2, half = (b.c_hi[a] - b.c_lo[a]) / 2;
+          worst = std::max(worst, std::abs(cs[a] - mid) / half);
+        }
         // The expansion must be doing something: narrower than the nodes' first-order boxes.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         double first_order = 0.0;
@@ -384,7 +392,10 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
       CHECK_FALSE(e.bounds(outside, kernels::weight_scale(0.0, h), b));
     }
   }
-  MESSAGE(checked << " queries checked against " << nodes << " expanded nodes, " << narrow << " with c0 under a quarter of the first-order width");
+  MESSAGE(checked << " queries checked against " << nodes << " expanded nodes, " << narrow << " with c0 under a quarter of the first-order width, worst " << worst);
   CHECK(checked > 400);
   CHECK(narrow > checked / 3);
+  // The estimate itself is close: its error is 0.16 of the half-width at worst (0.6 without the
+  // cubic terms in delta, which the bounds alone do not catch: they are that loose).
+  CHECK(worst < 0.3);
 }

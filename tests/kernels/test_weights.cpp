@@ -93,30 +93,36 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
 
 namespace {
 
-// Third derivatives at t = 0 of alpha(x + t u) and of (alpha x)(x + t u) (its length), for
-// alpha = 1 / (bias + s^2), s = |x + t u|^2: from the Taylor series of s, s^2 and 1 / (bias + s^2).
-std::pair<double, double> third_derivatives(const double x[3], const double u[3], double bias) {
+// Third and fourth derivatives at t = 0 of alpha(x + t u) and of (alpha x)(x + t u) (its length),
+// for alpha = 1 / (bias + s^2), s = |x + t u|^2: from the Taylor series of s, s^2 and 1 / (bias + s^2).
+struct Derivatives {
+  double w3, m3, w4, m4;
+};
+Derivatives derivatives(const double x[3], const double u[3], double bias) {
   const double a = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], b = x[0] * u[0] + x[1] * u[1] + x[2] * u[2];
   const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-  const double s[4] = {a, 2 * b, uu, 0.0};
-  double q[4] = {0.0, 0.0, 0.0, 0.0};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; i + j < 4; ++j) q[i + j] += s[i] * s[j];
+  const double s[5] = {a, 2 * b, uu, 0.0, 0.0};
+  double q[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; i + j < 5; ++j) q[i + j] += s[i] * s[j];
   q[0] += bias;
-  double p[4] = {1.0 / q[0], 0.0, 0.0, 0.0};  // series of 1 / q
-  for (int n = 1; n < 4; ++n) {
+  double p[5] = {1.0 / q[0], 0.0, 0.0, 0.0, 0.0};  // series of 1 / q
+  for (int n = 1; n < 5; ++n) {
     double v = 0.0;
     for (int k = 1; k <= n; ++k) v += q[k] * p[n - k];
     p[n] = -v / q[0];
   }
-  double moment2 = 0.0;  // t^3 coefficient of (x + t u) / q is x p3 + u p2
-  for (int c = 0; c < 3; ++c) moment2 += (x[c] * p[3] + u[c] * p[2]) * (x[c] * p[3] + u[c] * p[2]);
-  return {6.0 * std::abs(p[3]), 6.0 * std::sqrt(moment2)};
+  double moment3 = 0.0, moment4 = 0.0;  // t^n coefficient of (x + t u) / q is x p_n + u p_(n-1)
+  for (int c = 0; c < 3; ++c) {
+    moment3 += (x[c] * p[3] + u[c] * p[2]) * (x[c] * p[3] + u[c] * p[2]);
+    moment4 += (x[c] * p[4] + u[c] * p[3]) * (x[c] * p[4] + u[c] * p[3]);
+  }
+  return {6.0 * std::abs(p[3]), 6.0 * std::sqrt(moment3), 24.0 * std::abs(p[4]), 24.0 * std::sqrt(moment4)};
 }
 
 }  // namespace
 
-TEST_CASE("the third-derivative constants of the far-field remainders bound the kernel (rho^4 >= 10 bias)") {
+TEST_CASE("the third- and fourth-derivative constants of the far-field remainders bound the kernel (rho^4 >= 10 bias)") {
   // The series against central differences, so the scan below measures the right thing.
   const double x0[3] = {2.1, -0.7, 0.4}, u0[3] = {0.6, 0.0, 0.8};
   auto along = [&](double t, int which) {
@@ -124,31 +130,44 @@ TEST_CASE("the third-derivative constants of the far-field remainders bound the 
     const double s = y[0] * y[0] + y[1] * y[1] + y[2] * y[2], alpha = 1.0 / (1.0 + s * s);
     return which < 0 ? alpha : alpha * y[which];
   };
-  const double e = 1e-3;
+  const double e = 1e-3, e4 = 1e-2;
   auto fd3 = [&](int which) { return (along(2 * e, which) - 2 * along(e, which) + 2 * along(-e, which) - along(-2 * e, which)) / (2 * e * e * e); };
-  const auto [w3, m3] = third_derivatives(x0, u0, 1.0);
-  CHECK(w3 == doctest::Approx(std::abs(fd3(-1))).epsilon(1e-4));
-  CHECK(m3 == doctest::Approx(std::hypot(fd3(0), fd3(1), fd3(2))).epsilon(1e-4));
+  auto fd4 = [&](int which) {
+    return (along(2 * e4, which) - 4 * along(e4, which) + 6 * along(0.0, which) - 4 * along(-e4, which) + along(-2 * e4, which)) /
+           (e4 * e4 * e4 * e4);
+  };
+  const Derivatives d0 = derivatives(x0, u0, 1.0);
+  CHECK(d0.w3 == doctest::Approx(std::abs(fd3(-1))).epsilon(1e-4));
+  CHECK(d0.m3 == doctest::Approx(std::hypot(fd3(0), fd3(1), fd3(2))).epsilon(1e-4));
+  CHECK(d0.w4 == doctest::Approx(std::abs(fd4(-1))).epsilon(1e-3));
+  CHECK(d0.m4 == doctest::Approx(std::hypot(fd4(0), fd4(1), fd4(2))).epsilon(1e-3));
 
   // By symmetry the values depend on |x| = rho and the angle between x and u only.
   for (const double bias : {1.0, 1e-2}) {
-    double sup_w = 0.0, sup_m = 0.0;
+    double sup_w3 = 0.0, sup_m3 = 0.0, sup_w4 = 0.0, sup_m4 = 0.0;
     const double rho_min = std::pow(10.0 * bias, 0.25), rho_max = 1e6 * rho_min;
     for (int i = 0; i <= 2000; ++i) {
       const double rho = rho_min * std::pow(rho_max / rho_min, i / 2000.0);
       for (int j = 0; j <= 2000; ++j) {
         const double angle = M_PI * j / 2000.0, x[3] = {rho, 0.0, 0.0}, u[3] = {std::cos(angle), std::sin(angle), 0.0};
-        const auto [w, m] = third_derivatives(x, u, bias);
-        sup_w = std::max(sup_w, w * std::pow(rho, 7));
-        sup_m = std::max(sup_m, m * std::pow(rho, 6));
+        const Derivatives d = derivatives(x, u, bias);
+        sup_w3 = std::max(sup_w3, d.w3 * std::pow(rho, 7));
+        sup_m3 = std::max(sup_m3, d.m3 * std::pow(rho, 6));
+        sup_w4 = std::max(sup_w4, d.w4 * std::pow(rho, 8));
+        sup_m4 = std::max(sup_m4, d.m4 * std::pow(rho, 7));
       }
     }
-    MESSAGE("bias " << bias << ": sup rho^7 |D3 alpha| = " << sup_w << ", sup rho^6 |D3 alpha x| = " << sup_m);
-    CHECK(sup_w <= kThirdDerivativeWeight);
-    CHECK(sup_m <= kThirdDerivativeMoment);
-    // Not loose by much: the suprema are the pure power's 120 and 60.
-    CHECK(sup_w > 0.9 * kThirdDerivativeWeight);
-    CHECK(sup_m > 0.9 * kThirdDerivativeMoment);
+    MESSAGE("bias " << bias << ": sup rho^7 |D3 alpha| = " << sup_w3 << ", sup rho^6 |D3 alpha x| = " << sup_m3
+                    << ", sup rho^8 |D4 alpha| = " << sup_w4 << ", sup rho^7 |D4 alpha x| = " << sup_m4);
+    CHECK(sup_w3 <= kThirdDerivativeWeight);
+    CHECK(sup_m3 <= kThirdDerivativeMoment);
+    CHECK(sup_w4 <= kFourthDerivativeWeight);
+    CHECK(sup_m4 <= kFourthDerivativeMoment);
+    // Not loose by much: the suprema are the pure power's 120, 60, 840 and 360.
+    CHECK(sup_w3 > 0.9 * kThirdDerivativeWeight);
+    CHECK(sup_m3 > 0.9 * kThirdDerivativeMoment);
+    CHECK(sup_w4 > 0.9 * kFourthDerivativeWeight);
+    CHECK(sup_m4 > 0.9 * kFourthDerivativeMoment);
   }
 }
 
