@@ -13,6 +13,9 @@
 
 #if LSPROJ_SIMD
 #include <xsimd/xsimd.hpp>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #endif
 
 
@@ -27,6 +30,7 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 using B = xsimd::batch<double>;
 B max_of(const B& a, const B& b) { return xsimd::select(a < b, b, a); }
 B min_of(const B& a, const B& b) { return xsimd::select(b < a, b, a); }
+using I = xsimd::batch<std::int64_t>;
 #else
 double max_of(double a, double b) { return a < b ? b : a; }
 double min_of(double a, double b) { return b < a ? b : a; }
@@ -53,6 +57,48 @@ void flatten(const NodeRecord& r, double* v, std::size_t stride) {
   v[28 * stride] = r.origin_reach;
 }
 #endif
+#if LSPROJ_SIMD
+// The kInputs fields of W records (at[l]: record l's offset in doubles), one register each. xsimd
+// emulates a gather with a broadcast and a blend per lane, and this CPU family's gather instruction
+// was slower still (26 against 18 ns a node); with AVX-512 the records are loaded as rows, eight
+// fields at a time, and transposed in three rounds of shuffles (the same values).
+// v has room for kInputs rounded up to a multiple of 8 (the fields past kInputs are zeros).
+constexpr int kLoaded = (kInputs + 7) / 8 * 8;
+void load_fields(const double* base, const std::int64_t* at, B* v) {
+#if defined(__AVX512F__)
+  static_assert(B::size == 8, "AVX-512 batches of 8 doubles");
+#pragma GCC unroll 4
+  for (int first = 0; first < kInputs; first += 8) {
+    const int count = std::min(8, kInputs - first);
+    const auto mask = static_cast<__mmask8>((1u << count) - 1u);  // no read past a record's last field
+    __m512d r[8], t[8], u[8], c[8];
+    for (int l = 0; l < 8; ++l) r[l] = _mm512_maskz_loadu_pd(mask, base + at[l] + first);
+    for (int l = 0; l < 8; l += 2) {  // fields 0, 2, 4, 6 and 1, 3, 5, 7 of records l, l + 1
+      t[l] = _mm512_unpacklo_pd(r[l], r[l + 1]);
+      t[l + 1] = _mm512_unpackhi_pd(r[l], r[l + 1]);
+    }
+    for (int h = 0; h < 8; h += 4) {  // records h .. h + 3: fields (0, 4), (2, 6), (1, 5), (3, 7)
+      u[h] = _mm512_shuffle_f64x2(t[h], t[h + 2], 0x88);
+      u[h + 1] = _mm512_shuffle_f64x2(t[h], t[h + 2], 0xDD);
+      u[h + 2] = _mm512_shuffle_f64x2(t[h + 1], t[h + 3], 0x88);
+      u[h + 3] = _mm512_shuffle_f64x2(t[h + 1], t[h + 3], 0xDD);
+    }
+    const int field[4][2] = {{0, 4}, {2, 6}, {1, 5}, {3, 7}};
+    for (int g = 0; g < 4; ++g) {
+      c[field[g][0]] = _mm512_shuffle_f64x2(u[g], u[g + 4], 0x88);
+      c[field[g][1]] = _mm512_shuffle_f64x2(u[g], u[g + 4], 0xDD);
+    }
+    for (int f = 0; f < 8; ++f) v[first + f] = B(c[f]);  // whole blocks: a copy of fixed size
+  }
+#else
+  alignas(64) std::int64_t index[B::size];
+  std::copy(at, at + B::size, index);
+  const I offsets = I::load_aligned(index);
+  for (int j = 0; j < kInputs; ++j) v[j] = B::gather(base + j, offsets);
+#endif
+}
+#endif
+
 // The output columns: dmin2, c0_lo, c0_hi, c_lo (3), c_hi (3), magnitude (3).
 constexpr int kOutputs = 12;
 
@@ -88,7 +134,7 @@ struct QueryTerms {
 // |D^2 alpha| <= 28 rho^-6, |D^2 (alpha x)| <= 36 rho^-5 in the second, the third-order constants
 // times tr M eta in the third), and the remainder is taken for offsets a_i - eta.
 template <class T>
-void bound(const T* v, const QueryTerms& qt, T* out) {
+[[gnu::always_inline]] inline void bound(const T* v, const QueryTerms& qt, T* out) {
   using std::abs;
   using std::sqrt;
   const T k(qt.k), sk(qt.sk), r(qt.r), bias(qt.bias), zero(0.0), one(1.0);
@@ -156,11 +202,10 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
   const QueryTerms qt(query);
   double* out[kOutputs] = {o.dmin2,   o.c0_lo,   o.c0_hi,   o.c_lo[0],      o.c_lo[1],      o.c_lo[2],
                            o.c_hi[0], o.c_hi[1], o.c_hi[2], o.magnitude[0], o.magnitude[1], o.magnitude[2]};
-  alignas(64) double lanes[kOutputs][kLanes] = {};
+  alignas(64) double lanes[kOutputs][kLanes];  // rows 1 .. 11 written whole below (no memset per call)
   double count = 0.0;
 #if LSPROJ_SIMD
   // Each field of W records gathered into one register: records are kInputs doubles apart.
-  using I = xsimd::batch<std::int64_t>;
   constexpr std::size_t W = B::size, K = kLanes / W;
   static_assert(I::size == W && kLanes % W == 0, "one index per lane, whole batches per 8 lanes");
   const double* base = &records.data()->lo[0];
@@ -175,9 +220,8 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
     const std::size_t n = std::min(W, nodes.size() - i);
     for (std::size_t l = 0; l < W; ++l)  // lanes past the end repeat the last node
       at[l] = static_cast<std::int64_t>(nodes[i + std::min(l, n - 1)]) * kInputs;
-    const I index = I::load_aligned(at);
-    B v[kInputs], r[kOutputs];
-    for (int j = 0; j < kInputs; ++j) v[j] = B::gather(base + j, index);
+    B v[kLoaded], r[kOutputs];
+    load_fields(base, at, v);
     bound(v, qt, r);
     for (int j = 0; j < kOutputs; ++j) r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
     const auto bounded = (r[0] > radius2) & (lane < B(static_cast<double>(n)));
@@ -191,6 +235,8 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
   counted.store_aligned(counts);
   for (double c : counts) count += c;
 #else
+  for (auto& row : lanes)
+    for (double& l : row) l = 0.0;
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     double v[kInputs], r[kOutputs];
     flatten(records[nodes[i]], v, 1);

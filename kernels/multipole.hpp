@@ -35,7 +35,7 @@ inline constexpr int kThirdIndex[3][3][3] = {{{0, 1, 2}, {1, 3, 4}, {2, 4, 5}},
 // sum (p - mean)^(x3) (unscaled); abs3 bounds sum |p - mean|^3 and the rounding of every third
 // moment, in units of r (spread tr M does).
 template <class T>
-Multipole<T> multipole(T cnt, const T scatter[6], const T third[10], const T x[3], T k, T sk, T bias, T abs3) {
+[[gnu::always_inline]] inline Multipole<T> multipole(T cnt, const T scatter[6], const T third[10], const T x[3], T k, T sk, T bias, T abs3) {
   using std::abs;
   Multipole<T> p;
   const T s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], s2 = s * s, inv_d = T(1.0) / (bias + s2), inv_d2 = inv_d * inv_d;
