@@ -236,14 +236,16 @@ bool BlockExpansion::bounds(const double q[3], const kernels::WeightScale& scale
   const double pad0 = rem_c0_.at(delta, dlen, eta) + pad_c0_ + shift(shift_c0_) + rounding * cubic(size_c0_, dlen);
   out.c0_lo = std::max(0.0, (c0 - pad0) * factor * (1 - 4 * kUnit));
   out.c0_hi = (c0 + pad0) * factor * (1 + 4 * kUnit);
-  const double rem = rem_c_.at(delta, dlen, eta) + pad_c_ + shift(shift_c_) + rounding * cubic(size_c_, dlen);
+  // The remainder and the means' rounding bound a vector's length (the ball); the evaluation's
+  // rounding is per axis (the box).
+  const double ball = rem_c_.at(delta, dlen, eta) + pad_c_ + shift(shift_c_), box = rounding * cubic(size_c_, dlen);
+  out.c_ball = ball * h_ * factor * (1 + 4 * kUnit);
   for (int a = 0; a < 3; ++a) {
     double c = 0.0;
     for (int e = 0; e < kTerms; ++e) c += c_[a][e] * mono[e];
-    const double pad = rem * h_ * factor * (1 + 4 * kUnit);
     const double mid = c * h_ * factor;
-    out.c_lo[a] = mid - pad - 4 * kUnit * std::abs(mid);
-    out.c_hi[a] = mid + pad + 4 * kUnit * std::abs(mid);
+    out.c_mid[a] = mid;
+    out.c_box[a] = box * h_ * factor * (1 + 4 * kUnit) + 4 * kUnit * std::abs(mid);
     out.magnitude[a] = magnitude_[a] * factor * (1 + 4 * kUnit);
   }
   return true;

@@ -18,11 +18,12 @@ namespace lsproj {
 using Multipole = kernels::Multipole<double>;
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias);
 
-// Intervals holding the exact shares of c0 and c (relative to the query) of a set of nodes, and a
-// bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
+// The sets holding the exact shares of c0 (an interval) and c (c_mid + a box of half-widths c_box
+// + a ball of radius c_ball, as kernels/far_field.hpp's rows) of a set of nodes, relative to the
+// query, and a bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
 struct FarFieldBounds {
   double c0_lo = 0.0, c0_hi = 0.0;
-  double c_lo[3] = {0.0, 0.0, 0.0}, c_hi[3] = {0.0, 0.0, 0.0};
+  double c_mid[3] = {0.0, 0.0, 0.0}, c_box[3] = {0.0, 0.0, 0.0}, c_ball = 0.0;
   double magnitude[3] = {0.0, 0.0, 0.0};
 };
 

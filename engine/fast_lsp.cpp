@@ -11,8 +11,8 @@ namespace lsproj {
 namespace {
 
 constexpr double kUnit = std::numeric_limits<double>::epsilon();
-// The fourth-order remainder (units of r) a far node may keep without being opened: measured best
-// on the 1M benchmark scan with the paper preset (1e-4 .. 1e-2 all within 25 %).
+// The fourth-order remainder (units of r) a far node may keep without being opened: on the 1M
+// benchmark scan with the paper preset 5e-4 .. 3e-3 measured equal within noise, 1e-2 slower.
 constexpr double kOpenTolerance = 1e-3;
 // The remainder (units of h) a node may bring into a block's local expansion.
 constexpr double kExpansionTolerance = 1e-3;
@@ -77,8 +77,8 @@ void FastScratch::FarRows::resize(std::size_t n) {
   size_ = n;
   if (n + kernels::kBoundBatch <= node.size()) return;  // the kernel writes whole batches past the end
   const std::size_t grown = std::max<std::size_t>(n + kernels::kBoundBatch, 2 * node.size());
-  for (auto* c : {&dmin2, &c0_lo, &c0_hi, &c_lo[0], &c_lo[1], &c_lo[2], &c_hi[0], &c_hi[1], &c_hi[2], &magnitude[0],
-                  &magnitude[1], &magnitude[2]})
+  for (auto* c : {&dmin2, &c0_lo, &c0_hi, &c_mid[0], &c_mid[1], &c_mid[2], &c_box[0], &c_box[1], &c_box[2], &c_ball,
+                  &magnitude[0], &magnitude[1], &magnitude[2]})
     c->resize(grown);
   node.resize(grown);
 }
@@ -87,8 +87,9 @@ kernels::NodeBoundColumns FastScratch::FarRows::from(std::size_t row) {
   return {dmin2.data() + row,
           c0_lo.data() + row,
           c0_hi.data() + row,
-          {c_lo[0].data() + row, c_lo[1].data() + row, c_lo[2].data() + row},
-          {c_hi[0].data() + row, c_hi[1].data() + row, c_hi[2].data() + row},
+          {c_mid[0].data() + row, c_mid[1].data() + row, c_mid[2].data() + row},
+          {c_box[0].data() + row, c_box[1].data() + row, c_box[2].data() + row},
+          c_ball.data() + row,
           {magnitude[0].data() + row, magnitude[1].data() + row, magnitude[2].data() + row}};
 }
 
@@ -97,9 +98,11 @@ FastScratch::FarNode FastScratch::FarRows::operator[](std::size_t row) const {
   f.node = node[row];
   f.c0 = {c0_lo[row], c0_hi[row]};
   for (int a = 0; a < 3; ++a) {
-    f.c[a] = {c_lo[a][row], c_hi[a][row]};
+    f.c_mid[a] = c_mid[a][row];
+    f.c_box[a] = c_box[a][row];
     f.magnitude[a] = magnitude[a][row];
   }
+  f.c_ball = c_ball[row];
   return f;
 }
 
@@ -125,7 +128,7 @@ namespace {
 
 struct PassOne {
   Interval c0;
-  Interval c[3];
+  MomentSet c;  // holds c (relative to q)
   bool is_exact = false;
   std::size_t n = 0;       // cloud size
 };
@@ -216,9 +219,11 @@ class PassOneBounds {
             (near_c0_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
     for (int a = 0; a < 3; ++a) {
       const double magnitude = near_abs_[a] + far_abs_[a];
-      const double pad = sum_error * magnitude + (far ? drift_ * far_abs_[a] : 0.0);
-      p.c[a] = {near_c_[a] + (far ? far_c_[a].lo : 0.0) - pad, near_c_[a] + (far ? far_c_[a].hi : 0.0) + pad};
+      const double pad = sum_error * magnitude + (far ? drift_ * (far_abs_[a] + far_box_[a] + far_ball_) : 0.0);
+      p.c.mid[a] = near_c_[a] + (far ? far_mid_[a] : 0.0);
+      p.c.box[a] = pad + (far ? far_box_[a] : 0.0);
     }
+    p.c.ball = far ? far_ball_ * (1 + drift_) : 0.0;
     return p;
   }
 
@@ -297,10 +302,11 @@ class PassOneBounds {
     far_c0_.lo += t.c0_lo;
     far_c0_.hi += t.c0_hi;
     for (int a = 0; a < 3; ++a) {
-      far_c_[a].lo += t.c_lo[a];
-      far_c_[a].hi += t.c_hi[a];
+      far_mid_[a] += t.c_mid[a];
+      far_box_[a] += t.c_box[a];
       far_abs_[a] += t.magnitude[a];
     }
+    far_ball_ += t.c_ball;
     drift_ += 4 * kUnit * static_cast<double>(t.count);  // as account() per node: a sum of count terms, then one addition
     counters_.nodes_bounded += t.count;
     for (std::size_t k = 0; k < ids.size(); ++k) {
@@ -325,10 +331,11 @@ class PassOneBounds {
     rows.c0_lo[row] = b.c0_lo;
     rows.c0_hi[row] = b.c0_hi;
     for (int a = 0; a < 3; ++a) {
-      rows.c_lo[a][row] = b.c_lo[a];
-      rows.c_hi[a][row] = b.c_hi[a];
+      rows.c_mid[a][row] = b.c_mid[a];
+      rows.c_box[a][row] = b.c_box[a];
       rows.magnitude[a][row] = b.magnitude[a];
     }
+    rows.c_ball[row] = b.c_ball;
     keep(row);
   }
 
@@ -358,9 +365,9 @@ class PassOneBounds {
   // only S2 needs the bounds, through c0; otherwise t_1 does, through c and c0.
   double width(std::uint32_t row) const {
     const FastScratch::FarRows& f = s_.far_rows;
-    double width2 = 0.0;
-    for (int a = 0; a < 3; ++a) width2 += (f.c_hi[a][row] - f.c_lo[a][row]) * (f.c_hi[a][row] - f.c_lo[a][row]) / 4;
-    return (f.c0_hi[row] - f.c0_lo[row]) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : std::sqrt(width2));
+    double box2 = 0.0;
+    for (int a = 0; a < 3; ++a) box2 += f.c_box[a][row] * f.c_box[a][row];
+    return (f.c0_hi[row] - f.c0_lo[row]) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : f.c_ball[row] + std::sqrt(box2));
   }
 
   // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
@@ -369,10 +376,11 @@ class PassOneBounds {
     far_c0_.lo += sign * f.c0_lo[row];
     far_c0_.hi += sign * f.c0_hi[row];
     for (int a = 0; a < 3; ++a) {
-      far_c_[a].lo += sign * f.c_lo[a][row];
-      far_c_[a].hi += sign * f.c_hi[a][row];
+      far_mid_[a] += sign * f.c_mid[a][row];
+      far_box_[a] += sign * f.c_box[a][row];
       far_abs_[a] += sign * f.magnitude[a][row];
     }
+    far_ball_ += sign * f.c_ball[row];
     drift_ += 4 * kUnit;
   }
 
@@ -458,34 +466,11 @@ class PassOneBounds {
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
-  Interval far_c0_, far_c_[3];
+  Interval far_c0_;
+  double far_mid_[3] = {0.0, 0.0, 0.0}, far_box_[3] = {0.0, 0.0, 0.0}, far_ball_ = 0.0;  // c's far set: mid + box + ball
   double far_abs_[3] = {0.0, 0.0, 0.0};
   double drift_ = 0.0;  // relative rounding accumulated by the running far totals
 };
-
-// Interval of t_1: |m| for LSP, m . n for DP, from the intervals of c and c0.
-Interval t_interval(const PassOne& p, const Vec3* dir) {
-  Interval m[3];
-  for (int a = 0; a < 3; ++a) m[a] = divide(p.c[a], p.c0);
-  Interval t;
-  if (dir) {
-    for (int a = 0; a < 3; ++a) {
-      const double u = m[a].lo * (*dir)[a], v = m[a].hi * (*dir)[a];
-      t.lo += std::min(u, v);
-      t.hi += std::max(u, v);
-    }
-  } else {
-    double lo2 = 0.0, hi2 = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      const double nearest = m[a].lo > 0 ? m[a].lo : m[a].hi < 0 ? -m[a].hi : 0.0;
-      const double farthest = std::max(std::abs(m[a].lo), std::abs(m[a].hi));
-      lo2 += nearest * nearest;
-      hi2 += farthest * farthest;
-    }
-    t = {std::sqrt(lo2), std::sqrt(hi2)};
-  }
-  return widen(t, 1e-12);
-}
 
 // Moments of the first n entries of the sorted ball, from the prefix sums.
 kernels::Moments prefix_moments(const FastScratch& s, std::size_t n) {
@@ -542,6 +527,28 @@ kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], co
 }
 
 }  // namespace
+
+std::pair<double, double> t1_interval(const MomentSet& c, double c0_lo, double c0_hi, const Vec3* dir) {
+  Interval t;
+  if (dir) {
+    double cn = 0.0, pad = c.ball;
+    for (int a = 0; a < 3; ++a) {
+      cn += c.mid[a] * (*dir)[a];
+      pad += c.box[a] * std::abs((*dir)[a]);
+    }
+    t = divide({cn - pad, cn + pad}, {c0_lo, c0_hi});
+  } else {
+    double lo2 = 0.0, hi2 = 0.0;  // |c| over the box: its nearest and farthest points, then the ball
+    for (int a = 0; a < 3; ++a) {
+      const double nearest = std::max(0.0, std::abs(c.mid[a]) - c.box[a]), farthest = std::abs(c.mid[a]) + c.box[a];
+      lo2 += nearest * nearest;
+      hi2 += farthest * farthest;
+    }
+    t = {std::max(0.0, std::sqrt(lo2) - c.ball) / c0_hi, (std::sqrt(hi2) + c.ball) / c0_lo};
+  }
+  t = widen(t, 1e-12);
+  return {t.lo, t.hi};
+}
 
 double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale) {
   // alpha_lim of pass 1 is at least alpha_max / 11, so S2 lies in the ball where
@@ -619,7 +626,8 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
       else pass_one.refine(std::max<std::size_t>(8, s.far.size() / 32));
       return true;
     };
-    const Interval t1 = t_interval(p1, dir);
+    const auto [t1_lo, t1_hi] = t1_interval(p1.c, p1.c0.lo, p1.c0.hi, dir);
+    const Interval t1{t1_lo, t1_hi};
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
       if (!counted_exact) ++counters.tightened;
       kernels::Moments m = exact_pass_one(index, qa, scale);

@@ -8,6 +8,7 @@
 #include "kernels/weights.hpp"
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace lsproj {
@@ -55,17 +56,20 @@ struct FastScratch {
     std::uint32_t index;       // original index, the tie-break of the sort
   };
   std::vector<Candidate> ball;
-  struct FarNode {  // a node of the far field, kept whole with interval bounds
+  struct FarNode {  // a node of the far field, kept whole with bounds (kernels/far_field.hpp)
     double magnitude[3];
     struct {
       double lo, hi;
-    } c0, c[3];
+    } c0;
+    double c_mid[3], c_box[3], c_ball;  // c lies in c_mid + box + ball
     std::uint32_t node;
+    double c_lo(int a) const { return c_mid[a] - c_box[a] - c_ball; }  // the set's extent on axis a
+    double c_hi(int a) const { return c_mid[a] + c_box[a] + c_ball; }
   };
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel
   // writes (kernels/far_field.hpp).
   struct FarRows {
-    std::vector<double> dmin2, c0_lo, c0_hi, c_lo[3], c_hi[3], magnitude[3];
+    std::vector<double> dmin2, c0_lo, c0_hi, c_mid[3], c_box[3], c_ball, magnitude[3];
     std::vector<std::uint32_t> node;
     std::size_t size() const { return size_; }
     void resize(std::size_t n);  // grows the columns only past their largest size so far
@@ -83,6 +87,16 @@ struct FastScratch {
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
+
+// A set holding c = sum alpha_i (p_i - q) as the far-field bounds give it: mid plus a box of
+// half-widths box plus a ball of radius ball (kernels/far_field.hpp).
+struct MomentSet {
+  double mid[3], box[3], ball;
+};
+
+// The interval of t_1 over every c in the set and c0 in [c0_lo, c0_hi] (c0_lo > 0), padded for its
+// own rounding: |c| / c0 for LSP, (c . n) / c0 for DP along the unit vector *dir.
+std::pair<double, double> t1_interval(const MomentSet& c, double c0_lo, double c0_hi, const Vec3* dir);
 
 // Squared radius of the ball around q that holds every possible S2 (q's nearest point at squared
 // distance d2_min): the fast path weighs it exactly and bounds what lies beyond.

@@ -27,12 +27,16 @@ struct NodeRecord {
 // One output row per bounded node. A row is a bound only where dmin2 (the squared distance from the
 // query to the node's box, computed as index.hpp's box_min_squared_distance) exceeds the squared
 // radius of the query's gathered ball (engine/fast_lsp); other rows hold no meaning.
+// A node's exact share of c = sum alpha_i (p_i - q) lies in c_mid + [-c_box, c_box] (per axis) +
+// a ball of radius c_ball: the Taylor remainder bounds a vector's length, which t_1 = |m| reads
+// more tightly than a box of that half-width on every axis.
 struct NodeBoundColumns {
   double* dmin2;
   double* c0_lo;
   double* c0_hi;
-  double* c_lo[3];
-  double* c_hi[3];
+  double* c_mid[3];
+  double* c_box[3];
+  double* c_ball;
   double* magnitude[3];  // bounds sum alpha_i |p_i - q| per axis (the rounding pads' measure)
 };
 
@@ -51,12 +55,12 @@ inline constexpr std::size_t kBoundBatch = 8;
 // the weight kernels sum (the same bits on every set); count is their number.
 struct NodeBoundTotals {
   double c0_lo = 0.0, c0_hi = 0.0;
-  double c_lo[3] = {0.0, 0.0, 0.0}, c_hi[3] = {0.0, 0.0, 0.0}, magnitude[3] = {0.0, 0.0, 0.0};
+  double c_mid[3] = {0.0, 0.0, 0.0}, c_box[3] = {0.0, 0.0, 0.0}, c_ball = 0.0, magnitude[3] = {0.0, 0.0, 0.0};
   std::size_t count = 0;
 };
 
-// Writes row k of `out` for node nodes[k]: its box distance, intervals holding its exact shares of
-// c0 and of c = sum alpha_i (p_i - q), and the magnitude bound; returns the totals of the rows
+// Writes row k of `out` for node nodes[k]: its box distance, the sets holding its exact shares of
+// c0 (an interval) and of c (box plus ball), and the magnitude bound; returns the totals of the rows
 // beyond the squared radius r2 (the caller's ball). The same bits on every instruction set.
 NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
                                 double r2, const NodeBoundColumns& out);

@@ -30,10 +30,13 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 using B = xsimd::batch<double>;
 B max_of(const B& a, const B& b) { return xsimd::select(a < b, b, a); }
 B min_of(const B& a, const B& b) { return xsimd::select(b < a, b, a); }
+template <class M>
+B select_of(const M& m, const B& a, const B& b) { return xsimd::select(m, a, b); }
 using I = xsimd::batch<std::int64_t>;
 #else
 double max_of(double a, double b) { return a < b ? b : a; }
 double min_of(double a, double b) { return b < a ? b : a; }
+double select_of(bool m, double a, double b) { return m ? a : b; }
 #endif
 
 // A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), third (10), fourth,
@@ -99,8 +102,9 @@ void load_fields(const double* base, const std::int64_t* at, B* v) {
 }
 #endif
 
-// The output columns: dmin2, c0_lo, c0_hi, c_lo (3), c_hi (3), magnitude (3).
-constexpr int kOutputs = 12;
+// The output columns: dmin2, c0_lo, c0_hi, c_mid (3), c_box (3), c_ball, magnitude (3).
+constexpr int kOutputs = 13;
+enum Output { kDmin2 = 0, kC0Lo = 1, kC0Hi = 2, kCMid = 3, kCBox = 6, kCBall = 9, kMagnitude = 10 };
 
 // Where each field sits among a flattened record's kInputs values.
 enum Field { kLo = 0, kHi = 3, kMean = 6, kCount = 9, kScatter = 10, kThird = 16, kFourth = 26, kSpread = 27, kOriginReach = 28 };
@@ -155,14 +159,14 @@ template <class T>
   const T mid = (a_hi + a_lo) / T(2.0), half = (a_hi - a_lo) / T(2.0);
   const T mean_error = T(128.0 * kUnit) * (v[kOriginReach] + T(qt.q_offset));  // |computed mean - mean|, real units
 
-  T x[3], c_lo[3], c_hi[3];
+  T x[3], first_mid[3], first_half[3], first2 = zero;
   for (int a = 0; a < 3; ++a) {
     const T rel = mean[a] - T(qt.qo[a]), sum = cnt * rel;  // mean - q, and sum (p_i - q)
     x[a] = rel * sk;
-    const T pad = half * cnt * reach[a] + T(1e-9) * a_hi * (cnt * reach[a] + abs(sum)) + a_hi * cnt * mean_error;
-    c_lo[a] = mid * sum - pad;
-    c_hi[a] = mid * sum + pad;
-    out[9 + a] = a_hi * cnt * reach[a];
+    first_half[a] = half * cnt * reach[a] + T(1e-9) * a_hi * (cnt * reach[a] + abs(sum)) + a_hi * cnt * mean_error;
+    first_mid[a] = mid * sum;
+    first2 = first2 + first_half[a] * first_half[a];
+    out[kMagnitude + a] = a_hi * cnt * reach[a];
   }
 
   const T spread = v[kSpread] * sk, eta = mean_error * sk;
@@ -174,24 +178,27 @@ template <class T>
   const T rounding(1e-12);
   const T shift0 = cnt * eta * (T(4.0) * inv_rho5 + T(14.0) * eta * inv_rho6) + T(kThirdDerivativeWeight / 2.0) * inv_rho7 * p.tr * eta;
   const T pad0 = T(kFourthWeightTerm) * inv_rho4 * inv_rho4 * fourth + shift0 + rounding * p.c0_size;
-  out[0] = dmin2;
-  out[1] = max_of(cnt * a_lo, p.c0 - pad0);
-  out[2] = min_of(cnt * a_hi, p.c0 + pad0);
+  out[kDmin2] = dmin2;
+  out[kC0Lo] = max_of(cnt * a_lo, p.c0 - pad0);
+  out[kC0Hi] = min_of(cnt * a_hi, p.c0 + pad0);
   const T shift = cnt * eta * (T(5.0) * inv_rho4 + T(18.0) * eta * inv_rho5) + T(kThirdDerivativeMoment / 2.0) * inv_rho6 * p.tr * eta;
   const T remainder = (T(kFourthMomentTerm) * inv_rho7 * fourth + shift) * r;
+  // The first-order box where it lies inside the Taylor ball (its corners within the radius), else
+  // the Taylor estimate with the remainder as the ball and its rounding as the box.
+  const auto first = first2 < remainder * remainder;
   for (int a = 0; a < 3; ++a) {
-    const T est = p.c[a] * r, pad = remainder + rounding * p.c_size[a] * r;
-    out[3 + a] = max_of(c_lo[a], est - pad);
-    out[6 + a] = min_of(c_hi[a], est + pad);
+    out[kCMid + a] = select_of(first, first_mid[a], p.c[a] * r);
+    out[kCBox + a] = select_of(first, first_half[a], rounding * p.c_size[a] * r);
   }
+  out[kCBall] = select_of(first, zero, remainder);
 }
 
 // The totals go into the 8 logical lanes of kernels/isa_unit.hpp (node k into lane k % 8).
-// Output columns 1 .. 11 (c0_lo .. magnitude) summed over the bound rows.
+// Output columns 1 .. 13 (c0_lo .. magnitude) summed over the bound rows.
 NodeBoundTotals finish(const double (&lanes)[kOutputs][kLanes], double count) {
   NodeBoundTotals t;
-  double* field[kOutputs - 1] = {&t.c0_lo,   &t.c0_hi,   &t.c_lo[0],      &t.c_lo[1],      &t.c_lo[2],     &t.c_hi[0],
-                                 &t.c_hi[1], &t.c_hi[2], &t.magnitude[0], &t.magnitude[1], &t.magnitude[2]};
+  double* field[kOutputs - 1] = {&t.c0_lo,    &t.c0_hi,    &t.c_mid[0], &t.c_mid[1],     &t.c_mid[2],     &t.c_box[0],
+                                 &t.c_box[1], &t.c_box[2], &t.c_ball,   &t.magnitude[0], &t.magnitude[1], &t.magnitude[2]};
   for (int j = 1; j < kOutputs; ++j) *field[j - 1] = lane_sum(lanes[j]);
   t.count = static_cast<std::size_t>(count);
   return t;
@@ -200,9 +207,9 @@ NodeBoundTotals finish(const double (&lanes)[kOutputs][kLanes], double count) {
 NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
                                 double r2, const NodeBoundColumns& o) {
   const QueryTerms qt(query);
-  double* out[kOutputs] = {o.dmin2,   o.c0_lo,   o.c0_hi,   o.c_lo[0],      o.c_lo[1],      o.c_lo[2],
-                           o.c_hi[0], o.c_hi[1], o.c_hi[2], o.magnitude[0], o.magnitude[1], o.magnitude[2]};
-  alignas(64) double lanes[kOutputs][kLanes];  // rows 1 .. 11 written whole below (no memset per call)
+  double* out[kOutputs] = {o.dmin2,    o.c0_lo,    o.c0_hi,    o.c_mid[0], o.c_mid[1],     o.c_mid[2],     o.c_box[0],
+                           o.c_box[1], o.c_box[2], o.c_ball, o.magnitude[0], o.magnitude[1], o.magnitude[2]};
+  alignas(64) double lanes[kOutputs][kLanes];  // rows 1 .. 13 written whole below (no memset per call)
   double count = 0.0;
 #if LSPROJ_SIMD
   // Each field of W records gathered into one register: records are kInputs doubles apart.

@@ -99,4 +99,13 @@ LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, c
 
 int run_cli(const std::vector<std::string>& args) { return cli::run(args); }
 
+double outside_box(const double c[3], const double mid[3], const double half[3]) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = std::max(0.0, std::abs(c[a] - mid[a]) - half[a]);
+    d2 += d * d;
+  }
+  return std::sqrt(d2);
+}
+
 }  // namespace lsproj::test

@@ -32,6 +32,10 @@ struct LiteralResult {
 // Spec §4 line by line: the plain formula 1 / (1 + (d/h)^4), sums over explicit point lists.
 LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& params);
 
+// How far c lies outside the box mid +- half (0 inside). The far-field bounds hold c in such a box
+// plus a ball: this distance must not exceed the ball's radius.
+double outside_box(const double c[3], const double mid[3], const double half[3]);
+
 // Runs the CLI in-process, capturing nothing; returns the exit code.
 int run_cli(const std::vector<std::string>& args);
 

@@ -10,6 +10,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 
 using namespace lsproj;
@@ -253,10 +254,8 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
         const double slack = 1e-13 * cnt;  // the brute-force sums' own rounding
         REQUIRE(c0 >= f.c0.lo - slack * c0);
         REQUIRE(c0 <= f.c0.hi + slack * c0);
-        for (int a = 0; a < 3; ++a) {
-          REQUIRE(cs[a] >= f.c[a].lo - slack * f.magnitude[a]);
-          REQUIRE(cs[a] <= f.c[a].hi + slack * f.magnitude[a]);
-        }
+        const double magnitude = std::max({f.magnitude[0], f.magnitude[1], f.magnitude[2]});
+        REQUIRE(test::outside_box(cs, f.c_mid, f.c_box) <= f.c_ball + slack * magnitude);
         // The third order must be doing something: narrower than the first-order box alone.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         const double w = cnt * (alpha(dmin2) - alpha(box_max_squared_distance(nd, q)));
@@ -267,6 +266,50 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
   MESSAGE(checked << " far nodes checked, " << tighter << " with c0 bounds under half the first-order width");
   CHECK(checked > 1000);
   CHECK(tighter > checked / 10);
+}
+
+TEST_CASE("t_1's interval holds |c| / c0 and (c . n) / c0 for every c of a box plus a ball, and reaches its extremes") {
+  Random rng(41);
+  std::size_t checked = 0;
+  for (int k = 0; k < 300; ++k) {
+    MomentSet set;
+    const double scale = k % 3 == 0 ? 0.05 : 1.0;  // a third of the sets hold the origin or come near it
+    for (int a = 0; a < 3; ++a) {
+      set.mid[a] = rng.uniform(-1, 1) * scale;
+      set.box[a] = rng.uniform(0, 0.2);
+    }
+    set.ball = k % 5 == 0 ? 0.0 : rng.uniform(0, 0.3);
+    const double c0_lo = rng.uniform(0.5, 2.0), c0_hi = c0_lo * (1 + rng.uniform(0, 0.1));
+    Vec3 n(rng.normal(), rng.normal(), rng.normal());
+    n.normalize();
+    const auto [lsp_lo, lsp_hi] = t1_interval(set, c0_lo, c0_hi, nullptr);
+    const auto [dp_lo, dp_hi] = t1_interval(set, c0_lo, c0_hi, &n);
+    auto check = [&](const Vec3& c, double c0) {
+      CHECK(c.norm() / c0 >= lsp_lo);
+      CHECK(c.norm() / c0 <= lsp_hi);
+      CHECK(c.dot(n) / c0 >= dp_lo);
+      CHECK(c.dot(n) / c0 <= dp_hi);
+      ++checked;
+    };
+    for (int j = 0; j < 200; ++j) {  // box corners and random points, on the ball's surface or inside
+      Vec3 c, v(rng.normal(), rng.normal(), rng.normal());
+      v *= (j % 2 ? 1.0 : rng.uniform()) * set.ball / v.norm();
+      for (int a = 0; a < 3; ++a) c[a] = set.mid[a] + (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1)) * set.box[a];
+      check(c + v, j % 3 == 0 ? c0_lo : j % 3 == 1 ? c0_hi : rng.uniform(c0_lo, c0_hi));
+    }
+    // The extremes are reached: the farthest corner pushed out by the ball, and the DP extremes.
+    Vec3 corner, towards;
+    for (int a = 0; a < 3; ++a) {
+      corner[a] = set.mid[a] + (set.mid[a] < 0 ? -set.box[a] : set.box[a]);
+      towards[a] = set.mid[a] + (n[a] < 0 ? -set.box[a] : set.box[a]);
+    }
+    const Vec3 farthest = corner + set.ball * corner.normalized(), along = towards + set.ball * n;
+    check(farthest, c0_lo);
+    check(along, c0_lo);
+    CHECK(farthest.norm() / c0_lo >= lsp_hi * (1 - 1e-9));
+    if (along.dot(n) > 0) CHECK(along.dot(n) / c0_lo >= dp_hi * (1 - 1e-9));
+  }
+  CHECK(checked == 300 * 202);
 }
 
 TEST_CASE("fast path: the same bits for any block size and thread count, block plans included") {
@@ -370,14 +413,10 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
         const double slack = 1e-13 * static_cast<double>(count);  // the brute-force sums' own rounding
         REQUIRE(c0 >= b.c0_lo - slack * c0);
         REQUIRE(c0 <= b.c0_hi + slack * c0);
-        for (int a = 0; a < 3; ++a) {
-          REQUIRE(cs[a] >= b.c_lo[a] - slack * b.magnitude[a]);
-          REQUIRE(cs[a] <= b.c_hi[a] + slack * b.magnitude[a]);
-        }
-        for (int a = 0; a < 3; ++a) {  // how far inside its interval the exact sum lies
-          const double mid = (b.c_lo[a] + b.c_hi[a]) / 2, half = (b.c_hi[a] - b.c_lo[a]) / 2;
-          worst = std::max(worst, std::abs(cs[a] - mid) / half);
-        }
+        const double magnitude = std::max({b.magnitude[0], b.magnitude[1], b.magnitude[2]});
+        REQUIRE(test::outside_box(cs, b.c_mid, b.c_box) <= b.c_ball + slack * magnitude);
+        for (int a = 0; a < 3; ++a)  // how far inside its set's extent the exact sum lies
+          worst = std::max(worst, std::abs(cs[a] - b.c_mid[a]) / (b.c_box[a] + b.c_ball));
         // The expansion must be doing something: narrower than the nodes' first-order boxes.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         double first_order = 0.0;

@@ -19,14 +19,21 @@ using namespace lsproj::kernels;
 
 namespace {
 
+// The kernel's columns: dmin2, c0_lo, c0_hi, c_mid (3), c_box (3), c_ball, magnitude (3).
+constexpr int kColumns = 13, kMid = 3, kBox = 6, kBall = 9, kMagnitude = 10;
 struct Rows {
-  std::vector<double> col[12];
+  std::vector<double> col[kColumns];
   explicit Rows(std::size_t n) {
     for (auto& c : col) c.assign(n + kBoundBatch, 0.0);
   }
   NodeBoundColumns out() {
-    return {col[0].data(), col[1].data(), col[2].data(), {col[3].data(), col[4].data(), col[5].data()},
-            {col[6].data(), col[7].data(), col[8].data()}, {col[9].data(), col[10].data(), col[11].data()}};
+    return {col[0].data(),
+            col[1].data(),
+            col[2].data(),
+            {col[kMid].data(), col[kMid + 1].data(), col[kMid + 2].data()},
+            {col[kBox].data(), col[kBox + 1].data(), col[kBox + 2].data()},
+            col[kBall].data(),
+            {col[kMagnitude].data(), col[kMagnitude + 1].data(), col[kMagnitude + 2].data()}};
   }
 };
 
@@ -65,16 +72,16 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       const NodeBoundTotals base_totals = far_node_bounds(records, batch, query, r2, base.out());
       // The totals: the bound rows' sums and count.
       std::size_t count = 0;
-      double c0_hi = 0.0, c_lo0 = 0.0;
+      double c0_hi = 0.0, c_mid0 = 0.0;
       for (std::size_t j = 0; j < n; ++j)
         if (base.col[0][j] > r2) {
           ++count;
           c0_hi += base.col[2][j];
-          c_lo0 += base.col[3][j];
+          c_mid0 += base.col[kMid][j];
         }
       CHECK(base_totals.count == count);
       CHECK(std::abs(base_totals.c0_hi - c0_hi) <= 1e-12 * c0_hi);
-      CHECK(std::abs(base_totals.c_lo[0] - c_lo0) <= 1e-12 * base_totals.magnitude[0]);
+      CHECK(std::abs(base_totals.c_mid[0] - c_mid0) <= 1e-12 * base_totals.magnitude[0]);
       for (const auto& isa : kernel_isas()) {
         CAPTURE(isa);
         REQUIRE(use_kernel_isa(isa));
@@ -84,11 +91,12 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
         CHECK(totals.c0_lo == base_totals.c0_lo);
         CHECK(totals.c0_hi == base_totals.c0_hi);
         for (int a = 0; a < 3; ++a) {
-          CHECK(totals.c_lo[a] == base_totals.c_lo[a]);
-          CHECK(totals.c_hi[a] == base_totals.c_hi[a]);
+          CHECK(totals.c_mid[a] == base_totals.c_mid[a]);
+          CHECK(totals.c_box[a] == base_totals.c_box[a]);
           CHECK(totals.magnitude[a] == base_totals.magnitude[a]);
         }
-        for (int c = 0; c < 12; ++c)
+        CHECK(totals.c_ball == base_totals.c_ball);
+        for (int c = 0; c < kColumns; ++c)
           for (std::size_t j = 0; j < n; ++j) {
             CHECK(r.col[c][j] == base.col[c][j]);
             ++rows_compared;
@@ -98,7 +106,7 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       if (n == 0) continue;
       Rows alone(1);
       far_node_bounds(records, batch.subspan(n - 1), query, r2, alone.out());
-      for (int c = 0; c < 12; ++c) CHECK(alone.col[c][0] == base.col[c][n - 1]);
+      for (int c = 0; c < kColumns; ++c) CHECK(alone.col[c][0] == base.col[c][n - 1]);
     }
     // The bounds against the brute-force sums, for the nodes beyond the ball.
     Rows all(ids.size());
@@ -118,10 +126,10 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       const double slack = 1e-13 * static_cast<double>(nd.end - nd.begin);  // the brute-force sums' own rounding
       CHECK(c0 >= all.col[1][j] - slack * c0);
       CHECK(c0 <= all.col[2][j] + slack * c0);
-      for (int a = 0; a < 3; ++a) {
-        CHECK(cs[a] >= all.col[3 + a][j] - slack * all.col[9 + a][j]);
-        CHECK(cs[a] <= all.col[6 + a][j] + slack * all.col[9 + a][j]);
-      }
+      const double mid[3] = {all.col[kMid][j], all.col[kMid + 1][j], all.col[kMid + 2][j]};
+      const double box[3] = {all.col[kBox][j], all.col[kBox + 1][j], all.col[kBox + 2][j]};
+      const double magnitude = std::max({all.col[kMagnitude][j], all.col[kMagnitude + 1][j], all.col[kMagnitude + 2][j]});
+      CHECK(test::outside_box(cs, mid, box) <= all.col[kBall][j] + slack * magnitude);
       ++checked;
     }
   }
