@@ -690,30 +690,27 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     return true;
   }
 
-  // Pass 2 (not converged) onwards, each set a prefix of the sorted S2.
+  // Pass 2 (not converged) onwards, each set a prefix of the sorted S2; only the returned pass
+  // needs its point and direction.
   std::size_t size = kept;
   double t = 0.0;
   for (std::uint32_t K = 2;; ++K) {
     const auto mom = prefix_moments(s, size);
-    pass_result(mom, q, dir, out);
-    out.iterations = K;
-    out.support = size;
-    if (K > 2 && std::abs(t - out.t) < prm.eps) {
-      out.stop = StopReason::converged;
+    const double t_k = pass_t(mom, dir);
+    auto finish = [&](StopReason why) {
+      pass_result(mom, q, dir, out);
+      out.iterations = K;
+      out.support = size;
+      out.stop = why;
       return true;
-    }
+    };
+    if (K > 2 && std::abs(t - t_k) < prm.eps) return finish(StopReason::converged);
     const double limit = alpha_limit(K, mom.c0 / static_cast<double>(size), mom.alpha_max);
     const std::size_t next = kept_prefix(s, size, limit);
-    if (next < prm.min_support) {
-      out.stop = StopReason::min_support;
-      return true;
-    }
-    if (K >= static_cast<std::uint32_t>(prm.max_iters)) {
-      out.stop = StopReason::max_iters;
-      return true;
-    }
+    if (next < prm.min_support) return finish(StopReason::min_support);
+    if (K >= static_cast<std::uint32_t>(prm.max_iters)) return finish(StopReason::max_iters);
     size = next;
-    t = out.t;
+    t = t_k;
   }
 }
 

@@ -23,17 +23,26 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max) {
   return std::min(alpha_mean + (alpha_max - alpha_mean) / divisor, alpha_max);
 }
 
+namespace {
+
+Vec3 mean_offset(const kernels::Moments& mom) { return Vec3(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0); }
+
+}  // namespace
+
+double pass_t(const kernels::Moments& mom, const Vec3* dir) {
+  const Vec3 m = mean_offset(mom);
+  return dir ? m.dot(*dir) : m.norm();
+}
+
 void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Projection& out) {
-  const Vec3 m(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0);
+  const Vec3 m = mean_offset(mom);
+  out.t = pass_t(mom, dir);
   if (dir) {
-    out.t = m.dot(*dir);
     out.direction = *dir;
     out.point = q + out.t * *dir;
     return;
   }
-  const double len = m.norm();
-  out.t = len;
-  out.direction = len > 0.0 ? Vec3(m / len) : Vec3::Zero();
+  out.direction = out.t > 0.0 ? Vec3(m / out.t) : Vec3::Zero();
   out.point = q + m;
 }
 

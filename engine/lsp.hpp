@@ -46,6 +46,9 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
 // p*, n and t* of one pass from its moments (c relative to q): LSP when dir is null (n = m / |m|,
 // zero where m = 0), DP along the unit vector *dir otherwise. Shared by both evaluations.
 void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir, Projection& out);
+// The t that pass_result stores (the same bits), without the point and direction: the passes
+// before the returned one only need it.
+double pass_t(const kernels::Moments& moments, const Vec3* dir);
 
 // PointLSP of query q onto the cloud, evaluated directly (pass 1 over every point).
 Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
