@@ -99,6 +99,17 @@ LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, c
 
 int run_cli(const std::vector<std::string>& args) { return cli::run(args); }
 
+void add_direct_sums(const CloudView& pts, std::uint32_t begin, std::uint32_t end, const double q[3],
+                     const kernels::WeightScale& scale, double& c0, double c[3]) {
+  for (std::uint32_t i = begin; i < end; ++i) {
+    const double d[3] = {pts.x[i] - q[0], pts.y[i] - q[1], pts.z[i] - q[2]};
+    const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2;
+    const double w = 1.0 / (scale.bias + u * u);
+    c0 += w;
+    for (int a = 0; a < 3; ++a) c[a] += w * d[a];
+  }
+}
+
 double outside_box(const double c[3], const double mid[3], const double half[3]) {
   double d2 = 0.0;
   for (int a = 0; a < 3; ++a) {

@@ -32,6 +32,11 @@ struct LiteralResult {
 // Spec §4 line by line: the plain formula 1 / (1 + (d/h)^4), sums over explicit point lists.
 LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& params);
 
+// c0 and c = sum alpha_i (p_i - q) over points [begin, end) of the columns, added term by term in
+// index order to `c0` and `c`: the brute force the far-field bounds are checked against.
+void add_direct_sums(const CloudView& pts, std::uint32_t begin, std::uint32_t end, const double q[3],
+                     const kernels::WeightScale& scale, double& c0, double c[3]);
+
 // How far c lies outside the box mid +- half (0 inside). The far-field bounds hold c in such a box
 // plus a ball: this distance must not exceed the ball's radius.
 double outside_box(const double c[3], const double mid[3], const double half[3]);

@@ -242,13 +242,7 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
         if (nd.end == nd.begin || dmin2 <= r2) continue;
         const FastScratch::FarNode f = bound_far_node(index, i, q, scale);
         double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
-        for (std::uint32_t j = nd.begin; j < nd.end; ++j) {
-          const double d[3] = {pts.x[j] - q[0], pts.y[j] - q[1], pts.z[j] - q[2]};
-          const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2;
-          const double w = 1.0 / (scale.bias + u * u);
-          c0 += w;
-          for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
-        }
+        test::add_direct_sums(pts, nd.begin, nd.end, q, scale, c0, cs);
         ++checked;
         const double cnt = static_cast<double>(nd.end - nd.begin);
         const double slack = 1e-13 * cnt;  // the brute-force sums' own rounding
@@ -402,12 +396,8 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
         std::size_t count = 0;
         for (const std::uint32_t i : e.nodes()) {
           const IndexNode& nd = index.nodes()[i];
-          for (std::uint32_t p = nd.begin; p < nd.end; ++p, ++count) {
-            const double d[3] = {pts.x[p] - q[0], pts.y[p] - q[1], pts.z[p] - q[2]};
-            const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2, w = 1.0 / (scale.bias + u * u);
-            c0 += w;
-            for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
-          }
+          test::add_direct_sums(pts, nd.begin, nd.end, q, scale, c0, cs);
+          count += nd.end - nd.begin;
         }
         ++checked;
         const double slack = 1e-13 * static_cast<double>(count);  // the brute-force sums' own rounding

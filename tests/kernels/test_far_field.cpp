@@ -114,15 +114,8 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
     for (std::size_t j = 0; j < ids.size(); ++j) {
       if (!(all.col[0][j] > r2)) continue;
       const IndexNode& nd = index.nodes()[ids[j]];
-      const CloudView pts = index.points();
       double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
-      for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
-        const double d[3] = {pts.x[i] - q[0], pts.y[i] - q[1], pts.z[i] - q[2]};
-        const double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * scale.inv_r2;
-        const double w = 1.0 / (scale.bias + u * u);
-        c0 += w;
-        for (int a = 0; a < 3; ++a) cs[a] += w * d[a];
-      }
+      test::add_direct_sums(index.points(), nd.begin, nd.end, q, scale, c0, cs);
       const double slack = 1e-13 * static_cast<double>(nd.end - nd.begin);  // the brute-force sums' own rounding
       CHECK(c0 >= all.col[1][j] - slack * c0);
       CHECK(c0 <= all.col[2][j] + slack * c0);
