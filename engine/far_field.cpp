@@ -239,13 +239,13 @@ bool BlockExpansion::bounds(const double q[3], const kernels::WeightScale& scale
   // The remainder and the means' rounding bound a vector's length (the ball); the evaluation's
   // rounding is per axis (the box).
   const double ball = rem_c_.at(delta, dlen, eta) + pad_c_ + shift(shift_c_), box = rounding * cubic(size_c_, dlen);
-  out.c_ball = ball * h_ * factor * (1 + 4 * kUnit);
+  out.c.ball = ball * h_ * factor * (1 + 4 * kUnit);
   for (int a = 0; a < 3; ++a) {
     double c = 0.0;
     for (int e = 0; e < kTerms; ++e) c += c_[a][e] * mono[e];
     const double mid = c * h_ * factor;
-    out.c_mid[a] = mid;
-    out.c_box[a] = box * h_ * factor * (1 + 4 * kUnit) + 4 * kUnit * std::abs(mid);
+    out.c.mid[a] = mid;
+    out.c.box[a] = box * h_ * factor * (1 + 4 * kUnit) + 4 * kUnit * std::abs(mid);
     out.magnitude[a] = magnitude_[a] * factor * (1 + 4 * kUnit);
   }
   return true;

@@ -18,12 +18,17 @@ namespace lsproj {
 using Multipole = kernels::Multipole<double>;
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias);
 
-// The sets holding the exact shares of c0 (an interval) and c (c_mid + a box of half-widths c_box
-// + a ball of radius c_ball, as kernels/far_field.hpp's rows) of a set of nodes, relative to the
-// query, and a bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
+// A set holding c = sum alpha_i (p_i - q): mid plus a box of half-widths box plus a ball of radius
+// ball (the Taylor remainders bound a vector's length: kernels/far_field.hpp's rows).
+struct MomentSet {
+  double mid[3] = {0.0, 0.0, 0.0}, box[3] = {0.0, 0.0, 0.0}, ball = 0.0;
+};
+
+// What holds the exact shares of c0 (an interval) and of c of a node or a set of nodes, relative to
+// the query, and a bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
 struct FarFieldBounds {
   double c0_lo = 0.0, c0_hi = 0.0;
-  double c_mid[3] = {0.0, 0.0, 0.0}, c_box[3] = {0.0, 0.0, 0.0}, c_ball = 0.0;
+  MomentSet c;
   double magnitude[3] = {0.0, 0.0, 0.0};
 };
 

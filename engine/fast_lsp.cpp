@@ -93,16 +93,16 @@ kernels::NodeBoundColumns FastScratch::FarRows::from(std::size_t row) {
           {magnitude[0].data() + row, magnitude[1].data() + row, magnitude[2].data() + row}};
 }
 
-FastScratch::FarNode FastScratch::FarRows::operator[](std::size_t row) const {
-  FarNode f;
-  f.node = node[row];
-  f.c0 = {c0_lo[row], c0_hi[row]};
+FarFieldBounds FastScratch::FarRows::operator[](std::size_t row) const {
+  FarFieldBounds f;
+  f.c0_lo = c0_lo[row];
+  f.c0_hi = c0_hi[row];
   for (int a = 0; a < 3; ++a) {
-    f.c_mid[a] = c_mid[a][row];
-    f.c_box[a] = c_box[a][row];
+    f.c.mid[a] = c_mid[a][row];
+    f.c.box[a] = c_box[a][row];
     f.magnitude[a] = magnitude[a][row];
   }
-  f.c_ball = c_ball[row];
+  f.c.ball = c_ball[row];
   return f;
 }
 
@@ -115,7 +115,7 @@ kernels::FarQuery far_query(const SpatialIndex& index, const double q[3], const 
 
 }  // namespace
 
-FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
+FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
                                     const kernels::WeightScale& scale) {
   FastScratch::FarRows rows;
   rows.resize(1);
@@ -331,11 +331,11 @@ class PassOneBounds {
     rows.c0_lo[row] = b.c0_lo;
     rows.c0_hi[row] = b.c0_hi;
     for (int a = 0; a < 3; ++a) {
-      rows.c_mid[a][row] = b.c_mid[a];
-      rows.c_box[a][row] = b.c_box[a];
+      rows.c_mid[a][row] = b.c.mid[a];
+      rows.c_box[a][row] = b.c.box[a];
       rows.magnitude[a][row] = b.magnitude[a];
     }
-    rows.c_ball[row] = b.c_ball;
+    rows.c_ball[row] = b.c.ball;
     keep(row);
   }
 

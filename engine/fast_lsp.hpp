@@ -56,16 +56,6 @@ struct FastScratch {
     std::uint32_t index;       // original index, the tie-break of the sort
   };
   std::vector<Candidate> ball;
-  struct FarNode {  // a node of the far field, kept whole with bounds (kernels/far_field.hpp)
-    double magnitude[3];
-    struct {
-      double lo, hi;
-    } c0;
-    double c_mid[3], c_box[3], c_ball;  // c lies in c_mid + box + ball
-    std::uint32_t node;
-    double c_lo(int a) const { return c_mid[a] - c_box[a] - c_ball; }  // the set's extent on axis a
-    double c_hi(int a) const { return c_mid[a] + c_box[a] + c_ball; }
-  };
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel
   // writes (kernels/far_field.hpp).
   struct FarRows {
@@ -75,7 +65,7 @@ struct FastScratch {
     void resize(std::size_t n);  // grows the columns only past their largest size so far
     std::size_t size_ = 0;
     kernels::NodeBoundColumns from(std::size_t row);  // the columns from `row` on
-    FarNode operator[](std::size_t row) const;
+    FarFieldBounds operator[](std::size_t row) const;
   };
   struct FarEntry {  // heap entry: how much the node widens the bounds, and its row
     double width;
@@ -88,12 +78,6 @@ struct FastScratch {
   std::vector<std::uint32_t> stack;
 };
 
-// A set holding c = sum alpha_i (p_i - q) as the far-field bounds give it: mid plus a box of
-// half-widths box plus a ball of radius ball (kernels/far_field.hpp).
-struct MomentSet {
-  double mid[3], box[3], ball;
-};
-
 // The interval of t_1 over every c in the set and c0 in [c0_lo, c0_hi] (c0_lo > 0), padded for its
 // own rounding: |c| / c0 for LSP, (c . n) / c0 for DP along the unit vector *dir.
 std::pair<double, double> t1_interval(const MomentSet& c, double c0_lo, double c0_hi, const Vec3* dir);
@@ -102,12 +86,11 @@ std::pair<double, double> t1_interval(const MomentSet& c, double c0_lo, double c
 // distance d2_min): the fast path weighs it exactly and bounds what lies beyond.
 double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& scale);
 
-// Intervals holding node i's exact share of c0 and of c (relative to q) for query q: the first-order
-// bounds intersected with a third-order Taylor expansion about the node's mean (the kernel of
-// kernels/far_field.hpp on one node). Valid for a node beyond the ball project_fast gathers (its
-// squared box distance exceeds that ball's).
-FastScratch::FarNode bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
-                                    const kernels::WeightScale& scale);
+// Bounds holding node i's exact share of c0 and of c (relative to q) for query q, from its box (first
+// order) and a third-order Taylor expansion about its mean (the kernel of kernels/far_field.hpp on
+// one node). Valid for a node beyond the ball project_fast gathers (its squared box distance
+// exceeds that ball's).
+FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3], const kernels::WeightScale& scale);
 
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated

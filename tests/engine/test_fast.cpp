@@ -240,20 +240,20 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
         const IndexNode& nd = index.nodes()[i];
         const double dmin2 = box_min_squared_distance(nd, q);
         if (nd.end == nd.begin || dmin2 <= r2) continue;
-        const FastScratch::FarNode f = bound_far_node(index, i, q, scale);
+        const FarFieldBounds f = bound_far_node(index, i, q, scale);
         double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
         test::add_direct_sums(pts, nd.begin, nd.end, q, scale, c0, cs);
         ++checked;
         const double cnt = static_cast<double>(nd.end - nd.begin);
         const double slack = 1e-13 * cnt;  // the brute-force sums' own rounding
-        REQUIRE(c0 >= f.c0.lo - slack * c0);
-        REQUIRE(c0 <= f.c0.hi + slack * c0);
+        REQUIRE(c0 >= f.c0_lo - slack * c0);
+        REQUIRE(c0 <= f.c0_hi + slack * c0);
         const double magnitude = std::max({f.magnitude[0], f.magnitude[1], f.magnitude[2]});
-        REQUIRE(test::outside_box(cs, f.c_mid, f.c_box) <= f.c_ball + slack * magnitude);
+        REQUIRE(test::outside_box(cs, f.c.mid, f.c.box) <= f.c.ball + slack * magnitude);
         // The third order must be doing something: narrower than the first-order box alone.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         const double w = cnt * (alpha(dmin2) - alpha(box_max_squared_distance(nd, q)));
-        tighter += (f.c0.hi - f.c0.lo) < 0.5 * w;
+        tighter += (f.c0_hi - f.c0_lo) < 0.5 * w;
       }
     }
   }
@@ -404,9 +404,9 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
         REQUIRE(c0 >= b.c0_lo - slack * c0);
         REQUIRE(c0 <= b.c0_hi + slack * c0);
         const double magnitude = std::max({b.magnitude[0], b.magnitude[1], b.magnitude[2]});
-        REQUIRE(test::outside_box(cs, b.c_mid, b.c_box) <= b.c_ball + slack * magnitude);
+        REQUIRE(test::outside_box(cs, b.c.mid, b.c.box) <= b.c.ball + slack * magnitude);
         for (int a = 0; a < 3; ++a)  // how far inside its set's extent the exact sum lies
-          worst = std::max(worst, std::abs(cs[a] - b.c_mid[a]) / (b.c_box[a] + b.c_ball));
+          worst = std::max(worst, std::abs(cs[a] - b.c.mid[a]) / (b.c.box[a] + b.c.ball));
         // The expansion must be doing something: narrower than the nodes' first-order boxes.
         auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
         double first_order = 0.0;
