@@ -106,8 +106,8 @@ void term_sizes(const Multipole& p, double len, double a[4], double b[4]) {
 }  // namespace
 
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias) {
-  const double sk = std::sqrt(k), tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, nd.third, x, k, sk, bias, nd.spread * sk * tr);
+  const double sk = std::sqrt(k);
+  return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, nd.third, x, k, sk, bias, nd.spread * sk);
 }
 
 void BlockExpansion::Quartic::add(double kappa, const IndexNode& nd, double k, double sk) {
@@ -186,7 +186,7 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
 
   // Sizes of the terms for |delta| <= D: each contraction with M or T is bounded through tr M and
   // spread tr M (which also bound their entries' rounding), with room for the sums over axes.
-  const double len = std::sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]), tr = p.tr, abs3 = nd.spread * inv_h_ * tr;
+  const double len = std::sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]), tr = p.tr, abs3 = p.abs3;
   double a[4], b[4];
   term_sizes(p, len, a, b);
   const double sizes[2][4] = {{cnt * a[0] + 9.0 * tr * a[2] + 27.0 * abs3 * a[3], 3.0 * cnt * a[1] + 27.0 * tr * a[3], 9.0 * cnt * a[2], 27.0 * cnt * a[3]},

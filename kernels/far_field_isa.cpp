@@ -170,11 +170,10 @@ template <class T>
   }
 
   const T spread = v[kSpread] * sk, eta = mean_error * sk;
-  const T tr = (v[kScatter] + v[kScatter + 3] + v[kScatter + 5]) * k, abs3 = spread * tr;  // sum |a|^3 <= spread tr M
-  const Multipole<T> p = multipole(cnt, v + kScatter, v + kThird, x, k, sk, bias, abs3);
+  const Multipole<T> p = multipole(cnt, v + kScatter, v + kThird, x, k, sk, bias, spread);
   const T inv_rho = one / sqrt(u_min), inv_rho2 = inv_rho * inv_rho, inv_rho4 = inv_rho2 * inv_rho2,
           inv_rho5 = inv_rho4 * inv_rho, inv_rho6 = inv_rho4 * inv_rho2, inv_rho7 = inv_rho6 * inv_rho;
-  const T fourth = fourth_moment_bound(v[kFourth] * k * k, abs3, p.tr, cnt, eta);
+  const T fourth = fourth_moment_bound(v[kFourth] * k * k, p.abs3, p.tr, cnt, eta);
   const T rounding(1e-12);
   const T shift0 = cnt * eta * (T(4.0) * inv_rho5 + T(14.0) * eta * inv_rho6) + T(kThirdDerivativeWeight / 2.0) * inv_rho7 * p.tr * eta;
   const T pad0 = T(kFourthWeightTerm) * inv_rho4 * inv_rho4 * fourth + shift0 + rounding * p.c0_size;

@@ -19,6 +19,7 @@ template <class T>
 struct Multipole {
   T phi, phi1, phi2, phi3;  // phi(s) and its first three derivatives in s
   T tr, mx[3], xmx;         // tr M, M x and x^T M x, M scaled by k
+  T abs3;                   // spread tr M: bounds sum |p - mean|^3 and every third moment's rounding
   T c0, c[3];               // the estimates of c0 and of c / r
   T c0_size, c_size[3];     // bounds on the sums of their terms' magnitudes (for rounding pads)
 };
@@ -32,10 +33,10 @@ inline constexpr int kThirdIndex[3][3][3] = {{{0, 1, 2}, {1, 3, 4}, {2, 4, 5}},
                                              {{2, 4, 5}, {4, 7, 8}, {5, 8, 9}}};
 
 // cnt points, scatter sum (p - mean)(p - mean)^T as xx, xy, xz, yy, yz, zz and third moments
-// sum (p - mean)^(x3) (unscaled); abs3 bounds sum |p - mean|^3 and the rounding of every third
-// moment, in units of r (spread tr M does).
+// sum (p - mean)^(x3) (unscaled); spread (units of r) bounds every |p - mean|, so spread tr M
+// bounds sum |p - mean|^3 and the rounding of every third moment.
 template <class T>
-[[gnu::always_inline]] inline Multipole<T> multipole(T cnt, const T scatter[6], const T third[10], const T x[3], T k, T sk, T bias, T abs3) {
+[[gnu::always_inline]] inline Multipole<T> multipole(T cnt, const T scatter[6], const T third[10], const T x[3], T k, T sk, T bias, T spread) {
   using std::abs;
   Multipole<T> p;
   const T s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], s2 = s * s, inv_d = T(1.0) / (bias + s2), inv_d2 = inv_d * inv_d;
@@ -50,6 +51,8 @@ template <class T>
   p.mx[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
   p.mx[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
   p.xmx = x[0] * p.mx[0] + x[1] * p.mx[1] + x[2] * p.mx[2];
+  p.abs3 = spread * p.tr;
+  const T abs3 = p.abs3;
   // T[., x, x], T[x, x, x] and t, T scaled by k^(3/2).
   const T k3 = k * sk;
   T t3[10];
