@@ -18,8 +18,6 @@ using kernels::kThirdIndex;
 // |D (alpha y)| <= 5 rho^-4, |D^2 alpha| <= 28 rho^-6, |D^2 (alpha y)| <= 36 rho^-5.
 constexpr double kMinSeparation2 = 4.0;
 
-// Entry of the symmetric pair (a, b) in the scatter's order xx, xy, xz, yy, yz, zz.
-constexpr int kPairIndex[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
 
 double cubic(const double k[4], double d) { return k[0] + d * (k[1] + d * (k[2] + d * k[3])); }
 
@@ -69,8 +67,8 @@ Derivatives moment_derivatives(const Derivatives& w, const double y[3], int a) {
   }
   for (int e = 0; e < 10; ++e) {
     const int i = kThirdAxes[e][0], j = kThirdAxes[e][1], k = kThirdAxes[e][2];
-    g.d3[e] = (i == a ? w.d2[kPairIndex[j][k]] : 0.0) + (j == a ? w.d2[kPairIndex[i][k]] : 0.0) +
-              (k == a ? w.d2[kPairIndex[i][j]] : 0.0) + y[a] * w.d3[e];
+    g.d3[e] = (i == a ? w.d2[kScatterIndex[j][k]] : 0.0) + (j == a ? w.d2[kScatterIndex[i][k]] : 0.0) +
+              (k == a ? w.d2[kScatterIndex[i][j]] : 0.0) + y[a] * w.d3[e];
   }
   return g;
 }
@@ -85,7 +83,7 @@ void add_polynomial(const Derivatives& f, double constant, double cnt, const dou
   for (int k = 0; k < 3; ++k) {
     double linear = cnt * f.d1[k];
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) linear += 0.5 * f.d3[kThirdIndex[i][j][k]] * m[kPairIndex[i][j]];
+      for (int j = 0; j < 3; ++j) linear += 0.5 * f.d3[kThirdIndex[i][j][k]] * m[kScatterIndex[i][j]];
     coef[1 + k] -= linear;
   }
   for (int e = 0; e < 6; ++e) coef[4 + e] += (kScatterRow[e] == kScatterCol[e] ? 0.5 : 1.0) * cnt * f.d2[e];
@@ -110,17 +108,27 @@ Multipole node_multipole(const IndexNode& nd, const double x[3], double k, doubl
   return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, nd.third, x, k, sk, bias, nd.spread * sk);
 }
 
-void BlockExpansion::Quartic::add(double kappa, const IndexNode& nd, double k, double sk) {
-  const double cnt = static_cast<double>(nd.end - nd.begin), k3 = k * sk;
-  const double node_tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k;
-  s4 += kappa * nd.fourth * k * k;
+BlockExpansion::Quartic BlockExpansion::Quartic::of(const IndexNode& nd, double k, double sk, const Multipole& p) {
+  Quartic q;
+  q.s4 = nd.fourth * k * k;
   for (int a = 0; a < 3; ++a)
-    t[a] += kappa * (nd.third[kThirdIndex[a][0][0]] + nd.third[kThirdIndex[a][1][1]] + nd.third[kThirdIndex[a][2][2]]) * k3;
-  for (int e = 0; e < 6; ++e) m[e] += kappa * nd.scatter[e] * k;
-  tr += kappa * node_tr;
-  this->cnt += kappa * cnt;
-  abs3 += kappa * nd.spread * sk * node_tr;
-  cnt_spread += kappa * cnt * nd.spread * sk;
+    q.t[a] = (nd.third[kThirdIndex[a][0][0]] + nd.third[kThirdIndex[a][1][1]] + nd.third[kThirdIndex[a][2][2]]) * k * sk;
+  for (int e = 0; e < 6; ++e) q.m[e] = nd.scatter[e] * k;
+  q.tr = p.tr;
+  q.cnt = static_cast<double>(nd.end - nd.begin);
+  q.abs3 = p.abs3;
+  q.cnt_spread = q.cnt * nd.spread * sk;
+  return q;
+}
+
+void BlockExpansion::Quartic::add(double kappa, const Quartic& node) {
+  s4 += kappa * node.s4;
+  for (int a = 0; a < 3; ++a) t[a] += kappa * node.t[a];
+  for (int e = 0; e < 6; ++e) m[e] += kappa * node.m[e];
+  tr += kappa * node.tr;
+  cnt += kappa * node.cnt;
+  abs3 += kappa * node.abs3;
+  cnt_spread += kappa * node.cnt_spread;
 }
 
 double BlockExpansion::Quartic::at(const double delta[3], double dlen, double eta) const {
@@ -198,8 +206,9 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
 
   // Fourth-order remainder (1/24) sup|D^4| sum |e_i|^4 at the box-to-box distance rho.
   const double rho2 = box_d2 * k, rho = std::sqrt(rho2), rho4 = rho2 * rho2, rho6 = rho4 * rho2;
-  rem_c0_.add(kernels::kFourthWeightTerm / (rho6 * rho2), nd, k, inv_h_);
-  rem_c_.add(kernels::kFourthMomentTerm / (rho6 * rho), nd, k, inv_h_);
+  const Quartic node_quartic = Quartic::of(nd, k, inv_h_, p);
+  rem_c0_.add(kernels::kFourthWeightTerm / (rho6 * rho2), node_quartic);
+  rem_c_.add(kernels::kFourthMomentTerm / (rho6 * rho), node_quartic);
   // The means' rounding eta moves sum e_i by cnt eta: first order and its second-order cross terms,
   // and in the third order (1/2) sup|D^3| ((tr M + cnt D^2) eta + cnt D eta^2 + cnt eta^3 / 3).
   pad_c0_ += cnt * (4.0 / (rho4 * rho) * eta + 28.0 / rho6 * (eta * eta + 2.0 * eta * dmax));

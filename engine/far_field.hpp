@@ -63,11 +63,13 @@ class BlockExpansion {
   static constexpr int kTerms = 20;
 
  private:
-  // Sums over the joined nodes of kappa times a node's terms of sum |e_i|^4 (kappa the fourth-order
-  // constant times rho^-8 for c0, rho^-7 for c), and what pads them.
+  // A node's terms of sum |e_i|^4 and what pads them (units of h), or their sums over the joined
+  // nodes weighted by kappa (the fourth-order constant times rho^-8 for c0, rho^-7 for c).
   struct Quartic {
     double s4 = 0.0, t[3] = {0.0, 0.0, 0.0}, m[6] = {}, tr = 0.0, cnt = 0.0, abs3 = 0.0, cnt_spread = 0.0;
-    void add(double kappa, const IndexNode& nd, double k, double sk);
+    // A node's terms, with tr M and spread tr M as its multipole computed them.
+    static Quartic of(const IndexNode& nd, double k, double sk, const Multipole& p);
+    void add(double kappa, const Quartic& node);
     double at(const double delta[3], double dlen, double eta) const;  // bounds kappa sum |e_i|^4
   };
 

@@ -219,11 +219,11 @@ class PassOneBounds {
             (near_c0_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
     for (int a = 0; a < 3; ++a) {
       const double magnitude = near_abs_[a] + far_abs_[a];
-      const double pad = sum_error * magnitude + (far ? drift_ * (far_abs_[a] + far_box_[a] + far_ball_) : 0.0);
-      p.c.mid[a] = near_c_[a] + (far ? far_mid_[a] : 0.0);
-      p.c.box[a] = pad + (far ? far_box_[a] : 0.0);
+      const double pad = sum_error * magnitude + (far ? drift_ * (far_abs_[a] + far_c_.box[a] + far_c_.ball) : 0.0);
+      p.c.mid[a] = near_c_[a] + (far ? far_c_.mid[a] : 0.0);
+      p.c.box[a] = pad + (far ? far_c_.box[a] : 0.0);
     }
-    p.c.ball = far ? far_ball_ * (1 + drift_) : 0.0;
+    p.c.ball = far ? far_c_.ball * (1 + drift_) : 0.0;
     return p;
   }
 
@@ -302,11 +302,11 @@ class PassOneBounds {
     far_c0_.lo += t.c0_lo;
     far_c0_.hi += t.c0_hi;
     for (int a = 0; a < 3; ++a) {
-      far_mid_[a] += t.c_mid[a];
-      far_box_[a] += t.c_box[a];
+      far_c_.mid[a] += t.c_mid[a];
+      far_c_.box[a] += t.c_box[a];
       far_abs_[a] += t.magnitude[a];
     }
-    far_ball_ += t.c_ball;
+    far_c_.ball += t.c_ball;
     drift_ += 4 * kUnit * static_cast<double>(t.count);  // as account() per node: a sum of count terms, then one addition
     counters_.nodes_bounded += t.count;
     for (std::size_t k = 0; k < ids.size(); ++k) {
@@ -376,11 +376,11 @@ class PassOneBounds {
     far_c0_.lo += sign * f.c0_lo[row];
     far_c0_.hi += sign * f.c0_hi[row];
     for (int a = 0; a < 3; ++a) {
-      far_mid_[a] += sign * f.c_mid[a][row];
-      far_box_[a] += sign * f.c_box[a][row];
+      far_c_.mid[a] += sign * f.c_mid[a][row];
+      far_c_.box[a] += sign * f.c_box[a][row];
       far_abs_[a] += sign * f.magnitude[a][row];
     }
-    far_ball_ += sign * f.c_ball[row];
+    far_c_.ball += sign * f.c_ball[row];
     drift_ += 4 * kUnit;
   }
 
@@ -467,7 +467,7 @@ class PassOneBounds {
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
   Interval far_c0_;
-  double far_mid_[3] = {0.0, 0.0, 0.0}, far_box_[3] = {0.0, 0.0, 0.0}, far_ball_ = 0.0;  // c's far set: mid + box + ball
+  MomentSet far_c_;  // the far field's share of c
   double far_abs_[3] = {0.0, 0.0, 0.0};
   double drift_ = 0.0;  // relative rounding accumulated by the running far totals
 };

@@ -66,6 +66,8 @@ class SpatialIndex {
 Vec3 node_mean(const IndexNode& n);
 // Row and column of each scatter entry.
 inline constexpr int kScatterRow[6] = {0, 0, 0, 1, 1, 2}, kScatterCol[6] = {0, 1, 2, 1, 2, 2};
+// The entry of the pair (a, b) among them.
+inline constexpr int kScatterIndex[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
 
 // Squared distance from q to a node's box, nearest and farthest corner, per axis in the order the
 // kernels sum distances (so a point of the box is never outside [min, max] after rounding).

@@ -18,7 +18,6 @@
 #endif
 #endif
 
-
 namespace lsproj::kernels {
 
 namespace {  // internal linkage: each instruction set's copies stay apart
@@ -211,7 +210,7 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
   alignas(64) double lanes[kOutputs][kLanes];  // rows 1 .. 13 written whole below (no memset per call)
   double count = 0.0;
 #if LSPROJ_SIMD
-  // Each field of W records gathered into one register: records are kInputs doubles apart.
+  // Each field of W records in one register (load_fields): records are kInputs doubles apart.
   constexpr std::size_t W = B::size, K = kLanes / W;
   static_assert(I::size == W && kLanes % W == 0, "one index per lane, whole batches per 8 lanes");
   const double* base = &records.data()->lo[0];
