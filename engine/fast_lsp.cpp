@@ -124,6 +124,67 @@ FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const 
   return rows[0];
 }
 
+SingleLeaves::SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                           std::vector<kernels::SingleSegment>& segments, std::vector<std::uint32_t>& leaves)
+    : index_(index), points_(index.single()), q_(q), segments_(segments), leaves_(leaves) {
+  clear();
+  const double k = scale.inv_r2 / (points_.scale * points_.scale);
+  available_ = points_.available && k >= 1e-30 && k <= 1e30 && scale.bias >= 1e-30;
+  inv_r2_ = scale.inv_r2;
+  inv_r2_single_ = static_cast<float>(k);
+  bias_single_ = static_cast<float>(scale.bias);
+}
+
+bool SingleLeaves::add(std::uint32_t node, double dmin2) {
+  if (!available_) return false;
+  const IndexNode& nd = index_.nodes()[node];
+  double reach[3], reach2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    reach[a] = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
+    reach2 += reach[a] * reach[a];
+  }
+  const double s = points_.scale;
+  if (!(reach2 * inv_r2_ <= 1e18 && reach2 * s * s <= 1e30)) return false;
+  const std::size_t l = node - index_.first_leaf();
+  const double* anchor = points_.anchor.data() + 3 * l;
+  leaves_.push_back(node);
+  segments_.push_back({static_cast<std::uint32_t>(l * points_.stride), static_cast<float>((anchor[0] - q_[0]) * s),
+                       static_cast<float>((anchor[1] - q_[1]) * s), static_cast<float>((anchor[2] - q_[2]) * s)});
+  const double extent = points_.extent[l];
+  ratio2_ = std::max(ratio2_, extent * extent / dmin2);
+  for (int a = 0; a < 3; ++a) reach_[a] = std::max(reach_[a], reach[a]);
+  return true;
+}
+
+SingleSums SingleLeaves::take() {
+  SingleSums out;
+  if (segments_.empty()) return out;
+  const kernels::Moments m = kernels::single_moments(points_.x, points_.y, points_.z, points_.stride, segments_, inv_r2_single_, bias_single_);
+  const kernels::SingleBound b = kernels::single_moments_bound(points_.stride, segments_.size(), std::sqrt(ratio2_) * (1 + 1e-12));
+  const double unscale = 1.0 / points_.scale;  // a power of two: exact
+  const double c0_hi = m.c0 * (1 + b.c0_rel);
+  const double reach = std::sqrt(reach_[0] * reach_[0] + reach_[1] * reach_[1] + reach_[2] * reach_[2]);
+  out.c0 = m.c0;
+  out.c0_error = m.c0 * b.c0_rel;
+  const double c[3] = {m.cx, m.cy, m.cz};
+  for (int a = 0; a < 3; ++a) {
+    out.c[a] = c[a] * unscale;
+    out.c_error[a] = c0_hi * (b.moment_rel * reach_[a] + b.position * reach) * (1 + 1e-9) + b.absolute * unscale;
+    out.magnitude[a] = c0_hi * reach_[a] * (1 + 1e-9);
+  }
+  segments_.clear();
+  ratio2_ = 0.0;
+  for (double& v : reach_) v = 0.0;
+  return out;
+}
+
+void SingleLeaves::clear() {
+  segments_.clear();
+  leaves_.clear();
+  ratio2_ = 0.0;
+  for (double& v : reach_) v = 0.0;
+}
+
 namespace {
 
 struct PassOne {
@@ -168,11 +229,14 @@ class PassOneBounds {
     descend();
   }
 
-  bool exact() const { return s_.far.empty(); }
+  // Exact once nothing is bounded and no leaf is held in single precision.
+  bool exact() const { return s_.far.empty() && single_.leaves().empty(); }
   bool overflowed() const { return s_.ball.size() > ball_limit_; }
 
-  // Opens up to `count` of the widest far nodes; false when nothing is left to open.
+  // Opens up to `count` of the widest far nodes; false when nothing is left to open. With no far
+  // node left, the leaves held in single precision are weighed again in double.
   bool refine(std::size_t count) {
+    if ((s_.far.empty() || single_dominates()) && weigh_single_exactly()) return true;
     if (!heap_) {  // most queries never refine: widths are only computed here
       for (auto& e : s_.far) e.width = width(e.slot);
       std::make_heap(s_.far.begin(), s_.far.end(), narrower);
@@ -214,13 +278,13 @@ class PassOneBounds {
     // The far totals are kept by adding and removing nodes; `drift` pads their rounding. The direct
     // evaluation sums n terms in another order: its result lies within n u sum|terms|.
     const double sum_error = 2.0 * static_cast<double>(p.n) * kUnit;
-    const bool far = !p.is_exact;
-    p.c0 = {(near_c0_ + (far ? far_c0_.lo - drift_ * far_c0_.hi : 0.0)) * (1 - sum_error),
-            (near_c0_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
+    const bool far = !s_.far.empty();
+    p.c0 = {(near_c0_ + single_c0_ - single_c0_error_ + (far ? far_c0_.lo - drift_ * far_c0_.hi : 0.0)) * (1 - sum_error),
+            (near_c0_ + single_c0_ + single_c0_error_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
     for (int a = 0; a < 3; ++a) {
       const double magnitude = near_abs_[a] + far_abs_[a];
-      const double pad = sum_error * magnitude + (far ? drift_ * (far_abs_[a] + far_c_.box[a] + far_c_.ball) : 0.0);
-      p.c.mid[a] = near_c_[a] + (far ? far_c_.mid[a] : 0.0);
+      const double pad = sum_error * magnitude + single_c_error_[a] + (far ? drift_ * (far_abs_[a] + far_c_.box[a] + far_c_.ball) : 0.0);
+      p.c.mid[a] = near_c_[a] + single_c_[a] + (far ? far_c_.mid[a] : 0.0);
       p.c.box[a] = pad + (far ? far_c_.box[a] : 0.0);
     }
     p.c.ball = far ? far_c_.ball * (1 + drift_) : 0.0;
@@ -234,6 +298,7 @@ class PassOneBounds {
   void descend() {
     while (walk()) {
     }
+    weigh_segments();
   }
 
   // One pass of the descent; true when bounding the far nodes it found sent some back to the stack.
@@ -268,6 +333,7 @@ class PassOneBounds {
   // Tightens to a smaller opening tolerance: every far entry that fails it is opened (the block
   // expansion always), and the descent below it uses it. False when nothing was left to open.
   bool refine_to(double tolerance) {
+    if ((s_.far.empty() || single_dominates()) && weigh_single_exactly()) return true;
     if (s_.far.empty()) return false;
     separated_ = SeparationTest(scale_.inv_r2, tolerance);
     opened_.clear();
@@ -386,7 +452,11 @@ class PassOneBounds {
 
   void weigh_leaf(std::uint32_t i) {
     const IndexNode& nd = index_.nodes()[i];
-    if (box_min_squared_distance(nd, q_) > r2_) return weigh_run(nd.begin, nd.end, reach(nd), 1);
+    const double dmin2 = box_min_squared_distance(nd, q_);
+    if (dmin2 > r2_) {
+      if (!single_.add(i, dmin2)) weigh_run(nd.begin, nd.end, reach(nd), 1);
+      return;
+    }
     // A leaf reaching into the ball keeps its weights: its S2 candidates.
     ++counters_.leaves_weighed;
     const std::size_t count = nd.end - nd.begin;
@@ -403,26 +473,45 @@ class PassOneBounds {
       if (s_.alpha[k] >= edge_alpha_) s_.ball.push_back({s_.alpha[k], x[k] - q_[0], y[k] - q_[1], z[k] - q_[2], order[nd.begin + k]});
   }
 
-  // Weighs leaves given in increasing order. Consecutive leaves beyond the ball hold contiguous
-  // points: each such run is one kernel call (the call's lane combination costs about 10 % of a
-  // 128-point leaf).
   void weigh_leaves(std::span<const std::uint32_t> leaves) {
-    const auto& nodes = index_.nodes();
-    for (std::size_t k = 0; k < leaves.size();) {
-      const IndexNode& first = nodes[leaves[k++]];
-      if (box_min_squared_distance(first, q_) <= r2_) {
-        weigh_leaf(leaves[k - 1]);
-        continue;
-      }
-      std::uint32_t end = first.end, count = 1;
-      Reach r = reach(first);
-      while (k < leaves.size() && nodes[leaves[k]].begin == end && box_min_squared_distance(nodes[leaves[k]], q_) > r2_) {
-        const Reach next = reach(nodes[leaves[k++]]);
-        for (int a = 0; a < 3; ++a) r.v[a] = std::max(r.v[a], next.v[a]);
-        end = nodes[leaves[k - 1]].end;
-        ++count;
-      }
-      weigh_run(first.begin, end, r, count);
+    for (const std::uint32_t i : leaves) weigh_leaf(i);
+  }
+
+  // Whether the single-precision sums' error is a fair share (a quarter) of the far field's width,
+  // in c0 or in c: then weighing them exactly tightens the bounds more than opening far nodes.
+  bool single_dominates() const {
+    double far_c = far_c_.ball, single_c = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      far_c += far_c_.box[a];
+      single_c += single_c_error_[a];
+    }
+    return 8.0 * single_c0_error_ > far_c0_.hi - far_c0_.lo || 4.0 * single_c > far_c;
+  }
+
+  // The single-precision leaves weighed in double instead; false when there were none.
+  bool weigh_single_exactly() {
+    if (single_.leaves().empty()) return false;
+    single_c0_ = single_c0_error_ = 0.0;
+    for (int a = 0; a < 3; ++a) single_c_[a] = single_c_error_[a] = 0.0;
+    for (const std::uint32_t i : single_.leaves()) {
+      const IndexNode& nd = index_.nodes()[i];
+      weigh_run(nd.begin, nd.end, reach(nd), 1);
+    }
+    single_.clear();
+    return true;
+  }
+
+  // The leaves deferred to single precision into the single-precision sums.
+  void weigh_segments() {
+    if (single_.pending() == 0) return;
+    counters_.leaves_weighed += single_.pending();
+    const SingleSums m = single_.take();
+    single_c0_ += m.c0;
+    single_c0_error_ += m.c0_error;
+    for (int a = 0; a < 3; ++a) {
+      single_c_[a] += m.c[a];
+      single_c_error_[a] += m.c_error[a];
+      near_abs_[a] += m.magnitude[a];
     }
   }
 
@@ -466,6 +555,9 @@ class PassOneBounds {
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
+  // The single-precision leaves' sums and what they may be off by (the sums of every weigh_segments).
+  double single_c0_ = 0.0, single_c_[3] = {0.0, 0.0, 0.0}, single_c0_error_ = 0.0, single_c_error_[3] = {0.0, 0.0, 0.0};
+  SingleLeaves single_{index_, q_, scale_, s_.segments, s_.single_leaves};
   Interval far_c0_;
   MomentSet far_c_;  // the far field's share of c
   double far_abs_[3] = {0.0, 0.0, 0.0};

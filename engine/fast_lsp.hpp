@@ -8,6 +8,7 @@
 #include "kernels/weights.hpp"
 
 #include <cstdint>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -20,7 +21,7 @@ struct FastCounters {
   std::size_t tightened = 0;            // queries whose pass 1 was evaluated exactly (opened completely, or returned)
   std::size_t fallbacks = 0;            // queries handed to the direct evaluation (a tie within rounding)
   std::size_t direct_by_cost = 0;       // queries whose S2 ball holds over a quarter of the cloud: direct is cheaper
-  std::size_t leaves_weighed = 0;       // leaves evaluated exactly in pass 1
+  std::size_t leaves_weighed = 0;       // leaves weighed in pass 1 (those beyond the ball in single precision where they can be)
   std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
   std::size_t refinement_rounds = 0;
   std::size_t expansions = 0;           // queries that took a block's far field from its local expansion
@@ -74,8 +75,45 @@ struct FastScratch {
   FarRows far_rows;             // every far node bounded for the current query
   std::vector<FarEntry> far;    // the ones still bounded: a max-heap on width once refinement begins
   std::vector<std::uint32_t> pending;  // nodes the descent found far, bounded together
+  std::vector<kernels::SingleSegment> segments;  // leaves beyond the ball, weighed together in single precision
+  std::vector<std::uint32_t> single_leaves;      // the leaves held in single precision for the current query
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
+};
+
+// Sums over leaves in single precision, as intervals: c0 within c0 -+ c0_error, each c_a (relative
+// to q) within c_error[a]; magnitude bounds sum alpha_i |p_i - q| per axis.
+struct SingleSums {
+  double c0 = 0.0, c0_error = 0.0, c[3] = {0.0, 0.0, 0.0}, c_error[3] = {0.0, 0.0, 0.0}, magnitude[3] = {0.0, 0.0, 0.0};
+};
+
+// Pass 1's leaves beyond a query's gathered ball, weighed in single precision (kernels::single_moments,
+// about half the cost of double) with the error of kernels::single_moments_bound: bounds only, never results.
+class SingleLeaves {
+ public:
+  // For query q in its weight scale, with the caller's scratch for the segments and the leaves (cleared).
+  SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+               std::vector<kernels::SingleSegment>& segments, std::vector<std::uint32_t>& leaves);
+  // Defers leaf `node` at squared box distance dmin2 (beyond the ball); false where the bound's
+  // analysis does not hold for it (an index or a scale outside float's range): weigh it in double.
+  bool add(std::uint32_t node, double dmin2);
+  std::size_t pending() const { return segments_.size(); }
+  // The sums of the leaves deferred since the last take.
+  SingleSums take();
+  // Every leaf deferred since the last clear (to weigh them in double instead).
+  std::span<const std::uint32_t> leaves() const { return leaves_; }
+  void clear();
+
+ private:
+  const SpatialIndex& index_;
+  SinglePoints points_;
+  const double* q_;
+  std::vector<kernels::SingleSegment>& segments_;
+  std::vector<std::uint32_t>& leaves_;
+  bool available_ = false;
+  double inv_r2_ = 0.0;
+  float inv_r2_single_ = 0.0f, bias_single_ = 0.0f;  // inv_r2 / scale^2 and bias, in float
+  double ratio2_ = 0.0, reach_[3] = {0.0, 0.0, 0.0};  // the pending leaves' max (extent / dmin)^2 and reach per axis
 };
 
 // The interval of t_1 over every c in the set and c0 in [c0_lo, c0_hi] (c0_lo > 0), padded for its

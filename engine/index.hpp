@@ -23,6 +23,17 @@ struct IndexNode {
   double fourth;        // bounds sum |p_i - mean|^4 (the fourth-order remainder)
 };
 
+// The points again in single precision, for pass 1's bounds (kernels::single_moments): leaf l's
+// points p as fl32((p - anchor_l) * scale) from entry l * stride on, padded with kSinglePad.
+struct SinglePoints {
+  std::span<const float> x, y, z;
+  std::size_t stride = 0;  // entries per leaf, a multiple of kernels::kSingleLanes
+  double scale = 1.0;      // a power of two: the largest leaf extent scaled lies within [0.5, 1]
+  std::span<const double> anchor;  // 3 per leaf: a point of the leaf's box
+  std::span<const double> extent;  // per leaf: bounds every |p - anchor| (unscaled)
+  bool available = false;  // false where the cloud's scale leaves float's range
+};
+
 class SpatialIndex {
  public:
   // Builds the tree in parallel (deterministically: the shape depends only on the point count,
@@ -43,6 +54,9 @@ class SpatialIndex {
   // The nodes' data as the far-field bound kernel reads it (kernels/far_field.hpp), in the same order.
   std::span<const kernels::NodeRecord> records() const { return records_; }
   std::size_t first_leaf() const { return first_leaf_; }
+  SinglePoints single() const {
+    return {xs_, ys_, zs_, single_stride_, single_scale_, anchors_, extents_, !xs_.empty()};
+  }
 
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
   double nearest_squared_distance(const double q[3]) const;
@@ -51,6 +65,7 @@ class SpatialIndex {
 
  private:
   void build_records();
+  void build_single();
   template <class LeafMin>
   double nearest(const double q[3], LeafMin leaf_min) const;
 
@@ -58,6 +73,10 @@ class SpatialIndex {
   std::vector<std::uint32_t> order_;
   std::vector<IndexNode> nodes_;
   std::vector<kernels::NodeRecord> records_;
+  std::vector<float> xs_, ys_, zs_;
+  std::vector<double> anchors_, extents_;
+  std::size_t single_stride_ = 0;
+  double single_scale_ = 1.0;
   std::size_t first_leaf_ = 0;
   Vec3 origin_ = Vec3::Zero();
 };

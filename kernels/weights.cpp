@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 
@@ -86,6 +87,41 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y, s
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
                             WeightScale scale) {
   return table().weighted_moments_at(x, y, z, q, scale);
+}
+
+Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                       std::span<const SingleSegment> segments, float inv_r2, float bias) {
+  return table().single_moments(x, y, z, length, segments, inv_r2, bias);
+}
+
+// u_f = 2^-24 and u_d = 2^-53 the units of float and double rounding, gamma_n(u) = n u / (1 - n u).
+// A point's computed offset d~ = fl(p_s + a) (p_s = fl32(fl64(p - anchor) s), a = fl32(fl64(anchor - q) s),
+// s a power of two) is off by |e| <= 2.0001 (u_f + u_d)(H + A) + 2e-44 (subnormals), A = |anchor - q| <= |d| + H,
+// so eps = |e| / |d| <= 2.0001 (u_f + u_d)(1 + 2 ratio) + 1e-28 (|d| >= sqrt(3 / inv_r2) >= 1.7e-15).
+// |grad ln alpha| = 4 sqrt(k) s^3 / (bias + s^4) <= 4 / |d| for every bias (s = |d| sqrt(k)), so
+// alpha(d~) = alpha(d) (1 + rho_pos), rho_pos <= expm1(4 eps / (1 - eps)); evaluating alpha(d~) in
+// float is 13 roundings (gamma_14 covers them and the reciprocal's; underflowed squares add below 1e-12): rho. A leaf's lanes add
+// m = length / 16 terms, the totals `count` leaves: c0 (positive) is within gamma_{m + count}, c within
+// gamma_{m + count + 1} of the sum of |terms| (products included); the double tree adds < 1e-12.
+// Then c0 = C0 (1 + rho)(1 + gamma) at worst, and per axis
+//   |c_a - C_a| <= sum |w~ - alpha||d~_a| + alpha |e_a| + gamma' sum |w~ d~_a|
+//             <= C0 ((rho + gamma' (1 + rho)) (R_a + eps R) + eps R),
+// with products that underflow off by at most 1.5e-45 each (absolute, per entry).
+SingleBound single_moments_bound(std::size_t length, std::size_t count, double ratio) {
+  const double uf = 0x1p-24, ud = 0x1p-53;
+  auto gamma = [uf](double n) { return n * uf / (1.0 - n * uf); };
+  const double eps = 2.0001 * (uf + ud) * (1.0 + 2.0 * ratio) + 1e-28;
+  const double rho_pos = std::expm1(4.0 * eps / (1.0 - eps)), rho_eval = gamma(14.0) + 1e-12;
+  const double rho = (1.0 + rho_pos) * (1.0 + rho_eval) - 1.0;
+  const double m = static_cast<double>(length / kSingleLanes), n = static_cast<double>(count);
+  const double g0 = gamma(m + n) + 1e-12, g1 = gamma(m + n + 1.0) + 1e-12;
+  const double tau = (1.0 + rho) * (1.0 + g0) - 1.0;
+  SingleBound b;
+  b.c0_rel = tau / (1.0 - tau);
+  b.moment_rel = rho + g1 * (1.0 + rho);
+  b.position = eps * (1.0 + b.moment_rel);
+  b.absolute = 1.5e-45 * static_cast<double>(length) * n;
+  return b;
 }
 
 NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,

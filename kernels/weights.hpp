@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -60,6 +61,34 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
 // is not computed (0): the callers (pass 1's sums) take it from the nearest point.
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
                             std::span<const double> z, const double q[3], WeightScale scale);
+
+// Single-precision sums for bounds only: pass 1 (engine/fast_lsp) weighs the leaves beyond the
+// gathered ball with them, at half the cost; single_moments_bound says how far they may be off.
+// Points are float offsets from their leaf's anchor, scaled by a power of two (engine/index), each
+// leaf padded to `length` entries (a multiple of kSingleLanes) with kSinglePad, whose weight is +0.
+inline constexpr std::size_t kSingleLanes = 16;
+inline constexpr float kSinglePad = 1e30f;
+struct SingleSegment {
+  std::uint32_t begin;   // the leaf's first entry
+  float ax, ay, az;      // (anchor - q) * scale, rounded to float
+};
+
+// c0 and c (in scaled units) over the segments, with the weights 1 / (bias + (|d|^2 inv_r2)^2) of
+// the scaled offsets d = offset + a in float: 16 logical lanes, each leaf summed apart and then
+// added to the totals, which are combined in double in one fixed tree (the same bits on every set).
+Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                       std::span<const SingleSegment> segments, float inv_r2, float bias);
+
+// The error of single_moments against the exact sums C0 = sum alpha_i, C = sum alpha_i (p_i - q)
+// (exact weights at the points' double coordinates), for `count` segments of `length` entries whose
+// points lie at least `1 / ratio` leaf extents from q (ratio = max H / dmin), every weight's
+// u = |d|^2 inv_r2 within [3, 1e18], inv_r2 and bias normal floats:
+//   C0 within c0 (1 -+ c0_rel);   |C_a - c_a| <= C0_hi (moment_rel R_a + position R) + absolute,
+// with R_a bounding every |d_a| and R = |(R_x, R_y, R_z)| (kernels/weights.cpp derives it).
+struct SingleBound {
+  double c0_rel, moment_rel, position, absolute;
+};
+SingleBound single_moments_bound(std::size_t length, std::size_t count, double ratio);
 
 // The vectorised kernels exist once per instruction set (baseline, and on x86-64 avx2 and
 // avx512); the widest this CPU runs is used unless LSPROJ_KERNELS names another. All give the

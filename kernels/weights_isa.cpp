@@ -160,12 +160,86 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return moments<false>(x, y, z, nullptr, q, scale);
 }
 
+// The 16 logical lanes of single_moments' totals, converted exactly and combined in one fixed tree.
+// Inlined: called out of line, GCC 12 returned from single_moments with the vector registers' upper
+// halves dirty (no vzeroupper), which made the SSE code after it (block plans) 3x slower.
+[[gnu::always_inline]] inline double single_lane_sum(const float* v) {
+  double d[kSingleLanes];
+  for (std::size_t l = 0; l < kSingleLanes; ++l) d[l] = static_cast<double>(v[l]);
+  return lane_sum(d) + lane_sum(d + kLanes);
+}
+
+Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                       std::span<const SingleSegment> segments, float inv_r2, float bias) {
+  alignas(64) float t0[kSingleLanes] = {}, tx[kSingleLanes] = {}, ty[kSingleLanes] = {}, tz[kSingleLanes] = {};
+#if LSPROJ_SIMD
+  using F = xsimd::batch<float>;
+  constexpr std::size_t WF = F::size, KF = kSingleLanes / WF;
+  static_assert(kSingleLanes % WF == 0, "the logical lanes must be whole batches");
+  const F g(inv_r2), b(bias), one(1.0f);
+  F T0[KF], TX[KF], TY[KF], TZ[KF];
+  for (std::size_t k = 0; k < KF; ++k) T0[k] = TX[k] = TY[k] = TZ[k] = F(0.0f);
+  for (const SingleSegment& seg : segments) {
+    const F ax(seg.ax), ay(seg.ay), az(seg.az);
+    F l0[KF], lx[KF], ly[KF], lz[KF];
+    for (std::size_t k = 0; k < KF; ++k) l0[k] = lx[k] = ly[k] = lz[k] = F(0.0f);
+    for (std::size_t i = seg.begin; i < seg.begin + length; i += kSingleLanes) {
+      for (std::size_t k = 0; k < KF; ++k) {
+        const std::size_t at = i + k * WF;
+        const F dx = F::load_unaligned(x.data() + at) + ax, dy = F::load_unaligned(y.data() + at) + ay,
+                dz = F::load_unaligned(z.data() + at) + az;
+        const F u = (dx * dx + dy * dy + dz * dz) * g;
+        const F w = one / (b + u * u);
+        l0[k] += w;
+        lx[k] += w * dx;
+        ly[k] += w * dy;
+        lz[k] += w * dz;
+      }
+    }
+    for (std::size_t k = 0; k < KF; ++k) {
+      T0[k] += l0[k];
+      TX[k] += lx[k];
+      TY[k] += ly[k];
+      TZ[k] += lz[k];
+    }
+  }
+  for (std::size_t k = 0; k < KF; ++k) {
+    T0[k].store_aligned(t0 + k * WF);
+    TX[k].store_aligned(tx + k * WF);
+    TY[k].store_aligned(ty + k * WF);
+    TZ[k].store_aligned(tz + k * WF);
+  }
+#else
+  for (const SingleSegment& seg : segments) {
+    float l0[kSingleLanes] = {}, lx[kSingleLanes] = {}, ly[kSingleLanes] = {}, lz[kSingleLanes] = {};
+    for (std::size_t i = seg.begin; i < seg.begin + length; i += kSingleLanes) {
+      for (std::size_t l = 0; l < kSingleLanes; ++l) {
+        const float dx = x[i + l] + seg.ax, dy = y[i + l] + seg.ay, dz = z[i + l] + seg.az;
+        const float u = (dx * dx + dy * dy + dz * dz) * inv_r2;
+        const float w = 1.0f / (bias + u * u);
+        l0[l] += w;
+        lx[l] += w * dx;
+        ly[l] += w * dy;
+        lz[l] += w * dz;
+      }
+    }
+    for (std::size_t l = 0; l < kSingleLanes; ++l) {
+      t0[l] += l0[l];
+      tx[l] += lx[l];
+      ty[l] += ly[l];
+      tz[l] += lz[l];
+    }
+  }
+#endif
+  return {single_lane_sum(t0), single_lane_sum(tx), single_lane_sum(ty), single_lane_sum(tz), 0.0};
+}
+
 }  // namespace
 }  // namespace this_isa
 
 KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
   return {LSPROJ_STRING(LSPROJ_ISA_NAME), &this_isa::min_squared_distance, &this_isa::inverse_quartic_weights,
-          &this_isa::weighted_moments, &this_isa::weighted_moments_at, &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
+          &this_isa::weighted_moments, &this_isa::weighted_moments_at, &this_isa::single_moments, &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
 }
 
 }  // namespace lsproj::kernels

@@ -262,6 +262,113 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
   CHECK(tighter > checked / 10);
 }
 
+TEST_CASE("single-precision leaves hold the exact sums within their bound, at every scale and offset") {
+  Random rng(29);
+  std::size_t checked = 0, leaves = 0, refused = 0;
+  double worst_c0 = 0.0, worst_c = 0.0, widest = 0.0;  // error / bound, and the bound relative to c0
+  auto clouds = adversarial_clouds(3000, 31, 400, 5);
+  for (const double factor : {1e-9, 1e9}) {
+    Cloud c = clouds[0];
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      c.x[i] *= factor;
+      c.y[i] *= factor;
+      c.z[i] *= factor;
+    }
+    clouds.push_back(c);
+  }
+  for (const std::size_t leaf_size : {8, 128}) {
+    for (const Cloud& c : clouds) {
+      const SpatialIndex index(c.view(), leaf_size);
+      const SinglePoints single = index.single();
+      REQUIRE(single.available);
+      REQUIRE(single.stride % kernels::kSingleLanes == 0);
+      const CloudView pts = index.points();
+      const double spacing = estimate_spacing(c.view());
+      std::vector<kernels::SingleSegment> segments;
+      std::vector<std::uint32_t> held;
+      for (int k = 0; k < 10; ++k) {
+        const std::size_t at = static_cast<std::size_t>(rng.uniform() * static_cast<double>(c.size()));
+        // On the cloud and off it; every third query with h so small that its weights' bias
+        // (h / d_min)^4 leaves float's range: refused.
+        const double lift = k % 3 == 0 ? 0.0 : rng.uniform(-20, 20) * spacing;
+        const double q[3] = {c.x[at], c.y[at], c.z[at] + lift};
+        const double h = spacing * (k % 3 == 2 ? 1e-9 : rng.uniform(0.5, 8.0));
+        const double d2_min = index.nearest_squared_distance(q);
+        const auto scale = kernels::weight_scale(d2_min, h);
+        const double r2 = gathered_ball_squared_radius(d2_min, scale);
+        SingleLeaves single_leaves(index, q, scale, segments, held);
+        double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0}, count = 0.0;
+        for (std::uint32_t i = static_cast<std::uint32_t>(index.first_leaf()); i < index.nodes().size(); ++i) {
+          const IndexNode& nd = index.nodes()[i];
+          const double dmin2 = box_min_squared_distance(nd, q);
+          if (nd.end == nd.begin || dmin2 <= r2 || rng.uniform() < 0.5) continue;
+          if (!single_leaves.add(i, dmin2)) {
+            ++refused;
+            continue;
+          }
+          test::add_direct_sums(pts, nd.begin, nd.end, q, scale, c0, cs);
+          count += static_cast<double>(nd.end - nd.begin);
+          ++leaves;
+        }
+        if (single_leaves.pending() == 0) continue;
+        REQUIRE(held.size() == single_leaves.pending());
+        const SingleSums sums = single_leaves.take();
+        ++checked;
+        const double slack = 1e-13 * count;  // the brute-force sums' own rounding
+        REQUIRE(std::abs(c0 - sums.c0) <= sums.c0_error + slack * c0);
+        worst_c0 = std::max(worst_c0, std::abs(c0 - sums.c0) / sums.c0_error);
+        widest = std::max(widest, sums.c0_error / sums.c0);
+        for (int a = 0; a < 3; ++a) {
+          CAPTURE(a);
+          REQUIRE(std::abs(cs[a] - sums.c[a]) <= sums.c_error[a] + slack * sums.magnitude[a]);
+          REQUIRE(sums.magnitude[a] >= std::abs(cs[a]));
+          worst_c = std::max(worst_c, std::abs(cs[a] - sums.c[a]) / sums.c_error[a]);
+        }
+      }
+    }
+  }
+  MESSAGE(checked << " queries, " << leaves << " leaves in single precision (" << refused << " refused); error / bound at most "
+                  << worst_c0 << " (c0), " << worst_c << " (c); bound / c0 at most " << widest);
+  CHECK(checked > 80);
+  CHECK(refused > 0);             // the far queries' scales are refused
+  CHECK(widest < 1e-4);           // tight enough to decide on (with up to ~1000 leaves in one sum here)
+  CHECK(worst_c0 > 1e-3);         // and not absurdly loose
+}
+
+TEST_CASE("the index's single-precision points: leaf offsets from the anchor, scaled, padded") {
+  const Cloud c = adversarial_clouds(2000, 41, 300, 3)[2];  // georeferenced: offsets of 5e5 and 5e6
+  const SpatialIndex index(c.view(), 100);
+  const SinglePoints s = index.single();
+  REQUIRE(s.available);
+  std::size_t widest = 0;
+  for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i) widest = std::max<std::size_t>(widest, index.nodes()[i].end - index.nodes()[i].begin);
+  CHECK(s.stride == (widest + 15) / 16 * 16);
+  CHECK(std::ilogb(s.scale) == std::ilogb(1.0 / s.scale) * -1);  // a power of two
+  const CloudView pts = index.points();
+  double largest = 0.0;
+  for (std::size_t l = 0; l + index.first_leaf() < index.nodes().size(); ++l) {
+    const IndexNode& nd = index.nodes()[index.first_leaf() + l];
+    for (std::size_t k = 0; k < s.stride; ++k) {
+      const std::size_t e = l * s.stride + k;
+      if (k >= nd.end - nd.begin) {
+        CHECK((s.x[e] == kernels::kSinglePad && s.y[e] == kernels::kSinglePad && s.z[e] == kernels::kSinglePad));
+        continue;
+      }
+      const double p[3] = {pts.x[nd.begin + k], pts.y[nd.begin + k], pts.z[nd.begin + k]}, f[3] = {s.x[e], s.y[e], s.z[e]};
+      double d2 = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        const double offset = p[a] - s.anchor[3 * l + a];
+        CHECK(std::abs(f[a] / s.scale - offset) <= 0x1p-24 * std::abs(offset) * 1.0001);
+        d2 += offset * offset;
+      }
+      CHECK(std::sqrt(d2) <= s.extent[l]);
+    }
+    largest = std::max(largest, s.extent[l] * s.scale);
+  }
+  CHECK(largest >= 0.5);
+  CHECK(largest < 1.0);
+}
+
 TEST_CASE("t_1's interval holds |c| / c0 and (c . n) / c0 for every c of a box plus a ball, and reaches its extremes") {
   Random rng(41);
   std::size_t checked = 0;

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 using namespace lsproj::kernels;
@@ -169,6 +170,69 @@ TEST_CASE("the third- and fourth-derivative constants of the far-field remainder
     CHECK(sup_w4 > 0.9 * kFourthDerivativeWeight);
     CHECK(sup_m4 > 0.9 * kFourthDerivativeMoment);
   }
+}
+
+namespace {
+
+// Leaves of 0..40 points (each padded to 48 entries, or 64 with `extra` pads) around the origin.
+struct SingleLayout {
+  std::vector<float> x, y, z;
+  std::vector<SingleSegment> segments;
+  std::size_t length;
+};
+SingleLayout single_layout(std::size_t length) {
+  SingleLayout s;
+  s.length = length;
+  for (std::uint32_t l = 0; l < 9; ++l) {
+    const std::size_t count = (l * 13) % 41;
+    s.segments.push_back({static_cast<std::uint32_t>(s.x.size()), 1.5f + 0.5f * static_cast<float>(l), -2.0f, 0.25f * static_cast<float>(l)});
+    for (std::size_t k = 0; k < length; ++k) {
+      const bool point = k < count;
+      s.x.push_back(point ? std::sin(static_cast<float>(k * 7 + l)) * 0.5f : kSinglePad);
+      s.y.push_back(point ? std::cos(static_cast<float>(k * 3 + l)) * 0.5f : kSinglePad);
+      s.z.push_back(point ? std::sin(static_cast<float>(k + 2 * l)) * 0.1f : kSinglePad);
+    }
+  }
+  return s;
+}
+
+bool same_moments(const Moments& a, const Moments& b) {
+  return a.c0 == b.c0 && a.cx == b.cx && a.cy == b.cy && a.cz == b.cz && a.alpha_max == b.alpha_max;
+}
+
+}  // namespace
+
+TEST_CASE("single_moments: padding adds nothing, sums match the exact ones within the bound, every set gives the same bits") {
+  const SingleLayout s48 = single_layout(48), s64 = single_layout(64);
+  const std::string before = kernel_isa();
+  REQUIRE(use_kernel_isa("baseline"));
+  const float inv_r2 = 0.7f, bias = 1.0f;
+  const Moments base = single_moments(s48.x, s48.y, s48.z, 48, s48.segments, inv_r2, bias);
+  CHECK(same_moments(base, single_moments(s64.x, s64.y, s64.z, 64, s64.segments, inv_r2, bias)));
+  // Long double sums of the exact weights at the float offsets (the inputs are exact here).
+  long double c0 = 0.0L, c[3] = {0.0L, 0.0L, 0.0L};
+  for (const auto& seg : s48.segments)
+    for (std::size_t k = seg.begin; k < seg.begin + 48 && s48.x[k] != kSinglePad; ++k) {
+      const long double d[3] = {static_cast<long double>(s48.x[k]) + seg.ax, static_cast<long double>(s48.y[k]) + seg.ay,
+                                static_cast<long double>(s48.z[k]) + seg.az};
+      const long double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * inv_r2, w = 1.0L / (bias + u * u);
+      c0 += w;
+      for (int a = 0; a < 3; ++a) c[a] += w * d[a];
+    }
+  const SingleBound b = single_moments_bound(48, s48.segments.size(), 0.0);
+  CHECK(std::abs(static_cast<double>(c0) - base.c0) <= base.c0 * b.c0_rel);
+  CHECK(std::abs(static_cast<double>(c0) - base.c0) > 1e-3 * base.c0 * b.c0_rel);  // float, not double, sums
+  const double cs[3] = {base.cx, base.cy, base.cz};
+  const double reach = 6.0;  // every |d_a| <= 0.5 + 5.5
+  for (int a = 0; a < 3; ++a)
+    CHECK(std::abs(static_cast<double>(c[a]) - cs[a]) <= base.c0 * (1 + b.c0_rel) * (b.moment_rel * reach + b.position * std::sqrt(3.0) * reach));
+  for (const auto& isa : kernel_isas()) {
+    CAPTURE(isa);
+    REQUIRE(use_kernel_isa(isa));
+    CHECK(same_moments(single_moments(s48.x, s48.y, s48.z, 48, s48.segments, inv_r2, bias), base));
+    CHECK(same_moments(single_moments(s64.x, s64.y, s64.z, 64, s64.segments, inv_r2, bias), base));
+  }
+  REQUIRE(use_kernel_isa(before));
 }
 
 TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
