@@ -124,65 +124,60 @@ FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const 
   return rows[0];
 }
 
-SingleLeaves::SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
-                           std::vector<kernels::SingleSegment>& segments, std::vector<std::uint32_t>& leaves)
-    : index_(index), points_(index.single()), q_(q), segments_(segments), leaves_(leaves) {
+SingleLeaves::SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
+                           std::vector<kernels::SingleLeaf>& pending, std::vector<std::uint32_t>& held)
+    : points_(index.single()), pending_(pending), held_(held) {
   clear();
   const double k = scale.inv_r2 / (points_.scale * points_.scale);
   available_ = points_.available && k >= 1e-30 && k <= 1e30 && scale.bias >= 1e-30;
-  inv_r2_ = scale.inv_r2;
-  inv_r2_single_ = static_cast<float>(k);
-  bias_single_ = static_cast<float>(scale.bias);
+  query_ = {{q[0], q[1], q[2]}, r2, scale, points_.scale, static_cast<float>(k), static_cast<float>(scale.bias)};
 }
 
-bool SingleLeaves::add(std::uint32_t node, double dmin2) {
+bool SingleLeaves::add(std::uint32_t node) {
   if (!available_) return false;
-  const IndexNode& nd = index_.nodes()[node];
-  double reach[3], reach2 = 0.0;
-  for (int a = 0; a < 3; ++a) {
-    reach[a] = std::max(std::abs(nd.lo[a] - q_[a]), std::abs(nd.hi[a] - q_[a]));
-    reach2 += reach[a] * reach[a];
-  }
-  const double s = points_.scale;
-  if (!(reach2 * inv_r2_ <= 1e18 && reach2 * s * s <= 1e30)) return false;
-  const std::size_t l = node - index_.first_leaf();
-  const double* anchor = points_.anchor.data() + 3 * l;
-  leaves_.push_back(node);
-  segments_.push_back({static_cast<std::uint32_t>(l * points_.stride), static_cast<float>((anchor[0] - q_[0]) * s),
-                       static_cast<float>((anchor[1] - q_[1]) * s), static_cast<float>((anchor[2] - q_[2]) * s)});
-  const double extent = points_.extent[l];
-  ratio2_ = std::max(ratio2_, extent * extent / dmin2);
-  for (int a = 0; a < 3; ++a) reach_[a] = std::max(reach_[a], reach[a]);
+  pending_.push_back(points_.leaves[node - points_.leaves.front().node]);
   return true;
 }
 
-SingleSums SingleLeaves::take() {
+SingleSums SingleLeaves::take(std::vector<std::uint32_t>& others) {
+  const SingleSums s = take(pending_, others);
+  pending_.clear();
+  return s;
+}
+
+SingleSums SingleLeaves::take(std::span<const kernels::SingleLeaf> leaves, std::vector<std::uint32_t>& others) {
   SingleSums out;
-  if (segments_.empty()) return out;
-  const kernels::Moments m = kernels::single_moments(points_.x, points_.y, points_.z, points_.stride, segments_, inv_r2_single_, bias_single_);
-  const kernels::SingleBound b = kernels::single_moments_bound(points_.stride, segments_.size(), std::sqrt(ratio2_) * (1 + 1e-12));
+  others.resize(leaves.size());
+  if (!available_) {
+    for (std::size_t k = 0; k < leaves.size(); ++k) others[k] = leaves[k].node;
+    return out;
+  }
+  const std::size_t held = held_.size();
+  held_.resize(held + leaves.size());
+  const kernels::SingleResult r = kernels::single_moments(points_.x, points_.y, points_.z, points_.stride, leaves, query_,
+                                                          std::span(held_).subspan(held), others);
+  held_.resize(held + r.summed);
+  others.resize(r.others);
+  if (r.summed == 0) return out;
+  const kernels::SingleBound b = kernels::single_moments_bound(points_.stride, r.summed, std::sqrt(r.ratio2) * (1 + 1e-12));
   const double unscale = 1.0 / points_.scale;  // a power of two: exact
-  const double c0_hi = m.c0 * (1 + b.c0_rel);
-  const double reach = std::sqrt(reach_[0] * reach_[0] + reach_[1] * reach_[1] + reach_[2] * reach_[2]);
-  out.c0 = m.c0;
-  out.c0_error = m.c0 * b.c0_rel;
-  const double c[3] = {m.cx, m.cy, m.cz};
+  const double c0_hi = r.m.c0 * (1 + b.c0_rel);
+  const double reach = std::sqrt(r.reach[0] * r.reach[0] + r.reach[1] * r.reach[1] + r.reach[2] * r.reach[2]);
+  out.leaves = r.summed;
+  out.c0 = r.m.c0;
+  out.c0_error = r.m.c0 * b.c0_rel;
+  const double c[3] = {r.m.cx, r.m.cy, r.m.cz};
   for (int a = 0; a < 3; ++a) {
     out.c[a] = c[a] * unscale;
-    out.c_error[a] = c0_hi * (b.moment_rel * reach_[a] + b.position * reach) * (1 + 1e-9) + b.absolute * unscale;
-    out.magnitude[a] = c0_hi * reach_[a] * (1 + 1e-9);
+    out.c_error[a] = c0_hi * (b.moment_rel * r.reach[a] + b.position * reach) * (1 + 1e-9) + b.absolute * unscale;
+    out.magnitude[a] = c0_hi * r.reach[a] * (1 + 1e-9);
   }
-  segments_.clear();
-  ratio2_ = 0.0;
-  for (double& v : reach_) v = 0.0;
   return out;
 }
 
 void SingleLeaves::clear() {
-  segments_.clear();
-  leaves_.clear();
-  ratio2_ = 0.0;
-  for (double& v : reach_) v = 0.0;
+  pending_.clear();
+  held_.clear();
 }
 
 namespace {
@@ -219,7 +214,7 @@ class PassOneBounds {
         c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
     clear_scratch();
     s_.stack.clear();
-    weigh_leaves(plan.near_leaves);
+    weigh_leaves(plan);
     FarFieldBounds expansion;
     if (!plan.expansion.empty()) {
       if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion)) keep_expansion(expansion);
@@ -450,13 +445,21 @@ class PassOneBounds {
     drift_ += 4 * kUnit;
   }
 
+  // A leaf beyond the ball is deferred to single precision where it is available.
   void weigh_leaf(std::uint32_t i) {
+    if (box_min_squared_distance(index_.nodes()[i], q_) > r2_ && single_.add(i)) return;
+    weigh_leaf_double(i);
+  }
+
+  // A leaf weighed in double: into the near sums, and its points in the ball kept as S2 candidates.
+  void weigh_leaf_double(std::uint32_t i) {
     const IndexNode& nd = index_.nodes()[i];
-    const double dmin2 = box_min_squared_distance(nd, q_);
-    if (dmin2 > r2_) {
-      if (!single_.add(i, dmin2)) weigh_run(nd.begin, nd.end, reach(nd), 1);
-      return;
-    }
+    if (box_min_squared_distance(nd, q_) > r2_) return weigh_run(nd.begin, nd.end, reach(nd), 1);
+    weigh_ball_leaf(i);
+  }
+
+  void weigh_ball_leaf(std::uint32_t i) {
+    const IndexNode& nd = index_.nodes()[i];
     // A leaf reaching into the ball keeps its weights: its S2 candidates.
     ++counters_.leaves_weighed;
     const std::size_t count = nd.end - nd.begin;
@@ -473,8 +476,14 @@ class PassOneBounds {
       if (s_.alpha[k] >= edge_alpha_) s_.ball.push_back({s_.alpha[k], x[k] - q_[0], y[k] - q_[1], z[k] - q_[2], order[nd.begin + k]});
   }
 
-  void weigh_leaves(std::span<const std::uint32_t> leaves) {
-    for (const std::uint32_t i : leaves) weigh_leaf(i);
+  // A block plan's near leaves: those beyond the ball in single precision where it is available.
+  void weigh_leaves(const BlockPlan& plan) {
+    if (!single_.available() || plan.near_single.size() != plan.near_leaves.size()) {
+      for (const std::uint32_t i : plan.near_leaves) weigh_leaf_double(i);
+      return;
+    }
+    add_single(single_.take(plan.near_single, s_.single_others));
+    for (const std::uint32_t i : s_.single_others) weigh_leaf_double(i);
   }
 
   // Whether the single-precision sums' error is a fair share (a quarter) of the far field's width,
@@ -504,8 +513,12 @@ class PassOneBounds {
   // The leaves deferred to single precision into the single-precision sums.
   void weigh_segments() {
     if (single_.pending() == 0) return;
-    counters_.leaves_weighed += single_.pending();
-    const SingleSums m = single_.take();
+    add_single(single_.take(s_.single_others));
+    for (const std::uint32_t i : s_.single_others) weigh_leaf_double(i);
+  }
+
+  void add_single(const SingleSums& m) {
+    counters_.leaves_weighed += m.leaves;
     single_c0_ += m.c0;
     single_c0_error_ += m.c0_error;
     for (int a = 0; a < 3; ++a) {
@@ -557,7 +570,7 @@ class PassOneBounds {
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
   // The single-precision leaves' sums and what they may be off by (the sums of every weigh_segments).
   double single_c0_ = 0.0, single_c_[3] = {0.0, 0.0, 0.0}, single_c0_error_ = 0.0, single_c_error_[3] = {0.0, 0.0, 0.0};
-  SingleLeaves single_{index_, q_, scale_, s_.segments, s_.single_leaves};
+  SingleLeaves single_{index_, q_, scale_, r2_, s_.single_pending, s_.single_held};
   Interval far_c0_;
   MomentSet far_c_;  // the far field's share of c
   double far_abs_[3] = {0.0, 0.0, 0.0};
@@ -652,9 +665,11 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
 void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi, double h, BlockPlan& plan) {
   plan.expansion.reset(lo, hi, h, index.origin());
   plan.near_leaves.clear();
+  plan.near_single.clear();
   plan.far_nodes.clear();
   plan.stack.assign(1, 0);
   const SeparationTest well_separated(1.0 / (h * h), kOpenTolerance);
+  const SinglePoints single = index.single();
   while (!plan.stack.empty()) {
     const std::uint32_t i = plan.stack.back();
     plan.stack.pop_back();
@@ -667,6 +682,7 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
       plan.far_nodes.push_back(i);
     } else if (index.is_leaf(i)) {
       plan.near_leaves.push_back(i);
+      if (single.available) plan.near_single.push_back(single.leaves[i - index.first_leaf()]);
     } else {
       plan.stack.push_back(2 * i + 2);
       plan.stack.push_back(2 * i + 1);

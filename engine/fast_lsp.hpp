@@ -44,6 +44,7 @@ struct FastCounters {
 struct BlockPlan {
   BlockExpansion expansion;
   std::vector<std::uint32_t> near_leaves, far_nodes;
+  std::vector<kernels::SingleLeaf> near_single;  // the near leaves as the single-precision kernel reads them
   std::vector<std::uint32_t> stack;
 };
 
@@ -75,8 +76,9 @@ struct FastScratch {
   FarRows far_rows;             // every far node bounded for the current query
   std::vector<FarEntry> far;    // the ones still bounded: a max-heap on width once refinement begins
   std::vector<std::uint32_t> pending;  // nodes the descent found far, bounded together
-  std::vector<kernels::SingleSegment> segments;  // leaves beyond the ball, weighed together in single precision
-  std::vector<std::uint32_t> single_leaves;      // the leaves held in single precision for the current query
+  std::vector<kernels::SingleLeaf> single_pending;  // leaves beyond the ball, weighed together in single precision
+  std::vector<std::uint32_t> single_held;           // the leaves held in single precision for the current query
+  std::vector<std::uint32_t> single_others;         // leaves the single-precision kernel left to double
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<std::uint32_t> stack;
 };
@@ -84,36 +86,37 @@ struct FastScratch {
 // Sums over leaves in single precision, as intervals: c0 within c0 -+ c0_error, each c_a (relative
 // to q) within c_error[a]; magnitude bounds sum alpha_i |p_i - q| per axis.
 struct SingleSums {
+  std::size_t leaves = 0;  // how many were summed
   double c0 = 0.0, c0_error = 0.0, c[3] = {0.0, 0.0, 0.0}, c_error[3] = {0.0, 0.0, 0.0}, magnitude[3] = {0.0, 0.0, 0.0};
 };
 
 // Pass 1's leaves beyond a query's gathered ball, weighed in single precision (kernels::single_moments,
-// about half the cost of double) with the error of kernels::single_moments_bound: bounds only, never results.
+// about half the cost of double) with the error of kernels::single_moments_bound: bounds only, never
+// results. The leaves summed are held, to be weighed again in double where their error matters.
 class SingleLeaves {
  public:
-  // For query q in its weight scale, with the caller's scratch for the segments and the leaves (cleared).
-  SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
-               std::vector<kernels::SingleSegment>& segments, std::vector<std::uint32_t>& leaves);
-  // Defers leaf `node` at squared box distance dmin2 (beyond the ball); false where the bound's
-  // analysis does not hold for it (an index or a scale outside float's range): weigh it in double.
-  bool add(std::uint32_t node, double dmin2);
-  std::size_t pending() const { return segments_.size(); }
-  // The sums of the leaves deferred since the last take.
-  SingleSums take();
-  // Every leaf deferred since the last clear (to weigh them in double instead).
-  std::span<const std::uint32_t> leaves() const { return leaves_; }
+  // For query q in its weight scale and gathered ball r2, with the caller's scratch (cleared).
+  SingleLeaves(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
+               std::vector<kernels::SingleLeaf>& pending, std::vector<std::uint32_t>& held);
+  // False where the index or this query's scale leaves float's range: weigh in double.
+  bool available() const { return available_; }
+  // Defers leaf `node` (beyond the ball) to the next take(); false when not available.
+  bool add(std::uint32_t node);
+  std::size_t pending() const { return pending_.size(); }
+  // Sums the deferred leaves, or the given ones (a block plan's): the node ids of those the kernel
+  // would not sum (reaching into the ball, or outside the bound's analysis) go to `others`.
+  SingleSums take(std::vector<std::uint32_t>& others);
+  SingleSums take(std::span<const kernels::SingleLeaf> leaves, std::vector<std::uint32_t>& others);
+  // Every leaf summed since the last clear.
+  std::span<const std::uint32_t> leaves() const { return held_; }
   void clear();
 
  private:
-  const SpatialIndex& index_;
   SinglePoints points_;
-  const double* q_;
-  std::vector<kernels::SingleSegment>& segments_;
-  std::vector<std::uint32_t>& leaves_;
+  std::vector<kernels::SingleLeaf>& pending_;
+  std::vector<std::uint32_t>& held_;
+  kernels::SingleQuery query_{};
   bool available_ = false;
-  double inv_r2_ = 0.0;
-  float inv_r2_single_ = 0.0f, bias_single_ = 0.0f;  // inv_r2 / scale^2 and bias, in float
-  double ratio2_ = 0.0, reach_[3] = {0.0, 0.0, 0.0};  // the pending leaves' max (extent / dmin)^2 and reach per axis
 };
 
 // The interval of t_1 over every c in the set and c0 in [c0_lo, c0_hi] (c0_lo > 0), padded for its

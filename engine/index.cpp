@@ -188,38 +188,44 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
 
 void SpatialIndex::build_single() {
   const std::size_t leaves = nodes_.size() - first_leaf_;
-  anchors_.assign(3 * leaves, 0.0);
-  extents_.assign(leaves, 0.0);
+  single_leaves_.assign(leaves, kernels::SingleLeaf{});
   std::size_t widest = 0;
   double largest = 0.0;
   for (std::size_t l = 0; l < leaves; ++l) {
     const IndexNode& nd = nodes_[first_leaf_ + l];
+    kernels::SingleLeaf& leaf = single_leaves_[l];
+    leaf.node = static_cast<std::uint32_t>(first_leaf_ + l);
     widest = std::max<std::size_t>(widest, nd.end - nd.begin);
     if (nd.end == nd.begin) continue;
     double e2 = 0.0;
     for (int a = 0; a < 3; ++a) {
-      const double anchor = 0.5 * nd.lo[a] + 0.5 * nd.hi[a];
-      const double reach = std::max(nd.hi[a] - anchor, anchor - nd.lo[a]);
-      anchors_[3 * l + a] = anchor;
+      leaf.lo[a] = nd.lo[a];
+      leaf.hi[a] = nd.hi[a];
+      leaf.anchor[a] = 0.5 * nd.lo[a] + 0.5 * nd.hi[a];
+      const double reach = std::max(nd.hi[a] - leaf.anchor[a], leaf.anchor[a] - nd.lo[a]);
       e2 += reach * reach;
     }
-    extents_[l] = std::sqrt(e2) * (1 + 1e-12);
-    largest = std::max(largest, extents_[l]);
+    leaf.extent2 = e2 * (1 + 1e-12);
+    largest = std::max(largest, std::sqrt(leaf.extent2));
   }
   // Far outside float's range the bounds' analysis (kernels/weights.cpp) would not hold: leave
   // such clouds to the double kernels.
-  if (!(largest <= 1e250) || widest == 0) return;
+  if (!(largest <= 1e250 && (largest == 0.0 || largest >= 1e-250)) || widest == 0) return;
   single_scale_ = largest > 0.0 ? std::ldexp(1.0, -std::ilogb(largest) - 1) : 1.0;
-  if (largest > 0.0 && largest < 1e-250) return;
   single_stride_ = (widest + kernels::kSingleLanes - 1) / kernels::kSingleLanes * kernels::kSingleLanes;
+  if (leaves * single_stride_ > std::numeric_limits<std::uint32_t>::max()) {  // entries are numbered in 32 bits
+    single_stride_ = 0;
+    return;
+  }
+  for (std::size_t l = 0; l < leaves; ++l) single_leaves_[l].begin = static_cast<std::uint32_t>(l * single_stride_);
   for (auto* v : {&xs_, &ys_, &zs_}) v->assign(leaves * single_stride_, kernels::kSinglePad);
   const double* p[3] = {x_.data(), y_.data(), z_.data()};
   float* out[3] = {xs_.data(), ys_.data(), zs_.data()};
   tbb::parallel_for(std::size_t{0}, leaves, [&](std::size_t l) {
     const IndexNode& nd = nodes_[first_leaf_ + l];
+    const kernels::SingleLeaf& leaf = single_leaves_[l];
     for (std::uint32_t k = nd.begin; k < nd.end; ++k)
-      for (int a = 0; a < 3; ++a)
-        out[a][l * single_stride_ + (k - nd.begin)] = static_cast<float>((p[a][k] - anchors_[3 * l + a]) * single_scale_);
+      for (int a = 0; a < 3; ++a) out[a][leaf.begin + (k - nd.begin)] = static_cast<float>((p[a][k] - leaf.anchor[a]) * single_scale_);
   });
 }
 

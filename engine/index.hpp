@@ -4,6 +4,7 @@
 
 #include "engine/cloud.hpp"
 #include "kernels/far_field.hpp"
+#include "kernels/weights.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -29,8 +30,7 @@ struct SinglePoints {
   std::span<const float> x, y, z;
   std::size_t stride = 0;  // entries per leaf, a multiple of kernels::kSingleLanes
   double scale = 1.0;      // a power of two: the largest leaf extent scaled lies within [0.5, 1]
-  std::span<const double> anchor;  // 3 per leaf: a point of the leaf's box
-  std::span<const double> extent;  // per leaf: bounds every |p - anchor| (unscaled)
+  std::span<const kernels::SingleLeaf> leaves;  // per leaf: its box, anchor, extent and first entry
   bool available = false;  // false where the cloud's scale leaves float's range
 };
 
@@ -55,7 +55,7 @@ class SpatialIndex {
   std::span<const kernels::NodeRecord> records() const { return records_; }
   std::size_t first_leaf() const { return first_leaf_; }
   SinglePoints single() const {
-    return {xs_, ys_, zs_, single_stride_, single_scale_, anchors_, extents_, !xs_.empty()};
+    return {xs_, ys_, zs_, single_stride_, single_scale_, single_leaves_, !xs_.empty()};
   }
 
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
@@ -74,7 +74,7 @@ class SpatialIndex {
   std::vector<IndexNode> nodes_;
   std::vector<kernels::NodeRecord> records_;
   std::vector<float> xs_, ys_, zs_;
-  std::vector<double> anchors_, extents_;
+  std::vector<kernels::SingleLeaf> single_leaves_;
   std::size_t single_stride_ = 0;
   double single_scale_ = 1.0;
   std::size_t first_leaf_ = 0;

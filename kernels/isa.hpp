@@ -16,8 +16,8 @@ struct KernelTable {
                               std::span<const double>, const double*);
   Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
                                  WeightScale);
-  Moments (*single_moments)(std::span<const float>, std::span<const float>, std::span<const float>, std::size_t,
-                            std::span<const SingleSegment>, float, float);
+  SingleResult (*single_moments)(std::span<const float>, std::span<const float>, std::span<const float>, std::size_t,
+                                 std::span<const SingleLeaf>, const SingleQuery&, std::span<std::uint32_t>, std::span<std::uint32_t>);
   NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
                                      const NodeBoundColumns&);
 };

@@ -89,9 +89,10 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return table().weighted_moments_at(x, y, z, q, scale);
 }
 
-Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                       std::span<const SingleSegment> segments, float inv_r2, float bias) {
-  return table().single_moments(x, y, z, length, segments, inv_r2, bias);
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                            std::span<const SingleLeaf> leaves, const SingleQuery& query, std::span<std::uint32_t> summed,
+                            std::span<std::uint32_t> others) {
+  return table().single_moments(x, y, z, length, leaves, query, summed, others);
 }
 
 // u_f = 2^-24 and u_d = 2^-53 the units of float and double rounding, gamma_n(u) = n u / (1 - n u).

@@ -68,16 +68,39 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
 // leaf padded to `length` entries (a multiple of kSingleLanes) with kSinglePad, whose weight is +0.
 inline constexpr std::size_t kSingleLanes = 16;
 inline constexpr float kSinglePad = 1e30f;
-struct SingleSegment {
-  std::uint32_t begin;   // the leaf's first entry
-  float ax, ay, az;      // (anchor - q) * scale, rounded to float
+struct SingleLeaf {
+  double lo[3], hi[3];   // the leaf's box
+  double anchor[3];      // the point its offsets are taken from
+  double extent2;        // bounds every |p - anchor|^2
+  std::uint32_t begin;   // its first entry in the float columns
+  std::uint32_t node;    // its node id (reported back)
+};
+// The query: its point, the squared radius of its ball (leaves reaching into it are not summed),
+// its weight scale in double, the columns' scale and the weights' terms in scaled units, in float.
+struct SingleQuery {
+  double q[3];
+  double r2;
+  WeightScale scale;
+  double column_scale;
+  float inv_r2, bias;  // inv_r2 / column_scale^2 and bias
+};
+// What was summed: c0 and c (scaled units), how many leaves, the largest extent^2 / dmin^2 and the
+// farthest |p_a - q| per axis among them (for single_moments_bound).
+struct SingleResult {
+  Moments m;
+  std::size_t summed = 0, others = 0;
+  double ratio2 = 0.0, reach[3] = {0.0, 0.0, 0.0};
 };
 
-// c0 and c (in scaled units) over the segments, with the weights 1 / (bias + (|d|^2 inv_r2)^2) of
-// the scaled offsets d = offset + a in float: 16 logical lanes, each leaf summed apart and then
-// added to the totals, which are combined in double in one fixed tree (the same bits on every set).
-Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                       std::span<const SingleSegment> segments, float inv_r2, float bias);
+// Sums the leaves whose box lies beyond the ball (box_min_squared_distance > r2, computed as
+// engine/index computes it) and where the bound's analysis holds (u = |d|^2 inv_r2 <= 1e18, scaled
+// offsets below 1e15), with the weights 1 / (bias + (|d|^2 inv_r2)^2) of the scaled offsets
+// d = offset + fl32((anchor - q) scale) in float: 16 logical lanes, each leaf summed apart and then
+// added to the totals, combined in double in one fixed tree (the same bits on every set). The
+// summed leaves' node ids go to `summed`, the others' to `others` (both as long as `leaves`).
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                            std::span<const SingleLeaf> leaves, const SingleQuery& query, std::span<std::uint32_t> summed,
+                            std::span<std::uint32_t> others);
 
 // The error of single_moments against the exact sums C0 = sum alpha_i, C = sum alpha_i (p_i - q)
 // (exact weights at the points' double coordinates), for `count` segments of `length` entries whose

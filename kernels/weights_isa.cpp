@@ -6,6 +6,7 @@
 #include "kernels/isa.hpp"
 #include "kernels/isa_unit.hpp"
 
+#include <cmath>
 #include <limits>
 
 #if LSPROJ_SIMD
@@ -169,21 +170,52 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return lane_sum(d) + lane_sum(d + kLanes);
 }
 
-Moments single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                       std::span<const SingleSegment> segments, float inv_r2, float bias) {
+// Whether leaf l is summed, and if so its offset from the query in float (scaled); the leaf's reach
+// and extent ratio go into the result. The same scalar operations on every set.
+[[gnu::always_inline]] inline bool single_leaf_terms(const SingleLeaf& l, const SingleQuery& sq, SingleResult& r, float a[3]) {
+  double dmin2 = 0.0, reach[3], reach2 = 0.0;
+  for (int k = 0; k < 3; ++k) {  // box_min_squared_distance's operations, in its order
+    const double q = sq.q[k];
+    const double d = q < l.lo[k] ? l.lo[k] - q : q > l.hi[k] ? q - l.hi[k] : 0.0;
+    dmin2 += d * d;
+    reach[k] = max_of(std::abs(l.lo[k] - q), std::abs(l.hi[k] - q));
+    reach2 += reach[k] * reach[k];
+  }
+  const double s = sq.column_scale;
+  if (!(dmin2 > sq.r2 && reach2 * sq.scale.inv_r2 <= 1e18 && reach2 * s * s <= 1e30)) return false;
+  r.ratio2 = max_of(r.ratio2, l.extent2 / dmin2);
+  for (int k = 0; k < 3; ++k) {
+    r.reach[k] = max_of(r.reach[k], reach[k]);
+    a[k] = static_cast<float>((l.anchor[k] - sq.q[k]) * s);
+  }
+  return true;
+}
+
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
+                            std::span<const SingleLeaf> leaves, const SingleQuery& sq, std::span<std::uint32_t> summed,
+                            std::span<std::uint32_t> others) {
+  SingleResult r;
   alignas(64) float t0[kSingleLanes] = {}, tx[kSingleLanes] = {}, ty[kSingleLanes] = {}, tz[kSingleLanes] = {};
 #if LSPROJ_SIMD
   using F = xsimd::batch<float>;
   constexpr std::size_t WF = F::size, KF = kSingleLanes / WF;
   static_assert(kSingleLanes % WF == 0, "the logical lanes must be whole batches");
-  const F g(inv_r2), b(bias), one(1.0f);
+  const F g(sq.inv_r2), b(sq.bias), one(1.0f);
   F T0[KF], TX[KF], TY[KF], TZ[KF];
   for (std::size_t k = 0; k < KF; ++k) T0[k] = TX[k] = TY[k] = TZ[k] = F(0.0f);
-  for (const SingleSegment& seg : segments) {
-    const F ax(seg.ax), ay(seg.ay), az(seg.az);
+#endif
+  for (const SingleLeaf& leaf : leaves) {
+    float a[3];
+    if (!single_leaf_terms(leaf, sq, r, a)) {
+      others[r.others++] = leaf.node;
+      continue;
+    }
+    summed[r.summed++] = leaf.node;
+#if LSPROJ_SIMD
+    const F ax(a[0]), ay(a[1]), az(a[2]);
     F l0[KF], lx[KF], ly[KF], lz[KF];
     for (std::size_t k = 0; k < KF; ++k) l0[k] = lx[k] = ly[k] = lz[k] = F(0.0f);
-    for (std::size_t i = seg.begin; i < seg.begin + length; i += kSingleLanes) {
+    for (std::size_t i = leaf.begin; i < leaf.begin + length; i += kSingleLanes) {
       for (std::size_t k = 0; k < KF; ++k) {
         const std::size_t at = i + k * WF;
         const F dx = F::load_unaligned(x.data() + at) + ax, dy = F::load_unaligned(y.data() + at) + ay,
@@ -202,21 +234,13 @@ Moments single_moments(std::span<const float> x, std::span<const float> y, std::
       TY[k] += ly[k];
       TZ[k] += lz[k];
     }
-  }
-  for (std::size_t k = 0; k < KF; ++k) {
-    T0[k].store_aligned(t0 + k * WF);
-    TX[k].store_aligned(tx + k * WF);
-    TY[k].store_aligned(ty + k * WF);
-    TZ[k].store_aligned(tz + k * WF);
-  }
 #else
-  for (const SingleSegment& seg : segments) {
     float l0[kSingleLanes] = {}, lx[kSingleLanes] = {}, ly[kSingleLanes] = {}, lz[kSingleLanes] = {};
-    for (std::size_t i = seg.begin; i < seg.begin + length; i += kSingleLanes) {
+    for (std::size_t i = leaf.begin; i < leaf.begin + length; i += kSingleLanes) {
       for (std::size_t l = 0; l < kSingleLanes; ++l) {
-        const float dx = x[i + l] + seg.ax, dy = y[i + l] + seg.ay, dz = z[i + l] + seg.az;
-        const float u = (dx * dx + dy * dy + dz * dz) * inv_r2;
-        const float w = 1.0f / (bias + u * u);
+        const float dx = x[i + l] + a[0], dy = y[i + l] + a[1], dz = z[i + l] + a[2];
+        const float u = (dx * dx + dy * dy + dz * dz) * sq.inv_r2;
+        const float w = 1.0f / (sq.bias + u * u);
         l0[l] += w;
         lx[l] += w * dx;
         ly[l] += w * dy;
@@ -229,9 +253,18 @@ Moments single_moments(std::span<const float> x, std::span<const float> y, std::
       ty[l] += ly[l];
       tz[l] += lz[l];
     }
+#endif
+  }
+#if LSPROJ_SIMD
+  for (std::size_t k = 0; k < KF; ++k) {
+    T0[k].store_aligned(t0 + k * WF);
+    TX[k].store_aligned(tx + k * WF);
+    TY[k].store_aligned(ty + k * WF);
+    TZ[k].store_aligned(tz + k * WF);
   }
 #endif
-  return {single_lane_sum(t0), single_lane_sum(tx), single_lane_sum(ty), single_lane_sum(tz), 0.0};
+  r.m = {single_lane_sum(t0), single_lane_sum(tx), single_lane_sum(ty), single_lane_sum(tz), 0.0};
+  return r;
 }
 
 }  // namespace

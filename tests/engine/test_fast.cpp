@@ -264,7 +264,7 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
 
 TEST_CASE("single-precision leaves hold the exact sums within their bound, at every scale and offset") {
   Random rng(29);
-  std::size_t checked = 0, leaves = 0, refused = 0;
+  std::size_t checked = 0, leaves = 0, refused = 0, within_ball = 0;
   double worst_c0 = 0.0, worst_c = 0.0, widest = 0.0;  // error / bound, and the bound relative to c0
   auto clouds = adversarial_clouds(3000, 31, 400, 5);
   for (const double factor : {1e-9, 1e9}) {
@@ -284,8 +284,8 @@ TEST_CASE("single-precision leaves hold the exact sums within their bound, at ev
       REQUIRE(single.stride % kernels::kSingleLanes == 0);
       const CloudView pts = index.points();
       const double spacing = estimate_spacing(c.view());
-      std::vector<kernels::SingleSegment> segments;
-      std::vector<std::uint32_t> held;
+      std::vector<kernels::SingleLeaf> pending;
+      std::vector<std::uint32_t> held, others;
       for (int k = 0; k < 10; ++k) {
         const std::size_t at = static_cast<std::size_t>(rng.uniform() * static_cast<double>(c.size()));
         // On the cloud and off it; every third query with h so small that its weights' bias
@@ -296,23 +296,36 @@ TEST_CASE("single-precision leaves hold the exact sums within their bound, at ev
         const double d2_min = index.nearest_squared_distance(q);
         const auto scale = kernels::weight_scale(d2_min, h);
         const double r2 = gathered_ball_squared_radius(d2_min, scale);
-        SingleLeaves single_leaves(index, q, scale, segments, held);
-        double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0}, count = 0.0;
+        SingleLeaves single_leaves(index, q, scale, r2, pending, held);
+        std::size_t offered = 0;
         for (std::uint32_t i = static_cast<std::uint32_t>(index.first_leaf()); i < index.nodes().size(); ++i) {
           const IndexNode& nd = index.nodes()[i];
-          const double dmin2 = box_min_squared_distance(nd, q);
-          if (nd.end == nd.begin || dmin2 <= r2 || rng.uniform() < 0.5) continue;
-          if (!single_leaves.add(i, dmin2)) {
+          if (nd.end == nd.begin || rng.uniform() < 0.5) continue;
+          // Leaves reaching into the ball too: the kernel must leave them to double.
+          if (!single_leaves.add(i)) {
             ++refused;
             continue;
           }
+          ++offered;
+        }
+        if (single_leaves.pending() == 0) continue;
+        const SingleSums sums = single_leaves.take(others);
+        REQUIRE(single_leaves.pending() == 0);
+        REQUIRE(held.size() + others.size() == offered);
+        REQUIRE(sums.leaves == held.size());
+        for (const std::uint32_t i : others) {
+          const IndexNode& nd = index.nodes()[i];
+          within_ball += box_min_squared_distance(nd, q) <= r2;
+        }
+        double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0}, count = 0.0;
+        for (const std::uint32_t i : held) {
+          const IndexNode& nd = index.nodes()[i];
+          REQUIRE(box_min_squared_distance(nd, q) > r2);
           test::add_direct_sums(pts, nd.begin, nd.end, q, scale, c0, cs);
           count += static_cast<double>(nd.end - nd.begin);
           ++leaves;
         }
-        if (single_leaves.pending() == 0) continue;
-        REQUIRE(held.size() == single_leaves.pending());
-        const SingleSums sums = single_leaves.take();
+        if (held.empty()) continue;
         ++checked;
         const double slack = 1e-13 * count;  // the brute-force sums' own rounding
         REQUIRE(std::abs(c0 - sums.c0) <= sums.c0_error + slack * c0);
@@ -327,10 +340,12 @@ TEST_CASE("single-precision leaves hold the exact sums within their bound, at ev
       }
     }
   }
-  MESSAGE(checked << " queries, " << leaves << " leaves in single precision (" << refused << " refused); error / bound at most "
+  MESSAGE(checked << " queries, " << leaves << " leaves in single precision (" << refused << " refused, " << within_ball
+                  << " left to double within the ball); error / bound at most "
                   << worst_c0 << " (c0), " << worst_c << " (c); bound / c0 at most " << widest);
   CHECK(checked > 80);
   CHECK(refused > 0);             // the far queries' scales are refused
+  CHECK(within_ball > 0);         // leaves reaching into the ball come back
   CHECK(widest < 1e-4);           // tight enough to decide on (with up to ~1000 leaves in one sum here)
   CHECK(worst_c0 > 1e-3);         // and not absurdly loose
 }
@@ -349,21 +364,26 @@ TEST_CASE("the index's single-precision points: leaf offsets from the anchor, sc
   for (std::size_t l = 0; l + index.first_leaf() < index.nodes().size(); ++l) {
     const IndexNode& nd = index.nodes()[index.first_leaf() + l];
     for (std::size_t k = 0; k < s.stride; ++k) {
-      const std::size_t e = l * s.stride + k;
+      const std::size_t e = s.leaves[l].begin + k;
       if (k >= nd.end - nd.begin) {
         CHECK((s.x[e] == kernels::kSinglePad && s.y[e] == kernels::kSinglePad && s.z[e] == kernels::kSinglePad));
         continue;
       }
       const double p[3] = {pts.x[nd.begin + k], pts.y[nd.begin + k], pts.z[nd.begin + k]}, f[3] = {s.x[e], s.y[e], s.z[e]};
       double d2 = 0.0;
+      const kernels::SingleLeaf& leaf = s.leaves[l];
       for (int a = 0; a < 3; ++a) {
-        const double offset = p[a] - s.anchor[3 * l + a];
+        const double offset = p[a] - leaf.anchor[a];
         CHECK(std::abs(f[a] / s.scale - offset) <= 0x1p-24 * std::abs(offset) * 1.0001);
         d2 += offset * offset;
       }
-      CHECK(std::sqrt(d2) <= s.extent[l]);
+      CHECK(d2 <= leaf.extent2);
     }
-    largest = std::max(largest, s.extent[l] * s.scale);
+    const kernels::SingleLeaf& leaf = s.leaves[l];
+    CHECK(leaf.node == index.first_leaf() + l);
+    CHECK(leaf.begin == l * s.stride);
+    for (int a = 0; a < 3; ++a) CHECK((leaf.lo[a] == nd.lo[a] && leaf.hi[a] == nd.hi[a]));
+    largest = std::max(largest, std::sqrt(leaf.extent2) * s.scale);
   }
   CHECK(largest >= 0.5);
   CHECK(largest < 1.0);

@@ -174,18 +174,27 @@ TEST_CASE("the third- and fourth-derivative constants of the far-field remainder
 
 namespace {
 
-// Leaves of 0..40 points (each padded to 48 entries, or 64 with `extra` pads) around the origin.
+// Nine leaves of 0..40 points around anchors beyond the query's ball, padded to `length` entries,
+// and a tenth reaching into the ball (left to the caller).
 struct SingleLayout {
   std::vector<float> x, y, z;
-  std::vector<SingleSegment> segments;
-  std::size_t length;
+  std::vector<SingleLeaf> leaves;
 };
 SingleLayout single_layout(std::size_t length) {
   SingleLayout s;
-  s.length = length;
-  for (std::uint32_t l = 0; l < 9; ++l) {
+  for (std::uint32_t l = 0; l < 10; ++l) {
     const std::size_t count = (l * 13) % 41;
-    s.segments.push_back({static_cast<std::uint32_t>(s.x.size()), 1.5f + 0.5f * static_cast<float>(l), -2.0f, 0.25f * static_cast<float>(l)});
+    SingleLeaf leaf{};
+    const double anchor[3] = {l == 9 ? 0.25 : 1.5 + 0.5 * l, l == 9 ? 0.0 : -2.0, l == 9 ? 0.0 : 0.25 * l};
+    for (int a = 0; a < 3; ++a) {
+      leaf.anchor[a] = anchor[a];
+      leaf.lo[a] = anchor[a] - 0.5;
+      leaf.hi[a] = anchor[a] + 0.5;
+    }
+    leaf.extent2 = 0.75;
+    leaf.begin = static_cast<std::uint32_t>(s.x.size());
+    leaf.node = 100 + l;
+    s.leaves.push_back(leaf);
     for (std::size_t k = 0; k < length; ++k) {
       const bool point = k < count;
       s.x.push_back(point ? std::sin(static_cast<float>(k * 7 + l)) * 0.5f : kSinglePad);
@@ -206,31 +215,41 @@ TEST_CASE("single_moments: padding adds nothing, sums match the exact ones withi
   const SingleLayout s48 = single_layout(48), s64 = single_layout(64);
   const std::string before = kernel_isa();
   REQUIRE(use_kernel_isa("baseline"));
-  const float inv_r2 = 0.7f, bias = 1.0f;
-  const Moments base = single_moments(s48.x, s48.y, s48.z, 48, s48.segments, inv_r2, bias);
-  CHECK(same_moments(base, single_moments(s64.x, s64.y, s64.z, 64, s64.segments, inv_r2, bias)));
-  // Long double sums of the exact weights at the float offsets (the inputs are exact here).
+  const SingleQuery query{{0.0, 0.0, 0.0}, 0.5, WeightScale{0.7, 1.0}, 1.0, 0.7f, 1.0f};
+  std::vector<std::uint32_t> summed(10), others(10);
+  const SingleResult base = single_moments(s48.x, s48.y, s48.z, 48, s48.leaves, query, summed, others);
+  REQUIRE(base.summed == 9);
+  REQUIRE(base.others == 1);
+  CHECK(others[0] == 109);
+  CHECK(summed[8] == 108);
+  CHECK(same_moments(base.m, single_moments(s64.x, s64.y, s64.z, 64, s64.leaves, query, summed, others).m));
+  // Long double sums of the exact weights at the exact offsets (anchors and offsets are floats here).
   long double c0 = 0.0L, c[3] = {0.0L, 0.0L, 0.0L};
-  for (const auto& seg : s48.segments)
-    for (std::size_t k = seg.begin; k < seg.begin + 48 && s48.x[k] != kSinglePad; ++k) {
-      const long double d[3] = {static_cast<long double>(s48.x[k]) + seg.ax, static_cast<long double>(s48.y[k]) + seg.ay,
-                                static_cast<long double>(s48.z[k]) + seg.az};
-      const long double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * inv_r2, w = 1.0L / (bias + u * u);
+  for (std::size_t l = 0; l < 9; ++l) {
+    const SingleLeaf& leaf = s48.leaves[l];
+    for (std::size_t k = leaf.begin; k < leaf.begin + 48 && s48.x[k] != kSinglePad; ++k) {
+      const long double d[3] = {s48.x[k] + static_cast<long double>(leaf.anchor[0]), s48.y[k] + static_cast<long double>(leaf.anchor[1]),
+                                s48.z[k] + static_cast<long double>(leaf.anchor[2])};
+      const long double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * static_cast<long double>(query.inv_r2),
+                        w = 1.0L / (1.0L + u * u);
       c0 += w;
       for (int a = 0; a < 3; ++a) c[a] += w * d[a];
     }
-  const SingleBound b = single_moments_bound(48, s48.segments.size(), 0.0);
-  CHECK(std::abs(static_cast<double>(c0) - base.c0) <= base.c0 * b.c0_rel);
-  CHECK(std::abs(static_cast<double>(c0) - base.c0) > 1e-3 * base.c0 * b.c0_rel);  // float, not double, sums
-  const double cs[3] = {base.cx, base.cy, base.cz};
-  const double reach = 6.0;  // every |d_a| <= 0.5 + 5.5
+  }
+  const SingleBound b = single_moments_bound(48, base.summed, std::sqrt(base.ratio2));
+  CHECK(base.ratio2 == doctest::Approx(0.75 / 3.25));  // the nearest summed box: (1, -1.5, 0) from q
+  CHECK(std::abs(static_cast<double>(c0) - base.m.c0) <= base.m.c0 * b.c0_rel);
+  CHECK(std::abs(static_cast<double>(c0) - base.m.c0) > 1e-3 * base.m.c0 * b.c0_rel);  // float, not double, sums
+  const double cs[3] = {base.m.cx, base.m.cy, base.m.cz};
+  const double reach = std::sqrt(base.reach[0] * base.reach[0] + base.reach[1] * base.reach[1] + base.reach[2] * base.reach[2]);
+  CHECK(base.reach[0] == 6.0);
   for (int a = 0; a < 3; ++a)
-    CHECK(std::abs(static_cast<double>(c[a]) - cs[a]) <= base.c0 * (1 + b.c0_rel) * (b.moment_rel * reach + b.position * std::sqrt(3.0) * reach));
+    CHECK(std::abs(static_cast<double>(c[a]) - cs[a]) <= base.m.c0 * (1 + b.c0_rel) * (b.moment_rel * base.reach[a] + b.position * reach));
   for (const auto& isa : kernel_isas()) {
     CAPTURE(isa);
     REQUIRE(use_kernel_isa(isa));
-    CHECK(same_moments(single_moments(s48.x, s48.y, s48.z, 48, s48.segments, inv_r2, bias), base));
-    CHECK(same_moments(single_moments(s64.x, s64.y, s64.z, 64, s64.segments, inv_r2, bias), base));
+    CHECK(same_moments(single_moments(s48.x, s48.y, s48.z, 48, s48.leaves, query, summed, others).m, base.m));
+    CHECK(same_moments(single_moments(s64.x, s64.y, s64.z, 64, s64.leaves, query, summed, others).m, base.m));
   }
   REQUIRE(use_kernel_isa(before));
 }
