@@ -266,21 +266,27 @@ double box_to_box_squared_distance(const IndexNode& n, const Vec3& lo, const Vec
 template <class LeafMin>
 double SpatialIndex::nearest(const double q[3], LeafMin leaf_min) const {
   double best = std::numeric_limits<double>::infinity();
-  // Depth-first, nearer child first, pruning boxes that cannot hold a nearer point.
-  std::size_t stack[64];
+  // Depth-first, nearer child first, pruning boxes that cannot hold a nearer point; each entry
+  // carries its box distance, computed once by its parent.
+  struct Entry {
+    std::size_t node;
+    double d2;
+  };
+  Entry stack[64];
   std::size_t top = 0;
-  stack[top++] = 0;
+  stack[top++] = {0, box_min_squared_distance(nodes_[0], q)};
   while (top) {
-    const std::size_t i = stack[--top];
-    const IndexNode& nd = nodes_[i];
-    if (nd.begin == nd.end || box_min_squared_distance(nd, q) > best) continue;
-    if (is_leaf(i)) {
+    const Entry e = stack[--top];
+    const IndexNode& nd = nodes_[e.node];
+    if (nd.begin == nd.end || e.d2 > best) continue;
+    if (is_leaf(e.node)) {
       best = std::min(best, leaf_min(nd.begin, nd.end - nd.begin));
       continue;
     }
-    const double dl = box_min_squared_distance(nodes_[2 * i + 1], q), dr = box_min_squared_distance(nodes_[2 * i + 2], q);
-    stack[top++] = dl <= dr ? 2 * i + 2 : 2 * i + 1;
-    stack[top++] = dl <= dr ? 2 * i + 1 : 2 * i + 2;
+    const std::size_t l = 2 * e.node + 1, r = l + 1;
+    const double dl = box_min_squared_distance(nodes_[l], q), dr = box_min_squared_distance(nodes_[r], q);
+    stack[top++] = dl <= dr ? Entry{r, dr} : Entry{l, dl};
+    stack[top++] = dl <= dr ? Entry{l, dl} : Entry{r, dr};
   }
   return best;
 }
