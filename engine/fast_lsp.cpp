@@ -190,9 +190,11 @@ struct PassOne {
 };
 
 // Pass 1 as exact near field plus bounded far field. Every leaf whose box reaches into the ball of
-// squared radius r2 is weighed exactly (its points inside the ball gathered as S2 candidates);
-// every other node is kept whole with intervals for its share of c0 and c. refine() opens the node
-// whose intervals are widest, so bounds tighten where they matter until a decision is certain.
+// squared radius r2 is weighed exactly (its points inside the ball gathered as S2 candidates); the
+// other leaves it weighs are summed in single precision with an error bound (SingleLeaves), and
+// every other node is kept whole with intervals for its share of c0 and c. The refinement opens
+// nodes (and at last re-weighs the single-precision leaves in double), so bounds tighten where they
+// matter until a decision is certain.
 class PassOneBounds {
  public:
   // Gathering stops early once the ball holds more than ball_limit points (see overflowed()).
@@ -293,7 +295,7 @@ class PassOneBounds {
   void descend() {
     while (walk()) {
     }
-    weigh_segments();
+    weigh_deferred();
   }
 
   // One pass of the descent; true when bounding the far nodes it found sent some back to the stack.
@@ -454,7 +456,7 @@ class PassOneBounds {
   // A leaf weighed in double: into the near sums, and its points in the ball kept as S2 candidates.
   void weigh_leaf_double(std::uint32_t i) {
     const IndexNode& nd = index_.nodes()[i];
-    if (box_min_squared_distance(nd, q_) > r2_) return weigh_run(nd.begin, nd.end, reach(nd), 1);
+    if (box_min_squared_distance(nd, q_) > r2_) return weigh_exactly(nd);
     weigh_ball_leaf(i);
   }
 
@@ -502,16 +504,13 @@ class PassOneBounds {
     if (single_.leaves().empty()) return false;
     single_c0_ = single_c0_error_ = 0.0;
     for (int a = 0; a < 3; ++a) single_c_[a] = single_c_error_[a] = 0.0;
-    for (const std::uint32_t i : single_.leaves()) {
-      const IndexNode& nd = index_.nodes()[i];
-      weigh_run(nd.begin, nd.end, reach(nd), 1);
-    }
+    for (const std::uint32_t i : single_.leaves()) weigh_exactly(index_.nodes()[i]);
     single_.clear();
     return true;
   }
 
   // The leaves deferred to single precision into the single-precision sums.
-  void weigh_segments() {
+  void weigh_deferred() {
     if (single_.pending() == 0) return;
     add_single(single_.take(s_.single_others));
     for (const std::uint32_t i : s_.single_others) weigh_leaf_double(i);
@@ -537,12 +536,13 @@ class PassOneBounds {
     return r;
   }
 
-  // Points [begin, end) (`leaves` leaves beyond the ball) into the near sums.
-  void weigh_run(std::uint32_t begin, std::uint32_t end, const Reach& r, std::uint32_t leaves) {
-    counters_.leaves_weighed += leaves;
+  // A leaf beyond the ball into the near sums, in double.
+  void weigh_exactly(const IndexNode& nd) {
+    ++counters_.leaves_weighed;
     const CloudView pts = index_.points();
-    const std::size_t count = end - begin;
-    add_near(kernels::weighted_moments_at(pts.x.subspan(begin, count), pts.y.subspan(begin, count), pts.z.subspan(begin, count), q_, scale_), r);
+    const std::size_t count = nd.end - nd.begin;
+    add_near(kernels::weighted_moments_at(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count), pts.z.subspan(nd.begin, count), q_, scale_),
+             reach(nd));
   }
 
   void add_near(const kernels::Moments& m, const Reach& r) {
@@ -568,7 +568,8 @@ class PassOneBounds {
   FastScratch& s_;
   FastCounters& counters_;
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
-  // The single-precision leaves' sums and what they may be off by (the sums of every weigh_segments).
+  // The single-precision leaves' sums and what they may be off by (every add_single since the last
+  // weigh_single_exactly).
   double single_c0_ = 0.0, single_c_[3] = {0.0, 0.0, 0.0}, single_c0_error_ = 0.0, single_c_error_[3] = {0.0, 0.0, 0.0};
   SingleLeaves single_{index_, q_, scale_, r2_, s_.single_pending, s_.single_held};
   Interval far_c0_;
