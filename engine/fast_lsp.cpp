@@ -473,9 +473,14 @@ class PassOneBounds {
     add_near(kernels::weighted_moments(x, y, z, s_.alpha, q_), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
-    const auto order = index_.order();
+    // (Locals, so that the pushes do not make every iteration reload them: 665 -> 470 cycles a
+    // query on the 1M paper driver, which keeps 9 of 220 points.)
+    const std::uint32_t* order = index_.order().data() + nd.begin;
+    const double* alpha = s_.alpha.data();
+    const double edge = edge_alpha_, qx = q_[0], qy = q_[1], qz = q_[2];
+    std::vector<FastScratch::Candidate>& ball = s_.ball;
     for (std::size_t k = 0; k < count; ++k)
-      if (s_.alpha[k] >= edge_alpha_) s_.ball.push_back({s_.alpha[k], x[k] - q_[0], y[k] - q_[1], z[k] - q_[2], order[nd.begin + k]});
+      if (alpha[k] >= edge) ball.push_back({alpha[k], x[k] - qx, y[k] - qy, z[k] - qz, order[k]});
   }
 
   // A block plan's near leaves: those beyond the ball in single precision where it is available.
