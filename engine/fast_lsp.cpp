@@ -130,6 +130,7 @@ SingleLeaves::SingleLeaves(const SpatialIndex& index, const double q[3], const k
   clear();
   const double k = scale.inv_r2 / (points_.scale * points_.scale);
   available_ = points_.available && k >= 1e-30 && k <= 1e30 && scale.bias >= 1e-30;
+  if (!available_) return;  // (k may not even fit a float)
   query_ = {{q[0], q[1], q[2]}, r2, scale, points_.scale, static_cast<float>(k), static_cast<float>(scale.bias)};
 }
 
