@@ -470,8 +470,7 @@ class PassOneBounds {
     const std::span<const double> x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count),
                                   z = pts.z.subspan(nd.begin, count);
     s_.alpha.resize(count);
-    kernels::inverse_quartic_weights(x, y, z, q_, scale_, s_.alpha);
-    add_near(kernels::weighted_moments(x, y, z, s_.alpha, q_), reach(nd));
+    add_near(kernels::weighted_moments_at(x, y, z, q_, scale_, s_.alpha), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
     // (Locals, so that the pushes do not make every iteration reload them: 665 -> 470 cycles a

@@ -15,7 +15,7 @@ struct KernelTable {
   Moments (*weighted_moments)(std::span<const double>, std::span<const double>, std::span<const double>,
                               std::span<const double>, const double*);
   Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
-                                 WeightScale);
+                                 WeightScale, std::span<double>);
   SingleResult (*single_moments)(std::span<const float>, std::span<const float>, std::span<const float>, std::size_t,
                                  std::span<const SingleLeaf>, const SingleQuery&, std::span<std::uint32_t>, std::span<std::uint32_t>);
   NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,

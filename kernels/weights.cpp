@@ -85,8 +85,8 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y, s
 }
 
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
-                            WeightScale scale) {
-  return table().weighted_moments_at(x, y, z, q, scale);
+                            WeightScale scale, std::span<double> alpha) {
+  return table().weighted_moments_at(x, y, z, q, scale, alpha);
 }
 
 SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,

@@ -57,10 +57,12 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y,
                          const double q[3]);
 
 // c0 and c for query q with the weights computed on the fly: the same operations in the same order
-// as inverse_quartic_weights then weighted_moments, so the same bits, without the store. alpha_max
-// is not computed (0): the callers (pass 1's sums) take it from the nearest point.
+// as inverse_quartic_weights then weighted_moments, so the same bits, in one pass. The weights are
+// stored into `alpha` when it is given (as long as x). alpha_max is not computed (0): the callers
+// (pass 1's sums) take it from the nearest point.
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
-                            std::span<const double> z, const double q[3], WeightScale scale);
+                            std::span<const double> z, const double q[3], WeightScale scale,
+                            std::span<double> alpha = {});
 
 // Single-precision sums for bounds only: pass 1 (engine/fast_lsp) weighs the leaves beyond the
 // gathered ball with them, at half the cost; single_moments_bound says how far they may be off.

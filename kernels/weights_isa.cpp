@@ -93,7 +93,7 @@ void add_tail(Moments& m, double a, double dx, double dy, double dz) {
 
 template <bool kGiven>
 Moments moments(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* alpha,
-                const double* q, WeightScale scale) {
+                const double* q, WeightScale scale, double* out = nullptr) {
   Lanes lanes;
   const std::size_t whole = x.size() / kLanes * kLanes;
   std::size_t i = 0;
@@ -113,6 +113,7 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
         } else {
           const B u = (dx * dx + dy * dy + dz * dz) * g;
           a = one / (bias + u * u);
+          if (out) a.store_unaligned(out + at);
         }
         c0[k] += a;
         cx[k] += a * dx;
@@ -134,6 +135,7 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
     for (std::size_t l = 0; l < kLanes; ++l) {
       const double dx = x[i + l] - q[0], dy = y[i + l] - q[1], dz = z[i + l] - q[2];
       const double a = kGiven ? alpha[i + l] : weight_of(dx, dy, dz, scale);
+      if (!kGiven && out) out[i + l] = a;
       lanes.c0[l] += a;
       lanes.cx[l] += a * dx;
       lanes.cy[l] += a * dy;
@@ -145,7 +147,9 @@ Moments moments(std::span<const double> x, std::span<const double> y, std::span<
   Moments m = lanes.finish();
   for (; i < x.size(); ++i) {
     const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
-    add_tail(m, kGiven ? alpha[i] : weight_of(dx, dy, dz, scale), dx, dy, dz);
+    const double a = kGiven ? alpha[i] : weight_of(dx, dy, dz, scale);
+    if (!kGiven && out) out[i] = a;
+    add_tail(m, a, dx, dy, dz);
   }
   if constexpr (!kGiven) m.alpha_max = 0.0;  // not needed by its callers: one operation less per element
   return m;
@@ -157,8 +161,8 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y, s
 }
 
 Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q,
-                            WeightScale scale) {
-  return moments<false>(x, y, z, nullptr, q, scale);
+                            WeightScale scale, std::span<double> alpha) {
+  return moments<false>(x, y, z, nullptr, q, scale, alpha.empty() ? nullptr : alpha.data());
 }
 
 // The 16 logical lanes of single_moments' totals, converted exactly and combined in one fixed tree.

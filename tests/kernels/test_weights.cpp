@@ -56,7 +56,7 @@ TEST_CASE("moments are taken relative to the query and summed in order") {
   CHECK(m.alpha_max == 0.75);
 }
 
-TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c0, c), for every tail length") {
+TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c0, c) and stores those weights, for every tail length") {
   std::vector<double> x, y, z;
   for (int i = 0; i < 37; ++i) {
     x.push_back(1e3 + std::sin(i * 1.7) * 3.0);
@@ -69,7 +69,11 @@ TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c
       const std::span<const double> sx(x.data(), n), sy(y.data(), n), sz(z.data(), n);
       std::vector<double> a(n);
       inverse_quartic_weights(sx, sy, sz, q, scale, a);
-      const Moments two = weighted_moments(sx, sy, sz, a, q), one = weighted_moments_at(sx, sy, sz, q, scale);
+      std::vector<double> stored(n, -1.0);
+      const Moments two = weighted_moments(sx, sy, sz, a, q), one = weighted_moments_at(sx, sy, sz, q, scale),
+                    with_store = weighted_moments_at(sx, sy, sz, q, scale, stored);
+      CHECK(stored == a);  // the weights it stores are inverse_quartic_weights' bits
+      CHECK((with_store.c0 == one.c0 && with_store.cx == one.cx && with_store.cy == one.cy && with_store.cz == one.cz));
       CHECK(one.c0 == two.c0);
       CHECK(one.cx == two.cx);
       CHECK(one.cy == two.cy);
@@ -268,8 +272,8 @@ TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
   const double q[3] = {5e5 + 1.5, -0.25, 0.125};
   struct Result {
     double min2;
-    std::vector<double> alpha;
-    Moments given, at;
+    std::vector<double> alpha, stored;
+    Moments given, at, at_stored;
   };
   auto run = [&](std::size_t n, WeightScale scale) {
     const std::span<const double> sx(x.data(), n), sy(y.data(), n), sz(z.data(), n);
@@ -279,6 +283,8 @@ TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
     inverse_quartic_weights(sx, sy, sz, q, scale, r.alpha);
     r.given = weighted_moments(sx, sy, sz, r.alpha, q);
     r.at = weighted_moments_at(sx, sy, sz, q, scale);
+    r.stored.assign(n, -1.0);
+    r.at_stored = weighted_moments_at(sx, sy, sz, q, scale, r.stored);
     return r;
   };
   auto same = [](const Moments& a, const Moments& b) {
@@ -297,6 +303,8 @@ TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
         CHECK(r.alpha == base.alpha);
         CHECK(same(r.given, base.given));
         CHECK(same(r.at, base.at));
+        CHECK(same(r.at_stored, base.at));
+        CHECK(r.stored == base.alpha);
       }
     }
   }
