@@ -105,11 +105,12 @@ SingleResult single_moments(std::span<const float> x, std::span<const float> y, 
                             std::span<std::uint32_t> others);
 
 // The error of single_moments against the exact sums C0 = sum alpha_i, C = sum alpha_i (p_i - q)
-// (exact weights at the points' double coordinates), for `count` segments of `length` entries whose
-// points lie at least `1 / ratio` leaf extents from q (ratio = max H / dmin), every weight's
-// u = |d|^2 inv_r2 within [3, 1e18], inv_r2 and bias normal floats:
+// (exact weights at the points' double coordinates), for `count` summed leaves of `length` entries
+// whose points lie at least `1 / ratio` leaf extents from q (ratio = sqrt(SingleResult::ratio2)),
+// every weight's u = |d|^2 inv_r2 within [3, 1e18], inv_r2 and bias normal floats:
 //   C0 within c0 (1 -+ c0_rel);   |C_a - c_a| <= C0_hi (moment_rel R_a + position R) + absolute,
-// with R_a bounding every |d_a| and R = |(R_x, R_y, R_z)| (kernels/weights.cpp derives it).
+// with R_a = SingleResult::reach[a] bounding every |d_a| and R = |(R_x, R_y, R_z)|
+// (kernels/weights.cpp derives it).
 struct SingleBound {
   double c0_rel, moment_rel, position, absolute;
 };
