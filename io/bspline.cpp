@@ -1,23 +1,41 @@
 #include "io/bspline.hpp"
 
+#include "io/byte_reader.hpp"
 #include "io/errors.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <iterator>
+
 
 namespace lsproj::io {
 
-BSplineCurve read_bspline(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the curve file");
-  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  nlohmann::json j;
+namespace {
+
+constexpr std::uint64_t kMaxJsonBytes = std::uint64_t{16} << 20;
+constexpr int kMaxJsonDepth = 8;  // a curve nests three deep: object, control_points, point
+
+nlohmann::json parse_json(const std::string& path) {
+  std::vector<std::uint8_t> text;
+  ByteReader(path).read_to_end(text, kMaxJsonBytes, "the curve file");
+  // Each container nesting costs the parser and the destructor stack; a curve needs three.
+  const auto depth_limit = [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+    if (depth > kMaxJsonDepth) throw InputError(path, "", "JSON nested deeper than the limit of " + std::to_string(kMaxJsonDepth));
+    return true;
+  };
   try {
-    j = nlohmann::json::parse(text);
+    return nlohmann::json::parse(text.begin(), text.end(), depth_limit);
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(path, "byte " + std::to_string(e.byte), "not valid JSON");
+  } catch (const nlohmann::json::out_of_range& e) {
+    throw InputError(path, "", std::string("a number out of the range of a double (") + e.what() + ")");
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, "", std::string("bad JSON (") + e.what() + ")");
   }
+}
+
+}  // namespace
+
+BSplineCurve read_bspline(const std::string& path) {
+  const nlohmann::json j = parse_json(path);
   if (!j.is_object()) throw InputError(path, "", "a curve is a JSON object with degree, knots and control_points");
   auto need = [&](const char* key) -> const nlohmann::json& {
     if (!j.contains(key)) throw InputError(path, std::string("key '") + key + "'", "missing");
@@ -26,6 +44,7 @@ BSplineCurve read_bspline(const std::string& path) {
   BSplineCurve c;
   const auto& degree = need("degree");
   if (!degree.is_number_integer()) throw InputError(path, "key 'degree'", "must be an integer");
+  if (!(degree.get<std::int64_t>() >= 1 && degree.get<std::int64_t>() <= 10)) throw InputError(path, "key 'degree'", "must be 1..10");
   c.degree = degree.get<int>();
   const auto& knots = need("knots");
   if (!knots.is_array()) throw InputError(path, "key 'knots'", "must be an array of numbers");

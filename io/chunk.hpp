@@ -4,6 +4,7 @@
 
 #include "engine/cloud.hpp"
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -61,12 +62,24 @@ using Layout = std::variant<std::monostate, PlyLayout, XyzLayout, LasLayout>;
 
 // ---- Stages. ----
 
+// A source fills at most this many bytes of columns per chunk, whatever the caller's max_points:
+// a header's column count or point count then never sizes an allocation beyond it.
+inline constexpr std::size_t kMaxChunkBytes = std::size_t{16} << 20;
+
+// The rows of a chunk of `schema`'s columns that fit kMaxChunkBytes (at least 1, at most max_points).
+inline std::size_t chunk_rows(const Cloud& schema, std::size_t max_points) {
+  std::size_t bytes = 3 * sizeof(double);
+  for (const auto& a : schema.attributes) bytes += size_of(a.type());
+  return std::min(max_points, std::max<std::size_t>(1, kMaxChunkBytes / bytes));
+}
+
 class ChunkSource {
  public:
   virtual ~ChunkSource() = default;
   // An empty cloud with this source's attribute columns.
   virtual Cloud schema() const = 0;
-  // Replaces chunk's points with up to max_points next points; returns how many (0 at the end).
+  // Replaces chunk's points with up to max_points next points (fewer where kMaxChunkBytes
+  // caps them); returns how many (0 at the end, and only there).
   virtual std::size_t read(Cloud& chunk, std::size_t max_points) = 0;
   // The file's layout; complete once read() has returned 0.
   virtual Layout layout() const = 0;

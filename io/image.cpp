@@ -1,6 +1,7 @@
 #include "io/image.hpp"
 
 #include "io/atomic_file.hpp"
+#include "io/byte_reader.hpp"
 #include "io/errors.hpp"
 #include "io/format.hpp"
 
@@ -10,14 +11,19 @@
 #include <cctype>
 #include <cmath>
 #include <csetjmp>
-#include <fstream>
-#include <iterator>
 
 namespace lsproj::io {
 
 namespace {
 
-constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 28;
+constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 26;  // 8192 x 8192
+constexpr std::uint64_t kMaxSide = std::uint64_t{1} << 20;
+constexpr std::uint64_t kMaxPgmHeader = 1 << 16;      // bytes before the pixels, comments included
+constexpr std::uint64_t kMaxPngBytes = std::uint64_t{256} << 20;
+// Deflate cannot expand a byte into more than 1032 (its longest match, 258 bytes, coded in 2 bits);
+// an image that claims more raw bytes than that of the file's size is a lie told before any
+// pixel arrives.
+constexpr std::uint64_t kDeflateRatio = 1032;
 static_assert(sizeof(Rgb) == 3, "PNG rows are written straight from the pixel array");
 
 std::string extension_of(const std::string& path) {
@@ -27,58 +33,90 @@ std::string extension_of(const std::string& path) {
   return e;
 }
 
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the image");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+void check_size(const std::string& path, std::uint64_t w, std::uint64_t h) {
+  if (w == 0 || h == 0 || w > kMaxSide || h > kMaxSide || w * h > kMaxPixels)
+    throw InputError(path, "header", "image size " + std::to_string(w) + " x " + std::to_string(h) + " out of range (1.." +
+                                         std::to_string(kMaxSide) + " a side, at most " + std::to_string(kMaxPixels) + " pixels)");
 }
+
+// PGM's header tokens: decimal numbers between whitespace and '#' comments.
+class PgmTokens {
+ public:
+  explicit PgmTokens(ByteReader& in) : in_(in) {}
+
+  std::uint64_t number(const char* what) {
+    skip();
+    const std::uint64_t start = in_.offset();
+    std::uint64_t v = 0;
+    std::uint8_t c;
+    while (in_.peek(c) && std::isdigit(c) && in_.offset() - start < 12) {
+      v = v * 10 + (c - '0');
+      in_.get(c);
+    }
+    if (in_.offset() == start) throw InputError(in_.path(), "byte " + std::to_string(start), std::string("expected the ") + what);
+    return v;
+  }
+
+  // Past the header (the pixels of a P2 file) the header's length limit no longer applies.
+  void end_header() { header_ = false; }
+
+  bool at_end() {
+    skip();
+    std::uint8_t c;
+    return !in_.peek(c);
+  }
+
+ private:
+  void skip() {
+    std::uint8_t c;
+    bool comment = false;
+    while (in_.peek(c)) {
+      if (header_ && in_.offset() > kMaxPgmHeader)
+        throw InputError(in_.path(), "byte " + std::to_string(in_.offset()), "PGM header longer than the limit of " + std::to_string(kMaxPgmHeader) + " bytes");
+      if (comment || std::isspace(c) || c == '#') {
+        in_.get(c);
+        comment = comment ? c != '\n' : c == '#';
+      } else {
+        break;
+      }
+    }
+  }
+
+  ByteReader& in_;
+  bool header_ = true;
+};
 
 // PGM: "P2" or "P5", width, height, maxval (1..65535), '#' comments between header tokens.
 GreyImage read_pgm(const std::string& path) {
-  const std::string data = read_all(path);
-  std::size_t pos = 0;
-  auto skip = [&] {
-    while (pos < data.size()) {
-      if (std::isspace(static_cast<unsigned char>(data[pos]))) ++pos;
-      else if (data[pos] == '#') while (pos < data.size() && data[pos] != '\n') ++pos;
-      else break;
-    }
-  };
-  auto number = [&](const char* what) -> std::uint64_t {
-    skip();
-    const std::size_t start = pos;
-    std::uint64_t v = 0;
-    while (pos < data.size() && std::isdigit(static_cast<unsigned char>(data[pos])) && pos - start < 12) v = v * 10 + (data[pos++] - '0');
-    if (pos == start) throw InputError(path, "byte " + std::to_string(start), std::string("expected the ") + what);
-    return v;
-  };
-  if (data.size() < 2 || data[0] != 'P' || (data[1] != '2' && data[1] != '5')) throw InputError(path, "header", "not a PGM file (P2 or P5)");
-  const bool binary = data[1] == '5';
-  pos = 2;
-  GreyImage g;
-  const std::uint64_t w = number("width"), h = number("height"), maxval = number("maximum grey value");
-  if (w == 0 || h == 0 || w * h > kMaxPixels) throw InputError(path, "header", "image size " + std::to_string(w) + " x " + std::to_string(h) + " out of range");
+  ByteReader in(path);
+  std::uint8_t p = 0, kind = 0;
+  if (!in.get(p) || !in.get(kind) || p != 'P' || (kind != '2' && kind != '5')) throw InputError(path, "header", "not a PGM file (P2 or P5)");
+  PgmTokens tokens(in);
+  const std::uint64_t w = tokens.number("width"), h = tokens.number("height"), maxval = tokens.number("maximum grey value");
+  check_size(path, w, h);
   if (maxval == 0 || maxval > 65535) throw InputError(path, "header", "maximum grey value " + std::to_string(maxval) + " not in 1..65535");
+  tokens.end_header();
+  GreyImage g;
   g.width = static_cast<int>(w);
   g.height = static_cast<int>(h);
   g.max_value = static_cast<int>(maxval);
   const std::size_t n = w * h;
-  if (binary) {
-    ++pos;  // the single whitespace after maxval
+  if (kind == '5') {
+    std::uint8_t c = 0;
+    if (!in.get(c) || !std::isspace(c)) throw InputError(path, "byte " + std::to_string(in.offset()), "expected one whitespace byte before the pixels");
     const std::size_t bytes = maxval > 255 ? 2 : 1;
-    if (data.size() < pos || data.size() - pos < n * bytes)
-      throw InputError(path, "byte " + std::to_string(data.size()), "truncated: " + std::to_string(n) + " pixels need " + std::to_string(n * bytes) + " bytes");
+    if (n * bytes > in.remaining())
+      throw InputError(path, "byte " + std::to_string(in.offset()), "truncated: " + std::to_string(n) + " pixels need " + std::to_string(n * bytes) + " bytes, " + std::to_string(in.remaining()) + " follow");
+    std::vector<std::uint8_t> raw;
+    in.read_append(raw, n * bytes, "the pixels");
     g.pixel.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto* p = reinterpret_cast<const unsigned char*>(data.data() + pos + i * bytes);
-      g.pixel[i] = static_cast<std::uint16_t>(bytes == 2 ? (p[0] << 8 | p[1]) : p[0]);
-    }
+    for (std::size_t i = 0; i < n; ++i)
+      g.pixel[i] = static_cast<std::uint16_t>(bytes == 2 ? (raw[2 * i] << 8 | raw[2 * i + 1]) : raw[i]);
   } else {
-    g.pixel.reserve(std::min<std::size_t>(n, data.size()));
+    g.pixel.reserve(std::min<std::uint64_t>(n, in.remaining() / 2));
     for (std::size_t i = 0; i < n; ++i) {
-      skip();
-      if (pos >= data.size()) throw InputError(path, "pixel " + std::to_string(i), "truncated: fewer pixels than width x height");
-      const std::uint64_t v = number("grey value");
+      if (tokens.at_end()) throw InputError(path, "pixel " + std::to_string(i), "truncated: fewer pixels than width x height");
+      const std::uint64_t v = tokens.number("grey value");
       if (v > maxval) throw InputError(path, "pixel " + std::to_string(i), "grey value " + std::to_string(v) + " above the maximum");
       g.pixel.push_back(static_cast<std::uint16_t>(v));
     }
@@ -89,14 +127,18 @@ GreyImage read_pgm(const std::string& path) {
 }
 
 struct PngReadState {
-  const std::string* data;
+  const std::vector<std::uint8_t>* data;
   std::size_t pos = 0;
   std::string path, error;
 };
 
 GreyImage read_png(const std::string& path) {
-  const std::string data = read_all(path);
-  if (data.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(data.data()), 0, 8)) throw InputError(path, "header", "not a PNG file");
+  ByteReader in(path);
+  std::vector<std::uint8_t> data(8);
+  if (in.remaining() < 8) throw InputError(path, "header", "not a PNG file");
+  in.read_exact(data.data(), 8, "the PNG signature");
+  if (png_sig_cmp(data.data(), 0, 8)) throw InputError(path, "header", "not a PNG file");
+  in.read_to_end(data, kMaxPngBytes, "the PNG file");
   PngReadState st{&data, 0, path, ""};
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &st,
                                            [](png_structp p, png_const_charp msg) {
@@ -124,13 +166,20 @@ GreyImage read_png(const std::string& path) {
       s->error = "truncated at byte " + std::to_string(s->data->size());
       png_error(p, "truncated");
     }
-    std::copy_n(s->data->data() + s->pos, n, reinterpret_cast<char*>(out));
+    std::copy_n(s->data->data() + s->pos, n, out);
     s->pos += n;
   });
   png_set_user_limits(png, 1 << 20, 1 << 20);
   png_read_info(png, info);
   const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
-  if (std::uint64_t{w} * h > kMaxPixels) png_error(png, "image too large");
+  if (w == 0 || h == 0 || w > kMaxSide || h > kMaxSide || std::uint64_t{w} * h > kMaxPixels) {
+    st.error = "image size " + std::to_string(w) + " x " + std::to_string(h) + " out of range (1.." + std::to_string(kMaxSide) + " a side, at most " + std::to_string(kMaxPixels) + " pixels)";
+    png_error(png, "image too large");
+  }
+  if ((std::uint64_t{png_get_rowbytes(png, info)} + 1) * h > kDeflateRatio * data.size() + 65536) {
+    st.error = std::to_string(w) + " x " + std::to_string(h) + " pixels claimed, more than the file's " + std::to_string(data.size()) + " bytes of compressed data can hold";
+    png_error(png, "image larger than its data");
+  }
   const int colour = png_get_color_type(png, info);
   if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (colour == PNG_COLOR_TYPE_GRAY && png_get_bit_depth(png, info) < 8) png_set_expand_gray_1_2_4_to_8(png);

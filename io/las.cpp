@@ -87,7 +87,8 @@ std::vector<Field> fields_of(std::uint8_t format) {
 // Header offsets (LAS 1.4 R15, Table 3).
 constexpr std::size_t kVersionMinor = 25, kHeaderSize = 94, kPointOffset = 96, kFormat = 104, kRecordLength = 105,
                       kLegacyCount = 107, kLegacyByReturn = 111, kScale = 131, kOffset = 155, kMaxX = 179,
-                      kWaveformStart = 227, kEvlrStart = 235, kCount = 247, kByReturn = 255;
+                      kWaveformStart = 227, kEvlrStart = 235, kEvlrCount = 243, kCount = 247, kByReturn = 255,
+                      kVlrCount = 100, kMinHeader = 227, kVlrHeader = 54, kEvlrHeader = 60;
 
 template <class T>
 T get(const std::vector<std::uint8_t>& b, std::size_t at) {
@@ -104,8 +105,8 @@ class LasSource final : public ChunkSource {
  public:
   explicit LasSource(const std::string& path) : in_(path) {
     const std::string& file = in_.path();
-    if (in_.size() < 227) throw InputError(file, "header", "too short for a LAS header (" + std::to_string(in_.size()) + " bytes)");
-    std::vector<std::uint8_t> h(227);
+    if (in_.remaining() < kMinHeader) throw InputError(file, "header", "too short for a LAS header (" + std::to_string(in_.remaining()) + " bytes)");
+    std::vector<std::uint8_t> h(kMinHeader);
     in_.read_exact(h.data(), h.size(), "LAS header");
     if (std::memcmp(h.data(), "LASF", 4) != 0) throw InputError(file, "byte 0", "not a LAS file (missing 'LASF' signature)");
     const int major = h[24], minor = h[kVersionMinor];
@@ -120,14 +121,14 @@ class LasSource final : public ChunkSource {
     if (record_length < kRecordSize[format])
       throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " is shorter than format " + std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
     const std::size_t min_header = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
-    if (header_size < min_header || point_offset < header_size || point_offset > in_.size())
+    if (header_size < min_header || point_offset < header_size || point_offset - kMinHeader > in_.remaining())
       throw InputError(file, "header", "inconsistent header size " + std::to_string(header_size) + " / offset to point data " + std::to_string(point_offset));
     layout_.version_minor = static_cast<std::uint8_t>(minor);
     layout_.point_format = format;
     layout_.record_length = record_length;
-    layout_.head.resize(point_offset);
-    in_.seek(0);
-    in_.read_exact(layout_.head.data(), point_offset, "LAS header and VLRs");
+    layout_.head = std::move(h);
+    in_.read_append(layout_.head, point_offset - kMinHeader, "LAS header and VLRs");
+    check_vlrs(header_size, point_offset);
     for (int a = 0; a < 3; ++a) {
       layout_.scale[a] = get<double>(layout_.head, kScale + 8 * a);
       layout_.offset[a] = get<double>(layout_.head, kOffset + 8 * a);
@@ -139,8 +140,8 @@ class LasSource final : public ChunkSource {
       const auto count64 = get<std::uint64_t>(layout_.head, kCount);
       if (count64 != 0 || format >= 6) count_ = count64;
     }
-    if (count_ > (in_.size() - point_offset) / record_length)
-      throw InputError(file, "header", "header claims " + std::to_string(count_) + " points of " + std::to_string(record_length) + " bytes but only " + std::to_string(in_.size() - point_offset) + " bytes follow the header");
+    if (count_ > in_.remaining() / record_length)
+      throw InputError(file, "header", "header claims " + std::to_string(count_) + " points of " + std::to_string(record_length) + " bytes but only " + std::to_string(in_.remaining()) + " bytes follow the header");
     fields_ = fields_of(format);
     for (const auto& f : fields_) schema_.add_attribute(f.name, f.type);
     for (std::size_t k = kRecordSize[format]; k < record_length; ++k) schema_.add_attribute("extra_byte_" + std::to_string(k - kRecordSize[format]), ScalarType::u8);
@@ -150,7 +151,7 @@ class LasSource final : public ChunkSource {
   Layout layout() const override { return layout_; }
 
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
-    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(max_points, count_ - done_));
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk_rows(schema_, max_points), count_ - done_));
     if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
     chunk.resize(n);
     const std::size_t rec = layout_.record_length;
@@ -159,14 +160,52 @@ class LasSource final : public ChunkSource {
     for (std::size_t r = 0; r < n; ++r) decode(buffer_.data() + r * rec, chunk, r);
     done_ += n;
     if (n == 0 && !tail_read_) {
-      layout_.tail.resize(in_.remaining());
-      in_.read_exact(layout_.tail.data(), layout_.tail.size(), "data after the point records");
+      in_.read_to_end(layout_.tail, ByteReader::kUnknown, "data after the point records");
+      check_evlrs();
       tail_read_ = true;
     }
     return n;
   }
 
  private:
+  // The VLRs (54-byte headers, each with its payload's length) must lie between the header and
+  // the point data; a count or a length that runs past the point data is bad input.
+  void check_vlrs(std::uint16_t header_size, std::uint32_t point_offset) const {
+    const auto& h = layout_.head;
+    const std::uint32_t count = get<std::uint32_t>(h, kVlrCount);
+    std::uint64_t at = header_size;
+    for (std::uint32_t i = 0; i < count; ++i) {
+      if (at + kVlrHeader > point_offset)
+        throw InputError(in_.path(), byte_pos(at), "VLR " + std::to_string(i) + " of " + std::to_string(count) + " runs past the offset to point data (" + std::to_string(point_offset) + ")");
+      const std::uint64_t length = get<std::uint16_t>(h, static_cast<std::size_t>(at) + 20);
+      if (at + kVlrHeader + length > point_offset)
+        throw InputError(in_.path(), byte_pos(at + 20), "VLR " + std::to_string(i) + "'s " + std::to_string(length) + " bytes run past the offset to point data (" + std::to_string(point_offset) + ")");
+      at += kVlrHeader + length;
+    }
+  }
+
+  // LAS 1.4's extended VLRs (60-byte headers, 64-bit lengths) must lie after the point records,
+  // inside the file.
+  void check_evlrs() const {
+    const auto& h = layout_.head;
+    if (layout_.version_minor < 4) return;
+    const std::uint32_t count = get<std::uint32_t>(h, kEvlrCount);
+    if (count == 0) return;
+    const std::uint64_t point_end = h.size() + count_ * layout_.record_length;
+    const std::uint64_t file_end = point_end + layout_.tail.size();
+    std::uint64_t at = get<std::uint64_t>(h, kEvlrStart);
+    if (at < point_end || at > file_end)
+      throw InputError(in_.path(), byte_pos(kEvlrStart), "start of the first EVLR (" + std::to_string(at) + ") is not after the point records and inside the file (" + std::to_string(file_end) + " bytes)");
+    for (std::uint32_t i = 0; i < count; ++i) {
+      if (file_end - at < kEvlrHeader)
+        throw InputError(in_.path(), byte_pos(at), "EVLR " + std::to_string(i) + " of " + std::to_string(count) + " runs past the end of the file");
+      const auto length = load<std::uint64_t>(layout_.tail.data() + (at - point_end) + 20, false);
+      if (length > file_end - at - kEvlrHeader)
+        throw InputError(in_.path(), byte_pos(at + 20), "EVLR " + std::to_string(i) + "'s " + std::to_string(length) + " bytes run past the end of the file");
+      at += kEvlrHeader + length;
+    }
+  }
+
   void decode(const std::uint8_t* p, Cloud& chunk, std::size_t r) const {
     chunk.x[r] = load<std::int32_t>(p, false) * layout_.scale[0] + layout_.offset[0];
     chunk.y[r] = load<std::int32_t>(p + 4, false) * layout_.scale[1] + layout_.offset[1];

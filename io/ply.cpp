@@ -14,6 +14,13 @@ namespace lsproj::io {
 namespace {
 
 constexpr std::size_t kMaxHeaderBytes = 1 << 20;
+constexpr std::size_t kMaxProperties = 4096;  // per element; also io/xyz.cpp's column limit
+
+// The magic line, allowing the trailing blanks and "\r" that some writers emit.
+bool is_magic(std::string_view line) {
+  while (!line.empty() && (line.back() == ' ' || line.back() == '\t' || line.back() == '\r')) line.remove_suffix(1);
+  return line == "ply";
+}
 
 std::optional<ScalarType> ply_type(std::string_view s) {
   if (s == "char" || s == "int8") return ScalarType::i8;
@@ -54,7 +61,7 @@ PlyLayout parse_header(ByteReader& in) {
   std::string line;
   std::vector<std::string_view> tok;
   const std::string& file = in.path();
-  if (!in.read_line(line, 64) || line != "ply") throw InputError(file, "line 1", "not a PLY file (missing 'ply' magic)");
+  if (!in.read_line(line, 64) || !is_magic(line)) throw InputError(file, "line 1", "not a PLY file (missing 'ply' magic)");
   bool have_format = false;
   for (;;) {
     if (in.offset() > kMaxHeaderBytes) throw InputError(file, line_pos(in.line_number()), "PLY header longer than 1 MiB");
@@ -84,6 +91,8 @@ PlyLayout parse_header(ByteReader& in) {
       layout.elements.push_back(std::move(e));
     } else if (key == "property") {
       if (layout.elements.empty()) throw InputError(file, pos, "'property' before any 'element'");
+      if (layout.elements.back().properties.size() == kMaxProperties)
+        throw InputError(file, pos, "element '" + layout.elements.back().name + "' has more than the limit of " + std::to_string(kMaxProperties) + " properties");
       PlyProperty p;
       if (tok.size() == 5 && tok[1] == "list") {
         const auto ct = ply_type(tok[2]), it = ply_type(tok[3]);
@@ -157,8 +166,7 @@ void read_raw_element(ByteReader& in, PlyElement& e, PlyEncoding enc) {
     const std::size_t rec = record_size(e);
     if (rec && e.count > in.remaining() / rec)
       throw InputError(file, "byte " + std::to_string(in.offset()), "element '" + e.name + "' claims " + std::to_string(e.count) + " items but the file is too short for them");
-    e.data.resize(e.count * rec);
-    in.read_exact(e.data.data(), e.data.size(), ("element '" + e.name + "'").c_str());
+    in.read_append(e.data, e.count * rec, ("element '" + e.name + "'").c_str());
     return;
   }
   std::uint8_t buf[8];
@@ -173,15 +181,12 @@ void read_raw_element(ByteReader& in, PlyElement& e, PlyEncoding enc) {
       const std::size_t cw = size_of(p.count_type);
       in.read_exact(buf, cw, ("list count in element '" + e.name + "'").c_str());
       if (big) swap_each(buf, cw, 1);
-      const double count = load_as(p.count_type, buf);
+      const double count = load_as(p.count_type, buf);  // an integer type of at most 32 bits: exact
       if (big) swap_each(buf, cw, 1);
       e.data.insert(e.data.end(), buf, buf + cw);
-      const std::uint64_t bytes = static_cast<std::uint64_t>(count) * size_of(p.type);
-      if (count < 0 || bytes > in.remaining())
+      if (count < 0 || static_cast<std::uint64_t>(count) * size_of(p.type) > in.remaining())
         throw InputError(file, "byte " + std::to_string(in.offset()), "list in element '" + e.name + "' item " + std::to_string(k) + " has an impossible length " + std::to_string(static_cast<long long>(count)));
-      const std::size_t old = e.data.size();
-      e.data.resize(old + bytes);
-      in.read_exact(e.data.data() + old, bytes, ("list in element '" + e.name + "'").c_str());
+      in.read_append(e.data, static_cast<std::uint64_t>(count) * size_of(p.type), ("list in element '" + e.name + "'").c_str());
     }
   }
 }
@@ -208,7 +213,7 @@ class PlySource final : public ChunkSource {
 
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
     const auto& v = layout_.elements[layout_.vertex];
-    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(max_points, v.count - done_));
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk_rows(schema_, max_points), v.count - done_));
     if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
     chunk.resize(n);
     if (layout_.encoding == PlyEncoding::ascii) read_ascii(chunk, n);

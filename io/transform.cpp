@@ -1,26 +1,30 @@
 #include "io/transform.hpp"
 
 #include "io/atomic_file.hpp"
+#include "io/byte_reader.hpp"
 #include "io/errors.hpp"
 #include "io/text.hpp"
 
 #include <Eigen/LU>
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 namespace lsproj::io {
 
+namespace {
+constexpr std::size_t kMaxLine = 4096;
+constexpr std::uint64_t kMaxBytes = 1 << 16;  // 4 rows, with room for comments
+}  // namespace
+
 Eigen::Matrix4d read_transform(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the transform file");
+  ByteReader in(path);
   Eigen::Matrix4d t;
   int row = 0, line_no = 0;
   std::string line;
-  while (std::getline(in, line)) {
+  while (in.read_line(line, kMaxLine)) {
     ++line_no;
-    if (line.size() > 4096) throw InputError(path, "line " + std::to_string(line_no), "line too long for a transform row");
+    if (in.offset() > kMaxBytes) throw InputError(path, "line " + std::to_string(line_no), "transform file longer than the limit of " + std::to_string(kMaxBytes) + " bytes");
     if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
     std::istringstream words(line);
     std::string word;

@@ -8,10 +8,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <unordered_set>
 
 namespace lsproj::io {
 
 namespace {
+
+constexpr std::size_t kMaxColumns = 4096;
 
 bool skippable(const std::string& line) {
   const auto first = line.find_first_not_of(" \t");
@@ -49,6 +52,8 @@ class XyzSource final : public ChunkSource {
       numeric = numeric && parse_double(f, d);
     }
     if (fields_.size() < 3) throw InputError(path, line_pos(), "expected at least 3 columns (x y z), found " + std::to_string(fields_.size()));
+    if (fields_.size() > kMaxColumns)
+      throw InputError(path, line_pos(), std::to_string(fields_.size()) + " columns, more than the limit of " + std::to_string(kMaxColumns));
     if (numeric) {
       for (std::size_t k = 0; k < fields_.size(); ++k) layout_.columns.push_back(k < 3 ? std::string(1, "xyz"[k]) : "col" + std::to_string(k));
       pending_ = line;
@@ -57,13 +62,15 @@ class XyzSource final : public ChunkSource {
       for (auto f : fields_) layout_.columns.push_back(unquote(f));
       find_coordinate_columns();
     }
+    std::unordered_set<std::string> taken;
     for (std::size_t k = 0; k < layout_.columns.size(); ++k) {
       if (k == layout_.ix || k == layout_.iy || k == layout_.iz) {
         columns_.push_back(k == layout_.ix ? -1 : k == layout_.iy ? -2 : -3);
         continue;
       }
       std::string name = layout_.columns[k];
-      if (name.empty() || schema_.find(name) || lower(name) == "x" || lower(name) == "y" || lower(name) == "z") name = "col" + std::to_string(k);
+      if (name.empty() || taken.count(name) || lower(name) == "x" || lower(name) == "y" || lower(name) == "z") name = "col" + std::to_string(k);
+      taken.insert(name);
       columns_.push_back(static_cast<int>(schema_.add_attribute(name, ScalarType::f64)));
     }
   }
@@ -73,6 +80,7 @@ class XyzSource final : public ChunkSource {
 
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
     if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
+    max_points = chunk_rows(schema_, max_points);
     chunk.resize(max_points);
     std::size_t r = 0;
     std::string line;

@@ -365,7 +365,7 @@ TEST_CASE("transform files: round trip, and every malformed file named with its 
   bad("-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", "not a rotation");
   bad("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n0 0 0 1\n", "more than 4 rows");
   bad("1 0 0 0 0\n", "more than 4 numbers");
-  bad(std::string(5000, '1'), "too long");
+  bad(std::string(5000, '1'), "longer than the limit");
   lsproj::test::write_bytes(dir + "/c.txt", "# a comment\n1 0 0 0\n\n0 1 0 0 # x\n0 0 1 0\n0 0 0 1\n");
   CHECK(io::read_transform(dir + "/c.txt") == Eigen::Matrix4d::Identity());
   CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), io::InputError);
