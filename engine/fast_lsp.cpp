@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 namespace lsproj {
@@ -614,6 +615,65 @@ void sort_ball(FastScratch& s, std::size_t kept) {
   }
 }
 
+// Spec §4's pass-1 min-support set: the m heaviest points of the cloud for q, every point as heavy
+// as the m-th kept (ties), into s.ball. A depth-first k-nearest descent (nearer child first) finds
+// the m-th weight, a second collects every point at least that heavy. The weights are the kernels'
+// (the direct evaluation's bits); a box is skipped only when the weight at its nearest point is
+// below the bar, which its points' weights cannot then reach (the rounding is monotone). False when
+// the set holds over a quarter of the cloud (weights equal far out): the direct evaluation is cheaper.
+bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, std::size_t m, FastScratch& s) {
+  const auto& nodes = index.nodes();
+  const CloudView pts = index.points();
+  auto& heap = s.heaviest;  // the m largest weights so far, a min-heap
+  const auto descend = [&](auto&& visit_leaf, auto&& bar) {
+    s.stack.assign(1, 0);
+    while (!s.stack.empty()) {
+      const std::uint32_t i = s.stack.back();
+      s.stack.pop_back();
+      const IndexNode& nd = nodes[i];
+      if (nd.end == nd.begin || weight(box_min_squared_distance(nd, q), scale) < bar()) continue;
+      if (!index.is_leaf(i)) {
+        const std::uint32_t a = 2 * i + 1, b = 2 * i + 2;
+        const bool a_nearer = box_min_squared_distance(nodes[a], q) <= box_min_squared_distance(nodes[b], q);
+        s.stack.push_back(a_nearer ? b : a);
+        s.stack.push_back(a_nearer ? a : b);
+        continue;
+      }
+      const std::size_t count = nd.end - nd.begin;
+      s.alpha.resize(count);
+      kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count), pts.z.subspan(nd.begin, count), q, scale, s.alpha);
+      visit_leaf(nd, count);
+    }
+  };
+  heap.clear();
+  descend(
+      [&](const IndexNode&, std::size_t count) {
+        for (std::size_t k = 0; k < count; ++k) {
+          if (heap.size() < m) {
+            heap.push_back(s.alpha[k]);
+            std::push_heap(heap.begin(), heap.end(), std::greater<>());
+          } else if (s.alpha[k] > heap.front()) {
+            std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+            heap.back() = s.alpha[k];
+            std::push_heap(heap.begin(), heap.end(), std::greater<>());
+          }
+        }
+      },
+      [&] { return heap.size() < m ? -1.0 : heap.front(); });
+  const double mth = heap.front();
+  s.ball.clear();
+  const std::size_t limit = index.size() / 4;
+  descend(
+      [&](const IndexNode& nd, std::size_t count) {
+        const std::uint32_t* order = index.order().data() + nd.begin;
+        for (std::size_t k = 0; k < count; ++k)
+          if (s.alpha[k] >= mth)
+            s.ball.push_back({s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1], pts.z[nd.begin + k] - q[2], order[k]});
+      },
+      [&] { return s.ball.size() > limit ? std::numeric_limits<double>::infinity() : mth; });
+  return s.ball.size() <= limit;
+}
+
 }  // namespace
 
 namespace {
@@ -744,6 +804,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     const Interval t1{t1_lo, t1_hi};
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
       if (!counted_exact) ++counters.tightened;
+      ++counters.pass_one_returned;
       kernels::Moments m = exact_pass_one(index, qa, scale);
       m.alpha_max = alpha_max;
       pass_result(m, q, dir, out);
@@ -767,16 +828,28 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
       if (weight(r2, scale) >= lim_lo) break;  // cannot happen: r2 holds the largest possible S2
       bool ambiguous = false;
       kept = 0;
+      std::size_t kept_at_most = 0;
       for (const auto& c : s.ball) {
         ambiguous = ambiguous || (c.alpha >= lim_lo && c.alpha <= lim_hi);
         kept += c.alpha > lim_hi;
+        kept_at_most += c.alpha >= lim_lo;
       }
-      if (ambiguous) {
+      // Fewer than m kept whatever alpha_lim is: S2 is the m heaviest points (spec §4), certain.
+      const bool heaviest = kept_at_most < prm.min_support;
+      if (ambiguous && !heaviest) {
         if (tighten()) continue;
         break;
       }
-      if (kept < prm.min_support || prm.max_iters < 2)
-        return return_pass_one(kept < prm.min_support ? StopReason::min_support : StopReason::max_iters);
+      if (heaviest && p1.n < prm.min_support) return return_pass_one(StopReason::min_support);
+      if (prm.max_iters < 2) return return_pass_one(StopReason::max_iters);
+      if (heaviest) {
+        ++counters.heaviest;
+        if (!gather_heaviest(index, qa, scale, prm.min_support, s)) {
+          ++counters.direct_by_cost;
+          return false;
+        }
+        kept = s.ball.size();
+      }
       counters.certified_decisions += 2;
       sort_ball(s, kept);
       sorted = true;

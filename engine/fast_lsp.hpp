@@ -25,7 +25,11 @@ struct FastCounters {
   std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
   std::size_t refinement_rounds = 0;
   std::size_t expansions = 0;           // queries that took a block's far field from its local expansion
+  std::size_t heaviest = 0;             // queries whose S2 is the m heaviest points (min-support at pass 1, spec §4)
+  std::size_t pass_one_returned = 0;    // of `tightened`, those returning pass 1 (eps at K = 1, max-iters 1, cloud below m)
   void add(const FastCounters& o) {
+    pass_one_returned += o.pass_one_returned;
+    heaviest += o.heaviest;
     expansions += o.expansions;
     leaves_weighed += o.leaves_weighed;
     nodes_bounded += o.nodes_bounded;
@@ -80,6 +84,7 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;           // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;         // leaves the single-precision kernel left to double
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
+  std::vector<double> heaviest;               // the m largest weights (a min-heap) of the min-support set
   std::vector<std::uint32_t> stack;
 };
 

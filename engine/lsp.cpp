@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <span>
 #include <stdexcept>
 
@@ -26,6 +27,14 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max) {
 namespace {
 
 Vec3 mean_offset(const kernels::Moments& mom) { return Vec3(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0); }
+
+// The m-th largest of the weights (1 <= m <= alpha.size()), through a copy in `work`.
+double mth_largest(std::span<const double> alpha, std::size_t m, std::vector<double>& work) {
+  work.assign(alpha.begin(), alpha.end());
+  const auto nth = work.begin() + static_cast<std::ptrdiff_t>(m - 1);
+  std::nth_element(work.begin(), nth, work.end(), std::greater<>());
+  return *nth;
+}
 
 }  // namespace
 
@@ -73,15 +82,25 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
       out.stop = StopReason::converged;
       return out;
     }
-    const double limit = alpha_limit(K, mom.c0 / static_cast<double>(sx.size()), mom.alpha_max);
-    const std::size_t kept = kernels::count_at_least(sa, limit);
+    double limit = alpha_limit(K, mom.c0 / static_cast<double>(sx.size()), mom.alpha_max);
+    std::size_t kept = kernels::count_at_least(sa, limit);
     if (s.trace) {
       s.trace->back().alpha_limit = limit;
       s.trace->back().kept = kept;
     }
     if (kept < prm.min_support) {
-      out.stop = StopReason::min_support;
-      return out;
+      // Spec §4: pass 1's set is the whole cloud, whose p* is no local projection; it continues
+      // as the m heaviest points instead (ties at the m-th weight kept). Later passes stop.
+      if (K > 1 || sx.size() < prm.min_support) {
+        out.stop = StopReason::min_support;
+        return out;
+      }
+      limit = mth_largest(sa, prm.min_support, s.heaviest);
+      kept = kernels::count_at_least(sa, limit);
+      if (s.trace) {
+        s.trace->back().alpha_limit = limit;
+        s.trace->back().kept = kept;
+      }
     }
     if (K >= static_cast<std::uint32_t>(prm.max_iters)) {
       out.stop = StopReason::max_iters;

@@ -36,6 +36,7 @@ struct PassTrace {
 // Reusable per-thread buffers of the direct evaluation (no allocation once they are large enough).
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
+  std::vector<double> heaviest;  // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };
 

@@ -3,6 +3,7 @@
 #include "engine/cli/commands.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -87,8 +88,17 @@ LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, c
     for (std::size_t i = 0; i < S.size(); ++i)
       if (alpha[i] >= std::min(a_lim, a_max)) next.push_back(S[i]);
     if (next.size() < prm.min_support) {
-      r.stop = StopReason::min_support;
-      return r;
+      if (K > 1 || S.size() < prm.min_support) {
+        r.stop = StopReason::min_support;
+        return r;
+      }
+      // Pass 1: the m heaviest points, every point as heavy as the m-th kept.
+      std::vector<double> sorted = alpha;
+      std::sort(sorted.begin(), sorted.end(), std::greater<>());
+      const double mth = sorted[prm.min_support - 1];
+      next.clear();
+      for (std::size_t i = 0; i < S.size(); ++i)
+        if (alpha[i] >= mth) next.push_back(S[i]);
     }
     S = next;
     t = t_star;

@@ -103,7 +103,13 @@ TEST_CASE("contour: a circle started outside a noisy ring of pixels converges on
       const double r = std::hypot(x - 100.0, y - 80.0);
       if (std::abs(r - 50.0) < 4.0 || rng.uniform() < 0.02) pixels.push_point(x, y, 0);  // ring plus speckle
     }
-  const auto prm = resolve(Params{}, estimate_spacing(pixels.view()));
+  // The start lies 25 px from the ring through speckle: each sample's min-support set is its m
+  // nearest pixels (spec §4), so the support must reach the ring (16 nearest and h = 4 spacings
+  // stop on speckle, 48 px off; with m = 128 and h = 8 spacings the curve reaches the ring).
+  Params p;
+  p.min_support = 128;
+  p.scale_factor = 8.0;
+  const auto prm = resolve(p, estimate_spacing(pixels.view()));
   ContourOptions o;
   o.tolerance = 0.05;  // px: speckle keeps the samples sliding by a few hundredths
   const ContourResult r = fit_contour(pixels.view(), circle_points(Vec3(95, 85, 0), 75, 64), prm, o, RunOptions{});

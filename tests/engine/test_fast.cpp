@@ -40,13 +40,14 @@ Comparison compare(const Cloud& cloud, const Cloud& queries, const ResolvedParam
     ++c.queries;
     const bool same = a[i].iterations == b[i].iterations && a[i].support == b[i].support && a[i].stop == b[i].stop &&
                       (a[i].point - b[i].point).norm() <= tol && std::abs(a[i].t - b[i].t) <= tol &&
-                      (a[i].direction - b[i].direction).norm() <= 1e-9;
+                      // n = m / |m| is undefined where m vanishes within rounding (a set symmetric about q)
+                      (std::max(a[i].t, b[i].t) <= tol || (a[i].direction - b[i].direction).norm() <= 1e-9);
     if (!same) {
       ++c.mismatches;
       if (c.mismatches <= 3)
         MESSAGE("query " << i << ": direct K=" << a[i].iterations << " |S|=" << a[i].support << " stop=" << int(a[i].stop)
                          << "  fast K=" << b[i].iterations << " |S|=" << b[i].support << " stop=" << int(b[i].stop)
-                         << " dp=" << (a[i].point - b[i].point).norm());
+                         << " dp=" << (a[i].point - b[i].point).norm() << " dt=" << std::abs(a[i].t - b[i].t));
     }
   }
   return c;
@@ -554,4 +555,87 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
   // The estimate itself is close: its error is 0.16 of the half-width at worst (0.6 without the
   // cubic terms in delta, which the bounds alone do not catch: they are that loose).
   CHECK(worst < 0.3);
+}
+
+TEST_CASE("min-support at pass 1 (spec §4): the m heaviest points, fast = direct where the rule fires for most queries") {
+  // h below the spacing: S2 of pass 1 holds fewer than m points for nearly every query.
+  const Cloud sphere = noisy_sphere(3000, 1.0, 0.01, 21);
+  Cloud dups = noisy_wave(1500, 0.1, 0.004, 22);
+  for (std::size_t i = 0; i < 1500; ++i) dups.push_point(dups.x[i % 40], dups.y[i % 40], dups.z[i % 40]);  // many exact duplicates
+  for (const Cloud* c : std::initializer_list<const Cloud*>{&sphere, &dups}) {
+    const double spacing = estimate_spacing(c->view());
+    const Cloud q = every_kth(*c, 7);
+    for (const std::size_t m : {8, 64, 256}) {
+      Params p;
+      p.scale = 0.5 * spacing;
+      p.min_support = m;
+      const auto prm = resolve(p, spacing);
+      const auto cmp = compare(*c, q, prm);
+      MESSAGE(c->size() << " points, m = " << m << ": " << cmp.counters.heaviest << " of " << cmp.queries << " queries took the m heaviest, "
+                        << cmp.counters.tightened << " exact pass 1, " << cmp.counters.fallbacks << " fallbacks");
+      CHECK(cmp.mismatches == 0);
+      CHECK(cmp.counters.heaviest > (m >= 64 ? cmp.queries / 2 : 0));
+      CHECK(cmp.counters.tightened == 0);
+      // Every returned p* comes from a local set of at least m points.
+      const auto results = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
+      CHECK(std::all_of(results.begin(), results.end(), [&](const Projection& r) { return r.support >= m && r.iterations >= 2; }));
+    }
+  }
+}
+
+TEST_CASE("min-support at pass 1: the direct evaluation follows the literal spec, clouds smaller than m stop at pass 1") {
+  Random rng(5);
+  Cloud c;
+  for (int i = 0; i < 300; ++i) c.push_point(std::round(rng.uniform(-1, 1) * 10) / 10, std::round(rng.uniform(-1, 1) * 10) / 10, 0.02 * rng.normal());
+  std::vector<Vec3> pts;
+  for (std::size_t i = 0; i < c.size(); ++i) pts.push_back(c.point(i));
+  DirectScratch s;
+  for (const std::size_t m : {1, 5, 40, 256}) {
+    ResolvedParams prm;
+    prm.h = 0.02;
+    prm.eps = 0.0;
+    prm.min_support = m;
+    for (std::size_t i = 0; i < c.size(); i += 13) {
+      const auto lit = test::literal_point_lsp(pts, c.point(i), prm);
+      const auto r = project_lsp_direct(c.view(), c.point(i), prm, s);
+      CHECK(r.iterations == lit.K);
+      CHECK(r.support == lit.support);
+      CHECK(r.stop == lit.stop);
+      CHECK((r.point - lit.point).norm() < 1e-12);
+      CHECK(r.support >= m);
+      CHECK(r.iterations >= 2);
+    }
+  }
+  // Fewer points than m: pass 1 keeps the whole cloud and min-support stops there, in both paths.
+  const Cloud small = test::make_cloud({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {5, 5, 5}});
+  ResolvedParams prm;
+  prm.h = 0.1;
+  prm.eps = 0.0;
+  prm.min_support = 16;
+  const auto r = project_lsp_direct(small.view(), Vec3(0, 0, 0), prm, s);
+  CHECK(r.iterations == 1);
+  CHECK(r.support == 5);
+  CHECK(r.stop == StopReason::min_support);
+  CHECK(compare(small, small, prm).mismatches == 0);
+}
+
+TEST_CASE("min-support at pass 1 denoises where pass 1 used to return the whole cloud's mean") {
+  // The issue's sphere: 5000 points, h = 1.2 spacings (sqrt(area / N) = 0.050), m = 24, where 98 %
+  // of the points used to return pass 1 (8.0e-3 -> 7.6e-3).
+  const Cloud c = noisy_sphere(5000, 1.0, 0.01, 8);
+  Params p;
+  p.scale = 1.2 * std::sqrt(4 * std::acos(-1.0) / 5000);
+  p.min_support = 24;
+  const auto prm = resolve(p, 0.0);
+  FastCounters counters;
+  const auto results = project_queries(c.view(), c.view(), prm, std::nullopt, RunOptions{}, nullptr, &counters);
+  double before = 0, after = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    before += distance_to_sphere(c.point(i), 1.0);
+    after += distance_to_sphere(results[i].point, 1.0);
+  }
+  MESSAGE("mean distance to the sphere: before " << before / c.size() << ", after " << after / c.size() << "; " << counters.heaviest
+                                                 << " queries took the m heaviest, " << counters.tightened << " exact pass 1");
+  CHECK(after < 0.4 * before);
+  CHECK(counters.tightened == 0);
 }
