@@ -44,6 +44,7 @@ struct PlyLayout {
 struct XyzLayout {
   char delimiter = ' ';                // ' ' (any whitespace on input) or ','
   std::optional<std::string> header;   // the header line, verbatim
+  bool count_line = false;             // PTS: a first line holding the point count
   std::vector<std::string> columns;    // one name per column
   std::size_t ix = 0, iy = 1, iz = 2;  // coordinate columns
 };

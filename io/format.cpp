@@ -41,7 +41,7 @@ std::string describe(const Layout& layout) {
   }
   if (const auto* x = std::get_if<XyzLayout>(&layout))
     return std::string("text, ") + (x->delimiter == ',' ? "comma" : "whitespace") + "-separated, " +
-           std::to_string(x->columns.size()) + " columns" + (x->header ? ", header line" : "");
+           std::to_string(x->columns.size()) + " columns" + (x->header ? ", header line" : "") + (x->count_line ? ", point count line (PTS)" : "");
   if (const auto* l = std::get_if<LasLayout>(&layout))
     return "LAS 1." + std::to_string(l->version_minor) + " point format " + std::to_string(l->point_format) + " (" +
            std::to_string(l->record_length) + "-byte records)";
@@ -65,8 +65,8 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
     case Format::csv: {
       const auto* l = std::get_if<XyzLayout>(&like);
       const char delimiter = f == Format::csv ? ',' : ' ';
-      if (l && l->delimiter == delimiter) return open_xyz_sink(path, *l, schema);
-      return open_xyz_sink(path, xyz_layout_for(schema, delimiter), schema);
+      if (l && l->delimiter == delimiter) return open_xyz_sink(path, *l, schema, count);
+      return open_xyz_sink(path, xyz_layout_for(schema, delimiter), schema, count);
     }
     case Format::las: {
       const auto* l = std::get_if<LasLayout>(&like);

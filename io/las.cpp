@@ -22,6 +22,10 @@ struct Field {
   std::uint8_t bit_count = 0;  // 0: the whole value
 };
 
+// Extra bytes past a format's fields become one attribute each (extra_byte_K), as many as the
+// text formats' columns may be.
+constexpr std::size_t kMaxExtraBytes = 4096;
+
 constexpr std::array<std::uint16_t, 11> kRecordSize = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
 
 void add_wave(std::vector<Field>& f, std::uint16_t at) {
@@ -110,16 +114,21 @@ class LasSource final : public ChunkSource {
     in_.read_exact(h.data(), h.size(), "LAS header");
     if (std::memcmp(h.data(), "LASF", 4) != 0) throw InputError(file, "byte 0", "not a LAS file (missing 'LASF' signature)");
     const int major = h[24], minor = h[kVersionMinor];
-    if (major != 1 || minor < 2 || minor > 4) throw InputError(file, "byte 24", "unsupported LAS version " + std::to_string(major) + "." + std::to_string(minor) + " (1.2-1.4 are)");
+    if (major != 1 || minor > 4) throw InputError(file, "byte 24", "unsupported LAS version " + std::to_string(major) + "." + std::to_string(minor) + " (1.0-1.4 are)");
     const std::uint16_t header_size = get<std::uint16_t>(h, kHeaderSize);
     const std::uint32_t point_offset = get<std::uint32_t>(h, kPointOffset);
     const std::uint8_t raw_format = h[kFormat];
     if (raw_format & 0xC0) throw InputError(file, byte_pos(kFormat), "compressed (LAZ) point data is not supported; decompress it first");
     const std::uint8_t format = raw_format;
     if (format > 10) throw InputError(file, byte_pos(kFormat), "unknown point data format " + std::to_string(format));
+    if (minor < 2 && format > 1)
+      throw InputError(file, byte_pos(kFormat), "point data format " + std::to_string(format) + " does not exist in LAS 1." + std::to_string(minor) + " (0 and 1 do)");
     const std::uint16_t record_length = get<std::uint16_t>(h, kRecordLength);
     if (record_length < kRecordSize[format])
       throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " is shorter than format " + std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
+    if (static_cast<std::size_t>(record_length - kRecordSize[format]) > kMaxExtraBytes)
+      throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " leaves " + std::to_string(record_length - kRecordSize[format]) +
+                                                           " extra bytes, more than the limit of " + std::to_string(kMaxExtraBytes) + " (each is an attribute)");
     const std::size_t min_header = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
     if (header_size < min_header || point_offset < header_size || point_offset - kMinHeader > in_.remaining())
       throw InputError(file, "header", "inconsistent header size " + std::to_string(header_size) + " / offset to point data " + std::to_string(point_offset));

@@ -1,4 +1,4 @@
-// LAS 1.2-1.4 reader and writer, uncompressed point formats 0-10. Coordinates are scaled and
+// LAS 1.0-1.4 reader and writer, uncompressed point formats 0-10 (0 and 1 in 1.0 and 1.1). Coordinates are scaled and
 // offset integers; every per-point field, the VLRs and the EVLRs pass through unchanged.
 #pragma once
 

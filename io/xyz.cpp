@@ -37,11 +37,16 @@ class XyzSource final : public ChunkSource {
   XyzSource(const std::string& path, char delimiter) : in_(path) {
     layout_.delimiter = delimiter;
     std::string line;
-    while (in_.read_line(line))
-      if (!skippable(line)) break;
+    next_data_line(line);
+    if (is_count_line(line)) {  // PTS: the first line holds the point count
+      layout_.count_line = true;
+      claimed_ = std::stoull(line.substr(line.find_first_not_of(" \t")));
+      next_data_line(line);
+    }
     if (skippable(line)) {  // no data at all: an empty cloud with the three coordinates
       layout_.columns = {"x", "y", "z"};
       at_end_ = true;
+      check_count();
       return;
     }
     if (delimiter == ' ' && line.find(',') != std::string::npos) layout_.delimiter = ',';
@@ -56,6 +61,7 @@ class XyzSource final : public ChunkSource {
       throw InputError(path, line_pos(), std::to_string(fields_.size()) + " columns, more than the limit of " + std::to_string(kMaxColumns));
     if (numeric) {
       for (std::size_t k = 0; k < fields_.size(); ++k) layout_.columns.push_back(k < 3 ? std::string(1, "xyz"[k]) : "col" + std::to_string(k));
+      if (layout_.count_line) name_pts_columns();
       pending_ = line;
     } else {
       layout_.header = line;
@@ -90,10 +96,12 @@ class XyzSource final : public ChunkSource {
         pending_.reset();
       } else if (!in_.read_line(line)) {
         at_end_ = true;
+        check_count();
         break;
       }
       if (skippable(line)) continue;
       parse_row(line, chunk, r++);
+      ++rows_;
     }
     chunk.resize(r);
     return r;
@@ -101,6 +109,37 @@ class XyzSource final : public ChunkSource {
 
  private:
   std::string line_pos() const { return "line " + std::to_string(in_.line_number()); }
+
+  void next_data_line(std::string& line) {
+    line.clear();
+    while (in_.read_line(line))
+      if (!skippable(line)) return;
+  }
+
+  // A line of one non-negative integer: the point count of a PTS file (Leica's text export).
+  static bool is_count_line(const std::string& line) {
+    const auto first = line.find_first_not_of(" \t"), last = line.find_last_not_of(" \t");
+    if (first == std::string::npos || last - first + 1 > 19) return false;
+    for (std::size_t i = first; i <= last; ++i)
+      if (!std::isdigit(static_cast<unsigned char>(line[i]))) return false;
+    return true;
+  }
+
+  // PTS columns after x y z: intensity, then colour (x y z i, x y z r g b, x y z i r g b).
+  void name_pts_columns() {
+    auto& c = layout_.columns;
+    if (c.size() == 4 || c.size() == 7) c[3] = "intensity";
+    if (c.size() == 6 || c.size() == 7) {
+      c[c.size() - 3] = "red";
+      c[c.size() - 2] = "green";
+      c[c.size() - 1] = "blue";
+    }
+  }
+
+  void check_count() const {
+    if (layout_.count_line && rows_ != claimed_)
+      throw InputError(in_.path(), line_pos(), "the first line gives " + std::to_string(claimed_) + " points but " + std::to_string(rows_) + " follow");
+  }
 
   void find_coordinate_columns() {
     std::size_t found[3] = {SIZE_MAX, SIZE_MAX, SIZE_MAX};
@@ -141,12 +180,14 @@ class XyzSource final : public ChunkSource {
   std::vector<int> columns_;  // per column: attribute index, or -1, -2, -3 for x, y, z
   std::optional<std::string> pending_;
   bool at_end_ = false;
+  std::uint64_t claimed_ = 0, rows_ = 0;  // a PTS count line's count, and the rows read
   std::vector<std::string_view> fields_;
 };
 
 class XyzSink final : public ChunkSink {
  public:
-  XyzSink(const std::string& path, XyzLayout layout, const Cloud& schema) : out_(path), layout_(std::move(layout)) {
+  XyzSink(const std::string& path, XyzLayout layout, const Cloud& schema, std::uint64_t count)
+      : out_(path), layout_(std::move(layout)), count_(count) {
     std::vector<bool> used(schema.attributes.size(), false);
     for (std::size_t k = 0; k < layout_.columns.size(); ++k) {
       if (k == layout_.ix || k == layout_.iy || k == layout_.iz) {
@@ -166,6 +207,7 @@ class XyzSink final : public ChunkSink {
       extra_names += layout_.delimiter;
       extra_names += schema.attributes[k].name();
     }
+    if (layout_.count_line) out_.write(std::to_string(count) + "\n");
     if (layout_.header) out_.write(*layout_.header + extra_names + "\n");
   }
 
@@ -181,13 +223,19 @@ class XyzSink final : public ChunkSink {
       text_.push_back('\n');
     }
     out_.write(text_);
+    written_ += chunk.size();
   }
 
-  void commit() override { out_.commit(); }
+  void commit() override {
+    if (layout_.count_line && written_ != count_)
+      throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " + std::to_string(count_) + " declared");
+    out_.commit();
+  }
 
  private:
   AtomicFile out_;
   XyzLayout layout_;
+  std::uint64_t count_ = 0, written_ = 0;
   std::vector<int> columns_;
   std::string text_;
 };
@@ -198,8 +246,8 @@ std::unique_ptr<ChunkSource> open_xyz_source(const std::string& path, char delim
   return std::make_unique<XyzSource>(path, delimiter);
 }
 
-std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout, const Cloud& schema) {
-  return std::make_unique<XyzSink>(path, layout, schema);
+std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout, const Cloud& schema, std::uint64_t count) {
+  return std::make_unique<XyzSink>(path, layout, schema, count);
 }
 
 XyzLayout xyz_layout_for(const Cloud& schema, char delimiter) {

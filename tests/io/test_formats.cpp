@@ -436,3 +436,67 @@ TEST_CASE("curve files: B-spline JSON read and checked") {
   bad(R"({"degree": 2, "knots": [0, 0, 1, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})", "decrease");
   bad(R"([1, 2])", "JSON object");
 }
+
+TEST_CASE("LAS 1.0 and 1.1: read like 1.2 and written back in their own version") {
+  const auto dir = temp_dir("las_old");
+  // A 1.2 file of format 1 turned into 1.0 (with its 0xDDCC point data signature) and 1.1.
+  const double scale[3] = {0.01, 0.01, 0.01}, offset[3] = {0, 0, 0};
+  Cloud c;
+  for (const auto& [name, type] : las_fields(1)) c.add_attribute(name, type);
+  for (int i = 0; i < 5; ++i) c.push_point(i, 2.0 * i, 0.5 * i);
+  write_cloud(dir + "/v12.las", c, las_layout(2, 1, 0, scale, offset));
+  const std::string v12 = read_bytes(dir + "/v12.las");
+  const std::uint32_t offset_12 = 227;
+  std::string v11 = v12, v10 = v12.substr(0, offset_12) + "\xcc\xdd" + v12.substr(offset_12);
+  v11[25] = 1;
+  v10[25] = 0;
+  const std::uint32_t offset_10 = offset_12 + 2;
+  std::memcpy(v10.data() + 96, &offset_10, 4);
+  for (const auto& [name, bytes] : {std::pair<std::string, std::string>{"v11.las", v11}, {"v10.las", v10}}) {
+    CAPTURE(name);
+    write_bytes(dir + "/" + name, bytes);
+    const auto r = read_cloud(dir + "/" + name);
+    REQUIRE(r.cloud.size() == 5);
+    for (std::size_t i = 0; i < 5; ++i) CHECK(r.cloud.point(i) == c.point(i));
+    write_cloud(dir + "/out.las", r.cloud, r.layout);
+    CHECK(read_bytes(dir + "/out.las") == bytes);  // version, signature and all
+  }
+  std::string bad = v11;
+  bad[104] = 2;  // RGB: no such format in LAS 1.1
+  write_bytes(dir + "/bad.las", bad);
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/bad.las"), doctest::Contains("does not exist in LAS 1.1"), InputError);
+  // PDAL's permutations of one file in every version read to the same points, when the corpus is here.
+  const std::string pdal = std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las/permutations";
+  if (!test::exists(pdal + "/1.2_0.las")) {
+    MESSAGE("PDAL corpus not found at " << pdal << ": only the generated files were checked");
+    return;
+  }
+  for (const char* format : {"0", "1"}) {
+    const auto ref = read_cloud(pdal + "/1.2_" + format + ".las").cloud;
+    for (const char* version : {"1.0_", "1.1_"}) {
+      const auto old = read_cloud(pdal + "/" + version + format + ".las").cloud;
+      REQUIRE(old.size() == ref.size());
+      for (std::size_t i = 0; i < ref.size(); ++i) CHECK(old.point(i) == ref.point(i));
+    }
+  }
+}
+
+TEST_CASE("PTS: the first line's point count is recognised and checked, columns named, written back") {
+  const auto dir = temp_dir("pts");
+  const std::string text = "3\n1 2 3 -40 255 0 10\n4 5 6 -20 0 255 20\n7 8 9 0 1 2 3\n";
+  write_bytes(dir + "/a.pts", text);
+  const auto r = read_cloud(dir + "/a.pts");
+  REQUIRE(r.cloud.size() == 3);
+  CHECK(r.cloud.point(2) == Vec3(7, 8, 9));
+  for (const char* name : {"intensity", "red", "green", "blue"}) CHECK(r.cloud.find(name) != nullptr);
+  CHECK(r.cloud.find("red")->get(0) == 255);
+  CHECK(describe(r.layout).find("point count line") != std::string::npos);
+  write_cloud(dir + "/b.pts", r.cloud, r.layout);
+  CHECK(read_bytes(dir + "/b.pts") == text);
+  write_bytes(dir + "/short.pts", "4\n1 2 3 10\n4 5 6 20\n");
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/short.pts"), doctest::Contains("gives 4 points but 2 follow"), InputError);
+  write_bytes(dir + "/long.pts", "1\n1 2 3\n4 5 6\n");
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/long.pts"), doctest::Contains("gives 1 points but 2 follow"), InputError);
+  write_bytes(dir + "/xyz.pts", "1 2 3\n");  // no count line: plain XYZ
+  CHECK(read_cloud(dir + "/xyz.pts").cloud.size() == 1);
+}

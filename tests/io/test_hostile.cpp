@@ -12,6 +12,7 @@
 
 #include <doctest/doctest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -51,6 +52,7 @@ void read_any(const std::string& path) {
 struct Outcome {
   int status = -1;            // 0 read, 3 InputError naming the file, 4 another exception, else a crash
   long peak_kb = 0;           // the child's maximum resident set size
+  double seconds = 0;         // wall time of the child
   std::string message;
 };
 
@@ -59,6 +61,7 @@ struct Outcome {
 Outcome run_reader(const std::string& path, const std::function<void()>& feed = {}) {
   int pipefd[2];
   REQUIRE(::pipe(pipefd) == 0);
+  const auto start = std::chrono::steady_clock::now();
   const pid_t pid = ::fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
@@ -89,26 +92,30 @@ Outcome run_reader(const std::string& path, const std::function<void()>& feed = 
   REQUIRE(::wait4(pid, &status, 0, &usage) == pid);
   out.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   out.peak_kb = usage.ru_maxrss;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 
+// The peak of a child reading a one-line file, forked from this process as it is now (a child's
+// resident set starts with the parent's pages).
 long baseline_kb() {
-  static const long kb = [] {
-    const auto dir = test::temp_dir("hostile_baseline");
-    test::write_bytes(dir + "/a.xyz", "0 0 0\n");
-    return run_reader(dir + "/a.xyz").peak_kb;
-  }();
-  return kb;
+  const auto dir = test::temp_dir("hostile_baseline");
+  test::write_bytes(dir + "/a.xyz", "0 0 0\n");
+  return run_reader(dir + "/a.xyz").peak_kb;
 }
 
 // Ends with exit 0 or 3 (the message naming the file) and memory bounded by the file.
 void check_bounded(const std::string& path, std::uint64_t file_bytes, const std::string& expect = "") {
   const Outcome o = run_reader(path);
+  const long base = baseline_kb();
+  // One line per case for docs/fuzzing.md: the file, its size, exit, seconds, peak over the baseline.
+  MESSAGE("hostile " << std::filesystem::path(path).filename().string() << " " << file_bytes << " B: exit " << o.status << ", "
+                     << o.seconds << " s, peak " << o.peak_kb - base << " kB over the baseline");
   INFO(path << ": " << o.message);
   CHECK((o.status == 0 || o.status == 3));
   if (!expect.empty()) CHECK(o.message.find(expect) != std::string::npos);
   if (kMeasureMemory) {
-    const long allowed = baseline_kb() + static_cast<long>(3 * file_bytes / 1024) + 48 * 1024;
+    const long allowed = base + static_cast<long>(3 * file_bytes / 1024) + 48 * 1024;
     CHECK_MESSAGE(o.peak_kb <= allowed, "peak " << o.peak_kb << " kB, allowed " << allowed << " kB");
   }
 }
