@@ -113,7 +113,7 @@ GreyImage read_pgm(const std::string& path) {
     for (std::size_t i = 0; i < n; ++i)
       g.pixel[i] = static_cast<std::uint16_t>(bytes == 2 ? (raw[2 * i] << 8 | raw[2 * i + 1]) : raw[i]);
   } else {
-    g.pixel.reserve(std::min<std::uint64_t>(n, in.remaining() / 2));
+    if (in.size_known()) g.pixel.reserve(std::min<std::uint64_t>(n, in.remaining() / 2));  // a pixel takes 2 bytes or more
     for (std::size_t i = 0; i < n; ++i) {
       if (tokens.at_end()) throw InputError(path, "pixel " + std::to_string(i), "truncated: fewer pixels than width x height");
       const std::uint64_t v = tokens.number("grey value");
