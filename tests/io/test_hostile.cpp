@@ -264,6 +264,18 @@ TEST_CASE("unbounded devices and FIFOs: /dev/zero under every extension, lying h
     if (fd >= 0) ::close(fd);
   });
   CHECK(o.status == 0);
+  // So does a LAS file (read without seeking), VLR and all.
+  const Cloud c = test::make_cloud({{1, 2, 3}, {4, 5, 6}});
+  io::write_cloud(dir + "/regular.las", c, io::Layout{});
+  const std::string las = test::read_bytes(dir + "/regular.las"), las_fifo = dir + "/piped.las";
+  REQUIRE(::mkfifo(las_fifo.c_str(), 0600) == 0);
+  o = run_reader(las_fifo, [&] {
+    const int fd = ::open(las_fifo.c_str(), O_WRONLY);
+    if (fd >= 0 && ::write(fd, las.data(), las.size()) < 0) {}
+    if (fd >= 0) ::close(fd);
+  });
+  INFO(o.message);
+  CHECK(o.status == 0);
 }
 
 TEST_CASE("every input a fuzzer ever failed on reads or is refused, in bounded memory") {
