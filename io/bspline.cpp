@@ -44,7 +44,7 @@ BSplineCurve read_bspline(const std::string& path) {
   BSplineCurve c;
   const auto& degree = need("degree");
   if (!degree.is_number_integer()) throw InputError(path, "key 'degree'", "must be an integer");
-  if (!(degree.get<std::int64_t>() >= 1 && degree.get<std::int64_t>() <= 10)) throw InputError(path, "key 'degree'", "must be 1..10");
+  if (const auto d = degree.get<std::int64_t>(); d < 1 || d > 10) throw InputError(path, "key 'degree'", "must be 1..10");
   c.degree = degree.get<int>();
   const auto& knots = need("knots");
   if (!knots.is_array()) throw InputError(path, "key 'knots'", "must be an array of numbers");

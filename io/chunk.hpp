@@ -67,6 +67,11 @@ using Layout = std::variant<std::monostate, PlyLayout, XyzLayout, LasLayout>;
 // a header's column count or point count then never sizes an allocation beyond it.
 inline constexpr std::size_t kMaxChunkBytes = std::size_t{16} << 20;
 
+// The most attribute columns a source makes of one file (text columns, PLY properties of an
+// element, LAS extra bytes): past it a file is refused, so a header cannot make a schema of
+// millions of columns that every chunk would then carry.
+inline constexpr std::size_t kMaxAttributes = 4096;
+
 // The rows of a chunk of `schema`'s columns that fit kMaxChunkBytes (at least 1, at most max_points).
 inline std::size_t chunk_rows(const Cloud& schema, std::size_t max_points) {
   std::size_t bytes = 3 * sizeof(double);

@@ -22,10 +22,6 @@ struct Field {
   std::uint8_t bit_count = 0;  // 0: the whole value
 };
 
-// Extra bytes past a format's fields become one attribute each (extra_byte_K), as many as the
-// text formats' columns may be.
-constexpr std::size_t kMaxExtraBytes = 4096;
-
 constexpr std::array<std::uint16_t, 11> kRecordSize = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
 
 void add_wave(std::vector<Field>& f, std::uint16_t at) {
@@ -126,9 +122,10 @@ class LasSource final : public ChunkSource {
     const std::uint16_t record_length = get<std::uint16_t>(h, kRecordLength);
     if (record_length < kRecordSize[format])
       throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " is shorter than format " + std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
-    if (static_cast<std::size_t>(record_length - kRecordSize[format]) > kMaxExtraBytes)
+    // Extra bytes past a format's fields become one attribute each (extra_byte_K).
+    if (static_cast<std::size_t>(record_length - kRecordSize[format]) > kMaxAttributes)
       throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " leaves " + std::to_string(record_length - kRecordSize[format]) +
-                                                           " extra bytes, more than the limit of " + std::to_string(kMaxExtraBytes) + " (each is an attribute)");
+                                                           " extra bytes, more than the limit of " + std::to_string(kMaxAttributes) + " (each is an attribute)");
     const std::size_t min_header = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
     if (header_size < min_header || point_offset < header_size || point_offset - kMinHeader > in_.remaining())
       throw InputError(file, "header", "inconsistent header size " + std::to_string(header_size) + " / offset to point data " + std::to_string(point_offset));

@@ -14,7 +14,6 @@ namespace lsproj::io {
 namespace {
 
 constexpr std::size_t kMaxHeaderBytes = 1 << 20;
-constexpr std::size_t kMaxProperties = 4096;  // per element; also io/xyz.cpp's column limit
 
 // The magic line, allowing the trailing blanks and "\r" that some writers emit.
 bool is_magic(std::string_view line) {
@@ -91,8 +90,8 @@ PlyLayout parse_header(ByteReader& in) {
       layout.elements.push_back(std::move(e));
     } else if (key == "property") {
       if (layout.elements.empty()) throw InputError(file, pos, "'property' before any 'element'");
-      if (layout.elements.back().properties.size() == kMaxProperties)
-        throw InputError(file, pos, "element '" + layout.elements.back().name + "' has more than the limit of " + std::to_string(kMaxProperties) + " properties");
+      if (layout.elements.back().properties.size() == kMaxAttributes)
+        throw InputError(file, pos, "element '" + layout.elements.back().name + "' has more than the limit of " + std::to_string(kMaxAttributes) + " properties");
       PlyProperty p;
       if (tok.size() == 5 && tok[1] == "list") {
         const auto ct = ply_type(tok[2]), it = ply_type(tok[3]);
@@ -184,9 +183,10 @@ void read_raw_element(ByteReader& in, PlyElement& e, PlyEncoding enc) {
       const double count = load_as(p.count_type, buf);  // an integer type of at most 32 bits: exact
       if (big) swap_each(buf, cw, 1);
       e.data.insert(e.data.end(), buf, buf + cw);
-      if (count < 0 || static_cast<std::uint64_t>(count) * size_of(p.type) > in.remaining())
+      const std::uint64_t bytes = count < 0 ? 0 : static_cast<std::uint64_t>(count) * size_of(p.type);  // checked before the cast
+      if (count < 0 || bytes > in.remaining())
         throw InputError(file, "byte " + std::to_string(in.offset()), "list in element '" + e.name + "' item " + std::to_string(k) + " has an impossible length " + std::to_string(static_cast<long long>(count)));
-      in.read_append(e.data, static_cast<std::uint64_t>(count) * size_of(p.type), ("list in element '" + e.name + "'").c_str());
+      in.read_append(e.data, bytes, ("list in element '" + e.name + "'").c_str());
     }
   }
 }

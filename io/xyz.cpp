@@ -14,8 +14,6 @@ namespace lsproj::io {
 
 namespace {
 
-constexpr std::size_t kMaxColumns = 4096;
-
 bool skippable(const std::string& line) {
   const auto first = line.find_first_not_of(" \t");
   return first == std::string::npos || line[first] == '#' || line.compare(first, 2, "//") == 0;
@@ -57,8 +55,8 @@ class XyzSource final : public ChunkSource {
       numeric = numeric && parse_double(f, d);
     }
     if (fields_.size() < 3) throw InputError(path, line_pos(), "expected at least 3 columns (x y z), found " + std::to_string(fields_.size()));
-    if (fields_.size() > kMaxColumns)
-      throw InputError(path, line_pos(), std::to_string(fields_.size()) + " columns, more than the limit of " + std::to_string(kMaxColumns));
+    if (fields_.size() > kMaxAttributes)
+      throw InputError(path, line_pos(), std::to_string(fields_.size()) + " columns, more than the limit of " + std::to_string(kMaxAttributes));
     if (numeric) {
       for (std::size_t k = 0; k < fields_.size(); ++k) layout_.columns.push_back(k < 3 ? std::string(1, "xyz"[k]) : "col" + std::to_string(k));
       if (layout_.count_line) name_pts_columns();
