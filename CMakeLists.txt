@@ -65,6 +65,7 @@ add_library(lsproj
   ${LSPROJ_KERNEL_OBJECTS}
   engine/cloud.cpp
   engine/params.cpp
+  engine/fit.cpp
   engine/lsp.cpp
   engine/index.cpp
   engine/fast_lsp.cpp

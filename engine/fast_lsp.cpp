@@ -595,6 +595,23 @@ std::size_t kept_prefix(const FastScratch& s, std::size_t n, double limit) {
   return static_cast<std::size_t>(std::partition_point(s.ball.begin(), end, [limit](const auto& c) { return c.alpha >= limit; }) - s.ball.begin());
 }
 
+// The first n entries of the sorted ball as the fit reads them.
+FitSet prefix_set(FastScratch& s, std::size_t n) {
+  s.fit_dx.resize(n);
+  s.fit_dy.resize(n);
+  s.fit_dz.resize(n);
+  s.fit_alpha.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto& c = s.ball[k];
+    s.fit_dx[k] = c.dx;
+    s.fit_dy[k] = c.dy;
+    s.fit_dz[k] = c.dz;
+    s.fit_alpha[k] = c.alpha;
+  }
+  return {std::span<const double>(s.fit_dx), std::span<const double>(s.fit_dy), std::span<const double>(s.fit_dz),
+          std::span<const double>(s.fit_alpha)};
+}
+
 // Sorts the gathered ball by weight (ties by original index), keeps its first `kept` entries (S2)
 // and builds their prefix sums.
 void sort_ball(FastScratch& s, std::size_t kept) {
@@ -803,6 +820,10 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     const auto [t1_lo, t1_hi] = t1_interval(p1.c, p1.c0.lo, p1.c0.hi, dir);
     const Interval t1{t1_lo, t1_hi};
     auto return_pass_one = [&](StopReason why) {  // pass 1 is the returned pass: exact sums only
+      if (prm.fit != Fit::mean) {  // a surface fitted to the whole cloud: the direct evaluation's work
+        ++counters.direct_by_cost;
+        return false;
+      }
       if (!counted_exact) ++counters.tightened;
       ++counters.pass_one_returned;
       kernels::Moments m = exact_pass_one(index, qa, scale);
@@ -874,6 +895,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
     out.iterations = 2;
     out.support = kept;
     out.stop = StopReason::converged;
+    if (prm.fit != Fit::mean) fit_result(prm.fit, prefix_set(s, kept), q, dir, out);
     return true;
   }
 
@@ -889,6 +911,7 @@ bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, con
       out.iterations = K;
       out.support = size;
       out.stop = why;
+      if (prm.fit != Fit::mean) fit_result(prm.fit, prefix_set(s, size), q, dir, out);
       return true;
     };
     if (K > 2 && std::abs(t - t_k) < prm.eps) return finish(StopReason::converged);

@@ -84,6 +84,7 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;           // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;         // leaves the single-precision kernel left to double
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
+  std::vector<double> fit_dx, fit_dy, fit_dz, fit_alpha;  // the returned prefix, for the fit
   std::vector<double> heaviest;               // the m largest weights (a min-heap) of the min-support set
   std::vector<std::uint32_t> stack;
 };

@@ -55,7 +55,42 @@ void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Pr
   out.point = q + m;
 }
 
+void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Projection& out) {
+  if (fit == Fit::mean) return;
+  const SurfaceProjection sp = project_onto_quadric(set, q, dir, out.point);
+  out.point = sp.point;
+  out.direction = sp.normal;
+  out.t = sp.t;
+  out.surface = sp.surface;
+}
+
 namespace {
+
+// The returned set as offsets from q (the fit's input) in the fast path's order: by weight, ties by
+// position (the set keeps the cloud's order), so both evaluations fit the same numbers in the same
+// order and give the same bits.
+FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                    std::span<const double> alpha, const Vec3& q, DirectScratch& s) {
+  const std::size_t n = x.size();
+  s.order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) s.order[i] = static_cast<std::uint32_t>(i);
+  std::sort(s.order.begin(), s.order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return alpha[a] > alpha[b] || (alpha[a] == alpha[b] && a < b);
+  });
+  s.dx.resize(n);
+  s.dy.resize(n);
+  s.dz.resize(n);
+  s.da.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = s.order[k];
+    s.dx[k] = x[i] - q.x();
+    s.dy[k] = y[i] - q.y();
+    s.dz[k] = z[i] - q.z();
+    s.da[k] = alpha[i];
+  }
+  return {std::span<const double>(s.dx), std::span<const double>(s.dy), std::span<const double>(s.dz),
+          std::span<const double>(s.da)};
+}
 
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
 // working set S is then gathered into the scratch columns with its weights and shrinks in place.
@@ -71,6 +106,11 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
   std::span<const double> sx = cloud.x, sy = cloud.y, sz = cloud.z;
   std::span<const double> sa = s.alpha;
   Projection out;
+  auto finish = [&](StopReason why) {  // the returned pass: its set S is the one fitted
+    out.stop = why;
+    if (prm.fit != Fit::mean) fit_result(prm.fit, offsets_from(sx, sy, sz, sa, q, s), q, dir, out);
+    return out;
+  };
   double t = 0.0;
   for (std::uint32_t K = 1;; ++K) {
     const auto mom = kernels::weighted_moments(sx, sy, sz, sa, qa);
@@ -78,10 +118,7 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
     out.iterations = K;
     out.support = sx.size();
     if (s.trace) s.trace->push_back({K, sx.size(), out.t, 0.0, 0});
-    if (std::abs(t - out.t) < prm.eps) {
-      out.stop = StopReason::converged;
-      return out;
-    }
+    if (std::abs(t - out.t) < prm.eps) return finish(StopReason::converged);
     double limit = alpha_limit(K, mom.c0 / static_cast<double>(sx.size()), mom.alpha_max);
     std::size_t kept = kernels::count_at_least(sa, limit);
     if (s.trace) {
@@ -91,10 +128,7 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
     if (kept < prm.min_support) {
       // Spec §4: pass 1's set is the whole cloud, whose p* is no local projection; it continues
       // as the m heaviest points instead (ties at the m-th weight kept). Later passes stop.
-      if (K > 1 || sx.size() < prm.min_support) {
-        out.stop = StopReason::min_support;
-        return out;
-      }
+      if (K > 1 || sx.size() < prm.min_support) return finish(StopReason::min_support);
       limit = mth_largest(sa, prm.min_support, s.heaviest);
       kept = kernels::count_at_least(sa, limit);
       if (s.trace) {
@@ -102,10 +136,7 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
         s.trace->back().kept = kept;
       }
     }
-    if (K >= static_cast<std::uint32_t>(prm.max_iters)) {
-      out.stop = StopReason::max_iters;
-      return out;
-    }
+    if (K >= static_cast<std::uint32_t>(prm.max_iters)) return finish(StopReason::max_iters);
     if (sx.data() == cloud.x.data()) {  // first shrink: gather S_2 out of the cloud
       s.x.resize(kept);
       s.y.resize(kept);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "engine/cloud.hpp"
+#include "engine/fit.hpp"
 #include "engine/params.hpp"
 #include "kernels/weights.hpp"
 
@@ -22,6 +23,7 @@ struct Projection {
   std::uint32_t iterations = 0;   // K of the returned pass
   std::uint64_t support = 0;      // |S| of the set p* was computed on
   StopReason stop = StopReason::converged;
+  FittedSurface surface = FittedSurface::mean;  // what the point was projected onto (engine/fit.hpp)
 };
 
 // One pass of PointLSP as it happened: for tests and for walking an example through spec §4.
@@ -36,6 +38,8 @@ struct PassTrace {
 // Reusable per-thread buffers of the direct evaluation (no allocation once they are large enough).
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
+  std::vector<double> dx, dy, dz, da;  // the returned set's offsets from q and weights, for the fit
+  std::vector<std::uint32_t> order;
   std::vector<double> heaviest;  // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };
@@ -47,6 +51,9 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
 // p*, n and t* of one pass from its moments (c relative to q): LSP when dir is null (n = m / |m|,
 // zero where m = 0), DP along the unit vector *dir otherwise. Shared by both evaluations.
 void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir, Projection& out);
+// Replaces the pass's mean result in `out` by the projection onto the surface `fit` makes of the
+// returned set S_K (nothing for Fit::mean). Shared by both evaluations.
+void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Projection& out);
 // The t that pass_result stores (the same bits), without the point and direction: the passes
 // before the returned one only need it.
 double pass_t(const kernels::Moments& moments, const Vec3* dir);

@@ -11,6 +11,7 @@ Params Params::paper() {
   p.eps = 1e-4;
   p.max_iters = 100;
   p.min_support = 0;
+  p.fit = Fit::mean;
   return p;
 }
 
@@ -36,6 +37,7 @@ ResolvedParams resolve(const Params& p, double spacing) {
   r.eps = p.eps ? *p.eps : p.eps_factor * r.h;
   r.max_iters = p.max_iters;
   r.min_support = p.min_support;
+  r.fit = p.fit;
   return r;
 }
 

@@ -2,6 +2,8 @@
 // the unit-free defaults and the paper preset, and their resolution against a cloud's spacing.
 #pragma once
 
+#include "engine/fit.hpp"
+
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -21,8 +23,10 @@ struct Params {
   int max_iters = 100;
   // Stop before the working set would hold fewer than this many points (0: never; spec §6).
   std::size_t min_support = 16;
+  // The surface fitted to the final working set: the paper's weighted mean, or a quadric.
+  Fit fit = Fit::quadric;
 
-  // h = 1, eps = 1e-4, 100 passes, no min-support: the paper exactly (spec §4).
+  // h = 1, eps = 1e-4, 100 passes, no min-support, the mean: the paper exactly (spec §4).
   static Params paper();
 };
 
@@ -32,6 +36,7 @@ struct ResolvedParams {
   double eps = 1e-4;
   int max_iters = 100;
   std::size_t min_support = 0;
+  Fit fit = Fit::mean;
   double spacing = 0.0;     // the spacing estimate used (0 when h was given)
   bool auto_scale = false;
 };

@@ -626,6 +626,7 @@ TEST_CASE("min-support at pass 1 denoises where pass 1 used to return the whole 
   Params p;
   p.scale = 1.2 * std::sqrt(4 * std::acos(-1.0) / 5000);
   p.min_support = 24;
+  p.fit = Fit::mean;  // the rule's effect on the paper's p*
   const auto prm = resolve(p, 0.0);
   FastCounters counters;
   const auto results = project_queries(c.view(), c.view(), prm, std::nullopt, RunOptions{}, nullptr, &counters);

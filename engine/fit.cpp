@@ -1,0 +1,278 @@
+#include "engine/fit.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+
+namespace lsproj {
+
+const char* name_of(Fit f) { return f == Fit::quadric ? "quadric" : "mean"; }
+
+std::optional<Fit> parse_fit(std::string_view name) {
+  if (name == "mean") return Fit::mean;
+  if (name == "quadric") return Fit::quadric;
+  return std::nullopt;
+}
+
+const char* name_of(FittedSurface s) {
+  switch (s) {
+    case FittedSurface::mean: return "mean";
+    case FittedSurface::plane: return "plane";
+    case FittedSurface::quadric: return "quadric";
+  }
+  return "?";
+}
+
+namespace {
+
+// A quadric has 6 coefficients; below this many effective points (c0^2 / sum alpha^2) its fit
+// follows the noise (a query 3 h off a noisy cylinder landed 2.5 noise deviations off it at 20),
+// and the plane (3 coefficients) is the better estimate.
+constexpr double kMinEffectivePoints = 24;
+// Middle over largest eigenvalue of the set's covariance below which the set is a line (or a point).
+constexpr double kCollinear = 1e-12;
+// Smallest over largest below which the set lies in one plane within rounding: with the query in
+// that plane too, the cloud is 2-D (an image, a section), where a height over the plane says
+// nothing; such sets keep the mean.
+constexpr double kCoplanar = 1e-24;
+// Reciprocal condition of the quadric's normal equations (in the frame scaled to unit spread) below
+// which the points do not determine a quadric (a ring of points, two lines).
+constexpr double kMinRcond = 1e-10;
+constexpr int kNewtonSteps = 32;
+constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
+// The fit is trusted where it has data: the projection must lie within the set's radius in the
+// frame, and q within that radius of the set's plane. A query farther off multiplies the error of
+// the fitted normal by its distance (on a noisy wave, queries 4 h above a 20-point patch landed 10
+// noise deviations off): such queries keep the mean.
+constexpr double kReach = 1.0;
+
+// The set's weighted PCA frame: centre mu (relative to q), axes u, v (tangent, decreasing spread)
+// and w (normal), and the spread s = sqrt of the largest eigenvalue.
+struct Frame {
+  Vec3 mu = Vec3::Zero(), u = Vec3::UnitX(), v = Vec3::UnitY(), w = Vec3::UnitZ();
+  double s = 0.0;
+  double n_eff = 0.0;
+  bool planar = false;  // spans a plane that q is not in: u, v, w are defined
+};
+
+Frame weighted_frame(const FitSet& set) {
+  Frame f;
+  double c0 = 0.0, a2 = 0.0;
+  Vec3 c = Vec3::Zero();
+  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
+    const double a = set.alpha[i];
+    c0 += a;
+    a2 += a * a;
+    c += a * Vec3(set.dx[i], set.dy[i], set.dz[i]);
+  }
+  if (!(c0 > 0.0)) return f;
+  f.mu = c / c0;
+  f.n_eff = c0 * c0 / a2;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
+    const Vec3 d = Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu;
+    cov.noalias() += set.alpha[i] * (d * d.transpose());
+  }
+  cov /= c0;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Vec3 lambda = eig.eigenvalues();  // ascending
+  if (!(lambda[2] > 0.0) || !(lambda[1] > kCollinear * lambda[2])) return f;
+  f.w = eig.eigenvectors().col(0);
+  if (lambda[0] <= kCoplanar * lambda[2] && std::abs(f.mu.dot(f.w)) <= 1e-12 * std::sqrt(lambda[2])) return f;
+  f.v = eig.eigenvectors().col(1);
+  f.u = eig.eigenvectors().col(2);
+  f.s = std::sqrt(lambda[2]);
+  f.planar = true;
+  return f;
+}
+
+// Height z = k0 + k1 x + k2 y + k3 x^2 + k4 x y + k5 y^2 over the frame's scaled tangent coordinates.
+struct Quadric {
+  double k[6] = {0, 0, 0, 0, 0, 0};
+  double z(double x, double y) const { return k[0] + k[1] * x + k[2] * y + k[3] * x * x + k[4] * x * y + k[5] * y * y; }
+  double zx(double x, double y) const { return k[1] + 2 * k[3] * x + k[4] * y; }
+  double zy(double x, double y) const { return k[2] + k[4] * x + 2 * k[5] * y; }
+};
+
+// The set's largest distance from its centre in the tangent plane, in units of the spread.
+double tangent_radius(const FitSet& set, const Frame& f) {
+  double r2 = 0.0;
+  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
+    const Vec3 d = Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu;
+    const double x = d.dot(f.u), y = d.dot(f.v);
+    r2 = std::max(r2, x * x + y * y);
+  }
+  return std::sqrt(r2) / f.s;
+}
+
+// Fits the quadric by weighted least squares; false where the system is ill-conditioned.
+bool fit_quadric(const FitSet& set, const Frame& f, Quadric& out) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  Mat6 normal = Mat6::Zero();
+  Vec6 rhs = Vec6::Zero();
+  const double inv_s = 1.0 / f.s;
+  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
+    const Vec3 d = (Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu) * inv_s;
+    const double x = d.dot(f.u), y = d.dot(f.v), z = d.dot(f.w);
+    Vec6 phi;
+    phi << 1.0, x, y, x * x, x * y, y * y;
+    normal.selfadjointView<Eigen::Lower>().rankUpdate(phi, set.alpha[i]);
+    rhs += set.alpha[i] * z * phi;
+  }
+  normal = normal.selfadjointView<Eigen::Lower>();
+  const Eigen::LLT<Mat6> llt(normal);
+  if (llt.info() != Eigen::Success || !(llt.rcond() > kMinRcond)) return false;
+  const Vec6 k = llt.solve(rhs);
+  if (!k.allFinite()) return false;
+  for (int i = 0; i < 6; ++i) out.k[i] = k[i];
+  return true;
+}
+
+// Closest point of the quadric's surface to (x0, y0, z0): Newton on the squared distance over
+// (x, y), with the Gauss-Newton step where the Hessian is not positive definite.
+bool closest_point(const Quadric& qd, double x0, double y0, double z0, double& x, double& y) {
+  x = x0;
+  y = y0;
+  for (int it = 0; it < kNewtonSteps; ++it) {
+    const double r = qd.z(x, y) - z0, fx = qd.zx(x, y), fy = qd.zy(x, y);
+    const double g0 = (x - x0) + r * fx, g1 = (y - y0) + r * fy;
+    double h00 = 1 + fx * fx + r * 2 * qd.k[3], h01 = fx * fy + r * qd.k[4], h11 = 1 + fy * fy + r * 2 * qd.k[5];
+    if (!(h00 > 0.0 && h00 * h11 - h01 * h01 > 0.0)) {
+      h00 = 1 + fx * fx;
+      h01 = fx * fy;
+      h11 = 1 + fy * fy;
+    }
+    const double det = h00 * h11 - h01 * h01;
+    const double sx = -(h11 * g0 - h01 * g1) / det, sy = -(h00 * g1 - h01 * g0) / det;
+    x += sx;
+    y += sy;
+    if (!(std::isfinite(x) && std::isfinite(y))) return false;
+    if (std::abs(sx) + std::abs(sy) < kNewtonTolerance * (1.0 + std::abs(x) + std::abs(y))) return true;
+  }
+  return true;  // the last iterate: Newton has stalled within rounding
+}
+
+// The nearest root t of a t^2 + b t + c = 0 (false where there is none).
+bool nearest_root(double a, double b, double c, double& t) {
+  const double scale = std::max({std::abs(a), std::abs(b), std::abs(c)});
+  if (!(scale > 0.0)) return false;
+  if (std::abs(a) <= 1e-14 * scale) {
+    if (b == 0.0) return false;
+    t = -c / b;
+    return true;
+  }
+  const double disc = b * b - 4 * a * c;
+  if (disc < 0.0) return false;
+  const double qv = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  const double t1 = qv / a;
+  const double t2 = qv != 0.0 ? c / qv : t1;
+  t = std::abs(t1) <= std::abs(t2) ? t1 : t2;
+  return std::isfinite(t);
+}
+
+// Orients an LSP normal from q towards the point (offset o from q); where o has no component along
+// it, the largest component is made positive so the sign does not depend on rounding.
+Vec3 oriented(Vec3 n, const Vec3& o) {
+  const double along = n.dot(o);
+  if (along < 0.0) return -n;
+  if (along == 0.0) {
+    int k = 0;
+    n.cwiseAbs().maxCoeff(&k);
+    if (n[k] < 0.0) return -n;
+  }
+  return n;
+}
+
+SurfaceProjection lsp_on(const Vec3& q, const Vec3& offset, const Vec3& normal, FittedSurface surface) {
+  SurfaceProjection out;
+  out.normal = oriented(normal, offset);
+  out.point = q + offset;
+  out.t = out.normal.dot(offset);
+  out.surface = surface;
+  return out;
+}
+
+SurfaceProjection dp_on(const Vec3& q, const Vec3& dir, double t, FittedSurface surface) {
+  SurfaceProjection out;
+  out.normal = dir;
+  out.t = t;
+  out.point = q + t * dir;
+  out.surface = surface;
+  return out;
+}
+
+SurfaceProjection mean_projection(const Vec3& q, const Vec3* dir, const Vec3& mean_point) {
+  const Vec3 m = mean_point - q;
+  if (dir) return dp_on(q, *dir, m.dot(*dir), FittedSurface::mean);
+  SurfaceProjection out;
+  out.point = mean_point;
+  out.t = m.norm();
+  out.normal = out.t > 0.0 ? Vec3(m / out.t) : Vec3::Zero();
+  out.surface = FittedSurface::mean;
+  return out;
+}
+
+// q in the frame, in units of the spread.
+struct Local {
+  double x, y, z;
+};
+Local local_query(const Frame& f) {
+  const Vec3 ql = -f.mu / f.s;
+  return {ql.dot(f.u), ql.dot(f.v), ql.dot(f.w)};
+}
+
+// The fitted plane (through the centre, normal w). Where q's projection onto it leaves the set,
+// the plane is extrapolated (a far query amplifies the normal's error by its distance): the mean.
+SurfaceProjection plane_projection(const Frame& f, double reach, const Vec3& q, const Vec3* dir,
+                                   const Vec3& mean_point) {
+  const Local ql = local_query(f);
+  const double h = f.mu.dot(f.w);  // the plane's signed distance from q along w
+  if (!dir) {
+    if (std::hypot(ql.x, ql.y) > reach) return mean_projection(q, dir, mean_point);
+    return lsp_on(q, h * f.w, f.w, FittedSurface::plane);
+  }
+  const double along = dir->dot(f.w);
+  if (std::abs(along) <= 1e-12) return mean_projection(q, dir, mean_point);  // parallel to the plane
+  const double t = h / along / f.s;
+  if (std::hypot(ql.x + t * dir->dot(f.u), ql.y + t * dir->dot(f.v)) > reach) return mean_projection(q, dir, mean_point);
+  return dp_on(q, *dir, t * f.s, FittedSurface::plane);
+}
+
+}  // namespace
+
+SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* dir, const Vec3& mean_point) {
+  const Frame f = weighted_frame(set);
+  if (!f.planar || f.n_eff < 3.0) return mean_projection(q, dir, mean_point);
+  const double reach = kReach * tangent_radius(set, f);
+  if (std::abs(local_query(f).z) > reach) return mean_projection(q, dir, mean_point);
+  Quadric qd;
+  if (f.n_eff < kMinEffectivePoints || !fit_quadric(set, f, qd)) return plane_projection(f, reach, q, dir, mean_point);
+  const Local ql = local_query(f);
+  const auto to_offset = [&](double x, double y) { return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w); };
+  const auto normal_at = [&](double x, double y) {
+    return Vec3(f.w - qd.zx(x, y) * f.u - qd.zy(x, y) * f.v).normalized();
+  };
+  if (!dir) {
+    double x = 0.0, y = 0.0;
+    if (!closest_point(qd, ql.x, ql.y, ql.z, x, y) || std::hypot(x, y) > reach) {
+      x = ql.x;  // q's foot straight below it in the frame
+      y = ql.y;
+      if (std::hypot(x, y) > reach) return mean_projection(q, dir, mean_point);
+    }
+    return lsp_on(q, to_offset(x, y), normal_at(x, y), FittedSurface::quadric);
+  }
+  // DP: z0 + t ez = quadric(x0 + t ex, y0 + t ey), a quadratic in t (units of the spread).
+  const double ex = dir->dot(f.u), ey = dir->dot(f.v), ez = dir->dot(f.w);
+  const double a = -(qd.k[3] * ex * ex + qd.k[4] * ex * ey + qd.k[5] * ey * ey);
+  const double b = ez - (qd.zx(ql.x, ql.y) * ex + qd.zy(ql.x, ql.y) * ey);
+  const double c = ql.z - qd.z(ql.x, ql.y);
+  double t = 0.0;
+  if (!nearest_root(a, b, c, t) || std::hypot(ql.x + t * ex, ql.y + t * ey) > reach)
+    return plane_projection(f, reach, q, dir, mean_point);  // the line misses the fitted patch
+  return dp_on(q, *dir, t * f.s, FittedSurface::quadric);
+}
+
+}  // namespace lsproj

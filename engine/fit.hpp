@@ -1,0 +1,46 @@
+// The surface fitted to a query's final working set S_K, and the query's projection onto it.
+// `mean` is the paper's p* (spec §3); `quadric` fits a weighted least-squares height quadric in the
+// set's weighted PCA frame and projects onto it (docs/fit.md). Both evaluations, direct and fast,
+// end on the same S_K and call this one function on it.
+#pragma once
+
+#include "engine/cloud.hpp"
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+
+namespace lsproj {
+
+enum class Fit : std::uint8_t { mean = 0, quadric = 1 };
+const char* name_of(Fit f);
+std::optional<Fit> parse_fit(std::string_view name);
+
+// The surface the returned point lies on: what the quadric fit fell back to where its system is
+// ill-conditioned (a plane for too few effective points or a ring of them, the mean for a
+// collinear set or one point), or the quadric itself.
+enum class FittedSurface : std::uint8_t { mean = 0, plane = 1, quadric = 2 };
+const char* name_of(FittedSurface s);
+
+// S_K as offsets from the query (p_i - q) with their weights alpha_i, in any order.
+struct FitSet {
+  std::span<const double> dx, dy, dz, alpha;
+};
+
+struct SurfaceProjection {
+  Vec3 point = Vec3::Zero();   // the projection of q onto the fitted surface
+  Vec3 normal = Vec3::Zero();  // LSP: the surface's unit normal there, oriented from q towards it;
+                               // DP: the given direction
+  double t = 0.0;              // point = q + t * normal (t >= 0 for LSP)
+  FittedSurface surface = FittedSurface::mean;
+};
+
+// The quadric fit of `set` and q's projection onto it: the closest point (Newton from q's foot in
+// the frame) for LSP (direction null), the nearest intersection with the line q + t * direction for
+// DP along the unit *direction. `mean_point` is the set's weighted mean (the pass's p*), returned
+// with surface = mean where the set spans no plane. Degenerate sets never give NaN.
+SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* direction,
+                                       const Vec3& mean_point);
+
+}  // namespace lsproj
