@@ -71,6 +71,7 @@ add_library(lsproj
   engine/fast_lsp.cpp
   engine/far_field.cpp
   engine/spacing.cpp
+  engine/auto_params.cpp
   engine/scheduler.cpp
   engine/thin.cpp
   engine/normals.cpp

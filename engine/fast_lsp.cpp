@@ -773,6 +773,15 @@ void build_block_plan(const SpatialIndex& index, const Vec3& lo, const Vec3& hi,
   }
 }
 
+double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h, FastScratch& s) {
+  if (m == 0 || m > index.size() / 4) return 0.0;
+  const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
+  if (!gather_heaviest(index, q, scale, m, s)) return 0.0;
+  double d2 = 0.0;
+  for (const auto& c : s.ball) d2 = std::max(d2, c.dx * c.dx + c.dy * c.dy + c.dz * c.dz);
+  return std::sqrt(d2);
+}
+
 bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
                   Projection& out, FastCounters& counters, const BlockPlan* plan) {
   ++counters.queries;

@@ -139,6 +139,11 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
 // exceeds that ball's).
 FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3], const kernels::WeightScale& scale);
 
+// Distance from q to its m-th nearest point of the indexed cloud (1 <= m), by the exact k-nearest
+// descent of the pass-1 min-support rule, ranking by the weights of scale h (> 0, about the
+// spacing: weights then stay distinct far out); 0 where m exceeds a quarter of the cloud.
+double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h, FastScratch& scratch);
+
 // Projects q onto the indexed cloud (LSP, or DP along the unit vector *direction). Pass 1 is first
 // bounded (exact near field, interval far field); where that decides nothing it is evaluated
 // exactly through the index. Returns false when a decision lies within rounding of its threshold

@@ -148,6 +148,7 @@ RunStats summarize(const std::vector<Projection>& results) {
   RunStats s;
   for (const auto& r : results) {
     ++s.stops[static_cast<std::size_t>(r.stop)];
+    ++s.surfaces[static_cast<std::size_t>(r.surface)];
     s.iterations_total += r.iterations;
     s.support_total += r.support;
   }

@@ -25,7 +25,8 @@ struct RunOptions {
 };
 
 struct RunStats {
-  std::array<std::size_t, 3> stops{};  // count per StopReason
+  std::array<std::size_t, 3> stops{};     // count per StopReason
+  std::array<std::size_t, 3> surfaces{};  // count per FittedSurface
   std::size_t iterations_total = 0;
   std::size_t support_total = 0;
 };

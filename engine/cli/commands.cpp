@@ -1,6 +1,7 @@
 #include "engine/cli/commands.hpp"
 
 #include "engine/normals.hpp"
+#include "engine/auto_params.hpp"
 #include "engine/contour.hpp"
 #include "engine/curve.hpp"
 #include "engine/params.hpp"
@@ -55,11 +56,16 @@ constexpr const char* kUsageText = R"(usage:
   lsproj contour --image IMAGE.pgm|png --threshold T -o OUT.json [--circle CX,CY,R] [--boundary] [--png OUT.png] [options]
   lsproj demo [--surface sphere|wave] [--points N] [--noise SIGMA] [--out DIR] [options]
 options:
-  --scale H|auto      weight scale h in cloud units (default auto: 4 x the median point spacing)
+  --fit quadric|mean  surface fitted to the final working set: a weighted height quadric, the point
+                      projected onto it (default), or the paper's weighted mean p*
+  --scale H|auto      weight scale h in cloud units (default auto: 0.7 x the distance to the M-th
+                      nearest point, M the min-support)
+  --scale-factor F    h = F x the median point spacing instead
   --eps E             convergence tolerance on t in cloud units (default 0: stop by min-support)
   --max-iters K       pass limit (default 100)
-  --min-support M     stop before the working set drops below M points (default 16; 0: never)
-  --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support (the paper exactly)
+  --min-support M     stop before the working set drops below M points (0: never; default auto:
+                      from the cloud's estimated noise, 32 for a clean scan up to 512)
+  --preset paper      h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)
   --threads T         worker threads (default: all)
   --exact             the direct evaluation of spec section 4 for every query (no fast path)
   --chunk-size N      points per I/O chunk (default 65536)
@@ -91,7 +97,7 @@ struct Args {
 };
 
 const std::vector<std::string> kValueOptions = {"--cloud", "--queries", "-o", "--output", "--direction", "--scale", "--eps",
-                                                "--max-iters", "--min-support", "--preset", "--threads", "--report",
+                                                "--max-iters", "--min-support", "--preset", "--fit", "--scale-factor", "--threads", "--report",
                                                 "--chunk-size", "--block-size", "--points", "--noise", "--out", "--seed", "--surface",
                                                 "--orient", "--method", "--neighbours",
                                                 "--source", "--target", "--pairing", "--init", "--icp-iters",
@@ -172,7 +178,13 @@ Params params_from(const Args& a) {
     if (k < 1 || k != std::floor(k) || k > 1e9) throw UsageError("--max-iters expects an integer >= 1");
     p.max_iters = static_cast<int>(k);
   }
-  p.min_support = count(a, "--min-support", p.min_support);
+  if (a.values.count("--min-support")) p.min_support = count(a, "--min-support", 0);
+  if (a.values.count("--scale-factor")) p.scale_factor = number(a, "--scale-factor", 1.0);
+  if (auto fit = value(a, "--fit")) {
+    const auto f = parse_fit(*fit);
+    if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
+    p.fit = *f;
+  }
   if (auto err = validate(p); !err.empty()) throw UsageError(err);
   return p;
 }
@@ -212,7 +224,7 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 
 json params_json(const ResolvedParams& r) {
   return {{"h", r.h}, {"auto_scale", r.auto_scale}, {"spacing", r.spacing}, {"eps", r.eps},
-          {"max_iters", r.max_iters}, {"min_support", r.min_support}};
+          {"max_iters", r.max_iters}, {"min_support", r.min_support}, {"fit", name_of(r.fit)}, {"noise", r.noise}};
 }
 
 json stats_json(const std::vector<Projection>& results, double project_seconds, bool exact, const FastCounters& fast) {
@@ -221,6 +233,7 @@ json stats_json(const std::vector<Projection>& results, double project_seconds, 
   return {{"queries", results.size()},
           {"queries_per_second", project_seconds > 0 ? n / project_seconds : 0.0},
           {"evaluation", exact ? "direct" : "fast"},
+          {"fitted_surfaces", {{"quadric", s.surfaces[2]}, {"plane", s.surfaces[1]}, {"mean", s.surfaces[0]}}},
           {"kernels", kernels::kernel_isa()},
           {"fast_path", {{"certified_decisions", fast.certified_decisions}, {"exact_pass_one", fast.tightened},
                          {"exact_pass_one_reasons", {{"opened_completely", fast.tightened - fast.pass_one_returned},
@@ -267,8 +280,12 @@ Prepared prepare(const Cloud& cloud, const Common& c) {
   if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
   p.index_s = seconds_since(t0);
   t0 = Clock::now();
-  if (c.params.scale) p.params = resolve(c.params, 0.0);
-  else p.params = resolve(c.params, p.index ? estimate_spacing(cloud.view(), *p.index) : estimate_spacing(cloud.view()));
+  if (p.index) {
+    p.params = resolve(c.params, cloud.view(), *p.index, c.run);
+  } else {  // --exact: the defaults' estimates still read an index, built for them alone
+    const SpatialIndex estimates = build_index(cloud.view(), c.run);
+    p.params = resolve(c.params, cloud.view(), estimates, c.run);
+  }
   p.spacing_s = seconds_since(t0);
   return p;
 }

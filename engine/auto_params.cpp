@@ -1,0 +1,104 @@
+#include "engine/auto_params.hpp"
+
+#include "engine/fast_lsp.hpp"
+#include "engine/spacing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <vector>
+
+namespace lsproj {
+
+namespace {
+
+constexpr std::size_t kSample = 2048;       // points whose self-projection measures the noise
+constexpr std::size_t kFirstSupport = 64;   // the support of the first noise estimate
+constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
+constexpr double kRadiusToScale = 0.7;      // h over the distance to the m-th nearest point
+constexpr int kRounds = 3;                  // estimate, choose the support, estimate again ...
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Every (n / kSample)-th point of the cloud, in its order.
+Cloud strided_sample(const CloudView& cloud) {
+  const std::size_t stride = std::max<std::size_t>(1, cloud.size() / kSample);
+  Cloud s;
+  for (std::size_t i = 0; i < cloud.size(); i += stride) s.push_point(cloud.x[i], cloud.y[i], cloud.z[i]);
+  return s;
+}
+
+// Median over the sample of the distance to the m-th nearest point (0 where m is too large).
+double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_t m, double spacing) {
+  FastScratch scratch;
+  std::vector<double> r;
+  r.reserve(sample.size());
+  for (std::size_t i = 0; i < sample.size(); ++i) {
+    const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
+    r.push_back(mth_nearest_distance(index, q, m, spacing, scratch));
+  }
+  return median(std::move(r));
+}
+
+// The noise's standard deviation from the sample's displacements under thinning with `prm`
+// (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
+double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample, const ResolvedParams& prm,
+                      const RunOptions& run) {
+  RunOptions quiet = run;
+  quiet.progress = nullptr;
+  quiet.exact = false;
+  const auto results = project_queries(cloud, sample.view(), prm, std::nullopt, quiet, &index);
+  std::vector<double> t;
+  t.reserve(results.size());
+  for (const auto& r : results) t.push_back(std::abs(r.t));
+  return 1.4826 * median(std::move(t));
+}
+
+}  // namespace
+
+std::size_t support_for_noise(double noise_spacings) {
+  const double x = std::isfinite(noise_spacings) ? std::max(noise_spacings, 0.0) : 0.0;
+  const double m = static_cast<double>(kMinSupport) * (1.0 + x) * (1.0 + x);
+  const double rounded = 16.0 * std::round(std::min(m, static_cast<double>(kMaxSupport)) / 16.0);
+  return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
+}
+
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index, const RunOptions& run) {
+  const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index);
+  const bool auto_support = !params.min_support;
+  const bool auto_scale = !params.scale && !params.scale_factor;
+  ResolvedParams r = resolve(params, spacing);
+  if ((!auto_support && !auto_scale) || !(spacing > 0.0) || cloud.size() < 4 * kMaxSupport) return r;
+
+  const Cloud sample = strided_sample(cloud);
+  std::size_t m = params.min_support.value_or(kFirstSupport);
+  for (int round = 0; round < kRounds; ++round) {
+    const double radius = support_radius(index, sample, m, spacing);
+    if (!(radius > 0.0)) break;
+    r.min_support = m;
+    if (auto_scale) r.h = kRadiusToScale * radius;
+    r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
+    if (!auto_support) break;
+    r.noise = noise_estimate(cloud, index, sample, r, run);
+    // The mean spacing (sqrt(area / N)) from the m-ball: pi r^2 holds m points.
+    const double area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
+    const std::size_t next = support_for_noise(r.noise / area_spacing);
+    if (next == m) break;
+    m = next;
+    if (round + 1 == kRounds) {  // the last choice, with its radius
+      const double last = support_radius(index, sample, m, spacing);
+      if (!(last > 0.0)) break;
+      r.min_support = m;
+      if (auto_scale) r.h = kRadiusToScale * last;
+      r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
+    }
+  }
+  return r;
+}
+
+}  // namespace lsproj

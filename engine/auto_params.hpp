@@ -1,0 +1,23 @@
+// The library's defaults resolved from the data: the support grows with the cloud's noise, which
+// is estimated from the residuals of the quadric fit on a sample of the cloud (docs/fit.md). What
+// the user gives explicitly (--scale, --scale-factor, --min-support) wins.
+#pragma once
+
+#include "engine/cloud.hpp"
+#include "engine/index.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+
+#include <cstddef>
+
+namespace lsproj {
+
+// The support (min-support m) the rule gives for a noise of `noise_spacings` mean spacings.
+std::size_t support_for_noise(double noise_spacings);
+
+// Resolves `params` against the cloud (index built over it): spacing, and, where the support is
+// left automatic, the noise estimate and the support and h it calls for. Deterministic: the
+// sample is strided in the cloud's order and projected by the scheduler.
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index, const RunOptions& run);
+
+}  // namespace lsproj

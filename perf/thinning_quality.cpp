@@ -1,0 +1,236 @@
+// Whole-cloud thinning of real shapes against the peers, in one run: each mesh sampled at N points
+// with Gaussian noise of sigma = k x the mean spacing along the true normal; every method smooths
+// the whole cloud; error = mean exact point-to-triangle distance (CGAL's AABB tree) / the mesh's
+// bounding-box diagonal. Peers: CGAL jet_smooth_point_set, PCL MovingLeastSquares order 2.
+//
+// Usage: thinning_quality MESH_DIR [key=value...]
+//   shapes=camel,cow,...  noise=0.25,0.5,1,2,4  points=1000000  json=thinning_quality.json
+//   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf keys)
+//   jet=24,48,96,192  mls=3,4.5,6,9  (empty: skip)  seed=1
+#include "engine/auto_params.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+#include "engine/spacing.hpp"
+#include "engine/thin.hpp"
+#include "mesh_scan.hpp"
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Simple_cartesian.h>
+#include <CGAL/jet_smooth_point_set.h>
+#include <nlohmann/json.hpp>
+#include <tbb/info.h>
+#include <tbb/parallel_reduce.h>
+
+#if LSPROJ_HAVE_PCL
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
+#endif
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+using namespace lsproj;
+using Clock = std::chrono::steady_clock;
+using K = CGAL::Simple_cartesian<double>;
+
+namespace {
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, sep);)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Exact distances to the true surface.
+class Scorer {
+ public:
+  explicit Scorer(const perf::Mesh& m) : diagonal_(m.diagonal()) {
+    for (const auto& t : m.triangles) {
+      const auto p = [&](int i) { const Vec3& v = m.vertices[t[i]]; return K::Point_3(v.x(), v.y(), v.z()); };
+      triangles_.emplace_back(p(0), p(1), p(2));
+    }
+    tree_.insert(triangles_.begin(), triangles_.end());
+    tree_.accelerate_distance_queries();
+  }
+  // Mean distance of the points to the mesh over its diagonal.
+  double error(const std::vector<Vec3>& pts) const {
+    const double sum = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, pts.size()), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& r, double acc) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i)
+            acc += std::sqrt(tree_.squared_distance(K::Point_3(pts[i].x(), pts[i].y(), pts[i].z())));
+          return acc;
+        },
+        std::plus<>());
+    return sum / static_cast<double>(pts.size()) / diagonal_;
+  }
+  double error(const Cloud& c) const {
+    std::vector<Vec3> pts(c.size());
+    for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c.point(i);
+    return error(pts);
+  }
+
+ private:
+  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, std::vector<K::Triangle_3>::const_iterator>>>;
+  double diagonal_;
+  std::vector<K::Triangle_3> triangles_;
+  Tree tree_;
+};
+
+struct Result {
+  std::string method, setting;
+  double seconds = 0, error = 0;
+  nlohmann::ordered_json extra = nlohmann::ordered_json::object();
+};
+
+// One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
+// as a multiple of the spacing estimate).
+Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
+  Params p;
+  for (const auto& kv : split(setting, ',')) {
+    const auto eq = kv.find('=');
+    if (kv == "default") continue;
+    const std::string key = kv.substr(0, eq), value = eq == std::string::npos ? "" : kv.substr(eq + 1);
+    if (key == "fit") p.fit = *parse_fit(value);
+    else if (key == "m") p.min_support = std::stoul(value);
+    else if (key == "sf") p.scale_factor = std::stod(value);
+    else throw std::runtime_error("unknown lsproj key " + key);
+  }
+  Cloud c = noisy;
+  const auto t0 = Clock::now();
+  RunOptions options;
+  const SpatialIndex index = build_index(c.view(), options);
+  const ResolvedParams prm = resolve(p, c.view(), index, options);
+  FastCounters counters;
+  const auto results = thin_in_place(c, prm, options, &index, &counters);
+  Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
+  std::size_t quadric = 0;
+  for (const auto& x : results) quadric += x.surface == FittedSurface::quadric;
+  r.extra = {{"h", prm.h}, {"min_support", prm.min_support}, {"fit", name_of(prm.fit)}, {"noise_estimate", prm.noise},
+             {"quadric_share", static_cast<double>(quadric) / static_cast<double>(results.size())},
+             {"fallbacks", counters.fallbacks + counters.direct_by_cost}};
+  return r;
+}
+
+Result run_jet(const Cloud& noisy, unsigned k, const Scorer& scorer) {
+  std::vector<K::Point_3> pts;
+  pts.reserve(noisy.size());
+  for (std::size_t i = 0; i < noisy.size(); ++i) pts.emplace_back(noisy.x[i], noisy.y[i], noisy.z[i]);
+  const auto t0 = Clock::now();
+  CGAL::jet_smooth_point_set<CGAL::Parallel_if_available_tag>(pts, k);
+  const double s = seconds_since(t0);
+  std::vector<Vec3> out;
+  out.reserve(pts.size());
+  for (const auto& p : pts) out.emplace_back(p.x(), p.y(), p.z());
+  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s, scorer.error(out)};
+}
+
+#if LSPROJ_HAVE_PCL
+Result run_mls(const Cloud& noisy, double radius_spacings, double spacing, const Scorer& scorer) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t i = 0; i < noisy.size(); ++i)
+    in->push_back(pcl::PointXYZ(static_cast<float>(noisy.x[i]), static_cast<float>(noisy.y[i]), static_cast<float>(noisy.z[i])));
+  pcl::PointCloud<pcl::PointXYZ> out;
+  const auto t0 = Clock::now();
+  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
+  mls.setInputCloud(in);
+  mls.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  mls.setPolynomialOrder(2);
+  mls.setSearchRadius(radius_spacings * spacing);
+  mls.setNumberOfThreads(static_cast<unsigned>(tbb::info::default_concurrency()));
+  mls.process(out);
+  const double s = seconds_since(t0);
+  std::vector<Vec3> pts;
+  for (const auto& p : out) pts.emplace_back(p.x, p.y, p.z);
+  char name[32];
+  std::snprintf(name, sizeof name, "r=%g", radius_spacings);
+  Result r{"PCL MovingLeastSquares order 2", name, s, scorer.error(pts)};
+  r.extra = {{"points_out", pts.size()}};
+  return r;
+}
+#endif
+
+std::string git_commit() {
+  std::FILE* p = popen("git rev-parse --short HEAD 2>/dev/null", "r");
+  char buf[64] = {0};
+  if (p) {
+    if (!std::fgets(buf, sizeof buf, p)) buf[0] = 0;
+    pclose(p);
+  }
+  std::string s(buf);
+  while (!s.empty() && (s.back() == '\n')) s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] [jet=...] [mls=...] [json=...]\n");
+    return 2;
+  }
+  std::map<std::string, std::string> opt{{"shapes", "camel,cow,dino,homer,lion-head,fandisk,bull,triceratops"},
+                                         {"noise", "0.25,0.5,1,2,4"}, {"points", "1000000"},
+                                         {"lsproj", "default;fit=mean"}, {"jet", "24,48,96,192"},
+                                         {"mls", "3,4.5,6,9"}, {"json", "thinning_quality.json"}, {"seed", "1"}};
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || !opt.count(a.substr(0, eq))) {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 2;
+    }
+    opt[a.substr(0, eq)] = a.substr(eq + 1);
+  }
+  const std::size_t n = std::stoul(opt["points"]);
+  std::string command = "perf/thinning_quality";
+  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  const auto write = [&] {
+    const std::time_t now = std::time(nullptr);
+    char date[32];
+    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    nlohmann::ordered_json doc = {{"benchmark", "thinning_quality"}, {"command", command}, {"commit", git_commit()},
+                                  {"date", date}, {"threads", tbb::info::default_concurrency()}, {"points", n},
+                                  {"rows", rows}};
+    std::ofstream(opt["json"]) << doc.dump(1) << "\n";
+  };
+  std::printf("%-12s %5s %-32s %-22s %9s %11s %10s\n", "shape", "noise", "method", "setting", "seconds", "points/s", "error");
+  for (const auto& shape : split(opt["shapes"], ',')) {
+    const perf::Mesh mesh = perf::read_off(opt["shapes"].empty() ? "" : std::string(argv[1]) + "/" + shape + ".off");
+    const Scorer scorer(mesh);
+    const double spacing = perf::mean_spacing(mesh, n);
+    for (const auto& level : split(opt["noise"], ',')) {
+      const double k = std::stod(level);
+      const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]));
+      std::vector<Result> results{{"input", "", 0.0, scorer.error(noisy)}};
+      for (const auto& s : split(opt["lsproj"], ';')) results.push_back(run_lsproj(noisy, s, scorer));
+      for (const auto& s : split(opt["jet"], ',')) results.push_back(run_jet(noisy, static_cast<unsigned>(std::stoul(s)), scorer));
+#if LSPROJ_HAVE_PCL
+      for (const auto& s : split(opt["mls"], ',')) results.push_back(run_mls(noisy, std::stod(s), spacing, scorer));
+#endif
+      for (const auto& r : results) {
+        const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
+        std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e\n", shape.c_str(), level.c_str(), r.method.c_str(),
+                    r.setting.c_str(), r.seconds, pps, r.error);
+        rows.push_back({{"shape", shape}, {"noise_spacings", k}, {"method", r.method}, {"setting", r.setting},
+                        {"seconds", r.seconds}, {"points_per_second", pps}, {"error", r.error}, {"extra", r.extra}});
+      }
+      std::fflush(stdout);
+      write();
+    }
+  }
+  std::printf("written: %s\n", opt["json"].c_str());
+  return 0;
+}
