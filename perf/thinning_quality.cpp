@@ -95,9 +95,10 @@ struct Result {
 };
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
-// as a multiple of the spacing estimate).
+// as a multiple of the spacing estimate), hx= (the automatic h times this).
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
+  double h_times = 1.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -105,13 +106,15 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
     if (key == "fit") p.fit = *parse_fit(value);
     else if (key == "m") p.min_support = std::stoul(value);
     else if (key == "sf") p.scale_factor = std::stod(value);
+    else if (key == "hx") h_times = std::stod(value);
     else throw std::runtime_error("unknown lsproj key " + key);
   }
   Cloud c = noisy;
   const auto t0 = Clock::now();
   RunOptions options;
   const SpatialIndex index = build_index(c.view(), options);
-  const ResolvedParams prm = resolve(p, c.view(), index, options);
+  ResolvedParams prm = resolve(p, c.view(), index, options);
+  prm.h *= h_times;
   FastCounters counters;
   const auto results = thin_in_place(c, prm, options, &index, &counters);
   Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
