@@ -640,3 +640,31 @@ TEST_CASE("min-support at pass 1 denoises where pass 1 used to return the whole 
   CHECK(after < 0.4 * before);
   CHECK(counters.tightened == 0);
 }
+
+TEST_CASE("fast path = direct for every fit: the quadric on the same S_K, LSP and DP, adversarial clouds") {
+  const auto clouds = adversarial_clouds(3000, 31, 400, 9);
+  std::size_t total = 0, mismatches = 0, quadric = 0;
+  for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
+    Cloud q = every_kth(*c, 11);
+    q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
+    for (const Fit fit : {Fit::mean, Fit::quadric})
+      for (const std::size_t m : {24, 96}) {
+        Params p;
+        p.fit = fit;
+        p.min_support = m;
+        const auto prm = resolve(p, estimate_spacing(c->view()));
+        for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
+          const auto cmp = compare(*c, q, prm, dir);
+          total += cmp.queries;
+          mismatches += cmp.mismatches;
+        }
+        if (fit == Fit::quadric) {
+          const auto r = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
+          quadric += summarize(r).surfaces[static_cast<int>(FittedSurface::quadric)];
+        }
+      }
+  }
+  MESSAGE(total << " queries compared, " << quadric << " LSP results on a quadric");
+  CHECK(quadric > total / 8);
+  CHECK(mismatches == 0);
+}

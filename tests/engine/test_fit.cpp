@@ -1,0 +1,232 @@
+// The quadric fit on a working set (engine/fit.hpp) and the noise-adaptive defaults
+// (engine/auto_params.hpp).
+#include "engine/auto_params.hpp"
+#include "engine/fit.hpp"
+#include "engine/scheduler.hpp"
+#include "engine/spacing.hpp"
+#include "engine/synthetic.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <vector>
+
+using namespace lsproj;
+
+namespace {
+
+// A working set as the evaluations hand it over: offsets from q and weights.
+struct Set {
+  std::vector<double> dx, dy, dz, alpha;
+  void add(const Vec3& p, const Vec3& q, double a) {
+    dx.push_back(p.x() - q.x());
+    dy.push_back(p.y() - q.y());
+    dz.push_back(p.z() - q.z());
+    alpha.push_back(a);
+  }
+  FitSet view() const { return {dx, dy, dz, alpha}; }
+};
+
+// z = 0.3 x^2 - 0.2 x y + 0.5 y^2 + 0.02 in a frame `pose` maps to the world. Sampled on a grid
+// symmetric about the frame's axis with equal weights, the set's PCA frame is that frame, where
+// the surface is a height quadric exactly: the fit must reproduce it.
+struct KnownQuadric {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  double height(double x, double y) const { return 0.3 * x * x - 0.2 * x * y + 0.5 * y * y + 0.02; }
+  Vec3 at(double x, double y) const { return pose * Vec3(x, y, height(x, y)); }
+  // The implicit residual of a world point: z - height(x, y) in the frame.
+  double residual(const Vec3& p) const {
+    const Vec3 l = pose.inverse() * p;
+    return l.z() - height(l.x(), l.y());
+  }
+};
+
+Set sample_quadric(const KnownQuadric& s, const Vec3& q, double radius, int n) {
+  Set set;
+  for (int i = -n; i <= n; ++i)
+    for (int j = -n; j <= n; ++j) set.add(s.at(radius * i / n, 0.8 * radius * j / n), q, 1.0);
+  return set;
+}
+
+Vec3 weighted_mean(const Set& s, const Vec3& q) {
+  Vec3 c = Vec3::Zero();
+  double c0 = 0;
+  for (std::size_t i = 0; i < s.alpha.size(); ++i) {
+    c += s.alpha[i] * Vec3(s.dx[i], s.dy[i], s.dz[i]);
+    c0 += s.alpha[i];
+  }
+  return q + c / c0;
+}
+
+SurfaceProjection fit(const Set& s, const Vec3& q, const Vec3* dir = nullptr) {
+  return project_onto_quadric(s.view(), q, dir, weighted_mean(s, q));
+}
+
+}  // namespace
+
+TEST_CASE("quadric fit: points of a known quadric project onto it, at the closest point, in any pose") {
+  KnownQuadric s;
+  s.pose = Eigen::Translation3d(5.0, -3.0, 2.0) * Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized());
+  for (const double lift : {0.0, 0.05, -0.2, 0.4}) {
+    const Vec3 q = s.pose * Vec3(0.1, -0.15, s.height(0.1, -0.15) + lift);
+    const Set set = sample_quadric(s, q, 1.0, 7);
+    const SurfaceProjection p = fit(set, q);
+    CHECK(p.surface == FittedSurface::quadric);
+    CHECK(std::abs(s.residual(p.point)) < 1e-10);
+    // Closest point: q - p* lies along the surface normal there.
+    CHECK((p.point - q).cross(p.normal).norm() < 1e-9);
+    CHECK(std::abs(p.normal.norm() - 1.0) < 1e-12);
+    CHECK((p.point - (q + p.t * p.normal)).norm() < 1e-10);
+    CHECK(p.t >= 0.0);
+  }
+}
+
+TEST_CASE("quadric fit: directed projection meets the quadric along the direction") {
+  KnownQuadric s;
+  s.pose = Eigen::Translation3d(0.0, 1.0, -1.0) * Eigen::AngleAxisd(-0.4, Vec3(0, 1, 1).normalized());
+  const Vec3 q = s.pose * Vec3(0.0, 0.1, 0.3);
+  const Set set = sample_quadric(s, q, 1.0, 8);
+  const Vec3 dir = (s.pose.linear() * Vec3(0.2, -0.1, -1.0)).normalized();
+  const SurfaceProjection p = fit(set, q, &dir);
+  CHECK(p.surface == FittedSurface::quadric);
+  CHECK(std::abs(s.residual(p.point)) < 1e-10);
+  CHECK(((p.point - q) - p.t * dir).norm() < 1e-12);
+  CHECK(p.normal == dir);
+  // A line parallel to the patch misses it: the plane cannot be met either, so the mean's DP.
+  const Vec3 along = s.pose.linear() * Vec3(1, 0, 0);
+  const Vec3 far = s.pose * Vec3(0.0, 0.0, 0.9);
+  const SurfaceProjection miss = fit(sample_quadric(s, far, 1.0, 8), far, &along);
+  CHECK(miss.surface != FittedSurface::quadric);
+  CHECK(miss.point.allFinite());
+}
+
+TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling") {
+  Random rng(5);
+  Set base;
+  const Vec3 q(0.01, -0.02, 0.03);
+  for (int i = 0; i < 150; ++i) {
+    const double x = rng.uniform(-1, 1), y = rng.uniform(-1, 1);
+    const Vec3 p(x, y, 0.4 * x * x - 0.1 * y * y + 0.02 * rng.normal());
+    const double d = (p - q).norm();
+    base.add(p, q, 1.0 / (1.0 + d * d * d * d));
+  }
+  const SurfaceProjection ref = fit(base, q);
+  REQUIRE(ref.surface == FittedSurface::quadric);
+  const Eigen::Isometry3d motion = Eigen::Translation3d(1e3, -2e3, 5e2) * Eigen::AngleAxisd(2.1, Vec3(-1, 0.5, 2).normalized());
+  for (const double scale : {1.0, 1000.0, std::ldexp(1.0, -10)}) {
+    Set moved;
+    const Vec3 mq = motion * (scale * q);
+    for (std::size_t i = 0; i < base.alpha.size(); ++i) {
+      const Vec3 p = q + Vec3(base.dx[i], base.dy[i], base.dz[i]);
+      moved.add(motion * (scale * p), mq, base.alpha[i]);
+    }
+    const SurfaceProjection got = fit(moved, mq);
+    const Vec3 expect = motion * (scale * ref.point);
+    CHECK(got.surface == FittedSurface::quadric);
+    CHECK((got.point - expect).norm() < 1e-12 * scale * 4e3);
+    CHECK((got.normal - motion.linear() * ref.normal).norm() < 1e-9);
+    CHECK(std::abs(got.t - scale * ref.t) < 1e-12 * scale * 4e3);
+  }
+}
+
+TEST_CASE("quadric fit: degenerate sets give the plane or the mean, never NaN") {
+  const Vec3 q(0.5, 0.5, 0.1);
+  auto check_finite = [](const SurfaceProjection& p) {
+    CHECK(p.point.allFinite());
+    CHECK(p.normal.allFinite());
+    CHECK(std::isfinite(p.t));
+  };
+  Set one;
+  one.add(Vec3(0.5, 0.5, 0.0), q, 1.0);
+  auto r = fit(one, q);
+  CHECK(r.surface == FittedSurface::mean);
+  CHECK((r.point - Vec3(0.5, 0.5, 0.0)).norm() < 1e-15);
+  check_finite(r);
+
+  Set dups;  // one point 40 times, and 40 points on a line
+  Set line;
+  for (int i = 0; i < 40; ++i) {
+    dups.add(Vec3(1, 2, 3), q, 0.5);
+    line.add(Vec3(0.1 * i, 0.05 * i, 0.0), q, 1.0);
+  }
+  check_finite(r = fit(dups, q));
+  CHECK(r.surface == FittedSurface::mean);
+  check_finite(r = fit(line, q));
+  CHECK(r.surface == FittedSurface::mean);
+
+  Set ring, few;  // a ring of points determines no quadric; 6 points are too few effective points
+  for (int i = 0; i < 64; ++i) ring.add(Vec3(std::cos(i * 0.0981747704), std::sin(i * 0.0981747704), 0.2), Vec3(0.1, 0, 0.25), 1.0);
+  for (int i = 0; i < 6; ++i) few.add(Vec3(i % 3, i / 3, 0.01 * i), q, 1.0);
+  check_finite(r = fit(ring, Vec3(0.1, 0, 0.25)));
+  CHECK(r.surface == FittedSurface::plane);
+  CHECK(std::abs(r.point.z() - 0.2) < 1e-12);
+  check_finite(r = fit(few, q));
+  CHECK(r.surface == FittedSurface::plane);
+
+  Set flat;  // a 2-D cloud with the query in its plane keeps the mean
+  for (int i = 0; i < 100; ++i) flat.add(Vec3(i % 10, i / 10, 0.0), Vec3(4.2, 4.7, 0.0), 1.0);
+  check_finite(r = fit(flat, Vec3(4.2, 4.7, 0.0)));
+  CHECK(r.surface == FittedSurface::mean);
+
+  Set zero;  // weights underflowed to 0
+  for (int i = 0; i < 30; ++i) zero.add(Vec3(i, i * i, 1), q, 0.0);
+  r = project_onto_quadric(zero.view(), q, nullptr, q);
+  check_finite(r);
+  CHECK(r.surface == FittedSurface::mean);
+}
+
+TEST_CASE("quadric thinning denoises a curved scan better than the mean on the same sets") {
+  const Cloud c = noisy_sphere(20000, 1.0, 0.01, 21);
+  Params p;
+  p.min_support = 128;
+  SpatialIndex index = build_index(c.view(), RunOptions{});
+  double err[2] = {0, 0};
+  for (const Fit f : {Fit::mean, Fit::quadric}) {
+    p.fit = f;
+    const auto prm = resolve(p, c.view(), index, RunOptions{});
+    const auto r = project_queries(c.view(), c.view(), prm, std::nullopt, RunOptions{}, &index);
+    for (std::size_t i = 0; i < c.size(); ++i) err[static_cast<int>(f)] += std::abs(r[i].point.norm() - 1.0);
+  }
+  MESSAGE("mean distance to the sphere: mean fit " << err[0] / c.size() << ", quadric " << err[1] / c.size());
+  CHECK(err[1] < 0.7 * err[0]);
+}
+
+TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice follows the units") {
+  CHECK(support_for_noise(0.0) == 32);
+  CHECK(support_for_noise(1e9) == 512);
+  CHECK(support_for_noise(std::nan("")) == 32);
+  for (double x = 0; x < 8; x += 0.25) CHECK(support_for_noise(x + 0.25) >= support_for_noise(x));
+  std::size_t previous = 0;
+  for (const double sigma : {0.0005, 0.002, 0.008}) {
+    const Cloud c = noisy_sphere(30000, 1.0, sigma, 3);
+    const SpatialIndex index = build_index(c.view(), RunOptions{});
+    const auto r = resolve(Params{}, c.view(), index, RunOptions{});
+    MESSAGE("sigma " << sigma << ": noise estimate " << r.noise << ", min-support " << r.min_support << ", h " << r.h);
+    CHECK(r.min_support >= previous);
+    CHECK(r.noise > 0.4 * sigma);
+    CHECK(r.noise < 2.5 * sigma + 0.003);
+    previous = r.min_support;
+    // The same scan in other units resolves to the same support and h in those units.
+    Cloud scaled = c;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      scaled.x[i] *= 1000.0;
+      scaled.y[i] *= 1000.0;
+      scaled.z[i] *= 1000.0;
+    }
+    const auto s = resolve(Params{}, scaled.view(), build_index(scaled.view(), RunOptions{}), RunOptions{});
+    CHECK(s.min_support == r.min_support);
+    CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
+  }
+  CHECK(previous > 32);
+  // Explicit choices win.
+  const Cloud c = noisy_sphere(30000, 1.0, 0.008, 3);
+  Params given;
+  given.min_support = 20;
+  given.scale = 0.05;
+  const auto r = resolve(given, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
+  CHECK(r.min_support == 20);
+  CHECK(r.h == 0.05);
+}
