@@ -615,10 +615,12 @@ FitSet prefix_set(FastScratch& s, std::size_t n) {
 // Sorts the gathered ball by weight (ties by original index), keeps its first `kept` entries (S2)
 // and builds their prefix sums.
 void sort_ball(FastScratch& s, std::size_t kept) {
-  std::sort(s.ball.begin(), s.ball.end(), [](const auto& a, const auto& b) {
-    return a.alpha > b.alpha || (a.alpha == b.alpha && a.index < b.index);
-  });
-  s.ball.resize(kept);
+  const auto heavier = [](const auto& a, const auto& b) { return a.alpha > b.alpha || (a.alpha == b.alpha && a.index < b.index); };
+  if (kept < s.ball.size()) {  // the ball's edge beyond S2 needs no order
+    std::nth_element(s.ball.begin(), s.ball.begin() + static_cast<std::ptrdiff_t>(kept), s.ball.end(), heavier);
+    s.ball.resize(kept);
+  }
+  std::sort(s.ball.begin(), s.ball.end(), heavier);
   s.c0.assign(kept + 1, 0.0);
   s.cx.assign(kept + 1, 0.0);
   s.cy.assign(kept + 1, 0.0);

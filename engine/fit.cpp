@@ -96,33 +96,48 @@ struct Quadric {
   double zy(double x, double y) const { return k[2] + k[4] * x + 2 * k[5] * y; }
 };
 
-// The set's largest distance from its centre in the tangent plane, in units of the spread.
-double tangent_radius(const FitSet& set, const Frame& f) {
-  double r2 = 0.0;
-  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
-    const Vec3 d = Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu;
-    const double x = d.dot(f.u), y = d.dot(f.v);
-    r2 = std::max(r2, x * x + y * y);
-  }
-  return std::sqrt(r2) / f.s;
-}
+// The weighted moments of the set in the frame (scaled to unit spread) that the quadric's normal
+// equations read: sum alpha x^i y^j for i + j <= 4, sum alpha z x^i y^j for i + j <= 2, and the
+// largest tangent distance from the centre.
+struct FrameMoments {
+  // 1, x, y, xx, xy, yy, xxx, xxy, xyy, yyy, xxxx, xxxy, xxyy, xyyy, yyyy
+  double s[15] = {};
+  // z, zx, zy, zxx, zxy, zyy
+  double t[6] = {};
+  double radius = 0.0;
+};
 
-// Fits the quadric by weighted least squares; false where the system is ill-conditioned.
-bool fit_quadric(const FitSet& set, const Frame& f, Quadric& out) {
-  using Mat6 = Eigen::Matrix<double, 6, 6>;
-  using Vec6 = Eigen::Matrix<double, 6, 1>;
-  Mat6 normal = Mat6::Zero();
-  Vec6 rhs = Vec6::Zero();
+FrameMoments frame_moments(const FitSet& set, const Frame& f) {
+  FrameMoments m;
+  double r2 = 0.0;
   const double inv_s = 1.0 / f.s;
   for (std::size_t i = 0; i < set.alpha.size(); ++i) {
     const Vec3 d = (Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu) * inv_s;
-    const double x = d.dot(f.u), y = d.dot(f.v), z = d.dot(f.w);
-    Vec6 phi;
-    phi << 1.0, x, y, x * x, x * y, y * y;
-    normal.selfadjointView<Eigen::Lower>().rankUpdate(phi, set.alpha[i]);
-    rhs += set.alpha[i] * z * phi;
+    const double x = d.dot(f.u), y = d.dot(f.v), z = d.dot(f.w), a = set.alpha[i];
+    const double ax = a * x, ay = a * y, axx = ax * x, axy = ax * y, ayy = ay * y;
+    const double axxx = axx * x, axxy = axx * y, axyy = axy * y, ayyy = ayy * y;
+    const double terms[15] = {a, ax, ay, axx, axy, ayy, axxx, axxy, axyy, ayyy, axxx * x, axxx * y, axxy * y, axyy * y, ayyy * y};
+    for (int k = 0; k < 15; ++k) m.s[k] += terms[k];
+    const double az = a * z, azx = az * x, azy = az * y;
+    const double zterms[6] = {az, azx, azy, azx * x, azx * y, azy * y};
+    for (int k = 0; k < 6; ++k) m.t[k] += zterms[k];
+    r2 = std::max(r2, x * x + y * y);
   }
-  normal = normal.selfadjointView<Eigen::Lower>();
+  m.radius = std::sqrt(r2);
+  return m;
+}
+
+// Solves the quadric's normal equations; false where they are ill-conditioned.
+bool fit_quadric(const FrameMoments& m, Quadric& out) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  // Entry (i, j) is the moment of phi_i phi_j, phi = (1, x, y, xx, xy, yy): an index into s.
+  static constexpr int kEntry[6][6] = {{0, 1, 2, 3, 4, 5},     {1, 3, 4, 6, 7, 8},      {2, 4, 5, 7, 8, 9},
+                                       {3, 6, 7, 10, 11, 12}, {4, 7, 8, 11, 12, 13}, {5, 8, 9, 12, 13, 14}};
+  Mat6 normal;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) normal(i, j) = m.s[kEntry[i][j]];
+  const Vec6 rhs = Eigen::Map<const Vec6>(m.t);
   const Eigen::LLT<Mat6> llt(normal);
   if (llt.info() != Eigen::Success || !(llt.rcond() > kMinRcond)) return false;
   const Vec6 k = llt.solve(rhs);
@@ -246,10 +261,11 @@ SurfaceProjection plane_projection(const Frame& f, double reach, const Vec3& q, 
 SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* dir, const Vec3& mean_point) {
   const Frame f = weighted_frame(set);
   if (!f.planar || f.n_eff < 3.0) return mean_projection(q, dir, mean_point);
-  const double reach = kReach * tangent_radius(set, f);
+  const FrameMoments moments = frame_moments(set, f);
+  const double reach = kReach * moments.radius;
   if (std::abs(local_query(f).z) > reach) return mean_projection(q, dir, mean_point);
   Quadric qd;
-  if (f.n_eff < kMinEffectivePoints || !fit_quadric(set, f, qd)) return plane_projection(f, reach, q, dir, mean_point);
+  if (f.n_eff < kMinEffectivePoints || !fit_quadric(moments, qd)) return plane_projection(f, reach, q, dir, mean_point);
   const Local ql = local_query(f);
   const auto to_offset = [&](double x, double y) { return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w); };
   const auto normal_at = [&](double x, double y) {
