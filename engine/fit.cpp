@@ -43,9 +43,9 @@ constexpr double kMinRcond = 1e-10;
 constexpr int kNewtonSteps = 32;
 constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // The fit is trusted where it has data: the projection must lie within the set's radius in the
-// frame, and q within that radius of the set's plane. A query farther off multiplies the error of
-// the fitted normal by its distance (on a noisy wave, queries 4 h above a 20-point patch landed 10
-// noise deviations off): such queries keep the mean.
+// frame. A plane, which has no curvature, also needs q within that radius of it: a query farther
+// off moves its foot across the patch, where the plane leaves the surface (on a noisy wave, queries
+// 4 h above 20-point patches landed 10 noise deviations off): such queries keep the mean.
 constexpr double kReach = 1.0;
 
 // The set's weighted PCA frame: centre mu (relative to q), axes u, v (tangent, decreasing spread)
@@ -263,9 +263,11 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
   if (!f.planar || f.n_eff < 3.0) return mean_projection(q, dir, mean_point);
   const FrameMoments moments = frame_moments(set, f);
   const double reach = kReach * moments.radius;
-  if (std::abs(local_query(f).z) > reach) return mean_projection(q, dir, mean_point);
   Quadric qd;
-  if (f.n_eff < kMinEffectivePoints || !fit_quadric(moments, qd)) return plane_projection(f, reach, q, dir, mean_point);
+  if (f.n_eff < kMinEffectivePoints || !fit_quadric(moments, qd)) {
+    if (std::abs(local_query(f).z) > reach) return mean_projection(q, dir, mean_point);
+    return plane_projection(f, reach, q, dir, mean_point);
+  }
   const Local ql = local_query(f);
   const auto to_offset = [&](double x, double y) { return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w); };
   const auto normal_at = [&](double x, double y) {

@@ -2,6 +2,7 @@
 // test points on a curve above it, ground truth by Newton-Raphson orthogonal projection onto the
 // surface. Columns: N, passes, final sub-cloud, seconds for the 20 queries (direct and fast), and the
 // relative error (1/l) sum |q'_i - q^S_i| / |q_i - q^S_i|. Usage: table1 [json=table1.json]
+#include "engine/auto_params.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
@@ -33,9 +34,9 @@ int main(int argc, char** argv) {
       const Vec3 p = surface.at(rng.uniform(), rng.uniform());
       cloud.push_point(p.x(), p.y(), p.z());
     }
-    const double spacing = estimate_spacing(cloud.view());
+    const SpatialIndex index = build_index(cloud.view(), RunOptions{});
     for (const auto& [preset, params] : {std::pair{"paper", Params::paper()}, std::pair{"default", Params{}}}) {
-      const auto prm = resolve(params, spacing);
+      const auto prm = resolve(params, cloud.view(), index, RunOptions{});
       RunOptions exact;
       exact.exact = true;
       exact.threads = 1;
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
       std::printf("%8zu %-8s %7.2f %8.1f %12.4f %12.4f %10.3e%s\n", n, preset, passes / l, support / l, direct_s, fast_s,
                   error / l, same ? "" : "  (fast path differs!)");
       std::fflush(stdout);
-      rows.push_back({{"n", n}, {"preset", preset}, {"h", prm.h}, {"mean_passes", passes / l}, {"mean_sub_cloud", support / l},
+      rows.push_back({{"n", n}, {"preset", preset}, {"h", prm.h}, {"min_support", prm.min_support}, {"fit", name_of(prm.fit)}, {"mean_passes", passes / l}, {"mean_sub_cloud", support / l},
                       {"direct_seconds", direct_s}, {"fast_seconds", fast_s}, {"relative_error", error / l},
                       {"fast_equals_direct", same}});
     }
