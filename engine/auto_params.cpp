@@ -15,6 +15,7 @@ namespace {
 constexpr std::size_t kSample = 2048;       // points whose self-projection measures the noise
 constexpr std::size_t kFirstSupport = 64;   // the support of the first noise estimate
 constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
+constexpr double kSupportScale = 36.0;      // m = kSupportScale (1 + noise / spacing)^3
 constexpr double kRadiusToScale = 0.7;      // h over the distance to the m-th nearest point
 constexpr int kRounds = 3;                  // estimate, choose the support, estimate again ...
 
@@ -63,7 +64,9 @@ double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const C
 
 std::size_t support_for_noise(double noise_spacings) {
   const double x = std::isfinite(noise_spacings) ? std::max(noise_spacings, 0.0) : 0.0;
-  const double m = static_cast<double>(kMinSupport) * (1.0 + x) * (1.0 + x);
+  // Fitted to the best fixed supports of the thinning benchmark (docs/fit.md): 64 at 0.25 spacings
+  // of noise, 256 at 1, on a 1M-point camel.
+  const double m = kSupportScale * (1.0 + x) * (1.0 + x) * (1.0 + x);
   const double rounded = 16.0 * std::round(std::min(m, static_cast<double>(kMaxSupport)) / 16.0);
   return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
 }
