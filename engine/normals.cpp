@@ -168,6 +168,11 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
     std::vector<std::uint32_t> set;
     for (std::size_t i = begin; i < end; ++i) {
       const Projection& p = projections[i];
+      if (options.method == NormalMethod::fit && p.surface != FittedSurface::mean) {
+        normals[i] = p.direction;  // the fitted surface's unit normal at p*
+        from_pca[i] = 2;
+        continue;
+      }
       if (options.method == NormalMethod::projection && p.direction.squaredNorm() > 0) {
         normals[i] = p.direction;  // unit m = p* - p
         continue;
@@ -190,7 +195,8 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
   });
   NormalStats local;
   local.from_pca = static_cast<std::size_t>(std::count(from_pca.begin(), from_pca.end(), 1));
-  local.from_projection = n - local.from_pca;
+  local.from_fit = static_cast<std::size_t>(std::count(from_pca.begin(), from_pca.end(), 2));
+  local.from_projection = n - local.from_pca - local.from_fit;
   if (options.orient == Orientation::mst) orient_mst(cloud, graph, normals, &local);
   if (stats) *stats = local;
   return normals;

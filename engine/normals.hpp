@@ -14,20 +14,24 @@
 namespace lsproj {
 
 enum class NormalMethod {
+  fit,         // the normal of the surface fitted to the final working set (Params::fit), at p*;
+               // PCA of the working set where the fit kept the mean
   projection,  // the paper's: the self-projection's direction; PCA of the final working set where p* = p
   pca,         // PCA of the final working set for every point
 };
 enum class Orientation { none, mst };
 
 struct NormalOptions {
-  // PCA by default: perf/normals measures the projection direction 47-87 degrees off on noisy
-  // shapes (p* - p is dominated by the tangential offset of the working set's mean).
-  NormalMethod method = NormalMethod::pca;
+  // The fitted surface's normal by default (docs/fit.md: perf/normals). The paper's projection
+  // direction is 47-87 degrees off on noisy shapes (p* - p is dominated by the tangential offset of
+  // the working set's mean).
+  NormalMethod method = NormalMethod::fit;
   Orientation orient = Orientation::mst;
   std::size_t neighbours = 10;  // k of the neighbourhood graph; also the fewest points a PCA uses
 };
 
 struct NormalStats {
+  std::size_t from_fit = 0;         // normals of the fitted surface
   std::size_t from_projection = 0;  // normals taken from p* - p
   std::size_t from_pca = 0;         // normals from a PCA (p* = p, or the pca method)
   std::size_t flipped = 0;          // normals the orientation turned round

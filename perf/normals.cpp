@@ -1,12 +1,15 @@
 // Normal estimation (spec §5.2) on generated shapes that know their true normals: a sphere, a torus
 // and the bicubic B-spline surface, at several noise levels (sigma = level x point spacing along the
 // normal). Columns: mean angle error of the unoriented line (degrees), the fraction oriented like the
-// truth (outwards; upwards for the open surface), points/s. Methods: lsproj's self-projection
-// direction (PCA where p* = p), lsproj's PCA of the final working set, plain PCA on k nearest
-// neighbours (Hoppe et al.) and, built with -DLSPROJ_WITH_PCL=ON, PCL's NormalEstimationOMP on the
-// same k, all oriented by the same MST propagation. (Open3D has no Debian 12 C++ package.)
+// truth (outwards; upwards for the open surface), points/s. Methods: the fitted surface's normal
+// (lsproj's default), lsproj's self-projection direction (PCA where p* = p), lsproj's PCA of the
+// final working set, plain PCA on k nearest neighbours (Hoppe et al.; k = 10, 20, 30, 50) and, built
+// with -DLSPROJ_WITH_PCL=ON, PCL's NormalEstimationOMP on the same k, all oriented by the same MST
+// propagation.
 // Usage: normals [points=100000] [json=normals.json]
 #include "bspline_surface.hpp"
+#include "record.hpp"
+#include "engine/auto_params.hpp"
 #include "engine/normals.hpp"
 #include "engine/spacing.hpp"
 #include "engine/synthetic.hpp"
@@ -114,39 +117,46 @@ int main(int argc, char** argv) {
          nrm = surface.normal(u, v);
        }}};
   RunOptions run;
-  const std::size_t k = 10;
+  const std::size_t k = 10;  // the orientation graph's k
+  const std::size_t kPeerK[] = {10, 20, 30, 50};  // PCL's and Open3D's usual choices
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("%zu points per shape, noise sigma = level x spacing along the normal, k = %zu, all threads\n", n, k);
-  std::printf("%-8s %6s %-22s %10s %9s %12s\n", "shape", "noise", "method", "angle deg", "oriented", "points/s");
+  std::printf("%-8s %6s %-28s %10s %9s %12s\n", "shape", "noise", "method", "angle deg", "oriented", "points/s");
   for (const auto& [name, at] : shapes) {
     const double spacing = estimate_spacing(sample(at, n, 0.0, 1).cloud.view());
-    for (double level : {0.0, 0.25, 0.5, 1.0}) {
+    for (double level : {0.0, 0.25, 0.5, 1.0, 2.0}) {
       const Shape s = sample(at, n, level * spacing, 7);
-      const auto prm = resolve(Params{}, estimate_spacing(s.cloud.view()));
-      std::vector<const char*> methods = {"lsp-projection", "lsp-working-set-pca", "pca-knn"};
+      std::vector<std::string> methods = {"lsp-fit (default)", "lsp-projection", "lsp-working-set-pca"};
+      for (const std::size_t kk : kPeerK) methods.push_back("pca-knn k=" + std::to_string(kk));
 #if LSPROJ_HAVE_PCL
-      methods.push_back("pcl-normal-estimation");
+      for (const std::size_t kk : kPeerK) methods.push_back("pcl-normal-estimation k=" + std::to_string(kk));
 #endif
-      for (const char* method : methods) {
+      ResolvedParams prm;
+      for (const std::string& method : methods) {
         const auto t0 = Clock::now();
         std::vector<Vec3> normals;
-        if (std::string(method) == "pca-knn") {
-          const Neighbours g = nearest_neighbours(s.cloud.view(), k, run);
+        const auto kpos = method.find("k=");
+        const std::size_t kk = kpos == std::string::npos ? k : std::stoul(method.substr(kpos + 2));
+        if (method.rfind("pca-knn", 0) == 0) {
+          const Neighbours g = nearest_neighbours(s.cloud.view(), kk, run);
           normals = pca_normals(s.cloud.view(), g, run);
           orient_mst(s.cloud.view(), g, normals);
 #if LSPROJ_HAVE_PCL
-        } else if (std::string(method) == "pcl-normal-estimation") {
-          normals = pcl_normals(s.cloud, k);
+        } else if (method.rfind("pcl-normal-estimation", 0) == 0) {
+          normals = pcl_normals(s.cloud, kk);
           orient_mst(s.cloud.view(), nearest_neighbours(s.cloud.view(), k, run), normals);
 #endif
-        } else {
+        } else {  // the library's defaults, resolved from the cloud (index and noise estimate timed)
+          const SpatialIndex index = build_index(s.cloud.view(), run);
+          prm = resolve(Params{}, s.cloud.view(), index, run);
           NormalOptions o;
           o.neighbours = k;
-          o.method = std::string(method) == "lsp-projection" ? NormalMethod::projection : NormalMethod::pca;
-          normals = estimate_normals(s.cloud.view(), prm, o, run);
+          o.method = method == "lsp-projection" ? NormalMethod::projection
+                     : method == "lsp-working-set-pca" ? NormalMethod::pca : NormalMethod::fit;
+          normals = estimate_normals(s.cloud.view(), prm, o, run, &index);
         }
         const Score r = score(s, normals, std::chrono::duration<double>(Clock::now() - t0).count());
-        std::printf("%-8s %6.2f %-22s %10.3f %9.4f %12.0f\n", name.c_str(), level, method, r.angle_deg, r.oriented, r.points_per_second);
+        std::printf("%-8s %6.2f %-28s %10.3f %9.4f %12.0f\n", name.c_str(), level, method.c_str(), r.angle_deg, r.oriented, r.points_per_second);
         std::fflush(stdout);
         rows.push_back({{"shape", name}, {"points", n}, {"noise_over_spacing", level}, {"method", method},
                         {"mean_angle_error_deg", r.angle_deg}, {"oriented_fraction", r.oriented},
@@ -154,7 +164,9 @@ int main(int argc, char** argv) {
       }
     }
   }
-  std::ofstream(json_path) << rows.dump(2) << "\n";
+  nlohmann::ordered_json record = perf::record_head("normals", argc, argv);
+  record["rows"] = rows;
+  std::ofstream(json_path) << record.dump(1) << "\n";
   std::printf("written: %s\n", json_path.c_str());
   return 0;
 }

@@ -10,6 +10,8 @@
 #include "engine/synthetic.hpp"
 #include "engine/thin.hpp"
 
+#include "record.hpp"
+
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
@@ -57,13 +59,6 @@ double fitted_exponent(const std::vector<double>& x, const std::vector<double>& 
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
-std::string now_utc() {
-  char buf[32];
-  const std::time_t t = std::time(nullptr);
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -72,7 +67,7 @@ int main(int argc, char** argv) {
   const auto noise = numbers(argc > 3 ? argv[3] : "1,2,4");
   const int threads = tbb::info::default_concurrency();
   nlohmann::ordered_json record = {{"command", "scaling " + json_path + " " + (argc > 2 ? argv[2] : "") + " " + (argc > 3 ? argv[3] : "")},
-                                   {"date", now_utc()}, {"threads", threads}, {"shape", "unit sphere"}, {"jobs", nlohmann::json::array()}};
+                                   {"date", perf::now_utc()}, {"threads", threads}, {"shape", "unit sphere"}, {"jobs", nlohmann::json::array()}};
   if (const char* commit = std::getenv("LSPROJ_COMMIT")) record["commit"] = commit;
   std::printf("| N | noise (spacings) | seconds | points/s | exact pass 1 | m heaviest | fallbacks | error before | error after |\n");
   std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");

@@ -13,6 +13,7 @@
 #include "engine/spacing.hpp"
 #include "engine/thin.hpp"
 #include "mesh_scan.hpp"
+#include "record.hpp"
 
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
@@ -31,7 +32,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -164,18 +164,6 @@ Result run_mls(const Cloud& noisy, double radius_spacings, double spacing, const
 }
 #endif
 
-std::string git_commit() {
-  std::FILE* p = popen("git rev-parse --short HEAD 2>/dev/null", "r");
-  char buf[64] = {0};
-  if (p) {
-    if (!std::fgets(buf, sizeof buf, p)) buf[0] = 0;
-    pclose(p);
-  }
-  std::string s(buf);
-  while (!s.empty() && (s.back() == '\n')) s.pop_back();
-  return s;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -197,16 +185,11 @@ int main(int argc, char** argv) {
     opt[a.substr(0, eq)] = a.substr(eq + 1);
   }
   const std::size_t n = std::stoul(opt["points"]);
-  std::string command = "perf/thinning_quality";
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  nlohmann::ordered_json doc = perf::record_head("thinning_quality", argc, argv);
+  doc["points"] = n;
   const auto write = [&] {
-    const std::time_t now = std::time(nullptr);
-    char date[32];
-    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-    nlohmann::ordered_json doc = {{"benchmark", "thinning_quality"}, {"command", command}, {"commit", git_commit()},
-                                  {"date", date}, {"threads", tbb::info::default_concurrency()}, {"points", n},
-                                  {"rows", rows}};
+    doc["rows"] = rows;
     std::ofstream(opt["json"]) << doc.dump(1) << "\n";
   };
   std::printf("%-12s %5s %-32s %-22s %9s %11s %10s\n", "shape", "noise", "method", "setting", "seconds", "points/s", "error");

@@ -72,8 +72,9 @@ options:
   --report FILE.json  parameters, counts, seconds per stage, queries per second, stop reasons
   --quiet             no progress line and no summary
 normals options:
-  --method pca        PCA of each point's final LSP working set (default); projection: the paper's
-                      direction p* - p, PCA only where p* = p
+  --method fit        the normal of the surface fitted to each point's final LSP working set, at p*
+                      (default; PCA where the fit kept the mean); pca: PCA of that working set;
+                      projection: the paper's direction p* - p, PCA only where p* = p
   --orient mst|none   propagate a consistent sign over the k-neighbour graph's MST (default mst)
   --neighbours K      k of that graph, and the fewest points a PCA uses (default 10)
 curve and contour options:
@@ -386,11 +387,12 @@ int cmd_thin(const Args& a) {
 // or overwritten where the input has them.
 NormalOptions normal_options_from(const Args& a) {
   NormalOptions o;
-  const std::string orient = value(a, "--orient").value_or("mst"), method = value(a, "--method").value_or("pca");
+  const std::string orient = value(a, "--orient").value_or("mst"), method = value(a, "--method").value_or("fit");
   if (orient == "none") o.orient = Orientation::none;
   else if (orient != "mst") throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
   if (method == "projection") o.method = NormalMethod::projection;
-  else if (method != "pca") throw UsageError("unknown --method '" + method + "' (known: projection, pca)");
+  else if (method == "pca") o.method = NormalMethod::pca;
+  else if (method != "fit") throw UsageError("unknown --method '" + method + "' (known: fit, pca, projection)");
   o.neighbours = count(a, "--neighbours", o.neighbours);
   if (o.neighbours < 2 || o.neighbours > 1000) throw UsageError("--neighbours expects an integer in [2, 1000]");
   return o;
@@ -433,18 +435,18 @@ int cmd_normals(const Args& a) {
   report["output"] = output;
   report["threads"] = threads_of(c.run);
   report["params"] = params_json(prep.params);
-  report["method"] = options.method == NormalMethod::pca ? "pca" : "projection";
+  report["method"] = options.method == NormalMethod::fit ? "fit" : options.method == NormalMethod::pca ? "pca" : "projection";
   report["orient"] = options.orient == Orientation::mst ? "mst" : "none";
   report["neighbours"] = options.neighbours;
   report["points"] = cloud.size();
   report["seconds"] = seconds_json(read_s, prep, normals_s, write_s);
-  report["normals"] = {{"from_projection", stats.from_projection}, {"from_pca", stats.from_pca},
+  report["normals"] = {{"from_fit", stats.from_fit}, {"from_projection", stats.from_projection}, {"from_pca", stats.from_pca},
                        {"flipped", stats.flipped}, {"components", stats.components},
                        {"points_per_second", normals_s > 0 ? cloud.size() / normals_s : 0.0}};
   report_file.write(report);
   if (!c.quiet)
-    std::fprintf(stderr, "normals: %zu points, h = %.6g, %zu from the projection, %zu by PCA, %zu flipped, %zu components, %.0f points/s\n",
-                 cloud.size(), prep.params.h, stats.from_projection, stats.from_pca, stats.flipped, stats.components,
+    std::fprintf(stderr, "normals: %zu points, h = %.6g, %zu from the fitted surface, %zu from the projection, %zu by PCA, %zu flipped, %zu components, %.0f points/s\n",
+                 cloud.size(), prep.params.h, stats.from_fit, stats.from_projection, stats.from_pca, stats.flipped, stats.components,
                  report["normals"]["points_per_second"].get<double>());
   return kOk;
 }

@@ -209,7 +209,11 @@ TEST_CASE("normals: adds nx ny nz, keeps every attribute, deterministic, refuses
   }
   CHECK(min_len > 0.999);
   const auto r = read_json(dir + "/r.json");
-  CHECK(r["normals"]["from_pca"].get<std::size_t>() + r["normals"]["from_projection"].get<std::size_t>() == src.size());
+  CHECK(r["method"] == "fit");
+  CHECK(r["normals"]["from_fit"].get<std::size_t>() > 0);
+  CHECK(r["normals"]["from_fit"].get<std::size_t>() + r["normals"]["from_pca"].get<std::size_t>() +
+            r["normals"]["from_projection"].get<std::size_t>() ==
+        src.size());
   CHECK(run_cli({"normals", in, "-o", dir + "/n.las", "--quiet"}) == 2);
   CHECK(run_cli({"normals", in, "-o", dir + "/n.ply", "--orient", "sideways", "--quiet"}) == 2);
   CHECK(run_cli({"normals", in, "-o", dir + "/n.ply", "--method", "magic", "--quiet"}) == 2);
