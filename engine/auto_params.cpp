@@ -76,7 +76,10 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
   ResolvedParams r = resolve(params, spacing);
-  if ((!auto_support && !auto_scale) || !(spacing > 0.0) || cloud.size() < 4 * kMaxSupport) return r;
+  // The rule is the quadric's: the mean, which flattens curvature more the larger its set, keeps the
+  // fixed defaults it was tuned with (docs/perf-log.md).
+  if ((!auto_support && !auto_scale) || params.fit == Fit::mean || !(spacing > 0.0) || cloud.size() < 4 * kMaxSupport)
+    return r;
 
   const Cloud sample = strided_sample(cloud);
   std::size_t m = params.min_support.value_or(kFirstSupport);

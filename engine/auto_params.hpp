@@ -1,6 +1,7 @@
 // The library's defaults resolved from the data: the support grows with the cloud's noise, which
 // is estimated from the residuals of the quadric fit on a sample of the cloud (docs/fit.md). What
-// the user gives explicitly (--scale, --scale-factor, --min-support) wins.
+// the user gives explicitly (--scale, --scale-factor, --min-support) wins; the mean fit keeps the
+// fixed defaults (h = 4 x spacing, m = 16).
 #pragma once
 
 #include "engine/cloud.hpp"

@@ -137,6 +137,33 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   }
 }
 
+TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any thread count and chunk size") {
+  const auto dir = temp_dir("cli_fit");
+  io::write_cloud(dir + "/s.ply", noisy_sphere(6000, 1.0, 0.02, 5), io::Layout{});
+  const std::string in = dir + "/s.ply";
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/a.ply", "--threads", "1", "--report", dir + "/r.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/b.ply", "--threads", "2", "--chunk-size", "5", "--quiet"}) == 0);
+  CHECK(read_bytes(dir + "/a.ply") == read_bytes(dir + "/b.ply"));
+  const auto r = read_json(dir + "/r.json");
+  CHECK(r["params"]["fit"] == "quadric");
+  CHECK(r["params"]["noise"].get<double>() > 0.0);
+  CHECK(r["params"]["min_support"].get<std::size_t>() > 16);
+  CHECK(r["projection"]["fitted_surfaces"]["quadric"].get<std::size_t>() > 5000);
+  // The mean keeps the fixed defaults; explicit choices win; an unknown fit is a usage error.
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/m.ply", "--fit", "mean", "--report", dir + "/m.json", "--quiet"}) == 0);
+  const auto m = read_json(dir + "/m.json");
+  CHECK(m["params"]["fit"] == "mean");
+  CHECK(m["params"]["min_support"] == 16);
+  CHECK(m["projection"]["fitted_surfaces"]["mean"] == 6000);
+  CHECK(read_bytes(dir + "/m.ply") != read_bytes(dir + "/a.ply"));
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/e.ply", "--min-support", "40", "--scale-factor", "3", "--report", dir + "/e.json", "--quiet"}) == 0);
+  const auto e = read_json(dir + "/e.json");
+  CHECK(e["params"]["min_support"] == 40);
+  CHECK(e["params"]["h"].get<double>() == doctest::Approx(3.0 * e["params"]["spacing"].get<double>()));
+  CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit", "cubic", "--quiet"}) == 2);
+  CHECK(!exists(dir + "/x.ply"));
+}
+
 TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
   const auto dir = temp_dir("cli_paper");
   write_scans(dir);
@@ -146,6 +173,7 @@ TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
   CHECK(r["params"]["eps"] == 1e-4);
   CHECK(r["params"]["max_iters"] == 100);
   CHECK(r["params"]["min_support"] == 0);
+  CHECK(r["params"]["fit"] == "mean");
   CHECK(r["params"]["auto_scale"] == false);
   // Explicit options override the preset.
   REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--min-support", "5", "--report", dir + "/r.json", "--quiet"}) == 0);
