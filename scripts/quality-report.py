@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Tables and pictures of the thinning-quality benchmark, from its JSON records.
 
 Reads perf/results/thinning-quality-*.json (perf/thinning_quality's output) and writes
@@ -6,7 +6,9 @@ Reads perf/results/thinning-quality-*.json (perf/thinning_quality's output) and 
     most accurate peer setting (error ratio, throughput ratio) -> stdout, or --markdown FILE;
   - one PNG per shape (--pictures DIR): error against throughput, one panel per noise level, every
     peer setting a point, lsproj's settings a curve, its default marked.
-Usage: scripts/quality-report.py RECORD.json... [--markdown FILE] [--pictures DIR]
+Usage: scripts/quality-report.py RECORD.json... [--curves SWEEP.json...] [--markdown FILE] [--pictures DIR]
+(--curves: records whose fixed-support lsproj rows, m=..., draw lsproj's curve; their other rows are
+not used, since they may come from other code.)
 """
 import argparse
 import collections
@@ -52,10 +54,11 @@ def table(rows):
     return "\n".join(out)
 
 
-def pictures(rows, folder):
+def pictures(rows, folder, points=1000000):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     os.makedirs(folder, exist_ok=True)
     shapes = sorted({r["shape"] for r in rows})
@@ -78,7 +81,7 @@ def pictures(rows, folder):
                           key=lambda r: int(r["setting"][2:].split(",")[0]))
             if ours:
                 ax.plot([r["points_per_second"] for r in ours], [r["error"] for r in ours], "-o", ms=3,
-                        label="lsproj, min-support m", color="C2")
+                        label="lsproj, fixed min-support m (sweep run)", color="C2")
                 for r in ours:
                     ax.annotate(r["setting"], (r["points_per_second"], r["error"]), fontsize=6,
                                 textcoords="offset points", xytext=(3, -8))
@@ -87,6 +90,8 @@ def pictures(rows, folder):
                 ax.scatter([default[0]["points_per_second"]], [default[0]["error"]], marker="*", s=120, color="C3",
                            label="lsproj default", zorder=4)
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:,.0f}"))
             ax.set_xlabel("throughput (points/s, 2 threads)")
             ax.set_ylabel("mean distance to the mesh / bbox diagonal")
             title = f"noise {level:g} spacings"
@@ -95,8 +100,8 @@ def pictures(rows, folder):
             ax.set_title(title, fontsize=9)
             ax.grid(True, which="both", alpha=0.3)
         axes[0][0].legend(fontsize=7)
-        n = rs[0].get("points", "")
-        fig.suptitle(f"{shape}: thinning error against throughput (1M points, lower left is better)")
+        n = points
+        fig.suptitle(f"{shape}: thinning error against throughput ({n:,} points, lower left is better)")
         fig.tight_layout()
         path = os.path.join(folder, f"quality-{shape}.png")
         fig.savefig(path, dpi=110)
@@ -107,6 +112,7 @@ def pictures(rows, folder):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("records", nargs="+")
+    ap.add_argument("--curves", nargs="*", default=[])
     ap.add_argument("--markdown")
     ap.add_argument("--pictures")
     a = ap.parse_args()
@@ -118,7 +124,8 @@ def main():
     else:
         print(text)
     if a.pictures:
-        pictures(rows, a.pictures)
+        curves = [r for r in load(a.curves) if r["method"] == "lsproj" and r["setting"].startswith("m=")]
+        pictures(rows + curves, a.pictures)
 
 
 if __name__ == "__main__":
