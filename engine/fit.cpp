@@ -59,20 +59,23 @@ struct Frame {
 
 Frame weighted_frame(const FitSet& set) {
   Frame f;
-  double c0 = 0.0, a2 = 0.0;
+  double c0 = 0.0, a2 = 0.0, extent = 0.0;
   Vec3 c = Vec3::Zero();
   for (std::size_t i = 0; i < set.alpha.size(); ++i) {
     const double a = set.alpha[i];
     c0 += a;
     a2 += a * a;
     c += a * Vec3(set.dx[i], set.dy[i], set.dz[i]);
+    extent = std::max({extent, std::abs(set.dx[i]), std::abs(set.dy[i]), std::abs(set.dz[i])});
   }
-  if (!(c0 > 0.0)) return f;
+  if (!(c0 > 0.0) || !(extent > 0.0) || !std::isfinite(extent)) return f;
   f.mu = c / c0;
   f.n_eff = c0 * c0 / a2;
+  // The covariance of the offsets in units of their extent: squares of 1e-200 or 1e200 stay in range.
+  const double inv_extent = 1.0 / extent;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < set.alpha.size(); ++i) {
-    const Vec3 d = Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu;
+    const Vec3 d = (Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu) * inv_extent;
     cov.noalias() += set.alpha[i] * (d * d.transpose());
   }
   cov /= c0;
@@ -80,10 +83,10 @@ Frame weighted_frame(const FitSet& set) {
   const Vec3 lambda = eig.eigenvalues();  // ascending
   if (!(lambda[2] > 0.0) || !(lambda[1] > kCollinear * lambda[2])) return f;
   f.w = eig.eigenvectors().col(0);
-  if (lambda[0] <= kCoplanar * lambda[2] && std::abs(f.mu.dot(f.w)) <= 1e-12 * std::sqrt(lambda[2])) return f;
+  f.s = std::sqrt(lambda[2]) * extent;
+  if (lambda[0] <= kCoplanar * lambda[2] && std::abs(f.mu.dot(f.w)) <= 1e-12 * f.s) return f;
   f.v = eig.eigenvectors().col(1);
   f.u = eig.eigenvectors().col(2);
-  f.s = std::sqrt(lambda[2]);
   f.planar = true;
   return f;
 }

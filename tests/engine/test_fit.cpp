@@ -103,7 +103,7 @@ TEST_CASE("quadric fit: directed projection meets the quadric along the directio
   CHECK(miss.point.allFinite());
 }
 
-TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling") {
+TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling (x1000, x2^-10, x1e-200, x1e200)") {
   Random rng(5);
   Set base;
   const Vec3 q(0.01, -0.02, 0.03);
@@ -116,19 +116,19 @@ TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling") {
   const SurfaceProjection ref = fit(base, q);
   REQUIRE(ref.surface == FittedSurface::quadric);
   const Eigen::Isometry3d motion = Eigen::Translation3d(1e3, -2e3, 5e2) * Eigen::AngleAxisd(2.1, Vec3(-1, 0.5, 2).normalized());
-  for (const double scale : {1.0, 1000.0, std::ldexp(1.0, -10)}) {
+  for (const double scale : {1.0, 1000.0, std::ldexp(1.0, -10), 1e-200, 1e200}) {
     Set moved;
-    const Vec3 mq = motion * (scale * q);
+    const Vec3 mq = scale * (motion * q);
     for (std::size_t i = 0; i < base.alpha.size(); ++i) {
       const Vec3 p = q + Vec3(base.dx[i], base.dy[i], base.dz[i]);
-      moved.add(motion * (scale * p), mq, base.alpha[i]);
+      moved.add(scale * (motion * p), mq, base.alpha[i]);
     }
     const SurfaceProjection got = fit(moved, mq);
-    const Vec3 expect = motion * (scale * ref.point);
+    const Vec3 expect = scale * (motion * ref.point);
     CHECK(got.surface == FittedSurface::quadric);
-    CHECK((got.point - expect).norm() < 1e-12 * scale * 4e3);
+    CHECK(((got.point - expect) / scale).norm() < 1e-12 * 4e3);  // divided first: 1e200 squared overflows
     CHECK((got.normal - motion.linear() * ref.normal).norm() < 1e-9);
-    CHECK(std::abs(got.t - scale * ref.t) < 1e-12 * scale * 4e3);
+    CHECK(std::abs(got.t / scale - ref.t) < 1e-12 * 4e3);
   }
 }
 
