@@ -7,21 +7,12 @@
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
 #include "engine/thin.hpp"
+#include "peer_smoothing.hpp"
 #include "scans.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
-#if LSPROJ_HAVE_CGAL
-#include <CGAL/Simple_cartesian.h>
-#include <CGAL/jet_smooth_point_set.h>
-#endif
-
-#if LSPROJ_HAVE_PCL
-#include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/surface/mls.h>
-#endif
 
 #include <chrono>
 #include <cstdio>
@@ -33,10 +24,16 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double mean_distance(const Cloud& c) {
+double mean_distance(const std::vector<Vec3>& pts) {
   double sum = 0;
-  for (std::size_t i = 0; i < c.size(); ++i) sum += perf::benchmark_distance(c.point(i));
-  return sum / static_cast<double>(c.size());
+  for (const Vec3& p : pts) sum += perf::benchmark_distance(p);
+  return sum / static_cast<double>(pts.size());
+}
+
+double mean_distance(const Cloud& c) {
+  std::vector<Vec3> pts(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c.point(i);
+  return mean_distance(pts);
 }
 
 struct Row {
@@ -46,40 +43,17 @@ struct Row {
 
 #if LSPROJ_HAVE_CGAL
 Row cgal_jet(const Cloud& cloud, unsigned k) {
-  using Point = CGAL::Simple_cartesian<double>::Point_3;
-  std::vector<Point> pts;
-  pts.reserve(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) pts.emplace_back(cloud.x[i], cloud.y[i], cloud.z[i]);
-  const auto t0 = Clock::now();
-  CGAL::jet_smooth_point_set<CGAL::Parallel_if_available_tag>(pts, k);
-  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  Cloud out;
-  for (const auto& p : pts) out.push_point(p.x(), p.y(), p.z());
-  return {"CGAL jet_smooth_point_set k=" + std::to_string(k), s, mean_distance(out)};
+  const perf::Smoothed s = perf::cgal_jet_smooth(cloud, k);
+  return {"CGAL jet_smooth_point_set k=" + std::to_string(k), s.seconds, mean_distance(s.points)};
 }
 #endif
 
 #if LSPROJ_HAVE_PCL
-// PCL's MovingLeastSquares, order 2, projecting every point (no upsampling), on all threads. PCL
-// stores float coordinates: at 1000 mm that is 6e-5 mm, far below the noise.
 Row pcl_mls(const Cloud& cloud, double radius) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
-  for (std::size_t i = 0; i < cloud.size(); ++i) in->push_back(pcl::PointXYZ(static_cast<float>(cloud.x[i]), static_cast<float>(cloud.y[i]), static_cast<float>(cloud.z[i])));
-  pcl::PointCloud<pcl::PointXYZ> out;
-  const auto t0 = Clock::now();
-  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
-  mls.setInputCloud(in);
-  mls.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
-  mls.setPolynomialOrder(2);
-  mls.setSearchRadius(radius);
-  mls.setNumberOfThreads(static_cast<unsigned>(tbb::info::default_concurrency()));
-  mls.process(out);
-  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  Cloud smoothed;
-  for (const auto& p : out) smoothed.push_point(p.x, p.y, p.z);
+  const perf::Smoothed s = perf::pcl_mls_smooth(cloud, radius);
   char name[96];
-  std::snprintf(name, sizeof name, "PCL MovingLeastSquares order 2 r=%.3g (%zu out)", radius, smoothed.size());
-  return {name, s, mean_distance(smoothed)};
+  std::snprintf(name, sizeof name, "PCL MovingLeastSquares order 2 r=%.3g (%zu out)", radius, s.points.size());
+  return {name, s.seconds, mean_distance(s.points)};
 }
 #endif
 

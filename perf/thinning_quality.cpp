@@ -13,22 +13,17 @@
 #include "engine/spacing.hpp"
 #include "engine/thin.hpp"
 #include "mesh_scan.hpp"
+#include "peer_smoothing.hpp"
 #include "record.hpp"
 
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
-#include <CGAL/jet_smooth_point_set.h>
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 #include <tbb/parallel_reduce.h>
 
-#if LSPROJ_HAVE_PCL
-#include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/surface/mls.h>
-#endif
 
 #include <chrono>
 #include <cstdio>
@@ -127,39 +122,17 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
 }
 
 Result run_jet(const Cloud& noisy, unsigned k, const Scorer& scorer) {
-  std::vector<K::Point_3> pts;
-  pts.reserve(noisy.size());
-  for (std::size_t i = 0; i < noisy.size(); ++i) pts.emplace_back(noisy.x[i], noisy.y[i], noisy.z[i]);
-  const auto t0 = Clock::now();
-  CGAL::jet_smooth_point_set<CGAL::Parallel_if_available_tag>(pts, k);
-  const double s = seconds_since(t0);
-  std::vector<Vec3> out;
-  out.reserve(pts.size());
-  for (const auto& p : pts) out.emplace_back(p.x(), p.y(), p.z());
-  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s, scorer.error(out)};
+  const perf::Smoothed s = perf::cgal_jet_smooth(noisy, k);
+  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s.seconds, scorer.error(s.points)};
 }
 
 #if LSPROJ_HAVE_PCL
 Result run_mls(const Cloud& noisy, double radius_spacings, double spacing, const Scorer& scorer) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
-  for (std::size_t i = 0; i < noisy.size(); ++i)
-    in->push_back(pcl::PointXYZ(static_cast<float>(noisy.x[i]), static_cast<float>(noisy.y[i]), static_cast<float>(noisy.z[i])));
-  pcl::PointCloud<pcl::PointXYZ> out;
-  const auto t0 = Clock::now();
-  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;
-  mls.setInputCloud(in);
-  mls.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
-  mls.setPolynomialOrder(2);
-  mls.setSearchRadius(radius_spacings * spacing);
-  mls.setNumberOfThreads(static_cast<unsigned>(tbb::info::default_concurrency()));
-  mls.process(out);
-  const double s = seconds_since(t0);
-  std::vector<Vec3> pts;
-  for (const auto& p : out) pts.emplace_back(p.x, p.y, p.z);
+  const perf::Smoothed s = perf::pcl_mls_smooth(noisy, radius_spacings * spacing);
   char name[32];
   std::snprintf(name, sizeof name, "r=%g", radius_spacings);
-  Result r{"PCL MovingLeastSquares order 2", name, s, scorer.error(pts)};
-  r.extra = {{"points_out", pts.size()}};
+  Result r{"PCL MovingLeastSquares order 2", name, s.seconds, scorer.error(s.points)};
+  r.extra = {{"points_out", s.points.size()}};
   return r;
 }
 #endif
