@@ -36,24 +36,29 @@ struct Mesh {
   }
 };
 
-// Reads an OFF file (the benchmark's own input: trusted, errors throw).
+// Reads an OFF file, coloured (COFF) or with normals (NOFF) too: whatever follows a vertex's x y z
+// or a face's indices on its line is skipped. The benchmark's own input: trusted, errors throw.
 inline Mesh read_off(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open " + path);
   std::string word;
   in >> word;
-  if (word != "OFF") throw std::runtime_error(path + ": not an OFF file");
+  if (word.size() < 3 || word.compare(word.size() - 3, 3, "OFF") != 0) throw std::runtime_error(path + ": not an OFF file");
   std::size_t nv = 0, nf = 0, ne = 0;
   in >> nv >> nf >> ne;
+  std::string rest;
+  std::getline(in, rest);
   Mesh m;
   m.vertices.resize(nv);
-  for (auto& v : m.vertices) in >> v.x() >> v.y() >> v.z();
+  for (auto& v : m.vertices) {
+    in >> v.x() >> v.y() >> v.z();
+    std::getline(in, rest);
+  }
   for (std::size_t f = 0; f < nf; ++f) {
     std::size_t k = 0;
     in >> k;
     std::vector<std::uint32_t> ids(k);
     for (auto& i : ids) in >> i;
-    std::string rest;
     std::getline(in, rest);  // colours, if any
     for (std::size_t j = 1; j + 1 < k; ++j) m.triangles.push_back({ids[0], ids[j], ids[j + 1]});
   }
