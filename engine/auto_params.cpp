@@ -17,7 +17,7 @@ constexpr std::size_t kFirstSupport = 64;   // the support of the first noise es
 constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
 constexpr double kSupportScale = 36.0;      // m = kSupportScale (1 + noise / spacing)^3
 constexpr double kRadiusToScale = 0.7;      // h over the distance to the m-th nearest point
-constexpr int kRounds = 3;                  // estimate, choose the support, estimate again ...
+constexpr int kRounds = 3;                  // noise estimates, each followed by a choice of support
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -82,27 +82,25 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
     return r;
 
   const Cloud sample = strided_sample(cloud);
-  std::size_t m = params.min_support.value_or(kFirstSupport);
-  for (int round = 0; round < kRounds; ++round) {
-    const double radius = support_radius(index, sample, m, spacing);
-    if (!(radius > 0.0)) break;
-    r.min_support = m;
+  const auto choose = [&](std::size_t support, double radius) {
+    r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
-    if (!auto_support) break;
+  };
+  // Each round estimates the noise with the support the previous one chose; the last choice is
+  // applied without a further estimate.
+  std::size_t m = params.min_support.value_or(kFirstSupport);
+  double radius = support_radius(index, sample, m, spacing);
+  for (int round = 0; radius > 0.0; ++round) {
+    choose(m, radius);
+    if (!auto_support || round == kRounds) break;
     r.noise = noise_estimate(cloud, index, sample, r, run);
     // The mean spacing (sqrt(area / N)) from the m-ball: pi r^2 holds m points.
     const double area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
     const std::size_t next = support_for_noise(r.noise / area_spacing);
     if (next == m) break;
     m = next;
-    if (round + 1 == kRounds) {  // the last choice, with its radius
-      const double last = support_radius(index, sample, m, spacing);
-      if (!(last > 0.0)) break;
-      r.min_support = m;
-      if (auto_scale) r.h = kRadiusToScale * last;
-      r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
-    }
+    radius = support_radius(index, sample, m, spacing);
   }
   return r;
 }

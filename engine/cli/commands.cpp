@@ -1,9 +1,9 @@
 #include "engine/cli/commands.hpp"
 
-#include "engine/normals.hpp"
 #include "engine/auto_params.hpp"
 #include "engine/contour.hpp"
 #include "engine/curve.hpp"
+#include "engine/normals.hpp"
 #include "engine/params.hpp"
 #include "engine/register.hpp"
 #include "engine/scheduler.hpp"
