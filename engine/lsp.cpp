@@ -58,6 +58,7 @@ void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Pr
 void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Projection& out) {
   if (fit == Fit::mean) return;
   const SurfaceProjection sp = project_onto_quadric(set, q, dir, out.point);
+  if (sp.surface == FittedSurface::mean) return;  // the pass's own p*, n and t stand
   out.point = sp.point;
   out.direction = sp.normal;
   out.t = sp.t;
