@@ -73,12 +73,13 @@ add_library(lsproj
   engine/spacing.cpp
   engine/auto_params.cpp
   engine/scheduler.cpp
-  engine/thin.cpp
-  engine/normals.cpp
-  engine/register.cpp
-  engine/curve.cpp
-  engine/contour.cpp
-  engine/synthetic.cpp
+  engine/bspline.cpp
+  ops/thin.cpp
+  ops/normals.cpp
+  ops/register.cpp
+  ops/curve.cpp
+  ops/contour.cpp
+  ops/synthetic.cpp
   io/errors.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
@@ -92,9 +93,12 @@ add_library(lsproj
   io/bspline.cpp
 )
 add_library(lsproj::lsproj ALIAS lsproj)
+# Public headers under include/lsproj/ (the only ones installed); the tree's internals are visible to
+# the targets built here (CLI, tests, benchmarks) but not to installed consumers.
 target_include_directories(lsproj PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/lsproj>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
   PUBLIC nlohmann_json::nlohmann_json
@@ -111,10 +115,10 @@ endif()
 set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The command line as a library too, so the tests drive it in-process.
-add_library(lsproj_cli_lib STATIC engine/cli/commands.cpp)
+add_library(lsproj_cli_lib STATIC cli/commands.cpp)
 target_link_libraries(lsproj_cli_lib PUBLIC lsproj PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 target_compile_options(lsproj_cli_lib PRIVATE -Wall -Wextra -Wpedantic)
-add_executable(lsproj_cli engine/cli/main.cpp)
+add_executable(lsproj_cli cli/main.cpp)
 set_target_properties(lsproj_cli PROPERTIES OUTPUT_NAME lsproj)
 target_link_libraries(lsproj_cli PRIVATE lsproj_cli_lib)
 

@@ -4,7 +4,7 @@
 // fixed defaults (h = 4 x spacing, m = 16).
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"

@@ -1,4 +1,4 @@
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <algorithm>
 #include <cmath>

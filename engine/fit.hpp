@@ -4,7 +4,9 @@
 // end on the same S_K and call this one function on it.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
+#include <lsproj/params.hpp>
+#include <lsproj/projection.hpp>
 
 #include <cstdint>
 #include <optional>
@@ -13,15 +15,7 @@
 
 namespace lsproj {
 
-enum class Fit : std::uint8_t { mean = 0, quadric = 1 };
-const char* name_of(Fit f);
-std::optional<Fit> parse_fit(std::string_view name);
 
-// The surface the returned point lies on: what the quadric fit fell back to where its system is
-// ill-conditioned (a plane for too few effective points or a ring of them, the mean for a
-// collinear set or one point), or the quadric itself.
-enum class FittedSurface : std::uint8_t { mean = 0, plane = 1, quadric = 2 };
-const char* name_of(FittedSurface s);
 
 // S_K as offsets from the query (p_i - q) with their weights alpha_i, in any order.
 struct FitSet {

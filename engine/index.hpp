@@ -2,7 +2,7 @@
 // coordinates, so every node is one contiguous range, with per-node count, bounding box and moments.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 

@@ -2,7 +2,7 @@
 // spatial-search interface of the engine (nearest and radius search).
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <nanoflann.hpp>
 

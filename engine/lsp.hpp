@@ -2,7 +2,8 @@
 // oracle every fast path is tested against. One query at a time; the scheduler runs many.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
+#include <lsproj/projection.hpp>
 #include "engine/fit.hpp"
 #include "engine/params.hpp"
 #include "kernels/weights.hpp"
@@ -13,18 +14,7 @@
 
 namespace lsproj {
 
-enum class StopReason : std::uint8_t { converged = 0, max_iters = 1, min_support = 2 };
-const char* name_of(StopReason r);
 
-struct Projection {
-  Vec3 point = Vec3::Zero();      // p*
-  Vec3 direction = Vec3::Zero();  // n: unit m / |m| for LSP (zero where m = 0); the unit DP direction
-  double t = 0.0;                 // t* of the returned pass
-  std::uint32_t iterations = 0;   // K of the returned pass
-  std::uint64_t support = 0;      // |S| of the set p* was computed on
-  StopReason stop = StopReason::converged;
-  FittedSurface surface = FittedSurface::mean;  // what the point was projected onto (engine/fit.hpp)
-};
 
 // One pass of PointLSP as it happened: for tests and for walking an example through spec §4.
 struct PassTrace {

@@ -2,7 +2,7 @@
 // arena, one reusable scratch per thread. Results depend on neither thread count nor block size.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/lsp.hpp"
@@ -16,13 +16,6 @@
 
 namespace lsproj {
 
-struct RunOptions {
-  int threads = 0;               // 0: all hardware threads
-  std::size_t block_size = 256;  // queries per task
-  bool exact = false;            // the direct evaluation for every query (no index, no bounds)
-  // Called about twice a second with (queries done, total), never concurrently, and once at the end.
-  std::function<void(std::size_t, std::size_t)> progress;
-};
 
 struct RunStats {
   std::array<std::size_t, 3> stops{};     // count per StopReason

@@ -2,7 +2,7 @@
 // deterministic sample. It sets the automatic scale h, so it must scale exactly with the units.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/index.hpp"
 
 #include <cstddef>

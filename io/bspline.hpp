@@ -2,7 +2,7 @@
 // "closed": false} — the curve input of `lsproj curve` and the curve output of curve and contour.
 #pragma once
 
-#include "engine/curve.hpp"
+#include <lsproj/bspline.hpp>
 
 #include <nlohmann/json.hpp>
 

@@ -2,7 +2,7 @@
 // points in fixed-size chunks, a ChunkSink takes them; a Layout remembers how a file was encoded.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <algorithm>
 #include <cstddef>

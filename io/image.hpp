@@ -2,7 +2,7 @@
 // pictures out (PNG, written atomically), with the few drawing primitives the pictures need.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <cstdint>
 #include <string>

@@ -2,7 +2,7 @@
 // a value written and read back is the same value.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <string>
 #include <string_view>

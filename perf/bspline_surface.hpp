@@ -2,7 +2,7 @@
 // clamped uniform 7 x 7 control net over a 10 x 10 square, with derivatives and orthogonal projection.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <Eigen/Geometry>
 #include <unsupported/Eigen/Splines>

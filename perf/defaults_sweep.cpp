@@ -3,8 +3,8 @@
 // relative to before. Usage: defaults_sweep [points] (default 20000).
 #include "engine/params.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
-#include "engine/thin.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin.hpp"
 
 #include <cstdio>
 #include <cstdlib>

@@ -6,7 +6,7 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "kernels/weights.hpp"
 #include "scans.hpp"
 

@@ -9,13 +9,13 @@
 //   register  LSP-ICP: a part of the B-spline surface moved by 15 degrees, before and after
 // Usage: figures FIGURE|all [out_dir=.]   (one command per picture)
 #include "bspline_surface.hpp"
-#include "engine/contour.hpp"
-#include "engine/curve.hpp"
-#include "engine/normals.hpp"
-#include "engine/register.hpp"
+#include "ops/contour.hpp"
+#include "ops/curve.hpp"
+#include "ops/normals.hpp"
+#include "ops/register.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
-#include "engine/thin.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin.hpp"
 #include "io/image.hpp"
 
 #include <Eigen/Dense>

@@ -2,7 +2,7 @@
 // scripts/cgal-meshes.sh) sampled uniformly by area with Gaussian noise along the true normal.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <array>
 #include <cmath>

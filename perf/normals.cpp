@@ -10,9 +10,9 @@
 #include "bspline_surface.hpp"
 #include "record.hpp"
 #include "engine/auto_params.hpp"
-#include "engine/normals.hpp"
+#include "ops/normals.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <nlohmann/json.hpp>
 

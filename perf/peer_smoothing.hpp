@@ -3,7 +3,7 @@
 // projected, no upsampling, all threads). Shared by perf/peers and perf/thinning_quality.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <tbb/info.h>
 

@@ -6,7 +6,7 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/thin.hpp"
+#include "ops/thin.hpp"
 #include "peer_smoothing.hpp"
 #include "scans.hpp"
 

@@ -4,9 +4,9 @@
 // translation of 0.3 units. A run converges when the recovered motion is within 0.5 degree and 0.05
 // units of the truth. Usage: register [trials=10] [json=register.json]
 #include "bspline_surface.hpp"
-#include "engine/register.hpp"
+#include "ops/register.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -7,8 +7,8 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
-#include "engine/thin.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin.hpp"
 
 #include "record.hpp"
 

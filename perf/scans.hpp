@@ -2,7 +2,7 @@
 // mm over 1000 x 1000 mm, n points, Gaussian noise of 0.4 x spacing along the normal.
 #pragma once
 
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <cmath>
 

@@ -11,7 +11,7 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/thin.hpp"
+#include "ops/thin.hpp"
 #include "mesh_scan.hpp"
 #include "peer_smoothing.hpp"
 #include "record.hpp"

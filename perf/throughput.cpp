@@ -4,7 +4,7 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>

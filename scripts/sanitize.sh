@@ -6,5 +6,5 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null  # dependencies (and the normal build)
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSPROJ_BUILD_PERF=OFF \
   -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
-cmake --build build-asan -j"$(nproc)" --target test_io test_engine test_kernels
-(cd build-asan && ctest --output-on-failure -j"$(nproc)" -R "^(io|engine|kernels):")
+cmake --build build-asan -j"$(nproc)" --target test_io test_engine test_ops test_kernels
+(cd build-asan && ctest --output-on-failure -j"$(nproc)" -R "^(io|engine|ops|kernels):")

@@ -5,7 +5,7 @@ include(${doctest_DIR}/doctest.cmake)
 add_library(lsproj_test_main OBJECT main.cpp)
 target_link_libraries(lsproj_test_main PUBLIC doctest::doctest)
 
-foreach(suite kernels engine io cli)
+foreach(suite kernels engine ops io cli)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
   add_executable(test_${suite} ${sources} support.cpp)
   target_link_libraries(test_${suite} PRIVATE lsproj lsproj_cli_lib lsproj_test_main doctest::doctest TBB::tbb nlohmann_json::nlohmann_json)

@@ -1,6 +1,6 @@
 #include "support.hpp"
 
-#include "engine/cli/commands.hpp"
+#include "cli/commands.hpp"
 
 #include <algorithm>
 #include <functional>

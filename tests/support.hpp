@@ -2,7 +2,7 @@
 // implementation of spec §4 written as literally as possible (sets of points, weights recomputed).
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/lsp.hpp"
 
 #include <string>

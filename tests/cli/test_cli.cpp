@@ -1,7 +1,7 @@
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"

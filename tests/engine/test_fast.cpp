@@ -5,7 +5,7 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -595,6 +595,7 @@ TEST_CASE("min-support at pass 1: the direct evaluation follows the literal spec
     prm.h = 0.02;
     prm.eps = 0.0;
     prm.min_support = m;
+    prm.fit = Fit::mean;  // the literal spec's p*
     for (std::size_t i = 0; i < c.size(); i += 13) {
       const auto lit = test::literal_point_lsp(pts, c.point(i), prm);
       const auto r = project_lsp_direct(c.view(), c.point(i), prm, s);

@@ -4,7 +4,7 @@
 #include "engine/fit.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>

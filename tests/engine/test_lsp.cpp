@@ -2,8 +2,8 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
-#include "engine/thin.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -22,6 +22,7 @@ ResolvedParams fixed(double h, double eps = 1e-10, int iters = 100, std::size_t 
   r.eps = eps;
   r.max_iters = iters;
   r.min_support = m;
+  r.fit = Fit::mean;  // the literal spec's p*
   return r;
 }
 

@@ -1,4 +1,4 @@
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "io/atomic_file.hpp"
 #include "io/errors.hpp"
 #include "io/format.hpp"

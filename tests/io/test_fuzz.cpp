@@ -1,6 +1,6 @@
 // Mutation fuzzing of every reader: damaged files must either read or fail with an InputError
 // naming the file; never crash, hang, or throw anything else.
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "io/errors.hpp"
 #include "io/format.hpp"
 #include "io/las.hpp"

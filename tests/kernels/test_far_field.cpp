@@ -2,7 +2,7 @@
 // same bits (rows and totals) on every instruction set, and rows that do not depend on a node's
 // place in the batch.
 #include "engine/index.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 #include "support.hpp"

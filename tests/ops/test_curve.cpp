@@ -1,9 +1,9 @@
 // Curves (spec §5.3) and contours (spec §5.4): B-spline evaluation and interpolation, polyline
 // sampling and smoothing, curves projected onto a noisy cylinder, a contour found on a ring.
-#include "engine/contour.hpp"
-#include "engine/curve.hpp"
+#include "ops/contour.hpp"
+#include "ops/curve.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <doctest/doctest.h>
 #include <unsupported/Eigen/Splines>

@@ -3,7 +3,7 @@
 // moves less than a tolerance; the result is a closed cubic B-spline.
 #pragma once
 
-#include "engine/curve.hpp"
+#include "ops/curve.hpp"
 
 namespace lsproj {
 

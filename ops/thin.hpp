@@ -2,7 +2,7 @@
 // projections read the unmodified cloud; the points move only once every projection is known.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/scheduler.hpp"
 
 #include <vector>

@@ -1,4 +1,4 @@
-#include "engine/thin.hpp"
+#include "ops/thin.hpp"
 
 namespace lsproj {
 

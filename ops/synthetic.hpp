@@ -2,7 +2,7 @@
 // Gaussian noise along the true normal, and the exact distance back to the true surface.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 
 #include <cstdint>
 #include <random>

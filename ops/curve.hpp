@@ -3,7 +3,8 @@
 // curves by Eigen's SplineFitting, closed ones as uniform periodic cubics).
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/bspline.hpp>
+#include <lsproj/cloud.hpp>
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -12,22 +13,7 @@
 
 namespace lsproj {
 
-// A B-spline curve in the standard (non-periodic) form: control.size() + degree + 1 knots, domain
-// [knots[degree], knots[control.size()]]. A closed curve repeats its first `degree` control points.
-struct BSplineCurve {
-  int degree = 3;
-  std::vector<double> knots;
-  std::vector<Vec3> control;
-  bool closed = false;
-  double first() const { return knots[static_cast<std::size_t>(degree)]; }
-  double last() const { return knots[control.size()]; }
-  Vec3 at(double u) const;  // de Boor; u clamped to the domain
-  // An empty string when valid, else what is wrong (degree, knot count and order, finiteness).
-  std::string check() const;
-};
 
-// n points of the curve at parameters evenly spread over its domain (closed: the end excluded).
-std::vector<Vec3> sample_curve(const BSplineCurve& c, std::size_t n);
 // n points evenly spread by arc length along a polyline (both ends included), n >= 2.
 std::vector<Vec3> sample_polyline(const std::vector<Vec3>& polyline, std::size_t n, bool closed = false);
 

@@ -3,7 +3,7 @@
 // rigid motion in closed form (Umeyama / Kabsch), until the RMS stops improving.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"

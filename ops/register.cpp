@@ -1,4 +1,4 @@
-#include "engine/register.hpp"
+#include "ops/register.hpp"
 
 #include "engine/kdtree.hpp"
 

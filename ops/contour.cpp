@@ -1,4 +1,4 @@
-#include "engine/contour.hpp"
+#include "ops/contour.hpp"
 
 #include <cmath>
 #include <numbers>

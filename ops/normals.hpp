@@ -2,7 +2,7 @@
 // PCA of its final working set where p* = p, then orientation by propagation over a minimum spanning tree.
 #pragma once
 
-#include "engine/cloud.hpp"
+#include <lsproj/cloud.hpp>
 #include "engine/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/params.hpp"

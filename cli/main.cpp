@@ -1,4 +1,4 @@
-#include "engine/cli/commands.hpp"
+#include "cli/commands.hpp"
 
 int main(int argc, char** argv) {
   return lsproj::cli::run(std::vector<std::string>(argv + 1, argv + argc));

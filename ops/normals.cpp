@@ -1,4 +1,4 @@
-#include "engine/normals.hpp"
+#include "ops/normals.hpp"
 
 #include "engine/kdtree.hpp"
 

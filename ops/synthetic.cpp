@@ -1,4 +1,4 @@
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <cmath>
 #include <numbers>

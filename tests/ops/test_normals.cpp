@@ -1,9 +1,9 @@
 // Normals (spec §5.2): the self-projection direction against the direct evaluation, PCA of working
 // sets, MST orientation on closed and open shapes, components, and thread independence.
 #include "engine/lsp.hpp"
-#include "engine/normals.hpp"
+#include "ops/normals.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>

@@ -1,7 +1,7 @@
 // ICP registration (spec §5.5): LSP and closest-point pairing recover a known rigid motion.
-#include "engine/register.hpp"
+#include "ops/register.hpp"
 #include "engine/spacing.hpp"
-#include "engine/synthetic.hpp"
+#include "ops/synthetic.hpp"
 
 #include <doctest/doctest.h>
 

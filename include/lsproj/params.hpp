@@ -1,0 +1,71 @@
+// What a projection is asked to do (Params: scale, tolerance, passes, min-support, fit, with the
+// library's automatic defaults), what it did with them once resolved against a cloud
+// (ResolvedParams), and how a call runs (RunOptions: threads, the exact path, progress).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace lsproj {
+
+// The surface fitted to a query's final working set: the paper's weighted mean p* (spec §3), or a
+// weighted height quadric the query is projected onto (docs/fit.md).
+enum class Fit : std::uint8_t { mean = 0, quadric = 1 };
+const char* name_of(Fit f);
+std::optional<Fit> parse_fit(std::string_view name);
+
+struct Params {
+  // Scale h in cloud units. Unset means automatic: scale_factor * spacing (the median distance from
+  // a point to its nearest distinct neighbour) where scale_factor is given; otherwise chosen with the
+  // support from the cloud's noise (docs/fit.md). Either way independent of the units.
+  std::optional<double> scale;
+  std::optional<double> scale_factor;
+  // Convergence tolerance on t in cloud units; unset means eps_factor * h. The default 0 never
+  // converges by eps: the min-support count ends the iteration (thinning strength as a neighbour
+  // count), and the fast path needs no far-field precision for eps-tests (docs/parameters.md).
+  std::optional<double> eps;
+  double eps_factor = 0.0;
+  int max_iters = 100;
+  // Stop before the working set would hold fewer than this many points (0: never; spec §6).
+  // Unset means automatic: from the cloud's noise, or kFixedMinSupport where the cloud is not seen.
+  std::optional<std::size_t> min_support;
+  // The surface fitted to the final working set: the paper's weighted mean, or a quadric.
+  Fit fit = Fit::quadric;
+
+  // h = 1, eps = 1e-4, 100 passes, no min-support, the mean: the paper exactly (spec §4).
+  static Params paper();
+};
+
+// The automatic choices where only the spacing is known (resolve with a spacing, not a cloud).
+constexpr double kFixedScaleFactor = 4.0;
+constexpr std::size_t kFixedMinSupport = 16;
+
+// Parameters with every automatic choice made, as the projections use them. Its defaults are the
+// library's where they need no cloud (those of resolve(Params{}, 0): h = 1 stands for the scale).
+struct ResolvedParams {
+  double h = 1.0;
+  double eps = 0.0;
+  int max_iters = 100;
+  std::size_t min_support = kFixedMinSupport;
+  Fit fit = Fit::quadric;
+  double spacing = 0.0;     // the spacing estimate used (0 when h was given)
+  double noise = 0.0;       // the noise estimate the support was chosen for (0 when not estimated)
+  bool auto_scale = false;
+};
+
+// Checks a user-given parameter set; returns an empty string or what is wrong.
+std::string validate(const Params& params);
+
+struct RunOptions {
+  int threads = 0;               // 0: all hardware threads
+  std::size_t block_size = 256;  // queries per task
+  bool exact = false;            // the direct evaluation for every query (no index, no bounds)
+  // Called about twice a second with (queries done, total), never concurrently, and once at the end.
+  std::function<void(std::size_t, std::size_t)> progress;
+};
+
+}  // namespace lsproj
