@@ -69,6 +69,10 @@ add_library(lsproj
   engine/lsp.cpp
   engine/index.cpp
   engine/fast_lsp.cpp
+  engine/pass_one.cpp
+  engine/single_leaves.cpp
+  engine/block_plan.cpp
+  engine/s2_ball.cpp
   engine/far_field.cpp
   engine/spacing.cpp
   engine/auto_params.cpp

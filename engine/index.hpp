@@ -38,8 +38,8 @@ class SpatialIndex {
  public:
   // Builds the tree in parallel (deterministically: the shape depends only on the point count,
   // splits are medians under a total order). Leaves hold at most leaf_size points. Pass 1 weighs
-  // near leaves exactly and bounds the rest: 128 measured fastest on perf/fast_path's scans
-  // (against 32, 64 and 256), most of all with the paper preset.
+  // near leaves exactly and bounds the rest, so the leaf size trades the near field's work against
+  // the far field's (docs/fast-path.md: tuning).
   explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = 128);
 
   std::size_t size() const { return x_.size(); }

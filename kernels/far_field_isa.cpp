@@ -60,9 +60,8 @@ void flatten(const NodeRecord& r, double* v, std::size_t stride) {
 }
 #endif
 #if LSPROJ_SIMD
-// The kInputs fields of W records (at[l]: record l's offset in doubles), one register each. xsimd
-// emulates a gather with a broadcast and a blend per lane, and this CPU family's gather instruction
-// was slower still (26 against 18 ns a node); with AVX-512 the records are loaded as rows, eight
+// The kInputs fields of W records (at[l]: record l's offset in doubles), one register each. Gathers are
+// slow (xsimd emulates them lane by lane), so with AVX-512 the records are loaded as rows, eight
 // fields at a time, and transposed in three rounds of shuffles (the same values).
 // v has room for kInputs rounded up to a multiple of 8 (the fields past kInputs are zeros).
 constexpr int kLoaded = (kInputs + 7) / 8 * 8;

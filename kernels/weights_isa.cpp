@@ -166,8 +166,8 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
 }
 
 // The 16 logical lanes of single_moments' totals, converted exactly and combined in one fixed tree.
-// Inlined: called out of line, GCC 12 returned from single_moments with the vector registers' upper
-// halves dirty (no vzeroupper), which made the SSE code after it (block plans) 3x slower.
+// Inlined, so that no out-of-line return leaves the vector registers' upper halves dirty (without
+// vzeroupper the SSE code after it slows down; docs/fast-path.md: tuning).
 [[gnu::always_inline]] inline double single_lane_sum(const float* v) {
   double d[kSingleLanes];
   for (std::size_t l = 0; l < kSingleLanes; ++l) d[l] = static_cast<double>(v[l]);
