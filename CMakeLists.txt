@@ -84,6 +84,7 @@ add_library(lsproj
   ops/curve.cpp
   ops/contour.cpp
   ops/synthetic.cpp
+  ops/operations.cpp
   io/errors.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
@@ -95,18 +96,20 @@ add_library(lsproj
   io/transform.cpp
   io/image.cpp
   io/bspline.cpp
+  io/file.cpp
 )
 add_library(lsproj::lsproj ALIAS lsproj)
 # Public headers under include/lsproj/ (the only ones installed); the tree's internals are visible to
 # the targets built here (CLI, tests, benchmarks) but not to installed consumers.
+configure_file(include/lsproj/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/lsproj/version.hpp @ONLY)
 target_include_directories(lsproj PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
-  PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE TBB::tbb nanoflann::nanoflann PNG::PNG)
+  PRIVATE nlohmann_json::nlohmann_json TBB::tbb nanoflann::nanoflann PNG::PNG)
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
 if(LSPROJ_SIMD)
   # Header-only; its imported target drags in xtl, which the kernels do not use.
@@ -137,16 +140,14 @@ if(LSPROJ_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
-# Installation: headers under include/lsproj/{engine,kernels,io}, the library, the CLI and a
-# find_package(lsproj) config.
+# Installation: the public headers (include/lsproj/ and the generated version header), the library,
+# the CLI and a find_package(lsproj) config. Internals are not installed.
 install(TARGETS lsproj EXPORT lsprojTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS lsproj_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(dir engine kernels io)
-  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lsproj/${dir}
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "cli" EXCLUDE)
-endforeach()
+install(DIRECTORY include/lsproj/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lsproj FILES_MATCHING PATTERN "*.hpp")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/lsproj/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/lsproj)
 include(CMakePackageConfigHelpers)
 install(EXPORT lsprojTargets NAMESPACE lsproj:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lsproj)
 configure_package_config_file(cmake/lsprojConfig.cmake.in

@@ -11,7 +11,7 @@
 #include "ops/synthetic.hpp"
 #include "ops/thin.hpp"
 #include "io/atomic_file.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/bspline.hpp"
 #include "io/format.hpp"
 #include "io/image.hpp"
@@ -298,7 +298,7 @@ json seconds_json(double read_s, const Prepared& p, double project_s, double wri
 
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
   auto loaded = io::read_cloud(path, chunk);
-  if (loaded.cloud.empty()) throw io::InputError(path, "", "the cloud has no points");
+  if (loaded.cloud.empty()) throw InputError(path, "", "the cloud has no points");
   return loaded;
 }
 
@@ -629,10 +629,10 @@ int cmd_curve(const Args& a) {
     curve_kind = "bspline";
   } else {
     const auto poly = io::read_cloud(curve_path, c.chunk).cloud;
-    if (poly.size() < 2) throw io::InputError(curve_path, "", "a polyline needs at least 2 points");
+    if (poly.size() < 2) throw InputError(curve_path, "", "a polyline needs at least 2 points");
     bool moves = false;
     for (std::size_t i = 1; i < poly.size() && !moves; ++i) moves = poly.point(i) != poly.point(0);
-    if (!moves) throw io::InputError(curve_path, "", "the polyline has zero length (all its points coincide)");
+    if (!moves) throw InputError(curve_path, "", "the polyline has zero length (all its points coincide)");
     std::vector<Vec3> pts;
     for (std::size_t i = 0; i < poly.size(); ++i) pts.push_back(poly.point(i));
     sampled = sample_polyline(pts, samples);
@@ -700,7 +700,7 @@ int cmd_contour(const Args& a) {
   auto t0 = Clock::now();
   const io::GreyImage image = io::read_grey_image(image_path);
   const Cloud pixels = io::image_cloud(image, threshold, a.flags.count("--boundary") > 0);
-  if (pixels.empty()) throw io::InputError(image_path, "", "no pixel is at or above the threshold " + std::to_string(threshold));
+  if (pixels.empty()) throw InputError(image_path, "", "no pixel is at or above the threshold " + std::to_string(threshold));
   const double read_s = seconds_since(t0);
   const Prepared prep = prepare(pixels, c);
   // Default start: the circle about the cloud's bounding box centre through its corners' reach.
@@ -790,7 +790,7 @@ int cmd_demo(const Args& a) {
   const std::string dir = value(a, "--out").value_or("lsproj-demo");
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw io::OutputError(dir, "cannot create directory: " + ec.message());
+  if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
   const std::string scan = dir + "/scan.ply", thinned = dir + "/thinned.ply";
   ReportFile report_file(c.report ? c.report : std::optional<std::string>(dir + "/report.json"));
 
@@ -846,10 +846,10 @@ int run(const std::vector<std::string>& argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "lsproj: %s\n%s", e.what(), kUsageText);
     return kUsage;
-  } catch (const io::InputError& e) {
+  } catch (const InputError& e) {
     std::fprintf(stderr, "lsproj: %s\n", e.what());
     return kBadInput;
-  } catch (const io::OutputError& e) {
+  } catch (const OutputError& e) {
     std::fprintf(stderr, "lsproj: %s\n", e.what());
     return kCannotWrite;
   } catch (const std::bad_alloc&) {

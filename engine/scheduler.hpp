@@ -17,12 +17,6 @@
 namespace lsproj {
 
 
-struct RunStats {
-  std::array<std::size_t, 3> stops{};     // count per StopReason
-  std::array<std::size_t, 3> surfaces{};  // count per FittedSurface
-  std::size_t iterations_total = 0;
-  std::size_t support_total = 0;
-};
 
 // Builds the spatial index of a cloud on options.threads threads.
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
@@ -44,6 +38,5 @@ void for_each_block(std::size_t n, const RunOptions& options, const std::functio
 // in the calling task arena; the order is unique: ties go by index).
 std::vector<std::uint32_t> spatial_order(const CloudView& queries);
 
-RunStats summarize(const std::vector<Projection>& results);
 
 }  // namespace lsproj

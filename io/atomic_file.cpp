@@ -1,6 +1,6 @@
 #include "io/atomic_file.hpp"
 
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 
 #include <atomic>
 #include <cerrno>

@@ -1,7 +1,7 @@
 #include "io/bspline.hpp"
 
 #include "io/byte_reader.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 
 #include <cmath>
 

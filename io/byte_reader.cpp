@@ -1,6 +1,6 @@
 #include "io/byte_reader.hpp"
 
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 
 #include <algorithm>
 #include <cerrno>

@@ -1,6 +1,6 @@
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 
-namespace lsproj::io {
+namespace lsproj {
 
 namespace {
 std::string join(const std::string& file, const std::string& position, const std::string& problem) {
@@ -16,4 +16,4 @@ InputError::InputError(const std::string& file, const std::string& position, con
 OutputError::OutputError(const std::string& file, const std::string& problem)
     : std::runtime_error(join(file, "", problem)) {}
 
-}  // namespace lsproj::io
+}  // namespace lsproj

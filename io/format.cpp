@@ -1,6 +1,6 @@
 #include "io/format.hpp"
 
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/las.hpp"
 #include "io/ply.hpp"
 #include "io/xyz.hpp"

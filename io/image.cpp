@@ -2,7 +2,7 @@
 
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/format.hpp"
 
 #include <png.h>

@@ -135,4 +135,14 @@ double max_distance_to_polyline(const std::vector<Vec3>& a, const std::vector<Ve
   return worst;
 }
 
+CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const ResolvedParams& params,
+                          double smoothing, const RunOptions& run, const SpatialIndex* index) {
+  CurveResult r;
+  r.samples = std::move(samples);
+  r.projected = project_points(cloud, r.samples, params, run, index);
+  r.smoothed = smooth_polyline(r.projected, smoothing);
+  r.curve = interpolate_bspline(r.smoothed);
+  return r;
+}
+
 }  // namespace lsproj

@@ -5,6 +5,7 @@
 
 #include <lsproj/bspline.hpp>
 #include <lsproj/cloud.hpp>
+#include <lsproj/operations.hpp>
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -29,6 +30,11 @@ std::vector<Vec3> smooth_polyline(const std::vector<Vec3>& points, double lambda
 // parameters and averaged knots when open; a uniform periodic cubic when closed. Points that all
 // coincide give the constant curve (degree 1).
 BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed = false);
+
+// The samples of a curve LSP-projected onto the cloud, smoothed by `smoothing` and interpolated
+// (the curve operation after sampling; <lsproj/operations.hpp>).
+CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const ResolvedParams& params,
+                          double smoothing, const RunOptions& run, const SpatialIndex* index = nullptr);
 
 // Largest distance from a point of `a` to the polyline `b` (closed: with its last segment back).
 double max_distance_to_polyline(const std::vector<Vec3>& a, const std::vector<Vec3>& b, bool closed);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <lsproj/cloud.hpp>
+#include <lsproj/operations.hpp>
 #include "engine/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/params.hpp"
@@ -13,30 +14,6 @@
 
 namespace lsproj {
 
-enum class NormalMethod {
-  fit,         // the normal of the surface fitted to the final working set (Params::fit), at p*;
-               // PCA of the working set where the fit kept the mean
-  projection,  // the paper's: the self-projection's direction; PCA of the final working set where p* = p
-  pca,         // PCA of the final working set for every point
-};
-enum class Orientation { none, mst };
-
-struct NormalOptions {
-  // The fitted surface's normal by default (docs/fit.md: perf/normals). The paper's projection
-  // direction is 47-87 degrees off on noisy shapes (p* - p is dominated by the tangential offset of
-  // the working set's mean).
-  NormalMethod method = NormalMethod::fit;
-  Orientation orient = Orientation::mst;
-  std::size_t neighbours = 10;  // k of the neighbourhood graph; also the fewest points a PCA uses
-};
-
-struct NormalStats {
-  std::size_t from_fit = 0;         // normals of the fitted surface
-  std::size_t from_projection = 0;  // normals taken from p* - p
-  std::size_t from_pca = 0;         // normals from a PCA (p* = p, or the pca method)
-  std::size_t flipped = 0;          // normals the orientation turned round
-  std::size_t components = 0;       // connected parts of the neighbourhood graph (one seed each)
-};
 
 // The k nearest neighbours of every point, itself excluded (duplicates of it are kept), row-major
 // n x k with the nearest first; fewer than k points in the cloud give fewer columns (k = n - 1).

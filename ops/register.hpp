@@ -4,6 +4,7 @@
 #pragma once
 
 #include <lsproj/cloud.hpp>
+#include <lsproj/operations.hpp>
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -15,22 +16,6 @@
 
 namespace lsproj {
 
-enum class Correspondence { lsp, closest_point };
-
-struct IcpOptions {
-  Correspondence pairing = Correspondence::lsp;
-  int max_iters = 60;
-  double tolerance = 1e-9;  // stop once the RMS improves by less than this fraction of itself
-  Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
-};
-
-struct IcpResult {
-  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // maps source coordinates onto the target
-  double rms = 0.0;                                         // of the final pairs, after the transform
-  int iterations = 0;
-  bool converged = false;                                   // false: stopped by max_iters
-  std::vector<double> rms_history;                          // per iteration, before its update
-};
 
 // Registers source onto target. `target_index` (LSP pairing) is built when null.
 IcpResult register_icp(const CloudView& source, const CloudView& target, const ResolvedParams& params,

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs the build into a scratch prefix and builds and runs a tiny consumer project that finds
-# it with find_package(lsproj) and projects one point.
+# Installs the build into a scratch prefix, builds a 15-line consumer project that finds it with
+# find_package(lsproj) and thins a PLY through <lsproj/lsproj.hpp>, and compares its output with the
+# CLI's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${1:-build}
@@ -17,21 +18,26 @@ add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE lsproj::lsproj)
 CMAKE
 cat > "$work/consumer/main.cpp" <<'CPP'
-#include <engine/lsp.hpp>
+#include <lsproj/lsproj.hpp>
 #include <cstdio>
-int main() {
-  lsproj::Cloud c;
-  for (int i = -5; i <= 5; ++i)
-    for (int j = -5; j <= 5; ++j) c.push_point(i, j, 0.0);
-  lsproj::DirectScratch s;
-  lsproj::ResolvedParams p;
-  const auto r = lsproj::project_lsp_direct(c.view(), lsproj::Vec3(0, 0, 2), p, s);
-  std::printf("%g %g %g\n", r.point.x(), r.point.y(), r.point.z());
-  return (r.point.norm() < 1e-9) ? 0 : 1;
+int main(int argc, char** argv) {
+  if (argc != 3) return 2;
+  lsproj::PointFile scan = lsproj::read(argv[1]);
+  const lsproj::Report r = lsproj::thin(scan.cloud);  // the library's defaults, on the fast path
+  lsproj::write(argv[2], scan);
+  std::printf("lsproj %s: h = %g, min-support %zu\n", lsproj::kVersion, r.params.h, r.params.min_support);
+  return 0;
 }
 CPP
 cmake -S "$work/consumer" -B "$work/consumer/build" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
 cmake --build "$work/consumer/build" >/dev/null
-"$work/consumer/build/consumer" >/dev/null
+# The consumer must give the CLI's bytes: the same defaults, the same path.
+"$build_dir/lsproj" demo --points 5000 --out "$work/demo" --quiet >/dev/null
+"$work/consumer/build/consumer" "$work/demo/scan.ply" "$work/consumer.ply" >/dev/null
+"$work/prefix/bin/lsproj" thin "$work/demo/scan.ply" -o "$work/cli.ply" --quiet
+cmp "$work/consumer.ply" "$work/cli.ply"
+# Only the public headers are installed.
+test -f "$work/prefix/include/lsproj/lsproj.hpp" && test -f "$work/prefix/include/lsproj/version.hpp"
+! find "$work/prefix/include" -path '*engine*' -o -path '*kernels*' | grep -q .
 test -x "$work/prefix/bin/lsproj"
 echo "install-check: 1 passed, 0 failed"

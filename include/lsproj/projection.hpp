@@ -4,7 +4,10 @@
 
 #include <lsproj/cloud.hpp>
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace lsproj {
 
@@ -26,5 +29,15 @@ struct Projection {
   StopReason stop = StopReason::converged;
   FittedSurface surface = FittedSurface::mean;  // what the point was projected onto (engine/fit.hpp)
 };
+
+// Counts over many projections: stop reasons, fitted surfaces, passes and supports.
+struct RunStats {
+  std::array<std::size_t, 3> stops{};     // count per StopReason
+  std::array<std::size_t, 3> surfaces{};  // count per FittedSurface
+  std::size_t iterations_total = 0;
+  std::size_t support_total = 0;
+};
+
+RunStats summarize(const std::vector<Projection>& results);
 
 }  // namespace lsproj

@@ -4,7 +4,7 @@
 // bounded readers, ending with the data read or an InputError. Anything else (a crash, a sanitizer
 // report, another exception, an allocation over -malloc_limit_mb, a time-out) is a finding.
 #include "io/bspline.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/format.hpp"
 #include "io/image.hpp"
 #include "io/transform.hpp"
@@ -44,7 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::fclose(f);
   try {
     read_as_the_cli_does(path);
-  } catch (const lsproj::io::InputError& e) {
+  } catch (const lsproj::InputError& e) {
     if (std::string_view(e.what()).substr(0, path.size()) != path) std::abort();  // must name the file
   }
   return 0;

@@ -1,6 +1,6 @@
 #include "ops/synthetic.hpp"
 #include "io/atomic_file.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
@@ -351,7 +351,7 @@ TEST_CASE("transform files: round trip, and every malformed file named with its 
     try {
       io::read_transform(dir + "/b.txt");
       FAIL("accepted: " << text);
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
       CHECK(std::string(e.what()).find(dir + "/b.txt") != std::string::npos);
     }
@@ -368,7 +368,7 @@ TEST_CASE("transform files: round trip, and every malformed file named with its 
   bad(std::string(5000, '1'), "longer than the limit");
   lsproj::test::write_bytes(dir + "/c.txt", "# a comment\n1 0 0 0\n\n0 1 0 0 # x\n0 0 1 0\n0 0 0 1\n");
   CHECK(io::read_transform(dir + "/c.txt") == Eigen::Matrix4d::Identity());
-  CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), io::InputError);
+  CHECK_THROWS_AS(io::read_transform(dir + "/missing.txt"), InputError);
 }
 
 TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read, bad images named with their position") {
@@ -399,7 +399,7 @@ TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read, bad images named wit
     try {
       io::read_grey_image(dir + "/" + name);
       FAIL("accepted " << name);
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
     }
   };
@@ -425,7 +425,7 @@ TEST_CASE("curve files: B-spline JSON read and checked") {
     try {
       io::read_bspline(dir + "/b.json");
       FAIL("accepted: " << text);
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       CHECK_MESSAGE(std::string(e.what()).find(expect) != std::string::npos, e.what());
     }
   };

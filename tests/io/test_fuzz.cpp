@@ -1,7 +1,7 @@
 // Mutation fuzzing of every reader: damaged files must either read or fail with an InputError
 // naming the file; never crash, hang, or throw anything else.
 #include "ops/synthetic.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"

@@ -4,7 +4,7 @@
 // plus a fixed allowance, measured in a forked child. Inputs the fuzzers ever failed on live in
 // tests/fuzz/regressions/ and are replayed here too.
 #include "io/bspline.hpp"
-#include "io/errors.hpp"
+#include <lsproj/errors.hpp>
 #include "io/format.hpp"
 #include "io/image.hpp"
 #include "io/transform.hpp"
@@ -72,7 +72,7 @@ Outcome run_reader(const std::string& path, const std::function<void()>& feed = 
     std::string message;
     try {
       read_any(path);
-    } catch (const io::InputError& e) {
+    } catch (const InputError& e) {
       message = e.what();
       code = message.rfind(path, 0) == 0 ? 3 : 4;
     } catch (const std::exception& e) {

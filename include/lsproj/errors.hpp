@@ -1,11 +1,11 @@
-// Errors of the readers and writers: each names the file, the position where one is known, and
+// Errors of the readers and writers (and of every call that reads or writes a file): each names the file, the position where one is known, and
 // the problem. The CLI maps them to exit codes (3 bad input, 4 cannot write).
 #pragma once
 
 #include <stdexcept>
 #include <string>
 
-namespace lsproj::io {
+namespace lsproj {
 
 class InputError : public std::runtime_error {
  public:
@@ -18,4 +18,4 @@ class OutputError : public std::runtime_error {
   OutputError(const std::string& file, const std::string& problem);
 };
 
-}  // namespace lsproj::io
+}  // namespace lsproj

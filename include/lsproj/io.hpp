@@ -1,0 +1,28 @@
+// Point files in one call each: read a whole file (PLY, XYZ/TXT/PTS, CSV, LAS by extension), write
+// a cloud in the format its path names. A file read keeps how it was encoded (header, other
+// elements, VLRs, field layout), which writing it back to the same format reuses.
+#pragma once
+
+#include <lsproj/cloud.hpp>
+#include <lsproj/errors.hpp>
+
+#include <memory>
+#include <string>
+
+namespace lsproj {
+
+struct FileLayout;  // how a file was encoded (io/chunk.hpp)
+
+struct PointFile {
+  Cloud cloud;
+  std::shared_ptr<const FileLayout> layout;  // null for a cloud not read from a file
+};
+
+// Reads a whole file; throws InputError naming the file, the position and the problem.
+PointFile read(const std::string& path);
+// Writes atomically (no partial file on failure); throws OutputError where it cannot.
+void write(const std::string& path, const Cloud& cloud);
+// The same, keeping `file`'s encoding where `path` names its format.
+void write(const std::string& path, const PointFile& file);
+
+}  // namespace lsproj

@@ -1,0 +1,23 @@
+// The public one-call reading and writing of point files (<lsproj/io.hpp>) over the chunk stages.
+#include <lsproj/io.hpp>
+
+#include "io/format.hpp"
+
+namespace lsproj {
+
+struct FileLayout {
+  io::Layout layout;
+};
+
+PointFile read(const std::string& path) {
+  auto loaded = io::read_cloud(path);
+  return {std::move(loaded.cloud), std::make_shared<const FileLayout>(FileLayout{std::move(loaded.layout)})};
+}
+
+void write(const std::string& path, const Cloud& cloud) { io::write_cloud(path, cloud, io::Layout{}); }
+
+void write(const std::string& path, const PointFile& file) {
+  io::write_cloud(path, file.cloud, file.layout ? file.layout->layout : io::Layout{});
+}
+
+}  // namespace lsproj

@@ -1,0 +1,96 @@
+// The public one-call operations against the internal stages they wrap: the same parameters, the
+// same results, the index built inside or shared.
+#include <lsproj/lsproj.hpp>
+
+#include "engine/auto_params.hpp"
+#include "engine/params.hpp"
+#include "engine/scheduler.hpp"
+#include "ops/normals.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin.hpp"
+
+#include <doctest/doctest.h>
+
+using namespace lsproj;
+
+namespace {
+
+bool same_points(const std::vector<Projection>& a, const std::vector<Projection>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].point != b[i].point || a[i].support != b[i].support || a[i].stop != b[i].stop) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("ResolvedParams{} holds the library's defaults that need no cloud") {
+  const ResolvedParams d{}, r = resolve(Params{}, 0.0);
+  CHECK(d.h == r.h);
+  CHECK(d.eps == r.eps);
+  CHECK(d.max_iters == r.max_iters);
+  CHECK(d.min_support == r.min_support);
+  CHECK(d.fit == r.fit);
+}
+
+TEST_CASE("thin and project resolve the defaults from the cloud as the stages do") {
+  const Cloud scan = noisy_sphere(6000, 1.0, 0.01, 3);
+  RunOptions run;
+  run.threads = 2;
+  const SpatialIndex index = build_index(scan.view(), run);
+  const ResolvedParams expected = resolve(Params{}, scan.view(), index, run);
+
+  Cloud staged = scan;
+  const auto staged_results = thin_in_place(staged, expected, run, &index);
+  Cloud called = scan;
+  const Report report = thin(called);
+  CHECK(report.params.h == expected.h);
+  CHECK(report.params.min_support == expected.min_support);
+  CHECK(report.params.noise == expected.noise);
+  CHECK(called.x == staged.x);
+  CHECK(called.y == staged.y);
+  CHECK(called.z == staged.z);
+  CHECK(report.stats.stops == summarize(staged_results).stops);
+
+  const Cloud queries = noisy_sphere(300, 1.05, 0.0, 9);
+  const auto direct = project_queries(scan.view(), queries.view(), expected, std::nullopt, run, &index);
+  const Index shared(scan, run);
+  Report pr;
+  CHECK(same_points(project(scan, queries, {}, run, &shared, &pr), direct));
+  CHECK(same_points(project(scan, queries), direct));
+  CHECK(pr.params.h == expected.h);
+  const auto along = project_along(scan, queries, Vec3(0, 0, 2), {}, run, &shared);
+  CHECK(same_points(along, project_queries(scan.view(), queries.view(), expected, Vec3(0, 0, 1), run, &index)));
+}
+
+TEST_CASE("normals, curve, contour and register run through one call each") {
+  const Cloud scan = noisy_sphere(4000, 1.0, 0.005, 5);
+  NormalStats stats;
+  const auto n = normals(scan, {}, {}, {}, nullptr, &stats);
+  REQUIRE(n.size() == scan.size());
+  std::size_t outward = 0;
+  for (std::size_t i = 0; i < n.size(); ++i) outward += n[i].dot(scan.point(i)) > 0.9;
+  CHECK(outward > scan.size() * 99 / 100);
+
+  const CurveResult c = curve_onto(scan, std::vector<Vec3>{{-1.2, 0, 0.1}, {1.2, 0, 0.1}}, {}, {.samples = 50});
+  CHECK(c.projected.size() == 50);
+  for (const Vec3& p : c.projected) CHECK(std::abs(p.norm() - 1.0) < 0.01);
+  CHECK(c.curve.check().empty());
+  CHECK_THROWS_AS(curve_onto(scan, std::vector<Vec3>{{1, 0, 0}, {1, 0, 0}}), std::invalid_argument);
+
+  Cloud ring;
+  for (int i = 0; i < 2000; ++i) {
+    const double a = 2 * 3.14159265358979 * i / 2000;
+    ring.push_point(10 * std::cos(a), 10 * std::sin(a), 0.0);
+  }
+  ContourOptions co;
+  co.samples = 64;
+  const ContourResult k = contour(ring, circle_points(Vec3::Zero(), 13.0, co.samples), {}, co);
+  for (const Vec3& p : k.points) CHECK(std::abs(p.head<2>().norm() - 10.0) < 0.1);
+
+  Cloud moved = scan;
+  for (std::size_t i = 0; i < moved.size(); ++i) moved.x[i] += 0.01;
+  const IcpResult r = register_clouds(moved, scan);
+  CHECK(std::abs(r.transform(0, 3) + 0.01) < 2e-3);
+  CHECK_THROWS_AS(thin(ring = Cloud{}), std::invalid_argument);
+}
