@@ -122,12 +122,28 @@ endif()
 set_target_properties(lsproj PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The command line as a library too, so the tests drive it in-process.
-add_library(lsproj_cli_lib STATIC cli/commands.cpp)
-target_link_libraries(lsproj_cli_lib PUBLIC lsproj PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+find_package(CLI11 REQUIRED)
+file(GLOB LSPROJ_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+list(REMOVE_ITEM LSPROJ_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cpp)
+add_library(lsproj_cli_lib STATIC ${LSPROJ_CLI_SOURCES})
+target_link_libraries(lsproj_cli_lib PUBLIC lsproj PRIVATE TBB::tbb nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(lsproj_cli_lib PRIVATE -Wall -Wextra -Wpedantic)
 add_executable(lsproj_cli cli/main.cpp)
 set_target_properties(lsproj_cli PROPERTIES OUTPUT_NAME lsproj)
 target_link_libraries(lsproj_cli PRIVATE lsproj_cli_lib)
+
+# lsproj(1), generated from the CLI's help by help2man (a Debian package) and installed with it.
+find_program(HELP2MAN help2man)
+if(HELP2MAN)
+  add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/lsproj.1
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/man-page.sh $<TARGET_FILE:lsproj_cli> ${CMAKE_CURRENT_BINARY_DIR}/lsproj.1
+    DEPENDS lsproj_cli ${CMAKE_CURRENT_SOURCE_DIR}/scripts/man-page.sh
+    COMMENT "Generating the lsproj(1) man page")
+  add_custom_target(lsproj_man ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/lsproj.1)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lsproj.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+else()
+  message(STATUS "help2man not found: no man page")
+endif()
 
 if(LSPROJ_BUILD_TESTS)
   enable_testing()

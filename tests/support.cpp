@@ -1,6 +1,6 @@
 #include "support.hpp"
 
-#include "cli/commands.hpp"
+#include "cli/app.hpp"
 
 #include <algorithm>
 #include <functional>

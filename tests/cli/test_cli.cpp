@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <cstdlib>
 
 using namespace lsproj;
 using lsproj::test::exists;
@@ -303,4 +304,45 @@ TEST_CASE("curve and contour: outputs written together, bad curve and image file
   CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "--circle", "1,2", "-o", dir + "/cut.json", "--quiet"}) == 2);
   CHECK(!exists(dir + "/cut.json"));
   CHECK(!exists(dir + "/cut.png"));
+}
+
+TEST_CASE("every command has --help (exit 0); --version; options of other commands are refused") {
+  CHECK(run_cli({"--help"}) == 0);
+  CHECK(run_cli({"--version"}) == 0);
+  for (const char* cmd : {"info", "project", "thin", "normals", "register", "curve", "contour", "demo"})
+    CHECK_MESSAGE(run_cli({cmd, "--help"}) == 0, cmd);
+  const auto dir = temp_dir("cli_help");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply";
+  CHECK(run_cli({"info", in}) == 0);
+  CHECK(run_cli({"info", "--eps", "3", in}) == 2);
+  CHECK(run_cli({"info", "--orient", "none", in}) == 2);
+  CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--orient", "none"}) == 2);
+  CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--samples", "10"}) == 2);
+  CHECK(run_cli({"thin", in, "--output", dir + "/x.ply", "--seed", "3"}) == 2);
+  CHECK(run_cli({"demo", "--points", "100", "--out", dir + "/d", "--seed", "3", "--quiet"}) == 0);
+}
+
+TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then SLURM_CPUS_PER_TASK") {
+  const auto dir = temp_dir("cli_threads");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", report = dir + "/r.json";
+  const auto threads = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"thin", in, "-o", dir + "/x.ply", "--quiet", "--report", report};
+    args.insert(args.end(), extra.begin(), extra.end());
+    REQUIRE(run_cli(args) == 0);
+    const auto r = read_json(report);
+    return std::pair(r["threads"].get<int>(), r["threads_from"].get<std::string>());
+  };
+  ::unsetenv("OMP_NUM_THREADS");
+  ::setenv("SLURM_CPUS_PER_TASK", "3", 1);
+  CHECK(threads({}) == std::pair(3, std::string("SLURM_CPUS_PER_TASK")));
+  ::setenv("OMP_NUM_THREADS", "1", 1);
+  CHECK(threads({}) == std::pair(1, std::string("OMP_NUM_THREADS")));
+  CHECK(threads({"--threads", "2"}) == std::pair(2, std::string("--threads")));
+  ::setenv("OMP_NUM_THREADS", "zero", 1);
+  CHECK(threads({}).second == "SLURM_CPUS_PER_TASK");
+  ::unsetenv("OMP_NUM_THREADS");
+  ::unsetenv("SLURM_CPUS_PER_TASK");
+  CHECK(threads({}).second == "hardware");
 }

@@ -1,5 +1,6 @@
-// The lsproj command line: subcommands info, project, thin and demo over the library, with the
-// common options and the exit-code contract (0 ok, 2 usage, 3 bad input, 4 cannot write).
+// The lsproj command line: one subcommand per file in cli/ (info, project, thin, normals, register,
+// curve, contour, demo) on CLI11, with the exit-code contract (0 ok, 2 usage, 3 bad input, 4 cannot
+// write).
 #pragma once
 
 #include <string>

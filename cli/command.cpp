@@ -1,0 +1,237 @@
+#include "cli/command.hpp"
+
+#include "cli/report.hpp"
+#include "engine/auto_params.hpp"
+#include "engine/scheduler.hpp"
+
+#include <lsproj/errors.hpp>
+
+#include <tbb/info.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+namespace lsproj::cli {
+
+namespace {
+
+// The key of an option: its first long name ("--scale"), or "-o" for the output.
+std::string key_of(const std::string& names) {
+  std::stringstream ss(names);
+  std::string name, first;
+  while (std::getline(ss, name, ',')) {
+    if (first.empty()) first = name;
+    if (name == "-o") return name;
+    if (name.rfind("--", 0) == 0) return name;
+  }
+  return first;
+}
+
+Params params_from(const Args& a) {
+  Params p;
+  if (auto preset = value(a, "--preset")) {
+    if (*preset != "paper") throw UsageError("unknown preset '" + *preset + "' (known: paper)");
+    p = Params::paper();
+  }
+  if (auto s = value(a, "--scale")) {
+    if (*s == "auto") p.scale.reset();
+    else p.scale = number(a, "--scale", 1.0);
+  }
+  if (a.has("--eps")) p.eps = number(a, "--eps", 0.0);
+  if (a.has("--max-iters")) {
+    const double k = number(a, "--max-iters", 100);
+    if (k < 1 || k != std::floor(k) || k > 1e9) throw UsageError("--max-iters expects an integer >= 1");
+    p.max_iters = static_cast<int>(k);
+  }
+  if (a.has("--min-support")) p.min_support = count(a, "--min-support", 0);
+  if (a.has("--scale-factor")) p.scale_factor = number(a, "--scale-factor", 1.0);
+  if (auto fit = value(a, "--fit")) {
+    const auto f = parse_fit(*fit);
+    if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
+    p.fit = *f;
+  }
+  if (auto err = validate(p); !err.empty()) throw UsageError(err);
+  return p;
+}
+
+// A positive integer from the environment variable, or 0.
+int positive_env(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v || !*v) return 0;
+  char* end = nullptr;
+  const long n = std::strtol(v, &end, 10);
+  return (*end == '\0' && n > 0 && n <= 1 << 16) ? static_cast<int>(n) : 0;
+}
+
+}  // namespace
+
+CLI::Option* value_option(Command& c, const std::string& names, const std::string& type, const std::string& help) {
+  const std::string key = key_of(names);
+  return c.app
+      ->add_option_function<std::string>(
+          names, [args = c.args, key](const std::string& v) { args->values[key] = v; }, help)
+      ->type_name(type);
+}
+
+CLI::Option* flag_option(Command& c, const std::string& names, const std::string& help) {
+  const std::string key = key_of(names);
+  return c.app->add_flag_callback(names, [args = c.args, key] { args->flags[key] = true; }, help);
+}
+
+CLI::Option* positional(Command& c, const std::string& name, const std::string& help) {
+  return c.app
+      ->add_option_function<std::string>(
+          name, [args = c.args](const std::string& v) { args->positional.push_back(v); }, help)
+      ->required();
+}
+
+void add_projection_options(Command& c) {
+  const std::string group = "Projection";
+  value_option(c, "--fit", "quadric|mean",
+               "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
+               "(default), or the paper's weighted mean p*")
+      ->group(group);
+  value_option(c, "--scale", "H|auto",
+               "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
+               "min-support)")
+      ->group(group);
+  value_option(c, "--scale-factor", "F", "h = F x the median point spacing instead")->group(group);
+  value_option(c, "--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)")
+      ->group(group);
+  value_option(c, "--max-iters", "K", "pass limit (default 100)")->group(group);
+  value_option(c, "--min-support", "M",
+               "stop before the working set drops below M points (0: never; default auto: from the cloud's "
+               "estimated noise, 32 for a clean scan up to 512)")
+      ->group(group);
+  value_option(c, "--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
+      ->group(group);
+}
+
+void add_run_options(Command& c) {
+  const std::string group = "Run";
+  value_option(c, "--threads", "T",
+               "worker threads (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, else every hardware thread)")
+      ->group(group);
+  flag_option(c, "--exact", "the direct evaluation of spec section 4 for every query (no fast path)")->group(group);
+  value_option(c, "--block-size", "N", "queries per scheduler task (default 256; results do not depend on it)")
+      ->group(group);
+  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group(group);
+  value_option(c, "--report", "FILE.json", "parameters, counts, seconds per stage, queries per second, stop reasons")
+      ->group(group);
+  flag_option(c, "--quiet", "no progress line and no summary")->group(group);
+}
+
+double number(const Args& a, const std::string& key, double fallback) {
+  const auto it = a.values.find(key);
+  if (it == a.values.end()) return fallback;
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(it->second, &used);
+    if (used != it->second.size() || !std::isfinite(v)) throw std::invalid_argument("");
+    return v;
+  } catch (const std::exception&) {
+    throw UsageError(key + " expects a number, got '" + it->second + "'");
+  }
+}
+
+std::size_t count(const Args& a, const std::string& key, std::size_t fallback) {
+  const double v = number(a, key, static_cast<double>(fallback));
+  if (v < 0 || v != std::floor(v) || v > 1e15) throw UsageError(key + " expects a non-negative integer");
+  return static_cast<std::size_t>(v);
+}
+
+std::optional<std::string> value(const Args& a, const std::string& key) {
+  const auto it = a.values.find(key);
+  return it == a.values.end() ? std::nullopt : std::optional(it->second);
+}
+
+std::string required(const Args& a, const std::string& key) {
+  auto v = value(a, key);
+  if (!v || v->empty()) throw UsageError("missing " + key);
+  return *v;
+}
+
+std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n, const char* form) {
+  auto d = value(a, key);
+  if (!d) return std::nullopt;
+  std::stringstream ss(*d);
+  std::string part;
+  std::vector<double> v;
+  while (std::getline(ss, part, ',')) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size() || !std::isfinite(v.back())) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw UsageError(key + " expects " + form);
+    }
+  }
+  if (v.size() != n) throw UsageError(key + " expects " + form);
+  return v;
+}
+
+Common common_from(const Args& a) {
+  Common c;
+  c.params = params_from(a);
+  if (a.has("--threads")) {
+    c.run.threads = static_cast<int>(count(a, "--threads", 0));
+    c.threads_from = "--threads";
+  } else if (const int omp = positive_env("OMP_NUM_THREADS")) {
+    c.run.threads = omp;
+    c.threads_from = "OMP_NUM_THREADS";
+  } else if (const int slurm = positive_env("SLURM_CPUS_PER_TASK")) {
+    c.run.threads = slurm;
+    c.threads_from = "SLURM_CPUS_PER_TASK";
+  } else {
+    c.threads_from = "hardware";
+  }
+  c.run.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
+  c.chunk = std::max<std::size_t>(1, count(a, "--chunk-size", c.chunk));
+  c.report = value(a, "--report");
+  c.quiet = a.flag("--quiet");
+  c.exact = a.flag("--exact");
+  c.run.exact = c.exact;
+  if (!c.quiet && ::isatty(2)) {
+    c.run.progress = [start = std::chrono::steady_clock::now()](std::size_t done, std::size_t total) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::fprintf(stderr, "\rprojecting %zu / %zu (%.0f%%), %.1f s", done, total, 100.0 * done / total, s);
+      if (done == total) std::fputc('\n', stderr);
+    };
+  }
+  return c;
+}
+
+int threads_of(const RunOptions& r) { return r.threads > 0 ? r.threads : tbb::info::default_concurrency(); }
+
+Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer) {
+  Prepared p;
+  timer.time("index", [&] {
+    if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
+  });
+  timer.time("spacing", [&] {
+    if (p.index) {
+      p.params = resolve(c.params, cloud.view(), *p.index, c.run);
+    } else {  // --exact: the defaults' estimates still read an index, built for them alone
+      const SpatialIndex estimates = build_index(cloud.view(), c.run);
+      p.params = resolve(c.params, cloud.view(), estimates, c.run);
+    }
+  });
+  return p;
+}
+
+io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
+  auto loaded = io::read_cloud(path, chunk);
+  if (loaded.cloud.empty()) throw InputError(path, "", "the cloud has no points");
+  return loaded;
+}
+
+std::string with_extension(const std::string& path, const std::string& ext) {
+  return std::filesystem::path(path).replace_extension(ext).string();
+}
+
+}  // namespace lsproj::cli

@@ -1,0 +1,67 @@
+// The one report builder and stage timer of every command: the JSON report (command, inputs,
+// parameters, counts, seconds per stage) opened before the work so that an unwritable path fails
+// fast, and the one-line summary on stderr.
+#pragma once
+
+#include "cli/command.hpp"
+#include "engine/fast_lsp.hpp"
+#include "io/atomic_file.hpp"
+
+#include <lsproj/projection.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace lsproj::cli {
+
+using json = nlohmann::ordered_json;
+
+// Seconds per named stage, in the order the stages first ran.
+class StageTimer {
+ public:
+  template <class F>
+  decltype(auto) time(const std::string& stage, F&& work) {
+    const auto t0 = std::chrono::steady_clock::now();
+    struct Record {  // adds the time however `work` ends
+      StageTimer& timer;
+      const std::string& stage;
+      std::chrono::steady_clock::time_point t0;
+      ~Record() { timer.add(stage, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()); }
+    } record{*this, stage, t0};
+    return work();
+  }
+  void add(const std::string& stage, double seconds);
+  double operator[](const std::string& stage) const;
+  json to_json() const;  // every stage, then "total"
+
+ private:
+  std::vector<std::pair<std::string, double>> seconds_;
+};
+
+class RunReport {
+ public:
+  // `path`: the --report file, if any. Sets "command" first.
+  RunReport(const std::string& command, const std::optional<std::string>& path);
+  json& operator[](const char* key) { return doc_[key]; }
+  const json& doc() const { return doc_; }
+  void set_run(const Common& c);                  // "threads" and where their count came from
+  void set_params(const ResolvedParams& params);  // "params"
+  // "projection": counts of the results, throughput over `seconds`, the fast path's statistics.
+  void set_projection(const std::vector<Projection>& results, double seconds, bool exact, const FastCounters& fast);
+  // Adds "seconds" and writes the file (when one was asked for).
+  void finish(const StageTimer& timer);
+
+ private:
+  json doc_;
+  std::optional<io::AtomicFile> file_;
+};
+
+// "thin: 20000 queries, h = ..., ... (converged ..., max-iters ..., min-support ...)" on stderr.
+void print_summary(const Common& c, const json& report);
+
+}  // namespace lsproj::cli
