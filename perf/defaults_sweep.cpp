@@ -1,11 +1,14 @@
 // Chooses the default scale factor (h = f x spacing) and min-support m: thins generated noisy scans
 // of known surfaces with each pair and prints the mean distance to the true surface after thinning,
-// relative to before. Usage: defaults_sweep [points] (default 20000).
+// relative to before. Usage: defaults_sweep [points=20000] [json=defaults_sweep.json].
 #include "engine/params.hpp"
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 #include "ops/thin.hpp"
 
+#include "perf/record.hpp"
+
+#include <nlohmann/json.hpp>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -15,6 +18,8 @@ using namespace lsproj;
 
 int main(int argc, char** argv) {
   const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 20000;
+  const std::string json_path = argc > 2 ? argv[2] : "defaults_sweep.json";
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   struct Case {
     std::string name;
     Cloud cloud;
@@ -53,6 +58,7 @@ int main(int argc, char** argv) {
         for (std::size_t i = 0; i < thinned.size(); ++i) after += c.distance(thinned.point(i));
         const double ratio = after / static_cast<double>(thinned.size()) / before;
         worst[fi][mi] = std::max(worst[fi][mi], ratio);
+        rows.push_back({{"scan", c.name}, {"scale_factor", f}, {"min_support", m}, {"error_ratio", ratio}});
         std::printf("  %6.3f", ratio);
       }
       std::printf("\n");
@@ -67,5 +73,7 @@ int main(int argc, char** argv) {
     for (double w : worst[fi]) std::printf("  %6.3f", w);
     std::printf("\n");
   }
+  perf::write_record(json_path, "defaults_sweep", argc, argv, rows);
+  std::printf("written: %s\n", json_path.c_str());
   return 0;
 }

@@ -10,6 +10,8 @@
 #include "kernels/weights.hpp"
 #include "scans.hpp"
 
+#include "perf/record.hpp"
+
 #include <nlohmann/json.hpp>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/info.h>
@@ -138,7 +140,7 @@ int main(int argc, char** argv) {
       }
     }
   }
-  std::ofstream(json_path) << rows.dump(2) << "\n";
+  perf::write_record(json_path, "fast_path", argc, argv, rows);
   std::printf("peers (PCL, CGAL) on the same scans: perf/peers\n");
   std::printf("written: %s\n", json_path.c_str());
   return 0;

@@ -17,6 +17,7 @@
 #include "ops/synthetic.hpp"
 #include "ops/thin.hpp"
 #include "io/image.hpp"
+#include "perf/record.hpp"
 
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
@@ -398,7 +399,9 @@ int main(int argc, char** argv) {
   }
   for (const auto& [name, make] : figures) {
     if (which != "all" && which != name) continue;
-    const json j = make(out);
+    json j = perf::record_head("figures", argc, argv);
+    j["figure"] = name;
+    j.update(make(out));
     std::ofstream(out + "/" + name + ".json") << j.dump(2) << "\n";
   }
   return 0;

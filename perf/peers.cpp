@@ -10,6 +10,8 @@
 #include "peer_smoothing.hpp"
 #include "scans.hpp"
 
+#include "perf/record.hpp"
+
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
@@ -93,7 +95,7 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
   }
-  std::ofstream(json_path) << rows.dump(2) << "\n";
+  perf::write_record(json_path, "peers", argc, argv, rows);
   std::printf("written: %s\n", json_path.c_str());
   return 0;
 }

@@ -8,6 +8,8 @@
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 
+#include "perf/record.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -91,7 +93,7 @@ int main(int argc, char** argv) {
                       {"mean_iterations", y.iters / trials}, {"mean_seconds", y.seconds / trials}});
     }
   }
-  std::ofstream(json_path) << rows.dump(2) << "\n";
+  perf::write_record(json_path, "register", argc, argv, rows);
   std::printf("written: %s\n", json_path.c_str());
   return 0;
 }

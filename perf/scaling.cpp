@@ -66,9 +66,10 @@ int main(int argc, char** argv) {
   const auto sizes = numbers(argc > 2 ? argv[2] : "1000000,4000000,20000000");
   const auto noise = numbers(argc > 3 ? argv[3] : "1,2,4");
   const int threads = tbb::info::default_concurrency();
-  nlohmann::ordered_json record = {{"command", "scaling " + json_path + " " + (argc > 2 ? argv[2] : "") + " " + (argc > 3 ? argv[3] : "")},
-                                   {"date", perf::now_utc()}, {"threads", threads}, {"shape", "unit sphere"}, {"jobs", nlohmann::json::array()}};
-  if (const char* commit = std::getenv("LSPROJ_COMMIT")) record["commit"] = commit;
+  nlohmann::ordered_json record = perf::record_head("scaling", argc, argv);
+  record["threads"] = threads;
+  record["shape"] = "unit sphere";
+  record["jobs"] = nlohmann::json::array();
   std::printf("| N | noise (spacings) | seconds | points/s | exact pass 1 | m heaviest | fallbacks | error before | error after |\n");
   std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (const double k : noise) {

@@ -9,6 +9,8 @@
 #include "ops/synthetic.hpp"
 #include "bspline_surface.hpp"
 
+#include "perf/record.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -65,7 +67,7 @@ int main(int argc, char** argv) {
                       {"fast_equals_direct", same}});
     }
   }
-  std::ofstream(json_path) << rows.dump(2) << "\n";
+  perf::write_record(json_path, "table1", argc, argv, rows);
   std::printf("times on 1 thread; the paper: 0.48 s for 20 queries on 300,000 points (Pentium IV 1.7 GHz)\n");
   std::printf("written: %s\n", json_path.c_str());
   return 0;

@@ -6,6 +6,8 @@
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 
+#include "perf/record.hpp"
+
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
@@ -51,7 +53,7 @@ int main(int argc, char** argv) {
                       {"qps_all_threads", qps[1]}, {"threads", all}, {"ratio", qps[1] / qps[0]}});
     }
   }
-  std::ofstream(out) << rows.dump(2) << "\n";
+  perf::write_record(out, "throughput", argc, argv, rows);
   std::printf("written: %s\n", out.c_str());
   return 0;
 }
