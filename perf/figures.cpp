@@ -89,7 +89,6 @@ json fig3(const std::string& out) {
   std::vector<Vec3> feet;
   const Cloud queries = perf::test_points(surface, feet);
   json rows = json::array();
-  std::vector<std::pair<double, double>> curve;
   std::printf("fig3: rho, relative error (N = 60000, sigma = rho x bounding-box diagonal, paper preset)\n");
   for (int k = 0; k <= 10; ++k) {
     const double rho = 0.001 * k;
@@ -113,22 +112,10 @@ json fig3(const std::string& out) {
     for (std::size_t q = 0; q < r.size(); ++q) err += (r[q].point - feet[q]).norm() / (queries.point(q) - feet[q]).norm();
     err /= static_cast<double>(r.size());
     std::printf("  %.3f  %.4e\n", rho, err);
-    curve.emplace_back(rho, err);
     rows.push_back({{"rho", rho}, {"relative_error", err}});
   }
-  io::Picture pic(640, 400);
-  const double ymax = std::max_element(curve.begin(), curve.end(), [](auto& a, auto& b) { return a.second < b.second; })->second * 1.1;
-  auto px = [](double rho) { return 60 + rho / 0.01 * 540; };
-  auto py = [&](double e) { return 360 - e / ymax * 320; };
-  pic.line(60, 360, 600, 360, 1.5, kBlack);
-  pic.line(60, 360, 60, 30, 1.5, kBlack);
-  for (int k = 0; k <= 10; ++k) pic.line(px(0.001 * k), 360, px(0.001 * k), 366, 1, kBlack);
-  for (std::size_t i = 0; i < curve.size(); ++i) {
-    if (i) pic.line(px(curve[i - 1].first), py(curve[i - 1].second), px(curve[i].first), py(curve[i].second), 2, kBlue);
-    pic.dot(px(curve[i].first), py(curve[i].second), 4, kRed);
-  }
-  pic.write_png(out + "/fig3.png");
-  return {{"figure", 3}, {"y_axis_max", ymax}, {"rows", rows}};
+  // The plot is drawn from these rows, with axes and labels, by scripts/docs.py (docs/plots/fig3.png).
+  return {{"rows", rows}};
 }
 
 // A closed planar B-spline through 8 points: the curve of Fig. 4.

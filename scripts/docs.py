@@ -1,0 +1,197 @@
+#!/usr/bin/python3
+"""Regenerates the generated parts of docs/ so that re-running a benchmark never means editing prose.
+
+  <!-- help:CMD --> ... <!-- end -->    the output of `lsproj CMD --help` (docs/commands/*.md)
+  <!-- table:NAME --> ... <!-- end -->  a table from the latest record of benchmark NAME in perf/results/
+  <!-- plot:NAME --> ... <!-- end -->   a matplotlib plot (PNG under docs/plots/) from that record
+
+Usage: scripts/docs.py [--lsproj build/lsproj] [--check]   (--check: exit 1 where a page would change)
+Run it with Debian's /usr/bin/python3 (python3-matplotlib) for the plots.
+"""
+import argparse
+import glob
+import json
+import os
+import re
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CHECK_ONLY = False
+BLOCK = re.compile(r"(<!-- (help|table|plot):([\w-]+) -->\n)(.*?)(<!-- end -->)", re.S)
+
+
+def latest(name):
+    """The newest record (by its date, then its file name) of a benchmark: perf/results/NAME-*.json."""
+    best = None
+    for path in glob.glob(os.path.join(ROOT, "perf", "results", name + "-*.json")):
+        with open(path) as f:
+            doc = json.load(f)
+        if isinstance(doc, list):  # records written before the record head existed
+            doc = {"rows": doc, "date": "", "command": "", "commit": ""}
+        key = (doc.get("date", ""), path)
+        if best is None or key > best[0]:
+            best = (key, path, doc)
+    if best is None:
+        sys.exit(f"docs.py: no record perf/results/{name}-*.json")
+    return best[1], best[2]
+
+
+def source_line(path, doc):
+    parts = [f"`{doc['command']}`" if doc.get("command") else None, doc.get("machine"), doc.get("date"),
+             f"commit {doc['commit'][:7]}" if doc.get("commit") else None]
+    return "From `" + os.path.relpath(path, ROOT) + "`: " + ", ".join(p for p in parts if p) + ".\n\n"
+
+
+def md_table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def table_scaling(doc):
+    rows = [[f"{j['n']:,}", f"{j['noise_spacings']:g}", f"{j['seconds']:.2f}", f"{j['points_per_second']:,.0f}",
+             j["exact_pass_one"], f"{j['min_support_heaviest']:,}", f"{j['error_before']:.3e} → {j['error_after']:.3e}"]
+            for j in doc["jobs"]]
+    exps = ", ".join(f"{float(k):g} spacings {b:.3f}" for k, b in doc["exponents"].items())
+    return md_table(["N", "noise (spacings)", "seconds", "points/s", "exact pass 1", "m heaviest",
+                     "error before → after"], rows) + f"\nFitted exponent b of time ~ N^b: {exps}.\n"
+
+
+def table_fast_path(doc):
+    rows = [[f"{r['n']:,}", r["preset"], r["queries"], f"{r['fast_qps_1_thread']:,.0f}",
+             f"{r['fast_qps_all_threads']:,.0f}", f"{r['direct_qps_all_threads']:,.0f}", f"{r['fast_over_direct']:.0f}",
+             f"{r['threads_scaling']:.2f}", f"{r['gather_floor_qps']:,.0f}", f"{r['fraction_of_floor']:.3f}",
+             f"{100 * r['exact_pass_one_rate']:.2f} %", f"{100 * r['fallback_rate']:.2f} %"] for r in doc["rows"]]
+    return md_table(["N", "preset", "queries", "fast, 1 thread q/s", "fast, all threads q/s", "direct q/s",
+                     "fast / direct", "threads / 1", "gather floor q/s", "fast / floor", "exact pass 1",
+                     "fallbacks"], rows)
+
+
+def table_table1(doc):
+    rows = [[f"{r['n']:,}", r["preset"], r.get("fit", ""), f"{r['h']:.3g}", f"{r['mean_passes']:.2f}",
+             f"{r['mean_sub_cloud']:.1f}", f"{r['direct_seconds']:.4f}", f"{r['fast_seconds']:.4f}",
+             f"{r['relative_error']:.3e}", "yes" if r.get("fast_equals_direct") else "no"] for r in doc["rows"]]
+    return md_table(["N", "preset", "fit", "h", "mean passes", "mean final sub-cloud", "direct s", "fast s (incl. index)",
+                     "relative error", "fast = direct"], rows)
+
+
+def table_normals(doc):
+    methods = sorted({r["method"] for r in doc["rows"]}, key=lambda m: (not m.startswith("lsp"), m))
+    cells = {}
+    for r in doc["rows"]:
+        cells[(r["shape"], r["noise_over_spacing"], r["method"])] = r
+    keys = sorted({(r["shape"], r["noise_over_spacing"]) for r in doc["rows"]})
+    rows = []
+    for shape, noise in keys:
+        row = [shape, f"{noise:g}"]
+        for m in methods:
+            c = cells.get((shape, noise, m))
+            row.append(f"{c['mean_angle_error_deg']:.3g}° / {c['oriented_fraction']:.4f}" if c else "")
+        rows.append(row)
+    return md_table(["shape", "noise / spacing"] + methods, rows) + "\nCells: mean angle error / fraction oriented.\n"
+
+
+def table_min_support_rule(doc):
+    rows = [[name, f"{r['wall_seconds']:.1f}", f"{r['queries_per_second']:,.0f}", r["exact_pass_one"],
+             f"{r['min_support_heaviest']:,}", f"{r['peak_kb'] / 1e6:.2f}"] for name, r in doc["runs"].items()]
+    return f"{doc['scan']}.\n\n" + md_table(["code", "wall s", "queries/s", "exact pass 1", "m heaviest", "peak GB"], rows)
+
+
+def table_register(doc):
+    keys = list(doc["rows"][0].keys())
+    return md_table(keys, [[f"{r[k]:.4g}" if isinstance(r[k], float) else r[k] for k in keys] for r in doc["rows"]])
+
+
+TABLES = {"scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
+          "min-support-rule": table_min_support_rule, "register": table_register, "throughput": table_register,
+          "peers": table_register}
+
+
+def plot_scaling(doc, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for k, b in doc["exponents"].items():
+        jobs = [j for j in doc["jobs"] if f"{j['noise_spacings']:g}" == f"{float(k):g}"]
+        ax.loglog([j["n"] for j in jobs], [j["seconds"] for j in jobs], "o-",
+                  label=f"noise {float(k):g} spacings (time ~ N^{b:.2f})")
+    ax.set_xlabel("points N")
+    ax.set_ylabel("wall time of the thinning job (s)")
+    ax.set_title(f"Whole thinning jobs on a noisy unit sphere, {doc['threads']} threads")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def plot_fig3(doc, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot([r["rho"] for r in doc["rows"]], [r["relative_error"] for r in doc["rows"]], "o-",
+            label="paper preset, 20 test points")
+    ax.set_xlabel("noise thickness ρ (σ / bounding-box diagonal)")
+    ax.set_ylabel("relative error of the projection")
+    ax.set_title("Fig. 3: Table 1's projection error against noise, N = 60,000")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+PLOTS = {"scaling": plot_scaling, "fig3": plot_fig3}
+# Records that live beside their pictures rather than in perf/results.
+PICTURE_RECORDS = {"fig3": "perf/pictures/fig3.json"}
+
+
+def fill(text, lsproj, page_dir):
+    def replace(m):
+        kind, name = m.group(2), m.group(3)
+        if kind == "help":
+            body = subprocess.run([lsproj, name, "--help"], check=True, capture_output=True, text=True).stdout
+            return m.group(1) + "```\n" + body.rstrip() + "\n```\n" + m.group(5)
+        if name in PICTURE_RECORDS:
+            path = os.path.join(ROOT, PICTURE_RECORDS[name])
+            with open(path) as f:
+                doc = json.load(f)
+        else:
+            path, doc = latest(name)
+        if kind == "table":
+            return m.group(1) + source_line(path, doc) + TABLES[name](doc) + m.group(5)
+        png = os.path.join(ROOT, "docs", "plots", name + ".png")
+        if not CHECK_ONLY:
+            os.makedirs(os.path.dirname(png), exist_ok=True)
+            PLOTS[name](doc, png)
+        return m.group(1) + f"![{name}]({os.path.relpath(png, page_dir)})\n\n" + source_line(path, doc) + m.group(5)
+    return BLOCK.sub(replace, text)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--lsproj", default=os.path.join(ROOT, "build", "lsproj"))
+    ap.add_argument("--check", action="store_true")
+    args = ap.parse_args()
+    global CHECK_ONLY
+    CHECK_ONLY = args.check
+    changed = []
+    for page in sorted(glob.glob(os.path.join(ROOT, "docs", "**", "*.md"), recursive=True)):
+        with open(page) as f:
+            text = f.read()
+        new = fill(text, args.lsproj, os.path.dirname(page))
+        if new != text:
+            changed.append(os.path.relpath(page, ROOT))
+            if not args.check:
+                with open(page, "w") as f:
+                    f.write(new)
+    for c in changed:
+        print(("stale: " if args.check else "updated: ") + c)
+    return 1 if args.check and changed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
