@@ -27,7 +27,8 @@ extern "C" void on_fatal_signal(int sig) {
 }
 
 bool is_success(const CLI::ParseError& e) {
-  return e.get_name() == "CallForHelp" || e.get_name() == "CallForAllHelp" || e.get_name() == "CallForVersion";
+  return e.get_name() == "CallForHelp" || e.get_name() == "CallForAllHelp" ||
+         e.get_name() == "CallForVersion";
 }
 
 int run_parsed(const std::vector<Command>& commands) {
@@ -40,17 +41,19 @@ int run_parsed(const std::vector<Command>& commands) {
 
 int run(const std::vector<std::string>& argv) {
   for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, on_fatal_signal);
-  CLI::App app("Least-squares projection of points onto raw point clouds, and the operations on it.", "lsproj");
+  CLI::App app("Least-squares projection of points onto raw point clouds, and the operations on it.",
+               "lsproj");
   app.set_version_flag("--version", std::string("lsproj ") + kVersion);
   app.require_subcommand(1, 1);
   app.footer(kFooter);
-  const std::vector<Command> commands = {add_info(app),     add_project(app), add_thin(app),
-                                         add_normals(app),  add_register(app), add_curve(app),
-                                         add_contour(app),  add_demo(app)};
+  const std::vector<Command> commands = {add_info(app),    add_project(app),  add_thin(app),
+                                         add_normals(app), add_register(app), add_curve(app),
+                                         add_contour(app), add_demo(app)};
   for (const Command& c : commands) c.app->footer(kFooter);
   try {
-    const bool known = std::any_of(commands.begin(), commands.end(),
-                                   [&](const Command& c) { return !argv.empty() && c.app->get_name() == argv[0]; });
+    const bool known = std::any_of(commands.begin(), commands.end(), [&](const Command& c) {
+      return !argv.empty() && c.app->get_name() == argv[0];
+    });
     if (!argv.empty() && !argv[0].empty() && argv[0][0] != '-' && !known)
       throw UsageError("unknown command '" + argv[0] + "'");
     std::vector<std::string> reversed(argv.rbegin(), argv.rend());
@@ -58,10 +61,12 @@ int run(const std::vector<std::string>& argv) {
     return run_parsed(commands);
   } catch (const CLI::ParseError& e) {
     if (is_success(e)) return app.exit(e, std::cout, std::cerr) == 0 ? kOk : kUsage;
-    std::fprintf(stderr, "lsproj: %s\nRun 'lsproj --help' or 'lsproj COMMAND --help' for the options.\n", e.what());
+    std::fprintf(stderr, "lsproj: %s\nRun 'lsproj --help' or 'lsproj COMMAND --help' for the options.\n",
+                 e.what());
     return kUsage;
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "lsproj: %s\nRun 'lsproj --help' or 'lsproj COMMAND --help' for the options.\n", e.what());
+    std::fprintf(stderr, "lsproj: %s\nRun 'lsproj --help' or 'lsproj COMMAND --help' for the options.\n",
+                 e.what());
     return kUsage;
   } catch (const InputError& e) {
     std::fprintf(stderr, "lsproj: %s\n", e.what());

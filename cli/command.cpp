@@ -39,8 +39,10 @@ Params params_from(const Args& a) {
     p = Params::paper();
   }
   if (auto s = value(a, "--scale")) {
-    if (*s == "auto") p.scale.reset();
-    else p.scale = number(a, "--scale", 1.0);
+    if (*s == "auto")
+      p.scale.reset();
+    else
+      p.scale = number(a, "--scale", 1.0);
   }
   if (a.has("--eps")) p.eps = number(a, "--eps", 0.0);
   if (a.has("--max-iters")) {
@@ -70,7 +72,8 @@ int positive_env(const char* name) {
 
 }  // namespace
 
-CLI::Option* value_option(Command& c, const std::string& names, const std::string& type, const std::string& help) {
+CLI::Option* value_option(Command& c, const std::string& names, const std::string& type,
+                          const std::string& help) {
   const std::string key = key_of(names);
   return c.app
       ->add_option_function<std::string>(
@@ -80,7 +83,8 @@ CLI::Option* value_option(Command& c, const std::string& names, const std::strin
 
 CLI::Option* flag_option(Command& c, const std::string& names, const std::string& help) {
   const std::string key = key_of(names);
-  return c.app->add_flag_callback(names, [args = c.args, key] { args->flags[key] = true; }, help);
+  return c.app->add_flag_callback(
+      names, [args = c.args, key] { args->flags[key] = true; }, help);
 }
 
 CLI::Option* positional(Command& c, const std::string& name, const std::string& help) {
@@ -92,13 +96,15 @@ CLI::Option* positional(Command& c, const std::string& name, const std::string& 
 
 void add_projection_options(Command& c) {
   const std::string group = "Projection";
-  value_option(c, "--fit", "quadric|mean",
-               "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
-               "(default), or the paper's weighted mean p*")
+  value_option(
+      c, "--fit", "quadric|mean",
+      "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
+      "(default), or the paper's weighted mean p*")
       ->group(group);
-  value_option(c, "--scale", "H|auto",
-               "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
-               "min-support)")
+  value_option(
+      c, "--scale", "H|auto",
+      "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
+      "min-support)")
       ->group(group);
   value_option(c, "--scale-factor", "F", "h = F x the median point spacing instead")->group(group);
   value_option(c, "--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)")
@@ -108,20 +114,25 @@ void add_projection_options(Command& c) {
                "stop before the working set drops below M points (0: never; default auto: from the cloud's "
                "estimated noise, 32 for a clean scan up to 512)")
       ->group(group);
-  value_option(c, "--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
+  value_option(c, "--preset", "paper",
+               "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
       ->group(group);
 }
 
 void add_run_options(Command& c) {
   const std::string group = "Run";
-  value_option(c, "--threads", "T",
-               "worker threads (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, else every hardware thread)")
+  value_option(
+      c, "--threads", "T",
+      "worker threads (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, else every hardware thread)")
       ->group(group);
-  flag_option(c, "--exact", "the direct evaluation of spec section 4 for every query (no fast path)")->group(group);
-  value_option(c, "--block-size", "N", "queries per scheduler task (default 256; results do not depend on it)")
+  flag_option(c, "--exact", "the direct evaluation of spec section 4 for every query (no fast path)")
+      ->group(group);
+  value_option(c, "--block-size", "N",
+               "queries per scheduler task (default 256; results do not depend on it)")
       ->group(group);
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group(group);
-  value_option(c, "--report", "FILE.json", "parameters, counts, seconds per stage, queries per second, stop reasons")
+  value_option(c, "--report", "FILE.json",
+               "parameters, counts, seconds per stage, queries per second, stop reasons")
       ->group(group);
   flag_option(c, "--quiet", "no progress line and no summary")->group(group);
 }
@@ -156,7 +167,8 @@ std::string required(const Args& a, const std::string& key) {
   return *v;
 }
 
-std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n, const char* form) {
+std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n,
+                                              const char* form) {
   auto d = value(a, key);
   if (!d) return std::nullopt;
   std::stringstream ss(*d);
@@ -206,7 +218,9 @@ Common common_from(const Args& a) {
   return c;
 }
 
-int threads_of(const RunOptions& r) { return r.threads > 0 ? r.threads : tbb::info::default_concurrency(); }
+int threads_of(const RunOptions& r) {
+  return r.threads > 0 ? r.threads : tbb::info::default_concurrency();
+}
 
 Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer) {
   Prepared p;

@@ -43,7 +43,8 @@ struct Command {
 };
 
 // Registers a value option ("--name,-n" style names; the first long name is its key) or a flag.
-CLI::Option* value_option(Command& c, const std::string& names, const std::string& type, const std::string& help);
+CLI::Option* value_option(Command& c, const std::string& names, const std::string& type,
+                          const std::string& help);
 CLI::Option* flag_option(Command& c, const std::string& names, const std::string& help);
 CLI::Option* positional(Command& c, const std::string& name, const std::string& help);
 
@@ -58,7 +59,8 @@ std::size_t count(const Args& a, const std::string& key, std::size_t fallback);
 std::optional<std::string> value(const Args& a, const std::string& key);
 std::string required(const Args& a, const std::string& key);
 // A comma-separated list of `n` finite numbers ("X,Y,Z"), or nullopt when the option is absent.
-std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n, const char* form);
+std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n,
+                                              const char* form);
 
 // The run of a projecting command: parameters, run options and reporting.
 struct Common {

@@ -1,11 +1,11 @@
 // lsproj contour --image IMAGE --threshold T -o OUT.json: the contour of an image (spec §5.4): its
 // thresholded pixels as a 2-D cloud, a circle projected onto it round after round, a closed B-spline,
 // and the contour drawn over the image.
+#include "ops/contour.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
 #include "io/bspline.hpp"
 #include "io/image.hpp"
-#include "ops/contour.hpp"
 
 #include <lsproj/errors.hpp>
 
@@ -105,10 +105,13 @@ int run_contour(const Args& a) {
 Command add_contour(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("contour", "The contour of a greyscale image as a closed B-spline");
-  value_option(c, "--image", "IMAGE.pgm|png", "the image (PGM or PNG, greyscale or colour read as grey)")->required();
+  value_option(c, "--image", "IMAGE.pgm|png", "the image (PGM or PNG, greyscale or colour read as grey)")
+      ->required();
   value_option(c, "--threshold", "T", "pixels at or above T (0-255) form the 2-D cloud")->required();
-  value_option(c, "-o,--output", "OUT.json", "the start and final curves, the rounds and the B-spline")->required();
-  value_option(c, "--circle", "CX,CY,R", "the starting circle in pixels (default: about the cloud's bounding box)");
+  value_option(c, "-o,--output", "OUT.json", "the start and final curves, the rounds and the B-spline")
+      ->required();
+  value_option(c, "--circle", "CX,CY,R",
+               "the starting circle in pixels (default: about the cloud's bounding box)");
   flag_option(c, "--boundary", "only the pixels on the thresholded region's boundary");
   value_option(c, "--png", "OUT.png", "the contour drawn over the image (default: OUT with .png)");
   value_option(c, "--samples", "N", "points along the curve (default 128)");

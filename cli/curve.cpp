@@ -1,9 +1,9 @@
 // lsproj curve --cloud CLOUD --curve CURVE -o OUT.json: a curve onto a cloud (spec §5.3): sampled,
 // LSP-projected, smoothed and interpolated by a B-spline; the B-spline densely sampled beside it.
+#include "ops/curve.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
 #include "io/bspline.hpp"
-#include "ops/curve.hpp"
 
 #include <lsproj/errors.hpp>
 
@@ -27,7 +27,8 @@ namespace {
 
 // The curve file's samples: a B-spline (.json) sampled evenly in its parameter, or a polyline (any
 // point format) sampled evenly by arc length.
-std::vector<Vec3> curve_samples(const std::string& path, std::size_t samples, std::size_t chunk, std::string& kind) {
+std::vector<Vec3> curve_samples(const std::string& path, std::size_t samples, std::size_t chunk,
+                                std::string& kind) {
   if (std::filesystem::path(path).extension() == ".json") {
     kind = "bspline";
     return sample_curve(io::read_bspline(path), samples);
@@ -88,8 +89,8 @@ int run_curve(const Args& a) {
   report["points"] = cloud.cloud.size();
   report.finish(timer);
   if (!c.quiet)
-    std::fprintf(stderr, "curve: %zu samples projected onto %zu points, B-spline with %zu control points\n", samples,
-                 cloud.cloud.size(), r.curve.control.size());
+    std::fprintf(stderr, "curve: %zu samples projected onto %zu points, B-spline with %zu control points\n",
+                 samples, cloud.cloud.size(), r.curve.control.size());
   return 0;
 }
 
@@ -102,10 +103,13 @@ Command add_curve(CLI::App& app) {
   value_option(c, "--curve", "CURVE.xyz|CURVE.json",
                "the curve: a polyline (any point format) or a B-spline (JSON: degree, knots, control_points)")
       ->required();
-  value_option(c, "-o,--output", "OUT.json", "samples, projected and smoothed points, and the B-spline")->required();
+  value_option(c, "-o,--output", "OUT.json", "samples, projected and smoothed points, and the B-spline")
+      ->required();
   value_option(c, "--samples", "N", "points along the curve (default 200)");
-  value_option(c, "--smooth", "L", "lambda of the second-difference fairing of the projected points (default 1)");
-  value_option(c, "--xyz", "OUT.xyz", "the fitted B-spline sampled at 10 x N points (default: OUT with .xyz)");
+  value_option(c, "--smooth", "L",
+               "lambda of the second-difference fairing of the projected points (default 1)");
+  value_option(c, "--xyz", "OUT.xyz",
+               "the fitted B-spline sampled at 10 x N points (default: OUT with .xyz)");
   add_projection_options(c);
   add_run_options(c);
   c.run = run_curve;

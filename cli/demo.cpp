@@ -24,10 +24,12 @@ struct DemoSurface {
 
 DemoSurface demo_surface(const std::string& name) {
   if (name == "sphere")
-    return {name, [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_sphere(n, 1.0, sigma, seed); },
+    return {name,
+            [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_sphere(n, 1.0, sigma, seed); },
             [](const Vec3& p) { return distance_to_sphere(p, 1.0); }, "sphere of radius 1"};
   if (name == "wave")
-    return {name, [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_wave(n, 0.1, sigma, seed); },
+    return {name,
+            [](std::size_t n, double sigma, std::uint64_t seed) { return noisy_wave(n, 0.1, sigma, seed); },
             [](const Vec3& p) { return distance_to_wave(p, 0.1); },
             "height field z = 0.1 sin 2pi x sin 2pi y on the unit square"};
   throw UsageError("unknown --surface '" + name + "' (known: sphere, wave)");
@@ -65,8 +67,8 @@ int run_demo(const Args& a) {
                     {"mean_distance_after", after}};
   report.finish(timer);
   const auto& p = report["projection"];
-  std::printf("demo: %s, %zu points, Gaussian noise sigma %g along the normals\n", surface.description.c_str(), n,
-              sigma);
+  std::printf("demo: %s, %zu points, Gaussian noise sigma %g along the normals\n",
+              surface.description.c_str(), n, sigma);
   std::printf("mean distance to the true surface: before %.6g, after %.6g (%.2fx closer)\n", before, after,
               after > 0 ? before / after : 0.0);
   std::printf("thinned %zu points in %.3f s: %.0f points/s on %d threads (h = %.4g, min-support %zu)\n", n,
@@ -80,7 +82,8 @@ int run_demo(const Args& a) {
 
 Command add_demo(CLI::App& app) {
   Command c;
-  c.app = app.add_subcommand("demo", "Generate a noisy scan of a known surface, thin it, and print the error");
+  c.app =
+      app.add_subcommand("demo", "Generate a noisy scan of a known surface, thin it, and print the error");
   value_option(c, "--surface", "sphere|wave",
                "sphere: radius 1 (default); wave: z = 0.1 sin 2pi x sin 2pi y on the unit square");
   value_option(c, "--points", "N", "points of the scan (default 20000)");

@@ -1,8 +1,8 @@
 // lsproj normals INPUT -o OUTPUT: oriented normals (spec §5.2); every input attribute kept, nx ny nz
 // added (float32) or overwritten where the input has them.
+#include "ops/normals.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
-#include "ops/normals.hpp"
 
 namespace lsproj::cli {
 
@@ -10,14 +10,21 @@ namespace {
 
 NormalOptions normal_options_from(const Args& a) {
   NormalOptions o;
-  const std::string orient = value(a, "--orient").value_or("mst"), method = value(a, "--method").value_or("fit");
-  if (orient == "none") o.orient = Orientation::none;
-  else if (orient != "mst") throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
-  if (method == "projection") o.method = NormalMethod::projection;
-  else if (method == "pca") o.method = NormalMethod::pca;
-  else if (method != "fit") throw UsageError("unknown --method '" + method + "' (known: fit, pca, projection)");
+  const std::string orient = value(a, "--orient").value_or("mst"),
+                    method = value(a, "--method").value_or("fit");
+  if (orient == "none")
+    o.orient = Orientation::none;
+  else if (orient != "mst")
+    throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
+  if (method == "projection")
+    o.method = NormalMethod::projection;
+  else if (method == "pca")
+    o.method = NormalMethod::pca;
+  else if (method != "fit")
+    throw UsageError("unknown --method '" + method + "' (known: fit, pca, projection)");
   o.neighbours = count(a, "--neighbours", o.neighbours);
-  if (o.neighbours < 2 || o.neighbours > 1000) throw UsageError("--neighbours expects an integer in [2, 1000]");
+  if (o.neighbours < 2 || o.neighbours > 1000)
+    throw UsageError("--neighbours expects an integer in [2, 1000]");
   return o;
 }
 
@@ -68,19 +75,18 @@ int run_normals(const Args& a) {
   report["orient"] = options.orient == Orientation::mst ? "mst" : "none";
   report["neighbours"] = options.neighbours;
   report["points"] = cloud.size();
-  report["normals"] = {{"from_fit", stats.from_fit},
-                       {"from_projection", stats.from_projection},
-                       {"from_pca", stats.from_pca},
-                       {"flipped", stats.flipped},
-                       {"components", stats.components},
-                       {"points_per_second", seconds > 0 ? cloud.size() / seconds : 0.0}};
+  report["normals"] = {
+      {"from_fit", stats.from_fit},     {"from_projection", stats.from_projection},
+      {"from_pca", stats.from_pca},     {"flipped", stats.flipped},
+      {"components", stats.components}, {"points_per_second", seconds > 0 ? cloud.size() / seconds : 0.0}};
   report.finish(timer);
   if (!c.quiet)
-    std::fprintf(stderr,
-                 "normals: %zu points, h = %.6g, %zu from the fitted surface, %zu from the projection, %zu by PCA, "
-                 "%zu flipped, %zu components, %.0f points/s\n",
-                 cloud.size(), prep.params.h, stats.from_fit, stats.from_projection, stats.from_pca, stats.flipped,
-                 stats.components, report["normals"]["points_per_second"].get<double>());
+    std::fprintf(
+        stderr,
+        "normals: %zu points, h = %.6g, %zu from the fitted surface, %zu from the projection, %zu by PCA, "
+        "%zu flipped, %zu components, %.0f points/s\n",
+        cloud.size(), prep.params.h, stats.from_fit, stats.from_projection, stats.from_pca, stats.flipped,
+        stats.components, report["normals"]["points_per_second"].get<double>());
   return 0;
 }
 
@@ -90,13 +96,16 @@ Command add_normals(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("normals", "Oriented normals of a scan (nx ny nz added to every point)");
   positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las)");
-  value_option(c, "-o,--output", "OUTPUT", "the scan with nx ny nz (.ply .xyz .csv: LAS has no normal fields)")
+  value_option(c, "-o,--output", "OUTPUT",
+               "the scan with nx ny nz (.ply .xyz .csv: LAS has no normal fields)")
       ->required();
-  value_option(c, "--method", "fit|pca|projection",
-               "fit: the normal of the surface fitted to each point's final LSP working set, at p* (default; PCA "
-               "where the fit kept the mean); pca: PCA of that working set; projection: the paper's direction "
-               "p* - p, PCA only where p* = p");
-  value_option(c, "--orient", "mst|none", "propagate a consistent sign over the k-neighbour graph's MST (default mst)");
+  value_option(
+      c, "--method", "fit|pca|projection",
+      "fit: the normal of the surface fitted to each point's final LSP working set, at p* (default; PCA "
+      "where the fit kept the mean); pca: PCA of that working set; projection: the paper's direction "
+      "p* - p, PCA only where p* = p");
+  value_option(c, "--orient", "mst|none",
+               "propagate a consistent sign over the k-neighbour graph's MST (default mst)");
   value_option(c, "--neighbours", "K", "k of that graph, and the fewest points a PCA uses (default 10)");
   add_projection_options(c);
   add_run_options(c);

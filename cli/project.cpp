@@ -18,8 +18,10 @@ std::optional<Vec3> direction_from(const Args& a) {
 
 Cloud projection_cloud(const std::vector<Projection>& results) {
   Cloud out;
-  const std::size_t nx = out.add_attribute("nx", ScalarType::f64), ny = out.add_attribute("ny", ScalarType::f64),
-                    nz = out.add_attribute("nz", ScalarType::f64), t = out.add_attribute("t", ScalarType::f64),
+  const std::size_t nx = out.add_attribute("nx", ScalarType::f64),
+                    ny = out.add_attribute("ny", ScalarType::f64),
+                    nz = out.add_attribute("nz", ScalarType::f64),
+                    t = out.add_attribute("t", ScalarType::f64),
                     it = out.add_attribute("iterations", ScalarType::u32),
                     sup = out.add_attribute("support", ScalarType::u32),
                     stop = out.add_attribute("stop", ScalarType::u8);
@@ -83,7 +85,8 @@ int run_project(const Args& a) {
 
 Command add_project(CLI::App& app) {
   Command c;
-  c.app = app.add_subcommand("project", "Project query points onto a cloud (PointLSP, or DP along a direction)");
+  c.app =
+      app.add_subcommand("project", "Project query points onto a cloud (PointLSP, or DP along a direction)");
   value_option(c, "--cloud", "CLOUD", "the cloud projected onto")->required();
   value_option(c, "--queries", "QUERIES", "the points to project")->required();
   value_option(c, "-o,--output", "OUT",

@@ -1,9 +1,9 @@
 // lsproj register --source A --target B -o T.txt: ICP of the source onto the target with LSP (or
 // closest-point) pairs (spec §5.5); writes the 4 x 4 transform.
+#include "ops/register.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
 #include "io/transform.hpp"
-#include "ops/register.hpp"
 
 #include <cstdio>
 
@@ -14,8 +14,10 @@ namespace {
 IcpOptions icp_options_from(const Args& a) {
   IcpOptions o;
   const std::string pairing = value(a, "--pairing").value_or("lsp");
-  if (pairing == "closest") o.pairing = Correspondence::closest_point;
-  else if (pairing != "lsp") throw UsageError("unknown --pairing '" + pairing + "' (known: lsp, closest)");
+  if (pairing == "closest")
+    o.pairing = Correspondence::closest_point;
+  else if (pairing != "lsp")
+    throw UsageError("unknown --pairing '" + pairing + "' (known: lsp, closest)");
   const std::size_t iters = count(a, "--icp-iters", static_cast<std::size_t>(o.max_iters));
   if (iters < 1 || iters > 100000) throw UsageError("--icp-iters expects an integer in [1, 100000]");
   o.max_iters = static_cast<int>(iters);
@@ -40,12 +42,14 @@ int run_register(const Args& a) {
   for_target.exact = c.exact || o.pairing == Correspondence::closest_point;  // no LSP index needed then
   const Prepared prep = prepare(target.cloud, for_target, timer);
   const IcpResult r = timer.time("project", [&] {
-    return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, c.run, prep.index_or_null());
+    return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, c.run,
+                        prep.index_or_null());
   });
   out.write(io::format_transform(r.transform));
   out.commit();
   std::fputs(io::format_transform(r.transform).c_str(), stdout);
-  std::printf("rms %.9g after %d iterations (%s)\n", r.rms, r.iterations, r.converged ? "converged" : "iteration limit");
+  std::printf("rms %.9g after %d iterations (%s)\n", r.rms, r.iterations,
+              r.converged ? "converged" : "iteration limit");
 
   report["source"] = source_path;
   report["target"] = target_path;
@@ -55,7 +59,8 @@ int run_register(const Args& a) {
   report.set_params(prep.params);
   report["points"] = {{"source", source.cloud.size()}, {"target", target.cloud.size()}};
   json rows = json::array();
-  for (int i = 0; i < 4; ++i) rows.push_back({r.transform(i, 0), r.transform(i, 1), r.transform(i, 2), r.transform(i, 3)});
+  for (int i = 0; i < 4; ++i)
+    rows.push_back({r.transform(i, 0), r.transform(i, 1), r.transform(i, 2), r.transform(i, 3)});
   report["transform"] = rows;
   report["rms"] = r.rms;
   report["iterations"] = r.iterations;
@@ -69,11 +74,14 @@ int run_register(const Args& a) {
 
 Command add_register(CLI::App& app) {
   Command c;
-  c.app = app.add_subcommand("register", "Rigid registration of one cloud onto another by ICP with LSP pairs");
+  c.app =
+      app.add_subcommand("register", "Rigid registration of one cloud onto another by ICP with LSP pairs");
   value_option(c, "--source", "A", "the cloud that moves")->required();
   value_option(c, "--target", "B", "the cloud it is registered onto")->required();
-  value_option(c, "-o,--output", "T.txt", "the 4 x 4 transform taking the source onto the target")->required();
-  value_option(c, "--pairing", "lsp|closest", "pairs: LSP projections onto the target (default) or closest points");
+  value_option(c, "-o,--output", "T.txt", "the 4 x 4 transform taking the source onto the target")
+      ->required();
+  value_option(c, "--pairing", "lsp|closest",
+               "pairs: LSP projections onto the target (default) or closest points");
   value_option(c, "--init", "T.txt", "start from this 4 x 4 transform (default: the identity)");
   value_option(c, "--icp-iters", "N", "ICP iteration limit (default 60)");
   add_projection_options(c);

@@ -45,9 +45,14 @@ void RunReport::set_run(const Common& c) {
 }
 
 void RunReport::set_params(const ResolvedParams& r) {
-  doc_["params"] = {{"h", r.h},           {"auto_scale", r.auto_scale},   {"spacing", r.spacing},
-                    {"eps", r.eps},       {"max_iters", r.max_iters},     {"min_support", r.min_support},
-                    {"fit", name_of(r.fit)}, {"noise", r.noise}};
+  doc_["params"] = {{"h", r.h},
+                    {"auto_scale", r.auto_scale},
+                    {"spacing", r.spacing},
+                    {"eps", r.eps},
+                    {"max_iters", r.max_iters},
+                    {"min_support", r.min_support},
+                    {"fit", name_of(r.fit)},
+                    {"noise", r.noise}};
 }
 
 void RunReport::set_projection(const std::vector<Projection>& results, double seconds, bool exact,
@@ -65,7 +70,8 @@ void RunReport::set_projection(const std::vector<Projection>& results, double se
        {{"certified_decisions", fast.certified_decisions},
         {"exact_pass_one", fast.tightened},
         {"exact_pass_one_reasons",
-         {{"opened_completely", fast.tightened - fast.pass_one_returned}, {"returned", fast.pass_one_returned}}},
+         {{"opened_completely", fast.tightened - fast.pass_one_returned},
+          {"returned", fast.pass_one_returned}}},
         {"min_support_heaviest", fast.heaviest},
         {"fallbacks", fast.fallbacks},
         {"direct_by_cost", fast.direct_by_cost},
@@ -87,14 +93,15 @@ void RunReport::finish(const StageTimer& timer) {
 void print_summary(const Common& c, const json& r) {
   if (c.quiet) return;
   const auto& p = r["projection"];
-  std::fprintf(stderr,
-               "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads, %s path, %zu fallbacks (converged %zu, "
-               "max-iters %zu, min-support %zu)\n",
-               r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(),
-               r["params"]["h"].get<double>(), p["queries_per_second"].get<double>(), r["threads"].get<int>(),
-               p["evaluation"].get<std::string>().c_str(), p["fast_path"]["fallbacks"].get<std::size_t>(),
-               p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
-               p["stop_reasons"]["min_support"].get<std::size_t>());
+  std::fprintf(
+      stderr,
+      "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads, %s path, %zu fallbacks (converged %zu, "
+      "max-iters %zu, min-support %zu)\n",
+      r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(),
+      r["params"]["h"].get<double>(), p["queries_per_second"].get<double>(), r["threads"].get<int>(),
+      p["evaluation"].get<std::string>().c_str(), p["fast_path"]["fallbacks"].get<std::size_t>(),
+      p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
+      p["stop_reasons"]["min_support"].get<std::size_t>());
 }
 
 }  // namespace lsproj::cli

@@ -31,7 +31,9 @@ class StageTimer {
       StageTimer& timer;
       const std::string& stage;
       std::chrono::steady_clock::time_point t0;
-      ~Record() { timer.add(stage, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()); }
+      ~Record() {
+        timer.add(stage, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
     } record{*this, stage, t0};
     return work();
   }
@@ -52,7 +54,8 @@ class RunReport {
   void set_run(const Common& c);                  // "threads" and where their count came from
   void set_params(const ResolvedParams& params);  // "params"
   // "projection": counts of the results, throughput over `seconds`, the fast path's statistics.
-  void set_projection(const std::vector<Projection>& results, double seconds, bool exact, const FastCounters& fast);
+  void set_projection(const std::vector<Projection>& results, double seconds, bool exact,
+                      const FastCounters& fast);
   // Adds "seconds" and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
 

@@ -1,8 +1,8 @@
 // lsproj thin INPUT -o OUTPUT: every point moved to its projection onto the cloud (spec §5.1), every
 // attribute and the file's header kept.
+#include "ops/thin.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
-#include "ops/thin.hpp"
 
 namespace lsproj::cli {
 
@@ -13,8 +13,8 @@ void thin_file(const std::string& input, const std::string& output, const Common
   auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, cloud.bounds());
   Prepared prep = prepare(cloud, c, timer);
   FastCounters fast;
-  const auto results =
-      timer.time("project", [&] { return thin_in_place(cloud, prep.params, c.run, prep.index_or_null(), &fast); });
+  const auto results = timer.time(
+      "project", [&] { return thin_in_place(cloud, prep.params, c.run, prep.index_or_null(), &fast); });
   prep.index.reset();  // its memory is not needed for writing
   timer.time("write", [&] { io::write_chunks(*sink, cloud, c.chunk); });
 

@@ -12,12 +12,12 @@ namespace lsproj {
 
 namespace {
 
-constexpr std::size_t kSample = 2048;       // points whose self-projection measures the noise
-constexpr std::size_t kFirstSupport = 64;   // the support of the first noise estimate
+constexpr std::size_t kSample = 2048;      // points whose self-projection measures the noise
+constexpr std::size_t kFirstSupport = 64;  // the support of the first noise estimate
 constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
-constexpr double kSupportScale = 36.0;      // m = kSupportScale (1 + noise / spacing)^3
-constexpr double kRadiusToScale = 0.7;      // h over the distance to the m-th nearest point
-constexpr int kRounds = 3;                  // noise estimates, each followed by a choice of support
+constexpr double kSupportScale = 36.0;  // m = kSupportScale (1 + noise / spacing)^3
+constexpr double kRadiusToScale = 0.7;  // h over the distance to the m-th nearest point
+constexpr int kRounds = 3;              // noise estimates, each followed by a choice of support
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -48,8 +48,8 @@ double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_
 
 // The noise's standard deviation from the sample's displacements under thinning with `prm`
 // (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
-double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample, const ResolvedParams& prm,
-                      const RunOptions& run) {
+double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                      const ResolvedParams& prm, const RunOptions& run) {
   RunOptions quiet = run;
   quiet.progress = nullptr;
   quiet.exact = false;
@@ -71,14 +71,16 @@ std::size_t support_for_noise(double noise_spacings) {
   return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
 }
 
-ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index, const RunOptions& run) {
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                       const RunOptions& run) {
   const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index);
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
   ResolvedParams r = resolve(params, spacing);
   // The rule is the quadric's: the mean, which flattens curvature more the larger its set, keeps the
   // fixed defaults it was tuned with (docs/perf-log.md).
-  if ((!auto_support && !auto_scale) || params.fit == Fit::mean || !(spacing > 0.0) || cloud.size() < 4 * kMaxSupport)
+  if ((!auto_support && !auto_scale) || params.fit == Fit::mean || !(spacing > 0.0) ||
+      cloud.size() < 4 * kMaxSupport)
     return r;
 
   const Cloud sample = strided_sample(cloud);

@@ -19,6 +19,7 @@ std::size_t support_for_noise(double noise_spacings);
 // Resolves `params` against the cloud (index built over it): spacing, and, where the support is
 // left automatic, the noise estimate and the support and h it calls for. Deterministic: the
 // sample is strided in the cloud's order and projected by the scheduler.
-ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index, const RunOptions& run);
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                       const RunOptions& run);
 
 }  // namespace lsproj

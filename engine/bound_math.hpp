@@ -64,7 +64,8 @@ inline Interval distance_to(Interval v, double c) {
 class SeparationTest {
  public:
   SeparationTest(double inv_r2, double tolerance)
-      : k_(inv_r2), limit_((tolerance / kernels::kFourthMomentTerm) * (tolerance / kernels::kFourthMomentTerm)) {}
+      : k_(inv_r2),
+        limit_((tolerance / kernels::kFourthMomentTerm) * (tolerance / kernels::kFourthMomentTerm)) {}
   bool operator()(const IndexNode& nd, double dmin2) const {
     const double u = dmin2 * k_, u2 = u * u, s4 = nd.fourth * k_ * k_;
     return s4 * s4 < limit_ * (u2 * u2 * u2 * u);
@@ -75,7 +76,8 @@ class SeparationTest {
   double limit_;  // (tolerance / ((1/24) sup|D^4 (alpha x)|))^2
 };
 
-inline kernels::FarQuery far_query(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale) {
+inline kernels::FarQuery far_query(const SpatialIndex& index, const double q[3],
+                                   const kernels::WeightScale& scale) {
   const Vec3& o = index.origin();
   return {{q[0], q[1], q[2]}, {o[0], o[1], o[2]}, scale};
 }

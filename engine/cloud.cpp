@@ -9,31 +9,53 @@ namespace lsproj {
 
 std::size_t size_of(ScalarType t) {
   switch (t) {
-    case ScalarType::i8: case ScalarType::u8: return 1;
-    case ScalarType::i16: case ScalarType::u16: return 2;
-    case ScalarType::i32: case ScalarType::u32: case ScalarType::f32: return 4;
-    case ScalarType::i64: case ScalarType::u64: case ScalarType::f64: return 8;
+    case ScalarType::i8:
+    case ScalarType::u8:
+      return 1;
+    case ScalarType::i16:
+    case ScalarType::u16:
+      return 2;
+    case ScalarType::i32:
+    case ScalarType::u32:
+    case ScalarType::f32:
+      return 4;
+    case ScalarType::i64:
+    case ScalarType::u64:
+    case ScalarType::f64:
+      return 8;
   }
   return 1;
 }
 
 std::string_view name_of(ScalarType t) {
   switch (t) {
-    case ScalarType::i8: return "int8";
-    case ScalarType::u8: return "uint8";
-    case ScalarType::i16: return "int16";
-    case ScalarType::u16: return "uint16";
-    case ScalarType::i32: return "int32";
-    case ScalarType::u32: return "uint32";
-    case ScalarType::i64: return "int64";
-    case ScalarType::u64: return "uint64";
-    case ScalarType::f32: return "float32";
-    case ScalarType::f64: return "float64";
+    case ScalarType::i8:
+      return "int8";
+    case ScalarType::u8:
+      return "uint8";
+    case ScalarType::i16:
+      return "int16";
+    case ScalarType::u16:
+      return "uint16";
+    case ScalarType::i32:
+      return "int32";
+    case ScalarType::u32:
+      return "uint32";
+    case ScalarType::i64:
+      return "int64";
+    case ScalarType::u64:
+      return "uint64";
+    case ScalarType::f32:
+      return "float32";
+    case ScalarType::f64:
+      return "float64";
   }
   return "?";
 }
 
-bool is_float(ScalarType t) { return t == ScalarType::f32 || t == ScalarType::f64; }
+bool is_float(ScalarType t) {
+  return t == ScalarType::f32 || t == ScalarType::f64;
+}
 
 namespace {
 template <class T>
@@ -52,16 +74,26 @@ double load_as(ScalarType t, const std::uint8_t* p) {
     return static_cast<double>(v);
   };
   switch (t) {
-    case ScalarType::i8: return get(std::int8_t{});
-    case ScalarType::u8: return get(std::uint8_t{});
-    case ScalarType::i16: return get(std::int16_t{});
-    case ScalarType::u16: return get(std::uint16_t{});
-    case ScalarType::i32: return get(std::int32_t{});
-    case ScalarType::u32: return get(std::uint32_t{});
-    case ScalarType::i64: return get(std::int64_t{});
-    case ScalarType::u64: return get(std::uint64_t{});
-    case ScalarType::f32: return get(float{});
-    case ScalarType::f64: return get(double{});
+    case ScalarType::i8:
+      return get(std::int8_t{});
+    case ScalarType::u8:
+      return get(std::uint8_t{});
+    case ScalarType::i16:
+      return get(std::int16_t{});
+    case ScalarType::u16:
+      return get(std::uint16_t{});
+    case ScalarType::i32:
+      return get(std::int32_t{});
+    case ScalarType::u32:
+      return get(std::uint32_t{});
+    case ScalarType::i64:
+      return get(std::int64_t{});
+    case ScalarType::u64:
+      return get(std::uint64_t{});
+    case ScalarType::f32:
+      return get(float{});
+    case ScalarType::f64:
+      return get(double{});
   }
   return 0.0;
 }
@@ -69,16 +101,36 @@ double load_as(ScalarType t, const std::uint8_t* p) {
 void store_as(ScalarType t, double v, std::uint8_t* p) {
   auto put = [p](auto x) { std::memcpy(p, &x, sizeof x); };
   switch (t) {
-    case ScalarType::i8: put(to_integer<std::int8_t>(v)); break;
-    case ScalarType::u8: put(to_integer<std::uint8_t>(v)); break;
-    case ScalarType::i16: put(to_integer<std::int16_t>(v)); break;
-    case ScalarType::u16: put(to_integer<std::uint16_t>(v)); break;
-    case ScalarType::i32: put(to_integer<std::int32_t>(v)); break;
-    case ScalarType::u32: put(to_integer<std::uint32_t>(v)); break;
-    case ScalarType::i64: put(to_integer<std::int64_t>(v)); break;
-    case ScalarType::u64: put(to_integer<std::uint64_t>(v)); break;
-    case ScalarType::f32: put(static_cast<float>(v)); break;
-    case ScalarType::f64: put(v); break;
+    case ScalarType::i8:
+      put(to_integer<std::int8_t>(v));
+      break;
+    case ScalarType::u8:
+      put(to_integer<std::uint8_t>(v));
+      break;
+    case ScalarType::i16:
+      put(to_integer<std::int16_t>(v));
+      break;
+    case ScalarType::u16:
+      put(to_integer<std::uint16_t>(v));
+      break;
+    case ScalarType::i32:
+      put(to_integer<std::int32_t>(v));
+      break;
+    case ScalarType::u32:
+      put(to_integer<std::uint32_t>(v));
+      break;
+    case ScalarType::i64:
+      put(to_integer<std::int64_t>(v));
+      break;
+    case ScalarType::u64:
+      put(to_integer<std::uint64_t>(v));
+      break;
+    case ScalarType::f32:
+      put(static_cast<float>(v));
+      break;
+    case ScalarType::f64:
+      put(v);
+      break;
   }
 }
 

@@ -18,8 +18,9 @@ using kernels::kThirdIndex;
 // |D (alpha y)| <= 5 rho^-4, |D^2 alpha| <= 28 rho^-6, |D^2 (alpha y)| <= 36 rho^-5.
 constexpr double kMinSeparation2 = 4.0;
 
-
-double cubic(const double k[4], double d) { return k[0] + d * (k[1] + d * (k[2] + d * k[3])); }
+double cubic(const double k[4], double d) {
+  return k[0] + d * (k[1] + d * (k[2] + d * k[3]));
+}
 
 // How many orderings of its three axes give the same product (1, 3 or 6).
 double multiplicity(int e) {
@@ -51,7 +52,8 @@ Derivatives weight_derivatives(const double y[3], const Multipole& p) {
   }
   for (int e = 0; e < 10; ++e) {
     const int i = kThirdAxes[e][0], j = kThirdAxes[e][1], k = kThirdAxes[e][2];
-    w.d3[e] = 8.0 * p.phi3 * y[i] * y[j] * y[k] + 4.0 * p.phi2 * ((i == j ? y[k] : 0.0) + (i == k ? y[j] : 0.0) + (j == k ? y[i] : 0.0));
+    w.d3[e] = 8.0 * p.phi3 * y[i] * y[j] * y[k] +
+              4.0 * p.phi2 * ((i == j ? y[k] : 0.0) + (i == k ? y[j] : 0.0) + (j == k ? y[i] : 0.0));
   }
   return w;
 }
@@ -76,9 +78,10 @@ Derivatives moment_derivatives(const Derivatives& w, const double y[3], int a) {
 // A node's share as a polynomial of delta, for a kernel f with derivatives F at the node's offset:
 //   [cnt f + 1/2 D2f:M + 1/6 D3f:T] - [cnt Df + 1/2 D3f:M] . delta + 1/2 cnt D2f[delta, delta]
 //   - 1/6 cnt D3f[delta, delta, delta]
-// (sum e_i = -cnt delta, sum e_i e_i^T = M + cnt delta delta^T, sum e_i^(x3) = T - 3 sym(M delta) - cnt delta^(x3));
-// the constant is the node's multipole (given), m the scatter in units of h.
-void add_polynomial(const Derivatives& f, double constant, double cnt, const double m[6], double coef[kTerms]) {
+// (sum e_i = -cnt delta, sum e_i e_i^T = M + cnt delta delta^T, sum e_i^(x3) = T - 3 sym(M delta) - cnt
+// delta^(x3)); the constant is the node's multipole (given), m the scatter in units of h.
+void add_polynomial(const Derivatives& f, double constant, double cnt, const double m[6],
+                    double coef[kTerms]) {
   coef[0] += constant;
   for (int k = 0; k < 3; ++k) {
     double linear = cnt * f.d1[k];
@@ -105,14 +108,18 @@ void term_sizes(const Multipole& p, double len, double a[4], double b[4]) {
 
 Multipole node_multipole(const IndexNode& nd, const double x[3], double k, double bias) {
   const double sk = std::sqrt(k);
-  return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, nd.third, x, k, sk, bias, nd.spread * sk);
+  return kernels::multipole(static_cast<double>(nd.end - nd.begin), nd.scatter, nd.third, x, k, sk, bias,
+                            nd.spread * sk);
 }
 
-BlockExpansion::Quartic BlockExpansion::Quartic::of(const IndexNode& nd, double k, double sk, const Multipole& p) {
+BlockExpansion::Quartic BlockExpansion::Quartic::of(const IndexNode& nd, double k, double sk,
+                                                    const Multipole& p) {
   Quartic q;
   q.s4 = nd.fourth * k * k;
   for (int a = 0; a < 3; ++a)
-    q.t[a] = (nd.third[kThirdIndex[a][0][0]] + nd.third[kThirdIndex[a][1][1]] + nd.third[kThirdIndex[a][2][2]]) * k * sk;
+    q.t[a] =
+        (nd.third[kThirdIndex[a][0][0]] + nd.third[kThirdIndex[a][1][1]] + nd.third[kThirdIndex[a][2][2]]) *
+        k * sk;
   for (int e = 0; e < 6; ++e) q.m[e] = nd.scatter[e] * k;
   q.tr = p.tr;
   q.cnt = static_cast<double>(nd.end - nd.begin);
@@ -132,10 +139,13 @@ void BlockExpansion::Quartic::add(double kappa, const Quartic& node) {
 }
 
 double BlockExpansion::Quartic::at(const double delta[3], double dlen, double eta) const {
-  // sum |a - delta|^4 = sum |a|^4 - 4 t . delta + 4 delta^T M delta + 2 |delta|^2 tr M + cnt |delta|^4 (t_a = sum |a|^2 a),
-  // never above the bound with |t . delta| <= abs3 |delta| and delta^T M delta <= tr M |delta|^2.
+  // sum |a - delta|^4 = sum |a|^4 - 4 t . delta + 4 delta^T M delta + 2 |delta|^2 tr M + cnt |delta|^4 (t_a =
+  // sum |a|^2 a), never above the bound with |t . delta| <= abs3 |delta| and delta^T M delta <= tr M
+  // |delta|^2.
   double td = 0.0, dmd = 0.0;
-  for (int e = 0; e < 6; ++e) dmd += (kScatterRow[e] == kScatterCol[e] ? 1.0 : 2.0) * m[e] * delta[kScatterRow[e]] * delta[kScatterCol[e]];
+  for (int e = 0; e < 6; ++e)
+    dmd +=
+        (kScatterRow[e] == kScatterCol[e] ? 1.0 : 2.0) * m[e] * delta[kScatterRow[e]] * delta[kScatterCol[e]];
   for (int a = 0; a < 3; ++a) td += t[a] * delta[a];
   const double d2 = dlen * dlen;
   const double bound = s4 + 4.0 * abs3 * dlen + 6.0 * tr * d2 + cnt * d2 * d2;
@@ -163,7 +173,8 @@ void BlockExpansion::reset(const Vec3& lo, const Vec3& hi, double h, const Vec3&
 bool BlockExpansion::accepts(const IndexNode& nd, double box_d2, double tolerance) const {
   const double k = inv_h_ * inv_h_, rho2 = box_d2 * k;
   if (!(rho2 >= kMinSeparation2)) return false;
-  const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k, inv_rho6 = 1.0 / (rho2 * rho2 * rho2);
+  const double tr = (nd.scatter[0] + nd.scatter[3] + nd.scatter[5]) * k,
+               inv_rho6 = 1.0 / (rho2 * rho2 * rho2);
   return kernels::moment_remainder(inv_rho6 / std::sqrt(rho2), nd.fourth * k * k, nd.spread * inv_h_ * tr, tr,
                                    static_cast<double>(nd.end - nd.begin), half_diagonal_) < tolerance;
 }
@@ -197,8 +208,10 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
   const double len = std::sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]), tr = p.tr, abs3 = p.abs3;
   double a[4], b[4];
   term_sizes(p, len, a, b);
-  const double sizes[2][4] = {{cnt * a[0] + 9.0 * tr * a[2] + 27.0 * abs3 * a[3], 3.0 * cnt * a[1] + 27.0 * tr * a[3], 9.0 * cnt * a[2], 27.0 * cnt * a[3]},
-                              {cnt * b[0] + 9.0 * tr * b[2] + 27.0 * abs3 * b[3], 3.0 * cnt * b[1] + 27.0 * tr * b[3], 9.0 * cnt * b[2], 27.0 * cnt * b[3]}};
+  const double sizes[2][4] = {{cnt * a[0] + 9.0 * tr * a[2] + 27.0 * abs3 * a[3],
+                               3.0 * cnt * a[1] + 27.0 * tr * a[3], 9.0 * cnt * a[2], 27.0 * cnt * a[3]},
+                              {cnt * b[0] + 9.0 * tr * b[2] + 27.0 * abs3 * b[3],
+                               3.0 * cnt * b[1] + 27.0 * tr * b[3], 9.0 * cnt * b[2], 27.0 * cnt * b[3]}};
   for (int e = 0; e < 4; ++e) {
     size_c0_[e] += sizes[0][e];
     size_c_[e] += sizes[1][e];
@@ -213,7 +226,8 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
   // and in the third order (1/2) sup|D^3| ((tr M + cnt D^2) eta + cnt D eta^2 + cnt eta^3 / 3).
   pad_c0_ += cnt * (4.0 / (rho4 * rho) * eta + 28.0 / rho6 * (eta * eta + 2.0 * eta * dmax));
   pad_c_ += cnt * (5.0 / rho4 * eta + 36.0 / (rho4 * rho) * (eta * eta + 2.0 * eta * dmax));
-  const double third0 = kernels::kThirdDerivativeWeight / (rho6 * rho), third1 = kernels::kThirdDerivativeMoment / rho6;
+  const double third0 = kernels::kThirdDerivativeWeight / (rho6 * rho),
+               third1 = kernels::kThirdDerivativeMoment / rho6;
   shift_c0_[0] += third0 * tr;
   shift_c0_[1] += third0 * cnt;
   shift_c_[0] += third1 * tr;
@@ -238,16 +252,20 @@ bool BlockExpansion::bounds(const double q[3], const kernels::WeightScale& scale
   const double rounding = (static_cast<double>(nodes_.size()) + 200.0) * 4.0 * kUnit;
   double mono[kTerms];
   monomials(delta, mono);
-  auto shift = [&](const double s[2]) { return 0.5 * eta * (s[0] + s[1] * (dd + dlen * eta + eta * eta / 3.0)); };
+  auto shift = [&](const double s[2]) {
+    return 0.5 * eta * (s[0] + s[1] * (dd + dlen * eta + eta * eta / 3.0));
+  };
 
   double c0 = 0.0;
   for (int e = 0; e < kTerms; ++e) c0 += c0_[e] * mono[e];
-  const double pad0 = rem_c0_.at(delta, dlen, eta) + pad_c0_ + shift(shift_c0_) + rounding * cubic(size_c0_, dlen);
+  const double pad0 =
+      rem_c0_.at(delta, dlen, eta) + pad_c0_ + shift(shift_c0_) + rounding * cubic(size_c0_, dlen);
   out.c0_lo = std::max(0.0, (c0 - pad0) * factor * (1 - 4 * kUnit));
   out.c0_hi = (c0 + pad0) * factor * (1 + 4 * kUnit);
   // The remainder and the means' rounding bound a vector's length (the ball); the evaluation's
   // rounding is per axis (the box).
-  const double ball = rem_c_.at(delta, dlen, eta) + pad_c_ + shift(shift_c_), box = rounding * cubic(size_c_, dlen);
+  const double ball = rem_c_.at(delta, dlen, eta) + pad_c_ + shift(shift_c_),
+               box = rounding * cubic(size_c_, dlen);
   out.c.ball = ball * h_ * factor * (1 + 4 * kUnit);
   for (int a = 0; a < 3; ++a) {
     double c = 0.0;

@@ -25,7 +25,8 @@ struct MomentSet {
 };
 
 // What holds the exact shares of c0 (an interval) and of c of a node or a set of nodes, relative to
-// the query, and a bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against it).
+// the query, and a bound on sum alpha_i |p_i - q| per axis (the direct sums' rounding is measured against
+// it).
 struct FarFieldBounds {
   double c0_lo = 0.0, c0_hi = 0.0;
   MomentSet c;
@@ -75,8 +76,8 @@ class BlockExpansion {
 
   double h_ = 1.0, inv_h_ = 1.0;
   Vec3 lo_ = Vec3::Zero(), hi_ = Vec3::Zero(), centre_ = Vec3::Zero(), origin_ = Vec3::Zero();
-  double half_diagonal_ = 0.0;  // |delta| <= this (units of h) for every query of the box
-  double position_error_ = 0.0; // bound on the rounding of means and offsets (units of h)
+  double half_diagonal_ = 0.0;                  // |delta| <= this (units of h) for every query of the box
+  double position_error_ = 0.0;                 // bound on the rounding of means and offsets (units of h)
   double c0_[kTerms] = {}, c_[3][kTerms] = {};  // c0 and c / h as polynomials of delta
   // Sums of |terms| as polynomials of |delta| (degree 0..3), for the evaluation's rounding.
   double size_c0_[4] = {}, size_c_[4] = {};

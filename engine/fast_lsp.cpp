@@ -26,8 +26,8 @@ enum class Verdict {
 // (eps at K = 1, the set S2, eps at K = 2) are certain, then every later pass on the sorted S2.
 class FastQuery {
  public:
-  FastQuery(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
-            FastCounters& counters)
+  FastQuery(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+            FastScratch& s, FastCounters& counters)
       : index_(index), q_(q), qa_{q.x(), q.y(), q.z()}, dir_(dir), prm_(prm), s_(s), counters_(counters) {
     const double d2_min = index.nearest_squared_distance(qa_);
     scale_ = kernels::weight_scale(d2_min, prm.h);
@@ -40,17 +40,23 @@ class FastQuery {
     // costly as the direct evaluation: leave such queries to it.
     if (box_max_squared_distance(index_.nodes()[0], qa_) <= r2_) return leave_to_direct();
     const std::size_t ball_limit = index_.size() / 4;
-    PassOneBounds pass_one = plan && prm_.eps > 0.0
-                                 ? PassOneBounds(index_, qa_, scale_, r2_, ball_limit, *plan, s_, counters_)
-                                 : PassOneBounds(index_, qa_, scale_, r2_, ball_limit, prm_.eps == 0.0, s_, counters_);
+    PassOneBounds pass_one =
+        plan && prm_.eps > 0.0
+            ? PassOneBounds(index_, qa_, scale_, r2_, ball_limit, *plan, s_, counters_)
+            : PassOneBounds(index_, qa_, scale_, r2_, ball_limit, prm_.eps == 0.0, s_, counters_);
     if (pass_one.overflowed()) return leave_to_direct();
     switch (decide_pass_one(pass_one, out)) {
-      case Verdict::returned: return true;
-      case Verdict::direct: return false;
-      case Verdict::two_converged: return finish_at_pass_two(out);
-      case Verdict::more_passes: return later_passes(out);
+      case Verdict::returned:
+        return true;
+      case Verdict::direct:
+        return false;
+      case Verdict::two_converged:
+        return finish_at_pass_two(out);
+      case Verdict::more_passes:
+        return later_passes(out);
       case Verdict::tighten:
-      case Verdict::undecided: break;
+      case Verdict::undecided:
+        break;
     }
     ++counters_.fallbacks;
     return false;
@@ -81,9 +87,12 @@ class FastQuery {
     if (p1.is_exact) return false;
     // With eps > 0 each round opens what fails a 4x smaller tolerance; with eps = 0 only c0
     // matters and the widest nodes go first.
-    if (round >= 200) pass_one.open_all();
-    else if (prm_.eps > 0.0) pass_one.refine_to(kOpenTolerance * std::pow(0.25, static_cast<double>(round + 1)));
-    else pass_one.refine(std::max<std::size_t>(8, s_.far.size() / 32));
+    if (round >= 200)
+      pass_one.open_all();
+    else if (prm_.eps > 0.0)
+      pass_one.refine_to(kOpenTolerance * std::pow(0.25, static_cast<double>(round + 1)));
+    else
+      pass_one.refine(std::max<std::size_t>(8, s_.far.size() / 32));
     return true;
   }
 
@@ -128,7 +137,8 @@ class FastQuery {
     if (prm_.max_iters < 2) return return_pass_one(p1, StopReason::max_iters, out);
     if (heaviest) {
       ++counters_.heaviest;
-      if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_)) return leave_to_direct(), Verdict::direct;
+      if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
+        return leave_to_direct(), Verdict::direct;
       kept_ = s_.ball.size();
     }
     counters_.certified_decisions += 2;
@@ -203,8 +213,8 @@ class FastQuery {
 
 }  // namespace
 
-bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm, FastScratch& s,
-                  Projection& out, FastCounters& counters, const BlockPlan* plan) {
+bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+                  FastScratch& s, Projection& out, FastCounters& counters, const BlockPlan* plan) {
   ++counters.queries;
   return FastQuery(index, q, dir, prm, s, counters).run(plan, out);
 }

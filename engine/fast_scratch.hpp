@@ -1,9 +1,9 @@
 // The fast path's per-thread buffers and its counters of what it decided from bounds.
 #pragma once
 
+#include "engine/far_field.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
-#include "engine/far_field.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -13,16 +13,20 @@ namespace lsproj {
 // What the fast path decided from bounds, and where it could not.
 struct FastCounters {
   std::size_t queries = 0;
-  std::size_t certified_decisions = 0;  // pass-1 decisions proved by the bounds (eps at K = 1, S2, eps at K = 2)
-  std::size_t tightened = 0;            // queries whose pass 1 was evaluated exactly (opened completely, or returned)
-  std::size_t fallbacks = 0;            // queries handed to the direct evaluation (a tie within rounding)
-  std::size_t direct_by_cost = 0;       // queries whose S2 ball holds over a quarter of the cloud: direct is cheaper
-  std::size_t leaves_weighed = 0;       // leaves weighed in pass 1 (those beyond the ball in single precision where they can be)
-  std::size_t nodes_bounded = 0;        // far-field nodes bounded in pass 1
+  std::size_t certified_decisions =
+      0;                      // pass-1 decisions proved by the bounds (eps at K = 1, S2, eps at K = 2)
+  std::size_t tightened = 0;  // queries whose pass 1 was evaluated exactly (opened completely, or returned)
+  std::size_t fallbacks = 0;  // queries handed to the direct evaluation (a tie within rounding)
+  std::size_t direct_by_cost =
+      0;  // queries whose S2 ball holds over a quarter of the cloud: direct is cheaper
+  std::size_t leaves_weighed =
+      0;  // leaves weighed in pass 1 (those beyond the ball in single precision where they can be)
+  std::size_t nodes_bounded = 0;  // far-field nodes bounded in pass 1
   std::size_t refinement_rounds = 0;
-  std::size_t expansions = 0;           // queries that took a block's far field from its local expansion
-  std::size_t heaviest = 0;             // queries whose S2 is the m heaviest points (min-support at pass 1, spec §4)
-  std::size_t pass_one_returned = 0;    // of `tightened`, those returning pass 1 (eps at K = 1, max-iters 1, cloud below m)
+  std::size_t expansions = 0;  // queries that took a block's far field from its local expansion
+  std::size_t heaviest = 0;    // queries whose S2 is the m heaviest points (min-support at pass 1, spec §4)
+  std::size_t pass_one_returned =
+      0;  // of `tightened`, those returning pass 1 (eps at K = 1, max-iters 1, cloud below m)
   void add(const FastCounters& o) {
     pass_one_returned += o.pass_one_returned;
     heaviest += o.heaviest;
@@ -60,15 +64,16 @@ struct FastScratch {
     double width;
     std::uint32_t slot;
   };
-  FarRows far_rows;             // every far node bounded for the current query
-  std::vector<FarEntry> far;    // the ones still bounded: a max-heap on width once refinement begins
+  FarRows far_rows;                    // every far node bounded for the current query
+  std::vector<FarEntry> far;           // the ones still bounded: a max-heap on width once refinement begins
   std::vector<std::uint32_t> pending;  // nodes the descent found far, bounded together
-  std::vector<kernels::SingleLeaf> single_pending;  // leaves beyond the ball, weighed together in single precision
-  std::vector<std::uint32_t> single_held;           // the leaves held in single precision for the current query
-  std::vector<std::uint32_t> single_others;         // leaves the single-precision kernel left to double
+  std::vector<kernels::SingleLeaf>
+      single_pending;                         // leaves beyond the ball, weighed together in single precision
+  std::vector<std::uint32_t> single_held;     // the leaves held in single precision for the current query
+  std::vector<std::uint32_t> single_others;   // leaves the single-precision kernel left to double
   std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
   std::vector<double> fit_dx, fit_dy, fit_dz, fit_alpha;  // the returned prefix, for the fit
-  std::vector<double> heaviest;               // the m largest weights (a min-heap) of the min-support set
+  std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
   std::vector<std::uint32_t> stack;
 };
 

@@ -8,7 +8,9 @@
 
 namespace lsproj {
 
-const char* name_of(Fit f) { return f == Fit::quadric ? "quadric" : "mean"; }
+const char* name_of(Fit f) {
+  return f == Fit::quadric ? "quadric" : "mean";
+}
 
 std::optional<Fit> parse_fit(std::string_view name) {
   if (name == "mean") return Fit::mean;
@@ -18,9 +20,12 @@ std::optional<Fit> parse_fit(std::string_view name) {
 
 const char* name_of(FittedSurface s) {
   switch (s) {
-    case FittedSurface::mean: return "mean";
-    case FittedSurface::plane: return "plane";
-    case FittedSurface::quadric: return "quadric";
+    case FittedSurface::mean:
+      return "mean";
+    case FittedSurface::plane:
+      return "plane";
+    case FittedSurface::quadric:
+      return "quadric";
   }
   return "?";
 }
@@ -94,7 +99,9 @@ Frame weighted_frame(const FitSet& set) {
 // Height z = k0 + k1 x + k2 y + k3 x^2 + k4 x y + k5 y^2 over the frame's scaled tangent coordinates.
 struct Quadric {
   double k[6] = {0, 0, 0, 0, 0, 0};
-  double z(double x, double y) const { return k[0] + k[1] * x + k[2] * y + k[3] * x * x + k[4] * x * y + k[5] * y * y; }
+  double z(double x, double y) const {
+    return k[0] + k[1] * x + k[2] * y + k[3] * x * x + k[4] * x * y + k[5] * y * y;
+  }
   double zx(double x, double y) const { return k[1] + 2 * k[3] * x + k[4] * y; }
   double zy(double x, double y) const { return k[2] + k[4] * x + 2 * k[5] * y; }
 };
@@ -119,7 +126,8 @@ FrameMoments frame_moments(const FitSet& set, const Frame& f) {
     const double x = d.dot(f.u), y = d.dot(f.v), z = d.dot(f.w), a = set.alpha[i];
     const double ax = a * x, ay = a * y, axx = ax * x, axy = ax * y, ayy = ay * y;
     const double axxx = axx * x, axxy = axx * y, axyy = axy * y, ayyy = ayy * y;
-    const double terms[15] = {a, ax, ay, axx, axy, ayy, axxx, axxy, axyy, ayyy, axxx * x, axxx * y, axxy * y, axyy * y, ayyy * y};
+    const double terms[15] = {a,    ax,   ay,       axx,      axy,      ayy,      axxx,    axxy,
+                              axyy, ayyy, axxx * x, axxx * y, axxy * y, axyy * y, ayyy * y};
     for (int k = 0; k < 15; ++k) m.s[k] += terms[k];
     const double az = a * z, azx = az * x, azy = az * y;
     const double zterms[6] = {az, azx, azy, azx * x, azx * y, azy * y};
@@ -135,7 +143,7 @@ bool fit_quadric(const FrameMoments& m, Quadric& out) {
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   // Entry (i, j) is the moment of phi_i phi_j, phi = (1, x, y, xx, xy, yy): an index into s.
-  static constexpr int kEntry[6][6] = {{0, 1, 2, 3, 4, 5},     {1, 3, 4, 6, 7, 8},      {2, 4, 5, 7, 8, 9},
+  static constexpr int kEntry[6][6] = {{0, 1, 2, 3, 4, 5},    {1, 3, 4, 6, 7, 8},    {2, 4, 5, 7, 8, 9},
                                        {3, 6, 7, 10, 11, 12}, {4, 7, 8, 11, 12, 13}, {5, 8, 9, 12, 13, 14}};
   Mat6 normal;
   for (int i = 0; i < 6; ++i)
@@ -157,7 +165,8 @@ bool closest_point(const Quadric& qd, double x0, double y0, double z0, double& x
   for (int it = 0; it < kNewtonSteps; ++it) {
     const double r = qd.z(x, y) - z0, fx = qd.zx(x, y), fy = qd.zy(x, y);
     const double g0 = (x - x0) + r * fx, g1 = (y - y0) + r * fy;
-    double h00 = 1 + fx * fx + r * 2 * qd.k[3], h01 = fx * fy + r * qd.k[4], h11 = 1 + fy * fy + r * 2 * qd.k[5];
+    double h00 = 1 + fx * fx + r * 2 * qd.k[3], h01 = fx * fy + r * qd.k[4],
+           h11 = 1 + fy * fy + r * 2 * qd.k[5];
     if (!(h00 > 0.0 && h00 * h11 - h01 * h01 > 0.0)) {
       h00 = 1 + fx * fx;
       h01 = fx * fy;
@@ -255,13 +264,15 @@ SurfaceProjection plane_projection(const Frame& f, double reach, const Vec3& q, 
   const double along = dir->dot(f.w);
   if (std::abs(along) <= 1e-12) return mean_projection(q, dir, mean_point);  // parallel to the plane
   const double t = h / along / f.s;
-  if (std::hypot(ql.x + t * dir->dot(f.u), ql.y + t * dir->dot(f.v)) > reach) return mean_projection(q, dir, mean_point);
+  if (std::hypot(ql.x + t * dir->dot(f.u), ql.y + t * dir->dot(f.v)) > reach)
+    return mean_projection(q, dir, mean_point);
   return dp_on(q, *dir, t * f.s, FittedSurface::plane);
 }
 
 }  // namespace
 
-SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* dir, const Vec3& mean_point) {
+SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* dir,
+                                       const Vec3& mean_point) {
   const Frame f = weighted_frame(set);
   if (!f.planar || f.n_eff < 3.0) return mean_projection(q, dir, mean_point);
   const FrameMoments moments = frame_moments(set, f);
@@ -272,7 +283,9 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
     return plane_projection(f, reach, q, dir, mean_point);
   }
   const Local ql = local_query(f);
-  const auto to_offset = [&](double x, double y) { return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w); };
+  const auto to_offset = [&](double x, double y) {
+    return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w);
+  };
   const auto normal_at = [&](double x, double y) {
     return Vec3(f.w - qd.zx(x, y) * f.u - qd.zy(x, y) * f.v).normalized();
   };

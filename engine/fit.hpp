@@ -15,8 +15,6 @@
 
 namespace lsproj {
 
-
-
 // S_K as offsets from the query (p_i - q) with their weights alpha_i, in any order.
 struct FitSet {
   std::span<const double> dx, dy, dz, alpha;

@@ -29,7 +29,8 @@ double corner_spread(const IndexNode& nd, const Vec3& origin) {
   const Vec3 mean = node_mean(nd);
   double spread2 = 0.0;
   for (int a = 0; a < 3; ++a) {
-    const double spread = std::max(std::abs(nd.lo[a] - origin[a] - mean[a]), std::abs(nd.hi[a] - origin[a] - mean[a]));
+    const double spread =
+        std::max(std::abs(nd.lo[a] - origin[a] - mean[a]), std::abs(nd.hi[a] - origin[a] - mean[a]));
     spread2 += spread * spread;
   }
   return std::sqrt(spread2) * (1 + 1e-12);
@@ -70,15 +71,20 @@ void merge_children(const IndexNode& l, const IndexNode& r, const Vec3& origin, 
       const Vec3 d = node_mean(*child) - mean;
       const double cnt = static_cast<double>(child->end - child->begin);
       double m[3][3];
-      for (int e = 0; e < 6; ++e) m[kScatterRow[e]][kScatterCol[e]] = m[kScatterCol[e]][kScatterRow[e]] = child->scatter[e];
-      for (int e = 0; e < 6; ++e) nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
+      for (int e = 0; e < 6; ++e)
+        m[kScatterRow[e]][kScatterCol[e]] = m[kScatterCol[e]][kScatterRow[e]] = child->scatter[e];
+      for (int e = 0; e < 6; ++e)
+        nd.scatter[e] += child->scatter[e] + cnt * d[kScatterRow[e]] * d[kScatterCol[e]];
       for (int e = 0; e < 10; ++e) {
         const int i = kThirdAxes[e][0], j = kThirdAxes[e][1], k = kThirdAxes[e][2];
-        nd.third[e] += child->third[e] + m[i][j] * d[k] + m[i][k] * d[j] + m[j][k] * d[i] + cnt * d[i] * d[j] * d[k];
+        nd.third[e] +=
+            child->third[e] + m[i][j] * d[k] + m[i][k] * d[j] + m[j][k] * d[i] + cnt * d[i] * d[j] * d[k];
       }
       double td = 0.0, dmd = 0.0;
       for (int a = 0; a < 3; ++a) {
-        td += (child->third[kThirdIndex[a][0][0]] + child->third[kThirdIndex[a][1][1]] + child->third[kThirdIndex[a][2][2]]) * d[a];
+        td += (child->third[kThirdIndex[a][0][0]] + child->third[kThirdIndex[a][1][1]] +
+               child->third[kThirdIndex[a][2][2]]) *
+              d[a];
         for (int b = 0; b < 3; ++b) dmd += d[a] * m[a][b] * d[b];
       }
       const double tr = m[0][0] + m[1][1] + m[2][2], d2 = d.squaredNorm();
@@ -94,7 +100,8 @@ void merge_children(const IndexNode& l, const IndexNode& r, const Vec3& origin, 
 SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
   const std::size_t n = cloud.size();
   if (n == 0) throw std::invalid_argument("cannot index an empty cloud");
-  if (n > std::numeric_limits<std::uint32_t>::max()) throw std::invalid_argument("the index holds at most 2^32 - 1 points");
+  if (n > std::numeric_limits<std::uint32_t>::max())
+    throw std::invalid_argument("the index holds at most 2^32 - 1 points");
   leaf_size = std::max<std::size_t>(1, leaf_size);
   const std::size_t depth = tree_depth(n, leaf_size);
   first_leaf_ = (std::size_t{1} << depth) - 1;
@@ -129,10 +136,12 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
       if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
     const std::uint32_t mid = begin + (end - begin) / 2;
     const double* c = col[axis];
-    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                     [c](std::uint32_t i, std::uint32_t j) { return c[i] < c[j] || (c[i] == c[j] && i < j); });
+    std::nth_element(
+        order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+        [c](std::uint32_t i, std::uint32_t j) { return c[i] < c[j] || (c[i] == c[j] && i < j); });
     if (end - begin > 65536) {
-      tbb::parallel_invoke([&] { self(self, 2 * node + 1, begin, mid); }, [&] { self(self, 2 * node + 2, mid, end); });
+      tbb::parallel_invoke([&] { self(self, 2 * node + 1, begin, mid); },
+                           [&] { self(self, 2 * node + 2, mid, end); });
     } else {
       self(self, 2 * node + 1, begin, mid);
       self(self, 2 * node + 2, mid, end);
@@ -172,16 +181,19 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
     std::fill(nd.third, nd.third + 10, 0.0);
     nd.fourth = 0.0;
     for (std::uint32_t k = nd.begin; k < nd.end; ++k) {
-      const double d[3] = {p[0][k] - origin_[0] - mean[0], p[1][k] - origin_[1] - mean[1], p[2][k] - origin_[2] - mean[2]};
+      const double d[3] = {p[0][k] - origin_[0] - mean[0], p[1][k] - origin_[1] - mean[1],
+                           p[2][k] - origin_[2] - mean[2]};
       for (int e = 0; e < 6; ++e) nd.scatter[e] += d[kScatterRow[e]] * d[kScatterCol[e]];
-      for (int e = 0; e < 10; ++e) nd.third[e] += d[kThirdAxes[e][0]] * d[kThirdAxes[e][1]] * d[kThirdAxes[e][2]];
+      for (int e = 0; e < 10; ++e)
+        nd.third[e] += d[kThirdAxes[e][0]] * d[kThirdAxes[e][1]] * d[kThirdAxes[e][2]];
       const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
       nd.fourth += d2 * d2;
     }
     finish_moments(nd, origin_, nd.fourth * (1 + 1e-12));
   });
   // Inner nodes from their children, moments by the parallel-axis rules.
-  for (std::size_t i = first_leaf_; i-- > 0;) merge_children(nodes_[2 * i + 1], nodes_[2 * i + 2], origin_, nodes_[i]);
+  for (std::size_t i = first_leaf_; i-- > 0;)
+    merge_children(nodes_[2 * i + 1], nodes_[2 * i + 2], origin_, nodes_[i]);
   build_records();
   build_single();
 }
@@ -213,11 +225,13 @@ void SpatialIndex::build_single() {
   if (!(largest <= 1e250 && (largest == 0.0 || largest >= 1e-250)) || widest == 0) return;
   single_scale_ = largest > 0.0 ? std::ldexp(1.0, -std::ilogb(largest) - 1) : 1.0;
   single_stride_ = (widest + kernels::kSingleLanes - 1) / kernels::kSingleLanes * kernels::kSingleLanes;
-  if (leaves * single_stride_ > std::numeric_limits<std::uint32_t>::max()) {  // entries are numbered in 32 bits
+  if (leaves * single_stride_ >
+      std::numeric_limits<std::uint32_t>::max()) {  // entries are numbered in 32 bits
     single_stride_ = 0;
     return;
   }
-  for (std::size_t l = 0; l < leaves; ++l) single_leaves_[l].begin = static_cast<std::uint32_t>(l * single_stride_);
+  for (std::size_t l = 0; l < leaves; ++l)
+    single_leaves_[l].begin = static_cast<std::uint32_t>(l * single_stride_);
   for (auto* v : {&xs_, &ys_, &zs_}) v->assign(leaves * single_stride_, kernels::kSinglePad);
   const double* p[3] = {x_.data(), y_.data(), z_.data()};
   float* out[3] = {xs_.data(), ys_.data(), zs_.data()};
@@ -225,7 +239,8 @@ void SpatialIndex::build_single() {
     const IndexNode& nd = nodes_[first_leaf_ + l];
     const kernels::SingleLeaf& leaf = single_leaves_[l];
     for (std::uint32_t k = nd.begin; k < nd.end; ++k)
-      for (int a = 0; a < 3; ++a) out[a][leaf.begin + (k - nd.begin)] = static_cast<float>((p[a][k] - leaf.anchor[a]) * single_scale_);
+      for (int a = 0; a < 3; ++a)
+        out[a][leaf.begin + (k - nd.begin)] = static_cast<float>((p[a][k] - leaf.anchor[a]) * single_scale_);
   });
 }
 
@@ -293,7 +308,8 @@ double SpatialIndex::nearest(const double q[3], LeafMin leaf_min) const {
 
 double SpatialIndex::nearest_squared_distance(const double q[3]) const {
   return nearest(q, [&](std::size_t begin, std::size_t len) {
-    return kernels::min_squared_distance({x_.data() + begin, len}, {y_.data() + begin, len}, {z_.data() + begin, len}, q);
+    return kernels::min_squared_distance({x_.data() + begin, len}, {y_.data() + begin, len},
+                                         {z_.data() + begin, len}, q);
   });
 }
 

@@ -18,10 +18,12 @@ struct IndexNode {
   double lo[3], hi[3];  // bounding box of the node's points
   double sum[3];        // sum of (p_i - origin) over the node's points
   double scatter[6];    // sum of (p_i - mean)(p_i - mean)^T: xx, xy, xz, yy, yz, zz (far-field bounds)
-  double spread;        // distance from the mean to the box's farthest corner, rounded up (bounds every |p_i - mean|)
+  double
+      spread;  // distance from the mean to the box's farthest corner, rounded up (bounds every |p_i - mean|)
   std::uint32_t begin = 0, end = 0;  // range in the reordered columns
-  double third[10];     // sum of (p_i - mean)^(x3): xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz (third-order bounds)
-  double fourth;        // bounds sum |p_i - mean|^4 (the fourth-order remainder)
+  double third[10];  // sum of (p_i - mean)^(x3): xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz
+                     // (third-order bounds)
+  double fourth;     // bounds sum |p_i - mean|^4 (the fourth-order remainder)
 };
 
 // The points again in single precision, for pass 1's bounds (kernels::single_moments): leaf l's
@@ -31,7 +33,7 @@ struct SinglePoints {
   std::size_t stride = 0;  // entries per leaf, a multiple of kernels::kSingleLanes
   double scale = 1.0;      // a power of two: the largest leaf extent scaled lies within [0.5, 1]
   std::span<const kernels::SingleLeaf> leaves;  // per leaf: its box, anchor, extent and first entry
-  bool available = false;  // false where the cloud's scale leaves float's range
+  bool available = false;                       // false where the cloud's scale leaves float's range
 };
 
 class SpatialIndex {

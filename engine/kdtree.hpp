@@ -15,7 +15,9 @@ struct CloudAdaptor {
     return dim == 0 ? cloud.x[i] : dim == 1 ? cloud.y[i] : cloud.z[i];
   }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
 };
 
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,

@@ -12,9 +12,12 @@ namespace lsproj {
 
 const char* name_of(StopReason r) {
   switch (r) {
-    case StopReason::converged: return "converged";
-    case StopReason::max_iters: return "max_iters";
-    case StopReason::min_support: return "min_support";
+    case StopReason::converged:
+      return "converged";
+    case StopReason::max_iters:
+      return "max_iters";
+    case StopReason::min_support:
+      return "min_support";
   }
   return "?";
 }
@@ -26,7 +29,9 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max) {
 
 namespace {
 
-Vec3 mean_offset(const kernels::Moments& mom) { return Vec3(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0); }
+Vec3 mean_offset(const kernels::Moments& mom) {
+  return Vec3(mom.cx / mom.c0, mom.cy / mom.c0, mom.cz / mom.c0);
+}
 
 // The m-th largest of the weights (1 <= m <= alpha.size()), through a copy in `work`.
 double mth_largest(std::span<const double> alpha, std::size_t m, std::vector<double>& work) {
@@ -100,7 +105,8 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
   const std::size_t n = cloud.size();
   if (n == 0) throw std::invalid_argument("cannot project onto an empty cloud");
   const double qa[3] = {q.x(), q.y(), q.z()};
-  const auto scale = kernels::weight_scale(kernels::min_squared_distance(cloud.x, cloud.y, cloud.z, qa), prm.h);
+  const auto scale =
+      kernels::weight_scale(kernels::min_squared_distance(cloud.x, cloud.y, cloud.z, qa), prm.h);
   s.alpha.resize(n);
   kernels::inverse_quartic_weights(cloud.x, cloud.y, cloud.z, qa, scale, s.alpha);
 
@@ -162,7 +168,8 @@ Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const Resol
 Projection project_dp_direct(const CloudView& cloud, const Vec3& q, const Vec3& direction,
                              const ResolvedParams& params, DirectScratch& scratch) {
   const double len = direction.norm();
-  if (!(std::isfinite(len) && len > 0.0)) throw std::invalid_argument("projection direction must be finite and non-zero");
+  if (!(std::isfinite(len) && len > 0.0))
+    throw std::invalid_argument("projection direction must be finite and non-zero");
   const Vec3 unit = direction / len;
   return point_lsp(cloud, q, &unit, params, scratch);
 }

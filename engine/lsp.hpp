@@ -14,8 +14,6 @@
 
 namespace lsproj {
 
-
-
 // One pass of PointLSP as it happened: for tests and for walking an example through spec §4.
 struct PassTrace {
   std::uint32_t K = 0;
@@ -30,7 +28,7 @@ struct DirectScratch {
   std::vector<double> x, y, z, alpha;
   std::vector<double> dx, dy, dz, da;  // the returned set's offsets from q and weights, for the fit
   std::vector<std::uint32_t> order;
-  std::vector<double> heaviest;  // pass 1's weights, where min-support picks the m heaviest
+  std::vector<double> heaviest;             // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };
 

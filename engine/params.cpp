@@ -17,7 +17,8 @@ Params Params::paper() {
 
 std::string validate(const Params& p) {
   if (p.scale && !(std::isfinite(*p.scale) && *p.scale > 0.0)) return "scale must be a finite number > 0";
-  if (p.scale_factor && !(std::isfinite(*p.scale_factor) && *p.scale_factor > 0.0)) return "scale factor must be a finite number > 0";
+  if (p.scale_factor && !(std::isfinite(*p.scale_factor) && *p.scale_factor > 0.0))
+    return "scale factor must be a finite number > 0";
   if (p.eps && !(std::isfinite(*p.eps) && *p.eps >= 0.0)) return "eps must be a finite number >= 0";
   if (!(std::isfinite(p.eps_factor) && p.eps_factor >= 0.0)) return "eps factor must be a finite number >= 0";
   if (p.max_iters < 1) return "max-iters must be >= 1";
@@ -32,7 +33,8 @@ ResolvedParams resolve(const Params& p, double spacing) {
     r.h = *p.scale;
   } else {
     r.spacing = spacing;
-    r.h = (std::isfinite(spacing) && spacing > 0.0) ? p.scale_factor.value_or(kFixedScaleFactor) * spacing : 1.0;
+    r.h = (std::isfinite(spacing) && spacing > 0.0) ? p.scale_factor.value_or(kFixedScaleFactor) * spacing
+                                                    : 1.0;
   }
   r.eps = p.eps ? *p.eps : p.eps_factor * r.h;
   r.max_iters = p.max_iters;

@@ -10,12 +10,10 @@
 
 namespace lsproj {
 
-
 // Makes the automatic choices from the spacing alone (engine/auto_params.hpp makes them from the
 // cloud, noise included). `spacing` is only used when the scale is automatic; a zero spacing
 // (a single point or only duplicates) falls back to h = 1. Throws std::invalid_argument on values
 // out of range (h <= 0, eps < 0, max_iters < 1, non-finite numbers).
 ResolvedParams resolve(const Params& params, double spacing);
-
 
 }  // namespace lsproj

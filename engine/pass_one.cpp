@@ -8,8 +8,8 @@ void FastScratch::FarRows::resize(std::size_t n) {
   size_ = n;
   if (n + kernels::kBoundBatch <= node.size()) return;  // the kernel writes whole batches past the end
   const std::size_t grown = std::max<std::size_t>(n + kernels::kBoundBatch, 2 * node.size());
-  for (auto* c : {&dmin2, &c0_lo, &c0_hi, &c_mid[0], &c_mid[1], &c_mid[2], &c_box[0], &c_box[1], &c_box[2], &c_ball,
-                  &magnitude[0], &magnitude[1], &magnitude[2]})
+  for (auto* c : {&dmin2, &c0_lo, &c0_hi, &c_mid[0], &c_mid[1], &c_mid[2], &c_box[0], &c_box[1], &c_box[2],
+                  &c_ball, &magnitude[0], &magnitude[1], &magnitude[2]})
     c->resize(grown);
   node.resize(grown);
 }
@@ -38,7 +38,7 @@ FarFieldBounds FastScratch::FarRows::operator[](std::size_t row) const {
 }
 
 FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
-                                    const kernels::WeightScale& scale) {
+                              const kernels::WeightScale& scale) {
   FastScratch::FarRows rows;
   rows.resize(1);
   kernels::far_node_bounds(index.records(), {&i, 1}, far_query(index, q, scale), 0.0, rows.from(0));
@@ -58,7 +58,8 @@ std::pair<double, double> t1_interval(const MomentSet& c, double c0_lo, double c
   } else {
     double lo2 = 0.0, hi2 = 0.0;  // |c| over the box: its nearest and farthest points, then the ball
     for (int a = 0; a < 3; ++a) {
-      const double nearest = std::max(0.0, std::abs(c.mid[a]) - c.box[a]), farthest = std::abs(c.mid[a]) + c.box[a];
+      const double nearest = std::max(0.0, std::abs(c.mid[a]) - c.box[a]),
+                   farthest = std::abs(c.mid[a]) + c.box[a];
       lo2 += nearest * nearest;
       hi2 += farthest * farthest;
     }
@@ -79,14 +80,16 @@ namespace detail {
 
 // Pass 1's sums over the whole cloud, leaf by leaf in index order: the same bits whatever the
 // bounds opened for this query (the result must not depend on block plans or refinement order).
-kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale) {
+kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3],
+                                const kernels::WeightScale& scale) {
   kernels::Moments total{0.0, 0.0, 0.0, 0.0, 0.0};
   const CloudView pts = index.points();
   for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i) {
     const IndexNode& nd = index.nodes()[i];
     const std::size_t count = nd.end - nd.begin;
     if (count == 0) continue;
-    const auto x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count), z = pts.z.subspan(nd.begin, count);
+    const auto x = pts.x.subspan(nd.begin, count), y = pts.y.subspan(nd.begin, count),
+               z = pts.z.subspan(nd.begin, count);
     const auto m = kernels::weighted_moments_at(x, y, z, q, scale);
     total.c0 += m.c0;
     total.cx += m.cx;

@@ -2,8 +2,8 @@
 // until a decision is certain, and pass 1's exact sums where it is the returned pass.
 #pragma once
 
-#include "engine/bound_math.hpp"
 #include "engine/block_plan.hpp"
+#include "engine/bound_math.hpp"
 #include "engine/fast_scratch.hpp"
 #include "engine/single_leaves.hpp"
 
@@ -23,19 +23,21 @@ double gathered_ball_squared_radius(double d2_min, const kernels::WeightScale& s
 // order) and a third-order Taylor expansion about its mean (the kernel of kernels/far_field.hpp on
 // one node). Valid for a node beyond the ball project_fast gathers (its squared box distance
 // exceeds that ball's).
-FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3], const kernels::WeightScale& scale);
+FarFieldBounds bound_far_node(const SpatialIndex& index, std::uint32_t i, const double q[3],
+                              const kernels::WeightScale& scale);
 
 namespace detail {
 
 // Pass 1's sums over the whole cloud, leaf by leaf in index order: the same bits whatever the
 // bounds opened for this query (the result must not depend on block plans or refinement order).
-kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale);
+kernels::Moments exact_pass_one(const SpatialIndex& index, const double q[3],
+                                const kernels::WeightScale& scale);
 
 struct PassOne {
   Interval c0;
   MomentSet c;  // holds c (relative to q)
   bool is_exact = false;
-  std::size_t n = 0;       // cloud size
+  std::size_t n = 0;  // cloud size
 };
 
 // Pass 1 as exact near field plus bounded far field. Every leaf whose box reaches into the ball of
@@ -50,8 +52,15 @@ class PassOneBounds {
   // c0_only: order the refinement by the c0 bounds alone (eps = 0: no decision reads t_1).
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
                 std::size_t ball_limit, bool c0_only, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), query_(far_query(index, q, scale)), r2_(r2), ball_limit_(ball_limit),
-        c0_only_(c0_only), s_(s), counters_(counters) {
+      : index_(index),
+        q_(q),
+        scale_(scale),
+        query_(far_query(index, q, scale)),
+        r2_(r2),
+        ball_limit_(ball_limit),
+        c0_only_(c0_only),
+        s_(s),
+        counters_(counters) {
     clear_scratch();
     s_.stack.assign(1, 0);
     descend();
@@ -61,15 +70,25 @@ class PassOneBounds {
   // they lie beyond this query's ball (else descended into), which skips the walk from the root.
   PassOneBounds(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, double r2,
                 std::size_t ball_limit, const BlockPlan& plan, FastScratch& s, FastCounters& counters)
-      : index_(index), q_(q), scale_(scale), query_(far_query(index, q, scale)), r2_(r2), ball_limit_(ball_limit),
-        c0_only_(false), plan_(&plan), s_(s), counters_(counters) {
+      : index_(index),
+        q_(q),
+        scale_(scale),
+        query_(far_query(index, q, scale)),
+        r2_(r2),
+        ball_limit_(ball_limit),
+        c0_only_(false),
+        plan_(&plan),
+        s_(s),
+        counters_(counters) {
     clear_scratch();
     s_.stack.clear();
     weigh_leaves(plan);
     FarFieldBounds expansion;
     if (!plan.expansion.empty()) {
-      if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion)) keep_expansion(expansion);
-      else open_expansion();
+      if (plan.expansion.nearest_squared_distance() > r2_ && plan.expansion.bounds(q_, scale_, expansion))
+        keep_expansion(expansion);
+      else
+        open_expansion();
     }
     bound_nodes(plan.far_nodes);
     descend();
@@ -113,8 +132,7 @@ class PassOneBounds {
   }
 
   void open_all() {
-    while (refine(s_.far.size())) {
-    }
+    while (refine(s_.far.size())) {}
   }
 
   PassOne bounds() const {
@@ -125,11 +143,14 @@ class PassOneBounds {
     // evaluation sums n terms in another order: its result lies within n u sum|terms|.
     const double sum_error = 2.0 * static_cast<double>(p.n) * kUnit;
     const bool far = !s_.far.empty();
-    p.c0 = {(near_c0_ + single_c0_ - single_c0_error_ + (far ? far_c0_.lo - drift_ * far_c0_.hi : 0.0)) * (1 - sum_error),
-            (near_c0_ + single_c0_ + single_c0_error_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) * (1 + sum_error)};
+    p.c0 = {(near_c0_ + single_c0_ - single_c0_error_ + (far ? far_c0_.lo - drift_ * far_c0_.hi : 0.0)) *
+                (1 - sum_error),
+            (near_c0_ + single_c0_ + single_c0_error_ + (far ? far_c0_.hi * (1 + drift_) : 0.0)) *
+                (1 + sum_error)};
     for (int a = 0; a < 3; ++a) {
       const double magnitude = near_abs_[a] + far_abs_[a];
-      const double pad = sum_error * magnitude + single_c_error_[a] + (far ? drift_ * (far_abs_[a] + far_c_.box[a] + far_c_.ball) : 0.0);
+      const double pad = sum_error * magnitude + single_c_error_[a] +
+                         (far ? drift_ * (far_abs_[a] + far_c_.box[a] + far_c_.ball) : 0.0);
       p.c.mid[a] = near_c_[a] + single_c_[a] + (far ? far_c_.mid[a] : 0.0);
       p.c.box[a] = pad + (far ? far_c_.box[a] : 0.0);
     }
@@ -138,12 +159,13 @@ class PassOneBounds {
   }
 
  private:
-  static bool narrower(const FastScratch::FarEntry& a, const FastScratch::FarEntry& b) { return a.width < b.width; }
+  static bool narrower(const FastScratch::FarEntry& a, const FastScratch::FarEntry& b) {
+    return a.width < b.width;
+  }
 
   // Walks the stack: far nodes are collected and bounded together, the rest weighed or split.
   void descend() {
-    while (walk()) {
-    }
+    while (walk()) {}
     weigh_deferred();
   }
 
@@ -186,7 +208,8 @@ class PassOneBounds {
     std::size_t kept = 0;
     for (std::size_t k = 0; k < s_.far.size(); ++k) {
       const std::uint32_t slot = s_.far[k].slot, node = s_.far_rows.node[slot];
-      const bool open = node == kExpansionNode || !well_separated(index_.nodes()[node], s_.far_rows.dmin2[slot]);
+      const bool open =
+          node == kExpansionNode || !well_separated(index_.nodes()[node], s_.far_rows.dmin2[slot]);
       if (open) {
         account(slot, -1.0);
         opened_.push_back(node);
@@ -210,7 +233,8 @@ class PassOneBounds {
     const std::size_t first = rows.size();
     rows.resize(first + ids.size());
     // The kernel's totals, not the rows just written, feed the sums (reading them back stalls).
-    const kernels::NodeBoundTotals t = kernels::far_node_bounds(index_.records(), ids, query_, r2_, rows.from(first));
+    const kernels::NodeBoundTotals t =
+        kernels::far_node_bounds(index_.records(), ids, query_, r2_, rows.from(first));
     far_c0_.lo += t.c0_lo;
     far_c0_.hi += t.c0_hi;
     for (int a = 0; a < 3; ++a) {
@@ -219,7 +243,8 @@ class PassOneBounds {
       far_abs_[a] += t.magnitude[a];
     }
     far_c_.ball += t.c_ball;
-    drift_ += 4 * kUnit * static_cast<double>(t.count);  // as account() per node: a sum of count terms, then one addition
+    drift_ += 4 * kUnit *
+              static_cast<double>(t.count);  // as account() per node: a sum of count terms, then one addition
     counters_.nodes_bounded += t.count;
     for (std::size_t k = 0; k < ids.size(); ++k) {
       const std::size_t row = first + k;
@@ -279,7 +304,8 @@ class PassOneBounds {
     const FastScratch::FarRows& f = s_.far_rows;
     double box2 = 0.0;
     for (int a = 0; a < 3; ++a) box2 += f.c_box[a][row] * f.c_box[a][row];
-    return (f.c0_hi[row] - f.c0_lo[row]) * 0.1 * std::sqrt(r2_) + (c0_only_ ? 0.0 : f.c_ball[row] + std::sqrt(box2));
+    return (f.c0_hi[row] - f.c0_lo[row]) * 0.1 * std::sqrt(r2_) +
+           (c0_only_ ? 0.0 : f.c_ball[row] + std::sqrt(box2));
   }
 
   // Adds (sign 1) or removes (sign -1) a far node's intervals from the running totals.
@@ -393,7 +419,8 @@ class PassOneBounds {
     ++counters_.leaves_weighed;
     const CloudView pts = index_.points();
     const std::size_t count = nd.end - nd.begin;
-    add_near(kernels::weighted_moments_at(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count), pts.z.subspan(nd.begin, count), q_, scale_),
+    add_near(kernels::weighted_moments_at(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
+                                          pts.z.subspan(nd.begin, count), q_, scale_),
              reach(nd));
   }
 
@@ -422,7 +449,8 @@ class PassOneBounds {
   double near_c0_ = 0.0, near_c_[3] = {0.0, 0.0, 0.0}, near_abs_[3] = {0.0, 0.0, 0.0};
   // The single-precision leaves' sums and what they may be off by (every add_single since the last
   // weigh_single_exactly).
-  double single_c0_ = 0.0, single_c_[3] = {0.0, 0.0, 0.0}, single_c0_error_ = 0.0, single_c_error_[3] = {0.0, 0.0, 0.0};
+  double single_c0_ = 0.0, single_c_[3] = {0.0, 0.0, 0.0}, single_c0_error_ = 0.0,
+         single_c_error_[3] = {0.0, 0.0, 0.0};
   SingleLeaves single_{index_, q_, scale_, r2_, s_.single_pending, s_.single_held};
   Interval far_c0_;
   MomentSet far_c_;  // the far field's share of c

@@ -14,7 +14,9 @@ kernels::Moments prefix_moments(const FastScratch& s, std::size_t n) {
 
 std::size_t kept_prefix(const FastScratch& s, std::size_t n, double limit) {
   const auto end = s.ball.begin() + static_cast<std::ptrdiff_t>(n);
-  return static_cast<std::size_t>(std::partition_point(s.ball.begin(), end, [limit](const auto& c) { return c.alpha >= limit; }) - s.ball.begin());
+  return static_cast<std::size_t>(
+      std::partition_point(s.ball.begin(), end, [limit](const auto& c) { return c.alpha >= limit; }) -
+      s.ball.begin());
 }
 
 FitSet prefix_set(FastScratch& s, std::size_t n) {
@@ -29,14 +31,17 @@ FitSet prefix_set(FastScratch& s, std::size_t n) {
     s.fit_dz[k] = c.dz;
     s.fit_alpha[k] = c.alpha;
   }
-  return {std::span<const double>(s.fit_dx), std::span<const double>(s.fit_dy), std::span<const double>(s.fit_dz),
-          std::span<const double>(s.fit_alpha)};
+  return {std::span<const double>(s.fit_dx), std::span<const double>(s.fit_dy),
+          std::span<const double>(s.fit_dz), std::span<const double>(s.fit_alpha)};
 }
 
 void sort_ball(FastScratch& s, std::size_t kept) {
-  const auto heavier = [](const auto& a, const auto& b) { return a.alpha > b.alpha || (a.alpha == b.alpha && a.index < b.index); };
+  const auto heavier = [](const auto& a, const auto& b) {
+    return a.alpha > b.alpha || (a.alpha == b.alpha && a.index < b.index);
+  };
   if (kept < s.ball.size()) {  // the ball's edge beyond S2 needs no order
-    std::nth_element(s.ball.begin(), s.ball.begin() + static_cast<std::ptrdiff_t>(kept), s.ball.end(), heavier);
+    std::nth_element(s.ball.begin(), s.ball.begin() + static_cast<std::ptrdiff_t>(kept), s.ball.end(),
+                     heavier);
     s.ball.resize(kept);
   }
   std::sort(s.ball.begin(), s.ball.end(), heavier);
@@ -59,7 +64,8 @@ void sort_ball(FastScratch& s, std::size_t kept) {
 // (the direct evaluation's bits); a box is skipped only when the weight at its nearest point is
 // below the bar, which its points' weights cannot then reach (the rounding is monotone). False when
 // the set holds over a quarter of the cloud (weights equal far out): the direct evaluation is cheaper.
-bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, std::size_t m, FastScratch& s) {
+bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                     std::size_t m, FastScratch& s) {
   const auto& nodes = index.nodes();
   const CloudView pts = index.points();
   auto& heap = s.heaviest;  // the m largest weights so far, a min-heap
@@ -79,7 +85,8 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
       }
       const std::size_t count = nd.end - nd.begin;
       s.alpha.resize(count);
-      kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count), pts.z.subspan(nd.begin, count), q, scale, s.alpha);
+      kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
+                                       pts.z.subspan(nd.begin, count), q, scale, s.alpha);
       visit_leaf(nd, count);
     }
   };
@@ -106,7 +113,8 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
         const std::uint32_t* order = index.order().data() + nd.begin;
         for (std::size_t k = 0; k < count; ++k)
           if (s.alpha[k] >= mth)
-            s.ball.push_back({s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1], pts.z[nd.begin + k] - q[2], order[k]});
+            s.ball.push_back({s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
+                              pts.z[nd.begin + k] - q[2], order[k]});
       },
       [&] { return s.ball.size() > limit ? std::numeric_limits<double>::infinity() : mth; });
   return s.ball.size() <= limit;
@@ -116,7 +124,8 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
 
 using namespace detail;
 
-double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h, FastScratch& s) {
+double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h,
+                            FastScratch& s) {
   if (m == 0 || m > index.size() / 4) return 0.0;
   const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
   if (!gather_heaviest(index, q, scale, m, s)) return 0.0;

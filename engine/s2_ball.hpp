@@ -14,7 +14,8 @@ namespace lsproj {
 // Distance from q to its m-th nearest point of the indexed cloud (1 <= m), by the exact k-nearest
 // descent of the pass-1 min-support rule, ranking by the weights of scale h (> 0, about the
 // spacing: weights then stay distinct far out); 0 where m exceeds a quarter of the cloud.
-double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h, FastScratch& scratch);
+double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::size_t m, double h,
+                            FastScratch& scratch);
 
 namespace detail {
 
@@ -29,8 +30,8 @@ FitSet prefix_set(FastScratch& s, std::size_t n);
 void sort_ball(FastScratch& s, std::size_t kept);
 // Spec §4's pass-1 min-support set (the m heaviest points for q, ties included) into s.ball; false
 // when it holds over a quarter of the cloud (the direct evaluation is cheaper then).
-bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale, std::size_t m,
-                     FastScratch& s);
+bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                     std::size_t m, FastScratch& s);
 
 }  // namespace detail
 }  // namespace lsproj

@@ -1,25 +1,27 @@
 #include "engine/scheduler.hpp"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_sort.h>
 #include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
 #include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <mutex>
 #include <numeric>
 #include <stdexcept>
-#include <chrono>
-#include <mutex>
 
 namespace lsproj {
 
 namespace {
 
-int thread_count(const RunOptions& o) { return o.threads > 0 ? o.threads : tbb::info::default_concurrency(); }
+int thread_count(const RunOptions& o) {
+  return o.threads > 0 ? o.threads : tbb::info::default_concurrency();
+}
 
 // Spreads the low 21 bits of v to every third bit.
 std::uint64_t spread_bits(std::uint64_t v) {
@@ -56,15 +58,20 @@ std::vector<std::uint32_t> spatial_order(const CloudView& queries) {
     code[i] = c;
   });
   // A total order (ties by index): the same result whatever the sort's schedule.
-  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return code[a] < code[b] || (code[a] == code[b] && a < b); });
+  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return code[a] < code[b] || (code[a] == code[b] && a < b);
+  });
   return order;
 }
 
-void for_each_block(std::size_t n, const RunOptions& options, const std::function<void(std::size_t, std::size_t)>& body) {
+void for_each_block(std::size_t n, const RunOptions& options,
+                    const std::function<void(std::size_t, std::size_t)>& body) {
   tbb::task_arena arena(thread_count(options));
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(1, options.block_size)),
-                      [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); }, tbb::simple_partitioner());
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(1, options.block_size)),
+        [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); },
+        tbb::simple_partitioner());
   });
 }
 
@@ -74,9 +81,9 @@ SpatialIndex build_index(const CloudView& cloud, const RunOptions& options) {
 }
 
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
-                                        const ResolvedParams& params,
-                                        const std::optional<Vec3>& direction, const RunOptions& options,
-                                        const SpatialIndex* index, FastCounters* counters) {
+                                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                        const RunOptions& options, const SpatialIndex* index,
+                                        FastCounters* counters) {
   const std::size_t n = queries.size();
   std::vector<Projection> results(n);
   if (n == 0) return results;
@@ -86,7 +93,8 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
   std::optional<Vec3> unit;
   if (direction) {
     const double len = direction->norm();
-    if (!(std::isfinite(len) && len > 0.0)) throw std::invalid_argument("projection direction must be finite and non-zero");
+    if (!(std::isfinite(len) && len > 0.0))
+      throw std::invalid_argument("projection direction must be finite and non-zero");
     unit = *direction / len;
   }
   tbb::task_arena arena(thread_count(options));
@@ -121,8 +129,11 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
         }
         build_block_plan(*index, lo, hi, params.h, s.plan);
       }
-      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters, plans ? &s.plan : nullptr)) continue;
-      results[i] = unit ? project_dp_direct(cloud, q, *unit, params, s.direct) : project_lsp_direct(cloud, q, params, s.direct);
+      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters,
+                                plans ? &s.plan : nullptr))
+        continue;
+      results[i] = unit ? project_dp_direct(cloud, q, *unit, params, s.direct)
+                        : project_lsp_direct(cloud, q, params, s.direct);
     }
     const std::size_t now_done = done.fetch_add(range.size()) + range.size();
     if (options.progress) {

@@ -16,8 +16,6 @@
 
 namespace lsproj {
 
-
-
 // Builds the spatial index of a cloud on options.threads threads.
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
 
@@ -26,17 +24,17 @@ SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
 // falling back to the direct evaluation per query; `counters` (if given) receives its statistics.
 // Queries are processed in spatial (Morton) order; the results do not depend on it.
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
-                                        const ResolvedParams& params,
-                                        const std::optional<Vec3>& direction, const RunOptions& options,
-                                        const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
+                                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                        const RunOptions& options, const SpatialIndex* index = nullptr,
+                                        FastCounters* counters = nullptr);
 
 // Runs body(begin, end) over [0, n) cut into blocks of options.block_size, on options.threads
 // threads; the scheduler of every per-point operation whose results do not depend on the order.
-void for_each_block(std::size_t n, const RunOptions& options, const std::function<void(std::size_t, std::size_t)>& body);
+void for_each_block(std::size_t n, const RunOptions& options,
+                    const std::function<void(std::size_t, std::size_t)>& body);
 
 // Query indices sorted along a Z-order (Morton) curve over the queries' bounding box (in parallel,
 // in the calling task arena; the order is unique: ties go by index).
 std::vector<std::uint32_t> spatial_order(const CloudView& queries);
-
 
 }  // namespace lsproj

@@ -14,7 +14,8 @@ namespace lsproj {
 // to q) within c_error[a]; magnitude bounds sum alpha_i |p_i - q| per axis.
 struct SingleSums {
   std::size_t leaves = 0;  // how many were summed
-  double c0 = 0.0, c0_error = 0.0, c[3] = {0.0, 0.0, 0.0}, c_error[3] = {0.0, 0.0, 0.0}, magnitude[3] = {0.0, 0.0, 0.0};
+  double c0 = 0.0, c0_error = 0.0, c[3] = {0.0, 0.0, 0.0}, c_error[3] = {0.0, 0.0, 0.0},
+         magnitude[3] = {0.0, 0.0, 0.0};
 };
 
 // Pass 1's leaves beyond a query's gathered ball, weighed in single precision (kernels::single_moments,

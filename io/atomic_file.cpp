@@ -2,16 +2,18 @@
 
 #include <lsproj/errors.hpp>
 
+#include <sys/stat.h>
+#include <unistd.h>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
-#include <sys/stat.h>
-#include <unistd.h>
 
 namespace lsproj::io {
 
 namespace {
-std::string reason() { return std::strerror(errno); }
+std::string reason() {
+  return std::strerror(errno);
+}
 
 // Paths of the open temporaries, for remove_open_temporaries (a signal handler may read them).
 constexpr std::size_t kSlots = 64;
@@ -63,7 +65,8 @@ void AtomicFile::write(const void* data, std::size_t n) {
 }
 
 void AtomicFile::rewrite_at(std::uint64_t offset, const void* data, std::size_t n) {
-  if (std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0) throw OutputError(path_, "seek failed: " + reason());
+  if (std::fseek(file_, static_cast<long>(offset), SEEK_SET) != 0)
+    throw OutputError(path_, "seek failed: " + reason());
   write(data, n);
   if (std::fseek(file_, 0, SEEK_END) != 0) throw OutputError(path_, "seek failed: " + reason());
 }
@@ -77,7 +80,8 @@ void AtomicFile::commit() {
   const int rc = std::fclose(file_);
   file_ = nullptr;
   if (rc != 0) throw OutputError(path_, "write failed: " + reason());
-  if (std::rename(temp_.c_str(), path_.c_str()) != 0) throw OutputError(path_, "cannot rename into place: " + reason());
+  if (std::rename(temp_.c_str(), path_.c_str()) != 0)
+    throw OutputError(path_, "cannot rename into place: " + reason());
   untrack(temp_.c_str());
   committed_ = true;
 }

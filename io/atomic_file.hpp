@@ -34,5 +34,4 @@ class AtomicFile {
 // SIGINT/SIGTERM handler calls it so that an interrupted run leaves nothing behind either.
 void remove_open_temporaries() noexcept;
 
-
 }  // namespace lsproj::io

@@ -1,10 +1,9 @@
 #include "io/bspline.hpp"
 
-#include "io/byte_reader.hpp"
 #include <lsproj/errors.hpp>
+#include "io/byte_reader.hpp"
 
 #include <cmath>
-
 
 namespace lsproj::io {
 
@@ -18,7 +17,8 @@ nlohmann::json parse_json(const std::string& path) {
   ByteReader(path).read_to_end(text, kMaxJsonBytes, "the curve file");
   // Each container nesting costs the parser and the destructor stack; a curve needs three.
   const auto depth_limit = [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
-    if (depth > kMaxJsonDepth) throw InputError(path, "", "JSON nested deeper than the limit of " + std::to_string(kMaxJsonDepth));
+    if (depth > kMaxJsonDepth)
+      throw InputError(path, "", "JSON nested deeper than the limit of " + std::to_string(kMaxJsonDepth));
     return true;
   };
   try {
@@ -36,7 +36,8 @@ nlohmann::json parse_json(const std::string& path) {
 
 BSplineCurve read_bspline(const std::string& path) {
   const nlohmann::json j = parse_json(path);
-  if (!j.is_object()) throw InputError(path, "", "a curve is a JSON object with degree, knots and control_points");
+  if (!j.is_object())
+    throw InputError(path, "", "a curve is a JSON object with degree, knots and control_points");
   auto need = [&](const char* key) -> const nlohmann::json& {
     if (!j.contains(key)) throw InputError(path, std::string("key '") + key + "'", "missing");
     return j[key];
@@ -44,7 +45,8 @@ BSplineCurve read_bspline(const std::string& path) {
   BSplineCurve c;
   const auto& degree = need("degree");
   if (!degree.is_number_integer()) throw InputError(path, "key 'degree'", "must be an integer");
-  if (const auto d = degree.get<std::int64_t>(); d < 1 || d > 10) throw InputError(path, "key 'degree'", "must be 1..10");
+  if (const auto d = degree.get<std::int64_t>(); d < 1 || d > 10)
+    throw InputError(path, "key 'degree'", "must be 1..10");
   c.degree = degree.get<int>();
   const auto& knots = need("knots");
   if (!knots.is_array()) throw InputError(path, "key 'knots'", "must be an array of numbers");
@@ -53,14 +55,17 @@ BSplineCurve read_bspline(const std::string& path) {
     c.knots.push_back(knots[i].get<double>());
   }
   const auto& ctrl = need("control_points");
-  if (!ctrl.is_array()) throw InputError(path, "key 'control_points'", "must be an array of [x, y, z] or [x, y]");
+  if (!ctrl.is_array())
+    throw InputError(path, "key 'control_points'", "must be an array of [x, y, z] or [x, y]");
   for (std::size_t i = 0; i < ctrl.size(); ++i) {
     const auto& p = ctrl[i];
     const std::string at = "control_points[" + std::to_string(i) + "]";
-    if (!p.is_array() || p.size() < 2 || p.size() > 3) throw InputError(path, at, "must be [x, y, z] or [x, y]");
+    if (!p.is_array() || p.size() < 2 || p.size() > 3)
+      throw InputError(path, at, "must be [x, y, z] or [x, y]");
     Vec3 v = Vec3::Zero();
     for (std::size_t a = 0; a < p.size(); ++a) {
-      if (!p[a].is_number()) throw InputError(path, at, "coordinate " + std::to_string(a) + " is not a number");
+      if (!p[a].is_number())
+        throw InputError(path, at, "coordinate " + std::to_string(a) + " is not a number");
       v[static_cast<Eigen::Index>(a)] = p[a].get<double>();
     }
     c.control.push_back(v);
@@ -80,7 +85,10 @@ nlohmann::ordered_json points_json(const std::vector<Vec3>& points) {
 }
 
 nlohmann::ordered_json bspline_json(const BSplineCurve& c) {
-  return {{"degree", c.degree}, {"closed", c.closed}, {"knots", c.knots}, {"control_points", points_json(c.control)}};
+  return {{"degree", c.degree},
+          {"closed", c.closed},
+          {"knots", c.knots},
+          {"control_points", points_json(c.control)}};
 }
 
 }  // namespace lsproj::io

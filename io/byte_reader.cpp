@@ -2,9 +2,9 @@
 
 #include <lsproj/errors.hpp>
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <cerrno>
-#include <sys/stat.h>
 
 namespace lsproj::io {
 
@@ -14,20 +14,24 @@ constexpr std::size_t kMaxBuffer = 1 << 20;     // a regular file's buffer: at m
 constexpr std::size_t kStreamBuffer = 1 << 16;  // a pipe's, FIFO's or device's
 constexpr std::uint64_t kAppendStep = 1 << 20;  // read_append's growth beyond the bytes arrived
 
-std::string byte_pos(std::uint64_t at) { return "byte " + std::to_string(at); }
+std::string byte_pos(std::uint64_t at) {
+  return "byte " + std::to_string(at);
+}
 
 }  // namespace
 
 ByteReader::ByteReader(std::string path) : path_(std::move(path)) {
   struct stat st {};
-  if (::stat(path_.c_str(), &st) != 0) throw InputError(path_, "", std::string("cannot open: ") + std::strerror(errno));
+  if (::stat(path_.c_str(), &st) != 0)
+    throw InputError(path_, "", std::string("cannot open: ") + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw InputError(path_, "", "is a directory, not a file");
   file_ = std::fopen(path_.c_str(), "rb");
   if (!file_) throw InputError(path_, "", std::string("cannot open: ") + std::strerror(errno));
   regular_ = S_ISREG(st.st_mode);
   size_ = regular_ ? static_cast<std::uint64_t>(st.st_size) : 0;
   // Small files get small buffers: fuzzing and tests open many.
-  buffer_.resize(regular_ ? static_cast<std::size_t>(std::clamp<std::uint64_t>(size_ + 1, 256, kMaxBuffer)) : kStreamBuffer);
+  buffer_.resize(regular_ ? static_cast<std::size_t>(std::clamp<std::uint64_t>(size_ + 1, 256, kMaxBuffer))
+                          : kStreamBuffer);
 }
 
 ByteReader::~ByteReader() {
@@ -44,7 +48,8 @@ bool ByteReader::fill() {
 void ByteReader::read_exact(void* dst, std::size_t n, const char* what) {
   auto* out = static_cast<std::uint8_t*>(dst);
   while (n > 0) {
-    if (!fill()) throw InputError(path_, byte_pos(offset_), std::string("unexpected end of file while reading ") + what);
+    if (!fill())
+      throw InputError(path_, byte_pos(offset_), std::string("unexpected end of file while reading ") + what);
     const std::size_t take = std::min(n, end_ - pos_);
     std::memcpy(out, buffer_.data() + pos_, take);
     out += take;
@@ -56,7 +61,9 @@ void ByteReader::read_exact(void* dst, std::size_t n, const char* what) {
 
 void ByteReader::read_append(std::vector<std::uint8_t>& out, std::uint64_t n, const char* what) {
   if (n > remaining())
-    throw InputError(path_, byte_pos(offset_), std::string(what) + " needs " + std::to_string(n) + " bytes but only " + std::to_string(remaining()) + " follow");
+    throw InputError(path_, byte_pos(offset_),
+                     std::string(what) + " needs " + std::to_string(n) + " bytes but only " +
+                         std::to_string(remaining()) + " follow");
   while (n > 0) {
     const auto step = static_cast<std::size_t>(std::min(n, kAppendStep));
     const std::size_t old = out.size();
@@ -71,7 +78,9 @@ void ByteReader::read_to_end(std::vector<std::uint8_t>& out, std::uint64_t limit
   while (fill()) {
     const std::size_t take = end_ - pos_;
     if (taken + take > limit)
-      throw InputError(path_, byte_pos(offset_ + (limit - taken)), std::string(what) + " is larger than the limit of " + std::to_string(limit) + " bytes");
+      throw InputError(
+          path_, byte_pos(offset_ + (limit - taken)),
+          std::string(what) + " is larger than the limit of " + std::to_string(limit) + " bytes");
     out.insert(out.end(), buffer_.data() + pos_, buffer_.data() + end_);
     taken += take;
     offset_ += take;
@@ -102,7 +111,8 @@ bool ByteReader::read_line(std::string& line, std::size_t max_length) {
     const auto* nl = static_cast<const char*>(std::memchr(start, '\n', end_ - pos_));
     const std::size_t take = nl ? static_cast<std::size_t>(nl - start) : end_ - pos_;
     if (line.size() + take > max_length + 1)  // + 1: a "\r" before the "\n"
-      throw InputError(path_, "line " + std::to_string(line_ + 1), "line longer than the limit of " + std::to_string(max_length) + " bytes");
+      throw InputError(path_, "line " + std::to_string(line_ + 1),
+                       "line longer than the limit of " + std::to_string(max_length) + " bytes");
     line.append(start, take);
     pos_ += take + (nl ? 1 : 0);
     offset_ += take + (nl ? 1 : 0);
@@ -111,7 +121,8 @@ bool ByteReader::read_line(std::string& line, std::size_t max_length) {
   if (!any) return false;
   if (!line.empty() && line.back() == '\r') line.pop_back();
   if (line.size() > max_length)
-    throw InputError(path_, "line " + std::to_string(line_ + 1), "line longer than the limit of " + std::to_string(max_length) + " bytes");
+    throw InputError(path_, "line " + std::to_string(line_ + 1),
+                     "line longer than the limit of " + std::to_string(max_length) + " bytes");
   ++line_;
   return true;
 }

@@ -20,8 +20,8 @@ enum class PlyEncoding { ascii, binary_le, binary_be };
 
 struct PlyProperty {
   std::string name;
-  ScalarType type = ScalarType::f32;       // the item type for lists
-  std::string type_name;                   // as spelled in the header ("float", "float32", ...)
+  ScalarType type = ScalarType::f32;  // the item type for lists
+  std::string type_name;              // as spelled in the header ("float", "float32", ...)
   bool is_list = false;
   ScalarType count_type = ScalarType::u8;  // lists only
   std::string count_type_name;

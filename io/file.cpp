@@ -14,7 +14,9 @@ PointFile read(const std::string& path) {
   return {std::move(loaded.cloud), std::make_shared<const FileLayout>(FileLayout{std::move(loaded.layout)})};
 }
 
-void write(const std::string& path, const Cloud& cloud) { io::write_cloud(path, cloud, io::Layout{}); }
+void write(const std::string& path, const Cloud& cloud) {
+  io::write_cloud(path, cloud, io::Layout{});
+}
 
 void write(const std::string& path, const PointFile& file) {
   io::write_cloud(path, file.cloud, file.layout ? file.layout->layout : io::Layout{});

@@ -18,33 +18,43 @@ Format format_of(const std::string& path) {
   if (ext == "xyz" || ext == "txt" || ext == "pts") return Format::xyz;
   if (ext == "csv") return Format::csv;
   if (ext == "las") return Format::las;
-  if (ext == "laz") throw InputError(path, "", "compressed LAZ files are not supported; decompress to .las first");
-  throw InputError(path, "", "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las)");
+  if (ext == "laz")
+    throw InputError(path, "", "compressed LAZ files are not supported; decompress to .las first");
+  throw InputError(path, "",
+                   "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las)");
 }
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path) {
   switch (format_of(path)) {
-    case Format::ply: return open_ply_source(path);
-    case Format::xyz: return open_xyz_source(path, ' ');
-    case Format::csv: return open_xyz_source(path, ',');
-    case Format::las: return open_las_source(path);
+    case Format::ply:
+      return open_ply_source(path);
+    case Format::xyz:
+      return open_xyz_source(path, ' ');
+    case Format::csv:
+      return open_xyz_source(path, ',');
+    case Format::las:
+      return open_las_source(path);
   }
   return nullptr;
 }
 
 std::string describe(const Layout& layout) {
   if (const auto* p = std::get_if<PlyLayout>(&layout)) {
-    std::string s = p->encoding == PlyEncoding::ascii ? "PLY ascii" : p->encoding == PlyEncoding::binary_le ? "PLY binary_little_endian" : "PLY binary_big_endian";
+    std::string s = p->encoding == PlyEncoding::ascii       ? "PLY ascii"
+                    : p->encoding == PlyEncoding::binary_le ? "PLY binary_little_endian"
+                                                            : "PLY binary_big_endian";
     for (std::size_t i = 0; i < p->elements.size(); ++i)
-      if (i != p->vertex) s += ", element " + p->elements[i].name + " x" + std::to_string(p->elements[i].count) + " carried";
+      if (i != p->vertex)
+        s += ", element " + p->elements[i].name + " x" + std::to_string(p->elements[i].count) + " carried";
     return s;
   }
   if (const auto* x = std::get_if<XyzLayout>(&layout))
     return std::string("text, ") + (x->delimiter == ',' ? "comma" : "whitespace") + "-separated, " +
-           std::to_string(x->columns.size()) + " columns" + (x->header ? ", header line" : "") + (x->count_line ? ", point count line (PTS)" : "");
+           std::to_string(x->columns.size()) + " columns" + (x->header ? ", header line" : "") +
+           (x->count_line ? ", point count line (PTS)" : "");
   if (const auto* l = std::get_if<LasLayout>(&layout))
-    return "LAS 1." + std::to_string(l->version_minor) + " point format " + std::to_string(l->point_format) + " (" +
-           std::to_string(l->record_length) + "-byte records)";
+    return "LAS 1." + std::to_string(l->version_minor) + " point format " + std::to_string(l->point_format) +
+           " (" + std::to_string(l->record_length) + "-byte records)";
   return "unknown";
 }
 
@@ -94,7 +104,8 @@ void write_chunks(ChunkSink& sink, const Cloud& cloud, std::size_t chunk_size) {
     std::copy_n(cloud.y.begin() + start, n, chunk.y.begin());
     std::copy_n(cloud.z.begin() + start, n, chunk.z.begin());
     for (std::size_t k = 0; k < cloud.attributes.size(); ++k)
-      std::memcpy(chunk.attributes[k].raw(0), cloud.attributes[k].raw(start), n * size_of(cloud.attributes[k].type()));
+      std::memcpy(chunk.attributes[k].raw(0), cloud.attributes[k].raw(start),
+                  n * size_of(cloud.attributes[k].type()));
     sink.write(chunk);
   }
   sink.commit();

@@ -36,6 +36,7 @@ LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size = 1 << 16
 void write_chunks(ChunkSink& sink, const Cloud& cloud, std::size_t chunk_size = 1 << 16);
 
 // Writes a whole cloud in chunks (atomically).
-void write_cloud(const std::string& path, const Cloud& cloud, const Layout& like, std::size_t chunk_size = 1 << 16);
+void write_cloud(const std::string& path, const Cloud& cloud, const Layout& like,
+                 std::size_t chunk_size = 1 << 16);
 
 }  // namespace lsproj::io

@@ -1,8 +1,8 @@
 #include "io/las.hpp"
 
+#include <lsproj/errors.hpp>
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
-#include <lsproj/errors.hpp>
 
 #include <array>
 #include <cmath>
@@ -85,10 +85,11 @@ std::vector<Field> fields_of(std::uint8_t format) {
 }
 
 // Header offsets (LAS 1.4 R15, Table 3).
-constexpr std::size_t kVersionMinor = 25, kHeaderSize = 94, kPointOffset = 96, kFormat = 104, kRecordLength = 105,
-                      kLegacyCount = 107, kLegacyByReturn = 111, kScale = 131, kOffset = 155, kMaxX = 179,
-                      kWaveformStart = 227, kEvlrStart = 235, kEvlrCount = 243, kCount = 247, kByReturn = 255,
-                      kVlrCount = 100, kMinHeader = 227, kVlrHeader = 54, kEvlrHeader = 60;
+constexpr std::size_t kVersionMinor = 25, kHeaderSize = 94, kPointOffset = 96, kFormat = 104,
+                      kRecordLength = 105, kLegacyCount = 107, kLegacyByReturn = 111, kScale = 131,
+                      kOffset = 155, kMaxX = 179, kWaveformStart = 227, kEvlrStart = 235, kEvlrCount = 243,
+                      kCount = 247, kByReturn = 255, kVlrCount = 100, kMinHeader = 227, kVlrHeader = 54,
+                      kEvlrHeader = 60;
 
 template <class T>
 T get(const std::vector<std::uint8_t>& b, std::size_t at) {
@@ -99,36 +100,56 @@ void put(std::vector<std::uint8_t>& b, std::size_t at, T v) {
   store<T>(b.data() + at, v, false);
 }
 
-std::string byte_pos(std::uint64_t at) { return "byte " + std::to_string(at); }
+std::string byte_pos(std::uint64_t at) {
+  return "byte " + std::to_string(at);
+}
 
 class LasSource final : public ChunkSource {
  public:
   explicit LasSource(const std::string& path) : in_(path) {
     const std::string& file = in_.path();
-    if (in_.remaining() < kMinHeader) throw InputError(file, "header", "too short for a LAS header (" + std::to_string(in_.remaining()) + " bytes)");
+    if (in_.remaining() < kMinHeader)
+      throw InputError(file, "header",
+                       "too short for a LAS header (" + std::to_string(in_.remaining()) + " bytes)");
     std::vector<std::uint8_t> h(kMinHeader);
     in_.read_exact(h.data(), h.size(), "LAS header");
-    if (std::memcmp(h.data(), "LASF", 4) != 0) throw InputError(file, "byte 0", "not a LAS file (missing 'LASF' signature)");
+    if (std::memcmp(h.data(), "LASF", 4) != 0)
+      throw InputError(file, "byte 0", "not a LAS file (missing 'LASF' signature)");
     const int major = h[24], minor = h[kVersionMinor];
-    if (major != 1 || minor > 4) throw InputError(file, "byte 24", "unsupported LAS version " + std::to_string(major) + "." + std::to_string(minor) + " (1.0-1.4 are)");
+    if (major != 1 || minor > 4)
+      throw InputError(file, "byte 24",
+                       "unsupported LAS version " + std::to_string(major) + "." + std::to_string(minor) +
+                           " (1.0-1.4 are)");
     const std::uint16_t header_size = get<std::uint16_t>(h, kHeaderSize);
     const std::uint32_t point_offset = get<std::uint32_t>(h, kPointOffset);
     const std::uint8_t raw_format = h[kFormat];
-    if (raw_format & 0xC0) throw InputError(file, byte_pos(kFormat), "compressed (LAZ) point data is not supported; decompress it first");
+    if (raw_format & 0xC0)
+      throw InputError(file, byte_pos(kFormat),
+                       "compressed (LAZ) point data is not supported; decompress it first");
     const std::uint8_t format = raw_format;
-    if (format > 10) throw InputError(file, byte_pos(kFormat), "unknown point data format " + std::to_string(format));
+    if (format > 10)
+      throw InputError(file, byte_pos(kFormat), "unknown point data format " + std::to_string(format));
     if (minor < 2 && format > 1)
-      throw InputError(file, byte_pos(kFormat), "point data format " + std::to_string(format) + " does not exist in LAS 1." + std::to_string(minor) + " (0 and 1 do)");
+      throw InputError(file, byte_pos(kFormat),
+                       "point data format " + std::to_string(format) + " does not exist in LAS 1." +
+                           std::to_string(minor) + " (0 and 1 do)");
     const std::uint16_t record_length = get<std::uint16_t>(h, kRecordLength);
     if (record_length < kRecordSize[format])
-      throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " is shorter than format " + std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
+      throw InputError(file, byte_pos(kRecordLength),
+                       "point record length " + std::to_string(record_length) + " is shorter than format " +
+                           std::to_string(format) + "'s " + std::to_string(kRecordSize[format]) + " bytes");
     // Extra bytes past a format's fields become one attribute each (extra_byte_K).
     if (static_cast<std::size_t>(record_length - kRecordSize[format]) > kMaxAttributes)
-      throw InputError(file, byte_pos(kRecordLength), "point record length " + std::to_string(record_length) + " leaves " + std::to_string(record_length - kRecordSize[format]) +
-                                                           " extra bytes, more than the limit of " + std::to_string(kMaxAttributes) + " (each is an attribute)");
+      throw InputError(file, byte_pos(kRecordLength),
+                       "point record length " + std::to_string(record_length) + " leaves " +
+                           std::to_string(record_length - kRecordSize[format]) +
+                           " extra bytes, more than the limit of " + std::to_string(kMaxAttributes) +
+                           " (each is an attribute)");
     const std::size_t min_header = minor >= 4 ? 375 : minor == 3 ? 235 : 227;
     if (header_size < min_header || point_offset < header_size || point_offset - kMinHeader > in_.remaining())
-      throw InputError(file, "header", "inconsistent header size " + std::to_string(header_size) + " / offset to point data " + std::to_string(point_offset));
+      throw InputError(file, "header",
+                       "inconsistent header size " + std::to_string(header_size) +
+                           " / offset to point data " + std::to_string(point_offset));
     layout_.version_minor = static_cast<std::uint8_t>(minor);
     layout_.point_format = format;
     layout_.record_length = record_length;
@@ -147,17 +168,22 @@ class LasSource final : public ChunkSource {
       if (count64 != 0 || format >= 6) count_ = count64;
     }
     if (count_ > in_.remaining() / record_length)
-      throw InputError(file, "header", "header claims " + std::to_string(count_) + " points of " + std::to_string(record_length) + " bytes but only " + std::to_string(in_.remaining()) + " bytes follow the header");
+      throw InputError(file, "header",
+                       "header claims " + std::to_string(count_) + " points of " +
+                           std::to_string(record_length) + " bytes but only " +
+                           std::to_string(in_.remaining()) + " bytes follow the header");
     fields_ = fields_of(format);
     for (const auto& f : fields_) schema_.add_attribute(f.name, f.type);
-    for (std::size_t k = kRecordSize[format]; k < record_length; ++k) schema_.add_attribute("extra_byte_" + std::to_string(k - kRecordSize[format]), ScalarType::u8);
+    for (std::size_t k = kRecordSize[format]; k < record_length; ++k)
+      schema_.add_attribute("extra_byte_" + std::to_string(k - kRecordSize[format]), ScalarType::u8);
   }
 
   Cloud schema() const override { return schema_.empty_like(); }
   Layout layout() const override { return layout_; }
 
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
-    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk_rows(schema_, max_points), count_ - done_));
+    const std::size_t n =
+        static_cast<std::size_t>(std::min<std::uint64_t>(chunk_rows(schema_, max_points), count_ - done_));
     if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
     chunk.resize(n);
     const std::size_t rec = layout_.record_length;
@@ -182,10 +208,15 @@ class LasSource final : public ChunkSource {
     std::uint64_t at = header_size;
     for (std::uint32_t i = 0; i < count; ++i) {
       if (at + kVlrHeader > point_offset)
-        throw InputError(in_.path(), byte_pos(at), "VLR " + std::to_string(i) + " of " + std::to_string(count) + " runs past the offset to point data (" + std::to_string(point_offset) + ")");
+        throw InputError(in_.path(), byte_pos(at),
+                         "VLR " + std::to_string(i) + " of " + std::to_string(count) +
+                             " runs past the offset to point data (" + std::to_string(point_offset) + ")");
       const std::uint64_t length = get<std::uint16_t>(h, static_cast<std::size_t>(at) + 20);
       if (at + kVlrHeader + length > point_offset)
-        throw InputError(in_.path(), byte_pos(at + 20), "VLR " + std::to_string(i) + "'s " + std::to_string(length) + " bytes run past the offset to point data (" + std::to_string(point_offset) + ")");
+        throw InputError(in_.path(), byte_pos(at + 20),
+                         "VLR " + std::to_string(i) + "'s " + std::to_string(length) +
+                             " bytes run past the offset to point data (" + std::to_string(point_offset) +
+                             ")");
       at += kVlrHeader + length;
     }
   }
@@ -201,13 +232,20 @@ class LasSource final : public ChunkSource {
     const std::uint64_t file_end = point_end + layout_.tail.size();
     std::uint64_t at = get<std::uint64_t>(h, kEvlrStart);
     if (at < point_end || at > file_end)
-      throw InputError(in_.path(), byte_pos(kEvlrStart), "start of the first EVLR (" + std::to_string(at) + ") is not after the point records and inside the file (" + std::to_string(file_end) + " bytes)");
+      throw InputError(in_.path(), byte_pos(kEvlrStart),
+                       "start of the first EVLR (" + std::to_string(at) +
+                           ") is not after the point records and inside the file (" +
+                           std::to_string(file_end) + " bytes)");
     for (std::uint32_t i = 0; i < count; ++i) {
       if (file_end - at < kEvlrHeader)
-        throw InputError(in_.path(), byte_pos(at), "EVLR " + std::to_string(i) + " of " + std::to_string(count) + " runs past the end of the file");
+        throw InputError(
+            in_.path(), byte_pos(at),
+            "EVLR " + std::to_string(i) + " of " + std::to_string(count) + " runs past the end of the file");
       const auto length = load<std::uint64_t>(layout_.tail.data() + (at - point_end) + 20, false);
       if (length > file_end - at - kEvlrHeader)
-        throw InputError(in_.path(), byte_pos(at + 20), "EVLR " + std::to_string(i) + "'s " + std::to_string(length) + " bytes run past the end of the file");
+        throw InputError(in_.path(), byte_pos(at + 20),
+                         "EVLR " + std::to_string(i) + "'s " + std::to_string(length) +
+                             " bytes run past the end of the file");
       at += kEvlrHeader + length;
     }
   }
@@ -225,7 +263,8 @@ class LasSource final : public ChunkSource {
         std::memcpy(col.raw(r), p + f.offset, size_of(f.type));  // LAS is little-endian, as is the host
       }
     }
-    for (std::size_t b = kRecordSize[layout_.point_format]; b < layout_.record_length; ++b) *chunk.attributes[k++].raw(r) = p[b];
+    for (std::size_t b = kRecordSize[layout_.point_format]; b < layout_.record_length; ++b)
+      *chunk.attributes[k++].raw(r) = p[b];
   }
 
   ByteReader in_;
@@ -244,9 +283,11 @@ class LasSink final : public ChunkSink {
     fields_ = fields_of(layout_.point_format);
     const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
     for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
-    for (std::size_t b = 0; b < extra; ++b) columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
+    for (std::size_t b = 0; b < extra; ++b)
+      columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
     out_.write(layout_.head.data(), layout_.head.size());  // rewritten with the final counts on commit
-    if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() && layout_.version_minor < 4)
+    if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() &&
+        layout_.version_minor < 4)
       throw OutputError(path, "more than 2^32 points need LAS 1.4");
   }
 
@@ -259,7 +300,9 @@ class LasSink final : public ChunkSink {
   }
 
   void commit() override {
-    if (written_ != count_) throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " + std::to_string(count_) + " declared");
+    if (written_ != count_)
+      throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " +
+                                         std::to_string(count_) + " declared");
     out_.write(layout_.tail.data(), layout_.tail.size());
     patch_header();
     out_.commit();
@@ -275,7 +318,10 @@ class LasSink final : public ChunkSink {
   std::int32_t quantize(double v, int axis) {
     const double q = std::nearbyint((v - layout_.offset[axis]) / layout_.scale[axis]);
     if (!(q >= std::numeric_limits<std::int32_t>::min() && q <= std::numeric_limits<std::int32_t>::max()))
-      throw OutputError(out_.path(), std::string("coordinate ") + "xyz"[axis] + " = " + std::to_string(v) + " does not fit the LAS scale " + std::to_string(layout_.scale[axis]) + " and offset " + std::to_string(layout_.offset[axis]));
+      throw OutputError(out_.path(), std::string("coordinate ") + "xyz"[axis] + " = " + std::to_string(v) +
+                                         " does not fit the LAS scale " +
+                                         std::to_string(layout_.scale[axis]) + " and offset " +
+                                         std::to_string(layout_.offset[axis]));
     const auto i = static_cast<std::int32_t>(q);
     const double back = i * layout_.scale[axis] + layout_.offset[axis];
     if (first_) {
@@ -298,8 +344,10 @@ class LasSink final : public ChunkSink {
       if (c < 0) continue;
       const auto& col = chunk.attributes[c];
       std::uint8_t value[8];
-      if (col.type() == f.type) std::memcpy(value, col.raw(r), size_of(f.type));
-      else store_as(f.type, col.get(r), value);
+      if (col.type() == f.type)
+        std::memcpy(value, col.raw(r), size_of(f.type));
+      else
+        store_as(f.type, col.get(r), value);
       if (f.bit_count) {
         const std::uint8_t mask = static_cast<std::uint8_t>(((1u << f.bit_count) - 1) << f.bit_shift);
         p[f.offset] = static_cast<std::uint8_t>((p[f.offset] & ~mask) | ((value[0] << f.bit_shift) & mask));
@@ -323,7 +371,8 @@ class LasSink final : public ChunkSink {
     const bool legacy_ok = layout_.point_format <= 5 && count_ <= std::numeric_limits<std::uint32_t>::max();
     put<std::uint32_t>(h, kLegacyCount, legacy_ok ? static_cast<std::uint32_t>(count_) : 0);
     for (int k = 0; k < 5; ++k)
-      put<std::uint32_t>(h, kLegacyByReturn + 4 * k, legacy_ok ? static_cast<std::uint32_t>(by_return_[k]) : 0);
+      put<std::uint32_t>(h, kLegacyByReturn + 4 * k,
+                         legacy_ok ? static_cast<std::uint32_t>(by_return_[k]) : 0);
     for (int a = 0; a < 3; ++a) {
       put<double>(h, kMaxX + 16 * a, count_ ? max_[a] : 0.0);
       put<double>(h, kMaxX + 16 * a + 8, count_ ? min_[a] : 0.0);
@@ -373,18 +422,22 @@ std::vector<std::pair<std::string, ScalarType>> las_fields(std::uint8_t point_fo
   return r;
 }
 
-std::unique_ptr<ChunkSource> open_las_source(const std::string& path) { return std::make_unique<LasSource>(path); }
+std::unique_ptr<ChunkSource> open_las_source(const std::string& path) {
+  return std::make_unique<LasSource>(path);
+}
 
-std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout, const Cloud& schema,
-                                         std::uint64_t count) {
+std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout,
+                                         const Cloud& schema, std::uint64_t count) {
   return std::make_unique<LasSink>(path, layout, schema, count);
 }
 
 LasLayout las_layout(std::uint8_t version_minor, std::uint8_t point_format, std::uint16_t extra_bytes,
                      const double scale[3], const double offset[3]) {
-  if (version_minor < 2 || version_minor > 4) throw std::invalid_argument("LAS version must be 1.2, 1.3 or 1.4");
+  if (version_minor < 2 || version_minor > 4)
+    throw std::invalid_argument("LAS version must be 1.2, 1.3 or 1.4");
   if (point_format > 10 || (point_format > 5 && version_minor < 4) || (point_format > 3 && version_minor < 3))
-    throw std::invalid_argument("LAS point format " + std::to_string(point_format) + " needs a later version");
+    throw std::invalid_argument("LAS point format " + std::to_string(point_format) +
+                                " needs a later version");
   LasLayout l;
   l.version_minor = version_minor;
   l.point_format = point_format;

@@ -1,5 +1,5 @@
-// LAS 1.0-1.4 reader and writer, uncompressed point formats 0-10 (0 and 1 in 1.0 and 1.1). Coordinates are scaled and
-// offset integers; every per-point field, the VLRs and the EVLRs pass through unchanged.
+// LAS 1.0-1.4 reader and writer, uncompressed point formats 0-10 (0 and 1 in 1.0 and 1.1). Coordinates are
+// scaled and offset integers; every per-point field, the VLRs and the EVLRs pass through unchanged.
 #pragma once
 
 #include "io/chunk.hpp"
@@ -13,8 +13,8 @@ std::unique_ptr<ChunkSource> open_las_source(const std::string& path);
 
 // A writer of `count` points shaped like `layout`; the header's counts, per-return counts and
 // bounds are recomputed from the points written.
-std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout, const Cloud& schema,
-                                         std::uint64_t count);
+std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout,
+                                         const Cloud& schema, std::uint64_t count);
 
 // A fresh LAS 1.4 layout for a cloud: point format 6, 7 or 8 by the attributes present (matched
 // by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.

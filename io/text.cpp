@@ -8,7 +8,9 @@ namespace lsproj::io {
 
 namespace {
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
+}
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
@@ -40,25 +42,39 @@ void append_number(std::string& out, T v) {
 
 }  // namespace
 
-bool parse_double(std::string_view token, double& out) { return parse_whole(token, out); }
+bool parse_double(std::string_view token, double& out) {
+  return parse_whole(token, out);
+}
 
 bool parse_scalar(std::string_view s, ScalarType t, std::uint8_t* dst) {
   switch (t) {
-    case ScalarType::i8: return parse_into<std::int8_t>(s, dst);
-    case ScalarType::u8: return parse_into<std::uint8_t>(s, dst);
-    case ScalarType::i16: return parse_into<std::int16_t>(s, dst);
-    case ScalarType::u16: return parse_into<std::uint16_t>(s, dst);
-    case ScalarType::i32: return parse_into<std::int32_t>(s, dst);
-    case ScalarType::u32: return parse_into<std::uint32_t>(s, dst);
-    case ScalarType::i64: return parse_into<std::int64_t>(s, dst);
-    case ScalarType::u64: return parse_into<std::uint64_t>(s, dst);
-    case ScalarType::f32: return parse_into<float>(s, dst);
-    case ScalarType::f64: return parse_into<double>(s, dst);
+    case ScalarType::i8:
+      return parse_into<std::int8_t>(s, dst);
+    case ScalarType::u8:
+      return parse_into<std::uint8_t>(s, dst);
+    case ScalarType::i16:
+      return parse_into<std::int16_t>(s, dst);
+    case ScalarType::u16:
+      return parse_into<std::uint16_t>(s, dst);
+    case ScalarType::i32:
+      return parse_into<std::int32_t>(s, dst);
+    case ScalarType::u32:
+      return parse_into<std::uint32_t>(s, dst);
+    case ScalarType::i64:
+      return parse_into<std::int64_t>(s, dst);
+    case ScalarType::u64:
+      return parse_into<std::uint64_t>(s, dst);
+    case ScalarType::f32:
+      return parse_into<float>(s, dst);
+    case ScalarType::f64:
+      return parse_into<double>(s, dst);
   }
   return false;
 }
 
-void append_double(std::string& out, double v) { append_number(out, v); }
+void append_double(std::string& out, double v) {
+  append_number(out, v);
+}
 
 void append_raw(std::string& out, ScalarType t, const std::uint8_t* p) {
   auto emit = [&](auto v) {
@@ -66,20 +82,42 @@ void append_raw(std::string& out, ScalarType t, const std::uint8_t* p) {
     append_number(out, v);
   };
   switch (t) {
-    case ScalarType::i8: append_number(out, static_cast<int>(static_cast<std::int8_t>(*p))); break;
-    case ScalarType::u8: append_number(out, static_cast<unsigned>(*p)); break;
-    case ScalarType::i16: emit(std::int16_t{}); break;
-    case ScalarType::u16: emit(std::uint16_t{}); break;
-    case ScalarType::i32: emit(std::int32_t{}); break;
-    case ScalarType::u32: emit(std::uint32_t{}); break;
-    case ScalarType::i64: emit(std::int64_t{}); break;
-    case ScalarType::u64: emit(std::uint64_t{}); break;
-    case ScalarType::f32: emit(float{}); break;
-    case ScalarType::f64: emit(double{}); break;
+    case ScalarType::i8:
+      append_number(out, static_cast<int>(static_cast<std::int8_t>(*p)));
+      break;
+    case ScalarType::u8:
+      append_number(out, static_cast<unsigned>(*p));
+      break;
+    case ScalarType::i16:
+      emit(std::int16_t{});
+      break;
+    case ScalarType::u16:
+      emit(std::uint16_t{});
+      break;
+    case ScalarType::i32:
+      emit(std::int32_t{});
+      break;
+    case ScalarType::u32:
+      emit(std::uint32_t{});
+      break;
+    case ScalarType::i64:
+      emit(std::int64_t{});
+      break;
+    case ScalarType::u64:
+      emit(std::uint64_t{});
+      break;
+    case ScalarType::f32:
+      emit(float{});
+      break;
+    case ScalarType::f64:
+      emit(double{});
+      break;
   }
 }
 
-void append_value(std::string& out, const AttributeColumn& c, std::size_t i) { append_raw(out, c.type(), c.raw(i)); }
+void append_value(std::string& out, const AttributeColumn& c, std::size_t i) {
+  append_raw(out, c.type(), c.raw(i));
+}
 
 void split_fields(std::string_view line, char delimiter, std::vector<std::string_view>& fields) {
   fields.clear();
@@ -87,7 +125,8 @@ void split_fields(std::string_view line, char delimiter, std::vector<std::string
     std::size_t start = 0;
     for (;;) {
       const std::size_t comma = line.find(',', start);
-      fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+      fields.push_back(
+          trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
       if (comma == std::string_view::npos) break;
       start = comma + 1;
     }

@@ -1,8 +1,8 @@
 #include "io/xyz.hpp"
 
+#include <lsproj/errors.hpp>
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
-#include <lsproj/errors.hpp>
 #include "io/text.hpp"
 
 #include <algorithm>
@@ -26,7 +26,8 @@ std::string lower(std::string_view s) {
 }
 
 std::string unquote(std::string_view s) {
-  if (s.size() >= 2 && (s.front() == '"' || s.front() == '\'') && s.back() == s.front()) s = s.substr(1, s.size() - 2);
+  if (s.size() >= 2 && (s.front() == '"' || s.front() == '\'') && s.back() == s.front())
+    s = s.substr(1, s.size() - 2);
   return std::string(s);
 }
 
@@ -54,11 +55,16 @@ class XyzSource final : public ChunkSource {
       double d;
       numeric = numeric && parse_double(f, d);
     }
-    if (fields_.size() < 3) throw InputError(path, line_pos(), "expected at least 3 columns (x y z), found " + std::to_string(fields_.size()));
+    if (fields_.size() < 3)
+      throw InputError(path, line_pos(),
+                       "expected at least 3 columns (x y z), found " + std::to_string(fields_.size()));
     if (fields_.size() > kMaxAttributes)
-      throw InputError(path, line_pos(), std::to_string(fields_.size()) + " columns, more than the limit of " + std::to_string(kMaxAttributes));
+      throw InputError(path, line_pos(),
+                       std::to_string(fields_.size()) + " columns, more than the limit of " +
+                           std::to_string(kMaxAttributes));
     if (numeric) {
-      for (std::size_t k = 0; k < fields_.size(); ++k) layout_.columns.push_back(k < 3 ? std::string(1, "xyz"[k]) : "col" + std::to_string(k));
+      for (std::size_t k = 0; k < fields_.size(); ++k)
+        layout_.columns.push_back(k < 3 ? std::string(1, "xyz"[k]) : "col" + std::to_string(k));
       if (layout_.count_line) name_pts_columns();
       pending_ = line;
     } else {
@@ -73,7 +79,8 @@ class XyzSource final : public ChunkSource {
         continue;
       }
       std::string name = layout_.columns[k];
-      if (name.empty() || taken.count(name) || lower(name) == "x" || lower(name) == "y" || lower(name) == "z") name = "col" + std::to_string(k);
+      if (name.empty() || taken.count(name) || lower(name) == "x" || lower(name) == "y" || lower(name) == "z")
+        name = "col" + std::to_string(k);
       taken.insert(name);
       columns_.push_back(static_cast<int>(schema_.add_attribute(name, ScalarType::f64)));
     }
@@ -136,7 +143,9 @@ class XyzSource final : public ChunkSource {
 
   void check_count() const {
     if (layout_.count_line && rows_ != claimed_)
-      throw InputError(in_.path(), line_pos(), "the first line gives " + std::to_string(claimed_) + " points but " + std::to_string(rows_) + " follow");
+      throw InputError(in_.path(), line_pos(),
+                       "the first line gives " + std::to_string(claimed_) + " points but " +
+                           std::to_string(rows_) + " follow");
   }
 
   void find_coordinate_columns() {
@@ -156,18 +165,24 @@ class XyzSource final : public ChunkSource {
   void parse_row(const std::string& line, Cloud& chunk, std::size_t r) {
     split_fields(line, layout_.delimiter, fields_);
     if (fields_.size() != layout_.columns.size())
-      throw InputError(in_.path(), line_pos(), "expected " + std::to_string(layout_.columns.size()) + " fields, found " + std::to_string(fields_.size()));
+      throw InputError(in_.path(), line_pos(),
+                       "expected " + std::to_string(layout_.columns.size()) + " fields, found " +
+                           std::to_string(fields_.size()));
     for (std::size_t k = 0; k < fields_.size(); ++k) {
       double d;
       if (!parse_double(fields_[k], d))
-        throw InputError(in_.path(), line_pos(), "field " + std::to_string(k + 1) + " ('" + std::string(fields_[k]) + "') is not a number");
+        throw InputError(
+            in_.path(), line_pos(),
+            "field " + std::to_string(k + 1) + " ('" + std::string(fields_[k]) + "') is not a number");
       const int c = columns_[k];
       if (c >= 0) {
         chunk.attributes[c].set(r, d);
         continue;
       }
       if (!std::isfinite(d))
-        throw InputError(in_.path(), line_pos(), std::string("coordinate ") + "xyz"[-1 - c] + " is " + (std::isnan(d) ? "NaN" : "infinite"));
+        throw InputError(
+            in_.path(), line_pos(),
+            std::string("coordinate ") + "xyz"[-1 - c] + " is " + (std::isnan(d) ? "NaN" : "infinite"));
       (c == -1 ? chunk.x : c == -2 ? chunk.y : chunk.z)[r] = d;
     }
   }
@@ -193,8 +208,10 @@ class XyzSink final : public ChunkSink {
         continue;
       }
       // Columns are matched by position among the non-coordinate columns, as the reader named them.
-      const std::size_t a = static_cast<std::size_t>(std::count_if(columns_.begin(), columns_.end(), [](int c) { return c >= 0; }));
-      if (a >= schema.attributes.size()) throw OutputError(path, "the points have fewer attributes than the XYZ layout's columns");
+      const std::size_t a = static_cast<std::size_t>(
+          std::count_if(columns_.begin(), columns_.end(), [](int c) { return c >= 0; }));
+      if (a >= schema.attributes.size())
+        throw OutputError(path, "the points have fewer attributes than the XYZ layout's columns");
       used[a] = true;
       columns_.push_back(static_cast<int>(a));
     }
@@ -215,8 +232,10 @@ class XyzSink final : public ChunkSink {
       for (std::size_t k = 0; k < columns_.size(); ++k) {
         if (k) text_.push_back(layout_.delimiter);
         const int c = columns_[k];
-        if (c >= 0) append_value(text_, chunk.attributes[c], r);
-        else append_double(text_, (c == -1 ? chunk.x : c == -2 ? chunk.y : chunk.z)[r]);
+        if (c >= 0)
+          append_value(text_, chunk.attributes[c], r);
+        else
+          append_double(text_, (c == -1 ? chunk.x : c == -2 ? chunk.y : chunk.z)[r]);
       }
       text_.push_back('\n');
     }
@@ -226,7 +245,8 @@ class XyzSink final : public ChunkSink {
 
   void commit() override {
     if (layout_.count_line && written_ != count_)
-      throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " + std::to_string(count_) + " declared");
+      throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " +
+                                         std::to_string(count_) + " declared");
     out_.commit();
   }
 
@@ -244,7 +264,8 @@ std::unique_ptr<ChunkSource> open_xyz_source(const std::string& path, char delim
   return std::make_unique<XyzSource>(path, delimiter);
 }
 
-std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout, const Cloud& schema, std::uint64_t count) {
+std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout,
+                                         const Cloud& schema, std::uint64_t count) {
   return std::make_unique<XyzSink>(path, layout, schema, count);
 }
 
@@ -255,7 +276,8 @@ XyzLayout xyz_layout_for(const Cloud& schema, char delimiter) {
   for (const auto& a : schema.attributes) layout.columns.push_back(a.name());
   if (!schema.attributes.empty() || delimiter == ',') {
     std::string h;
-    for (std::size_t k = 0; k < layout.columns.size(); ++k) h += (k ? std::string(1, delimiter) : "") + layout.columns[k];
+    for (std::size_t k = 0; k < layout.columns.size(); ++k)
+      h += (k ? std::string(1, delimiter) : "") + layout.columns[k];
     layout.header = h;
   }
   return layout;

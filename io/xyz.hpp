@@ -14,7 +14,8 @@ namespace lsproj::io {
 std::unique_ptr<ChunkSource> open_xyz_source(const std::string& path, char delimiter = ' ');
 
 // A writer of `count` points (written on a PTS count line where the layout has one).
-std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout, const Cloud& schema, std::uint64_t count);
+std::unique_ptr<ChunkSink> open_xyz_sink(const std::string& path, const XyzLayout& layout,
+                                         const Cloud& schema, std::uint64_t count);
 
 // A fresh layout: x y z then each attribute; a header line when there are attributes or for CSV.
 XyzLayout xyz_layout_for(const Cloud& schema, char delimiter);

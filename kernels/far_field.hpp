@@ -62,7 +62,7 @@ struct NodeBoundTotals {
 // Writes row k of `out` for node nodes[k]: its box distance, the sets holding its exact shares of
 // c0 (an interval) and of c (box plus ball), and the magnitude bound; returns the totals of the rows
 // beyond the squared radius r2 (the caller's ball). The same bits on every instruction set.
-NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                                double r2, const NodeBoundColumns& out);
+NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
+                                const FarQuery& query, double r2, const NodeBoundColumns& out);
 
 }  // namespace lsproj::kernels

@@ -27,22 +27,35 @@ constexpr double kUnit = std::numeric_limits<double>::epsilon();
 // The same choice per lane in the scalar build and in every batch width.
 #if LSPROJ_SIMD
 using B = xsimd::batch<double>;
-B max_of(const B& a, const B& b) { return xsimd::select(a < b, b, a); }
-B min_of(const B& a, const B& b) { return xsimd::select(b < a, b, a); }
+B max_of(const B& a, const B& b) {
+  return xsimd::select(a < b, b, a);
+}
+B min_of(const B& a, const B& b) {
+  return xsimd::select(b < a, b, a);
+}
 template <class M>
-B select_of(const M& m, const B& a, const B& b) { return xsimd::select(m, a, b); }
+B select_of(const M& m, const B& a, const B& b) {
+  return xsimd::select(m, a, b);
+}
 using I = xsimd::batch<std::int64_t>;
 #else
-double max_of(double a, double b) { return a < b ? b : a; }
-double min_of(double a, double b) { return b < a ? b : a; }
-double select_of(bool m, double a, double b) { return m ? a : b; }
+double max_of(double a, double b) {
+  return a < b ? b : a;
+}
+double min_of(double a, double b) {
+  return b < a ? b : a;
+}
+double select_of(bool m, double a, double b) {
+  return m ? a : b;
+}
 #endif
 
 // A record's fields in one order: lo, hi, mean (3 each), count, scatter (6), third (10), fourth,
 // spread, origin_reach. The batches gather them straight from the records, which hold exactly these
 // doubles in this order.
 constexpr int kInputs = 29;
-static_assert(sizeof(NodeRecord) == kInputs * sizeof(double) && offsetof(NodeRecord, origin_reach) == 28 * sizeof(double),
+static_assert(sizeof(NodeRecord) == kInputs * sizeof(double) &&
+                  offsetof(NodeRecord, origin_reach) == 28 * sizeof(double),
               "a record is its fields, in order");
 #if !LSPROJ_SIMD
 void flatten(const NodeRecord& r, double* v, std::size_t stride) {
@@ -105,7 +118,17 @@ constexpr int kOutputs = 13;
 enum Output { kDmin2 = 0, kC0Lo = 1, kC0Hi = 2, kCMid = 3, kCBox = 6, kCBall = 9, kMagnitude = 10 };
 
 // Where each field sits among a flattened record's kInputs values.
-enum Field { kLo = 0, kHi = 3, kMean = 6, kCount = 9, kScatter = 10, kThird = 16, kFourth = 26, kSpread = 27, kOriginReach = 28 };
+enum Field {
+  kLo = 0,
+  kHi = 3,
+  kMean = 6,
+  kCount = 9,
+  kScatter = 10,
+  kThird = 16,
+  kFourth = 26,
+  kSpread = 27,
+  kOriginReach = 28
+};
 
 // What every node of one query shares.
 struct QueryTerms {
@@ -127,14 +150,14 @@ struct QueryTerms {
 };
 
 // One node's bounds (a lane of T). First order: every weight lies in [alpha(dmax), alpha(dmin)] (the
-// kernel's rounding is monotone) and sum alpha_i (p_i - q) = mid sum (p_i - q) + sum (alpha_i - mid)(p_i - q).
-// Third order, in units x = (p - q) / r: about the mean the first-order term vanishes, the second
-// and third are exact from the scatter M and third moments T, and the remainder is at most
-// (1/24) sup|D^4| sum |a_i|^4 at the box's distance rho (beyond the gathered ball, where
-// kernels/weights.hpp's constants hold). The mean's rounding eta moves the expansion point: the
-// terms it changes are padded (|D alpha| <= 4 rho^-5, |D (alpha x)| <= 5 rho^-4 in the first order,
-// |D^2 alpha| <= 28 rho^-6, |D^2 (alpha x)| <= 36 rho^-5 in the second, the third-order constants
-// times tr M eta in the third), and the remainder is taken for offsets a_i - eta.
+// kernel's rounding is monotone) and sum alpha_i (p_i - q) = mid sum (p_i - q) + sum (alpha_i - mid)(p_i -
+// q). Third order, in units x = (p - q) / r: about the mean the first-order term vanishes, the second and
+// third are exact from the scatter M and third moments T, and the remainder is at most (1/24) sup|D^4| sum
+// |a_i|^4 at the box's distance rho (beyond the gathered ball, where kernels/weights.hpp's constants hold).
+// The mean's rounding eta moves the expansion point: the terms it changes are padded (|D alpha| <= 4 rho^-5,
+// |D (alpha x)| <= 5 rho^-4 in the first order, |D^2 alpha| <= 28 rho^-6, |D^2 (alpha x)| <= 36 rho^-5 in the
+// second, the third-order constants times tr M eta in the third), and the remainder is taken for offsets a_i
+// - eta.
 template <class T>
 [[gnu::always_inline]] inline void bound(const T* v, const QueryTerms& qt, T* out) {
   using std::abs;
@@ -155,13 +178,15 @@ template <class T>
   const T u_min = dmin2 * k, u_max = dmax2 * k;
   const T a_hi = one / (bias + u_min * u_min), a_lo = one / (bias + u_max * u_max);
   const T mid = (a_hi + a_lo) / T(2.0), half = (a_hi - a_lo) / T(2.0);
-  const T mean_error = T(128.0 * kUnit) * (v[kOriginReach] + T(qt.q_offset));  // |computed mean - mean|, real units
+  const T mean_error =
+      T(128.0 * kUnit) * (v[kOriginReach] + T(qt.q_offset));  // |computed mean - mean|, real units
 
   T x[3], first_mid[3], first_half[3], first2 = zero;
   for (int a = 0; a < 3; ++a) {
     const T rel = mean[a] - T(qt.qo[a]), sum = cnt * rel;  // mean - q, and sum (p_i - q)
     x[a] = rel * sk;
-    first_half[a] = half * cnt * reach[a] + T(1e-9) * a_hi * (cnt * reach[a] + abs(sum)) + a_hi * cnt * mean_error;
+    first_half[a] =
+        half * cnt * reach[a] + T(1e-9) * a_hi * (cnt * reach[a] + abs(sum)) + a_hi * cnt * mean_error;
     first_mid[a] = mid * sum;
     first2 = first2 + first_half[a] * first_half[a];
     out[kMagnitude + a] = a_hi * cnt * reach[a];
@@ -173,12 +198,14 @@ template <class T>
           inv_rho5 = inv_rho4 * inv_rho, inv_rho6 = inv_rho4 * inv_rho2, inv_rho7 = inv_rho6 * inv_rho;
   const T fourth = fourth_moment_bound(v[kFourth] * k * k, p.abs3, p.tr, cnt, eta);
   const T rounding(1e-12);
-  const T shift0 = cnt * eta * (T(4.0) * inv_rho5 + T(14.0) * eta * inv_rho6) + T(kThirdDerivativeWeight / 2.0) * inv_rho7 * p.tr * eta;
+  const T shift0 = cnt * eta * (T(4.0) * inv_rho5 + T(14.0) * eta * inv_rho6) +
+                   T(kThirdDerivativeWeight / 2.0) * inv_rho7 * p.tr * eta;
   const T pad0 = T(kFourthWeightTerm) * inv_rho4 * inv_rho4 * fourth + shift0 + rounding * p.c0_size;
   out[kDmin2] = dmin2;
   out[kC0Lo] = max_of(cnt * a_lo, p.c0 - pad0);
   out[kC0Hi] = min_of(cnt * a_hi, p.c0 + pad0);
-  const T shift = cnt * eta * (T(5.0) * inv_rho4 + T(18.0) * eta * inv_rho5) + T(kThirdDerivativeMoment / 2.0) * inv_rho6 * p.tr * eta;
+  const T shift = cnt * eta * (T(5.0) * inv_rho4 + T(18.0) * eta * inv_rho5) +
+                  T(kThirdDerivativeMoment / 2.0) * inv_rho6 * p.tr * eta;
   const T remainder = (T(kFourthMomentTerm) * inv_rho7 * fourth + shift) * r;
   // The first-order box where it lies inside the Taylor ball (its corners within the radius), else
   // the Taylor estimate with the remainder as the ball and its rounding as the box.
@@ -194,18 +221,20 @@ template <class T>
 // Output columns 1 .. 13 (c0_lo .. magnitude) summed over the bound rows.
 NodeBoundTotals finish(const double (&lanes)[kOutputs][kLanes], double count) {
   NodeBoundTotals t;
-  double* field[kOutputs - 1] = {&t.c0_lo,    &t.c0_hi,    &t.c_mid[0], &t.c_mid[1],     &t.c_mid[2],     &t.c_box[0],
-                                 &t.c_box[1], &t.c_box[2], &t.c_ball,   &t.magnitude[0], &t.magnitude[1], &t.magnitude[2]};
+  double* field[kOutputs - 1] = {&t.c0_lo,    &t.c0_hi,        &t.c_mid[0],     &t.c_mid[1],
+                                 &t.c_mid[2], &t.c_box[0],     &t.c_box[1],     &t.c_box[2],
+                                 &t.c_ball,   &t.magnitude[0], &t.magnitude[1], &t.magnitude[2]};
   for (int j = 1; j < kOutputs; ++j) *field[j - 1] = lane_sum(lanes[j]);
   t.count = static_cast<std::size_t>(count);
   return t;
 }
 
-NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                                double r2, const NodeBoundColumns& o) {
+NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
+                                const FarQuery& query, double r2, const NodeBoundColumns& o) {
   const QueryTerms qt(query);
-  double* out[kOutputs] = {o.dmin2,    o.c0_lo,    o.c0_hi,    o.c_mid[0], o.c_mid[1],     o.c_mid[2],     o.c_box[0],
-                           o.c_box[1], o.c_box[2], o.c_ball, o.magnitude[0], o.magnitude[1], o.magnitude[2]};
+  double* out[kOutputs] = {o.dmin2,        o.c0_lo,        o.c0_hi,       o.c_mid[0], o.c_mid[1],
+                           o.c_mid[2],     o.c_box[0],     o.c_box[1],    o.c_box[2], o.c_ball,
+                           o.magnitude[0], o.magnitude[1], o.magnitude[2]};
   alignas(64) double lanes[kOutputs][kLanes];  // rows 1 .. 13 written whole below (no memset per call)
   double count = 0.0;
 #if LSPROJ_SIMD
@@ -227,7 +256,8 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
     B v[kLoaded], r[kOutputs];
     load_fields(base, at, v);
     bound(v, qt, r);
-    for (int j = 0; j < kOutputs; ++j) r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
+    for (int j = 0; j < kOutputs; ++j)
+      r[j].store_unaligned(out[j] + i);  // whole batches: the columns have room
     const auto bounded = (r[0] > radius2) & (lane < B(static_cast<double>(n)));
     B* a = acc[(i / W) % K];
     for (int j = 1; j < kOutputs; ++j) a[j] += xsimd::select(bounded, r[j], zero);
@@ -257,8 +287,9 @@ NodeBoundTotals bounds_of_nodes(std::span<const NodeRecord> records, std::span<c
 }  // namespace
 
 NodeBoundTotals LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)(std::span<const NodeRecord> records,
-                                                                  std::span<const std::uint32_t> nodes, const FarQuery& query,
-                                                                  double r2, const NodeBoundColumns& out) {
+                                                                 std::span<const std::uint32_t> nodes,
+                                                                 const FarQuery& query, double r2,
+                                                                 const NodeBoundColumns& out) {
   return bounds_of_nodes(records, nodes, query, r2, out);
 }
 

@@ -9,26 +9,28 @@ namespace lsproj::kernels {
 
 struct KernelTable {
   const char* name;
-  double (*min_squared_distance)(std::span<const double>, std::span<const double>, std::span<const double>, const double*);
-  void (*inverse_quartic_weights)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
-                                  WeightScale, std::span<double>);
+  double (*min_squared_distance)(std::span<const double>, std::span<const double>, std::span<const double>,
+                                 const double*);
+  void (*inverse_quartic_weights)(std::span<const double>, std::span<const double>, std::span<const double>,
+                                  const double*, WeightScale, std::span<double>);
   Moments (*weighted_moments)(std::span<const double>, std::span<const double>, std::span<const double>,
                               std::span<const double>, const double*);
-  Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>, const double*,
-                                 WeightScale, std::span<double>);
-  SingleResult (*single_moments)(std::span<const float>, std::span<const float>, std::span<const float>, std::size_t,
-                                 std::span<const SingleLeaf>, const SingleQuery&, std::span<std::uint32_t>, std::span<std::uint32_t>);
-  NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
-                                     const NodeBoundColumns&);
+  Moments (*weighted_moments_at)(std::span<const double>, std::span<const double>, std::span<const double>,
+                                 const double*, WeightScale, std::span<double>);
+  SingleResult (*single_moments)(std::span<const float>, std::span<const float>, std::span<const float>,
+                                 std::size_t, std::span<const SingleLeaf>, const SingleQuery&,
+                                 std::span<std::uint32_t>, std::span<std::uint32_t>);
+  NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>,
+                                     const FarQuery&, double, const NodeBoundColumns&);
 };
 
 // The far-node bounds of each set (kernels/far_field_isa.cpp), entered into its table.
-NodeBoundTotals far_node_bounds_baseline(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
-                                         const NodeBoundColumns&);
-NodeBoundTotals far_node_bounds_avx2(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
-                                         const NodeBoundColumns&);
-NodeBoundTotals far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>, const FarQuery&, double,
-                                         const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_baseline(std::span<const NodeRecord>, std::span<const std::uint32_t>,
+                                         const FarQuery&, double, const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_avx2(std::span<const NodeRecord>, std::span<const std::uint32_t>,
+                                     const FarQuery&, double, const NodeBoundColumns&);
+NodeBoundTotals far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>,
+                                       const FarQuery&, double, const NodeBoundColumns&);
 
 // One per compiled instruction set (LSPROJ_ISA_NAME of kernels/weights_isa.cpp).
 KernelTable kernel_table_baseline();

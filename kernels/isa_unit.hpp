@@ -19,7 +19,9 @@ namespace {  // internal linkage: each unit is compiled with its own instruction
 constexpr std::size_t kLanes = 8;
 
 // The lanes combined in the one fixed order every instruction set uses.
-[[maybe_unused]] double lane_sum(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+[[maybe_unused]] double lane_sum(const double* v) {
+  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+}
 
 }  // namespace
 }  // namespace lsproj::kernels

@@ -28,18 +28,19 @@ struct Multipole {
 // zzz); kThirdIndex[a][b][c] is the entry of T_abc among them.
 inline constexpr int kThirdAxes[10][3] = {{0, 0, 0}, {0, 0, 1}, {0, 0, 2}, {0, 1, 1}, {0, 1, 2},
                                           {0, 2, 2}, {1, 1, 1}, {1, 1, 2}, {1, 2, 2}, {2, 2, 2}};
-inline constexpr int kThirdIndex[3][3][3] = {{{0, 1, 2}, {1, 3, 4}, {2, 4, 5}},
-                                             {{1, 3, 4}, {3, 6, 7}, {4, 7, 8}},
-                                             {{2, 4, 5}, {4, 7, 8}, {5, 8, 9}}};
+inline constexpr int kThirdIndex[3][3][3] = {
+    {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}}, {{1, 3, 4}, {3, 6, 7}, {4, 7, 8}}, {{2, 4, 5}, {4, 7, 8}, {5, 8, 9}}};
 
 // cnt points, scatter sum (p - mean)(p - mean)^T as xx, xy, xz, yy, yz, zz and third moments
 // sum (p - mean)^(x3) (unscaled); spread (units of r) bounds every |p - mean|, so spread tr M
 // bounds sum |p - mean|^3 and the rounding of every third moment.
 template <class T>
-[[gnu::always_inline]] inline Multipole<T> multipole(T cnt, const T scatter[6], const T third[10], const T x[3], T k, T sk, T bias, T spread) {
+[[gnu::always_inline]] inline Multipole<T> multipole(T cnt, const T scatter[6], const T third[10],
+                                                     const T x[3], T k, T sk, T bias, T spread) {
   using std::abs;
   Multipole<T> p;
-  const T s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], s2 = s * s, inv_d = T(1.0) / (bias + s2), inv_d2 = inv_d * inv_d;
+  const T s = x[0] * x[0] + x[1] * x[1] + x[2] * x[2], s2 = s * s, inv_d = T(1.0) / (bias + s2),
+          inv_d2 = inv_d * inv_d;
   p.phi = inv_d;
   p.phi1 = T(-2.0) * s * inv_d2;
   p.phi2 = (T(6.0) * s2 - T(2.0) * bias) * inv_d2 * inv_d;
@@ -60,22 +61,27 @@ template <class T>
   T txx[3], tv[3];
   for (int a = 0; a < 3; ++a) {
     T row[3];
-    for (int b = 0; b < 3; ++b) row[b] = t3[kThirdIndex[a][b][0]] * x[0] + t3[kThirdIndex[a][b][1]] * x[1] + t3[kThirdIndex[a][b][2]] * x[2];
+    for (int b = 0; b < 3; ++b)
+      row[b] =
+          t3[kThirdIndex[a][b][0]] * x[0] + t3[kThirdIndex[a][b][1]] * x[1] + t3[kThirdIndex[a][b][2]] * x[2];
     txx[a] = row[0] * x[0] + row[1] * x[1] + row[2] * x[2];
     tv[a] = t3[kThirdIndex[a][0][0]] + t3[kThirdIndex[a][1][1]] + t3[kThirdIndex[a][2][2]];
   }
-  const T txxx = txx[0] * x[0] + txx[1] * x[1] + txx[2] * x[2], tx = tv[0] * x[0] + tv[1] * x[1] + tv[2] * x[2];
+  const T txxx = txx[0] * x[0] + txx[1] * x[1] + txx[2] * x[2],
+          tx = tv[0] * x[0] + tv[1] * x[1] + tv[2] * x[2];
   const T third0 = T(4.0 / 3.0) * p.phi3 * txxx + T(2.0) * p.phi2 * tx;
-  // |T[x,x,x]| <= abs3 |x|^3, |t . x| <= abs3 |x|, |T[a,x,x]| <= abs3 |x|^2, |t_a| <= abs3; |x| <= (1 + s) / 2.
+  // |T[x,x,x]| <= abs3 |x|^3, |t . x| <= abs3 |x|, |T[a,x,x]| <= abs3 |x|^2, |t_a| <= abs3; |x| <= (1 + s)
+  // / 2.
   const T len = (T(1.0) + s) * T(0.5);
   const T third0_size = abs3 * (T(4.0 / 3.0) * abs(p.phi3) * s * len + T(2.0) * abs(p.phi2) * len);
   p.c0 = cnt * p.phi + p.phi1 * p.tr + T(2.0) * p.phi2 * p.xmx + third0;
   p.c0_size = cnt * p.phi + abs(p.phi1) * p.tr + T(2.0) * abs(p.phi2 * p.xmx) + third0_size;
   for (int a = 0; a < 3; ++a) {
-    p.c[a] = cnt * p.phi * x[a] + T(2.0) * p.phi1 * p.mx[a] + p.phi1 * p.tr * x[a] + T(2.0) * p.phi2 * x[a] * p.xmx +
-             T(2.0) * p.phi2 * txx[a] + p.phi1 * tv[a] + x[a] * third0;
+    p.c[a] = cnt * p.phi * x[a] + T(2.0) * p.phi1 * p.mx[a] + p.phi1 * p.tr * x[a] +
+             T(2.0) * p.phi2 * x[a] * p.xmx + T(2.0) * p.phi2 * txx[a] + p.phi1 * tv[a] + x[a] * third0;
     p.c_size[a] = abs(cnt * p.phi * x[a]) + abs(T(2.0) * p.phi1 * p.mx[a]) + abs(p.phi1 * p.tr * x[a]) +
-                  abs(T(2.0) * p.phi2 * x[a] * p.xmx) + abs3 * (T(2.0) * abs(p.phi2) * s + abs(p.phi1)) + abs(x[a]) * third0_size;
+                  abs(T(2.0) * p.phi2 * x[a] * p.xmx) + abs3 * (T(2.0) * abs(p.phi2) * s + abs(p.phi1)) +
+                  abs(x[a]) * third0_size;
   }
   return p;
 }

@@ -49,7 +49,9 @@ std::atomic<const KernelTable*>& active() {
   return table;
 }
 
-const KernelTable& table() { return *active().load(std::memory_order_relaxed); }
+const KernelTable& table() {
+  return *active().load(std::memory_order_relaxed);
+}
 
 }  // namespace
 
@@ -59,7 +61,9 @@ std::vector<std::string> kernel_isas() {
   return names;
 }
 
-const char* kernel_isa() { return table().name; }
+const char* kernel_isa() {
+  return table().name;
+}
 
 bool use_kernel_isa(const std::string& name) {
   for (const auto& t : available())
@@ -70,12 +74,13 @@ bool use_kernel_isa(const std::string& name) {
   return false;
 }
 
-double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3]) {
+double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double q[3]) {
   return table().min_squared_distance(x, y, z, q);
 }
 
-void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
-                             WeightScale scale, std::span<double> alpha) {
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                             const double q[3], WeightScale scale, std::span<double> alpha) {
   table().inverse_quartic_weights(x, y, z, q, scale, alpha);
 }
 
@@ -84,27 +89,27 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y, s
   return table().weighted_moments(x, y, z, alpha, q);
 }
 
-Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double q[3],
-                            WeightScale scale, std::span<double> alpha) {
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double q[3], WeightScale scale, std::span<double> alpha) {
   return table().weighted_moments_at(x, y, z, q, scale, alpha);
 }
 
-SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                            std::span<const SingleLeaf> leaves, const SingleQuery& query, std::span<std::uint32_t> summed,
-                            std::span<std::uint32_t> others) {
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z,
+                            std::size_t length, std::span<const SingleLeaf> leaves, const SingleQuery& query,
+                            std::span<std::uint32_t> summed, std::span<std::uint32_t> others) {
   return table().single_moments(x, y, z, length, leaves, query, summed, others);
 }
 
 // u_f = 2^-24 and u_d = 2^-53 the units of float and double rounding, gamma_n(u) = n u / (1 - n u).
 // A point's computed offset d~ = fl(p_s + a) (p_s = fl32(fl64(p - anchor) s), a = fl32(fl64(anchor - q) s),
-// s a power of two) is off by |e| <= 2.0001 (u_f + u_d)(H + A) + 2e-44 (subnormals), A = |anchor - q| <= |d| + H,
-// so eps = |e| / |d| <= 2.0001 (u_f + u_d)(1 + 2 ratio) + 1e-28 (|d| >= sqrt(3 / inv_r2) >= 1.7e-15).
+// s a power of two) is off by |e| <= 2.0001 (u_f + u_d)(H + A) + 2e-44 (subnormals), A = |anchor - q| <= |d|
+// + H, so eps = |e| / |d| <= 2.0001 (u_f + u_d)(1 + 2 ratio) + 1e-28 (|d| >= sqrt(3 / inv_r2) >= 1.7e-15).
 // |grad ln alpha| = 4 sqrt(k) s^3 / (bias + s^4) <= 4 / |d| for every bias (s = |d| sqrt(k)), so
 // alpha(d~) = alpha(d) (1 + rho_pos), rho_pos <= expm1(4 eps / (1 - eps)); evaluating alpha(d~) in
-// float is 13 roundings (gamma_14 covers them and the reciprocal's; underflowed squares add below 1e-12): rho. A leaf's lanes add
-// m = length / 16 terms, the totals `count` leaves: c0 (positive) is within gamma_{m + count}, c within
-// gamma_{m + count + 1} of the sum of |terms| (products included); the double tree adds < 1e-12.
-// Then c0 = C0 (1 + rho)(1 + gamma) at worst, and per axis
+// float is 13 roundings (gamma_14 covers them and the reciprocal's; underflowed squares add below 1e-12):
+// rho. A leaf's lanes add m = length / 16 terms, the totals `count` leaves: c0 (positive) is within gamma_{m
+// + count}, c within gamma_{m + count + 1} of the sum of |terms| (products included); the double tree adds <
+// 1e-12. Then c0 = C0 (1 + rho)(1 + gamma) at worst, and per axis
 //   |c_a - C_a| <= sum |w~ - alpha||d~_a| + alpha |e_a| + gamma' sum |w~ d~_a|
 //             <= C0 ((rho + gamma' (1 + rho)) (R_a + eps R) + eps R),
 // with products that underflow off by at most 1.5e-45 each (absolute, per entry).
@@ -125,15 +130,14 @@ SingleBound single_moments_bound(std::size_t length, std::size_t count, double r
   return b;
 }
 
-NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes, const FarQuery& query,
-                                double r2, const NodeBoundColumns& out) {
+NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
+                                const FarQuery& query, double r2, const NodeBoundColumns& out) {
   return table().far_node_bounds(records, nodes, query, r2, out);
 }
 
-std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,
-                          std::span<const double> z, std::span<const double> alpha, double limit,
-                          std::span<double> ox, std::span<double> oy, std::span<double> oz,
-                          std::span<double> oalpha) {
+std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                          std::span<const double> alpha, double limit, std::span<double> ox,
+                          std::span<double> oy, std::span<double> oz, std::span<double> oalpha) {
   std::size_t k = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (alpha[i] >= limit) {

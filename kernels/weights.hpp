@@ -43,26 +43,23 @@ struct Moments {
 };
 
 // Smallest squared distance from q to the points (x, y, z); +inf for an empty span.
-double min_squared_distance(std::span<const double> x, std::span<const double> y,
-                            std::span<const double> z, const double q[3]);
+double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double q[3]);
 
 // alpha[i] = weight of point i for query q. All spans have the same length.
-void inverse_quartic_weights(std::span<const double> x, std::span<const double> y,
-                             std::span<const double> z, const double q[3], WeightScale scale,
-                             std::span<double> alpha);
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                             const double q[3], WeightScale scale, std::span<double> alpha);
 
 // c0, c (relative to q) and alpha_max over the points, summed in index order.
-Moments weighted_moments(std::span<const double> x, std::span<const double> y,
-                         std::span<const double> z, std::span<const double> alpha,
-                         const double q[3]);
+Moments weighted_moments(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                         std::span<const double> alpha, const double q[3]);
 
 // c0 and c for query q with the weights computed on the fly: the same operations in the same order
 // as inverse_quartic_weights then weighted_moments, so the same bits, in one pass. The weights are
 // stored into `alpha` when it is given (as long as x). alpha_max is not computed (0): the callers
 // (pass 1's sums) take it from the nearest point.
-Moments weighted_moments_at(std::span<const double> x, std::span<const double> y,
-                            std::span<const double> z, const double q[3], WeightScale scale,
-                            std::span<double> alpha = {});
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double q[3], WeightScale scale, std::span<double> alpha = {});
 
 // Single-precision sums for bounds only: pass 1 (engine/fast_lsp) weighs the leaves beyond the
 // gathered ball with them, at half the cost; single_moments_bound says how far they may be off.
@@ -71,11 +68,11 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
 inline constexpr std::size_t kSingleLanes = 16;
 inline constexpr float kSinglePad = 1e30f;
 struct SingleLeaf {
-  double lo[3], hi[3];   // the leaf's box
-  double anchor[3];      // the point its offsets are taken from
-  double extent2;        // bounds every |p - anchor|^2
-  std::uint32_t begin;   // its first entry in the float columns
-  std::uint32_t node;    // its node id (reported back)
+  double lo[3], hi[3];  // the leaf's box
+  double anchor[3];     // the point its offsets are taken from
+  double extent2;       // bounds every |p - anchor|^2
+  std::uint32_t begin;  // its first entry in the float columns
+  std::uint32_t node;   // its node id (reported back)
 };
 // The query: its point, the squared radius of its ball (leaves reaching into it are not summed),
 // its weight scale in double, the columns' scale and the weights' terms in scaled units, in float.
@@ -100,9 +97,9 @@ struct SingleResult {
 // d = offset + fl32((anchor - q) scale) in float: 16 logical lanes, each leaf summed apart and then
 // added to the totals, combined in double in one fixed tree (the same bits on every set). The
 // summed leaves' node ids go to `summed`, the others' to `others` (both as long as `leaves`).
-SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                            std::span<const SingleLeaf> leaves, const SingleQuery& query, std::span<std::uint32_t> summed,
-                            std::span<std::uint32_t> others);
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z,
+                            std::size_t length, std::span<const SingleLeaf> leaves, const SingleQuery& query,
+                            std::span<std::uint32_t> summed, std::span<std::uint32_t> others);
 
 // The error of single_moments against the exact sums C0 = sum alpha_i, C = sum alpha_i (p_i - q)
 // (exact weights at the points' double coordinates), for `count` summed leaves of `length` entries
@@ -119,16 +116,15 @@ SingleBound single_moments_bound(std::size_t length, std::size_t count, double r
 // The vectorised kernels exist once per instruction set (baseline, and on x86-64 avx2 and
 // avx512); the widest this CPU runs is used unless LSPROJ_KERNELS names another. All give the
 // same bits: they sum in the same 8 lanes with the same operations (kernels/weights_isa.cpp).
-std::vector<std::string> kernel_isas();  // the sets this CPU runs, widest first
-const char* kernel_isa();                // the set in use
+std::vector<std::string> kernel_isas();        // the sets this CPU runs, widest first
+const char* kernel_isa();                      // the set in use
 bool use_kernel_isa(const std::string& name);  // false (and no change) when this CPU lacks it
 
 // Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
 // to the front of the output spans, which may alias the inputs. Returns how many were kept.
-std::size_t keep_at_least(std::span<const double> x, std::span<const double> y,
-                          std::span<const double> z, std::span<const double> alpha, double limit,
-                          std::span<double> ox, std::span<double> oy, std::span<double> oz,
-                          std::span<double> oalpha);
+std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                          std::span<const double> alpha, double limit, std::span<double> ox,
+                          std::span<double> oy, std::span<double> oz, std::span<double> oalpha);
 
 // Number of entries with alpha >= limit.
 std::size_t count_at_least(std::span<const double> alpha, double limit);

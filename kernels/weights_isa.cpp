@@ -13,7 +13,6 @@
 #include <xsimd/xsimd.hpp>
 #endif
 
-
 namespace lsproj::kernels {
 
 namespace this_isa {
@@ -26,15 +25,20 @@ static_assert(kLanes % W == 0, "the logical lanes must be whole batches");
 constexpr std::size_t K = kLanes / W;  // batches per 8 logical lanes
 #endif
 
-double max_of(double a, double b) { return a < b ? b : a; }
-double min_of(double a, double b) { return b < a ? b : a; }
+double max_of(double a, double b) {
+  return a < b ? b : a;
+}
+double min_of(double a, double b) {
+  return b < a ? b : a;
+}
 
 double weight_of(double dx, double dy, double dz, WeightScale s) {
   const double u = (dx * dx + dy * dy + dz * dz) * s.inv_r2;
   return 1.0 / (s.bias + u * u);
 }
 
-double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q) {
+double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double* q) {
   double best = std::numeric_limits<double>::infinity();  // a minimum: any order gives the same bits
   std::size_t i = 0;
 #if LSPROJ_SIMD
@@ -58,8 +62,8 @@ double min_squared_distance(std::span<const double> x, std::span<const double> y
   return best;
 }
 
-void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q,
-                             WeightScale scale, std::span<double> alpha) {
+void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                             const double* q, WeightScale scale, std::span<double> alpha) {
   std::size_t i = 0;
 #if LSPROJ_SIMD
   const B qx(q[0]), qy(q[1]), qz(q[2]), g(scale.inv_r2), bias(scale.bias), one(1.0);
@@ -92,8 +96,8 @@ void add_tail(Moments& m, double a, double dx, double dy, double dz) {
 }
 
 template <bool kGiven>
-Moments moments(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* alpha,
-                const double* q, WeightScale scale, double* out = nullptr) {
+Moments moments(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                const double* alpha, const double* q, WeightScale scale, double* out = nullptr) {
   Lanes lanes;
   const std::size_t whole = x.size() / kLanes * kLanes;
   std::size_t i = 0;
@@ -160,8 +164,8 @@ Moments weighted_moments(std::span<const double> x, std::span<const double> y, s
   return moments<true>(x, y, z, alpha.data(), q, WeightScale{});
 }
 
-Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z, const double* q,
-                            WeightScale scale, std::span<double> alpha) {
+Moments weighted_moments_at(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                            const double* q, WeightScale scale, std::span<double> alpha) {
   return moments<false>(x, y, z, nullptr, q, scale, alpha.empty() ? nullptr : alpha.data());
 }
 
@@ -176,7 +180,8 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
 
 // Whether leaf l is summed, and if so its offset from the query in float (scaled); the leaf's reach
 // and extent ratio go into the result. The same scalar operations on every set.
-[[gnu::always_inline]] inline bool single_leaf_terms(const SingleLeaf& l, const SingleQuery& sq, SingleResult& r, float a[3]) {
+[[gnu::always_inline]] inline bool single_leaf_terms(const SingleLeaf& l, const SingleQuery& sq,
+                                                     SingleResult& r, float a[3]) {
   double dmin2 = 0.0, reach[3], reach2 = 0.0;
   for (int k = 0; k < 3; ++k) {  // box_min_squared_distance's operations, in its order
     const double q = sq.q[k];
@@ -195,11 +200,12 @@ Moments weighted_moments_at(std::span<const double> x, std::span<const double> y
   return true;
 }
 
-SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z, std::size_t length,
-                            std::span<const SingleLeaf> leaves, const SingleQuery& sq, std::span<std::uint32_t> summed,
-                            std::span<std::uint32_t> others) {
+SingleResult single_moments(std::span<const float> x, std::span<const float> y, std::span<const float> z,
+                            std::size_t length, std::span<const SingleLeaf> leaves, const SingleQuery& sq,
+                            std::span<std::uint32_t> summed, std::span<std::uint32_t> others) {
   SingleResult r;
-  alignas(64) float t0[kSingleLanes] = {}, tx[kSingleLanes] = {}, ty[kSingleLanes] = {}, tz[kSingleLanes] = {};
+  alignas(64) float t0[kSingleLanes] = {}, tx[kSingleLanes] = {}, ty[kSingleLanes] = {},
+                    tz[kSingleLanes] = {};
 #if LSPROJ_SIMD
   using F = xsimd::batch<float>;
   constexpr std::size_t WF = F::size, KF = kSingleLanes / WF;
@@ -275,8 +281,13 @@ SingleResult single_moments(std::span<const float> x, std::span<const float> y, 
 }  // namespace this_isa
 
 KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
-  return {LSPROJ_STRING(LSPROJ_ISA_NAME), &this_isa::min_squared_distance, &this_isa::inverse_quartic_weights,
-          &this_isa::weighted_moments, &this_isa::weighted_moments_at, &this_isa::single_moments, &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
+  return {LSPROJ_STRING(LSPROJ_ISA_NAME),
+          &this_isa::min_squared_distance,
+          &this_isa::inverse_quartic_weights,
+          &this_isa::weighted_moments,
+          &this_isa::weighted_moments_at,
+          &this_isa::single_moments,
+          &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
 }
 
 }  // namespace lsproj::kernels

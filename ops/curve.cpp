@@ -19,7 +19,9 @@ std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, 
   const double total = at.back();
   std::size_t seg = 1;
   for (std::size_t k = 0; k < n; ++k) {
-    const double s = total * (closed ? static_cast<double>(k) / static_cast<double>(n) : n > 1 ? static_cast<double>(k) / static_cast<double>(n - 1) : 0.0);
+    const double s = total * (closed  ? static_cast<double>(k) / static_cast<double>(n)
+                              : n > 1 ? static_cast<double>(k) / static_cast<double>(n - 1)
+                                      : 0.0);
     while (seg + 1 < path.size() && at[seg] < s) ++seg;
     if (path.size() == 1) {
       out.push_back(path[0]);
@@ -32,8 +34,9 @@ std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, 
   return out;
 }
 
-std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points, const ResolvedParams& params,
-                                 const RunOptions& run, const SpatialIndex* index) {
+std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points,
+                                 const ResolvedParams& params, const RunOptions& run,
+                                 const SpatialIndex* index) {
   const auto r = project_queries(cloud, cloud_of(points).view(), params, std::nullopt, run, index);
   std::vector<Vec3> out;
   for (const auto& p : r) out.push_back(p.point);
@@ -84,7 +87,8 @@ BSplineCurve periodic_cubic(const std::vector<Vec3>& p) {
   s.closed = true;
   // The control point of span i is centred on sample i: controls c_{n-1}, c_0, ..., c_{n-1}, c_0, c_1.
   for (Eigen::Index k = -1; k < n + 2; ++k) s.control.push_back(c.row((k + n) % n).transpose());
-  for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(s.control.size()) + 4; ++k) s.knots.push_back(static_cast<double>(k) - 3.0);
+  for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(s.control.size()) + 4; ++k)
+    s.knots.push_back(static_cast<double>(k) - 3.0);
   // Domain [knots[3], knots[n + 3]] = [0, n]: sample i sits at u = i.
   return s;
 }
@@ -94,7 +98,8 @@ BSplineCurve periodic_cubic(const std::vector<Vec3>& p) {
 BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed) {
   // Coincident points have no chord-length parameters: the curve is that point (degree 1, two
   // equal controls), which keeps the result a valid B-spline instead of NaNs.
-  const bool one_point = std::all_of(points.begin(), points.end(), [&](const Vec3& p) { return p == points.front(); });
+  const bool one_point =
+      std::all_of(points.begin(), points.end(), [&](const Vec3& p) { return p == points.front(); });
   if (points.size() < 2 || one_point) {
     BSplineCurve c;
     c.degree = 1;

@@ -14,13 +14,13 @@
 
 namespace lsproj {
 
-
 // n points evenly spread by arc length along a polyline (both ends included), n >= 2.
 std::vector<Vec3> sample_polyline(const std::vector<Vec3>& polyline, std::size_t n, bool closed = false);
 
 // Each point LSP-projected onto the cloud (through the fast path over `index` when given).
-std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points, const ResolvedParams& params,
-                                 const RunOptions& run, const SpatialIndex* index = nullptr);
+std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points,
+                                 const ResolvedParams& params, const RunOptions& run,
+                                 const SpatialIndex* index = nullptr);
 
 // Smoothing of a projected polyline after Azariadis & Sapidis: the points x minimising
 // sum |x_i - p_i|^2 + lambda sum |x_{i-1} - 2 x_i + x_{i+1}|^2 (cyclic when closed); lambda = 0 is p.

@@ -12,7 +12,8 @@ namespace lsproj {
 
 namespace {
 
-Neighbours nearest_neighbours(const CloudView& cloud, const KdTree& tree, std::size_t k, const RunOptions& run) {
+Neighbours nearest_neighbours(const CloudView& cloud, const KdTree& tree, std::size_t k,
+                              const RunOptions& run) {
   Neighbours g;
   const std::size_t n = cloud.size();
   g.k = std::min(k, n > 0 ? n - 1 : 0);
@@ -101,7 +102,8 @@ Adjacency symmetric(const Neighbours& g, std::size_t n) {
 
 }  // namespace
 
-void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec3>& normals, NormalStats* stats) {
+void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec3>& normals,
+                NormalStats* stats) {
   const std::size_t n = cloud.size();
   const Adjacency adj = symmetric(graph, n);
   std::vector<std::uint32_t> by_height(n);
@@ -149,9 +151,9 @@ void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec
   }
 }
 
-std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params, const NormalOptions& options,
-                                   const RunOptions& run, const SpatialIndex* index, NormalStats* stats,
-                                   FastCounters* counters) {
+std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params,
+                                   const NormalOptions& options, const RunOptions& run,
+                                   const SpatialIndex* index, NormalStats* stats, FastCounters* counters) {
   const std::size_t n = cloud.size();
   if (n == 0) return {};
   const auto projections = project_queries(cloud, cloud, params, std::nullopt, run, index, counters);

@@ -14,7 +14,6 @@
 
 namespace lsproj {
 
-
 // The k nearest neighbours of every point, itself excluded (duplicates of it are kept), row-major
 // n x k with the nearest first; fewer than k points in the cloud give fewer columns (k = n - 1).
 struct Neighbours {
@@ -29,8 +28,9 @@ Neighbours nearest_neighbours(const CloudView& cloud, std::size_t k, const RunOp
 Vec3 pca_normal(const CloudView& cloud, std::span<const std::uint32_t> points);
 
 // Normals of every cloud point as spec §5.2 describes (or PCA of the working set, by options), oriented.
-std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params, const NormalOptions& options,
-                                   const RunOptions& run, const SpatialIndex* index = nullptr, NormalStats* stats = nullptr,
+std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params,
+                                   const NormalOptions& options, const RunOptions& run,
+                                   const SpatialIndex* index = nullptr, NormalStats* stats = nullptr,
                                    FastCounters* counters = nullptr);
 
 // The plain baseline (Hoppe et al. 1992): PCA of each point and its k nearest neighbours, unoriented.
@@ -39,6 +39,7 @@ std::vector<Vec3> pca_normals(const CloudView& cloud, const Neighbours& graph, c
 // Orients normals consistently: propagation along the minimum spanning tree of the symmetric k-nearest-
 // neighbour graph, edge weights 1 - |n_i . n_j|, flipping n_j where n_i . n_j < 0; each connected part
 // is seeded at its largest-z point, turned towards +z. Sequential and deterministic.
-void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec3>& normals, NormalStats* stats = nullptr);
+void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec3>& normals,
+                NormalStats* stats = nullptr);
 
 }  // namespace lsproj

@@ -29,8 +29,9 @@ void check_nonempty(const Cloud& cloud) {
   if (cloud.empty()) throw std::invalid_argument("the cloud has no points");
 }
 
-std::vector<Projection> project_with(const Cloud& cloud, const Cloud& queries, const std::optional<Vec3>& direction,
-                                     const Params& params, const RunOptions& run, const Index* given, Report* report) {
+std::vector<Projection> project_with(const Cloud& cloud, const Cloud& queries,
+                                     const std::optional<Vec3>& direction, const Params& params,
+                                     const RunOptions& run, const Index* given, Report* report) {
   check_nonempty(cloud);
   const IndexFor index(cloud, run, given);
   const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
@@ -50,8 +51,8 @@ ResolvedParams resolve(const Params& params, const Cloud& cloud, const RunOption
   return resolve(params, cloud.view(), *index, run);
 }
 
-std::vector<Projection> project(const Cloud& cloud, const Cloud& queries, const Params& params, const RunOptions& run,
-                                const Index* index, Report* report) {
+std::vector<Projection> project(const Cloud& cloud, const Cloud& queries, const Params& params,
+                                const RunOptions& run, const Index* index, Report* report) {
   return project_with(cloud, queries, std::nullopt, params, run, index, report);
 }
 
@@ -87,8 +88,8 @@ CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, co
   check_nonempty(cloud);
   const IndexFor index(cloud, run, given);
   const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  return curve_through(cloud.view(), sample_polyline(polyline, options.samples), resolved, options.smoothing, run,
-                       &*index);
+  return curve_through(cloud.view(), sample_polyline(polyline, options.samples), resolved, options.smoothing,
+                       run, &*index);
 }
 
 CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Params& params,
@@ -109,8 +110,8 @@ ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const 
   return fit_contour(cloud.view(), start, resolved, options, run, &*index);
 }
 
-IcpResult register_clouds(const Cloud& source, const Cloud& target, const Params& params, const IcpOptions& options,
-                          const RunOptions& run, const Index* target_index) {
+IcpResult register_clouds(const Cloud& source, const Cloud& target, const Params& params,
+                          const IcpOptions& options, const RunOptions& run, const Index* target_index) {
   check_nonempty(source);
   check_nonempty(target);
   const IndexFor index(target, run, target_index);

@@ -33,7 +33,8 @@ IcpResult register_icp(const CloudView& source, const CloudView& target, const R
   r.transform = options.initial;
   std::optional<SpatialIndex> own;
   std::optional<CloudTree> nearest;
-  if (options.pairing == Correspondence::lsp && !target_index) target_index = &own.emplace(build_index(target, run));
+  if (options.pairing == Correspondence::lsp && !target_index)
+    target_index = &own.emplace(build_index(target, run));
   if (options.pairing == Correspondence::closest_point) nearest.emplace(target);
   Eigen::Matrix3Xd from(3, source.size()), to(3, source.size());
   double previous = std::numeric_limits<double>::infinity();

@@ -16,10 +16,10 @@
 
 namespace lsproj {
 
-
 // Registers source onto target. `target_index` (LSP pairing) is built when null.
 IcpResult register_icp(const CloudView& source, const CloudView& target, const ResolvedParams& params,
-                       const IcpOptions& options, const RunOptions& run, const SpatialIndex* target_index = nullptr);
+                       const IcpOptions& options, const RunOptions& run,
+                       const SpatialIndex* target_index = nullptr);
 
 // Angle (radians) of the rotation that takes a's rotation to b's, and the distance of their translations.
 double rotation_angle_between(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b);

@@ -5,7 +5,9 @@
 
 namespace lsproj {
 
-double Random::uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+double Random::uniform() {
+  return static_cast<double>(engine_() >> 11) * 0x1.0p-53;
+}
 
 double Random::normal() {
   const double u1 = 1.0 - uniform();  // (0, 1]
@@ -30,7 +32,9 @@ Cloud noisy_sphere(std::size_t n, double radius, double sigma, std::uint64_t see
   return c;
 }
 
-double distance_to_sphere(const Vec3& p, double radius) { return std::abs(p.norm() - radius); }
+double distance_to_sphere(const Vec3& p, double radius) {
+  return std::abs(p.norm() - radius);
+}
 
 namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
@@ -40,9 +44,11 @@ struct WaveJet {  // value and first/second derivatives of the height field at (
 };
 
 WaveJet wave_at(double a, double u, double v) {
-  const double su = std::sin(kTwoPi * u), cu = std::cos(kTwoPi * u), sv = std::sin(kTwoPi * v), cv = std::cos(kTwoPi * v);
+  const double su = std::sin(kTwoPi * u), cu = std::cos(kTwoPi * u), sv = std::sin(kTwoPi * v),
+               cv = std::cos(kTwoPi * v);
   const double k = kTwoPi, k2 = k * k;
-  return {a * su * sv, a * k * cu * sv, a * k * su * cv, -a * k2 * su * sv, -a * k2 * su * sv, a * k2 * cu * cv};
+  return {a * su * sv,       a * k * cu * sv,   a * k * su * cv,
+          -a * k2 * su * sv, -a * k2 * su * sv, a * k2 * cu * cv};
 }
 }  // namespace
 
@@ -70,7 +76,8 @@ double distance_to_wave(const Vec3& p, double amplitude) {
     const Vec3 r(u - p.x(), v - p.y(), j.f - p.z());
     const Vec3 Su(1, 0, j.fu), Sv(0, 1, j.fv);
     const double gu = r.dot(Su), gv = r.dot(Sv);
-    const double huu = Su.dot(Su) + r.z() * j.fuu, hvv = Sv.dot(Sv) + r.z() * j.fvv, huv = Su.dot(Sv) + r.z() * j.fuv;
+    const double huu = Su.dot(Su) + r.z() * j.fuu, hvv = Sv.dot(Sv) + r.z() * j.fvv,
+                 huv = Su.dot(Sv) + r.z() * j.fuv;
     const double det = huu * hvv - huv * huv;
     if (!(det > 0)) break;
     const double du = (hvv * gu - huv * gv) / det, dv = (huu * gv - huv * gu) / det;

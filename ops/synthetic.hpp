@@ -13,9 +13,9 @@ namespace lsproj {
 class Random {
  public:
   explicit Random(std::uint64_t seed) : engine_(seed) {}
-  double uniform();                        // [0, 1)
+  double uniform();  // [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  double normal();                         // standard normal, Box-Muller
+  double normal();  // standard normal, Box-Muller
  private:
   std::mt19937_64 engine_;
 };

@@ -22,13 +22,15 @@ class BSplineSurface {
   BSplineSurface() : knots_(11) {
     knots_ << 0, 0, 0, 0, 0.25, 0.5, 0.75, 1, 1, 1, 1;
     for (int i = 0; i < 7; ++i)
-      for (int j = 0; j < 7; ++j) ctrl_[i][j] = Vec3(10.0 * i / 6, 10.0 * j / 6, 1.5 * std::sin(i) * std::cos(0.8 * j));
+      for (int j = 0; j < 7; ++j)
+        ctrl_[i][j] = Vec3(10.0 * i / 6, 10.0 * j / 6, 1.5 * std::sin(i) * std::cos(0.8 * j));
   }
 
   // S and its partial derivatives up to second order at (u, v): [S, Su, Sv, Suu, Suv, Svv].
   std::array<Vec3, 6> jet(double u, double v) const {
     const auto su = Basis::Span(u, 3, knots_), sv = Basis::Span(v, 3, knots_);
-    const auto bu = Basis::BasisFunctionDerivatives(u, 2, 3, knots_), bv = Basis::BasisFunctionDerivatives(v, 2, 3, knots_);
+    const auto bu = Basis::BasisFunctionDerivatives(u, 2, 3, knots_),
+               bv = Basis::BasisFunctionDerivatives(v, 2, 3, knots_);
     std::array<Vec3, 6> out{};
     for (auto& o : out) o.setZero();
     for (int a = 0; a <= 3; ++a)
@@ -62,7 +64,8 @@ class BSplineSurface {
       const auto J = jet(bu, bv);
       const Vec3 r = J[0] - q;
       const double gu = r.dot(J[1]), gv = r.dot(J[2]);
-      const double huu = J[1].dot(J[1]) + r.dot(J[3]), huv = J[1].dot(J[2]) + r.dot(J[4]), hvv = J[2].dot(J[2]) + r.dot(J[5]);
+      const double huu = J[1].dot(J[1]) + r.dot(J[3]), huv = J[1].dot(J[2]) + r.dot(J[4]),
+                   hvv = J[2].dot(J[2]) + r.dot(J[5]);
       const double det = huu * hvv - huv * huv;
       if (!(det > 0)) break;
       const double du = (hvv * gu - huv * gv) / det, dv = (huu * gv - huv * gu) / det;

@@ -8,10 +8,10 @@
 
 #include "perf/record.hpp"
 
-#include <nlohmann/json.hpp>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 
 using namespace lsproj;
@@ -35,7 +35,10 @@ int main(int argc, char** argv) {
   const double factors[] = {2, 3, 4, 6, 8};
   const std::size_t supports[] = {8, 16, 24, 32, 48};
   std::vector<std::vector<double>> worst(std::size(factors), std::vector<double>(std::size(supports), 0.0));
-  std::printf("defaults sweep: %zu points per cloud; cell = mean distance to the true surface after / before thinning\n", n);
+  std::printf(
+      "defaults sweep: %zu points per cloud; cell = mean distance to the true surface after / before "
+      "thinning\n",
+      n);
   for (const auto& c : cases) {
     double before = 0;
     for (std::size_t i = 0; i < c.cloud.size(); ++i) before += c.distance(c.cloud.point(i));

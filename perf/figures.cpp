@@ -9,14 +9,14 @@
 //   register  LSP-ICP: a part of the B-spline surface moved by 15 degrees, before and after
 // Usage: figures FIGURE|all [out_dir=.]   (one command per picture)
 #include "bspline_surface.hpp"
+#include "engine/spacing.hpp"
+#include "io/image.hpp"
 #include "ops/contour.hpp"
 #include "ops/curve.hpp"
 #include "ops/normals.hpp"
 #include "ops/register.hpp"
-#include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 #include "ops/thin.hpp"
-#include "io/image.hpp"
 #include "perf/record.hpp"
 
 #include <Eigen/Dense>
@@ -35,13 +35,15 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-constexpr io::Rgb kGrey{170, 170, 170}, kRed{220, 30, 30}, kBlue{40, 90, 230}, kBlack{0, 0, 0}, kGreen{20, 150, 60};
+constexpr io::Rgb kGrey{170, 170, 170}, kRed{220, 30, 30}, kBlue{40, 90, 230}, kBlack{0, 0, 0},
+    kGreen{20, 150, 60};
 
 // Maps a view of 3-D points (orthographic, turned by azimuth and elevation) into a picture's
 // pixels, fitted to the bounds of the points it was made from.
 class View {
  public:
-  View(const std::vector<Vec3>& fit, int width, int height, double azimuth_deg = 0, double elevation_deg = 90) {
+  View(const std::vector<Vec3>& fit, int width, int height, double azimuth_deg = 0,
+       double elevation_deg = 90) {
     const double a = azimuth_deg * std::numbers::pi / 180, e = elevation_deg * std::numbers::pi / 180;
     right_ = Vec3(std::cos(a), std::sin(a), 0);
     up_ = Vec3(-std::sin(a) * std::sin(e), std::cos(a) * std::sin(e), std::cos(e));
@@ -58,7 +60,8 @@ class View {
   void dots(io::Picture& pic, const std::vector<Vec3>& pts, double r, io::Rgb c, int dx = 0) const {
     for (const auto& p : pts) pic.dot(x(p) + dx, y(p), r, c);
   }
-  void polyline(io::Picture& pic, const std::vector<Vec3>& pts, double t, io::Rgb c, bool closed = false, int dx = 0) const {
+  void polyline(io::Picture& pic, const std::vector<Vec3>& pts, double t, io::Rgb c, bool closed = false,
+                int dx = 0) const {
     for (std::size_t i = 0; i + (closed ? 0 : 1) < pts.size(); ++i) {
       const Vec3 &p = pts[i], &q = pts[(i + 1) % pts.size()];
       pic.line(x(p) + dx, y(p), x(q) + dx, y(q), t, c);
@@ -109,7 +112,8 @@ json fig3(const std::string& out) {
     const auto prm = resolve(Params::paper(), 0.0);
     const auto r = project_queries(c.view(), queries.view(), prm, std::nullopt, RunOptions{});
     double err = 0;
-    for (std::size_t q = 0; q < r.size(); ++q) err += (r[q].point - feet[q]).norm() / (queries.point(q) - feet[q]).norm();
+    for (std::size_t q = 0; q < r.size(); ++q)
+      err += (r[q].point - feet[q]).norm() / (queries.point(q) - feet[q]).norm();
     err /= static_cast<double>(r.size());
     std::printf("  %.3f  %.4e\n", rho, err);
     rows.push_back({{"rho", rho}, {"relative_error", err}});
@@ -129,7 +133,8 @@ BSplineCurve closed_curve() {
 }
 
 // Thins `noisy` and draws it: left the noisy points, right the thinned ones, over the true curve.
-json thinning_figure(const std::string& path, int number, const Cloud& noisy, const std::vector<Vec3>& truth, bool closed, double az, double el) {
+json thinning_figure(const std::string& path, int number, const Cloud& noisy, const std::vector<Vec3>& truth,
+                     bool closed, double az, double el) {
   Cloud thinned = noisy;
   const auto prm = resolve(Params{}, estimate_spacing(noisy.view()));
   thin_in_place(thinned, prm, RunOptions{});
@@ -141,8 +146,13 @@ json thinning_figure(const std::string& path, int number, const Cloud& noisy, co
   v.dots(pic, before, 1.6, kGrey, 0);
   v.dots(pic, after, 1.6, kRed, 500);
   pic.write_png(path);
-  std::printf("fig%d: %zu points, h = %.4g; mean distance to the true curve %.4g -> %.4g (%.2fx closer)\n", number, noisy.size(), prm.h, d0, d1, d0 / d1);
-  return {{"figure", number}, {"points", noisy.size()}, {"h", prm.h}, {"mean_distance_before", d0}, {"mean_distance_after", d1}};
+  std::printf("fig%d: %zu points, h = %.4g; mean distance to the true curve %.4g -> %.4g (%.2fx closer)\n",
+              number, noisy.size(), prm.h, d0, d1, d0 / d1);
+  return {{"figure", number},
+          {"points", noisy.size()},
+          {"h", prm.h},
+          {"mean_distance_before", d0},
+          {"mean_distance_after", d1}};
 }
 
 json fig4(const std::string& out) {
@@ -164,7 +174,8 @@ json fig5(const std::string& out) {
   Random rng(5);
   Cloud noisy;
   for (int i = 0; i < 1000; ++i) {
-    const Vec3 p = helix(rng.uniform(0, 6 * std::numbers::pi)) + Vec3(rng.normal(), rng.normal(), rng.normal()) * 0.03;
+    const Vec3 p =
+        helix(rng.uniform(0, 6 * std::numbers::pi)) + Vec3(rng.normal(), rng.normal(), rng.normal()) * 0.03;
     noisy.push_point(p.x(), p.y(), p.z());
   }
   return thinning_figure(out + "/fig5.png", 5, noisy, truth, false, 20, 25);
@@ -183,7 +194,8 @@ json fig7(const std::string& out) {
     truth.push_back(n);
   }
   NormalStats stats;
-  const auto normals = estimate_normals(torus.view(), resolve(Params{}, estimate_spacing(torus.view())), NormalOptions{}, RunOptions{}, nullptr, &stats);
+  const auto normals = estimate_normals(torus.view(), resolve(Params{}, estimate_spacing(torus.view())),
+                                        NormalOptions{}, RunOptions{}, nullptr, &stats);
   double angle = 0;
   std::size_t outward = 0;
   for (std::size_t i = 0; i < normals.size(); ++i) {
@@ -200,8 +212,11 @@ json fig7(const std::string& out) {
   }
   pic.write_png(out + "/fig7.png");
   angle /= static_cast<double>(normals.size());
-  std::printf("fig7: torus, %zu points: mean angle error %.3f deg, %zu of %zu oriented outwards, %zu flipped\n", pts.size(), angle, outward, pts.size(), stats.flipped);
-  return {{"figure", 7}, {"points", pts.size()}, {"mean_angle_error_deg", angle}, {"oriented_outwards", outward}};
+  std::printf(
+      "fig7: torus, %zu points: mean angle error %.3f deg, %zu of %zu oriented outwards, %zu flipped\n",
+      pts.size(), angle, outward, pts.size(), stats.flipped);
+  return {
+      {"figure", 7}, {"points", pts.size()}, {"mean_angle_error_deg", angle}, {"oriented_outwards", outward}};
 }
 
 json fig8(const std::string& out) {
@@ -215,8 +230,10 @@ json fig8(const std::string& out) {
   std::vector<std::vector<Vec3>> curves(2);
   for (int k = 0; k <= 100; ++k) {
     const double s = k / 100.0;
-    curves[0].emplace_back(1.4 * std::cos(-1 + 2.2 * s), 1.4 * std::sin(-1 + 2.2 * s), 0.5 + 3 * s);  // a helix arc outside
-    curves[1].emplace_back(0.6 * std::cos(3 * s), 0.6 * std::sin(3 * s), 2 + std::sin(6 * s));          // a wavy arc inside
+    curves[0].emplace_back(1.4 * std::cos(-1 + 2.2 * s), 1.4 * std::sin(-1 + 2.2 * s),
+                           0.5 + 3 * s);  // a helix arc outside
+    curves[1].emplace_back(0.6 * std::cos(3 * s), 0.6 * std::sin(3 * s),
+                           2 + std::sin(6 * s));  // a wavy arc inside
   }
   const auto pts = points_of(cyl);
   io::Picture pic(700, 700);
@@ -234,7 +251,9 @@ json fig8(const std::string& out) {
     }
     v.polyline(pic, c, 1.5, kBlue);
     v.polyline(pic, drawn, 2.5, kRed);
-    std::printf("fig8: curve onto the cylinder (12516 points, noise 0.01): B-spline mean distance %.4g, max %.4g\n", mean, worst);
+    std::printf(
+        "fig8: curve onto the cylinder (12516 points, noise 0.01): B-spline mean distance %.4g, max %.4g\n",
+        mean, worst);
     rows.push_back({{"mean_distance", mean}, {"max_distance", worst}});
   }
   pic.write_png(out + "/fig8.png");
@@ -259,21 +278,35 @@ json fig10(const std::string& out) {
   const Bounds b = pixels.bounds();
   ContourOptions o;
   o.tolerance = 0.05;
-  const auto r = fit_contour(pixels.view(), circle_points((b.min + b.max) / 2, 0.5 * (b.max - b.min).head<2>().maxCoeff(), o.samples), prm, o, RunOptions{});
+  const auto r =
+      fit_contour(pixels.view(),
+                  circle_points((b.min + b.max) / 2, 0.5 * (b.max - b.min).head<2>().maxCoeff(), o.samples),
+                  prm, o, RunOptions{});
   io::Picture pic = io::Picture::from_grey(g);
   const View identity({Vec3(0, 0, 0), Vec3(255, 255, 0)}, 256, 256);
-  for (std::size_t i = 0; i < r.start.size(); ++i) pic.line(r.start[i].x(), r.start[i].y(), r.start[(i + 1) % r.start.size()].x(), r.start[(i + 1) % r.start.size()].y(), 1.5, kBlue);
+  for (std::size_t i = 0; i < r.start.size(); ++i)
+    pic.line(r.start[i].x(), r.start[i].y(), r.start[(i + 1) % r.start.size()].x(),
+             r.start[(i + 1) % r.start.size()].y(), 1.5, kBlue);
   const auto drawn = sample_curve(r.curve, 1000);
-  for (std::size_t i = 0; i < drawn.size(); ++i) pic.line(drawn[i].x(), drawn[i].y(), drawn[(i + 1) % drawn.size()].x(), drawn[(i + 1) % drawn.size()].y(), 1.5, kRed);
+  for (std::size_t i = 0; i < drawn.size(); ++i)
+    pic.line(drawn[i].x(), drawn[i].y(), drawn[(i + 1) % drawn.size()].x(), drawn[(i + 1) % drawn.size()].y(),
+             1.5, kRed);
   pic.write_png(out + "/fig10.png");
   double worst = 0;
   for (const auto& p : drawn) {
     const double a = std::atan2(p.y() - 128.0, p.x() - 128.0);
-    worst = std::max(worst, std::abs(std::hypot(p.x() - 128.0, (p.y() - 128.0) * 1.15) - (70 + 10 * std::sin(3 * a) + 6 * std::cos(2 * a))));
+    worst = std::max(worst, std::abs(std::hypot(p.x() - 128.0, (p.y() - 128.0) * 1.15) -
+                                     (70 + 10 * std::sin(3 * a) + 6 * std::cos(2 * a))));
   }
-  std::printf("fig10: %zu pixels >= 160 of 256 x 256; %d rounds (%s); farthest from the ring's centre line %.3g px (ring half-width 6)\n",
-              pixels.size(), r.rounds, r.converged ? "converged" : "round limit", worst);
-  return {{"figure", 10}, {"pixels", pixels.size()}, {"rounds", r.rounds}, {"converged", r.converged}, {"max_offset_px", worst}};
+  std::printf(
+      "fig10: %zu pixels >= 160 of 256 x 256; %d rounds (%s); farthest from the ring's centre line %.3g px "
+      "(ring half-width 6)\n",
+      pixels.size(), r.rounds, r.converged ? "converged" : "round limit", worst);
+  return {{"figure", 10},
+          {"pixels", pixels.size()},
+          {"rounds", r.rounds},
+          {"converged", r.converged},
+          {"max_offset_px", worst}};
 }
 
 // MLS for Fig. 11: each point moved onto a weighted quadratic fitted in its neighbours' PCA frame.
@@ -324,7 +357,8 @@ json fig11(const std::string& out) {
   thin_in_place(lsp, resolve(p, estimate_spacing(noisy.view())), RunOptions{});
   const auto mls = mls_2d(noisy, 100);
   const auto before = points_of(noisy), after = points_of(lsp);
-  const double d0 = mean_distance_to(before, truth, false), dm = mean_distance_to(mls, truth, false), dl = mean_distance_to(after, truth, false);
+  const double d0 = mean_distance_to(before, truth, false), dm = mean_distance_to(mls, truth, false),
+               dl = mean_distance_to(after, truth, false);
   io::Picture pic(1000, 420);
   const View v(before, 480, 420);
   for (int side : {0, 500}) {
@@ -334,8 +368,15 @@ json fig11(const std::string& out) {
   v.dots(pic, mls, 1.6, kGreen, 0);
   v.dots(pic, after, 1.6, kRed, 500);
   pic.write_png(out + "/fig11.png");
-  std::printf("fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 100) %.4g, LSP (min-support 100) %.4g\n", d0, dm, dl);
-  return {{"figure", 11}, {"points", 1511}, {"mean_distance_input", d0}, {"mean_distance_mls", dm}, {"mean_distance_lsp", dl}};
+  std::printf(
+      "fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 100) %.4g, LSP "
+      "(min-support 100) %.4g\n",
+      d0, dm, dl);
+  return {{"figure", 11},
+          {"points", 1511},
+          {"mean_distance_input", d0},
+          {"mean_distance_mls", dm},
+          {"mean_distance_lsp", dl}};
 }
 
 json fig_register(const std::string& out) {
@@ -348,7 +389,8 @@ json fig_register(const std::string& out) {
     target.push_point(p.x(), p.y(), p.z());
   }
   Eigen::Matrix4d moved = Eigen::Matrix4d::Identity();
-  moved.topLeftCorner<3, 3>() = Eigen::AngleAxisd(15 * std::numbers::pi / 180, Vec3(0.3, 0.5, 1).normalized()).toRotationMatrix();
+  moved.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(15 * std::numbers::pi / 180, Vec3(0.3, 0.5, 1).normalized()).toRotationMatrix();
   const Vec3 centre = surface.at(0.5, 0.5);  // turned about the patch's centre, then shifted
   moved.topRightCorner<3, 1>() = centre + Vec3(0.3, -0.2, 0.1) - moved.topLeftCorner<3, 3>() * centre;
   for (int i = 0; i < 3000; ++i) {
@@ -358,9 +400,11 @@ json fig_register(const std::string& out) {
   }
   IcpOptions o;
   o.max_iters = 200;
-  const IcpResult r = register_icp(source.view(), target.view(), resolve(Params{}, estimate_spacing(target.view())), o, RunOptions{});
+  const IcpResult r = register_icp(source.view(), target.view(),
+                                   resolve(Params{}, estimate_spacing(target.view())), o, RunOptions{});
   std::vector<Vec3> after;
-  for (std::size_t i = 0; i < source.size(); ++i) after.push_back(r.transform.topLeftCorner<3, 3>() * source.point(i) + r.transform.topRightCorner<3, 1>());
+  for (std::size_t i = 0; i < source.size(); ++i)
+    after.push_back(r.transform.topLeftCorner<3, 3>() * source.point(i) + r.transform.topRightCorner<3, 1>());
   const auto tp = points_of(target), sp = points_of(source);
   io::Picture pic(1000, 480);
   const View v(tp, 480, 480, 25, 30);
@@ -369,8 +413,10 @@ json fig_register(const std::string& out) {
   v.dots(pic, after, 1.2, kRed, 500);
   pic.write_png(out + "/register.png");
   const double rot = rotation_angle_between(r.transform, moved.inverse()) * 180 / std::numbers::pi;
-  std::printf("register: 15 degree misalignment; %d iterations, rms %.4g, rotation error %.3g deg, translation error %.3g\n", r.iterations, r.rms, rot,
-              translation_between(r.transform, moved.inverse()));
+  std::printf(
+      "register: 15 degree misalignment; %d iterations, rms %.4g, rotation error %.3g deg, translation error "
+      "%.3g\n",
+      r.iterations, r.rms, rot, translation_between(r.transform, moved.inverse()));
   return {{"figure", "register"}, {"iterations", r.iterations}, {"rms", r.rms}, {"rotation_error_deg", rot}};
 }
 
@@ -378,7 +424,8 @@ json fig_register(const std::string& out) {
 
 int main(int argc, char** argv) {
   const std::map<std::string, std::function<json(const std::string&)>> figures = {
-      {"fig3", fig3}, {"fig4", fig4}, {"fig5", fig5}, {"fig7", fig7}, {"fig8", fig8}, {"fig10", fig10}, {"fig11", fig11}, {"register", fig_register}};
+      {"fig3", fig3}, {"fig4", fig4},   {"fig5", fig5},   {"fig7", fig7},
+      {"fig8", fig8}, {"fig10", fig10}, {"fig11", fig11}, {"register", fig_register}};
   const std::string which = argc > 1 ? argv[1] : "all", out = argc > 2 ? argv[2] : ".";
   if (which != "all" && !figures.count(which)) {
     std::fprintf(stderr, "usage: figures fig3|fig4|fig5|fig7|fig8|fig10|fig11|register|all [out_dir]\n");

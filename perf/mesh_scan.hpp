@@ -43,7 +43,8 @@ inline Mesh read_off(const std::string& path) {
   if (!in) throw std::runtime_error("cannot open " + path);
   std::string word;
   in >> word;
-  if (word.size() < 3 || word.compare(word.size() - 3, 3, "OFF") != 0) throw std::runtime_error(path + ": not an OFF file");
+  if (word.size() < 3 || word.compare(word.size() - 3, 3, "OFF") != 0)
+    throw std::runtime_error(path + ": not an OFF file");
   std::size_t nv = 0, nf = 0, ne = 0;
   in >> nv >> nf >> ne;
   std::string rest;
@@ -67,13 +68,16 @@ inline Mesh read_off(const std::string& path) {
 }
 
 // Mean spacing of n points on the mesh: sqrt(area / n), the unit the noise is given in.
-inline double mean_spacing(const Mesh& m, std::size_t n) { return std::sqrt(m.area() / static_cast<double>(n)); }
+inline double mean_spacing(const Mesh& m, std::size_t n) {
+  return std::sqrt(m.area() / static_cast<double>(n));
+}
 
 // n points uniform by area, each moved by N(0, sigma) along its triangle's normal.
 inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64_t seed) {
   std::vector<double> cumulative(m.triangles.size());
   double total = 0;
-  for (std::size_t i = 0; i < m.triangles.size(); ++i) cumulative[i] = total += m.triangle_area(m.triangles[i]);
+  for (std::size_t i = 0; i < m.triangles.size(); ++i)
+    cumulative[i] = total += m.triangle_area(m.triangles[i]);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, sigma);
@@ -81,7 +85,8 @@ inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64
   c.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double pick = u(rng) * total;
-    std::size_t t = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick) - cumulative.begin());
+    std::size_t t = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick) -
+                                             cumulative.begin());
     if (t >= m.triangles.size()) t = m.triangles.size() - 1;
     const auto& tri = m.triangles[t];
     double a = u(rng), b = u(rng);

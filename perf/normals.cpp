@@ -7,12 +7,12 @@
 // with -DLSPROJ_WITH_PCL=ON, PCL's NormalEstimationOMP on the same k, all oriented by the same MST
 // propagation.
 // Usage: normals [points=100000] [json=normals.json]
-#include "bspline_surface.hpp"
-#include "record.hpp"
-#include "engine/auto_params.hpp"
 #include "ops/normals.hpp"
+#include "bspline_surface.hpp"
+#include "engine/auto_params.hpp"
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
+#include "record.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -67,13 +67,16 @@ void on_torus(Random& rng, Vec3& p, Vec3& n) {  // R = 1, r = 0.4, uniform by ar
   while (rng.uniform() * (R + r) > R + r * std::cos(phi));
   const double theta = rng.uniform(0, 2 * std::numbers::pi);
   n = Vec3(std::cos(phi) * std::cos(theta), std::cos(phi) * std::sin(theta), std::sin(phi));
-  p = Vec3((R + r * std::cos(phi)) * std::cos(theta), (R + r * std::cos(phi)) * std::sin(theta), r * std::sin(phi));
+  p = Vec3((R + r * std::cos(phi)) * std::cos(theta), (R + r * std::cos(phi)) * std::sin(theta),
+           r * std::sin(phi));
 }
 
 #if LSPROJ_HAVE_PCL
 std::vector<Vec3> pcl_normals(const Cloud& c, std::size_t k) {
   pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
-  for (std::size_t i = 0; i < c.size(); ++i) in->push_back(pcl::PointXYZ(static_cast<float>(c.x[i]), static_cast<float>(c.y[i]), static_cast<float>(c.z[i])));
+  for (std::size_t i = 0; i < c.size(); ++i)
+    in->push_back(
+        pcl::PointXYZ(static_cast<float>(c.x[i]), static_cast<float>(c.y[i]), static_cast<float>(c.z[i])));
   pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne;
   ne.setInputCloud(in);
   ne.setKSearch(static_cast<int>(k) + 1);  // PCL's neighbourhood includes the point itself
@@ -109,19 +112,19 @@ int main(int argc, char** argv) {
   const std::string json_path = argc > 2 ? argv[2] : "normals.json";
   const perf::BSplineSurface surface;
   const std::vector<std::pair<std::string, Sampler>> shapes = {
-      {"sphere", on_sphere},
-      {"torus", on_torus},
-      {"bspline", [&](Random& rng, Vec3& p, Vec3& nrm) {
-         const double u = rng.uniform(), v = rng.uniform();
-         p = surface.at(u, v);
-         nrm = surface.normal(u, v);
-       }}};
+      {"sphere", on_sphere}, {"torus", on_torus}, {"bspline", [&](Random& rng, Vec3& p, Vec3& nrm) {
+                                                     const double u = rng.uniform(), v = rng.uniform();
+                                                     p = surface.at(u, v);
+                                                     nrm = surface.normal(u, v);
+                                                   }}};
   RunOptions run;
-  const std::size_t k = 10;  // the orientation graph's k
+  const std::size_t k = 10;                       // the orientation graph's k
   const std::size_t kPeerK[] = {10, 20, 30, 50};  // PCL's and Open3D's usual choices
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-  std::printf("%zu points per shape, noise sigma = level x spacing along the normal, k = %zu, all threads\n", n, k);
-  std::printf("%-8s %6s %-28s %10s %9s %12s\n", "shape", "noise", "method", "angle deg", "oriented", "points/s");
+  std::printf("%zu points per shape, noise sigma = level x spacing along the normal, k = %zu, all threads\n",
+              n, k);
+  std::printf("%-8s %6s %-28s %10s %9s %12s\n", "shape", "noise", "method", "angle deg", "oriented",
+              "points/s");
   for (const auto& [name, at] : shapes) {
     const double spacing = estimate_spacing(sample(at, n, 0.0, 1).cloud.view());
     for (double level : {0.0, 0.25, 0.5, 1.0, 2.0}) {
@@ -151,16 +154,23 @@ int main(int argc, char** argv) {
           prm = resolve(Params{}, s.cloud.view(), index, run);
           NormalOptions o;
           o.neighbours = k;
-          o.method = method == "lsp-projection" ? NormalMethod::projection
-                     : method == "lsp-working-set-pca" ? NormalMethod::pca : NormalMethod::fit;
+          o.method = method == "lsp-projection"        ? NormalMethod::projection
+                     : method == "lsp-working-set-pca" ? NormalMethod::pca
+                                                       : NormalMethod::fit;
           normals = estimate_normals(s.cloud.view(), prm, o, run, &index);
         }
         const Score r = score(s, normals, std::chrono::duration<double>(Clock::now() - t0).count());
-        std::printf("%-8s %6.2f %-28s %10.3f %9.4f %12.0f\n", name.c_str(), level, method.c_str(), r.angle_deg, r.oriented, r.points_per_second);
+        std::printf("%-8s %6.2f %-28s %10.3f %9.4f %12.0f\n", name.c_str(), level, method.c_str(),
+                    r.angle_deg, r.oriented, r.points_per_second);
         std::fflush(stdout);
-        rows.push_back({{"shape", name}, {"points", n}, {"noise_over_spacing", level}, {"method", method},
-                        {"mean_angle_error_deg", r.angle_deg}, {"oriented_fraction", r.oriented},
-                        {"points_per_second", r.points_per_second}, {"h", prm.h}});
+        rows.push_back({{"shape", name},
+                        {"points", n},
+                        {"noise_over_spacing", level},
+                        {"method", method},
+                        {"mean_angle_error_deg", r.angle_deg},
+                        {"oriented_fraction", r.oriented},
+                        {"points_per_second", r.points_per_second},
+                        {"h", prm.h}});
       }
     }
   }

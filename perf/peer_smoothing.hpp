@@ -48,7 +48,8 @@ inline Smoothed cgal_jet_smooth(const Cloud& cloud, unsigned k) {
 inline Smoothed pcl_mls_smooth(const Cloud& cloud, double radius) {
   pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
   for (std::size_t i = 0; i < cloud.size(); ++i)
-    in->push_back(pcl::PointXYZ(static_cast<float>(cloud.x[i]), static_cast<float>(cloud.y[i]), static_cast<float>(cloud.z[i])));
+    in->push_back(pcl::PointXYZ(static_cast<float>(cloud.x[i]), static_cast<float>(cloud.y[i]),
+                                static_cast<float>(cloud.z[i])));
   pcl::PointCloud<pcl::PointXYZ> smoothed;
   const auto t0 = std::chrono::steady_clock::now();
   pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ> mls;

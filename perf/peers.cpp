@@ -1,8 +1,8 @@
 // lsproj thinning next to the peers a PCL or CGAL user would reach for, on the same generated
 // scans in the same run: throughput and mean distance to the true surface after smoothing.
 // CGAL jet_smooth_point_set is built when libcgal-dev is installed, PCL MovingLeastSquares
-// (order 2, search radius 3 and 6 x spacing: about 28 and 113 neighbours) with -DLSPROJ_WITH_PCL=ON (scripts/peers.sh installs both).
-// Usage: peers [max_n=1000000] [json=peers.json]
+// (order 2, search radius 3 and 6 x spacing: about 28 and 113 neighbours) with -DLSPROJ_WITH_PCL=ON
+// (scripts/peers.sh installs both). Usage: peers [max_n=1000000] [json=peers.json]
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
@@ -12,9 +12,8 @@
 
 #include "perf/record.hpp"
 
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
-
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -54,7 +53,8 @@ Row cgal_jet(const Cloud& cloud, unsigned k) {
 Row pcl_mls(const Cloud& cloud, double radius) {
   const perf::Smoothed s = perf::pcl_mls_smooth(cloud, radius);
   char name[96];
-  std::snprintf(name, sizeof name, "PCL MovingLeastSquares order 2 r=%.3g (%zu out)", radius, s.points.size());
+  std::snprintf(name, sizeof name, "PCL MovingLeastSquares order 2 r=%.3g (%zu out)", radius,
+                s.points.size());
   return {name, s.seconds, mean_distance(s.points)};
 }
 #endif
@@ -74,8 +74,8 @@ int main(int argc, char** argv) {
       const auto t0 = Clock::now();
       const auto prm = resolve(Params{}, estimate_spacing(thinned.view()));
       thin_in_place(thinned, prm, RunOptions{});
-      results.push_back({"lsproj thin (defaults, fast path)", std::chrono::duration<double>(Clock::now() - t0).count(),
-                         mean_distance(thinned)});
+      results.push_back({"lsproj thin (defaults, fast path)",
+                         std::chrono::duration<double>(Clock::now() - t0).count(), mean_distance(thinned)});
     }
 #if LSPROJ_HAVE_CGAL
     results.push_back(cgal_jet(cloud, 24));
@@ -85,13 +85,18 @@ int main(int argc, char** argv) {
 #if LSPROJ_HAVE_PCL
     for (double r : {3.0, 6.0}) results.push_back(pcl_mls(cloud, r * estimate_spacing(cloud.view())));
 #else
-    std::printf("%9zu %-36s (not built: configure with -DLSPROJ_WITH_PCL=ON, scripts/peers.sh)\n", n, "PCL MovingLeastSquares order 2");
+    std::printf("%9zu %-36s (not built: configure with -DLSPROJ_WITH_PCL=ON, scripts/peers.sh)\n", n,
+                "PCL MovingLeastSquares order 2");
 #endif
     for (const auto& r : results) {
       const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
       std::printf("%9zu %-36s %10.3f %12.0f %14.4g\n", n, r.method.c_str(), r.seconds, pps, r.distance);
-      rows.push_back({{"n", n}, {"method", r.method}, {"seconds", r.seconds}, {"points_per_second", pps},
-                      {"mean_distance_mm", r.distance}, {"threads", tbb::info::default_concurrency()}});
+      rows.push_back({{"n", n},
+                      {"method", r.method},
+                      {"seconds", r.seconds},
+                      {"points_per_second", pps},
+                      {"mean_distance_mm", r.distance},
+                      {"threads", tbb::info::default_concurrency()}});
     }
     std::fflush(stdout);
   }

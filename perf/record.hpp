@@ -2,8 +2,8 @@
 // many threads. The commit comes from LSPROJ_COMMIT (the scripts set it from git).
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
+#include <nlohmann/json.hpp>
 
 #include <sys/utsname.h>
 
@@ -32,16 +32,16 @@ inline std::string machine() {
     }
   utsname u{};
   uname(&u);
-  return model + ", " + std::to_string(tbb::info::default_concurrency()) + " hardware threads, " + u.sysname + " " +
-         u.machine;
+  return model + ", " + std::to_string(tbb::info::default_concurrency()) + " hardware threads, " + u.sysname +
+         " " + u.machine;
 }
 
 inline nlohmann::ordered_json record_head(const std::string& benchmark, int argc, char** argv) {
   std::string command = "perf/" + benchmark;
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   const char* commit = std::getenv("LSPROJ_COMMIT");
-  return {{"benchmark", benchmark}, {"command", command}, {"commit", commit ? commit : "unknown"}, {"date", now_utc()},
-          {"machine", machine()},        {"threads", tbb::info::default_concurrency()}};
+  return {{"benchmark", benchmark}, {"command", command},   {"commit", commit ? commit : "unknown"},
+          {"date", now_utc()},      {"machine", machine()}, {"threads", tbb::info::default_concurrency()}};
 }
 
 // Writes the record: the head, then `rows` (the benchmark's numbers) under "rows".

@@ -3,8 +3,8 @@
 // sample of it, moved by a rotation of 5-20 degrees about a random axis through its centre and a
 // translation of 0.3 units. A run converges when the recovered motion is within 0.5 degree and 0.05
 // units of the truth. Usage: register [trials=10] [json=register.json]
-#include "bspline_surface.hpp"
 #include "ops/register.hpp"
+#include "bspline_surface.hpp"
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 
@@ -44,8 +44,12 @@ int main(int argc, char** argv) {
   const auto prm = resolve(Params{}, estimate_spacing(target.view()));
   const SpatialIndex index = build_index(target.view(), RunOptions{});
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-  std::printf("target: 20000 points of the 10 x 10 B-spline surface, noise sigma %.2f; source 5000 other points; %d trials per angle\n", sigma, trials);
-  std::printf("%6s %-14s %10s %12s %12s %8s %9s\n", "angle", "pairing", "converged", "rot err deg", "trans err", "iters", "seconds");
+  std::printf(
+      "target: 20000 points of the 10 x 10 B-spline surface, noise sigma %.2f; source 5000 other points; %d "
+      "trials per angle\n",
+      sigma, trials);
+  std::printf("%6s %-14s %10s %12s %12s %8s %9s\n", "angle", "pairing", "converged", "rot err deg",
+              "trans err", "iters", "seconds");
   Random rng(99);
   for (double angle : {5.0, 10.0, 15.0, 20.0}) {
     struct Tally {
@@ -60,7 +64,8 @@ int main(int argc, char** argv) {
       for (std::size_t i = 0; i < source.size(); ++i) centre += source.point(i);
       centre /= static_cast<double>(source.size());
       Eigen::Matrix4d moved = Eigen::Matrix4d::Identity();
-      moved.topLeftCorner<3, 3>() = Eigen::AngleAxisd(angle * std::numbers::pi / 180, axis).toRotationMatrix();
+      moved.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisd(angle * std::numbers::pi / 180, axis).toRotationMatrix();
       moved.topRightCorner<3, 1>() = centre + shift - moved.topLeftCorner<3, 3>() * centre;
       for (std::size_t i = 0; i < source.size(); ++i) {
         const Vec3 p = moved.topLeftCorner<3, 3>() * source.point(i) + moved.topRightCorner<3, 1>();
@@ -86,11 +91,16 @@ int main(int argc, char** argv) {
     for (int k = 0; k < 2; ++k) {
       const auto& y = tally[k];
       const char* name = k == 0 ? "lsp" : "closest-point";
-      std::printf("%6.0f %-14s %9.0f%% %12.3f %12.4f %8.1f %9.3f\n", angle, name, 100.0 * y.ok / trials, y.rot / trials,
-                  y.trans / trials, y.iters / trials, y.seconds / trials);
-      rows.push_back({{"angle_deg", angle}, {"pairing", name}, {"trials", trials}, {"converged_fraction", double(y.ok) / trials},
-                      {"mean_rotation_error_deg", y.rot / trials}, {"mean_translation_error", y.trans / trials},
-                      {"mean_iterations", y.iters / trials}, {"mean_seconds", y.seconds / trials}});
+      std::printf("%6.0f %-14s %9.0f%% %12.3f %12.4f %8.1f %9.3f\n", angle, name, 100.0 * y.ok / trials,
+                  y.rot / trials, y.trans / trials, y.iters / trials, y.seconds / trials);
+      rows.push_back({{"angle_deg", angle},
+                      {"pairing", name},
+                      {"trials", trials},
+                      {"converged_fraction", double(y.ok) / trials},
+                      {"mean_rotation_error_deg", y.rot / trials},
+                      {"mean_translation_error", y.trans / trials},
+                      {"mean_iterations", y.iters / trials},
+                      {"mean_seconds", y.seconds / trials}});
     }
   }
   perf::write_record(json_path, "register", argc, argv, rows);

@@ -12,8 +12,8 @@
 
 #include "record.hpp"
 
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -30,7 +30,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 std::vector<double> numbers(const std::string& list) {
   std::vector<double> v;
@@ -70,7 +72,9 @@ int main(int argc, char** argv) {
   record["threads"] = threads;
   record["shape"] = "unit sphere";
   record["jobs"] = nlohmann::json::array();
-  std::printf("| N | noise (spacings) | seconds | points/s | exact pass 1 | m heaviest | fallbacks | error before | error after |\n");
+  std::printf(
+      "| N | noise (spacings) | seconds | points/s | exact pass 1 | m heaviest | fallbacks | error before | "
+      "error after |\n");
   std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (const double k : noise) {
     std::vector<double> ns, times;
@@ -90,13 +94,22 @@ int main(int argc, char** argv) {
       const double after = mean_distance(cloud);
       ns.push_back(nd);
       times.push_back(seconds);
-      std::printf("| %zu | %g | %.2f | %.0f | %zu | %zu | %zu | %.3e | %.3e |\n", n, k, seconds, nd / seconds, counters.tightened, counters.heaviest,
-                  counters.fallbacks, before, after);
+      std::printf("| %zu | %g | %.2f | %.0f | %zu | %zu | %zu | %.3e | %.3e |\n", n, k, seconds, nd / seconds,
+                  counters.tightened, counters.heaviest, counters.fallbacks, before, after);
       std::fflush(stdout);
-      record["jobs"].push_back({{"n", n}, {"noise_spacings", k}, {"sigma", sigma}, {"h", prm.h}, {"min_support", prm.min_support},
-                                {"seconds", seconds}, {"points_per_second", nd / seconds}, {"exact_pass_one", counters.tightened},
-                                {"min_support_heaviest", counters.heaviest}, {"fallbacks", counters.fallbacks},
-                                {"direct_by_cost", counters.direct_by_cost}, {"error_before", before}, {"error_after", after}});
+      record["jobs"].push_back({{"n", n},
+                                {"noise_spacings", k},
+                                {"sigma", sigma},
+                                {"h", prm.h},
+                                {"min_support", prm.min_support},
+                                {"seconds", seconds},
+                                {"points_per_second", nd / seconds},
+                                {"exact_pass_one", counters.tightened},
+                                {"min_support_heaviest", counters.heaviest},
+                                {"fallbacks", counters.fallbacks},
+                                {"direct_by_cost", counters.direct_by_cost},
+                                {"error_before", before},
+                                {"error_after", after}});
     }
     const double b = fitted_exponent(ns, times);
     std::printf("noise %g spacings: time ~ N^%.3f\n", k, b);

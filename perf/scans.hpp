@@ -17,6 +17,8 @@ inline Cloud benchmark_scan(std::size_t n) {
 }
 
 // Distance from a point (mm) to the scan's true surface.
-inline double benchmark_distance(const Vec3& p_mm) { return 1000.0 * distance_to_wave(p_mm / 1000.0, 0.1); }
+inline double benchmark_distance(const Vec3& p_mm) {
+  return 1000.0 * distance_to_wave(p_mm / 1000.0, 0.1);
+}
 
 }  // namespace lsproj::perf

@@ -2,12 +2,12 @@
 // test points on a curve above it, ground truth by Newton-Raphson orthogonal projection onto the
 // surface. Columns: N, passes, final sub-cloud, seconds for the 20 queries (direct and fast), and the
 // relative error (1/l) sum |q'_i - q^S_i| / |q_i - q^S_i|. Usage: table1 [json=table1.json]
+#include "bspline_surface.hpp"
 #include "engine/auto_params.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
-#include "bspline_surface.hpp"
 
 #include "perf/record.hpp"
 
@@ -27,7 +27,8 @@ int main(int argc, char** argv) {
   const Cloud queries = perf::test_points(surface, feet);
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("Table 1: bicubic B-spline surface over 10 x 10 units, 20 test points 0.5 above it\n");
-  std::printf("%8s %-8s %7s %8s %12s %12s %10s\n", "N", "preset", "passes", "sub-cloud", "direct s", "fast s", "rel. error");
+  std::printf("%8s %-8s %7s %8s %12s %12s %10s\n", "N", "preset", "passes", "sub-cloud", "direct s", "fast s",
+              "rel. error");
   for (std::size_t n : {10000u, 30000u, 60000u, 100000u, 200000u, 300000u}) {
     Random rng(n);
     Cloud cloud;
@@ -37,7 +38,8 @@ int main(int argc, char** argv) {
       cloud.push_point(p.x(), p.y(), p.z());
     }
     const SpatialIndex index = build_index(cloud.view(), RunOptions{});
-    for (const auto& [preset, params] : {std::pair{"paper", Params::paper()}, std::pair{"default", Params{}}}) {
+    for (const auto& [preset, params] :
+         {std::pair{"paper", Params::paper()}, std::pair{"default", Params{}}}) {
       const auto prm = resolve(params, cloud.view(), index, RunOptions{});
       RunOptions exact;
       exact.exact = true;
@@ -59,11 +61,19 @@ int main(int argc, char** argv) {
         same = same && a[k].iterations == b[k].iterations && a[k].support == b[k].support;
       }
       const double l = static_cast<double>(a.size());
-      std::printf("%8zu %-8s %7.2f %8.1f %12.4f %12.4f %10.3e%s\n", n, preset, passes / l, support / l, direct_s, fast_s,
-                  error / l, same ? "" : "  (fast path differs!)");
+      std::printf("%8zu %-8s %7.2f %8.1f %12.4f %12.4f %10.3e%s\n", n, preset, passes / l, support / l,
+                  direct_s, fast_s, error / l, same ? "" : "  (fast path differs!)");
       std::fflush(stdout);
-      rows.push_back({{"n", n}, {"preset", preset}, {"h", prm.h}, {"min_support", prm.min_support}, {"fit", name_of(prm.fit)}, {"mean_passes", passes / l}, {"mean_sub_cloud", support / l},
-                      {"direct_seconds", direct_s}, {"fast_seconds", fast_s}, {"relative_error", error / l},
+      rows.push_back({{"n", n},
+                      {"preset", preset},
+                      {"h", prm.h},
+                      {"min_support", prm.min_support},
+                      {"fit", name_of(prm.fit)},
+                      {"mean_passes", passes / l},
+                      {"mean_sub_cloud", support / l},
+                      {"direct_seconds", direct_s},
+                      {"fast_seconds", fast_s},
+                      {"relative_error", error / l},
                       {"fast_equals_direct", same}});
     }
   }

@@ -11,8 +11,8 @@
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
-#include "ops/thin.hpp"
 #include "mesh_scan.hpp"
+#include "ops/thin.hpp"
 #include "peer_smoothing.hpp"
 #include "record.hpp"
 
@@ -20,10 +20,9 @@
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
 #include <tbb/parallel_reduce.h>
-
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -45,14 +44,19 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // Exact distances to the true surface.
 class Scorer {
  public:
   explicit Scorer(const perf::Mesh& m) : diagonal_(m.diagonal()) {
     for (const auto& t : m.triangles) {
-      const auto p = [&](int i) { const Vec3& v = m.vertices[t[i]]; return K::Point_3(v.x(), v.y(), v.z()); };
+      const auto p = [&](int i) {
+        const Vec3& v = m.vertices[t[i]];
+        return K::Point_3(v.x(), v.y(), v.z());
+      };
       triangles_.emplace_back(p(0), p(1), p(2));
     }
     tree_.insert(triangles_.begin(), triangles_.end());
@@ -77,7 +81,8 @@ class Scorer {
   }
 
  private:
-  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, std::vector<K::Triangle_3>::const_iterator>>>;
+  using Tree = CGAL::AABB_tree<
+      CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, std::vector<K::Triangle_3>::const_iterator>>>;
   double diagonal_;
   std::vector<K::Triangle_3> triangles_;
   Tree tree_;
@@ -98,11 +103,16 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
     const auto eq = kv.find('=');
     if (kv == "default") continue;
     const std::string key = kv.substr(0, eq), value = eq == std::string::npos ? "" : kv.substr(eq + 1);
-    if (key == "fit") p.fit = *parse_fit(value);
-    else if (key == "m") p.min_support = std::stoul(value);
-    else if (key == "sf") p.scale_factor = std::stod(value);
-    else if (key == "hx") h_times = std::stod(value);
-    else throw std::runtime_error("unknown lsproj key " + key);
+    if (key == "fit")
+      p.fit = *parse_fit(value);
+    else if (key == "m")
+      p.min_support = std::stoul(value);
+    else if (key == "sf")
+      p.scale_factor = std::stod(value);
+    else if (key == "hx")
+      h_times = std::stod(value);
+    else
+      throw std::runtime_error("unknown lsproj key " + key);
   }
   Cloud c = noisy;
   const auto t0 = Clock::now();
@@ -115,7 +125,10 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
   std::size_t quadric = 0;
   for (const auto& x : results) quadric += x.surface == FittedSurface::quadric;
-  r.extra = {{"h", prm.h}, {"min_support", prm.min_support}, {"fit", name_of(prm.fit)}, {"noise_estimate", prm.noise},
+  r.extra = {{"h", prm.h},
+             {"min_support", prm.min_support},
+             {"fit", name_of(prm.fit)},
+             {"noise_estimate", prm.noise},
              {"quadric_share", static_cast<double>(quadric) / static_cast<double>(results.size())},
              {"fallbacks", counters.fallbacks + counters.direct_by_cost}};
   return r;
@@ -141,13 +154,20 @@ Result run_mls(const Cloud& noisy, double radius_spacings, double spacing, const
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] [jet=...] [mls=...] [json=...]\n");
+    std::fprintf(stderr,
+                 "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] "
+                 "[jet=...] [mls=...] [json=...]\n");
     return 2;
   }
-  std::map<std::string, std::string> opt{{"shapes", "camel,cow,dino,homer,lion-head,fandisk,bull,triceratops"},
-                                         {"noise", "0.25,0.5,1,2,4"}, {"points", "1000000"},
-                                         {"lsproj", "default;fit=mean"}, {"jet", "24,48,96,192"},
-                                         {"mls", "3,4.5,6,9"}, {"json", "thinning_quality.json"}, {"seed", "1"}};
+  std::map<std::string, std::string> opt{
+      {"shapes", "camel,cow,dino,homer,lion-head,fandisk,bull,triceratops"},
+      {"noise", "0.25,0.5,1,2,4"},
+      {"points", "1000000"},
+      {"lsproj", "default;fit=mean"},
+      {"jet", "24,48,96,192"},
+      {"mls", "3,4.5,6,9"},
+      {"json", "thinning_quality.json"},
+      {"seed", "1"}};
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');
@@ -165,9 +185,11 @@ int main(int argc, char** argv) {
     doc["rows"] = rows;
     std::ofstream(opt["json"]) << doc.dump(1) << "\n";
   };
-  std::printf("%-12s %5s %-32s %-22s %9s %11s %10s\n", "shape", "noise", "method", "setting", "seconds", "points/s", "error");
+  std::printf("%-12s %5s %-32s %-22s %9s %11s %10s\n", "shape", "noise", "method", "setting", "seconds",
+              "points/s", "error");
   for (const auto& shape : split(opt["shapes"], ',')) {
-    const perf::Mesh mesh = perf::read_off(opt["shapes"].empty() ? "" : std::string(argv[1]) + "/" + shape + ".off");
+    const perf::Mesh mesh =
+        perf::read_off(opt["shapes"].empty() ? "" : std::string(argv[1]) + "/" + shape + ".off");
     const Scorer scorer(mesh);
     const double spacing = perf::mean_spacing(mesh, n);
     for (const auto& level : split(opt["noise"], ',')) {
@@ -175,16 +197,24 @@ int main(int argc, char** argv) {
       const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]));
       std::vector<Result> results{{"input", "", 0.0, scorer.error(noisy)}};
       for (const auto& s : split(opt["lsproj"], ';')) results.push_back(run_lsproj(noisy, s, scorer));
-      for (const auto& s : split(opt["jet"], ',')) results.push_back(run_jet(noisy, static_cast<unsigned>(std::stoul(s)), scorer));
+      for (const auto& s : split(opt["jet"], ','))
+        results.push_back(run_jet(noisy, static_cast<unsigned>(std::stoul(s)), scorer));
 #if LSPROJ_HAVE_PCL
-      for (const auto& s : split(opt["mls"], ',')) results.push_back(run_mls(noisy, std::stod(s), spacing, scorer));
+      for (const auto& s : split(opt["mls"], ','))
+        results.push_back(run_mls(noisy, std::stod(s), spacing, scorer));
 #endif
       for (const auto& r : results) {
         const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
-        std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e\n", shape.c_str(), level.c_str(), r.method.c_str(),
-                    r.setting.c_str(), r.seconds, pps, r.error);
-        rows.push_back({{"shape", shape}, {"noise_spacings", k}, {"method", r.method}, {"setting", r.setting},
-                        {"seconds", r.seconds}, {"points_per_second", pps}, {"error", r.error}, {"extra", r.extra}});
+        std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e\n", shape.c_str(), level.c_str(),
+                    r.method.c_str(), r.setting.c_str(), r.seconds, pps, r.error);
+        rows.push_back({{"shape", shape},
+                        {"noise_spacings", k},
+                        {"method", r.method},
+                        {"setting", r.setting},
+                        {"seconds", r.seconds},
+                        {"points_per_second", pps},
+                        {"error", r.error},
+                        {"extra", r.extra}});
       }
       std::fflush(stdout);
       write();

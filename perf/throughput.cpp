@@ -8,8 +8,8 @@
 
 #include "perf/record.hpp"
 
-#include <nlohmann/json.hpp>
 #include <tbb/info.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   const int all = tbb::info::default_concurrency();
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("direct evaluation, thinning queries (a subsample of the cloud's own points)\n");
-  std::printf("%9s %8s %-8s %8s %14s %14s %7s\n", "N", "queries", "preset", "iters", "1 thread q/s", "all q/s", "ratio");
+  std::printf("%9s %8s %-8s %8s %14s %14s %7s\n", "N", "queries", "preset", "iters", "1 thread q/s",
+              "all q/s", "ratio");
   for (std::size_t n : {10000u, 30000u, 100000u, 300000u}) {
     const Cloud cloud = noisy_sphere(n, 1.0, 0.01, 1);
     const std::size_t q = std::min<std::size_t>(n, 3e8 / n);  // about 3e8 weight evaluations per run
@@ -47,10 +48,17 @@ int main(int argc, char** argv) {
         qps[t] = static_cast<double>(q) / s;
         iters = static_cast<double>(summarize(res).iterations_total) / static_cast<double>(q);
       }
-      std::printf("%9zu %8zu %-8s %8.2f %14.0f %14.0f %7.2f\n", n, q, name, iters, qps[0], qps[1], qps[1] / qps[0]);
+      std::printf("%9zu %8zu %-8s %8.2f %14.0f %14.0f %7.2f\n", n, q, name, iters, qps[0], qps[1],
+                  qps[1] / qps[0]);
       std::fflush(stdout);
-      rows.push_back({{"n", n}, {"queries", q}, {"preset", name}, {"mean_iterations", iters}, {"qps_1_thread", qps[0]},
-                      {"qps_all_threads", qps[1]}, {"threads", all}, {"ratio", qps[1] / qps[0]}});
+      rows.push_back({{"n", n},
+                      {"queries", q},
+                      {"preset", name},
+                      {"mean_iterations", iters},
+                      {"qps_1_thread", qps[0]},
+                      {"qps_all_threads", qps[1]},
+                      {"threads", all},
+                      {"ratio", qps[1] / qps[0]}});
     }
   }
   perf::write_record(out, "throughput", argc, argv, rows);

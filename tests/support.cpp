@@ -3,10 +3,10 @@
 #include "cli/app.hpp"
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace lsproj::test {
@@ -32,7 +32,9 @@ void write_bytes(const std::string& path, const std::string& bytes) {
   out << bytes;
 }
 
-bool exists(const std::string& path) { return fs::exists(path); }
+bool exists(const std::string& path) {
+  return fs::exists(path);
+}
 
 std::vector<std::string> list_dir(const std::string& dir) {
   std::vector<std::string> names;
@@ -107,7 +109,9 @@ LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, c
   return r;
 }
 
-int run_cli(const std::vector<std::string>& args) { return cli::run(args); }
+int run_cli(const std::vector<std::string>& args) {
+  return cli::run(args);
+}
 
 void add_direct_sums(const CloudView& pts, std::uint32_t begin, std::uint32_t end, const double q[3],
                      const kernels::WeightScale& scale, double& c0, double c[3]) {

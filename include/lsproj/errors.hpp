@@ -1,5 +1,6 @@
-// Errors of the readers and writers (and of every call that reads or writes a file): each names the file, the position where one is known, and
-// the problem. The CLI maps them to exit codes (3 bad input, 4 cannot write).
+// Errors of the readers and writers (and of every call that reads or writes a file): each names the file, the
+// position where one is known, and the problem. The CLI maps them to exit codes (3 bad input, 4 cannot
+// write).
 #pragma once
 
 #include <stdexcept>

@@ -51,7 +51,8 @@ std::vector<Projection> project_along(const Cloud& cloud, const Cloud& queries, 
                                       const Index* index = nullptr, Report* report = nullptr);
 
 // Thinning (spec §5.1): every point moves to its projection onto the unmodified cloud.
-Report thin(Cloud& cloud, const Params& params = {}, const RunOptions& run = {}, const Index* index = nullptr);
+Report thin(Cloud& cloud, const Params& params = {}, const RunOptions& run = {},
+            const Index* index = nullptr);
 
 // Oriented normals (spec §5.2).
 enum class NormalMethod {
@@ -80,7 +81,8 @@ struct NormalStats {
 };
 
 std::vector<Vec3> normals(const Cloud& cloud, const Params& params = {}, const NormalOptions& options = {},
-                          const RunOptions& run = {}, const Index* index = nullptr, NormalStats* stats = nullptr);
+                          const RunOptions& run = {}, const Index* index = nullptr,
+                          NormalStats* stats = nullptr);
 
 // A curve onto a cloud (spec §5.3): sampled, LSP-projected, smoothed, interpolated by a B-spline.
 struct CurveOptions {
@@ -93,9 +95,11 @@ struct CurveResult {
 };
 // The curve given as a polyline (at least two distinct points) or as a B-spline.
 CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, const Params& params = {},
-                       const CurveOptions& options = {}, const RunOptions& run = {}, const Index* index = nullptr);
+                       const CurveOptions& options = {}, const RunOptions& run = {},
+                       const Index* index = nullptr);
 CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Params& params = {},
-                       const CurveOptions& options = {}, const RunOptions& run = {}, const Index* index = nullptr);
+                       const CurveOptions& options = {}, const RunOptions& run = {},
+                       const Index* index = nullptr);
 
 // The contour of a 2-D cloud (spec §5.4; an image's thresholded pixels): a closed curve started as
 // a circle, projected, smoothed and re-spaced round after round until it settles.
@@ -111,12 +115,13 @@ struct ContourResult {
   BSplineCurve curve;               // closed cubic through `points`
   int rounds = 0;
   bool converged = false;
-  std::vector<double> changes;      // per round: the farthest a point moved from the previous curve
+  std::vector<double> changes;  // per round: the farthest a point moved from the previous curve
 };
 
 // `start` is the initial closed polyline (circle_points makes a circle).
 ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const Params& params = {},
-                      const ContourOptions& options = {}, const RunOptions& run = {}, const Index* index = nullptr);
+                      const ContourOptions& options = {}, const RunOptions& run = {},
+                      const Index* index = nullptr);
 // n points of the circle about centre (in the z = centre.z plane), counter-clockwise from +x.
 std::vector<Vec3> circle_points(const Vec3& centre, double radius, std::size_t n);
 
@@ -134,8 +139,8 @@ struct IcpResult {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // maps source coordinates onto the target
   double rms = 0.0;                                         // of the final pairs, after the transform
   int iterations = 0;
-  bool converged = false;                                   // false: stopped by max_iters
-  std::vector<double> rms_history;                          // per iteration, before its update
+  bool converged = false;           // false: stopped by max_iters
+  std::vector<double> rms_history;  // per iteration, before its update
 };
 
 // The transform taking `source` onto `target`; `target_index` indexes the target.

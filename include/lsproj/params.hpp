@@ -52,8 +52,8 @@ struct ResolvedParams {
   int max_iters = 100;
   std::size_t min_support = kFixedMinSupport;
   Fit fit = Fit::quadric;
-  double spacing = 0.0;     // the spacing estimate used (0 when h was given)
-  double noise = 0.0;       // the noise estimate the support was chosen for (0 when not estimated)
+  double spacing = 0.0;  // the spacing estimate used (0 when h was given)
+  double noise = 0.0;    // the noise estimate the support was chosen for (0 when not estimated)
   bool auto_scale = false;
 };
 

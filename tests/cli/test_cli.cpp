@@ -1,20 +1,20 @@
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"
 #include "engine/spacing.hpp"
-#include "ops/synthetic.hpp"
 #include "io/format.hpp"
+#include "io/image.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
 #include "io/transform.hpp"
-#include "io/image.hpp"
 #include "kernels/weights.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include <fstream>
 #include <cstdlib>
+#include <fstream>
 
 using namespace lsproj;
 using lsproj::test::exists;
@@ -46,7 +46,9 @@ void write_scans(const std::string& dir) {
   io::write_chunks(*sink, l);
 }
 
-nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_bytes(path)); }
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(read_bytes(path));
+}
 
 }  // namespace
 
@@ -57,7 +59,8 @@ TEST_CASE("thin: the same output bytes for 1 and 2 threads and any chunk size, i
     CAPTURE(ext);
     const std::string in = dir + "/scan." + ext, a = dir + "/a." + ext, b = dir + "/b." + ext;
     REQUIRE(run_cli({"thin", in, "-o", a, "--threads", "1", "--quiet"}) == 0);
-    REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--chunk-size", "7", "--block-size", "3", "--quiet"}) == 0);
+    REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--chunk-size", "7", "--block-size", "3",
+                     "--quiet"}) == 0);
     CHECK(read_bytes(a) == read_bytes(b));
     CHECK(read_bytes(a) != read_bytes(in));  // points did move
   }
@@ -83,7 +86,8 @@ TEST_CASE("thin keeps every attribute, the point order and the format") {
     for (std::size_t i = 0; i < before.cloud.size(); i += 97) {
       const auto r = project_lsp_direct(before.cloud.view(), before.cloud.point(i), prm, s);
       // LAS stores 1e-6 steps; elsewhere the fast path equals the direct one up to re-association.
-      CHECK((r.point - after.cloud.point(i)).norm() < (ext == "las" ? 1e-6 : 1e-12 * before.cloud.bounds().diagonal()));
+      CHECK((r.point - after.cloud.point(i)).norm() <
+            (ext == "las" ? 1e-6 : 1e-12 * before.cloud.bounds().diagonal()));
     }
   }
 }
@@ -92,14 +96,15 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   const auto dir = temp_dir("cli_project");
   write_scans(dir);
   std::ofstream(dir + "/q.xyz") << "0.5 0.5 0.3\n0.25 0.7 -0.2\n0.9 0.1 0.05\n5 5 5\n";
-  REQUIRE(run_cli({"project", "--cloud", dir + "/scan.ply", "--queries", dir + "/q.xyz", "-o", dir + "/p.ply", "--report",
-                   dir + "/r.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"project", "--cloud", dir + "/scan.ply", "--queries", dir + "/q.xyz", "-o", dir + "/p.ply",
+                   "--report", dir + "/r.json", "--quiet"}) == 0);
   const auto out = io::read_cloud(dir + "/p.ply");
   const auto& layout = std::get<io::PlyLayout>(out.layout);
   std::vector<std::string> names;
   for (const auto& p : layout.elements[layout.vertex].properties) names.push_back(p.name + ":" + p.type_name);
-  CHECK(names == std::vector<std::string>{"x:double", "y:double", "z:double", "nx:double", "ny:double", "nz:double",
-                                          "t:double", "iterations:uint", "support:uint", "stop:uchar"});
+  CHECK(names == std::vector<std::string>{"x:double", "y:double", "z:double", "nx:double", "ny:double",
+                                          "nz:double", "t:double", "iterations:uint", "support:uint",
+                                          "stop:uchar"});
   const auto cloud = io::read_cloud(dir + "/scan.ply").cloud;
   const auto queries = io::read_cloud(dir + "/q.xyz").cloud;
   const auto prm = resolve(Params{}, estimate_spacing(cloud.view()));
@@ -120,8 +125,10 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   CHECK(report["projection"]["queries"] == 4);
   CHECK(report["mode"] == "lsp");
   CHECK(report["params"]["min_support"] == 16);
-  CHECK(report["projection"]["stop_reasons"]["converged"].get<int>() + report["projection"]["stop_reasons"]["max_iters"].get<int>() +
-            report["projection"]["stop_reasons"]["min_support"].get<int>() == 4);
+  CHECK(report["projection"]["stop_reasons"]["converged"].get<int>() +
+            report["projection"]["stop_reasons"]["max_iters"].get<int>() +
+            report["projection"]["stop_reasons"]["min_support"].get<int>() ==
+        4);
   CHECK(report["seconds"].contains("project"));
   CHECK(report["projection"]["evaluation"] == "fast");
   CHECK(report["projection"]["kernels"] == std::string(lsproj::kernels::kernel_isa()));
@@ -142,7 +149,8 @@ TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any t
   const auto dir = temp_dir("cli_fit");
   io::write_cloud(dir + "/s.ply", noisy_sphere(6000, 1.0, 0.02, 5), io::Layout{});
   const std::string in = dir + "/s.ply";
-  REQUIRE(run_cli({"thin", in, "-o", dir + "/a.ply", "--threads", "1", "--report", dir + "/r.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/a.ply", "--threads", "1", "--report", dir + "/r.json",
+                   "--quiet"}) == 0);
   REQUIRE(run_cli({"thin", in, "-o", dir + "/b.ply", "--threads", "2", "--chunk-size", "5", "--quiet"}) == 0);
   CHECK(read_bytes(dir + "/a.ply") == read_bytes(dir + "/b.ply"));
   const auto r = read_json(dir + "/r.json");
@@ -151,13 +159,15 @@ TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any t
   CHECK(r["params"]["min_support"].get<std::size_t>() > 16);
   CHECK(r["projection"]["fitted_surfaces"]["quadric"].get<std::size_t>() > 5000);
   // The mean keeps the fixed defaults; explicit choices win; an unknown fit is a usage error.
-  REQUIRE(run_cli({"thin", in, "-o", dir + "/m.ply", "--fit", "mean", "--report", dir + "/m.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/m.ply", "--fit", "mean", "--report", dir + "/m.json",
+                   "--quiet"}) == 0);
   const auto m = read_json(dir + "/m.json");
   CHECK(m["params"]["fit"] == "mean");
   CHECK(m["params"]["min_support"] == 16);
   CHECK(m["projection"]["fitted_surfaces"]["mean"] == 6000);
   CHECK(read_bytes(dir + "/m.ply") != read_bytes(dir + "/a.ply"));
-  REQUIRE(run_cli({"thin", in, "-o", dir + "/e.ply", "--min-support", "40", "--scale-factor", "3", "--report", dir + "/e.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/e.ply", "--min-support", "40", "--scale-factor", "3", "--report",
+                   dir + "/e.json", "--quiet"}) == 0);
   const auto e = read_json(dir + "/e.json");
   CHECK(e["params"]["min_support"] == 40);
   CHECK(e["params"]["h"].get<double>() == doctest::Approx(3.0 * e["params"]["spacing"].get<double>()));
@@ -168,7 +178,8 @@ TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any t
 TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
   const auto dir = temp_dir("cli_paper");
   write_scans(dir);
-  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--report", dir + "/r.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--report",
+                   dir + "/r.json", "--quiet"}) == 0);
   const auto r = read_json(dir + "/r.json");
   CHECK(r["params"]["h"] == 1.0);
   CHECK(r["params"]["eps"] == 1e-4);
@@ -177,7 +188,8 @@ TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
   CHECK(r["params"]["fit"] == "mean");
   CHECK(r["params"]["auto_scale"] == false);
   // Explicit options override the preset.
-  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--min-support", "5", "--report", dir + "/r.json", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/o.ply", "--preset", "paper", "--min-support", "5",
+                   "--report", dir + "/r.json", "--quiet"}) == 0);
   CHECK(read_json(dir + "/r.json")["params"]["min_support"] == 5);
 }
 
@@ -192,7 +204,8 @@ TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves
   CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--eps", "abc"}) == 2);
   CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--scale", "-3"}) == 2);
   CHECK(run_cli({"thin", scan, "-o", dir + "/x.ply", "--preset", "nope"}) == 2);
-  CHECK(run_cli({"project", "--cloud", scan, "--queries", scan, "-o", dir + "/x.ply", "--direction", "0,0,0"}) == 2);
+  CHECK(run_cli({"project", "--cloud", scan, "--queries", scan, "-o", dir + "/x.ply", "--direction",
+                 "0,0,0"}) == 2);
 
   CHECK(run_cli({"thin", dir + "/missing.ply", "-o", dir + "/x.ply"}) == 3);
   std::ofstream(dir + "/empty.xyz") << "# nothing here\n";
@@ -205,7 +218,8 @@ TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves
   CHECK(run_cli({"thin", scan, "-o", dir + "/x.unknown", "--quiet"}) == 4);
   CHECK(!exists(dir + "/x.ply"));
   CHECK(!exists(dir + "/x.xyz"));
-  CHECK(list_dir(dir) == std::vector<std::string>{"bad.xyz", "empty.xyz", "scan.csv", "scan.las", "scan.ply"});
+  CHECK(list_dir(dir) ==
+        std::vector<std::string>{"bad.xyz", "empty.xyz", "scan.csv", "scan.las", "scan.ply"});
   CHECK(run_cli({"info", scan}) == 0);
   CHECK(run_cli({"--help"}) == 0);
 }
@@ -218,12 +232,14 @@ TEST_CASE("the demo job thins a generated scan and reports the error before and 
   CHECK(exists(dir + "/thinned.ply"));
 }
 
-TEST_CASE("normals: adds nx ny nz, keeps every attribute, deterministic, refuses LAS output and bad options") {
+TEST_CASE(
+    "normals: adds nx ny nz, keeps every attribute, deterministic, refuses LAS output and bad options") {
   const auto dir = temp_dir("cli_normals");
   write_scans(dir);
   const std::string in = dir + "/scan.ply", a = dir + "/a.ply", b = dir + "/b.ply";
   REQUIRE(run_cli({"normals", in, "-o", a, "--threads", "1", "--quiet", "--report", dir + "/r.json"}) == 0);
-  REQUIRE(run_cli({"normals", in, "-o", b, "--threads", "2", "--chunk-size", "5", "--block-size", "3", "--quiet"}) == 0);
+  REQUIRE(run_cli({"normals", in, "-o", b, "--threads", "2", "--chunk-size", "5", "--block-size", "3",
+                   "--quiet"}) == 0);
   CHECK(read_bytes(a) == read_bytes(b));
   const auto out = io::read_cloud(a).cloud;
   const auto src = io::read_cloud(in).cloud;
@@ -255,53 +271,70 @@ TEST_CASE("register: writes the transform atomically, a bad --init is bad input 
   const auto dir = temp_dir("cli_register");
   write_scans(dir);
   const std::string in = dir + "/scan.ply";
-  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/t.txt", "--quiet", "--report", dir + "/r.json"}) == 0);
+  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/t.txt", "--quiet", "--report",
+                   dir + "/r.json"}) == 0);
   const Eigen::Matrix4d t = io::read_transform(dir + "/t.txt");
   // LSP pairs are surface points (the cloud thinned), so a scan onto itself lands near, not at, identity.
   CHECK((t - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff() < 1e-2);
   CHECK(read_json(dir + "/r.json")["rms"].get<double>() < 0.05);
-  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/c.txt", "--pairing", "closest", "--quiet"}) == 0);
+  REQUIRE(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/c.txt", "--pairing", "closest",
+                   "--quiet"}) == 0);
   CHECK((io::read_transform(dir + "/c.txt") - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff() < 1e-12);
   test::write_bytes(dir + "/init.txt", "1 0 0\n");
-  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--init", dir + "/init.txt", "--quiet"}) == 3);
-  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--pairing", "nearest", "--quiet"}) == 2);
+  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--init",
+                 dir + "/init.txt", "--quiet"}) == 3);
+  CHECK(run_cli({"register", "--source", in, "--target", in, "-o", dir + "/u.txt", "--pairing", "nearest",
+                 "--quiet"}) == 2);
   CHECK(!exists(dir + "/u.txt"));
 }
 
-TEST_CASE("curve and contour: outputs written together, bad curve and image files are bad input and leave nothing") {
+TEST_CASE(
+    "curve and contour: outputs written together, bad curve and image files are bad input and leave "
+    "nothing") {
   const auto dir = temp_dir("cli_curve");
   write_scans(dir);
   const std::string cloud = dir + "/scan.ply";
   test::write_bytes(dir + "/line.xyz", "0.1 0.2 0.3\n0.9 0.8 0.3\n");
-  REQUIRE(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/line.xyz", "-o", dir + "/c.json", "--samples", "50", "--quiet"}) == 0);
+  REQUIRE(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/line.xyz", "-o", dir + "/c.json",
+                   "--samples", "50", "--quiet"}) == 0);
   const auto doc = read_json(dir + "/c.json");
   CHECK(doc["projected"].size() == 50);
   CHECK(doc["bspline"]["degree"] == 3);
   CHECK(io::read_cloud(dir + "/c.xyz").cloud.size() == 500);
   // The projected points lie on the scan (z within its noise of the wave), the straight line did not.
-  for (const auto& p : doc["projected"]) CHECK(std::abs(p[2].get<double>() - 0.1 * std::sin(2 * M_PI * p[0].get<double>()) * std::sin(2 * M_PI * p[1].get<double>())) < 0.02);
+  for (const auto& p : doc["projected"])
+    CHECK(std::abs(p[2].get<double>() - 0.1 * std::sin(2 * M_PI * p[0].get<double>()) *
+                                            std::sin(2 * M_PI * p[1].get<double>())) < 0.02);
   test::write_bytes(dir + "/bad.json", R"({"degree": 3, "knots": [0, 1], "control_points": [[0, 0, 0]]})");
-  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/bad.json", "-o", dir + "/d.json", "--quiet"}) == 3);
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/bad.json", "-o", dir + "/d.json",
+                 "--quiet"}) == 3);
   test::write_bytes(dir + "/flat.xyz", "0.1 0.2 0.3\n0.1 0.2 0.3\n");
-  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/flat.xyz", "-o", dir + "/d.json", "--quiet"}) == 3);
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/flat.xyz", "-o", dir + "/d.json",
+                 "--quiet"}) == 3);
   test::write_bytes(dir + "/one.xyz", "0.1 0.2 0.3\n");
-  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/one.xyz", "-o", dir + "/d.json", "--quiet"}) == 3);
+  CHECK(run_cli({"curve", "--cloud", cloud, "--curve", dir + "/one.xyz", "-o", dir + "/d.json", "--quiet"}) ==
+        3);
   CHECK(!exists(dir + "/d.json"));
   CHECK(!exists(dir + "/d.xyz"));
 
   std::string pgm = "P5 60 50 255\n";
   for (int y = 0; y < 50; ++y)
-    for (int x = 0; x < 60; ++x) pgm += static_cast<char>(std::abs(std::hypot(x - 30.0, y - 25.0) - 15.0) < 3.0 ? 220 : 20);
+    for (int x = 0; x < 60; ++x)
+      pgm += static_cast<char>(std::abs(std::hypot(x - 30.0, y - 25.0) - 15.0) < 3.0 ? 220 : 20);
   test::write_bytes(dir + "/ring.pgm", pgm);
-  REQUIRE(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "-o", dir + "/ring.json", "--quiet", "--report", dir + "/r.json"}) == 0);
+  REQUIRE(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "-o", dir + "/ring.json",
+                   "--quiet", "--report", dir + "/r.json"}) == 0);
   CHECK(read_json(dir + "/ring.json")["bspline"]["closed"] == true);
   CHECK(io::read_grey_image(dir + "/ring.png").width == 60);
   CHECK(read_json(dir + "/r.json")["rounds"].get<int>() >= 1);
   test::write_bytes(dir + "/cut.pgm", pgm.substr(0, 400));
-  CHECK(run_cli({"contour", "--image", dir + "/cut.pgm", "--threshold", "128", "-o", dir + "/cut.json", "--quiet"}) == 3);
-  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "250", "-o", dir + "/cut.json", "--quiet"}) == 3);
+  CHECK(run_cli({"contour", "--image", dir + "/cut.pgm", "--threshold", "128", "-o", dir + "/cut.json",
+                 "--quiet"}) == 3);
+  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "250", "-o", dir + "/cut.json",
+                 "--quiet"}) == 3);
   CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "-o", dir + "/cut.json", "--quiet"}) == 2);
-  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "--circle", "1,2", "-o", dir + "/cut.json", "--quiet"}) == 2);
+  CHECK(run_cli({"contour", "--image", dir + "/ring.pgm", "--threshold", "128", "--circle", "1,2", "-o",
+                 dir + "/cut.json", "--quiet"}) == 2);
   CHECK(!exists(dir + "/cut.json"));
   CHECK(!exists(dir + "/cut.png"));
 }

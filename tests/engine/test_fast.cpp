@@ -38,16 +38,18 @@ Comparison compare(const Cloud& cloud, const Cloud& queries, const ResolvedParam
   const double tol = 1e-12 * std::max(both.bounds().diagonal(), 1e-300);
   for (std::size_t i = 0; i < a.size(); ++i) {
     ++c.queries;
-    const bool same = a[i].iterations == b[i].iterations && a[i].support == b[i].support && a[i].stop == b[i].stop &&
-                      (a[i].point - b[i].point).norm() <= tol && std::abs(a[i].t - b[i].t) <= tol &&
+    const bool same = a[i].iterations == b[i].iterations && a[i].support == b[i].support &&
+                      a[i].stop == b[i].stop && (a[i].point - b[i].point).norm() <= tol &&
+                      std::abs(a[i].t - b[i].t) <= tol &&
                       // n = m / |m| is undefined where m vanishes within rounding (a set symmetric about q)
                       (std::max(a[i].t, b[i].t) <= tol || (a[i].direction - b[i].direction).norm() <= 1e-9);
     if (!same) {
       ++c.mismatches;
       if (c.mismatches <= 3)
-        MESSAGE("query " << i << ": direct K=" << a[i].iterations << " |S|=" << a[i].support << " stop=" << int(a[i].stop)
-                         << "  fast K=" << b[i].iterations << " |S|=" << b[i].support << " stop=" << int(b[i].stop)
-                         << " dp=" << (a[i].point - b[i].point).norm() << " dt=" << std::abs(a[i].t - b[i].t));
+        MESSAGE("query " << i << ": direct K=" << a[i].iterations << " |S|=" << a[i].support << " stop="
+                         << int(a[i].stop) << "  fast K=" << b[i].iterations << " |S|=" << b[i].support
+                         << " stop=" << int(b[i].stop) << " dp=" << (a[i].point - b[i].point).norm()
+                         << " dt=" << std::abs(a[i].t - b[i].t));
     }
   }
   return c;
@@ -59,11 +61,14 @@ Cloud every_kth(const Cloud& c, std::size_t k) {
   return q;
 }
 
-ResolvedParams with_defaults(const Cloud& c) { return resolve(Params{}, estimate_spacing(c.view())); }
+ResolvedParams with_defaults(const Cloud& c) {
+  return resolve(Params{}, estimate_spacing(c.view()));
+}
 
 // Adversarial shapes for the far-field bounds: a noisy surface of n points, a strongly anisotropic
 // copy, a copy at a georeferenced offset, and one with `extra` duplicates of its first `distinct` points.
-std::vector<Cloud> adversarial_clouds(std::size_t n, std::uint64_t seed, std::size_t extra, std::size_t distinct) {
+std::vector<Cloud> adversarial_clouds(std::size_t n, std::uint64_t seed, std::size_t extra,
+                                      std::size_t distinct) {
   const Cloud wave = noisy_wave(n, 0.1, 0.004, seed);
   Cloud stretched = wave, shifted = wave, dups = wave;
   for (std::size_t i = 0; i < wave.size(); ++i) {
@@ -72,7 +77,8 @@ std::vector<Cloud> adversarial_clouds(std::size_t n, std::uint64_t seed, std::si
     shifted.x[i] += 5e5;
     shifted.y[i] += 5e6;
   }
-  for (std::size_t i = 0; i < extra; ++i) dups.push_point(wave.x[i % distinct], wave.y[i % distinct], wave.z[i % distinct]);
+  for (std::size_t i = 0; i < extra; ++i)
+    dups.push_point(wave.x[i % distinct], wave.y[i % distinct], wave.z[i % distinct]);
   return {wave, stretched, shifted, dups};
 }
 
@@ -113,8 +119,8 @@ TEST_CASE("fast path = direct: thinning noisy surfaces with the defaults and the
       const auto c = compare(cloud, queries, prm);
       CHECK(c.mismatches == 0);
       CHECK(c.counters.queries == queries.size());
-      MESSAGE("h=" << prm.h << ": " << c.counters.fallbacks << " fallbacks, " << c.counters.tightened << " exact pass 1, "
-                   << c.counters.certified_decisions << " certified decisions");
+      MESSAGE("h=" << prm.h << ": " << c.counters.fallbacks << " fallbacks, " << c.counters.tightened
+                   << " exact pass 1, " << c.counters.certified_decisions << " certified decisions");
     }
   }
 }
@@ -122,7 +128,9 @@ TEST_CASE("fast path = direct: thinning noisy surfaces with the defaults and the
 TEST_CASE("fast path = direct: duplicates, ties, queries on cloud points and far away") {
   Random rng(7);
   Cloud c;
-  for (int i = 0; i < 1500; ++i) c.push_point(std::floor(rng.uniform(0, 30)) * 0.1, std::floor(rng.uniform(0, 30)) * 0.1, 0.0);  // many exact duplicates on a grid
+  for (int i = 0; i < 1500; ++i)
+    c.push_point(std::floor(rng.uniform(0, 30)) * 0.1, std::floor(rng.uniform(0, 30)) * 0.1,
+                 0.0);  // many exact duplicates on a grid
   const Cloud grid = test::grid_plane(25);
   c.append(grid);
   Cloud q = every_kth(c, 5);
@@ -141,8 +149,10 @@ TEST_CASE("fast path = direct: anisotropic, tiny and huge coordinates, georefere
     const char* name;
     Vec3 scale, offset;
   };
-  for (const Variant v : {Variant{"anisotropic", Vec3(1000, 1, 0.01), Vec3::Zero()}, Variant{"tiny", Vec3::Constant(1e-9), Vec3::Zero()},
-                          Variant{"huge", Vec3::Constant(1e9), Vec3::Zero()}, Variant{"offset", Vec3::Ones(), Vec3(5e5, 5e6, 300)}}) {
+  for (const Variant v : {Variant{"anisotropic", Vec3(1000, 1, 0.01), Vec3::Zero()},
+                          Variant{"tiny", Vec3::Constant(1e-9), Vec3::Zero()},
+                          Variant{"huge", Vec3::Constant(1e9), Vec3::Zero()},
+                          Variant{"offset", Vec3::Ones(), Vec3(5e5, 5e6, 300)}}) {
     CAPTURE(v.name);
     Cloud c = base;
     for (std::size_t i = 0; i < c.size(); ++i) {
@@ -190,7 +200,8 @@ TEST_CASE("fast path = direct: the paper preset on a millimetre scan, where bloc
   const ResolvedParams prm = resolve(Params::paper(), 0.0);
   Cloud on = every_kth(c, 23), off = on, dp = on;
   for (std::size_t i = 0; i < off.size(); ++i) off.z[i] += (i % 3 + 1) * 1.5;  // beyond h: scaled weights
-  const auto thin = compare(c, on, prm), lifted = compare(c, off, prm), directed = compare(c, dp, prm, Vec3(0.1, 0.2, 1.0));
+  const auto thin = compare(c, on, prm), lifted = compare(c, off, prm),
+             directed = compare(c, dp, prm, Vec3(0.1, 0.2, 1.0));
   CHECK(thin.mismatches == 0);
   CHECK(lifted.mismatches == 0);
   CHECK(directed.mismatches == 0);
@@ -204,7 +215,8 @@ TEST_CASE("randomised: fast path = direct over many small clouds and parameters"
   std::size_t total = 0, mismatches = 0;
   for (int trial = 0; trial < 40; ++trial) {
     const std::size_t n = 50 + static_cast<std::size_t>(rng.uniform() * 3000);
-    Cloud c = trial % 2 ? noisy_sphere(n, rng.uniform(0.1, 10), rng.uniform(0, 0.05), trial) : noisy_wave(n, 0.1, rng.uniform(0, 0.01), trial);
+    Cloud c = trial % 2 ? noisy_sphere(n, rng.uniform(0.1, 10), rng.uniform(0, 0.05), trial)
+                        : noisy_wave(n, 0.1, rng.uniform(0, 0.01), trial);
     for (int d = 0; d < 5; ++d) c.push_point(c.x[d], c.y[d], c.z[d]);
     Cloud q = every_kth(c, 7);
     for (int i = 0; i < 20; ++i) q.push_point(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2));
@@ -252,7 +264,10 @@ TEST_CASE("far-node bounds hold the exact sums (first and third order, every nod
         const double magnitude = std::max({f.magnitude[0], f.magnitude[1], f.magnitude[2]});
         REQUIRE(test::outside_box(cs, f.c.mid, f.c.box) <= f.c.ball + slack * magnitude);
         // The third order must be doing something: narrower than the first-order box alone.
-        auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
+        auto alpha = [&](double d2) {
+          const double u = d2 * scale.inv_r2;
+          return 1.0 / (scale.bias + u * u);
+        };
         const double w = cnt * (alpha(dmin2) - alpha(box_max_squared_distance(nd, q)));
         tighter += (f.c0_hi - f.c0_lo) < 0.5 * w;
       }
@@ -299,7 +314,8 @@ TEST_CASE("single-precision leaves hold the exact sums within their bound, at ev
         const double r2 = gathered_ball_squared_radius(d2_min, scale);
         SingleLeaves single_leaves(index, q, scale, r2, pending, held);
         std::size_t offered = 0;
-        for (std::uint32_t i = static_cast<std::uint32_t>(index.first_leaf()); i < index.nodes().size(); ++i) {
+        for (std::uint32_t i = static_cast<std::uint32_t>(index.first_leaf()); i < index.nodes().size();
+             ++i) {
           const IndexNode& nd = index.nodes()[i];
           if (nd.end == nd.begin || rng.uniform() < 0.5) continue;
           // Leaves reaching into the ball too: the kernel must leave them to double.
@@ -341,14 +357,14 @@ TEST_CASE("single-precision leaves hold the exact sums within their bound, at ev
       }
     }
   }
-  MESSAGE(checked << " queries, " << leaves << " leaves in single precision (" << refused << " refused, " << within_ball
-                  << " left to double within the ball); error / bound at most "
-                  << worst_c0 << " (c0), " << worst_c << " (c); bound / c0 at most " << widest);
+  MESSAGE(checked << " queries, " << leaves << " leaves in single precision (" << refused << " refused, "
+                  << within_ball << " left to double within the ball); error / bound at most " << worst_c0
+                  << " (c0), " << worst_c << " (c); bound / c0 at most " << widest);
   CHECK(checked > 80);
-  CHECK(refused > 0);             // the far queries' scales are refused
-  CHECK(within_ball > 0);         // leaves reaching into the ball come back
-  CHECK(widest < 1e-4);           // tight enough to decide on (with up to ~1000 leaves in one sum here)
-  CHECK(worst_c0 > 1e-3);         // and not absurdly loose
+  CHECK(refused > 0);      // the far queries' scales are refused
+  CHECK(within_ball > 0);  // leaves reaching into the ball come back
+  CHECK(widest < 1e-4);    // tight enough to decide on (with up to ~1000 leaves in one sum here)
+  CHECK(worst_c0 > 1e-3);  // and not absurdly loose
 }
 
 TEST_CASE("the index's single-precision points: leaf offsets from the anchor, scaled, padded") {
@@ -357,7 +373,8 @@ TEST_CASE("the index's single-precision points: leaf offsets from the anchor, sc
   const SinglePoints s = index.single();
   REQUIRE(s.available);
   std::size_t widest = 0;
-  for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i) widest = std::max<std::size_t>(widest, index.nodes()[i].end - index.nodes()[i].begin);
+  for (std::size_t i = index.first_leaf(); i < index.nodes().size(); ++i)
+    widest = std::max<std::size_t>(widest, index.nodes()[i].end - index.nodes()[i].begin);
   CHECK(s.stride == (widest + 15) / 16 * 16);
   CHECK(std::ilogb(s.scale) == std::ilogb(1.0 / s.scale) * -1);  // a power of two
   const CloudView pts = index.points();
@@ -367,10 +384,12 @@ TEST_CASE("the index's single-precision points: leaf offsets from the anchor, sc
     for (std::size_t k = 0; k < s.stride; ++k) {
       const std::size_t e = s.leaves[l].begin + k;
       if (k >= nd.end - nd.begin) {
-        CHECK((s.x[e] == kernels::kSinglePad && s.y[e] == kernels::kSinglePad && s.z[e] == kernels::kSinglePad));
+        CHECK((s.x[e] == kernels::kSinglePad && s.y[e] == kernels::kSinglePad &&
+               s.z[e] == kernels::kSinglePad));
         continue;
       }
-      const double p[3] = {pts.x[nd.begin + k], pts.y[nd.begin + k], pts.z[nd.begin + k]}, f[3] = {s.x[e], s.y[e], s.z[e]};
+      const double p[3] = {pts.x[nd.begin + k], pts.y[nd.begin + k], pts.z[nd.begin + k]},
+                   f[3] = {s.x[e], s.y[e], s.z[e]};
       double d2 = 0.0;
       const kernels::SingleLeaf& leaf = s.leaves[l];
       for (int a = 0; a < 3; ++a) {
@@ -390,7 +409,9 @@ TEST_CASE("the index's single-precision points: leaf offsets from the anchor, sc
   CHECK(largest < 1.0);
 }
 
-TEST_CASE("t_1's interval holds |c| / c0 and (c . n) / c0 for every c of a box plus a ball, and reaches its extremes") {
+TEST_CASE(
+    "t_1's interval holds |c| / c0 and (c . n) / c0 for every c of a box plus a ball, and reaches its "
+    "extremes") {
   Random rng(41);
   std::size_t checked = 0;
   for (int k = 0; k < 300; ++k) {
@@ -416,7 +437,8 @@ TEST_CASE("t_1's interval holds |c| / c0 and (c . n) / c0 for every c of a box p
     for (int j = 0; j < 200; ++j) {  // box corners and random points, on the ball's surface or inside
       Vec3 c, v(rng.normal(), rng.normal(), rng.normal());
       v *= (j % 2 ? 1.0 : rng.uniform()) * set.ball / v.norm();
-      for (int a = 0; a < 3; ++a) c[a] = set.mid[a] + (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1)) * set.box[a];
+      for (int a = 0; a < 3; ++a)
+        c[a] = set.mid[a] + (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1)) * set.box[a];
       check(c + v, j % 3 == 0 ? c0_lo : j % 3 == 1 ? c0_hi : rng.uniform(c0_lo, c0_hi));
     }
     // The extremes are reached: the farthest corner pushed out by the ball, and the DP extremes.
@@ -443,7 +465,8 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
   pass_one_returned.min_support = 400;
   for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c), pass_one_returned}) {
     std::vector<std::vector<Projection>> runs;
-    for (const auto& [threads, block] : {std::pair{1, 1u}, std::pair{2, 17u}, std::pair{2, 256u}, std::pair{1, 5000u}}) {
+    for (const auto& [threads, block] :
+         {std::pair{1, 1u}, std::pair{2, 17u}, std::pair{2, 256u}, std::pair{1, 5000u}}) {
       RunOptions o;
       o.threads = threads;
       o.block_size = block;
@@ -452,8 +475,9 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
     for (std::size_t r = 1; r < runs.size(); ++r) {
       bool same = true;
       for (std::size_t i = 0; i < q.size(); ++i)
-        same = same && runs[r][i].point == runs[0][i].point && runs[r][i].iterations == runs[0][i].iterations &&
-               runs[r][i].support == runs[0][i].support && runs[r][i].t == runs[0][i].t;
+        same = same && runs[r][i].point == runs[0][i].point &&
+               runs[r][i].iterations == runs[0][i].iterations && runs[r][i].support == runs[0][i].support &&
+               runs[r][i].t == runs[0][i].t;
       CHECK(same);
     }
   }
@@ -474,7 +498,8 @@ TEST_CASE("fast path and direct: the same bits on every instruction set this CPU
       }
       for (std::size_t r = 1; r < runs.size(); ++r) {
         bool same = true;
-        for (std::size_t i = 0; i < q.size(); ++i) same = same && runs[r][i].point == runs[0][i].point && runs[r][i].t == runs[0][i].t;
+        for (std::size_t i = 0; i < q.size(); ++i)
+          same = same && runs[r][i].point == runs[0][i].point && runs[r][i].t == runs[0][i].t;
         CHECK(same);
       }
     }
@@ -494,9 +519,11 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
     const double spacing = estimate_spacing(c->view());
     // The point of least x: a block on the cloud's edge has its whole far field on one side, where
     // the odd-order terms of the expansion add up instead of cancelling.
-    const std::size_t edge = static_cast<std::size_t>(std::min_element(c->x.begin(), c->x.end()) - c->x.begin());
+    const std::size_t edge =
+        static_cast<std::size_t>(std::min_element(c->x.begin(), c->x.end()) - c->x.begin());
     for (int k = 0; k < 16; ++k) {
-      const std::size_t at = k % 4 == 1 ? edge : static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
+      const std::size_t at =
+          k % 4 == 1 ? edge : static_cast<std::size_t>(rng.uniform() * static_cast<double>(c->size()));
       const Vec3 centre(c->x[at], c->y[at], c->z[at] + (k % 4 == 0 ? rng.uniform(-30, 30) * spacing : 0.0));
       const Vec3 half(rng.uniform(0, 5) * spacing, rng.uniform(0, 5) * spacing, rng.uniform(0, 2) * spacing);
       const double h = spacing * rng.uniform(0.5, 8.0), tolerance = std::pow(10.0, -rng.uniform(2.5, 4));
@@ -508,14 +535,17 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
         const IndexNode& nd = index.nodes()[i];
         if (nd.end == nd.begin) continue;
         const double d2 = box_to_box_squared_distance(nd, centre - half, centre + half);
-        if (e.accepts(nd, d2, tolerance)) e.add(nd, i, d2);
-        else if (!index.is_leaf(i)) stack.insert(stack.end(), {2 * i + 2, 2 * i + 1});
+        if (e.accepts(nd, d2, tolerance))
+          e.add(nd, i, d2);
+        else if (!index.is_leaf(i))
+          stack.insert(stack.end(), {2 * i + 2, 2 * i + 1});
       }
       if (e.empty()) continue;
       nodes += e.nodes().size();
       for (int j = 0; j < 12; ++j) {
         Vec3 qv = centre;  // corners, then random points of the box
-        for (int a = 0; a < 3; ++a) qv[a] += half[a] * (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1));
+        for (int a = 0; a < 3; ++a)
+          qv[a] += half[a] * (j < 8 ? ((j >> a) & 1 ? 1.0 : -1.0) : rng.uniform(-1, 1));
         const double q[3] = {qv.x(), qv.y(), qv.z()};
         const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
         FarFieldBounds b;
@@ -536,11 +566,15 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
         for (int a = 0; a < 3; ++a)  // how far inside its set's extent the exact sum lies
           worst = std::max(worst, std::abs(cs[a] - b.c.mid[a]) / (b.c.box[a] + b.c.ball));
         // The expansion must be doing something: narrower than the nodes' first-order boxes.
-        auto alpha = [&](double d2) { const double u = d2 * scale.inv_r2; return 1.0 / (scale.bias + u * u); };
+        auto alpha = [&](double d2) {
+          const double u = d2 * scale.inv_r2;
+          return 1.0 / (scale.bias + u * u);
+        };
         double first_order = 0.0;
         for (const std::uint32_t i : e.nodes()) {
           const IndexNode& nd = index.nodes()[i];
-          first_order += (nd.end - nd.begin) * (alpha(box_min_squared_distance(nd, q)) - alpha(box_max_squared_distance(nd, q)));
+          first_order += (nd.end - nd.begin) *
+                         (alpha(box_min_squared_distance(nd, q)) - alpha(box_max_squared_distance(nd, q)));
         }
         narrow += b.c0_hi - b.c0_lo < 0.25 * first_order;
       }
@@ -549,7 +583,8 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
       CHECK_FALSE(e.bounds(outside, kernels::weight_scale(0.0, h), b));
     }
   }
-  MESSAGE(checked << " queries checked against " << nodes << " expanded nodes, " << narrow << " with c0 under a quarter of the first-order width, worst " << worst);
+  MESSAGE(checked << " queries checked against " << nodes << " expanded nodes, " << narrow
+                  << " with c0 under a quarter of the first-order width, worst " << worst);
   CHECK(checked > 400);
   CHECK(narrow > checked / 3);
   // The estimate itself is close: its error is 0.16 of the half-width at worst (0.6 without the
@@ -557,11 +592,14 @@ TEST_CASE("block expansions hold the exact sums of their nodes for every query o
   CHECK(worst < 0.3);
 }
 
-TEST_CASE("min-support at pass 1 (spec §4): the m heaviest points, fast = direct where the rule fires for most queries") {
+TEST_CASE(
+    "min-support at pass 1 (spec §4): the m heaviest points, fast = direct where the rule fires for most "
+    "queries") {
   // h below the spacing: S2 of pass 1 holds fewer than m points for nearly every query.
   const Cloud sphere = noisy_sphere(3000, 1.0, 0.01, 21);
   Cloud dups = noisy_wave(1500, 0.1, 0.004, 22);
-  for (std::size_t i = 0; i < 1500; ++i) dups.push_point(dups.x[i % 40], dups.y[i % 40], dups.z[i % 40]);  // many exact duplicates
+  for (std::size_t i = 0; i < 1500; ++i)
+    dups.push_point(dups.x[i % 40], dups.y[i % 40], dups.z[i % 40]);  // many exact duplicates
   for (const Cloud* c : std::initializer_list<const Cloud*>{&sphere, &dups}) {
     const double spacing = estimate_spacing(c->view());
     const Cloud q = every_kth(*c, 7);
@@ -571,22 +609,28 @@ TEST_CASE("min-support at pass 1 (spec §4): the m heaviest points, fast = direc
       p.min_support = m;
       const auto prm = resolve(p, spacing);
       const auto cmp = compare(*c, q, prm);
-      MESSAGE(c->size() << " points, m = " << m << ": " << cmp.counters.heaviest << " of " << cmp.queries << " queries took the m heaviest, "
-                        << cmp.counters.tightened << " exact pass 1, " << cmp.counters.fallbacks << " fallbacks");
+      MESSAGE(c->size() << " points, m = " << m << ": " << cmp.counters.heaviest << " of " << cmp.queries
+                        << " queries took the m heaviest, " << cmp.counters.tightened << " exact pass 1, "
+                        << cmp.counters.fallbacks << " fallbacks");
       CHECK(cmp.mismatches == 0);
       CHECK(cmp.counters.heaviest > (m >= 64 ? cmp.queries / 2 : 0));
       CHECK(cmp.counters.tightened == 0);
       // Every returned p* comes from a local set of at least m points.
       const auto results = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
-      CHECK(std::all_of(results.begin(), results.end(), [&](const Projection& r) { return r.support >= m && r.iterations >= 2; }));
+      CHECK(std::all_of(results.begin(), results.end(),
+                        [&](const Projection& r) { return r.support >= m && r.iterations >= 2; }));
     }
   }
 }
 
-TEST_CASE("min-support at pass 1: the direct evaluation follows the literal spec, clouds smaller than m stop at pass 1") {
+TEST_CASE(
+    "min-support at pass 1: the direct evaluation follows the literal spec, clouds smaller than m stop at "
+    "pass 1") {
   Random rng(5);
   Cloud c;
-  for (int i = 0; i < 300; ++i) c.push_point(std::round(rng.uniform(-1, 1) * 10) / 10, std::round(rng.uniform(-1, 1) * 10) / 10, 0.02 * rng.normal());
+  for (int i = 0; i < 300; ++i)
+    c.push_point(std::round(rng.uniform(-1, 1) * 10) / 10, std::round(rng.uniform(-1, 1) * 10) / 10,
+                 0.02 * rng.normal());
   std::vector<Vec3> pts;
   for (std::size_t i = 0; i < c.size(); ++i) pts.push_back(c.point(i));
   DirectScratch s;
@@ -630,14 +674,16 @@ TEST_CASE("min-support at pass 1 denoises where pass 1 used to return the whole 
   p.fit = Fit::mean;  // the rule's effect on the paper's p*
   const auto prm = resolve(p, 0.0);
   FastCounters counters;
-  const auto results = project_queries(c.view(), c.view(), prm, std::nullopt, RunOptions{}, nullptr, &counters);
+  const auto results =
+      project_queries(c.view(), c.view(), prm, std::nullopt, RunOptions{}, nullptr, &counters);
   double before = 0, after = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
     before += distance_to_sphere(c.point(i), 1.0);
     after += distance_to_sphere(results[i].point, 1.0);
   }
-  MESSAGE("mean distance to the sphere: before " << before / c.size() << ", after " << after / c.size() << "; " << counters.heaviest
-                                                 << " queries took the m heaviest, " << counters.tightened << " exact pass 1");
+  MESSAGE("mean distance to the sphere: before "
+          << before / c.size() << ", after " << after / c.size() << "; " << counters.heaviest
+          << " queries took the m heaviest, " << counters.tightened << " exact pass 1");
   CHECK(after < 0.4 * before);
   CHECK(counters.tightened == 0);
 }

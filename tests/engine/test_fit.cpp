@@ -115,7 +115,8 @@ TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling (x1000
   }
   const SurfaceProjection ref = fit(base, q);
   REQUIRE(ref.surface == FittedSurface::quadric);
-  const Eigen::Isometry3d motion = Eigen::Translation3d(1e3, -2e3, 5e2) * Eigen::AngleAxisd(2.1, Vec3(-1, 0.5, 2).normalized());
+  const Eigen::Isometry3d motion =
+      Eigen::Translation3d(1e3, -2e3, 5e2) * Eigen::AngleAxisd(2.1, Vec3(-1, 0.5, 2).normalized());
   for (const double scale : {1.0, 1000.0, std::ldexp(1.0, -10), 1e-200, 1e200}) {
     Set moved;
     const Vec3 mq = scale * (motion * q);
@@ -158,7 +159,8 @@ TEST_CASE("quadric fit: degenerate sets give the plane or the mean, never NaN") 
   CHECK(r.surface == FittedSurface::mean);
 
   Set ring, few;  // a ring of points determines no quadric; 6 points are too few effective points
-  for (int i = 0; i < 64; ++i) ring.add(Vec3(std::cos(i * 0.0981747704), std::sin(i * 0.0981747704), 0.2), Vec3(0.1, 0, 0.25), 1.0);
+  for (int i = 0; i < 64; ++i)
+    ring.add(Vec3(std::cos(i * 0.0981747704), std::sin(i * 0.0981747704), 0.2), Vec3(0.1, 0, 0.25), 1.0);
   for (int i = 0; i < 6; ++i) few.add(Vec3(i % 3, i / 3, 0.01 * i), q, 1.0);
   check_finite(r = fit(ring, Vec3(0.1, 0, 0.25)));
   CHECK(r.surface == FittedSurface::plane);
@@ -204,7 +206,8 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const Cloud c = noisy_sphere(30000, 1.0, sigma, 3);
     const SpatialIndex index = build_index(c.view(), RunOptions{});
     const auto r = resolve(Params{}, c.view(), index, RunOptions{});
-    MESSAGE("sigma " << sigma << ": noise estimate " << r.noise << ", min-support " << r.min_support << ", h " << r.h);
+    MESSAGE("sigma " << sigma << ": noise estimate " << r.noise << ", min-support " << r.min_support << ", h "
+                     << r.h);
     CHECK(r.min_support >= previous);
     CHECK(r.noise > 0.4 * sigma);
     CHECK(r.noise < 2.5 * sigma + 0.003);

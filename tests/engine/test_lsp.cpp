@@ -88,7 +88,8 @@ TEST_CASE("p* is the weighted mean of the working set (spec §3)") {
 TEST_CASE("DP's t equals an independent 1-D least-squares minimum") {
   Random rng(5);
   Cloud c;
-  for (int i = 0; i < 300; ++i) c.push_point(rng.uniform(-2, 2), rng.uniform(-2, 2), 0.3 * std::sin(rng.uniform(0, 6)));
+  for (int i = 0; i < 300; ++i)
+    c.push_point(rng.uniform(-2, 2), rng.uniform(-2, 2), 0.3 * std::sin(rng.uniform(0, 6)));
   const Vec3 q(0.3, 0.4, 1.5), n = Vec3(0.2, -0.1, -1.0).normalized();
   const double h = 0.7;
   DirectScratch s;
@@ -319,7 +320,8 @@ TEST_CASE("bad parameters and empty clouds are refused") {
   const Cloud empty;
   CHECK_THROWS_AS(project_lsp_direct(empty.view(), Vec3::Zero(), fixed(1.0), s), std::invalid_argument);
   const Cloud one = make_cloud({{0, 0, 0}});
-  CHECK_THROWS_AS(project_dp_direct(one.view(), Vec3::Zero(), Vec3::Zero(), fixed(1.0), s), std::invalid_argument);
+  CHECK_THROWS_AS(project_dp_direct(one.view(), Vec3::Zero(), Vec3::Zero(), fixed(1.0), s),
+                  std::invalid_argument);
 }
 
 TEST_CASE("queries far outside the cloud still project to the cloud's weighted mean") {

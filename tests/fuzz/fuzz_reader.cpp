@@ -3,18 +3,18 @@
 // is written to a scratch file of that extension and read as the CLI reads it: through the
 // bounded readers, ending with the data read or an InputError. Anything else (a crash, a sanitizer
 // report, another exception, an allocation over -malloc_limit_mb, a time-out) is a finding.
-#include "io/bspline.hpp"
 #include <lsproj/errors.hpp>
+#include "io/bspline.hpp"
 #include "io/format.hpp"
 #include "io/image.hpp"
 #include "io/transform.hpp"
 
+#include <unistd.h>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <string_view>
-#include <unistd.h>
 
 namespace {
 
@@ -28,10 +28,14 @@ const std::string& scratch_path() {
 
 void read_as_the_cli_does(const std::string& path) {
   constexpr std::string_view ext = LSPROJ_FUZZ_EXT;
-  if (ext == ".pgm" || ext == ".png") lsproj::io::read_grey_image(path);
-  else if (ext == ".json") lsproj::io::read_bspline(path);
-  else if (ext == ".txt") lsproj::io::read_transform(path);
-  else lsproj::io::read_cloud(path, 7);  // small chunks: every chunk boundary is exercised
+  if (ext == ".pgm" || ext == ".png")
+    lsproj::io::read_grey_image(path);
+  else if (ext == ".json")
+    lsproj::io::read_bspline(path);
+  else if (ext == ".txt")
+    lsproj::io::read_transform(path);
+  else
+    lsproj::io::read_cloud(path, 7);  // small chunks: every chunk boundary is exercised
 }
 
 }  // namespace

@@ -9,9 +9,10 @@ using namespace lsproj;
 
 TEST_CASE("read and write keep a file's encoding; a plain cloud gets a fresh one") {
   const std::string dir = test::temp_dir("public_io");
-  test::write_bytes(dir + "/in.ply",
-                    "ply\nformat ascii 1.0\ncomment kept\nelement vertex 2\nproperty float x\nproperty float y\n"
-                    "property float z\nproperty uchar red\nend_header\n0 0 0 7\n1 2 3 9\n");
+  test::write_bytes(
+      dir + "/in.ply",
+      "ply\nformat ascii 1.0\ncomment kept\nelement vertex 2\nproperty float x\nproperty float y\n"
+      "property float z\nproperty uchar red\nend_header\n0 0 0 7\n1 2 3 9\n");
   PointFile file = read(dir + "/in.ply");
   REQUIRE(file.cloud.size() == 2);
   REQUIRE(file.cloud.find("red"));

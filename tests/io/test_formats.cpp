@@ -1,14 +1,14 @@
-#include "ops/synthetic.hpp"
-#include "io/atomic_file.hpp"
+#include <Eigen/Geometry>
 #include <lsproj/errors.hpp>
+#include "io/atomic_file.hpp"
+#include "io/bspline.hpp"
 #include "io/format.hpp"
+#include "io/image.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
-#include "io/xyz.hpp"
 #include "io/transform.hpp"
-#include "io/image.hpp"
-#include "io/bspline.hpp"
-#include <Eigen/Geometry>
+#include "io/xyz.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -27,12 +27,13 @@ namespace {
 // A cloud with one attribute of every scalar type and awkward values.
 Cloud all_types_cloud(std::size_t n) {
   Cloud c = noisy_sphere(n, 3.0, 0.1, 5);
-  const ScalarType types[] = {ScalarType::i8, ScalarType::u8, ScalarType::i16, ScalarType::u16, ScalarType::i32,
-                              ScalarType::u32, ScalarType::f32, ScalarType::f64};
+  const ScalarType types[] = {ScalarType::i8,  ScalarType::u8,  ScalarType::i16, ScalarType::u16,
+                              ScalarType::i32, ScalarType::u32, ScalarType::f32, ScalarType::f64};
   Random rng(6);
   for (auto t : types) {
     auto& col = c.attributes[c.add_attribute("a_" + std::string(name_of(t)), t)];
-    for (std::size_t i = 0; i < n; ++i) col.set(i, is_float(t) ? rng.normal() * 1e3 : std::floor(rng.uniform(-200, 200)));
+    for (std::size_t i = 0; i < n; ++i)
+      col.set(i, is_float(t) ? rng.normal() * 1e3 : std::floor(rng.uniform(-200, 200)));
   }
   return c;
 }
@@ -49,7 +50,8 @@ void check_same(const Cloud& a, const Cloud& b) {
     CHECK(a.attributes[k].name() == b.attributes[k].name());
     REQUIRE(a.attributes[k].type() == b.attributes[k].type());
     for (std::size_t i = 0; i < a.size(); ++i)
-      REQUIRE(std::memcmp(a.attributes[k].raw(i), b.attributes[k].raw(i), size_of(a.attributes[k].type())) == 0);
+      REQUIRE(std::memcmp(a.attributes[k].raw(i), b.attributes[k].raw(i), size_of(a.attributes[k].type())) ==
+              0);
   }
 }
 
@@ -145,9 +147,11 @@ TEST_CASE("LAS: every point format, versions 1.2-1.4, offsets, extra bytes, bit-
       if ((format > 5 && minor < 4) || (format > 3 && minor < 3)) continue;
       CAPTURE(format);
       CAPTURE(minor);
-      const auto layout = las_layout(static_cast<std::uint8_t>(minor), static_cast<std::uint8_t>(format), 3, scale, offset);
+      const auto layout =
+          las_layout(static_cast<std::uint8_t>(minor), static_cast<std::uint8_t>(format), 3, scale, offset);
       Cloud c;
-      for (const auto& [name, type] : las_fields(static_cast<std::uint8_t>(format))) c.add_attribute(name, type);
+      for (const auto& [name, type] : las_fields(static_cast<std::uint8_t>(format)))
+        c.add_attribute(name, type);
       for (int b = 0; b < 3; ++b) c.add_attribute("extra_byte_" + std::to_string(b), ScalarType::u8);
       Random rng(format * 10 + minor);
       const std::size_t n = 500;
@@ -160,11 +164,12 @@ TEST_CASE("LAS: every point format, versions 1.2-1.4, offsets, extra bytes, bit-
         for (auto& col : c.attributes) {
           const std::string& nm = col.name();
           const double hi = nm == "return_number" || nm == "number_of_returns" ? (format <= 5 ? 7 : 15)
-                            : nm == "classification" ? (format <= 5 ? 31 : 255)
-                            : nm == "scanner_channel" ? 3
-                            : (nm == "synthetic" || nm == "key_point" || nm == "withheld" || nm == "overlap" ||
-                               nm == "scan_direction_flag" || nm == "edge_of_flight_line") ? 1
-                                                                                             : 250;
+                            : nm == "classification"                           ? (format <= 5 ? 31 : 255)
+                            : nm == "scanner_channel"                          ? 3
+                            : (nm == "synthetic" || nm == "key_point" || nm == "withheld" ||
+                               nm == "overlap" || nm == "scan_direction_flag" || nm == "edge_of_flight_line")
+                                ? 1
+                                : 250;
           col.set(i, is_float(col.type()) ? rng.normal() * 100 : std::floor(rng.uniform(0, hi + 1)));
         }
       }
@@ -183,14 +188,23 @@ TEST_CASE("LAS: every point format, versions 1.2-1.4, offsets, extra bytes, bit-
       REQUIRE(loaded.cloud.attributes.size() == c.attributes.size());
       for (std::size_t k = 0; k < c.attributes.size(); ++k)
         for (std::size_t i = 0; i < n; ++i)
-          REQUIRE(std::memcmp(c.attributes[k].raw(i), loaded.cloud.attributes[k].raw(i), size_of(c.attributes[k].type())) == 0);
+          REQUIRE(std::memcmp(c.attributes[k].raw(i), loaded.cloud.attributes[k].raw(i),
+                              size_of(c.attributes[k].type())) == 0);
       write_cloud(b, loaded.cloud, loaded.layout, 333);
       CHECK(read_bytes(a) == read_bytes(b));
 
       // Header: counts and bounds match the points.
       const std::string bytes = read_bytes(a);
-      auto f64 = [&](std::size_t at) { double v; std::memcpy(&v, bytes.data() + at, 8); return v; };
-      auto u32 = [&](std::size_t at) { std::uint32_t v; std::memcpy(&v, bytes.data() + at, 4); return v; };
+      auto f64 = [&](std::size_t at) {
+        double v;
+        std::memcpy(&v, bytes.data() + at, 8);
+        return v;
+      };
+      auto u32 = [&](std::size_t at) {
+        std::uint32_t v;
+        std::memcpy(&v, bytes.data() + at, 4);
+        return v;
+      };
       const auto bounds = loaded.cloud.bounds();
       CHECK(f64(179) == doctest::Approx(bounds.max.x()).epsilon(1e-15));
       CHECK(f64(187) == doctest::Approx(bounds.min.x()).epsilon(1e-15));
@@ -247,29 +261,44 @@ TEST_CASE("bad input: truncated files, lying counts, wrong types, NaN, garbage")
   std::string lying = good;
   lying.replace(lying.find("element vertex 100"), 18, "element vertex 1000000000000");
   write_bytes(dir + "/lying.ply", lying);
-  CHECK(error_of([&] { read_cloud(dir + "/lying.ply"); }).find("claims 1000000000000 vertices") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/lying.ply"); }).find("claims 1000000000000 vertices") !=
+        std::string::npos);
 
   // The same lie in ascii: memory grows only with the data actually there.
-  write_bytes(dir + "/lying_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
-  CHECK(error_of([&] { read_cloud(dir + "/lying_ascii.ply"); }).find("unexpected end of file") != std::string::npos);
+  write_bytes(dir + "/lying_ascii.ply",
+              "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float "
+              "y\nproperty float z\nend_header\n1 2 3\n");
+  CHECK(error_of([&] { read_cloud(dir + "/lying_ascii.ply"); }).find("unexpected end of file") !=
+        std::string::npos);
 
-  write_bytes(dir + "/type.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty flt x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
-  CHECK(error_of([&] { read_cloud(dir + "/type.ply"); }).find("line 4: unknown property type 'flt'") != std::string::npos);
+  write_bytes(dir + "/type.ply",
+              "ply\nformat ascii 1.0\nelement vertex 1\nproperty flt x\nproperty float y\nproperty float "
+              "z\nend_header\n1 2 3\n");
+  CHECK(error_of([&] { read_cloud(dir + "/type.ply"); }).find("line 4: unknown property type 'flt'") !=
+        std::string::npos);
 
-  write_bytes(dir + "/list.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nproperty list uchar int n\nend_header\n1 2 3 0\n");
+  write_bytes(dir + "/list.ply",
+              "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float "
+              "z\nproperty list uchar int n\nend_header\n1 2 3 0\n");
   CHECK(error_of([&] { read_cloud(dir + "/list.ply"); }).find("is a list") != std::string::npos);
 
-  write_bytes(dir + "/nan.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n1 nan 3\n");
-  CHECK(error_of([&] { read_cloud(dir + "/nan.ply"); }).find("line 9: coordinate y is NaN") != std::string::npos);
+  write_bytes(dir + "/nan.ply",
+              "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float "
+              "z\nend_header\n1 2 3\n1 nan 3\n");
+  CHECK(error_of([&] { read_cloud(dir + "/nan.ply"); }).find("line 9: coordinate y is NaN") !=
+        std::string::npos);
 
   write_bytes(dir + "/inf.xyz", "1 2 3\n4 5 inf\n");
-  CHECK(error_of([&] { read_cloud(dir + "/inf.xyz"); }).find("line 2: coordinate z is infinite") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/inf.xyz"); }).find("line 2: coordinate z is infinite") !=
+        std::string::npos);
 
   write_bytes(dir + "/short.xyz", "1 2 3\n4 5\n");
-  CHECK(error_of([&] { read_cloud(dir + "/short.xyz"); }).find("line 2: expected 3 fields, found 2") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/short.xyz"); }).find("line 2: expected 3 fields, found 2") !=
+        std::string::npos);
 
   write_bytes(dir + "/word.xyz", "1 2 3\n4 5 six\n");
-  CHECK(error_of([&] { read_cloud(dir + "/word.xyz"); }).find("line 2: field 3 ('six') is not a number") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/word.xyz"); }).find("line 2: field 3 ('six') is not a number") !=
+        std::string::npos);
 
   write_bytes(dir + "/garbage.ply", "this is not a ply file\n");
   CHECK(error_of([&] { read_cloud(dir + "/garbage.ply"); }).find("missing 'ply' magic") != std::string::npos);
@@ -279,12 +308,14 @@ TEST_CASE("bad input: truncated files, lying counts, wrong types, NaN, garbage")
 
   CHECK(error_of([&] { read_cloud(dir + "/missing.ply"); }).find("cannot open") != std::string::npos);
   CHECK(error_of([&] { read_cloud(dir + "/x.laz"); }).find("LAZ") != std::string::npos);
-  CHECK(error_of([&] { read_cloud(dir + "/x.obj"); }).find("unknown point-cloud format") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/x.obj"); }).find("unknown point-cloud format") !=
+        std::string::npos);
 
   // A binary NaN coordinate names the vertex.
   Cloud bad = test::make_cloud({{0, 0, 0}, {1, std::nan(""), 0}});
   write_cloud(dir + "/nan_bin.ply", bad, Layout{});
-  CHECK(error_of([&] { read_cloud(dir + "/nan_bin.ply"); }).find("vertex 1: coordinate y is NaN") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/nan_bin.ply"); }).find("vertex 1: coordinate y is NaN") !=
+        std::string::npos);
 }
 
 TEST_CASE("bad input: LAS counts that lie and formats that do not exist") {
@@ -301,11 +332,13 @@ TEST_CASE("bad input: LAS counts that lie and formats that do not exist") {
   const std::uint32_t huge = 4000000000u;
   std::memcpy(lie.data() + 107, &huge, 4);
   write_bytes(dir + "/lie.las", lie);
-  CHECK(error_of([&] { read_cloud(dir + "/lie.las"); }).find("claims 4000000000 points") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/lie.las"); }).find("claims 4000000000 points") !=
+        std::string::npos);
   std::string fmt = bytes;
   fmt[104] = 42;
   write_bytes(dir + "/fmt.las", fmt);
-  CHECK(error_of([&] { read_cloud(dir + "/fmt.las"); }).find("unknown point data format 42") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/fmt.las"); }).find("unknown point data format 42") !=
+        std::string::npos);
   std::string laz = bytes;
   laz[104] = static_cast<char>(0x80 | 1);
   write_bytes(dir + "/laz.las", laz);
@@ -380,7 +413,8 @@ TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read, bad images named wit
   CHECK(a.max_value == 9);
   CHECK(a.at(2, 1) == 9);
   CHECK(a.at(1, 0) == 1);
-  lsproj::test::write_bytes(dir + "/b.pgm", std::string("P5 2 1 65535\n") + '\x01' + '\x02' + '\xff' + '\xfe');
+  lsproj::test::write_bytes(dir + "/b.pgm",
+                            std::string("P5 2 1 65535\n") + '\x01' + '\x02' + '\xff' + '\xfe');
   const auto b = io::read_grey_image(dir + "/b.pgm");
   CHECK(b.at(0, 0) == 258);
   CHECK(b.at(1, 0) == 65534);
@@ -416,7 +450,9 @@ TEST_CASE("images: PGM P2/P5 at 8 and 16 bits and PNG read, bad images named wit
 
 TEST_CASE("curve files: B-spline JSON read and checked") {
   const auto dir = lsproj::test::temp_dir("bspline");
-  lsproj::test::write_bytes(dir + "/c.json", R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0, 0], [1, 1], [2, 0, 3]]})");
+  lsproj::test::write_bytes(
+      dir + "/c.json",
+      R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0, 0], [1, 1], [2, 0, 3]]})");
   const auto c = io::read_bspline(dir + "/c.json");
   CHECK(c.degree == 2);
   CHECK(c.control[1] == Vec3(1, 1, 0));
@@ -431,9 +467,12 @@ TEST_CASE("curve files: B-spline JSON read and checked") {
   };
   bad("{\"degree\": 2,", "not valid JSON");
   bad(R"({"knots": [0, 1], "control_points": []})", "'degree'");
-  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})", "expected 6 knots");
-  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0], [1, "a"], [2, 0]]})", "control_points[1]");
-  bad(R"({"degree": 2, "knots": [0, 0, 1, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})", "decrease");
+  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})",
+      "expected 6 knots");
+  bad(R"({"degree": 2, "knots": [0, 0, 0, 1, 1, 1], "control_points": [[0, 0], [1, "a"], [2, 0]]})",
+      "control_points[1]");
+  bad(R"({"degree": 2, "knots": [0, 0, 1, 0, 1, 1], "control_points": [[0, 0], [1, 1], [2, 0]]})",
+      "decrease");
   bad(R"([1, 2])", "JSON object");
 }
 
@@ -464,7 +503,8 @@ TEST_CASE("LAS 1.0 and 1.1: read like 1.2 and written back in their own version"
   std::string bad = v11;
   bad[104] = 2;  // RGB: no such format in LAS 1.1
   write_bytes(dir + "/bad.las", bad);
-  CHECK_THROWS_WITH_AS(read_cloud(dir + "/bad.las"), doctest::Contains("does not exist in LAS 1.1"), InputError);
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/bad.las"), doctest::Contains("does not exist in LAS 1.1"),
+                       InputError);
   // PDAL's permutations of one file in every version read to the same points, when the corpus is here.
   const std::string pdal = std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las/permutations";
   if (!test::exists(pdal + "/1.2_0.las")) {
@@ -494,9 +534,11 @@ TEST_CASE("PTS: the first line's point count is recognised and checked, columns 
   write_cloud(dir + "/b.pts", r.cloud, r.layout);
   CHECK(read_bytes(dir + "/b.pts") == text);
   write_bytes(dir + "/short.pts", "4\n1 2 3 10\n4 5 6 20\n");
-  CHECK_THROWS_WITH_AS(read_cloud(dir + "/short.pts"), doctest::Contains("gives 4 points but 2 follow"), InputError);
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/short.pts"), doctest::Contains("gives 4 points but 2 follow"),
+                       InputError);
   write_bytes(dir + "/long.pts", "1\n1 2 3\n4 5 6\n");
-  CHECK_THROWS_WITH_AS(read_cloud(dir + "/long.pts"), doctest::Contains("gives 1 points but 2 follow"), InputError);
+  CHECK_THROWS_WITH_AS(read_cloud(dir + "/long.pts"), doctest::Contains("gives 1 points but 2 follow"),
+                       InputError);
   write_bytes(dir + "/xyz.pts", "1 2 3\n");  // no count line: plain XYZ
   CHECK(read_cloud(dir + "/xyz.pts").cloud.size() == 1);
 }

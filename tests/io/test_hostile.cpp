@@ -3,8 +3,8 @@
 // shadow memory inflates it) with a peak resident memory of at most a few times the file's size
 // plus a fixed allowance, measured in a forked child. Inputs the fuzzers ever failed on live in
 // tests/fuzz/regressions/ and are replayed here too.
-#include "io/bspline.hpp"
 #include <lsproj/errors.hpp>
+#include "io/bspline.hpp"
 #include "io/format.hpp"
 #include "io/image.hpp"
 #include "io/transform.hpp"
@@ -43,16 +43,20 @@ constexpr bool kMeasureMemory = true;
 // The readers by the kind of file, as the CLI calls them.
 void read_any(const std::string& path) {
   const auto ext = std::filesystem::path(path).extension().string();
-  if (ext == ".pgm" || ext == ".png") io::read_grey_image(path);
-  else if (ext == ".json") io::read_bspline(path);
-  else if (ext == ".txt") io::read_transform(path);
-  else io::read_cloud(path);
+  if (ext == ".pgm" || ext == ".png")
+    io::read_grey_image(path);
+  else if (ext == ".json")
+    io::read_bspline(path);
+  else if (ext == ".txt")
+    io::read_transform(path);
+  else
+    io::read_cloud(path);
 }
 
 struct Outcome {
-  int status = -1;            // 0 read, 3 InputError naming the file, 4 another exception, else a crash
-  long peak_kb = 0;           // the child's maximum resident set size
-  double seconds = 0;         // wall time of the child
+  int status = -1;     // 0 read, 3 InputError naming the file, 4 another exception, else a crash
+  long peak_kb = 0;    // the child's maximum resident set size
+  double seconds = 0;  // wall time of the child
   std::string message;
 };
 
@@ -85,7 +89,8 @@ Outcome run_reader(const std::string& path, const std::function<void()>& feed = 
   ::close(pipefd[1]);
   Outcome out;
   char buf[4096];
-  for (ssize_t n; (n = ::read(pipefd[0], buf, sizeof buf)) > 0;) out.message.append(buf, static_cast<std::size_t>(n));
+  for (ssize_t n; (n = ::read(pipefd[0], buf, sizeof buf)) > 0;)
+    out.message.append(buf, static_cast<std::size_t>(n));
   ::close(pipefd[0]);
   int status = 0;
   struct rusage usage {};
@@ -109,8 +114,9 @@ void check_bounded(const std::string& path, std::uint64_t file_bytes, const std:
   const Outcome o = run_reader(path);
   const long base = baseline_kb();
   // One line per case for docs/fuzzing.md: the file, its size, exit, seconds, peak over the baseline.
-  MESSAGE("hostile " << std::filesystem::path(path).filename().string() << " " << file_bytes << " B: exit " << o.status << ", "
-                     << o.seconds << " s, peak " << o.peak_kb - base << " kB over the baseline");
+  MESSAGE("hostile " << std::filesystem::path(path).filename().string() << " " << file_bytes << " B: exit "
+                     << o.status << ", " << o.seconds << " s, peak " << o.peak_kb - base
+                     << " kB over the baseline");
   INFO(path << ": " << o.message);
   CHECK((o.status == 0 || o.status == 3));
   if (!expect.empty()) CHECK(o.message.find(expect) != std::string::npos);
@@ -139,7 +145,10 @@ std::string png_chunk(const std::string& type, const std::string& data) {
     for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
   }
   crc = ~crc;
-  auto be32 = [](std::uint32_t v) { return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)}; };
+  auto be32 = [](std::uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+                       static_cast<char>(v)};
+  };
   return be32(static_cast<std::uint32_t>(data.size())) + type + data + be32(crc);
 }
 
@@ -164,7 +173,8 @@ std::string las_header(std::uint32_t vlr_count, std::uint32_t point_offset) {
 TEST_CASE("hostile images: huge or wrapping sizes, truncation, lies about the data") {
   const auto dir = test::temp_dir("hostile_images");
   check_file(dir + "/wrap.pgm", "P5 658808357956 616003675 255\n" + std::string(64, 'x'), "out of range");
-  check_file(dir + "/zero_width.pgm", "P5 549755813888 33554432 255\n" + std::string(64, 'x'), "out of range");
+  check_file(dir + "/zero_width.pgm", "P5 549755813888 33554432 255\n" + std::string(64, 'x'),
+             "out of range");
   check_file(dir + "/big.pgm", "P5 8192 8192 255\n" + std::string(64, 'x'), "truncated");
   check_file(dir + "/big16.pgm", "P5 8192 8192 65535\n" + std::string(64, 'x'), "truncated");
   check_file(dir + "/ascii.pgm", "P2 8192 8192 255\n1 2 3\n", "truncated");
@@ -172,8 +182,10 @@ TEST_CASE("hostile images: huge or wrapping sizes, truncation, lies about the da
   check_file(dir + "/digits.pgm", "P2 " + std::string(100, '9') + " 1 255\n", "out of range");
   // PNGs whose header claims 8192 x 8192 (grey, 8 and 16 bits; RGBA 16 bits) with no data behind it.
   for (const char* kind : {"\x08\x00", "\x10\x00", "\x10\x06"}) {
-    const std::string ihdr = std::string("\0\0\x20\0\0\0\x20\0", 8) + std::string(kind, 2) + std::string(3, '\0');
-    const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) + png_chunk("IDAT", std::string(16, '\0')) + png_chunk("IEND", "");
+    const std::string ihdr =
+        std::string("\0\0\x20\0\0\0\x20\0", 8) + std::string(kind, 2) + std::string(3, '\0');
+    const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) +
+                            png_chunk("IDAT", std::string(16, '\0')) + png_chunk("IEND", "");
     check_file(dir + "/claims.png", png, "more than the file's");
   }
 }
@@ -181,29 +193,44 @@ TEST_CASE("hostile images: huge or wrapping sizes, truncation, lies about the da
 TEST_CASE("hostile curve JSON: numbers beyond a double, deep nesting, size") {
   const auto dir = test::temp_dir("hostile_json");
   check_file(dir + "/big.json", "7E777", "out of the range");
-  check_file(dir + "/knot.json", R"({"degree": 1, "knots": [0, 0, 1e999, 1], "control_points": [[0,0,0],[1,1,1]]})", "out of the range");
+  check_file(dir + "/knot.json",
+             R"({"degree": 1, "knots": [0, 0, 1e999, 1], "control_points": [[0,0,0],[1,1,1]]})",
+             "out of the range");
   check_file(dir + "/deep.json", std::string(100000, '[') + std::string(100000, ']'), "nested deeper");
-  check_file(dir + "/degree.json", R"({"degree": 4294967297, "knots": [0, 0, 1, 1], "control_points": [[0,0,0],[1,1,1]]})", "degree");
+  check_file(dir + "/degree.json",
+             R"({"degree": 4294967297, "knots": [0, 0, 1, 1], "control_points": [[0,0,0],[1,1,1]]})",
+             "degree");
   check_file(dir + "/long.json", "[" + repeat("0,", 9 << 20) + "0]", "limit");
 }
 
 TEST_CASE("hostile PLY: negative list counts, claimed counts, property counts") {
   const auto dir = test::temp_dir("hostile_ply");
   // A face list whose char count is -1, before the vertices.
-  std::string list = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list char int vertex_indices\n"
-                     "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  std::string list =
+      "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list char int vertex_indices\n"
+      "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   list += std::string("\xff", 1) + std::string(12, '\0');
   check_file(dir + "/list.ply", list, "impossible length");
-  std::string many = "ply\nformat ascii 1.0\nelement vertex 1000000000\n" + repeat("property float p\n", 20000) +
+  std::string many = "ply\nformat ascii 1.0\nelement vertex 1000000000\n" +
+                     repeat("property float p\n", 20000) +
                      "property float x\nproperty float y\nproperty float z\nend_header\n";
   check_file(dir + "/properties.ply", many, "limit of 4096 properties");
-  std::string claimed = "ply\nformat ascii 1.0\nelement vertex 1000000000\n" + repeat("property float p\n", 4000) +
+  std::string claimed = "ply\nformat ascii 1.0\nelement vertex 1000000000\n" +
+                        repeat("property float p\n", 4000) +
                         "property float x\nproperty float y\nproperty float z\nend_header\n";
   check_file(dir + "/claimed.ply", claimed + repeat("1 ", 4003) + "\n", "unexpected end of file");
-  check_file(dir + "/binary.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000000000\nproperty double x\nproperty double y\nproperty double z\nend_header\n", "claims");
-  check_file(dir + "/element.ply", "ply\nformat binary_little_endian 1.0\nelement junk 1000000000000000000\n" + repeat("property double d\n", 4000) +
-                                       "element vertex 0\nproperty double x\nproperty double y\nproperty double z\nend_header\n", "too short");
-  check_file(dir + "/magic.ply", "ply \r\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  check_file(dir + "/binary.ply",
+             "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000000000\nproperty double "
+             "x\nproperty double y\nproperty double z\nend_header\n",
+             "claims");
+  check_file(dir + "/element.ply",
+             "ply\nformat binary_little_endian 1.0\nelement junk 1000000000000000000\n" +
+                 repeat("property double d\n", 4000) +
+                 "element vertex 0\nproperty double x\nproperty double y\nproperty double z\nend_header\n",
+             "too short");
+  check_file(dir + "/magic.ply",
+             "ply \r\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float "
+             "z\nend_header\n1 2 3\n");
 }
 
 TEST_CASE("hostile text clouds: many columns, long lines") {
@@ -214,14 +241,16 @@ TEST_CASE("hostile text clouds: many columns, long lines") {
       header += (k ? "," : "") + std::string("c") + std::to_string(k);
       row += (k ? ",1" : "1");
     }
-    check_file(dir + "/" + std::to_string(columns) + ".csv", header + "\n" + row + "\n", columns > 4096 ? "limit" : "");
+    check_file(dir + "/" + std::to_string(columns) + ".csv", header + "\n" + row + "\n",
+               columns > 4096 ? "limit" : "");
   }
   check_file(dir + "/long.xyz", std::string(3 << 20, '1'), "longer than the limit");
 }
 
 TEST_CASE("hostile LAS: VLRs past the point data, absurd counts") {
   const auto dir = test::temp_dir("hostile_las");
-  check_file(dir + "/count.las", las_header(0xffffffffu, 227 + 54) + std::string(54, '\0'), "VLR 1 of 4294967295");
+  check_file(dir + "/count.las", las_header(0xffffffffu, 227 + 54) + std::string(54, '\0'),
+             "VLR 1 of 4294967295");
   std::string vlr(54, '\0');
   const std::uint16_t length = 60000;
   std::memcpy(vlr.data() + 20, &length, 2);
@@ -241,9 +270,10 @@ TEST_CASE("unbounded devices and FIFOs: /dev/zero under every extension, lying h
   }
   const std::string fifo = dir + "/lies.ply";
   REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
-  const std::string lie = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uint uint vertex_indices\n"
-                          "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n" +
-                          std::string("\xff\xff\xff\x7f", 4) + std::string(100, '\0');
+  const std::string lie =
+      "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uint uint vertex_indices\n"
+      "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n" +
+      std::string("\xff\xff\xff\x7f", 4) + std::string(100, '\0');
   const auto feed = [&] {
     const int fd = ::open(fifo.c_str(), O_WRONLY);
     if (fd < 0) return;

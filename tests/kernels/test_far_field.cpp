@@ -2,9 +2,9 @@
 // same bits (rows and totals) on every instruction set, and rows that do not depend on a node's
 // place in the batch.
 #include "engine/index.hpp"
-#include "ops/synthetic.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
+#include "ops/synthetic.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>
@@ -39,7 +39,8 @@ struct Rows {
 
 }  // namespace
 
-TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on every set and batch position") {
+TEST_CASE(
+    "far-node bound kernel: bounds hold the exact sums, the same bits on every set and batch position") {
   Random rng(71);
   // The index's own records (engine/index builds them) over a noisy patch at georeferenced coordinates.
   Cloud cloud = noisy_wave(3000, 0.1, 0.004, 72);
@@ -52,7 +53,8 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
   const std::span<const NodeRecord> records = index.records();
   const Vec3& o = index.origin();
   std::vector<std::uint32_t> nodes;  // 29 nodes of every depth, leaves included
-  for (std::uint32_t i = 1; nodes.size() < 29; i += 37) nodes.push_back(i % static_cast<std::uint32_t>(index.nodes().size()));
+  for (std::uint32_t i = 1; nodes.size() < 29; i += 37)
+    nodes.push_back(i % static_cast<std::uint32_t>(index.nodes().size()));
   const std::string before = kernel_isa();
   std::size_t checked = 0, rows_compared = 0;
   for (int k = 0; k < 6; ++k) {
@@ -64,7 +66,8 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
     const FarQuery query{{q[0], q[1], q[2]}, {o[0], o[1], o[2]}, scale};
     // Every batch length 0..29 of a shuffled order, under every set, against the baseline.
     std::vector<std::uint32_t> ids(nodes.size());
-    for (std::uint32_t i = 0; i < ids.size(); ++i) ids[i] = nodes[(i * 7 + static_cast<std::uint32_t>(k)) % ids.size()];
+    for (std::uint32_t i = 0; i < ids.size(); ++i)
+      ids[i] = nodes[(i * 7 + static_cast<std::uint32_t>(k)) % ids.size()];
     for (std::size_t n = 0; n <= ids.size(); ++n) {
       const std::span<const std::uint32_t> batch(ids.data(), n);
       REQUIRE(use_kernel_isa("baseline"));
@@ -116,18 +119,21 @@ TEST_CASE("far-node bound kernel: bounds hold the exact sums, the same bits on e
       const IndexNode& nd = index.nodes()[ids[j]];
       double c0 = 0.0, cs[3] = {0.0, 0.0, 0.0};
       test::add_direct_sums(index.points(), nd.begin, nd.end, q, scale, c0, cs);
-      const double slack = 1e-13 * static_cast<double>(nd.end - nd.begin);  // the brute-force sums' own rounding
+      const double slack =
+          1e-13 * static_cast<double>(nd.end - nd.begin);  // the brute-force sums' own rounding
       CHECK(c0 >= all.col[1][j] - slack * c0);
       CHECK(c0 <= all.col[2][j] + slack * c0);
       const double mid[3] = {all.col[kMid][j], all.col[kMid + 1][j], all.col[kMid + 2][j]};
       const double box[3] = {all.col[kBox][j], all.col[kBox + 1][j], all.col[kBox + 2][j]};
-      const double magnitude = std::max({all.col[kMagnitude][j], all.col[kMagnitude + 1][j], all.col[kMagnitude + 2][j]});
+      const double magnitude =
+          std::max({all.col[kMagnitude][j], all.col[kMagnitude + 1][j], all.col[kMagnitude + 2][j]});
       CHECK(test::outside_box(cs, mid, box) <= all.col[kBall][j] + slack * magnitude);
       ++checked;
     }
   }
   REQUIRE(use_kernel_isa(before));
-  MESSAGE(checked << " nodes checked against brute force, " << rows_compared << " row values compared across sets");
+  MESSAGE(checked << " nodes checked against brute force, " << rows_compared
+                  << " row values compared across sets");
   CHECK(rows_compared > 10000);
   CHECK(checked > 50);
 }

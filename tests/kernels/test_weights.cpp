@@ -56,7 +56,9 @@ TEST_CASE("moments are taken relative to the query and summed in order") {
   CHECK(m.alpha_max == 0.75);
 }
 
-TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c0, c) and stores those weights, for every tail length") {
+TEST_CASE(
+    "weighted_moments_at gives the bits of the weights then the moments (c0, c) and stores those weights, "
+    "for every tail length") {
   std::vector<double> x, y, z;
   for (int i = 0; i < 37; ++i) {
     x.push_back(1e3 + std::sin(i * 1.7) * 3.0);
@@ -73,7 +75,8 @@ TEST_CASE("weighted_moments_at gives the bits of the weights then the moments (c
       const Moments two = weighted_moments(sx, sy, sz, a, q), one = weighted_moments_at(sx, sy, sz, q, scale),
                     with_store = weighted_moments_at(sx, sy, sz, q, scale, stored);
       CHECK(stored == a);  // the weights it stores are inverse_quartic_weights' bits
-      CHECK((with_store.c0 == one.c0 && with_store.cx == one.cx && with_store.cy == one.cy && with_store.cz == one.cz));
+      CHECK((with_store.c0 == one.c0 && with_store.cx == one.cx && with_store.cy == one.cy &&
+             with_store.cz == one.cz));
       CHECK(one.c0 == two.c0);
       CHECK(one.cx == two.cx);
       CHECK(one.cy == two.cy);
@@ -127,7 +130,9 @@ Derivatives derivatives(const double x[3], const double u[3], double bias) {
 
 }  // namespace
 
-TEST_CASE("the third- and fourth-derivative constants of the far-field remainders bound the kernel (rho^4 >= 10 bias)") {
+TEST_CASE(
+    "the third- and fourth-derivative constants of the far-field remainders bound the kernel (rho^4 >= 10 "
+    "bias)") {
   // The series against central differences, so the scan below measures the right thing.
   const double x0[3] = {2.1, -0.7, 0.4}, u0[3] = {0.6, 0.0, 0.8};
   auto along = [&](double t, int which) {
@@ -136,9 +141,13 @@ TEST_CASE("the third- and fourth-derivative constants of the far-field remainder
     return which < 0 ? alpha : alpha * y[which];
   };
   const double e = 1e-3, e4 = 1e-2;
-  auto fd3 = [&](int which) { return (along(2 * e, which) - 2 * along(e, which) + 2 * along(-e, which) - along(-2 * e, which)) / (2 * e * e * e); };
+  auto fd3 = [&](int which) {
+    return (along(2 * e, which) - 2 * along(e, which) + 2 * along(-e, which) - along(-2 * e, which)) /
+           (2 * e * e * e);
+  };
   auto fd4 = [&](int which) {
-    return (along(2 * e4, which) - 4 * along(e4, which) + 6 * along(0.0, which) - 4 * along(-e4, which) + along(-2 * e4, which)) /
+    return (along(2 * e4, which) - 4 * along(e4, which) + 6 * along(0.0, which) - 4 * along(-e4, which) +
+            along(-2 * e4, which)) /
            (e4 * e4 * e4 * e4);
   };
   const Derivatives d0 = derivatives(x0, u0, 1.0);
@@ -154,7 +163,8 @@ TEST_CASE("the third- and fourth-derivative constants of the far-field remainder
     for (int i = 0; i <= 2000; ++i) {
       const double rho = rho_min * std::pow(rho_max / rho_min, i / 2000.0);
       for (int j = 0; j <= 2000; ++j) {
-        const double angle = M_PI * j / 2000.0, x[3] = {rho, 0.0, 0.0}, u[3] = {std::cos(angle), std::sin(angle), 0.0};
+        const double angle = M_PI * j / 2000.0, x[3] = {rho, 0.0, 0.0},
+                     u[3] = {std::cos(angle), std::sin(angle), 0.0};
         const Derivatives d = derivatives(x, u, bias);
         sup_w3 = std::max(sup_w3, d.w3 * std::pow(rho, 7));
         sup_m3 = std::max(sup_m3, d.m3 * std::pow(rho, 6));
@@ -162,8 +172,9 @@ TEST_CASE("the third- and fourth-derivative constants of the far-field remainder
         sup_m4 = std::max(sup_m4, d.m4 * std::pow(rho, 7));
       }
     }
-    MESSAGE("bias " << bias << ": sup rho^7 |D3 alpha| = " << sup_w3 << ", sup rho^6 |D3 alpha x| = " << sup_m3
-                    << ", sup rho^8 |D4 alpha| = " << sup_w4 << ", sup rho^7 |D4 alpha x| = " << sup_m4);
+    MESSAGE("bias " << bias << ": sup rho^7 |D3 alpha| = " << sup_w3
+                    << ", sup rho^6 |D3 alpha x| = " << sup_m3 << ", sup rho^8 |D4 alpha| = " << sup_w4
+                    << ", sup rho^7 |D4 alpha x| = " << sup_m4);
     CHECK(sup_w3 <= kThirdDerivativeWeight);
     CHECK(sup_m3 <= kThirdDerivativeMoment);
     CHECK(sup_w4 <= kFourthDerivativeWeight);
@@ -215,7 +226,9 @@ bool same_moments(const Moments& a, const Moments& b) {
 
 }  // namespace
 
-TEST_CASE("single_moments: padding adds nothing, sums match the exact ones within the bound, every set gives the same bits") {
+TEST_CASE(
+    "single_moments: padding adds nothing, sums match the exact ones within the bound, every set gives the "
+    "same bits") {
   const SingleLayout s48 = single_layout(48), s64 = single_layout(64);
   const std::string before = kernel_isa();
   REQUIRE(use_kernel_isa("baseline"));
@@ -232,9 +245,11 @@ TEST_CASE("single_moments: padding adds nothing, sums match the exact ones withi
   for (std::size_t l = 0; l < 9; ++l) {
     const SingleLeaf& leaf = s48.leaves[l];
     for (std::size_t k = leaf.begin; k < leaf.begin + 48 && s48.x[k] != kSinglePad; ++k) {
-      const long double d[3] = {s48.x[k] + static_cast<long double>(leaf.anchor[0]), s48.y[k] + static_cast<long double>(leaf.anchor[1]),
+      const long double d[3] = {s48.x[k] + static_cast<long double>(leaf.anchor[0]),
+                                s48.y[k] + static_cast<long double>(leaf.anchor[1]),
                                 s48.z[k] + static_cast<long double>(leaf.anchor[2])};
-      const long double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * static_cast<long double>(query.inv_r2),
+      const long double u = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) *
+                            static_cast<long double>(query.inv_r2),
                         w = 1.0L / (1.0L + u * u);
       c0 += w;
       for (int a = 0; a < 3; ++a) c[a] += w * d[a];
@@ -243,12 +258,15 @@ TEST_CASE("single_moments: padding adds nothing, sums match the exact ones withi
   const SingleBound b = single_moments_bound(48, base.summed, std::sqrt(base.ratio2));
   CHECK(base.ratio2 == doctest::Approx(0.75 / 3.25));  // the nearest summed box: (1, -1.5, 0) from q
   CHECK(std::abs(static_cast<double>(c0) - base.m.c0) <= base.m.c0 * b.c0_rel);
-  CHECK(std::abs(static_cast<double>(c0) - base.m.c0) > 1e-3 * base.m.c0 * b.c0_rel);  // float, not double, sums
+  CHECK(std::abs(static_cast<double>(c0) - base.m.c0) >
+        1e-3 * base.m.c0 * b.c0_rel);  // float, not double, sums
   const double cs[3] = {base.m.cx, base.m.cy, base.m.cz};
-  const double reach = std::sqrt(base.reach[0] * base.reach[0] + base.reach[1] * base.reach[1] + base.reach[2] * base.reach[2]);
+  const double reach = std::sqrt(base.reach[0] * base.reach[0] + base.reach[1] * base.reach[1] +
+                                 base.reach[2] * base.reach[2]);
   CHECK(base.reach[0] == 6.0);
   for (int a = 0; a < 3; ++a)
-    CHECK(std::abs(static_cast<double>(c[a]) - cs[a]) <= base.m.c0 * (1 + b.c0_rel) * (b.moment_rel * base.reach[a] + b.position * reach));
+    CHECK(std::abs(static_cast<double>(c[a]) - cs[a]) <=
+          base.m.c0 * (1 + b.c0_rel) * (b.moment_rel * base.reach[a] + b.position * reach));
   for (const auto& isa : kernel_isas()) {
     CAPTURE(isa);
     REQUIRE(use_kernel_isa(isa));

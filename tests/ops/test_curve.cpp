@@ -1,8 +1,8 @@
 // Curves (spec §5.3) and contours (spec §5.4): B-spline evaluation and interpolation, polyline
 // sampling and smoothing, curves projected onto a noisy cylinder, a contour found on a ring.
+#include "engine/spacing.hpp"
 #include "ops/contour.hpp"
 #include "ops/curve.hpp"
-#include "engine/spacing.hpp"
 #include "ops/synthetic.hpp"
 
 #include <doctest/doctest.h>
@@ -45,7 +45,8 @@ TEST_CASE("curve: interpolation passes through its points, open and closed") {
   const BSplineCurve closed = interpolate_bspline(pts, true);
   CHECK(closed.closed);
   CHECK(closed.check().empty());
-  for (std::size_t i = 0; i < pts.size(); ++i) CHECK((closed.at(static_cast<double>(i)) - pts[i]).norm() < 1e-9);
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    CHECK((closed.at(static_cast<double>(i)) - pts[i]).norm() < 1e-9);
   CHECK((closed.at(closed.last()) - closed.at(closed.first())).norm() < 1e-9);
   const std::vector<Vec3> same(5, Vec3(1, 2, 3));
   for (bool c : {false, true}) {
@@ -59,7 +60,8 @@ TEST_CASE("curve: arc-length sampling is even, smoothing keeps lines and damps z
   const std::vector<Vec3> l = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 3, 0)};
   const auto s = sample_polyline(l, 5);
   REQUIRE(s.size() == 5);
-  for (std::size_t i = 1; i < s.size(); ++i) CHECK((s[i] - s[i - 1]).norm() == doctest::Approx(1.0).epsilon(1e-12));
+  for (std::size_t i = 1; i < s.size(); ++i)
+    CHECK((s[i] - s[i - 1]).norm() == doctest::Approx(1.0).epsilon(1e-12));
   std::vector<Vec3> line, zig;
   for (int i = 0; i < 30; ++i) {
     line.emplace_back(i, 2.0 * i, -i);
@@ -85,12 +87,14 @@ TEST_CASE("curve: a helix 0.3 off a noisy cylinder lands on it") {
     cyl.push_point(r * std::cos(t), r * std::sin(t), rng.uniform(0, 4));
   }
   std::vector<Vec3> helix;
-  for (int k = 0; k < 100; ++k) helix.emplace_back(1.3 * std::cos(0.05 * k), 1.3 * std::sin(0.05 * k), 0.5 + 0.02 * k);
+  for (int k = 0; k < 100; ++k)
+    helix.emplace_back(1.3 * std::cos(0.05 * k), 1.3 * std::sin(0.05 * k), 0.5 + 0.02 * k);
   const auto prm = resolve(Params{}, estimate_spacing(cyl.view()));
   const auto projected = project_points(cyl.view(), sample_polyline(helix, 200), prm, RunOptions{});
   const auto fitted = interpolate_bspline(smooth_polyline(projected, 1.0));
   double worst = 0;
-  for (const auto& p : sample_curve(fitted, 1000)) worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
+  for (const auto& p : sample_curve(fitted, 1000))
+    worst = std::max(worst, std::abs(std::hypot(p.x(), p.y()) - 1.0));
   MESSAGE("largest distance of the fitted curve to the cylinder: " << worst);
   CHECK(worst < 0.02);
 }
@@ -112,11 +116,13 @@ TEST_CASE("contour: a circle started outside a noisy ring of pixels converges on
   const auto prm = resolve(p, estimate_spacing(pixels.view()));
   ContourOptions o;
   o.tolerance = 0.05;  // px: speckle keeps the samples sliding by a few hundredths
-  const ContourResult r = fit_contour(pixels.view(), circle_points(Vec3(95, 85, 0), 75, 64), prm, o, RunOptions{});
+  const ContourResult r =
+      fit_contour(pixels.view(), circle_points(Vec3(95, 85, 0), 75, 64), prm, o, RunOptions{});
   MESSAGE("last changes " << r.changes[r.changes.size() - 2] << " " << r.changes.back());
   CHECK(r.converged);
   double worst = 0;
-  for (const auto& p : sample_curve(r.curve, 500)) worst = std::max(worst, std::abs(std::hypot(p.x() - 100, p.y() - 80) - 50.0));
+  for (const auto& p : sample_curve(r.curve, 500))
+    worst = std::max(worst, std::abs(std::hypot(p.x() - 100, p.y() - 80) - 50.0));
   MESSAGE(r.rounds << " rounds, farthest from the ring's centre line: " << worst << " px");
   CHECK(worst < 4.0);
   CHECK(r.curve.closed);

@@ -1,8 +1,8 @@
 // Normals (spec §5.2): the self-projection direction against the direct evaluation, PCA of working
 // sets, MST orientation on closed and open shapes, components, and thread independence.
 #include "engine/lsp.hpp"
-#include "ops/normals.hpp"
 #include "engine/spacing.hpp"
+#include "ops/normals.hpp"
 #include "ops/synthetic.hpp"
 #include "support.hpp"
 
@@ -14,7 +14,9 @@ using namespace lsproj;
 
 namespace {
 
-ResolvedParams defaults_for(const Cloud& c) { return resolve(Params{}, estimate_spacing(c.view())); }
+ResolvedParams defaults_for(const Cloud& c) {
+  return resolve(Params{}, estimate_spacing(c.view()));
+}
 
 // Fraction of points whose normal points away from the origin (the outside of a sphere about it).
 double outward_fraction(const Cloud& c, const std::vector<Vec3>& normals) {
@@ -71,7 +73,8 @@ TEST_CASE("normals: working-set PCA with MST orientation on a noisy sphere is ac
   CHECK(stats.from_pca == c.size());
 }
 
-TEST_CASE("normals: MST orientation turns every normal of a torus the same way, separate parts each get a seed") {
+TEST_CASE(
+    "normals: MST orientation turns every normal of a torus the same way, separate parts each get a seed") {
   Random rng(5);
   Cloud torus, truth_dir;
   std::vector<Vec3> truth;
@@ -101,7 +104,8 @@ TEST_CASE("normals: MST orientation turns every normal of a torus the same way, 
   orient_mst(two.view(), g2, n2, &s2);
   CHECK(s2.components == 2);
   std::size_t out = 0;
-  for (std::size_t i = 0; i < two.size(); ++i) out += n2[i].dot(two.point(i) - Vec3(i < 2000 ? 0.0 : 10.0, 0, 0)) > 0;
+  for (std::size_t i = 0; i < two.size(); ++i)
+    out += n2[i].dot(two.point(i) - Vec3(i < 2000 ? 0.0 : 10.0, 0, 0)) > 0;
   CHECK(out == two.size());
 }
 

@@ -60,7 +60,8 @@ TEST_CASE("thin and project resolve the defaults from the cloud as the stages do
   CHECK(same_points(project(scan, queries), direct));
   CHECK(pr.params.h == expected.h);
   const auto along = project_along(scan, queries, Vec3(0, 0, 2), {}, run, &shared);
-  CHECK(same_points(along, project_queries(scan.view(), queries.view(), expected, Vec3(0, 0, 1), run, &index)));
+  CHECK(
+      same_points(along, project_queries(scan.view(), queries.view(), expected, Vec3(0, 0, 1), run, &index)));
 }
 
 TEST_CASE("normals, curve, contour and register run through one call each") {
@@ -72,7 +73,8 @@ TEST_CASE("normals, curve, contour and register run through one call each") {
   for (std::size_t i = 0; i < n.size(); ++i) outward += n[i].dot(scan.point(i)) > 0.9;
   CHECK(outward > scan.size() * 99 / 100);
 
-  const CurveResult c = curve_onto(scan, std::vector<Vec3>{{-1.2, 0, 0.1}, {1.2, 0, 0.1}}, {}, {.samples = 50});
+  const CurveResult c =
+      curve_onto(scan, std::vector<Vec3>{{-1.2, 0, 0.1}, {1.2, 0, 0.1}}, {}, {.samples = 50});
   CHECK(c.projected.size() == 50);
   for (const Vec3& p : c.projected) CHECK(std::abs(p.norm() - 1.0) < 0.01);
   CHECK(c.curve.check().empty());

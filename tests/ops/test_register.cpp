@@ -1,6 +1,6 @@
 // ICP registration (spec §5.5): LSP and closest-point pairing recover a known rigid motion.
-#include "ops/register.hpp"
 #include "engine/spacing.hpp"
+#include "ops/register.hpp"
 #include "ops/synthetic.hpp"
 
 #include <doctest/doctest.h>
@@ -30,7 +30,8 @@ Cloud test_single_point() {
 TEST_CASE("register: both pairings recover a 6 degree rotation and a shift of a noisy surface") {
   const Cloud target = noisy_wave(8000, 0.15, 0.002, 30);
   Eigen::Matrix4d motion = Eigen::Matrix4d::Identity();
-  motion.topLeftCorner<3, 3>() = Eigen::AngleAxisd(6.0 * M_PI / 180, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  motion.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(6.0 * M_PI / 180, Vec3(1, 2, 3).normalized()).toRotationMatrix();
   motion.topRightCorner<3, 1>() = Vec3(0.02, -0.01, 0.03);
   const Cloud source = moved_sample(motion);
   const Eigen::Matrix4d truth = motion.inverse();
@@ -40,9 +41,11 @@ TEST_CASE("register: both pairings recover a 6 degree rotation and a shift of a 
     o.pairing = pairing;
     o.max_iters = 200;
     const IcpResult r = register_icp(source.view(), target.view(), prm, o, RunOptions{});
-    const double rot = rotation_angle_between(r.transform, truth) * 180 / M_PI, shift = translation_between(r.transform, truth);
-    MESSAGE(std::string(pairing == Correspondence::lsp ? "lsp" : "closest") << ": " << r.iterations << " iterations, rms " << r.rms
-                                                                << ", rotation error " << rot << " deg, shift error " << shift);
+    const double rot = rotation_angle_between(r.transform, truth) * 180 / M_PI,
+                 shift = translation_between(r.transform, truth);
+    MESSAGE(std::string(pairing == Correspondence::lsp ? "lsp" : "closest")
+            << ": " << r.iterations << " iterations, rms " << r.rms << ", rotation error " << rot
+            << " deg, shift error " << shift);
     CHECK(rot < 0.5);
     CHECK(shift < 0.01);
     CHECK(r.rms_history.front() > r.rms);
