@@ -2,6 +2,8 @@
 
 #include <doctest/doctest.h>
 
+#include <cstdio>
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -280,6 +282,10 @@ TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
   const auto isas = kernel_isas();
   REQUIRE(!isas.empty());
   CHECK(isas.back() == "baseline");
+  if (isas.size() < 2) {  // nothing to compare: ctest reports the case skipped (tests/CMakeLists.txt)
+    std::printf("SKIPPED: only the baseline instruction set runs on this CPU\n");
+    return;
+  }
   const std::string before = kernel_isa();
   std::vector<double> x, y, z;
   for (int i = 0; i < 75; ++i) {
