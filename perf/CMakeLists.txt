@@ -7,6 +7,10 @@ add_executable(fast_path fast_path.cpp)
 target_link_libraries(fast_path PRIVATE lsproj TBB::tbb nanoflann::nanoflann nlohmann_json::nlohmann_json)
 add_executable(table1 table1.cpp)
 target_link_libraries(table1 PRIVATE lsproj nlohmann_json::nlohmann_json)
+add_executable(register register.cpp)
+target_link_libraries(register PRIVATE lsproj nlohmann_json::nlohmann_json)
+add_executable(figures figures.cpp)
+target_link_libraries(figures PRIVATE lsproj nlohmann_json::nlohmann_json)
 
 # Peers, built against their Debian packages when present.
 add_executable(peers peers.cpp)

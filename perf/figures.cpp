@@ -67,6 +67,20 @@ class View {
       pic.line(x(p) + dx, y(p), x(q) + dx, y(q), t, c);
     }
   }
+  // Draws a black scale bar with end ticks from pixel (x, y) rightwards, of a round length (1, 2 or
+  // 5 x 10^k units) near 120 pixels; returns that length in the points' units.
+  double scale_bar(io::Picture& pic, double x, double y) const {
+    const double target = 120.0 / scale_;
+    const double decade = std::pow(10.0, std::floor(std::log10(target)));
+    double length = decade;
+    for (double f : {2.0, 5.0, 10.0})
+      if (f * decade <= target * 1.5) length = f * decade;
+    const double px = length * scale_;
+    pic.line(x, y, x + px, y, 2, kBlack);
+    pic.line(x, y - 5, x, y + 5, 2, kBlack);
+    pic.line(x + px, y - 5, x + px, y + 5, 2, kBlack);
+    return length;
+  }
 
  private:
   Vec3 right_, up_;
@@ -145,10 +159,11 @@ json thinning_figure(const std::string& path, int number, const Cloud& noisy, co
   for (int side : {0, 500}) v.polyline(pic, truth, 1.5, kBlue, closed, side);
   v.dots(pic, before, 1.6, kGrey, 0);
   v.dots(pic, after, 1.6, kRed, 500);
+  const double bar = v.scale_bar(pic, 20, 465);
   pic.write_png(path);
   std::printf("fig%d: %zu points, h = %.4g; mean distance to the true curve %.4g -> %.4g (%.2fx closer)\n",
               number, noisy.size(), prm.h, d0, d1, d0 / d1);
-  return {{"figure", number},
+  return {{"figure", number}, {"scale_bar", bar},
           {"points", noisy.size()},
           {"h", prm.h},
           {"mean_distance_before", d0},
@@ -210,13 +225,14 @@ json fig7(const std::string& out) {
     pic.line(v.x(pts[i]), v.y(pts[i]), v.x(tip), v.y(tip), 1, normals[i].dot(truth[i]) > 0 ? kRed : kBlue);
     pic.dot(v.x(pts[i]), v.y(pts[i]), 1.2, kBlack);
   }
+  const double bar = v.scale_bar(pic, 20, 545);
   pic.write_png(out + "/fig7.png");
   angle /= static_cast<double>(normals.size());
   std::printf(
       "fig7: torus, %zu points: mean angle error %.3f deg, %zu of %zu oriented outwards, %zu flipped\n",
       pts.size(), angle, outward, pts.size(), stats.flipped);
   return {
-      {"figure", 7}, {"points", pts.size()}, {"mean_angle_error_deg", angle}, {"oriented_outwards", outward}};
+      {"figure", 7}, {"scale_bar", bar}, {"points", pts.size()}, {"mean_angle_error_deg", angle}, {"oriented_outwards", outward}};
 }
 
 json fig8(const std::string& out) {
@@ -256,8 +272,9 @@ json fig8(const std::string& out) {
         mean, worst);
     rows.push_back({{"mean_distance", mean}, {"max_distance", worst}});
   }
+  const double bar = v.scale_bar(pic, 20, 685);
   pic.write_png(out + "/fig8.png");
-  return {{"figure", 8}, {"points", 12516}, {"curves", rows}};
+  return {{"figure", 8}, {"scale_bar", bar}, {"points", 12516}, {"curves", rows}};
 }
 
 json fig10(const std::string& out) {
@@ -291,6 +308,7 @@ json fig10(const std::string& out) {
   for (std::size_t i = 0; i < drawn.size(); ++i)
     pic.line(drawn[i].x(), drawn[i].y(), drawn[(i + 1) % drawn.size()].x(), drawn[(i + 1) % drawn.size()].y(),
              1.5, kRed);
+  const double bar = identity.scale_bar(pic, 10, 248);
   pic.write_png(out + "/fig10.png");
   double worst = 0;
   for (const auto& p : drawn) {
@@ -302,7 +320,7 @@ json fig10(const std::string& out) {
       "fig10: %zu pixels >= 160 of 256 x 256; %d rounds (%s); farthest from the ring's centre line %.3g px "
       "(ring half-width 6)\n",
       pixels.size(), r.rounds, r.converged ? "converged" : "round limit", worst);
-  return {{"figure", 10},
+  return {{"figure", 10}, {"scale_bar", bar},
           {"pixels", pixels.size()},
           {"rounds", r.rounds},
           {"converged", r.converged},
@@ -367,12 +385,13 @@ json fig11(const std::string& out) {
   }
   v.dots(pic, mls, 1.6, kGreen, 0);
   v.dots(pic, after, 1.6, kRed, 500);
+  const double bar = v.scale_bar(pic, 20, 405);
   pic.write_png(out + "/fig11.png");
   std::printf(
       "fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 100) %.4g, LSP "
       "(min-support 100) %.4g\n",
       d0, dm, dl);
-  return {{"figure", 11},
+  return {{"figure", 11}, {"scale_bar", bar},
           {"points", 1511},
           {"mean_distance_input", d0},
           {"mean_distance_mls", dm},
@@ -411,13 +430,14 @@ json fig_register(const std::string& out) {
   for (int side : {0, 500}) v.dots(pic, tp, 0.7, kGrey, side);
   v.dots(pic, sp, 1.2, kBlue, 0);
   v.dots(pic, after, 1.2, kRed, 500);
+  const double bar = v.scale_bar(pic, 20, 465);
   pic.write_png(out + "/register.png");
   const double rot = rotation_angle_between(r.transform, moved.inverse()) * 180 / std::numbers::pi;
   std::printf(
       "register: 15 degree misalignment; %d iterations, rms %.4g, rotation error %.3g deg, translation error "
       "%.3g\n",
       r.iterations, r.rms, rot, translation_between(r.transform, moved.inverse()));
-  return {{"figure", "register"}, {"iterations", r.iterations}, {"rms", r.rms}, {"rotation_error_deg", rot}};
+  return {{"figure", "register"}, {"scale_bar", bar}, {"iterations", r.iterations}, {"rms", r.rms}, {"rotation_error_deg", rot}};
 }
 
 }  // namespace

@@ -103,7 +103,52 @@ def table_register(doc):
     return md_table(keys, [[f"{r[k]:.4g}" if isinstance(r[k], float) else r[k] for k in keys] for r in doc["rows"]])
 
 
-TABLES = {"scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
+def table_figures(_doc):
+    def fig(name):
+        with open(os.path.join(ROOT, "perf", "pictures", name + ".json")) as f:
+            return json.load(f)
+    f3, f4, f5, f7, f8, f10, f11, reg = (fig(n) for n in
+                                         ["fig3", "fig4", "fig5", "fig7", "fig8", "fig10", "fig11", "register"])
+    e3 = {f"{r['rho']:g}": r["relative_error"] for r in f3["rows"]}
+
+    def bar(d, unit="units"):
+        return f" The black bar is {d['scale_bar']:g} {unit}."
+
+    def thinned(d):
+        b, a = d["mean_distance_before"], d["mean_distance_after"]
+        return f"mean distance to the curve {b:.3g} → {a:.3g} ({b / a:.2f} × closer)."
+    rows = [
+        ["![fig3](plots/fig3.png)", f"**Fig. 3** — relative error of the Table 1 projection (20 test points, paper "
+         f"preset) against noise thickness ρ at N = 60,000: {e3['0']:.3g} at ρ = 0, {e3['0.005']:.3g} at 0.005, "
+         f"{e3['0.01']:.3g} at 0.01; it grows with ρ, as in the paper."],
+        ["![fig4](../perf/pictures/fig4.png)", f"**Fig. 4** — thinning {f4['points']} noisy points (σ = 0.03) of a "
+         f"closed planar B-spline curve (blue) with the defaults, input left, thinned right: {thinned(f4)}" + bar(f4)],
+        ["![fig5](../perf/pictures/fig5.png)", f"**Fig. 5** — the same for {f5['points']} points of a 3-D helix "
+         f"(σ = 0.03 per axis): {thinned(f5)}" + bar(f5)],
+        ["![fig7](../perf/pictures/fig7.png)", f"**Fig. 7** — `lsproj normals` on a {f7['points']}-point torus "
+         f"(noise 0.005): mean angle error {f7['mean_angle_error_deg']:.2f}°, {f7['oriented_outwards']} of "
+         f"{f7['points']} oriented outwards (red: outwards)." + bar(f7)],
+        ["![fig8](../perf/pictures/fig8.png)", f"**Fig. 8** — `lsproj curve`: two curves (blue; one outside the "
+         f"cylinder, one inside) onto a {f8['points']:,}-point cylinder of radius 1 with noise 0.01; the fitted "
+         f"B-splines (red) lie {f8['curves'][0]['mean_distance']:.2g} and {f8['curves'][1]['mean_distance']:.2g} "
+         f"from the true cylinder on average." + bar(f8)],
+        ["![fig10](../perf/pictures/fig10.png)", f"**Fig. 10** — `lsproj contour` on a 256 × 256 CT-like slice (a "
+         f"bright wall 12 px thick, noise σ = 25 grey levels), threshold 160, {f10['pixels']:,} pixels: the circle "
+         f"(blue) converged in {f10['rounds']} rounds to the red closed B-spline, within "
+         f"{f10['max_offset_px']:.2f} px of the wall's centre line." + bar(f10, "pixels")],
+        ["![fig11](../perf/pictures/fig11.png)", f"**Fig. 11** — thinning a dense 2-D band of {f11['points']} points "
+         f"(σ = 0.06) with neighbourhoods of about 100 points: quadratic MLS (k = 100, green, left) against LSP "
+         f"with min-support 100 (red, right): mean distance to the true curve {f11['mean_distance_input']:.3g} "
+         f"(input) → {f11['mean_distance_mls']:.3g} (MLS), {f11['mean_distance_lsp']:.3g} (LSP)." + bar(f11)],
+        ["![register](../perf/pictures/register.png)", f"**Registration** — `lsproj register` of a patch (blue) "
+         f"turned 15° and shifted, onto the surface (grey); red: the patch moved by the result. "
+         f"{reg['iterations']} iterations, RMS {reg['rms']:.3g}, rotation left {reg['rotation_error_deg']:.2f}° "
+         f"from the truth." + bar(reg)],
+    ]
+    return md_table(["picture", "what it shows"], rows)
+
+
+TABLES = {"figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
           "min-support-rule": table_min_support_rule, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
@@ -146,7 +191,7 @@ def plot_fig3(doc, out):
 
 PLOTS = {"scaling": plot_scaling, "fig3": plot_fig3}
 # Records that live beside their pictures rather than in perf/results.
-PICTURE_RECORDS = {"fig3": "perf/pictures/fig3.json"}
+PICTURE_RECORDS = {"fig3": "perf/pictures/fig3.json", "figures": "perf/pictures/register.json"}
 
 
 def fill(text, lsproj, page_dir):
