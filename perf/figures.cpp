@@ -163,11 +163,8 @@ json thinning_figure(const std::string& path, int number, const Cloud& noisy, co
   pic.write_png(path);
   std::printf("fig%d: %zu points, h = %.4g; mean distance to the true curve %.4g -> %.4g (%.2fx closer)\n",
               number, noisy.size(), prm.h, d0, d1, d0 / d1);
-  return {{"figure", number}, {"scale_bar", bar},
-          {"points", noisy.size()},
-          {"h", prm.h},
-          {"mean_distance_before", d0},
-          {"mean_distance_after", d1}};
+  return {{"figure", number}, {"scale_bar", bar},           {"points", noisy.size()},
+          {"h", prm.h},       {"mean_distance_before", d0}, {"mean_distance_after", d1}};
 }
 
 json fig4(const std::string& out) {
@@ -231,8 +228,11 @@ json fig7(const std::string& out) {
   std::printf(
       "fig7: torus, %zu points: mean angle error %.3f deg, %zu of %zu oriented outwards, %zu flipped\n",
       pts.size(), angle, outward, pts.size(), stats.flipped);
-  return {
-      {"figure", 7}, {"scale_bar", bar}, {"points", pts.size()}, {"mean_angle_error_deg", angle}, {"oriented_outwards", outward}};
+  return {{"figure", 7},
+          {"scale_bar", bar},
+          {"points", pts.size()},
+          {"mean_angle_error_deg", angle},
+          {"oriented_outwards", outward}};
 }
 
 json fig8(const std::string& out) {
@@ -320,11 +320,8 @@ json fig10(const std::string& out) {
       "fig10: %zu pixels >= 160 of 256 x 256; %d rounds (%s); farthest from the ring's centre line %.3g px "
       "(ring half-width 6)\n",
       pixels.size(), r.rounds, r.converged ? "converged" : "round limit", worst);
-  return {{"figure", 10}, {"scale_bar", bar},
-          {"pixels", pixels.size()},
-          {"rounds", r.rounds},
-          {"converged", r.converged},
-          {"max_offset_px", worst}};
+  return {{"figure", 10},       {"scale_bar", bar},         {"pixels", pixels.size()},
+          {"rounds", r.rounds}, {"converged", r.converged}, {"max_offset_px", worst}};
 }
 
 // MLS for Fig. 11: each point moved onto a weighted quadratic fitted in its neighbours' PCA frame.
@@ -391,7 +388,8 @@ json fig11(const std::string& out) {
       "fig11: 1511 points; mean distance to the true curve: input %.4g, MLS (quadratic, k = 100) %.4g, LSP "
       "(min-support 100) %.4g\n",
       d0, dm, dl);
-  return {{"figure", 11}, {"scale_bar", bar},
+  return {{"figure", 11},
+          {"scale_bar", bar},
           {"points", 1511},
           {"mean_distance_input", d0},
           {"mean_distance_mls", dm},
@@ -437,7 +435,11 @@ json fig_register(const std::string& out) {
       "register: 15 degree misalignment; %d iterations, rms %.4g, rotation error %.3g deg, translation error "
       "%.3g\n",
       r.iterations, r.rms, rot, translation_between(r.transform, moved.inverse()));
-  return {{"figure", "register"}, {"scale_bar", bar}, {"iterations", r.iterations}, {"rms", r.rms}, {"rotation_error_deg", rot}};
+  return {{"figure", "register"},
+          {"scale_bar", bar},
+          {"iterations", r.iterations},
+          {"rms", r.rms},
+          {"rotation_error_deg", rot}};
 }
 
 }  // namespace
