@@ -75,7 +75,7 @@ int run_project(const Args& a) {
   report.set_run(c);
   report.set_params(prep.params);
   report["points"] = cloud.cloud.size();
-  report.set_projection(results, timer["project"], c.exact, fast);
+  report.set_projection(summarize(results), timer["project"], c.exact, fast);
   report.finish(timer);
   print_summary(c, report.doc());
   return 0;

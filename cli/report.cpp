@@ -55,13 +55,11 @@ void RunReport::set_params(const ResolvedParams& r) {
                     {"noise", r.noise}};
 }
 
-void RunReport::set_projection(const std::vector<Projection>& results, double seconds, bool exact,
-                               const FastCounters& fast) {
-  const auto s = summarize(results);
-  const double n = static_cast<double>(results.size());
+void RunReport::set_projection(const RunStats& s, double seconds, bool exact, const FastCounters& fast) {
+  const double n = static_cast<double>(s.count());
   const auto per_query = [n](double total) { return n > 0 ? total / n : 0.0; };
   doc_["projection"] = {
-      {"queries", results.size()},
+      {"queries", s.count()},
       {"queries_per_second", seconds > 0 ? n / seconds : 0.0},
       {"evaluation", exact ? "direct" : "fast"},
       {"fitted_surfaces", {{"quadric", s.surfaces[2]}, {"plane", s.surfaces[1]}, {"mean", s.surfaces[0]}}},

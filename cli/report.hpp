@@ -53,9 +53,8 @@ class RunReport {
   const json& doc() const { return doc_; }
   void set_run(const Common& c);                  // "threads" and where their count came from
   void set_params(const ResolvedParams& params);  // "params"
-  // "projection": counts of the results, throughput over `seconds`, the fast path's statistics.
-  void set_projection(const std::vector<Projection>& results, double seconds, bool exact,
-                      const FastCounters& fast);
+  // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
+  void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
   // Adds "seconds" and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
 

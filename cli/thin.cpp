@@ -13,7 +13,7 @@ void thin_file(const std::string& input, const std::string& output, const Common
   auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, cloud.bounds());
   Prepared prep = prepare(cloud, c, timer);
   FastCounters fast;
-  const auto results = timer.time(
+  const RunStats stats = timer.time(
       "project", [&] { return thin_in_place(cloud, prep.params, c.run, prep.index_or_null(), &fast); });
   prep.index.reset();  // its memory is not needed for writing
   timer.time("write", [&] { io::write_chunks(*sink, cloud, c.chunk); });
@@ -23,7 +23,7 @@ void thin_file(const std::string& input, const std::string& output, const Common
   report.set_run(c);
   report.set_params(prep.params);
   report["points"] = cloud.size();
-  report.set_projection(results, timer["project"], c.exact, fast);
+  report.set_projection(stats, timer["project"], c.exact, fast);
 }
 
 namespace {

@@ -84,9 +84,17 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
                                         const ResolvedParams& params, const std::optional<Vec3>& direction,
                                         const RunOptions& options, const SpatialIndex* index,
                                         FastCounters* counters) {
+  std::vector<Projection> results(queries.size());
+  project_each(cloud, queries, params, direction, options, index, counters,
+               [&results](std::size_t i, const Projection& r) { results[i] = r; });
+  return results;
+}
+
+void project_each(const CloudView& cloud, const CloudView& queries, const ResolvedParams& params,
+                  const std::optional<Vec3>& direction, const RunOptions& options, const SpatialIndex* index,
+                  FastCounters* counters, const std::function<void(std::size_t, const Projection&)>& take) {
   const std::size_t n = queries.size();
-  std::vector<Projection> results(n);
-  if (n == 0) return results;
+  if (n == 0) return;
   if (cloud.size() == 0) throw std::invalid_argument("cannot project onto an empty cloud");
   std::optional<SpatialIndex> own_index;
   if (!options.exact && !index) index = &own_index.emplace(build_index(cloud, options));
@@ -105,6 +113,7 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
     FastScratch fast;
     BlockPlan plan;
     FastCounters counters;
+    Projection result;
   };
   // With eps > 0 pass 1 needs the far field tightly, and nearby queries share its partition:
   // groups of kGroup Morton-consecutive queries get one plan (results do not depend on it).
@@ -129,11 +138,11 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
         }
         build_block_plan(*index, lo, hi, params.h, s.plan);
       }
-      if (index && project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, results[i], s.counters,
-                                plans ? &s.plan : nullptr))
-        continue;
-      results[i] = unit ? project_dp_direct(cloud, q, *unit, params, s.direct)
+      if (!index || !project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, s.result, s.counters,
+                                  plans ? &s.plan : nullptr))
+        s.result = unit ? project_dp_direct(cloud, q, *unit, params, s.direct)
                         : project_lsp_direct(cloud, q, params, s.direct);
+      take(i, s.result);
     }
     const std::size_t now_done = done.fetch_add(range.size()) + range.size();
     if (options.progress) {
@@ -152,17 +161,25 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
   if (options.progress) options.progress(n, n);
   if (counters)
     for (const auto& s : scratch) counters->add(s.counters);
-  return results;
+}
+
+void RunStats::add(const Projection& r) {
+  ++stops[static_cast<std::size_t>(r.stop)];
+  ++surfaces[static_cast<std::size_t>(r.surface)];
+  iterations_total += r.iterations;
+  support_total += r.support;
+}
+
+void RunStats::add(const RunStats& o) {
+  for (std::size_t k = 0; k < stops.size(); ++k) stops[k] += o.stops[k];
+  for (std::size_t k = 0; k < surfaces.size(); ++k) surfaces[k] += o.surfaces[k];
+  iterations_total += o.iterations_total;
+  support_total += o.support_total;
 }
 
 RunStats summarize(const std::vector<Projection>& results) {
   RunStats s;
-  for (const auto& r : results) {
-    ++s.stops[static_cast<std::size_t>(r.stop)];
-    ++s.surfaces[static_cast<std::size_t>(r.surface)];
-    s.iterations_total += r.iterations;
-    s.support_total += r.support;
-  }
+  for (const auto& r : results) s.add(r);
   return s;
 }
 

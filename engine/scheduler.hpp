@@ -28,6 +28,12 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
                                         const RunOptions& options, const SpatialIndex* index = nullptr,
                                         FastCounters* counters = nullptr);
 
+// The same, handing each result to take(query index, result) instead of keeping them: called from
+// the worker threads, concurrently for distinct indices, once per query.
+void project_each(const CloudView& cloud, const CloudView& queries, const ResolvedParams& params,
+                  const std::optional<Vec3>& direction, const RunOptions& options, const SpatialIndex* index,
+                  FastCounters* counters, const std::function<void(std::size_t, const Projection&)>& take);
+
 // Runs body(begin, end) over [0, n) cut into blocks of options.block_size, on options.threads
 // threads; the scheduler of every per-point operation whose results do not depend on the order.
 void for_each_block(std::size_t n, const RunOptions& options,

@@ -68,7 +68,7 @@ Report thin(Cloud& cloud, const Params& params, const RunOptions& run, const Ind
   const IndexFor index(cloud, run, given);
   Report report;
   report.params = resolve(params, cloud.view(), *index, run);
-  report.stats = summarize(thin_in_place(cloud, report.params, run, &*index));
+  report.stats = thin_in_place(cloud, report.params, run, &*index);
   return report;
 }
 

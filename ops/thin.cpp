@@ -1,17 +1,28 @@
 #include "ops/thin.hpp"
 
+#include <tbb/enumerable_thread_specific.h>
+
 namespace lsproj {
 
-std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
-                                      const SpatialIndex* index, FastCounters* counters) {
-  auto projections =
-      project_queries(cloud.view(), cloud.view(), params, std::nullopt, options, index, counters);
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    cloud.x[i] = projections[i].point.x();
-    cloud.y[i] = projections[i].point.y();
-    cloud.z[i] = projections[i].point.z();
-  }
-  return projections;
+RunStats thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
+                       const SpatialIndex* index, FastCounters* counters) {
+  // Every projection reads the unmodified cloud (the direct evaluation reads it whole), so the moved
+  // points go to new columns, which replace the old ones at the end.
+  std::vector<double> x(cloud.size()), y(cloud.size()), z(cloud.size());
+  tbb::enumerable_thread_specific<RunStats> stats;
+  project_each(cloud.view(), cloud.view(), params, std::nullopt, options, index, counters,
+               [&](std::size_t i, const Projection& r) {
+                 x[i] = r.point.x();
+                 y[i] = r.point.y();
+                 z[i] = r.point.z();
+                 stats.local().add(r);
+               });
+  cloud.x = std::move(x);
+  cloud.y = std::move(y);
+  cloud.z = std::move(z);
+  RunStats total;
+  for (const RunStats& s : stats) total.add(s);
+  return total;
 }
 
 }  // namespace lsproj

@@ -9,9 +9,10 @@
 
 namespace lsproj {
 
-// Projects each point of `cloud` onto `cloud`, then moves it there. Returns the projections.
-// `index` and `counters` are as for project_queries.
-std::vector<Projection> thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
+// Projects each point of `cloud` onto `cloud`, then moves it there. Returns the projections'
+// counts; the projections themselves are not kept (the job holds only the moved coordinates on top
+// of the cloud and its index). `index` and `counters` are as for project_queries.
+RunStats thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
                                       const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
 
 }  // namespace lsproj

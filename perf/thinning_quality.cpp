@@ -121,15 +121,13 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
   FastCounters counters;
-  const auto results = thin_in_place(c, prm, options, &index, &counters);
+  const RunStats stats = thin_in_place(c, prm, options, &index, &counters);
   Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
-  std::size_t quadric = 0;
-  for (const auto& x : results) quadric += x.surface == FittedSurface::quadric;
   r.extra = {{"h", prm.h},
              {"min_support", prm.min_support},
              {"fit", name_of(prm.fit)},
              {"noise_estimate", prm.noise},
-             {"quadric_share", static_cast<double>(quadric) / static_cast<double>(results.size())},
+             {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
              {"fallbacks", counters.fallbacks + counters.direct_by_cost}};
   return r;
 }

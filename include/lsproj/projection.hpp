@@ -36,6 +36,9 @@ struct RunStats {
   std::array<std::size_t, 3> surfaces{};  // count per FittedSurface
   std::size_t iterations_total = 0;
   std::size_t support_total = 0;
+  std::size_t count() const { return stops[0] + stops[1] + stops[2]; }
+  void add(const Projection& r);
+  void add(const RunStats& other);
 };
 
 RunStats summarize(const std::vector<Projection>& results);

@@ -265,7 +265,8 @@ TEST_CASE("thinning reads the original cloud and moves points towards the surfac
   const auto prm = resolve(Params{}, estimate_spacing(c.view()));
   RunOptions exact;
   exact.exact = true;
-  const auto results = thin_in_place(c, prm, exact);
+  const RunStats stats = thin_in_place(c, prm, exact);
+  CHECK(stats.count() == c.size());
   double before = 0, after = 0;
   DirectScratch s;
   for (std::size_t i = 0; i < c.size(); ++i) {

@@ -41,7 +41,7 @@ TEST_CASE("thin and project resolve the defaults from the cloud as the stages do
   const ResolvedParams expected = resolve(Params{}, scan.view(), index, run);
 
   Cloud staged = scan;
-  const auto staged_results = thin_in_place(staged, expected, run, &index);
+  const RunStats staged_stats = thin_in_place(staged, expected, run, &index);
   Cloud called = scan;
   const Report report = thin(called);
   CHECK(report.params.h == expected.h);
@@ -50,7 +50,8 @@ TEST_CASE("thin and project resolve the defaults from the cloud as the stages do
   CHECK(called.x == staged.x);
   CHECK(called.y == staged.y);
   CHECK(called.z == staged.z);
-  CHECK(report.stats.stops == summarize(staged_results).stops);
+  CHECK(report.stats.stops == staged_stats.stops);
+  CHECK(report.stats.count() == scan.size());
 
   const Cloud queries = noisy_sphere(300, 1.05, 0.0, 9);
   const auto direct = project_queries(scan.view(), queries.view(), expected, std::nullopt, run, &index);
