@@ -76,6 +76,7 @@ add_library(lsproj
   engine/far_field.cpp
   engine/spacing.cpp
   engine/auto_params.cpp
+  engine/memory.cpp
   engine/scheduler.cpp
   engine/bspline.cpp
   ops/thin.cpp

@@ -2,6 +2,7 @@
 
 #include "cli/report.hpp"
 #include "engine/auto_params.hpp"
+#include "engine/memory.hpp"
 #include "engine/scheduler.hpp"
 
 #include <lsproj/errors.hpp>
@@ -131,6 +132,11 @@ void add_run_options(Command& c) {
                "queries per scheduler task (default 256; results do not depend on it)")
       ->group(group);
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group(group);
+  value_option(
+      c, "--memory", "SIZE",
+      "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): a job "
+      "whose estimated peak exceeds it is refused before the index is built")
+      ->group(group);
   value_option(c, "--report", "FILE.json",
                "parameters, counts, seconds per stage, queries per second, stop reasons")
       ->group(group);
@@ -204,6 +210,14 @@ Common common_from(const Args& a) {
   }
   c.run.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
   c.chunk = std::max<std::size_t>(1, count(a, "--chunk-size", c.chunk));
+  if (auto m = value(a, "--memory")) {
+    c.memory_budget = parse_size(m->c_str());
+    if (c.memory_budget == 0)
+      throw UsageError("--memory expects a size such as 4G or 512M, got '" + *m + "'");
+  } else {
+    c.memory_budget =
+        static_cast<std::size_t>(kDefaultMemoryShare * static_cast<double>(physical_memory_bytes()));
+  }
   c.report = value(a, "--report");
   c.quiet = a.flag("--quiet");
   c.exact = a.flag("--exact");
@@ -222,8 +236,28 @@ int threads_of(const RunOptions& r) {
   return r.threads > 0 ? r.threads : tbb::info::default_concurrency();
 }
 
+namespace {
+
+std::string gigabytes(std::size_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f GiB", static_cast<double>(bytes) / (1u << 30));
+  return buf;
+}
+
+}  // namespace
+
 Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer) {
   Prepared p;
+  std::size_t attribute_bytes = 0;
+  for (const auto& a : cloud.attributes) attribute_bytes += size_of(a.type());
+  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes);
+  if (c.memory_budget > 0 && p.estimated_bytes > c.memory_budget)
+    throw UsageError("the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
+                     std::to_string(cloud.size()) + " points, above the memory budget of " +
+                     gigabytes(c.memory_budget) +
+                     " (--memory; default 90 % of physical memory); running out " +
+                     "of core is not supported yet: the smallest budget that works is --memory " +
+                     std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
   timer.time("index", [&] {
     if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
   });

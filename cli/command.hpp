@@ -70,8 +70,11 @@ struct Common {
   std::optional<std::string> report;
   bool quiet = false;
   bool exact = false;
-  std::string threads_from;  // "--threads", "OMP_NUM_THREADS", "SLURM_CPUS_PER_TASK" or "hardware"
+  std::string threads_from;       // "--threads", "OMP_NUM_THREADS", "SLURM_CPUS_PER_TASK" or "hardware"
+  std::size_t memory_budget = 0;  // bytes: --memory, else kDefaultMemoryShare of physical memory (0: unknown)
 };
+// The share of physical memory a job may plan for when --memory is not given.
+inline constexpr double kDefaultMemoryShare = 0.9;
 Common common_from(const Args& a);
 // The threads a run uses.
 int threads_of(const RunOptions& r);
@@ -82,6 +85,7 @@ int threads_of(const RunOptions& r);
 struct Prepared {
   std::optional<SpatialIndex> index;
   ResolvedParams params;
+  std::size_t estimated_bytes = 0;  // the job's estimated peak (engine/memory.hpp)
   const SpatialIndex* index_or_null() const { return index ? &*index : nullptr; }
 };
 class StageTimer;

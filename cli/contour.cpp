@@ -90,6 +90,7 @@ int run_contour(const Args& a) {
   report["picture"] = png;
   report.set_run(c);
   report.set_params(prep.params);
+  report.set_memory(c, prep);
   report["rounds"] = r.rounds;
   report["converged"] = r.converged;
   report["changes"] = r.changes;

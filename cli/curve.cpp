@@ -84,6 +84,7 @@ int run_curve(const Args& a) {
   report["sampled_output"] = xyz;
   report.set_run(c);
   report.set_params(prep.params);
+  report.set_memory(c, prep);
   report["samples"] = samples;
   report["smoothing"] = lambda;
   report["points"] = cloud.cloud.size();

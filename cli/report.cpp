@@ -1,5 +1,6 @@
 #include "cli/report.hpp"
 
+#include "engine/memory.hpp"
 #include "engine/scheduler.hpp"
 #include "kernels/weights.hpp"
 
@@ -81,8 +82,13 @@ void RunReport::set_projection(const RunStats& s, double seconds, bool exact, co
       {"mean_support", per_query(static_cast<double>(s.support_total))}};
 }
 
+void RunReport::set_memory(const Common& c, const Prepared& p) {
+  doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
+}
+
 void RunReport::finish(const StageTimer& timer) {
   doc_["seconds"] = timer.to_json();
+  doc_["memory"]["peak_resident_bytes"] = peak_resident_bytes();
   if (!file_) return;
   file_->write(doc_.dump(2) + "\n");
   file_->commit();

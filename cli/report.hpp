@@ -55,7 +55,9 @@ class RunReport {
   void set_params(const ResolvedParams& params);  // "params"
   // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
   void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
-  // Adds "seconds" and writes the file (when one was asked for).
+  // "memory": the budget and the job's estimated peak (with the measured peak added by finish).
+  void set_memory(const Common& c, const Prepared& p);
+  // Adds "seconds" and the peak resident memory, and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
 
  private:

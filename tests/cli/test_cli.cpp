@@ -379,3 +379,23 @@ TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then S
   ::unsetenv("SLURM_CPUS_PER_TASK");
   CHECK(threads({}).second == "hardware");
 }
+
+TEST_CASE("--memory: a budget below the job's estimate is refused, naming the smallest that works") {
+  const auto dir = temp_dir("cli_memory");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", out = dir + "/x.ply", report = dir + "/r.json";
+  CHECK(run_cli({"thin", in, "-o", out, "--memory", "1K", "--quiet"}) == 2);
+  CHECK_FALSE(exists(out));
+  CHECK(run_cli({"thin", in, "-o", out, "--memory", "4Q", "--quiet"}) == 2);
+  CHECK(run_cli({"thin", in, "-o", out, "--memory", "-3G", "--quiet"}) == 2);
+  REQUIRE(run_cli({"thin", in, "-o", out, "--memory", "1.5G", "--quiet", "--report", report}) == 0);
+  const auto r = read_json(report);
+  CHECK(r["memory"]["budget_bytes"].get<double>() == 1.5 * (1 << 30));
+  const auto estimate = r["memory"]["estimated_bytes"].get<std::size_t>();
+  CHECK(estimate > r["points"].get<std::size_t>() * 100);
+  CHECK(r["memory"]["peak_resident_bytes"].get<std::size_t>() > 0);
+  // The smallest budget the message names is enough.
+  const std::string smallest = std::to_string(estimate / (1 << 20) + 1) + "M";
+  CHECK(run_cli({"thin", in, "-o", out, "--memory", smallest, "--quiet"}) == 0);
+  CHECK(run_cli({"thin", in, "-o", out, "--memory", std::to_string(estimate - 1), "--quiet"}) == 2);
+}
