@@ -17,7 +17,8 @@ constexpr double kFixedBytes = 64.0 * (1 << 20);
 
 std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes) {
   const double n = static_cast<double>(points);
-  return static_cast<std::size_t>(kFixedBytes + n * (kBytesPerPoint + 2.0 * static_cast<double>(attribute_bytes)));
+  return static_cast<std::size_t>(kFixedBytes +
+                                  n * (kBytesPerPoint + 2.0 * static_cast<double>(attribute_bytes)));
 }
 
 std::size_t physical_memory_bytes() {
@@ -37,11 +38,25 @@ std::size_t parse_size(const char* text) {
   if (end == text || !(v > 0) || !std::isfinite(v)) return 0;
   double scale = 1.0;
   switch (*end) {
-    case 'T': case 't': scale *= 1024; [[fallthrough]];
-    case 'G': case 'g': scale *= 1024; [[fallthrough]];
-    case 'M': case 'm': scale *= 1024; [[fallthrough]];
-    case 'K': case 'k': scale *= 1024; ++end; break;
-    default: break;
+    case 'T':
+    case 't':
+      scale *= 1024;
+      [[fallthrough]];
+    case 'G':
+    case 'g':
+      scale *= 1024;
+      [[fallthrough]];
+    case 'M':
+    case 'm':
+      scale *= 1024;
+      [[fallthrough]];
+    case 'K':
+    case 'k':
+      scale *= 1024;
+      ++end;
+      break;
+    default:
+      break;
   }
   if (*end == 'B' || *end == 'b') ++end;
   const double bytes = v * scale;
