@@ -246,11 +246,11 @@ std::string gigabytes(std::size_t bytes) {
 
 }  // namespace
 
-Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer) {
+Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries) {
   Prepared p;
   std::size_t attribute_bytes = 0;
   for (const auto& a : cloud.attributes) attribute_bytes += size_of(a.type());
-  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes);
+  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes, queries);
   if (c.memory_budget > 0 && p.estimated_bytes > c.memory_budget)
     throw UsageError("the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
                      std::to_string(cloud.size()) + " points, above the memory budget of " +

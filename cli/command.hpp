@@ -89,7 +89,8 @@ struct Prepared {
   const SpatialIndex* index_or_null() const { return index ? &*index : nullptr; }
 };
 class StageTimer;
-Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer);
+// `queries`: separate query points (project), counted in the memory estimate.
+Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries = 0);
 
 // A whole file that must hold points (InputError otherwise).
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk);

@@ -56,7 +56,7 @@ int run_project(const Args& a) {
   });
   const Cloud schema = projection_cloud({});
   auto sink = io::open_sink(output, schema, queries.cloud.size(), io::Layout{}, {});
-  const Prepared prep = prepare(cloud.cloud, c, timer);
+  const Prepared prep = prepare(cloud.cloud, c, timer, queries.cloud.size());
   FastCounters fast;
   const auto results = timer.time("project", [&] {
     return project_queries(cloud.cloud.view(), queries.cloud.view(), prep.params, direction, c.run,

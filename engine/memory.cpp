@@ -13,12 +13,16 @@ namespace {
 // rounded up so that the estimate stays above the peak.
 constexpr double kBytesPerPoint = 128.0;
 constexpr double kFixedBytes = 64.0 * (1 << 20);
+// A separate query: its x, y, z, its Projection and its output row twice (the result columns and the
+// sink's copy): measured 254 bytes a query projecting 2M queries onto 2M points; with a margin.
+constexpr double kBytesPerQuery = 320.0;
 }  // namespace
 
-std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes) {
+std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes, std::size_t queries) {
   const double n = static_cast<double>(points);
   return static_cast<std::size_t>(kFixedBytes +
-                                  n * (kBytesPerPoint + 2.0 * static_cast<double>(attribute_bytes)));
+                                  n * (kBytesPerPoint + 2.0 * static_cast<double>(attribute_bytes)) +
+                                  static_cast<double>(queries) * kBytesPerQuery);
 }
 
 std::size_t physical_memory_bytes() {

@@ -10,7 +10,8 @@ namespace lsproj {
 // the index (a reordered copy, its single-precision copy and its node records), the moved columns of
 // thinning, and the reader's and per-thread buffers. Fitted to measured peaks (/usr/bin/time -v) of
 // `lsproj thin` with a margin; `attribute_bytes` per point are held once more while writing.
-std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes);
+// Queries apart from the cloud (project) add their coordinates, their result and its output row.
+std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes, std::size_t queries = 0);
 
 std::size_t physical_memory_bytes();  // 0 where unknown
 std::size_t peak_resident_bytes();    // of this process so far
