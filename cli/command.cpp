@@ -232,10 +232,6 @@ Common common_from(const Args& a) {
   return c;
 }
 
-int threads_of(const RunOptions& r) {
-  return r.threads > 0 ? r.threads : tbb::info::default_concurrency();
-}
-
 namespace {
 
 std::string gigabytes(std::size_t bytes) {

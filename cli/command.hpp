@@ -76,8 +76,6 @@ struct Common {
 // The share of physical memory a job may plan for when --memory is not given.
 inline constexpr double kDefaultMemoryShare = 0.9;
 Common common_from(const Args& a);
-// The threads a run uses.
-int threads_of(const RunOptions& r);
 
 // The stages between reading and projecting, shared by the commands that project: the fast path's
 // index (none with --exact) and the parameters resolved against the cloud, whose estimates reuse

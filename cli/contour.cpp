@@ -88,9 +88,7 @@ int run_contour(const Args& a) {
   report["pixels"] = pixels.size();
   report["output"] = output;
   report["picture"] = png;
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["rounds"] = r.rounds;
   report["converged"] = r.converged;
   report["changes"] = r.changes;

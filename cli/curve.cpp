@@ -36,11 +36,9 @@ std::vector<Vec3> curve_samples(const std::string& path, std::size_t samples, st
   kind = "polyline";
   const auto poly = io::read_cloud(path, chunk).cloud;
   if (poly.size() < 2) throw InputError(path, "", "a polyline needs at least 2 points");
-  bool moves = false;
-  for (std::size_t i = 1; i < poly.size() && !moves; ++i) moves = poly.point(i) != poly.point(0);
-  if (!moves) throw InputError(path, "", "the polyline has zero length (all its points coincide)");
   std::vector<Vec3> pts;
   for (std::size_t i = 0; i < poly.size(); ++i) pts.push_back(poly.point(i));
+  if (!has_length(pts)) throw InputError(path, "", "the polyline has zero length (all its points coincide)");
   return sample_polyline(pts, samples);
 }
 
@@ -82,9 +80,7 @@ int run_curve(const Args& a) {
   report["curve_kind"] = curve_kind;
   report["output"] = output;
   report["sampled_output"] = xyz;
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["samples"] = samples;
   report["smoothing"] = lambda;
   report["points"] = cloud.cloud.size();

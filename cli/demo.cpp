@@ -2,6 +2,7 @@
 // through the same file path as `lsproj thin`, with the error to the true surface before and after.
 #include "cli/command.hpp"
 #include "cli/report.hpp"
+#include "engine/scheduler.hpp"
 #include "ops/synthetic.hpp"
 
 #include <lsproj/errors.hpp>
@@ -72,7 +73,7 @@ int run_demo(const Args& a) {
   std::printf("mean distance to the true surface: before %.6g, after %.6g (%.2fx closer)\n", before, after,
               after > 0 ? before / after : 0.0);
   std::printf("thinned %zu points in %.3f s: %.0f points/s on %d threads (h = %.4g, min-support %zu)\n", n,
-              timer["project"], p["queries_per_second"].get<double>(), threads_of(c.run),
+              timer["project"], p["queries_per_second"].get<double>(), thread_count(c.run),
               report["params"]["h"].get<double>(), report["params"]["min_support"].get<std::size_t>());
   std::printf("files: %s, %s, %s\n", scan.c_str(), thinned.c_str(), report_path.c_str());
   return 0;

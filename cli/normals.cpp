@@ -69,9 +69,7 @@ int run_normals(const Args& a) {
   const double seconds = timer["project"];
   report["input"] = input;
   report["output"] = output;
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["method"] = name_of(options.method);
   report["orient"] = options.orient == Orientation::mst ? "mst" : "none";
   report["neighbours"] = options.neighbours;

@@ -72,9 +72,7 @@ int run_project(const Args& a) {
   report["output"] = output;
   report["mode"] = direction ? "dp" : "lsp";
   if (direction) report["direction"] = {direction->x(), direction->y(), direction->z()};
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["points"] = cloud.cloud.size();
   report.set_projection(summarize(results), timer["project"], c.exact, fast);
   report.finish(timer);

@@ -55,9 +55,7 @@ int run_register(const Args& a) {
   report["target"] = target_path;
   report["output"] = output;
   report["pairing"] = o.pairing == Correspondence::lsp ? "lsp" : "closest";
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["points"] = {{"source", source.cloud.size()}, {"target", target.cloud.size()}};
   json rows = json::array();
   for (int i = 0; i < 4; ++i)

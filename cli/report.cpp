@@ -40,12 +40,10 @@ RunReport::RunReport(const std::string& command, const std::optional<std::string
   if (path) file_.emplace(*path);
 }
 
-void RunReport::set_run(const Common& c) {
-  doc_["threads"] = threads_of(c.run);
+void RunReport::set_prepared(const Common& c, const Prepared& p) {
+  doc_["threads"] = thread_count(c.run);
   doc_["threads_from"] = c.threads_from;
-}
-
-void RunReport::set_params(const ResolvedParams& r) {
+  const ResolvedParams& r = p.params;
   doc_["params"] = {{"h", r.h},
                     {"auto_scale", r.auto_scale},
                     {"spacing", r.spacing},
@@ -54,6 +52,7 @@ void RunReport::set_params(const ResolvedParams& r) {
                     {"min_support", r.min_support},
                     {"fit", name_of(r.fit)},
                     {"noise", r.noise}};
+  doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
 }
 
 void RunReport::set_projection(const RunStats& s, double seconds, bool exact, const FastCounters& fast) {
@@ -80,10 +79,6 @@ void RunReport::set_projection(const RunStats& s, double seconds, bool exact, co
       {"stop_reasons", {{"converged", s.stops[0]}, {"max_iters", s.stops[1]}, {"min_support", s.stops[2]}}},
       {"mean_iterations", per_query(static_cast<double>(s.iterations_total))},
       {"mean_support", per_query(static_cast<double>(s.support_total))}};
-}
-
-void RunReport::set_memory(const Common& c, const Prepared& p) {
-  doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
 }
 
 void RunReport::finish(const StageTimer& timer) {

@@ -51,12 +51,11 @@ class RunReport {
   RunReport(const std::string& command, const std::optional<std::string>& path);
   json& operator[](const char* key) { return doc_[key]; }
   const json& doc() const { return doc_; }
-  void set_run(const Common& c);                  // "threads" and where their count came from
-  void set_params(const ResolvedParams& params);  // "params"
+  // "threads" (and where their count came from), "params" as resolved and "memory" (the budget and
+  // the job's estimated peak; finish adds the measured one).
+  void set_prepared(const Common& c, const Prepared& p);
   // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
   void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
-  // "memory": the budget and the job's estimated peak (with the measured peak added by finish).
-  void set_memory(const Common& c, const Prepared& p);
   // Adds "seconds" and the peak resident memory, and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
 

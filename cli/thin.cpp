@@ -20,9 +20,7 @@ void thin_file(const std::string& input, const std::string& output, const Common
 
   report["input"] = input;
   report["output"] = output;
-  report.set_run(c);
-  report.set_params(prep.params);
-  report.set_memory(c, prep);
+  report.set_prepared(c, prep);
   report["points"] = cloud.size();
   report.set_projection(stats, timer["project"], c.exact, fast);
 }

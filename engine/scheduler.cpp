@@ -17,11 +17,11 @@
 
 namespace lsproj {
 
-namespace {
-
 int thread_count(const RunOptions& o) {
   return o.threads > 0 ? o.threads : tbb::info::default_concurrency();
 }
+
+namespace {
 
 // Spreads the low 21 bits of v to every third bit.
 std::uint64_t spread_bits(std::uint64_t v) {

@@ -16,6 +16,9 @@
 
 namespace lsproj {
 
+// The threads a run uses: options.threads, or every hardware thread where it is 0.
+int thread_count(const RunOptions& options);
+
 // Builds the spatial index of a cloud on options.threads threads.
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
 

@@ -9,6 +9,10 @@
 
 namespace lsproj {
 
+bool has_length(const std::vector<Vec3>& polyline) {
+  return std::any_of(polyline.begin(), polyline.end(), [&](const Vec3& p) { return p != polyline.front(); });
+}
+
 std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, bool closed) {
   std::vector<Vec3> path = poly;
   if (closed && !poly.empty()) path.push_back(poly.front());

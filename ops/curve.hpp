@@ -14,6 +14,8 @@
 
 namespace lsproj {
 
+// Whether a polyline has non-zero length (two distinct points), as sampling it needs.
+bool has_length(const std::vector<Vec3>& polyline);
 // n points evenly spread by arc length along a polyline (both ends included), n >= 2.
 std::vector<Vec3> sample_polyline(const std::vector<Vec3>& polyline, std::size_t n, bool closed = false);
 

@@ -17,26 +17,27 @@ namespace lsproj {
 
 namespace {
 
-// The index a call uses: the one given, or one built for it.
-struct IndexFor {
-  IndexFor(const Cloud& cloud, const RunOptions& run, const Index* given)
-      : index(given && !given->empty() ? *given : Index(cloud, run)) {}
-  const SpatialIndex& operator*() const { return *index.get(); }
-  Index index;
-};
-
 void check_nonempty(const Cloud& cloud) {
   if (cloud.empty()) throw std::invalid_argument("the cloud has no points");
 }
 
+// What every call starts from: the cloud checked, its index (the one given, or one built for the
+// call) and the parameters resolved against it.
+struct CallSetup {
+  CallSetup(const Cloud& cloud, const Params& user, const RunOptions& run, const Index* given)
+      : index((check_nonempty(cloud), given && !given->empty() ? *given : Index(cloud, run))),
+        params(resolve(user, cloud.view(), *index.get(), run)) {}
+  const SpatialIndex* spatial() const { return index.get(); }
+  Index index;
+  ResolvedParams params;
+};
+
 std::vector<Projection> project_with(const Cloud& cloud, const Cloud& queries,
                                      const std::optional<Vec3>& direction, const Params& params,
                                      const RunOptions& run, const Index* given, Report* report) {
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  auto results = project_queries(cloud.view(), queries.view(), resolved, direction, run, &*index);
-  if (report) *report = {resolved, summarize(results)};
+  const CallSetup setup(cloud, params, run, given);
+  auto results = project_queries(cloud.view(), queries.view(), setup.params, direction, run, setup.spatial());
+  if (report) *report = {setup.params, summarize(results)};
   return results;
 }
 
@@ -46,9 +47,7 @@ Index::Index(const Cloud& cloud, const RunOptions& run)
     : impl_(std::make_shared<const SpatialIndex>(build_index(cloud.view(), run))) {}
 
 ResolvedParams resolve(const Params& params, const Cloud& cloud, const RunOptions& run, const Index* given) {
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  return resolve(params, cloud.view(), *index, run);
+  return CallSetup(cloud, params, run, given).params;
 }
 
 std::vector<Projection> project(const Cloud& cloud, const Cloud& queries, const Params& params,
@@ -64,59 +63,43 @@ std::vector<Projection> project_along(const Cloud& cloud, const Cloud& queries, 
 }
 
 Report thin(Cloud& cloud, const Params& params, const RunOptions& run, const Index* given) {
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  Report report;
-  report.params = resolve(params, cloud.view(), *index, run);
-  report.stats = thin_in_place(cloud, report.params, run, &*index);
-  return report;
+  const CallSetup setup(cloud, params, run, given);
+  return {setup.params, thin_in_place(cloud, setup.params, run, setup.spatial())};
 }
 
 std::vector<Vec3> normals(const Cloud& cloud, const Params& params, const NormalOptions& options,
                           const RunOptions& run, const Index* given, NormalStats* stats) {
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  return estimate_normals(cloud.view(), resolved, options, run, &*index, stats);
+  const CallSetup setup(cloud, params, run, given);
+  return estimate_normals(cloud.view(), setup.params, options, run, setup.spatial(), stats);
 }
 
 CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, const Params& params,
                        const CurveOptions& options, const RunOptions& run, const Index* given) {
-  bool moves = false;
-  for (std::size_t i = 1; i < polyline.size() && !moves; ++i) moves = polyline[i] != polyline[0];
-  if (!moves) throw std::invalid_argument("the polyline needs two distinct points");
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  return curve_through(cloud.view(), sample_polyline(polyline, options.samples), resolved, options.smoothing,
-                       run, &*index);
+  if (!has_length(polyline)) throw std::invalid_argument("the polyline needs two distinct points");
+  const CallSetup setup(cloud, params, run, given);
+  return curve_through(cloud.view(), sample_polyline(polyline, options.samples), setup.params,
+                       options.smoothing, run, setup.spatial());
 }
 
 CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Params& params,
                        const CurveOptions& options, const RunOptions& run, const Index* given) {
   if (const std::string err = curve.check(); !err.empty()) throw std::invalid_argument(err);
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  return curve_through(cloud.view(), sample_curve(curve, options.samples), resolved, options.smoothing, run,
-                       &*index);
+  const CallSetup setup(cloud, params, run, given);
+  return curve_through(cloud.view(), sample_curve(curve, options.samples), setup.params, options.smoothing,
+                       run, setup.spatial());
 }
 
 ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const Params& params,
                       const ContourOptions& options, const RunOptions& run, const Index* given) {
-  check_nonempty(cloud);
-  const IndexFor index(cloud, run, given);
-  const ResolvedParams resolved = resolve(params, cloud.view(), *index, run);
-  return fit_contour(cloud.view(), start, resolved, options, run, &*index);
+  const CallSetup setup(cloud, params, run, given);
+  return fit_contour(cloud.view(), start, setup.params, options, run, setup.spatial());
 }
 
 IcpResult register_clouds(const Cloud& source, const Cloud& target, const Params& params,
                           const IcpOptions& options, const RunOptions& run, const Index* target_index) {
   check_nonempty(source);
-  check_nonempty(target);
-  const IndexFor index(target, run, target_index);
-  const ResolvedParams resolved = resolve(params, target.view(), *index, run);
-  return register_icp(source.view(), target.view(), resolved, options, run, &*index);
+  const CallSetup setup(target, params, run, target_index);
+  return register_icp(source.view(), target.view(), setup.params, options, run, setup.spatial());
 }
 
 }  // namespace lsproj

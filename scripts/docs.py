@@ -153,18 +153,13 @@ TABLES = {"figures": table_figures, "scaling": table_scaling, "fast_path": table
           "peers": table_register}
 
 
-def plot_scaling(doc, out):
+def plot(out, draw):
+    """One labelled plot: draw(ax) adds the data, axes' labels and title; the grid, legend and PNG here."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4))
-    for k, b in doc["exponents"].items():
-        jobs = [j for j in doc["jobs"] if f"{j['noise_spacings']:g}" == f"{float(k):g}"]
-        ax.loglog([j["n"] for j in jobs], [j["seconds"] for j in jobs], "o-",
-                  label=f"noise {float(k):g} spacings (time ~ N^{b:.2f})")
-    ax.set_xlabel("points N")
-    ax.set_ylabel("wall time of the thinning job (s)")
-    ax.set_title(f"Whole thinning jobs on a noisy unit sphere, {doc['threads']} threads")
+    draw(ax)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -172,21 +167,26 @@ def plot_scaling(doc, out):
     plt.close(fig)
 
 
+def plot_scaling(doc, out):
+    def draw(ax):
+        for k, b in doc["exponents"].items():
+            jobs = [j for j in doc["jobs"] if f"{j['noise_spacings']:g}" == f"{float(k):g}"]
+            ax.loglog([j["n"] for j in jobs], [j["seconds"] for j in jobs], "o-",
+                      label=f"noise {float(k):g} spacings (time ~ N^{b:.2f})")
+        ax.set_xlabel("points N")
+        ax.set_ylabel("wall time of the thinning job (s)")
+        ax.set_title(f"Whole thinning jobs on a noisy unit sphere, {doc['threads']} threads")
+    plot(out, draw)
+
+
 def plot_fig3(doc, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot([r["rho"] for r in doc["rows"]], [r["relative_error"] for r in doc["rows"]], "o-",
-            label="paper preset, 20 test points")
-    ax.set_xlabel("noise thickness ρ (σ / bounding-box diagonal)")
-    ax.set_ylabel("relative error of the projection")
-    ax.set_title("Fig. 3: Table 1's projection error against noise, N = 60,000")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    def draw(ax):
+        ax.plot([r["rho"] for r in doc["rows"]], [r["relative_error"] for r in doc["rows"]], "o-",
+                label="paper preset, 20 test points")
+        ax.set_xlabel("noise thickness ρ (σ / bounding-box diagonal)")
+        ax.set_ylabel("relative error of the projection")
+        ax.set_title("Fig. 3: Table 1's projection error against noise, N = 60,000")
+    plot(out, draw)
 
 
 PLOTS = {"scaling": plot_scaling, "fig3": plot_fig3}
