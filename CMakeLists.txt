@@ -68,6 +68,8 @@ add_library(lsproj
   engine/fit.cpp
   engine/lsp.cpp
   engine/index.cpp
+  engine/temp_storage.cpp
+  engine/out_of_core_index.cpp
   engine/fast_lsp.cpp
   engine/pass_one.cpp
   engine/single_leaves.cpp

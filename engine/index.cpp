@@ -1,5 +1,7 @@
 #include "engine/index.hpp"
 
+#include "engine/index_build.hpp"
+#include "engine/temp_storage.hpp"
 #include "kernels/multipole.hpp"
 #include "kernels/weights.hpp"
 
@@ -15,14 +17,6 @@
 namespace lsproj {
 
 namespace {
-
-// Depth of the perfect binary tree whose leaves hold at most leaf_size points when every split
-// halves a range (sizes at one depth differ by at most one, so all leaves share the last level).
-std::size_t tree_depth(std::size_t n, std::size_t leaf_size) {
-  std::size_t depth = 0;
-  while ((n + (std::size_t{1} << depth) - 1) >> depth > leaf_size) ++depth;
-  return depth;
-}
 
 // The mean to the box's farthest corner, per axis from the mean relative to the origin.
 double corner_spread(const IndexNode& nd, const Vec3& origin) {
@@ -94,8 +88,130 @@ void merge_children(const IndexNode& l, const IndexNode& r, const Vec3& origin, 
   }
   finish_moments(nd, origin, fourth + 1e-12 * magnitude);
 }
+// A leaf's box, sums and moments from its points.
+void summarize_leaf(IndexNode& nd, const CloudView& pts, const Vec3& origin) {
+  const double* p[3] = {pts.x.data(), pts.y.data(), pts.z.data()};
+  for (int a = 0; a < 3; ++a) {
+    nd.lo[a] = std::numeric_limits<double>::infinity();
+    nd.hi[a] = -std::numeric_limits<double>::infinity();
+    nd.sum[a] = 0.0;
+  }
+  for (std::uint32_t k = nd.begin; k < nd.end; ++k)
+    for (int a = 0; a < 3; ++a) {
+      nd.lo[a] = std::min(nd.lo[a], p[a][k]);
+      nd.hi[a] = std::max(nd.hi[a], p[a][k]);
+      nd.sum[a] += p[a][k] - origin[a];
+    }
+  const Vec3 mean = node_mean(nd);
+  std::fill(nd.scatter, nd.scatter + 6, 0.0);
+  std::fill(nd.third, nd.third + 10, 0.0);
+  nd.fourth = 0.0;
+  for (std::uint32_t k = nd.begin; k < nd.end; ++k) {
+    const double d[3] = {p[0][k] - origin[0] - mean[0], p[1][k] - origin[1] - mean[1],
+                         p[2][k] - origin[2] - mean[2]};
+    for (int e = 0; e < 6; ++e) nd.scatter[e] += d[kScatterRow[e]] * d[kScatterCol[e]];
+    for (int e = 0; e < 10; ++e)
+      nd.third[e] += d[kThirdAxes[e][0]] * d[kThirdAxes[e][1]] * d[kThirdAxes[e][2]];
+    const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    nd.fourth += d2 * d2;
+  }
+  finish_moments(nd, origin, nd.fourth * (1 + 1e-12));
+}
 
 }  // namespace
+
+namespace detail {
+
+std::size_t tree_depth(std::size_t n, std::size_t leaf_size) {
+  std::size_t depth = 0;
+  while ((n + (std::size_t{1} << depth) - 1) >> depth > leaf_size) ++depth;
+  return depth;
+}
+
+int split_axis(const double lo[3], const double hi[3]) {
+  int axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+  return axis;
+}
+
+void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::size_t node,
+                   std::uint32_t base, std::size_t first_leaf, std::vector<IndexNode>& nodes) {
+  std::uint32_t* order = perm.data();
+  const auto by_id = [&](std::uint32_t a, std::uint32_t b) { return pts.id(a) < pts.id(b); };
+  auto split = [&](auto&& self, std::size_t i, std::uint32_t begin, std::uint32_t end) -> void {
+    nodes[i].begin = base + begin;
+    nodes[i].end = base + end;
+    if (i >= first_leaf) {
+      std::sort(order + begin, order + end, by_id);
+      return;
+    }
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = pts.col[a][order[begin]];
+    for (std::uint32_t k = begin; k < end; ++k)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], pts.col[a][order[k]]);
+        hi[a] = std::max(hi[a], pts.col[a][order[k]]);
+      }
+    const std::uint32_t mid = begin + (end - begin) / 2;
+    const double* c = pts.col[split_axis(lo, hi)];
+    std::nth_element(order + begin, order + mid, order + end, [&](std::uint32_t a, std::uint32_t b) {
+      return c[a] < c[b] || (c[a] == c[b] && pts.id(a) < pts.id(b));
+    });
+    if (end - begin > 65536) {
+      tbb::parallel_invoke([&] { self(self, 2 * i + 1, begin, mid); },
+                           [&] { self(self, 2 * i + 2, mid, end); });
+    } else {
+      self(self, 2 * i + 1, begin, mid);
+      self(self, 2 * i + 2, mid, end);
+    }
+  };
+  split(split, node, 0, static_cast<std::uint32_t>(perm.size()));
+}
+
+void merge_above(std::vector<IndexNode>& nodes, std::size_t root, std::size_t level_first,
+                 const Vec3& origin) {
+  // The subtree's inner levels as ranges of heap ids, root first.
+  std::vector<std::pair<std::size_t, std::size_t>> levels;
+  for (std::size_t first = root, count = 1; first < level_first; first = 2 * first + 1, count *= 2)
+    levels.emplace_back(first, count);
+  for (std::size_t l = levels.size(); l-- > 0;)
+    for (std::size_t i = levels[l].first; i < levels[l].first + levels[l].second; ++i)
+      merge_children(nodes[2 * i + 1], nodes[2 * i + 2], origin, nodes[i]);
+}
+
+void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::size_t first_leaf,
+                       const CloudView& reordered, const Vec3& origin) {
+  std::size_t first = root, count = 1;
+  while (first < first_leaf) {
+    first = 2 * first + 1;
+    count *= 2;
+  }
+  tbb::parallel_for(first, first + count,
+                    [&](std::size_t i) { summarize_leaf(nodes[i], reordered, origin); });
+  merge_above(nodes, root, first_leaf, origin);
+}
+
+}  // namespace detail
+
+using namespace detail;
+
+template <class T>
+std::span<T> SpatialIndex::allocate(std::size_t n) {
+  if (temp_dir_.empty()) {
+    auto v = std::make_shared<std::vector<T>>(n);
+    owners_.push_back(v);
+    return {v->data(), n};
+  }
+  auto m = std::make_shared<MappedBuffer>(temp_dir_, std::max<std::size_t>(1, n) * sizeof(T));
+  owners_.push_back(m);
+  mapped_.push_back(m);
+  return m->as<T>(n);
+}
+
+void SpatialIndex::release_pages() const {
+  for (const auto& m : mapped_) m->release();
+}
 
 SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
   const std::size_t n = cloud.size();
@@ -115,43 +231,13 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
   }
   origin_ = (b.min + b.max) / 2;
 
-  order_.resize(n);
+  order_ = allocate<std::uint32_t>(n);
   std::iota(order_.begin(), order_.end(), 0u);
-  const double* col[3] = {cloud.x.data(), cloud.y.data(), cloud.z.data()};
+  split_subtree({{cloud.x.data(), cloud.y.data(), cloud.z.data()}}, order_, 0, 0, first_leaf_, nodes_);
 
-  // Top-down: split each node's range at its median along the longest axis of its points' box.
-  auto split = [&](auto&& self, std::size_t node, std::uint32_t begin, std::uint32_t end) -> void {
-    nodes_[node].begin = begin;
-    nodes_[node].end = end;
-    if (node >= first_leaf_) return;
-    double lo[3], hi[3];
-    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = col[a][order_[begin]];
-    for (std::uint32_t k = begin; k < end; ++k)
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(lo[a], col[a][order_[k]]);
-        hi[a] = std::max(hi[a], col[a][order_[k]]);
-      }
-    int axis = 0;
-    for (int a = 1; a < 3; ++a)
-      if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
-    const std::uint32_t mid = begin + (end - begin) / 2;
-    const double* c = col[axis];
-    std::nth_element(
-        order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-        [c](std::uint32_t i, std::uint32_t j) { return c[i] < c[j] || (c[i] == c[j] && i < j); });
-    if (end - begin > 65536) {
-      tbb::parallel_invoke([&] { self(self, 2 * node + 1, begin, mid); },
-                           [&] { self(self, 2 * node + 2, mid, end); });
-    } else {
-      self(self, 2 * node + 1, begin, mid);
-      self(self, 2 * node + 2, mid, end);
-    }
-  };
-  split(split, 0, 0, static_cast<std::uint32_t>(n));
-
-  x_.resize(n);
-  y_.resize(n);
-  z_.resize(n);
+  x_ = allocate<double>(n);
+  y_ = allocate<double>(n);
+  z_ = allocate<double>(n);
   tbb::parallel_for(std::size_t{0}, n, std::size_t{4096}, [&](std::size_t start) {
     for (std::size_t k = start; k < std::min(n, start + 4096); ++k) {
       x_[k] = cloud.x[order_[k]];
@@ -159,41 +245,7 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
       z_[k] = cloud.z[order_[k]];
     }
   });
-
-  // Bottom-up: boxes and sums of the leaves from their points, of inner nodes from their children.
-  const std::size_t leaves = nodes_.size() - first_leaf_;
-  tbb::parallel_for(std::size_t{0}, leaves, [&](std::size_t l) {
-    IndexNode& nd = nodes_[first_leaf_ + l];
-    const double* p[3] = {x_.data(), y_.data(), z_.data()};
-    for (int a = 0; a < 3; ++a) {
-      nd.lo[a] = std::numeric_limits<double>::infinity();
-      nd.hi[a] = -std::numeric_limits<double>::infinity();
-      nd.sum[a] = 0.0;
-    }
-    for (std::uint32_t k = nd.begin; k < nd.end; ++k)
-      for (int a = 0; a < 3; ++a) {
-        nd.lo[a] = std::min(nd.lo[a], p[a][k]);
-        nd.hi[a] = std::max(nd.hi[a], p[a][k]);
-        nd.sum[a] += p[a][k] - origin_[a];
-      }
-    const Vec3 mean = node_mean(nd);
-    std::fill(nd.scatter, nd.scatter + 6, 0.0);
-    std::fill(nd.third, nd.third + 10, 0.0);
-    nd.fourth = 0.0;
-    for (std::uint32_t k = nd.begin; k < nd.end; ++k) {
-      const double d[3] = {p[0][k] - origin_[0] - mean[0], p[1][k] - origin_[1] - mean[1],
-                           p[2][k] - origin_[2] - mean[2]};
-      for (int e = 0; e < 6; ++e) nd.scatter[e] += d[kScatterRow[e]] * d[kScatterCol[e]];
-      for (int e = 0; e < 10; ++e)
-        nd.third[e] += d[kThirdAxes[e][0]] * d[kThirdAxes[e][1]] * d[kThirdAxes[e][2]];
-      const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-      nd.fourth += d2 * d2;
-    }
-    finish_moments(nd, origin_, nd.fourth * (1 + 1e-12));
-  });
-  // Inner nodes from their children, moments by the parallel-axis rules.
-  for (std::size_t i = first_leaf_; i-- > 0;)
-    merge_children(nodes_[2 * i + 1], nodes_[2 * i + 2], origin_, nodes_[i]);
+  summarize_subtree(nodes_, 0, first_leaf_, points(), origin_);
   build_records();
   build_single();
 }
@@ -232,12 +284,25 @@ void SpatialIndex::build_single() {
   }
   for (std::size_t l = 0; l < leaves; ++l)
     single_leaves_[l].begin = static_cast<std::uint32_t>(l * single_stride_);
-  for (auto* v : {&xs_, &ys_, &zs_}) v->assign(leaves * single_stride_, kernels::kSinglePad);
+  xs_ = allocate<float>(leaves * single_stride_);
+  ys_ = allocate<float>(leaves * single_stride_);
+  zs_ = allocate<float>(leaves * single_stride_);
+  // Leaf by leaf, a bounded span of them at a time (an out-of-core index drops the pages in between).
+  const std::size_t span =
+      out_of_core() ? std::max<std::size_t>(1, (std::size_t{64} << 20) / (single_stride_ * 36)) : leaves;
+  for (std::size_t first = 0; first < leaves; first += span) {
+    fill_single(first, std::min(leaves, first + span));
+    release_pages();
+  }
+}
+
+void SpatialIndex::fill_single(std::size_t first, std::size_t last) {
   const double* p[3] = {x_.data(), y_.data(), z_.data()};
   float* out[3] = {xs_.data(), ys_.data(), zs_.data()};
-  tbb::parallel_for(std::size_t{0}, leaves, [&](std::size_t l) {
+  tbb::parallel_for(first, last, [&](std::size_t l) {
     const IndexNode& nd = nodes_[first_leaf_ + l];
     const kernels::SingleLeaf& leaf = single_leaves_[l];
+    for (int a = 0; a < 3; ++a) std::fill_n(out[a] + leaf.begin, single_stride_, kernels::kSinglePad);
     for (std::uint32_t k = nd.begin; k < nd.end; ++k)
       for (int a = 0; a < 3; ++a)
         out[a][leaf.begin + (k - nd.begin)] = static_cast<float>((p[a][k] - leaf.anchor[a]) * single_scale_);

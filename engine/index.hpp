@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace lsproj {
@@ -36,13 +38,18 @@ struct SinglePoints {
   bool available = false;                       // false where the cloud's scale leaves float's range
 };
 
+class MappedBuffer;
+
 class SpatialIndex {
  public:
   // Builds the tree in parallel (deterministically: the shape depends only on the point count,
-  // splits are medians under a total order). Leaves hold at most leaf_size points. Pass 1 weighs
-  // near leaves exactly and bounds the rest, so the leaf size trades the near field's work against
-  // the far field's (docs/fast-path.md: tuning).
-  explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = 128);
+  // splits are medians under the total order (coordinate, original index), each leaf's points in
+  // index order, so every array is a function of the points alone and the out-of-core build
+  // (engine/out_of_core_index.hpp) makes the same bytes). Leaves hold at most leaf_size points.
+  // Pass 1 weighs near leaves exactly and bounds the rest, so the leaf size trades the near field's
+  // work against the far field's (docs/fast-path.md: tuning).
+  explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = kDefaultLeafSize);
+  static constexpr std::size_t kDefaultLeafSize = 128;
 
   std::size_t size() const { return x_.size(); }
   // Reordered coordinates; order()[k] is the original index of reordered point k.
@@ -60,22 +67,36 @@ class SpatialIndex {
     return {xs_, ys_, zs_, single_stride_, single_scale_, single_leaves_, !xs_.empty()};
   }
 
+  // Whether the reordered columns live in mapped temporary files (built out of core).
+  bool out_of_core() const { return !mapped_.empty(); }
+  // Drops the resident pages of the mapped columns (their data stays on disk); nothing in memory.
+  void release_pages() const;
+
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
   double nearest_squared_distance(const double q[3]) const;
   // The same over points at a non-zero distance (duplicates of q skipped); +inf if there are none.
   double nearest_distinct_squared_distance(const double q[3]) const;
 
  private:
+  friend class OutOfCoreIndexBuilder;
+  SpatialIndex() = default;
+  // A column of n values: in memory, or mapped in temp_dir_ where it is set.
+  template <class T>
+  std::span<T> allocate(std::size_t n);
   void build_records();
   void build_single();
+  void fill_single(std::size_t first_leaf, std::size_t last_leaf);  // the float columns of those leaves
   template <class LeafMin>
   double nearest(const double q[3], LeafMin leaf_min) const;
 
-  std::vector<double> x_, y_, z_;
-  std::vector<std::uint32_t> order_;
+  std::string temp_dir_;                               // empty: every column in memory
+  std::vector<std::shared_ptr<void>> owners_;          // the columns' storage
+  std::vector<std::shared_ptr<MappedBuffer>> mapped_;  // those of them that are mapped files
+  std::span<double> x_, y_, z_;
+  std::span<std::uint32_t> order_;
   std::vector<IndexNode> nodes_;
   std::vector<kernels::NodeRecord> records_;
-  std::vector<float> xs_, ys_, zs_;
+  std::span<float> xs_, ys_, zs_;
   std::vector<kernels::SingleLeaf> single_leaves_;
   std::size_t single_stride_ = 0;
   double single_scale_ = 1.0;

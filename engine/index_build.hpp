@@ -1,0 +1,44 @@
+// The steps of building a SpatialIndex, shared by the in-memory build (engine/index.cpp) and the
+// out-of-core one (engine/out_of_core_index.cpp), so that both give the same nodes and columns.
+#pragma once
+
+#include "engine/index.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace lsproj::detail {
+
+// Depth of the perfect binary tree whose leaves hold at most leaf_size points when every split
+// halves a range (sizes at one depth differ by at most one, so all leaves share the last level).
+std::size_t tree_depth(std::size_t n, std::size_t leaf_size);
+
+// A subtree's points in any order: coordinate columns, and their original indices (null: a point's
+// position is its index).
+struct SplitPoints {
+  const double* col[3];
+  const std::uint32_t* ids = nullptr;
+  std::uint32_t id(std::uint32_t k) const { return ids ? ids[k] : k; }
+};
+
+// The axis a node splits on: the longest of its points' box (the first of equal ones).
+int split_axis(const double lo[3], const double hi[3]);
+
+// Orders `perm` (positions in pts) as the subtree rooted at `node` holds them: each node split at
+// the median of its range along split_axis under the order (coordinate, id), each leaf in id order.
+// Sets the subtree's nodes' ranges to base + position. In parallel on the calling arena.
+void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::size_t node, std::uint32_t base,
+                   std::size_t first_leaf, std::vector<IndexNode>& nodes);
+
+// Box, sums and moments of the subtree's leaves from the reordered columns (in parallel), then of
+// its inner nodes from their children.
+void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::size_t first_leaf,
+                       const CloudView& reordered, const Vec3& origin);
+
+// Inner nodes of the subtree at `root` from their children, deepest first, above the level whose
+// first heap id is `level_first` (the tree's first leaf: every inner node of the subtree).
+void merge_above(std::vector<IndexNode>& nodes, std::size_t root, std::size_t level_first, const Vec3& origin);
+
+}  // namespace lsproj::detail

@@ -1,0 +1,67 @@
+// The spatial index of a cloud larger than memory: the same tree as SpatialIndex(cloud) builds in
+// memory, node for node and byte for byte, with its columns in mapped temporary files. Its top
+// levels are split by streamed exact selection of the median under (coordinate, original index);
+// each subtree below them is loaded and built as in memory; every node and record stays resident.
+#pragma once
+
+#include <lsproj/cloud.hpp>
+#include "engine/index.hpp"
+#include "engine/temp_storage.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace lsproj {
+
+// The points of a cloud as they stream in, spilled to temporary files: columns in input order (the
+// direct evaluation and the parameter estimates read them) and records for the tree's splits.
+class PointSpill {
+ public:
+  explicit PointSpill(std::string temp_dir);
+  void add(const CloudView& chunk);  // throws std::invalid_argument past 2^32 - 1 points
+  // Ends the spill: the columns mapped (input order).
+  void finish();
+
+  std::size_t size() const { return n_; }
+  const Bounds& bounds() const { return bounds_; }
+  CloudView columns() const;
+  void release_pages() const;
+  const std::string& temp_dir() const { return dir_; }
+
+ private:
+  friend class OutOfCoreIndexBuilder;
+  std::string dir_;
+  std::size_t n_ = 0;
+  Bounds bounds_;
+  TempFile records_, col_files_[3];
+  std::unique_ptr<TempWriter> record_writer_, col_writers_[3];
+  MappedBuffer columns_[3];
+};
+
+// Bytes an out-of-core build and projection keep resident whatever the subtree size: nodes and
+// records of the whole tree, single-precision leaf table, fixed buffers.
+std::size_t resident_index_bytes(std::size_t points, std::size_t leaf_size = SpatialIndex::kDefaultLeafSize);
+
+struct OutOfCoreBuildStats {
+  std::size_t subtrees = 0, streamed_levels = 0, selection_passes = 0;
+};
+
+struct OutOfCoreBuild {
+  std::size_t subtree_points = std::size_t{1} << 22;  // the most points loaded at once
+  std::size_t collect_limit = std::size_t{1} << 20;   // a median's candidates collected once this few
+  std::size_t leaf_size = SpatialIndex::kDefaultLeafSize;
+};
+
+// Builds the index of the spilled points (on the calling task arena). The records file is consumed.
+SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how, OutOfCoreBuildStats* stats = nullptr);
+
+// The top-level subtrees of such an index, as ranges of the reordered columns: the units an
+// out-of-core job projects one at a time (the whole index for subtree_points >= its size).
+struct SubtreeRange {
+  std::size_t node;
+  std::uint32_t begin, end;
+};
+std::vector<SubtreeRange> top_subtrees(const SpatialIndex& index, std::size_t subtree_points);
+
+}  // namespace lsproj
