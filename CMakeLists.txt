@@ -82,6 +82,7 @@ add_library(lsproj
   engine/scheduler.cpp
   engine/bspline.cpp
   ops/thin.cpp
+  ops/thin_out_of_core.cpp
   ops/normals.cpp
   ops/register.cpp
   ops/curve.cpp

@@ -134,8 +134,9 @@ void add_run_options(Command& c) {
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group(group);
   value_option(
       c, "--memory", "SIZE",
-      "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): a job "
-      "whose estimated peak exceeds it is refused before the index is built")
+      "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): thin "
+      "runs out of core past it, with the same output; other jobs over it are refused before the index is "
+      "built")
       ->group(group);
   value_option(c, "--report", "FILE.json",
                "parameters, counts, seconds per stage, queries per second, stop reasons")
@@ -218,6 +219,7 @@ Common common_from(const Args& a) {
     c.memory_budget =
         static_cast<std::size_t>(kDefaultMemoryShare * static_cast<double>(physical_memory_bytes()));
   }
+  if (auto t = value(a, "--temp")) c.temp_dir = *t;
   c.report = value(a, "--report");
   c.quiet = a.flag("--quiet");
   c.exact = a.flag("--exact");
@@ -232,15 +234,11 @@ Common common_from(const Args& a) {
   return c;
 }
 
-namespace {
-
 std::string gigabytes(std::size_t bytes) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f GiB", static_cast<double>(bytes) / (1u << 30));
   return buf;
 }
-
-}  // namespace
 
 Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries) {
   Prepared p;
@@ -251,8 +249,8 @@ Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::si
     throw UsageError("the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
                      std::to_string(cloud.size()) + " points, above the memory budget of " +
                      gigabytes(c.memory_budget) +
-                     " (--memory; default 90 % of physical memory); running out " +
-                     "of core is not supported yet: the smallest budget that works is --memory " +
+                     " (--memory; default 90 % of physical memory); only thin's fast path runs out " +
+                     "of core: the smallest budget that works here is --memory " +
                      std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
   timer.time("index", [&] {
     if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));

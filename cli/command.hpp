@@ -72,7 +72,10 @@ struct Common {
   bool exact = false;
   std::string threads_from;       // "--threads", "OMP_NUM_THREADS", "SLURM_CPUS_PER_TASK" or "hardware"
   std::size_t memory_budget = 0;  // bytes: --memory, else kDefaultMemoryShare of physical memory (0: unknown)
+  std::string temp_dir;           // --temp (empty: beside the output)
 };
+// "1.50 GiB"
+std::string gigabytes(std::size_t bytes);
 // The share of physical memory a job may plan for when --memory is not given.
 inline constexpr double kDefaultMemoryShare = 0.9;
 Common common_from(const Args& a);

@@ -36,6 +36,12 @@ std::size_t peak_resident_bytes() {
   return static_cast<std::size_t>(u.ru_maxrss) * 1024;  // Linux reports kilobytes
 }
 
+std::size_t major_page_faults() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return static_cast<std::size_t>(u.ru_majflt);
+}
+
 std::size_t parse_size(const char* text) {
   char* end = nullptr;
   const double v = std::strtod(text, &end);

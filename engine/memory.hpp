@@ -15,6 +15,7 @@ std::size_t estimated_job_bytes(std::size_t points, std::size_t attribute_bytes,
 
 std::size_t physical_memory_bytes();  // 0 where unknown
 std::size_t peak_resident_bytes();    // of this process so far
+std::size_t major_page_faults();      // of this process so far: pages read from disk into its mappings
 // Bytes from "4G", "512M", "1.5T", "100000" (K, M, G, T are powers of 1024); 0 where unparsable.
 std::size_t parse_size(const char* text);
 

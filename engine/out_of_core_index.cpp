@@ -31,8 +31,8 @@ struct Key {
 
 // Calls f(record) for the records [begin, end) of a file, in order, a chunk at a time.
 template <class F>
-void for_each_record(const TempFile& file, std::uint64_t begin, std::uint64_t end, std::vector<PointRecord>& buf,
-                     F&& f) {
+void for_each_record(const TempFile& file, std::uint64_t begin, std::uint64_t end,
+                     std::vector<PointRecord>& buf, F&& f) {
   buf.resize(kChunkRecords);
   for (std::uint64_t at = begin; at < end; at += kChunkRecords) {
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kChunkRecords, end - at));
@@ -114,7 +114,8 @@ class OutOfCoreIndexBuilder {
         c->lo[a] = std::numeric_limits<double>::infinity();
         c->hi[a] = -std::numeric_limits<double>::infinity();
       }
-    TempWriter lw(to, std::uint64_t{s.begin} * sizeof(PointRecord)), rw(to, std::uint64_t{mid} * sizeof(PointRecord));
+    TempWriter lw(to, std::uint64_t{s.begin} * sizeof(PointRecord)),
+        rw(to, std::uint64_t{mid} * sizeof(PointRecord));
     std::uint64_t left_count = 0;
     for_each_record(from, s.begin, s.end, buf_, [&](const PointRecord& r) {
       const bool is_left = Key{r.c[axis], r.id} < median;
@@ -211,7 +212,9 @@ class OutOfCoreIndexBuilder {
 };
 
 PointSpill::PointSpill(std::string temp_dir)
-    : dir_(std::move(temp_dir)), records_(dir_, 0), col_files_{TempFile(dir_, 0), TempFile(dir_, 0), TempFile(dir_, 0)} {
+    : dir_(std::move(temp_dir)),
+      records_(dir_, 0),
+      col_files_{TempFile(dir_, 0), TempFile(dir_, 0), TempFile(dir_, 0)} {
   record_writer_ = std::make_unique<TempWriter>(records_, 0);
   for (int a = 0; a < 3; ++a) col_writers_[a] = std::make_unique<TempWriter>(col_files_[a], 0);
 }
@@ -242,7 +245,8 @@ void PointSpill::finish() {
 }
 
 CloudView PointSpill::columns() const {
-  return {columns_[0].as<const double>(n_), columns_[1].as<const double>(n_), columns_[2].as<const double>(n_)};
+  return {columns_[0].as<const double>(n_), columns_[1].as<const double>(n_),
+          columns_[2].as<const double>(n_)};
 }
 
 void PointSpill::release_pages() const {
@@ -250,12 +254,14 @@ void PointSpill::release_pages() const {
 }
 
 std::size_t resident_index_bytes(std::size_t points, std::size_t leaf_size) {
-  const std::size_t depth = detail::tree_depth(std::max<std::size_t>(1, points), std::max<std::size_t>(1, leaf_size));
+  const std::size_t depth =
+      detail::tree_depth(std::max<std::size_t>(1, points), std::max<std::size_t>(1, leaf_size));
   const std::size_t nodes = (std::size_t{2} << depth) - 1, leaves = std::size_t{1} << depth;
   return nodes * (sizeof(IndexNode) + sizeof(kernels::NodeRecord)) + leaves * sizeof(kernels::SingleLeaf);
 }
 
-SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how, OutOfCoreBuildStats* stats) {
+SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how,
+                                     OutOfCoreBuildStats* stats) {
   OutOfCoreBuildStats local;
   return OutOfCoreIndexBuilder(spill, how, stats ? *stats : local).build();
 }

@@ -54,7 +54,8 @@ struct OutOfCoreBuild {
 };
 
 // Builds the index of the spilled points (on the calling task arena). The records file is consumed.
-SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how, OutOfCoreBuildStats* stats = nullptr);
+SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how,
+                                     OutOfCoreBuildStats* stats = nullptr);
 
 // The top-level subtrees of such an index, as ranges of the reordered columns: the units an
 // out-of-core job projects one at a time (the whole index for subtree_points >= its size).

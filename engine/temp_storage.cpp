@@ -19,8 +19,9 @@ namespace {
 std::atomic<std::uint64_t> g_written{0}, g_read{0};
 
 [[noreturn]] void fail(const std::string& dir, const std::string& what, int err) {
-  throw OutputError(dir, "temporary space: " + what + ": " + std::strerror(err) +
-                             (err == ENOSPC ? " (free space there, or give another directory with --temp)" : ""));
+  throw OutputError(dir,
+                    "temporary space: " + what + ": " + std::strerror(err) +
+                        (err == ENOSPC ? " (free space there, or give another directory with --temp)" : ""));
 }
 
 // An unlinked file in dir: O_TMPFILE where the file system has it, else a named file removed at once.
@@ -36,7 +37,9 @@ int open_unlinked(const std::string& dir) {
 
 }  // namespace
 
-TempTraffic temp_traffic() { return {g_written.load(), g_read.load()}; }
+TempTraffic temp_traffic() {
+  return {g_written.load(), g_read.load()};
+}
 
 TempFile::TempFile(const std::string& dir, std::uint64_t bytes) : dir_(dir), fd_(open_unlinked(dir)) {
   try {
@@ -97,7 +100,8 @@ void TempFile::read_at(std::uint64_t offset, void* data, std::size_t n) const {
   }
 }
 
-MappedBuffer::MappedBuffer(const std::string& dir, std::uint64_t bytes) : MappedBuffer(TempFile(dir, bytes), bytes) {
+MappedBuffer::MappedBuffer(const std::string& dir, std::uint64_t bytes)
+    : MappedBuffer(TempFile(dir, bytes), bytes) {
   g_written += bytes;  // a fresh column: every byte of it is written once
 }
 
@@ -150,7 +154,8 @@ void TempWriter::append(const void* data, std::size_t n) {
 void TempWriter::flush() {
   if (used_ == 0) return;
   if (offset_ + used_ > file_->size())  // grow by half again, at least 64 MiB
-    file_->reserve(std::max(offset_ + used_, file_->size() + std::max<std::uint64_t>(file_->size() / 2, 64 << 20)));
+    file_->reserve(
+        std::max(offset_ + used_, file_->size() + std::max<std::uint64_t>(file_->size() / 2, 64 << 20)));
   file_->write_at(offset_, buffer_.data(), used_);
   offset_ += used_;
   used_ = 0;

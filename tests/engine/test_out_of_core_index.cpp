@@ -31,8 +31,9 @@ bool same_nodes(const SpatialIndex& a, const SpatialIndex& b) {
     const IndexNode &x = a.nodes()[i], &y = b.nodes()[i];
     if (x.begin != y.begin || x.end != y.end || std::memcmp(x.lo, y.lo, sizeof x.lo) ||
         std::memcmp(x.hi, y.hi, sizeof x.hi) || std::memcmp(x.sum, y.sum, sizeof x.sum) ||
-        std::memcmp(x.scatter, y.scatter, sizeof x.scatter) || std::memcmp(x.third, y.third, sizeof x.third) ||
-        std::memcmp(&x.fourth, &y.fourth, sizeof x.fourth) || std::memcmp(&x.spread, &y.spread, sizeof x.spread))
+        std::memcmp(x.scatter, y.scatter, sizeof x.scatter) ||
+        std::memcmp(x.third, y.third, sizeof x.third) || std::memcmp(&x.fourth, &y.fourth, sizeof x.fourth) ||
+        std::memcmp(&x.spread, &y.spread, sizeof x.spread))
       return false;
   }
   return true;
@@ -43,7 +44,8 @@ void check_same(const Cloud& cloud, const OutOfCoreBuild& how, std::size_t chunk
   PointSpill spill(temp_dir());
   for (std::size_t start = 0; start < cloud.size(); start += chunk) {
     const std::size_t n = std::min(chunk, cloud.size() - start);
-    spill.add({cloud.view().x.subspan(start, n), cloud.view().y.subspan(start, n), cloud.view().z.subspan(start, n)});
+    spill.add({cloud.view().x.subspan(start, n), cloud.view().y.subspan(start, n),
+               cloud.view().z.subspan(start, n)});
   }
   spill.finish();
   CHECK(same_bytes(spill.columns().x, cloud.view().x));
