@@ -37,7 +37,8 @@ OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threa
   const std::size_t smallest = std::min(points, kSmallestSubtree);
   if (budget < fixed || (budget - fixed) / kSubtreePointBytes < smallest) return {};
   const std::size_t free = budget - fixed;
-  return {std::min(points, free / kSubtreePointBytes), std::max<std::size_t>(1, std::min(points, free / kEmitPointBytes))};
+  return {std::min(points, free / kSubtreePointBytes),
+          std::max<std::size_t>(1, std::min(points, free / kEmitPointBytes))};
 }
 
 std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t points, int threads) {
@@ -56,17 +57,19 @@ RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const
   std::size_t done = 0;
   for (const SubtreeRange& s : top_subtrees(index, plan.subtree_points)) {
     const std::size_t n = s.end - s.begin;
-    const CloudView queries{points.x.subspan(s.begin, n), points.y.subspan(s.begin, n), points.z.subspan(s.begin, n)};
+    const CloudView queries{points.x.subspan(s.begin, n), points.y.subspan(s.begin, n),
+                            points.z.subspan(s.begin, n)};
     RunOptions run = options;
     if (options.progress)
       run.progress = [&, done](std::size_t k, std::size_t) { options.progress(done + k, index.size()); };
     double* out = moved.data() + 3 * std::size_t{s.begin};
-    project_each(cloud, queries, params, std::nullopt, run, &index, counters, [&](std::size_t i, const Projection& r) {
-      out[3 * i] = r.point.x();
-      out[3 * i + 1] = r.point.y();
-      out[3 * i + 2] = r.point.z();
-      stats.local().add(r);
-    });
+    project_each(cloud, queries, params, std::nullopt, run, &index, counters,
+                 [&](std::size_t i, const Projection& r) {
+                   out[3 * i] = r.point.x();
+                   out[3 * i + 1] = r.point.y();
+                   out[3 * i + 2] = r.point.z();
+                   stats.local().add(r);
+                 });
     done += n;
     index.release_pages();
     spill.release_pages();
@@ -76,15 +79,16 @@ RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const
   return total;
 }
 
-MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved, const OutOfCorePlan& plan,
-                                     const std::string& temp_dir)
+MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved,
+                                     const OutOfCorePlan& plan, const std::string& temp_dir)
     : n_(index.size()), per_(std::max<std::size_t>(1, std::min(plan.emit_points, index.size()))) {
   buckets_ = (n_ + per_ - 1) / per_;
   const auto order = index.order();
   const double* xyz = static_cast<const double*>(moved.data());
   if (buckets_ == 1) {  // one bucket: scattered in memory directly
     slots_.resize(3 * n_);
-    for (std::size_t k = 0; k < n_; ++k) std::copy_n(xyz + 3 * k, 3, slots_.data() + 3 * std::size_t{order[k]});
+    for (std::size_t k = 0; k < n_; ++k)
+      std::copy_n(xyz + 3 * k, 3, slots_.data() + 3 * std::size_t{order[k]});
     loaded_ = 0;
   } else {
     // Bucket b holds the points of input indices [b per, (b + 1) per): exactly that many, so each
@@ -92,7 +96,8 @@ MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuff
     file_ = TempFile(temp_dir, std::uint64_t{n_} * sizeof(BucketEntry));
     std::vector<std::unique_ptr<TempWriter>> writers;
     for (std::size_t b = 0; b < buckets_; ++b)
-      writers.push_back(std::make_unique<TempWriter>(file_, std::uint64_t{b} * per_ * sizeof(BucketEntry), 1 << 16));
+      writers.push_back(
+          std::make_unique<TempWriter>(file_, std::uint64_t{b} * per_ * sizeof(BucketEntry), 1 << 16));
     constexpr std::size_t kRelease = std::size_t{1} << 22;  // points between dropped pages
     for (std::size_t k = 0; k < n_; ++k) {
       const BucketEntry e{order[k], 0, {xyz[3 * k], xyz[3 * k + 1], xyz[3 * k + 2]}};

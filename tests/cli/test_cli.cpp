@@ -381,14 +381,22 @@ TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then S
 }
 
 TEST_CASE("--memory: a budget below the job's estimate is refused, naming the smallest that works") {
+  // project runs in memory only; thin runs out of core instead (tests/cli/test_out_of_core.cpp).
   const auto dir = temp_dir("cli_memory");
   write_scans(dir);
   const std::string in = dir + "/scan.ply", out = dir + "/x.ply", report = dir + "/r.json";
-  CHECK(run_cli({"thin", in, "-o", out, "--memory", "1K", "--quiet"}) == 2);
+  const auto project = [&](const std::string& budget, std::vector<std::string> extra = {}) {
+    std::vector<std::string> args{"project", "--cloud", in,         "--queries", in,
+                                  "-o",      out,       "--memory", budget,      "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_cli(args);
+  };
+  CHECK(project("1K") == 2);
   CHECK_FALSE(exists(out));
+  CHECK(project("4Q") == 2);
+  CHECK(project("-3G") == 2);
   CHECK(run_cli({"thin", in, "-o", out, "--memory", "4Q", "--quiet"}) == 2);
-  CHECK(run_cli({"thin", in, "-o", out, "--memory", "-3G", "--quiet"}) == 2);
-  REQUIRE(run_cli({"thin", in, "-o", out, "--memory", "1.5G", "--quiet", "--report", report}) == 0);
+  REQUIRE(project("1.5G", {"--report", report}) == 0);
   const auto r = read_json(report);
   CHECK(r["memory"]["budget_bytes"].get<double>() == 1.5 * (1 << 30));
   const auto estimate = r["memory"]["estimated_bytes"].get<std::size_t>();
@@ -396,6 +404,6 @@ TEST_CASE("--memory: a budget below the job's estimate is refused, naming the sm
   CHECK(r["memory"]["peak_resident_bytes"].get<std::size_t>() > 0);
   // The smallest budget the message names is enough.
   const std::string smallest = std::to_string(estimate / (1 << 20) + 1) + "M";
-  CHECK(run_cli({"thin", in, "-o", out, "--memory", smallest, "--quiet"}) == 0);
-  CHECK(run_cli({"thin", in, "-o", out, "--memory", std::to_string(estimate - 1), "--quiet"}) == 2);
+  CHECK(project(smallest) == 0);
+  CHECK(project(std::to_string(estimate - 1)) == 2);
 }

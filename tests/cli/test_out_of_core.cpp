@@ -1,0 +1,112 @@
+// thin out of core (a memory budget below the in-memory job's estimate) against thin in memory:
+// the same output bytes in every format, with attributes, for any thread count; nothing left in
+// the temporary directory; a budget too small even out of core is refused, naming one that works.
+#include "io/format.hpp"
+#include "io/las.hpp"
+#include "io/ply.hpp"
+#include "ops/synthetic.hpp"
+#include "ops/thin_out_of_core.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+using namespace lsproj;
+using lsproj::test::exists;
+using lsproj::test::list_dir;
+using lsproj::test::read_bytes;
+using lsproj::test::run_cli;
+using lsproj::test::temp_dir;
+
+namespace {
+
+constexpr std::size_t kPoints = 30000;
+
+// The scan with two attributes in PLY (binary and ascii), XYZ, CSV, and in LAS (format 3).
+void write_scans(const std::string& dir) {
+  Cloud c = noisy_wave(kPoints, 0.1, 0.003, 5);
+  const std::size_t red = c.add_attribute("red", ScalarType::u8);
+  const std::size_t quality = c.add_attribute("quality", ScalarType::f32);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    c.attributes[red].set(i, static_cast<double>(i % 256));
+    c.attributes[quality].set(i, 0.25 * static_cast<double>(i));
+  }
+  io::write_cloud(dir + "/scan.ply", c, io::Layout{});
+  io::write_cloud(dir + "/ascii.ply", c, io::Layout{io::ply_layout_for(c, io::PlyEncoding::ascii)});
+  io::write_cloud(dir + "/scan.xyz", c, io::Layout{});
+  io::write_cloud(dir + "/scan.csv", c, io::Layout{});
+  Cloud l = noisy_wave(kPoints, 0.1, 0.003, 5);
+  for (const auto& [name, type] : io::las_fields(3)) l.add_attribute(name, type);
+  for (std::size_t i = 0; i < l.size(); ++i) l.find("intensity")->set(i, static_cast<double>(i % 65536));
+  const double scale[3] = {1e-6, 1e-6, 1e-6}, offset[3] = {0.5, 0.5, 0.0};
+  auto sink = io::open_las_sink(dir + "/scan.las", io::las_layout(2, 3, 0, scale, offset), l, l.size());
+  io::write_chunks(*sink, l);
+}
+
+// A budget that leaves room for `more` points beyond the smallest subtree (4096 points) on 2 threads.
+std::string budget_for(std::size_t more) {
+  return std::to_string(smallest_out_of_core_budget(kPoints, 2) + more * 192);
+}
+
+nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_bytes(path)); }
+
+}  // namespace
+
+TEST_CASE("thin out of core: the in-memory bytes in every format, many subtrees, nothing left behind") {
+  const auto dir = temp_dir("cli_ooc"), temp = dir + "/tmp";
+  std::filesystem::create_directories(temp);
+  write_scans(dir);
+  for (const std::string name : {"scan.ply", "ascii.ply", "scan.xyz", "scan.csv", "scan.las"}) {
+    CAPTURE(name);
+    const std::string in = dir + "/" + name, mem = dir + "/mem-" + name, ooc = dir + "/ooc-" + name,
+                      report = dir + "/r.json";
+    REQUIRE(run_cli({"thin", in, "-o", mem, "--threads", "2", "--quiet"}) == 0);
+    REQUIRE(run_cli({"thin", in, "-o", ooc, "--threads", "2", "--memory", budget_for(0), "--temp", temp,
+                     "--chunk-size", "5000", "--quiet", "--report", report}) == 0);
+    const auto r = read_json(report);
+    REQUIRE(r.contains("out_of_core"));
+    CHECK(r["out_of_core"]["subtrees"].get<std::size_t>() >= 8);
+    CHECK(r["out_of_core"]["temp_bytes_written"].get<std::size_t>() > kPoints * 32);
+    CHECK(read_bytes(mem) == read_bytes(ooc));
+    CHECK(read_bytes(mem) != read_bytes(in));
+    CHECK(list_dir(temp).empty());
+  }
+}
+
+TEST_CASE("thin out of core: the same bytes for 1 and 2 threads, any budget and chunk size") {
+  const auto dir = temp_dir("cli_ooc_det");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", a = dir + "/a.ply", b = dir + "/b.ply", c = dir + "/c.ply";
+  REQUIRE(run_cli({"thin", in, "-o", a, "--threads", "1", "--memory", budget_for(2000), "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--memory", budget_for(16000), "--chunk-size", "333",
+                   "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", c, "--threads", "2", "--quiet"}) == 0);
+  CHECK(read_bytes(a) == read_bytes(b));
+  CHECK(read_bytes(a) == read_bytes(c));
+  CHECK(list_dir(dir).size() == 8);  // the five inputs and the three outputs: no temporaries beside them
+}
+
+TEST_CASE("thin out of core: a budget too small even out of core is refused, and the one it names works") {
+  const auto dir = temp_dir("cli_ooc_small");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", out = dir + "/out.ply";
+  const std::size_t smallest = smallest_out_of_core_budget(kPoints, 2);
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", std::to_string(smallest - 1), "--quiet"}) ==
+        2);
+  CHECK_FALSE(exists(out));
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", std::to_string(smallest / (1 << 20) + 1) + "M",
+                 "--quiet"}) == 0);
+  // The in-memory job's reader must not have been given up before the budget was crossed.
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", "1K", "--quiet"}) == 2);
+}
+
+TEST_CASE("thin out of core: a temporary directory that does not exist is exit 4 and leaves nothing") {
+  const auto dir = temp_dir("cli_ooc_temp");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", out = dir + "/out.ply";
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", budget_for(0), "--temp",
+                 dir + "/missing", "--quiet"}) == 4);
+  CHECK_FALSE(exists(out));
+}
