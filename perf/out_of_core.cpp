@@ -1,0 +1,117 @@
+// Whole thinning jobs on generated scans of 10^7 ... 2 x 10^8 points, in memory where the job fits
+// and out of core under a memory budget: wall time, points per second, peak resident set
+// (/usr/bin/time's maximum RSS), temporary bytes. Each run is `lsproj thin` as a user runs it.
+//
+//   out_of_core LSPROJ DIR RECORD.json [--points 10000000,30000000] [--memory 4G] [--in-memory-max N]
+//
+// The scans (binary PLY, x y z doubles) are the wave of lsproj demo, noise 0.25 mean spacings along
+// the normals, written a million points at a time; the scan and the outputs are removed after each N.
+#include "io/format.hpp"
+#include "ops/synthetic.hpp"
+#include "record.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+using namespace lsproj;
+
+namespace {
+
+std::vector<std::size_t> sizes_of(const std::string& list) {
+  std::vector<std::size_t> out;
+  std::stringstream ss(list);
+  for (std::string item; std::getline(ss, item, ',');) out.push_back(std::stoull(item));
+  return out;
+}
+
+// The scan of n points: chunks of a million, each uniform over the unit square with its own seed.
+void write_scan(const std::string& path, std::size_t n) {
+  const double sigma = 0.25 / std::sqrt(static_cast<double>(n));  // a quarter of the mean spacing
+  Cloud schema;
+  auto sink = io::open_sink(path, schema, n, io::Layout{}, {});
+  constexpr std::size_t kChunk = 1000000;
+  for (std::size_t start = 0, seed = 1; start < n; start += kChunk, ++seed)
+    sink->write(noisy_wave(std::min(kChunk, n - start), 0.1, sigma, seed));
+  sink->commit();
+}
+
+struct Run {
+  double wall_s = 0, peak_rss_bytes = 0;
+  nlohmann::json report;
+};
+
+Run run_thin(const std::string& lsproj, const std::string& dir, const std::string& in, const std::string& out,
+             const std::string& memory) {
+  const std::string time_file = dir + "/time.txt", report = dir + "/report.json";
+  std::string cmd = "/usr/bin/time -o " + time_file + " -f '%M %e' " + lsproj + " thin " + in + " -o " + out +
+                    " --quiet --report " + report + " --temp " + dir;
+  if (!memory.empty()) cmd += " --memory " + memory;
+  std::cerr << cmd << "\n";
+  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("failed: " + cmd);
+  Run r;
+  std::ifstream t(time_file);
+  double kb = 0;
+  t >> kb >> r.wall_s;
+  r.peak_rss_bytes = kb * 1024;
+  r.report = nlohmann::json::parse(std::ifstream(report));
+  return r;
+}
+
+bool same_bytes(const std::string& a, const std::string& b) {
+  return std::system(("cmp -s " + a + " " + b).c_str()) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 4) {
+    std::cerr << "usage: out_of_core LSPROJ DIR RECORD.json [--points N,N,...] [--memory SIZE] [--in-memory-max N]\n";
+    return 2;
+  }
+  const std::string lsproj = argv[1], dir = argv[2], record = argv[3];
+  std::vector<std::size_t> sizes = {10000000, 30000000};
+  std::string memory = "4G";
+  std::size_t in_memory_max = 30000000;
+  for (int i = 4; i + 1 < argc; i += 2) {
+    const std::string key = argv[i];
+    if (key == "--points") sizes = sizes_of(argv[i + 1]);
+    if (key == "--memory") memory = argv[i + 1];
+    if (key == "--in-memory-max") in_memory_max = std::stoull(argv[i + 1]);
+  }
+  std::filesystem::create_directories(dir);
+  nlohmann::ordered_json rows = nlohmann::json::array();
+  for (const std::size_t n : sizes) {
+    const std::string scan = dir + "/scan.ply", mem = dir + "/thin-mem.ply", ooc = dir + "/thin-ooc.ply";
+    write_scan(scan, n);
+    const auto row = [&](const char* mode, const Run& r) {
+      nlohmann::ordered_json j = {{"points", n},
+                                  {"mode", mode},
+                                  {"memory", r.report["memory"]},
+                                  {"wall_s", r.wall_s},
+                                  {"points_per_s", static_cast<double>(n) / r.wall_s},
+                                  {"peak_rss_bytes", r.peak_rss_bytes},
+                                  {"seconds", r.report["seconds"]},
+                                  {"min_support", r.report["params"]["min_support"]}};
+      if (r.report.contains("out_of_core")) j["out_of_core"] = r.report["out_of_core"];
+      return j;
+    };
+    const Run o = run_thin(lsproj, dir, scan, ooc, memory);
+    auto ooc_row = row("out_of_core", o);
+    if (n <= in_memory_max) {
+      const Run m = run_thin(lsproj, dir, scan, mem, "");
+      ooc_row["same_bytes_as_in_memory"] = same_bytes(mem, ooc);
+      rows.push_back(row("in_memory", m));
+    }
+    rows.push_back(ooc_row);
+    std::cerr << rows.back().dump() << "\n";
+    std::filesystem::remove(scan);
+    std::filesystem::remove(mem);
+    std::filesystem::remove(ooc);
+    perf::write_record(record, "out_of_core", argc, argv, rows);  // after every size: a partial record survives
+  }
+  return 0;
+}
