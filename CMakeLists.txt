@@ -70,6 +70,7 @@ add_library(lsproj
   engine/index.cpp
   engine/temp_storage.cpp
   engine/out_of_core_index.cpp
+  engine/index_files.cpp
   engine/fast_lsp.cpp
   engine/pass_one.cpp
   engine/single_leaves.cpp
@@ -83,6 +84,7 @@ add_library(lsproj
   engine/bspline.cpp
   ops/thin.cpp
   ops/thin_out_of_core.cpp
+  ops/plan.cpp
   ops/normals.cpp
   ops/register.cpp
   ops/curve.cpp

@@ -224,14 +224,23 @@ Common common_from(const Args& a) {
   c.quiet = a.flag("--quiet");
   c.exact = a.flag("--exact");
   c.run.exact = c.exact;
-  if (!c.quiet && ::isatty(2)) {
-    c.run.progress = [start = std::chrono::steady_clock::now()](std::size_t done, std::size_t total) {
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::fprintf(stderr, "\rprojecting %zu / %zu (%.0f%%), %.1f s", done, total, 100.0 * done / total, s);
-      if (done == total) std::fputc('\n', stderr);
-    };
-  }
+  c.run.progress = progress_line(c, "projecting");
   return c;
+}
+
+std::function<void(std::size_t, std::size_t)> progress_line(const Common& c, const char* stage) {
+  if (c.quiet || !::isatty(2)) return {};
+  return [stage, start = std::chrono::steady_clock::now()](std::size_t done, std::size_t total) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (total == 0) {  // a stage whose total is not known yet (reading a text file)
+      std::fprintf(stderr, "\r%s %zu points, %.1f s", stage, done, s);
+      return;
+    }
+    const double eta = done > 0 ? s * static_cast<double>(total - done) / static_cast<double>(done) : 0.0;
+    std::fprintf(stderr, "\r%s %zu / %zu (%.0f%%), %.1f s, %.0f s left   ", stage, done, total,
+                 100.0 * static_cast<double>(done) / static_cast<double>(total), s, eta);
+    if (done == total) std::fputc('\n', stderr);
+  };
 }
 
 std::string gigabytes(std::size_t bytes) {

@@ -20,6 +20,10 @@
 #include <string>
 #include <vector>
 
+namespace lsproj {
+class MovedInInputOrder;
+}
+
 namespace lsproj::cli {
 
 struct UsageError : std::runtime_error {
@@ -74,6 +78,9 @@ struct Common {
   std::size_t memory_budget = 0;  // bytes: --memory, else kDefaultMemoryShare of physical memory (0: unknown)
   std::string temp_dir;           // --temp (empty: beside the output)
 };
+// The progress line of one stage on stderr ("indexing 3 / 16 (19%), 4.1 s, 18 s left"): empty with
+// --quiet or where stderr is not a terminal. total = 0: a count without a total.
+std::function<void(std::size_t, std::size_t)> progress_line(const Common& c, const char* stage);
 // "1.50 GiB"
 std::string gigabytes(std::size_t bytes);
 // The share of physical memory a job may plan for when --memory is not given.
@@ -105,6 +112,10 @@ class RunReport;
 // Reads, thins and writes one file, filling `report` (thin and demo).
 void thin_file(const std::string& input, const std::string& output, const Common& c, RunReport& report,
                StageTimer& timer);
+// The output of thin from moved points in input order: the input read again chunk by chunk, each
+// point replaced, through the sink (committed at the end); InputError where the input changed.
+void write_thinned(const std::string& input, io::ChunkSink& sink, std::size_t n, MovedInInputOrder& moved,
+                   const Common& c);
 
 // The subcommands, one file each.
 Command add_info(CLI::App& app);
@@ -115,5 +126,7 @@ Command add_register(CLI::App& app);
 Command add_curve(CLI::App& app);
 Command add_contour(CLI::App& app);
 Command add_demo(CLI::App& app);
+Command add_plan(CLI::App& app);
+Command add_merge(CLI::App& app);
 
 }  // namespace lsproj::cli

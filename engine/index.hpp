@@ -67,7 +67,13 @@ class SpatialIndex {
     return {xs_, ys_, zs_, single_stride_, single_scale_, single_leaves_, !xs_.empty()};
   }
 
-  // Whether the reordered columns live in mapped temporary files (built out of core).
+  // Writes the index into `dir` (which must exist): its columns and node tables, as open() reads
+  // them back; throws OutputError. The files are for this build of lsproj (their header says so).
+  void save(const std::string& dir) const;
+  // The index save() wrote into `dir`, its columns mapped read-only; throws InputError.
+  static SpatialIndex open(const std::string& dir);
+
+  // Whether the reordered columns live in mapped files (built out of core, or opened).
   bool out_of_core() const { return !mapped_.empty(); }
   // Drops the resident pages of the mapped columns (their data stays on disk); nothing in memory.
   void release_pages() const;

@@ -55,6 +55,7 @@ class OutOfCoreIndexBuilder {
       : spill_(spill),
         subtree_points_(std::max<std::size_t>(1, how.subtree_points)),
         collect_limit_(std::max<std::size_t>(2, how.collect_limit)),
+        progress_(how.progress),
         stats_(stats) {
     const std::size_t leaf_size = how.leaf_size;
     const std::size_t n = spill.size();
@@ -91,7 +92,10 @@ class OutOfCoreIndexBuilder {
         ++stats_.streamed_levels;
       }
     }
-    for (const Segment& s : level) build_subtree(current, s);
+    for (std::size_t k = 0; k < level.size(); ++k) {
+      build_subtree(current, level[k]);
+      if (progress_) progress_(k + 1, level.size());
+    }
     detail::merge_above(ix_.nodes_, 0, (std::size_t{1} << top) - 1, ix_.origin_);
     ix_.build_records();
     ix_.build_single();
@@ -205,6 +209,7 @@ class OutOfCoreIndexBuilder {
 
   PointSpill& spill_;
   std::size_t subtree_points_, collect_limit_;
+  std::function<void(std::size_t, std::size_t)> progress_;
   OutOfCoreBuildStats& stats_;
   std::size_t depth_ = 0;
   SpatialIndex ix_;

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 namespace lsproj {
@@ -51,6 +52,7 @@ struct OutOfCoreBuild {
   std::size_t subtree_points = std::size_t{1} << 22;  // the most points loaded at once
   std::size_t collect_limit = std::size_t{1} << 20;   // a median's candidates collected once this few
   std::size_t leaf_size = SpatialIndex::kDefaultLeafSize;
+  std::function<void(std::size_t, std::size_t)> progress;  // (subtrees built, of how many)
 };
 
 // Builds the index of the spilled points (on the calling task arena). The records file is consumed.

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <utility>
@@ -115,17 +116,39 @@ MappedBuffer::MappedBuffer(TempFile file, std::uint64_t bytes) : file_(std::move
   }
 }
 
+MappedBuffer MappedBuffer::read_only(const std::string& path) {
+  MappedBuffer m;
+  m.named_fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (m.named_fd_ < 0) throw InputError(path, "", std::string("cannot open: ") + std::strerror(errno));
+  const off_t size = ::lseek(m.named_fd_, 0, SEEK_END);
+  if (size < 0) throw InputError(path, "", std::string("cannot read: ") + std::strerror(errno));
+  m.bytes_ = static_cast<std::uint64_t>(size);
+  if (m.bytes_ == 0) return m;
+  m.data_ = ::mmap(nullptr, m.bytes_, PROT_READ, MAP_SHARED, m.named_fd_, 0);
+  if (m.data_ == MAP_FAILED) {
+    m.data_ = nullptr;
+    throw InputError(path, "", std::string("cannot map: ") + std::strerror(errno));
+  }
+  return m;
+}
+
 MappedBuffer::~MappedBuffer() {
   if (data_) ::munmap(data_, bytes_);
+  if (named_fd_ >= 0) ::close(named_fd_);
 }
 
 MappedBuffer::MappedBuffer(MappedBuffer&& o) noexcept
-    : file_(std::move(o.file_)), data_(std::exchange(o.data_, nullptr)), bytes_(std::exchange(o.bytes_, 0)) {}
+    : file_(std::move(o.file_)),
+      named_fd_(std::exchange(o.named_fd_, -1)),
+      data_(std::exchange(o.data_, nullptr)),
+      bytes_(std::exchange(o.bytes_, 0)) {}
 
 MappedBuffer& MappedBuffer::operator=(MappedBuffer&& o) noexcept {
   if (this != &o) {
     if (data_) ::munmap(data_, bytes_);
+    if (named_fd_ >= 0) ::close(named_fd_);
     file_ = std::move(o.file_);
+    named_fd_ = std::exchange(o.named_fd_, -1);
     data_ = std::exchange(o.data_, nullptr);
     bytes_ = std::exchange(o.bytes_, 0);
   }
@@ -159,6 +182,24 @@ void TempWriter::flush() {
   file_->write_at(offset_, buffer_.data(), used_);
   offset_ += used_;
   used_ = 0;
+}
+
+void write_whole_file(const std::string& path, const void* data, std::uint64_t bytes,
+                      const std::function<void()>& release) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw OutputError(path, std::string("cannot create: ") + std::strerror(errno));
+  constexpr std::uint64_t kPiece = std::uint64_t{64} << 20;
+  const auto* p = static_cast<const char*>(data);
+  for (std::uint64_t at = 0; at < bytes; at += kPiece) {
+    const std::size_t n = static_cast<std::size_t>(std::min(kPiece, bytes - at));
+    if (std::fwrite(p + at, 1, n, f) != n) {
+      const int err = errno;
+      std::fclose(f);
+      throw OutputError(path, std::string("cannot write: ") + std::strerror(err));
+    }
+    if (release) release();
+  }
+  if (std::fclose(f) != 0) throw OutputError(path, std::string("cannot write: ") + std::strerror(errno));
 }
 
 std::string temp_dir_for(const std::string& temp_option, const std::string& output_path) {

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
@@ -51,6 +52,8 @@ class MappedBuffer {
   MappedBuffer() = default;
   MappedBuffer(const std::string& dir, std::uint64_t bytes);
   MappedBuffer(TempFile file, std::uint64_t bytes);  // the file's first `bytes` (already written)
+  // A named file mapped read-only (as<T> must then only be read); throws InputError.
+  static MappedBuffer read_only(const std::string& path);
   ~MappedBuffer();
   MappedBuffer(MappedBuffer&& o) noexcept;
   MappedBuffer& operator=(MappedBuffer&& o) noexcept;
@@ -67,6 +70,7 @@ class MappedBuffer {
 
  private:
   TempFile file_;
+  int named_fd_ = -1;  // read_only(): the named file's descriptor
   void* data_ = nullptr;
   std::uint64_t bytes_ = 0;
 };
@@ -85,6 +89,11 @@ class TempWriter {
   std::vector<std::uint8_t> buffer_;
   std::size_t used_ = 0;
 };
+
+// Writes `bytes` from `data` to a new file at `path` (replacing it) in pieces, calling release() after
+// each (a mapped source drops its pages); throws OutputError.
+void write_whole_file(const std::string& path, const void* data, std::uint64_t bytes,
+                      const std::function<void()>& release = {});
 
 // The directory of an out-of-core job's temporaries: --temp, else the output's directory.
 std::string temp_dir_for(const std::string& temp_option, const std::string& output_path);

@@ -50,7 +50,7 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
 }
 
 RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                       const RunOptions& options, const OutOfCorePlan& plan, std::span<double> moved,
+                       const RunOptions& options, const OutOfCorePlan& plan, const MappedBuffer& moved,
                        FastCounters* counters) {
   const CloudView cloud = spill.columns(), points = index.points();
   tbb::enumerable_thread_specific<RunStats> stats;
@@ -62,7 +62,7 @@ RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const
     RunOptions run = options;
     if (options.progress)
       run.progress = [&, done](std::size_t k, std::size_t) { options.progress(done + k, index.size()); };
-    double* out = moved.data() + 3 * std::size_t{s.begin};
+    double* out = static_cast<double*>(moved.data()) + 3 * std::size_t{s.begin};
     project_each(cloud, queries, params, std::nullopt, run, &index, counters,
                  [&](std::size_t i, const Projection& r) {
                    out[3 * i] = r.point.x();
@@ -73,6 +73,7 @@ RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const
     done += n;
     index.release_pages();
     spill.release_pages();
+    moved.release();
   }
   RunStats total;
   for (const RunStats& s : stats) total.add(s);

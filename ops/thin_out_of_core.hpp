@@ -29,9 +29,10 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads);
 
 // The moved points of the spilled cloud (index built over it by build_out_of_core_index): each
 // top-level subtree's points projected onto the whole cloud in turn. Returns the projections'
-// counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives them.
+// counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives them,
+// its pages dropped after each subtree like the index's.
 RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                       const RunOptions& options, const OutOfCorePlan& plan, std::span<double> moved,
+                       const RunOptions& options, const OutOfCorePlan& plan, const MappedBuffer& moved,
                        FastCounters* counters);
 
 // The moved points in input order, read sequentially: bucketed by input index through a temporary

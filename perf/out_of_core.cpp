@@ -3,6 +3,10 @@
 // (/usr/bin/time's maximum RSS), temporary bytes. Each run is `lsproj thin` as a user runs it.
 //
 //   out_of_core LSPROJ DIR RECORD.json [--points 10000000,30000000] [--memory 4G] [--in-memory-max N]
+//               [--carry]
+//
+// --carry keeps the rows of RECORD.json's earlier runs (each row names its commit and date) for the
+// sizes and budgets this run does not measure, so that a long table can be measured in pieces.
 //
 // The scans (binary PLY, x y z doubles) are the wave of lsproj demo, noise 0.25 mean spacings along
 // the normals, written a million points at a time; the scan and the outputs are removed after each N.
@@ -10,6 +14,7 @@
 #include "ops/synthetic.hpp"
 #include "record.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -69,21 +74,38 @@ bool same_bytes(const std::string& a, const std::string& b) {
 
 int main(int argc, char** argv) {
   if (argc < 4) {
-    std::cerr << "usage: out_of_core LSPROJ DIR RECORD.json [--points N,N,...] [--memory SIZE] [--in-memory-max N]\n";
+    std::cerr << "usage: out_of_core LSPROJ DIR RECORD.json [--points N,N,...] [--memory SIZE] "
+                 "[--in-memory-max N]\n";
     return 2;
   }
   const std::string lsproj = argv[1], dir = argv[2], record = argv[3];
   std::vector<std::size_t> sizes = {10000000, 30000000};
   std::string memory = "4G";
   std::size_t in_memory_max = 30000000;
+  bool carry = false;
+  for (int i = 4; i < argc; ++i)
+    if (std::string(argv[i]) == "--carry") carry = true;
   for (int i = 4; i + 1 < argc; i += 2) {
     const std::string key = argv[i];
+    if (key == "--carry") {
+      --i;
+      continue;
+    }
     if (key == "--points") sizes = sizes_of(argv[i + 1]);
     if (key == "--memory") memory = argv[i + 1];
     if (key == "--in-memory-max") in_memory_max = std::stoull(argv[i + 1]);
   }
   std::filesystem::create_directories(dir);
   nlohmann::ordered_json rows = nlohmann::json::array();
+  nlohmann::ordered_json carried = nlohmann::json::array();
+  if (carry && std::filesystem::exists(record))
+    for (const auto& r : nlohmann::ordered_json::parse(std::ifstream(record))["rows"]) {
+      const bool measured_again =
+          std::find(sizes.begin(), sizes.end(), r["points"].get<std::size_t>()) != sizes.end() &&
+          (r["mode"] == "in_memory" || r.value("budget", std::string()) == memory);
+      if (!measured_again) carried.push_back(r);
+    }
+  const char* commit = std::getenv("LSPROJ_COMMIT");
   for (const std::size_t n : sizes) {
     const std::string scan = dir + "/scan.ply", mem = dir + "/thin-mem.ply", ooc = dir + "/thin-ooc.ply";
     write_scan(scan, n);
@@ -95,7 +117,10 @@ int main(int argc, char** argv) {
                                   {"points_per_s", static_cast<double>(n) / r.wall_s},
                                   {"peak_rss_bytes", r.peak_rss_bytes},
                                   {"seconds", r.report["seconds"]},
-                                  {"min_support", r.report["params"]["min_support"]}};
+                                  {"min_support", r.report["params"]["min_support"]},
+                                  {"budget", mode == std::string("in_memory") ? std::string() : memory},
+                                  {"commit", commit ? commit : "unknown"},
+                                  {"date", perf::now_utc()}};
       if (r.report.contains("out_of_core")) j["out_of_core"] = r.report["out_of_core"];
       return j;
     };
@@ -111,7 +136,10 @@ int main(int argc, char** argv) {
     std::filesystem::remove(scan);
     std::filesystem::remove(mem);
     std::filesystem::remove(ooc);
-    perf::write_record(record, "out_of_core", argc, argv, rows);  // after every size: a partial record survives
+    nlohmann::ordered_json all = carried;
+    for (const auto& r : rows) all.push_back(r);
+    perf::write_record(record, "out_of_core", argc, argv,
+                       all);  // after every size: a partial record survives
   }
   return 0;
 }

@@ -98,6 +98,37 @@ def table_min_support_rule(doc):
     return f"{doc['scan']}.\n\n" + md_table(["code", "wall s", "queries/s", "exact pass 1", "m heaviest", "peak GB"], rows)
 
 
+def table_out_of_core(doc):
+    """Whole thinning jobs: one row a run; the fitted exponent of time in N and the 10^9 projection
+    from the out-of-core runs (or every run where there are fewer than two)."""
+    import math
+    rows, fit = [], []
+    for r in doc["rows"]:
+        ooc = r.get("out_of_core")
+        same = r.get("same_bytes_as_in_memory")
+        rows.append([f"{r['points']:,}", "out of core" if ooc else "in memory",
+                     f"{r['memory']['budget_bytes'] / 2**30:.1f}",
+                     f"{r['wall_s']:.0f}", f"{r['points_per_s']:,.0f}", f"{r['peak_rss_bytes'] / 1e9:.2f}",
+                     f"{ooc['temp_bytes_written'] / 1e9:.1f}" if ooc else "—",
+                     ooc["subtrees"] if ooc else "—", "yes" if same else ("no" if same is False else "—")])
+        if ooc:
+            fit.append((r["points"], r["wall_s"], ooc["temp_bytes_written"]))
+    text = md_table(["points", "mode", "budget GiB", "wall s", "points/s", "peak RSS GB", "temp written GB",
+                     "subtrees", "same bytes as in memory"], rows)
+    if len(fit) >= 2:
+        xs = [math.log(n) for n, _, _ in fit]
+        ys = [math.log(t) for _, t, _ in fit]
+        mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+        b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+        a = my - b * mx
+        n_big, (n_last, _, w_last) = 1e9, fit[-1]
+        text += (f"\nOut-of-core wall time fitted as a power of N: exponent {b:.3f} over {len(fit)} runs. "
+                 f"Projected for 10^9 points: {math.exp(a + b * math.log(n_big)) / 3600:.1f} h, "
+                 f"{w_last / n_last * n_big / 1e9:.0f} GB of temporary writes (at the largest run's "
+                 f"{w_last / n_last:.0f} bytes a point).\n")
+    return text
+
+
 def table_register(doc):
     keys = list(doc["rows"][0].keys())
     return md_table(keys, [[f"{r[k]:.4g}" if isinstance(r[k], float) else r[k] for k in keys] for r in doc["rows"]])
@@ -149,7 +180,7 @@ def table_figures(_doc):
 
 
 TABLES = {"figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
-          "min-support-rule": table_min_support_rule, "register": table_register, "throughput": table_register,
+          "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
 

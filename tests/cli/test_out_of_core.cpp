@@ -50,7 +50,9 @@ std::string budget_for(std::size_t more) {
   return std::to_string(smallest_out_of_core_budget(kPoints, 2) + more * 192);
 }
 
-nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_bytes(path)); }
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(read_bytes(path));
+}
 
 }  // namespace
 
@@ -80,8 +82,8 @@ TEST_CASE("thin out of core: the same bytes for 1 and 2 threads, any budget and 
   write_scans(dir);
   const std::string in = dir + "/scan.ply", a = dir + "/a.ply", b = dir + "/b.ply", c = dir + "/c.ply";
   REQUIRE(run_cli({"thin", in, "-o", a, "--threads", "1", "--memory", budget_for(2000), "--quiet"}) == 0);
-  REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--memory", budget_for(16000), "--chunk-size", "333",
-                   "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", b, "--threads", "2", "--memory", budget_for(16000), "--chunk-size",
+                   "333", "--quiet"}) == 0);
   REQUIRE(run_cli({"thin", in, "-o", c, "--threads", "2", "--quiet"}) == 0);
   CHECK(read_bytes(a) == read_bytes(b));
   CHECK(read_bytes(a) == read_bytes(c));
@@ -93,11 +95,11 @@ TEST_CASE("thin out of core: a budget too small even out of core is refused, and
   write_scans(dir);
   const std::string in = dir + "/scan.ply", out = dir + "/out.ply";
   const std::size_t smallest = smallest_out_of_core_budget(kPoints, 2);
-  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", std::to_string(smallest - 1), "--quiet"}) ==
-        2);
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", std::to_string(smallest - 1),
+                 "--quiet"}) == 2);
   CHECK_FALSE(exists(out));
-  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", std::to_string(smallest / (1 << 20) + 1) + "M",
-                 "--quiet"}) == 0);
+  CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory",
+                 std::to_string(smallest / (1 << 20) + 1) + "M", "--quiet"}) == 0);
   // The in-memory job's reader must not have been given up before the budget was crossed.
   CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", "1K", "--quiet"}) == 2);
 }
@@ -109,4 +111,20 @@ TEST_CASE("thin out of core: a temporary directory that does not exist is exit 4
   CHECK(run_cli({"thin", in, "-o", out, "--threads", "2", "--memory", budget_for(0), "--temp",
                  dir + "/missing", "--quiet"}) == 4);
   CHECK_FALSE(exists(out));
+}
+
+TEST_CASE("thin out of core: 200,000 points in 32 or more subtrees, the in-memory bytes") {
+  const auto dir = temp_dir("cli_ooc_large");
+  constexpr std::size_t n = 200000;
+  io::write_cloud(dir + "/scan.ply", noisy_wave(n, 0.1, 0.0005, 9), io::Layout{});
+  const std::string in = dir + "/scan.ply", mem = dir + "/mem.ply", ooc = dir + "/ooc.ply",
+                    report = dir + "/r.json";
+  REQUIRE(run_cli({"thin", in, "-o", mem, "--threads", "2", "--quiet"}) == 0);
+  const std::string budget = std::to_string(smallest_out_of_core_budget(n, 2) + 2000 * 192);
+  REQUIRE(run_cli({"thin", in, "-o", ooc, "--threads", "2", "--memory", budget, "--quiet", "--report",
+                   report}) == 0);
+  const auto r = read_json(report);
+  CHECK(r["out_of_core"]["subtrees"].get<std::size_t>() >= 32);
+  CHECK(r["out_of_core"]["streamed_levels"].get<std::size_t>() >= 5);
+  CHECK(read_bytes(mem) == read_bytes(ooc));
 }

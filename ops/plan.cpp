@@ -1,0 +1,283 @@
+#include "ops/plan.hpp"
+
+#include "engine/fit.hpp"
+#include "engine/temp_storage.hpp"
+
+#include <lsproj/errors.hpp>
+
+#include <nlohmann/json.hpp>
+#include <tbb/enumerable_thread_specific.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace lsproj {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kFormat = "lsproj-plan 1";
+constexpr std::size_t kSamplesPerSubtree = 256;
+
+std::string in_dir(const std::string& dir, const std::string& name) { return (fs::path(dir) / name).string(); }
+
+// Writes a file whole under a temporary name, then renames it into place.
+void write_atomically(const std::string& path, const void* data, std::uint64_t bytes) {
+  const std::string temp = path + ".partial-" + std::to_string(::getpid());
+  write_whole_file(temp, data, bytes);
+  std::error_code ec;
+  fs::rename(temp, path, ec);
+  if (ec) {
+    fs::remove(temp);
+    throw OutputError(path, "cannot rename into place: " + ec.message());
+  }
+}
+
+void write_json(const std::string& path, const nlohmann::ordered_json& j) {
+  const std::string text = j.dump(2) + "\n";
+  write_atomically(path, text.data(), text.size());
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "missing");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, "", std::string("not valid JSON: ") + e.what());
+  }
+}
+
+std::string new_plan_id() {
+  std::random_device rd;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%08x%08x", rd(), rd());
+  return buf;
+}
+
+nlohmann::ordered_json params_json(const ResolvedParams& p) {
+  return {{"h", p.h},         {"eps", p.eps},         {"max_iters", p.max_iters},  {"min_support", p.min_support},
+          {"fit", name_of(p.fit)}, {"spacing", p.spacing}, {"noise", p.noise}, {"auto_scale", p.auto_scale}};
+}
+
+ResolvedParams params_from(const nlohmann::json& j) {
+  ResolvedParams p;
+  p.h = j.at("h").get<double>();
+  p.eps = j.at("eps").get<double>();
+  p.max_iters = j.at("max_iters").get<int>();
+  p.min_support = j.at("min_support").get<std::size_t>();
+  p.fit = parse_fit(j.at("fit").get<std::string>()).value_or(Fit::quadric);
+  p.spacing = j.at("spacing").get<double>();
+  p.noise = j.at("noise").get<double>();
+  p.auto_scale = j.at("auto_scale").get<bool>();
+  return p;
+}
+
+// The input's columns (input order) as the part runs map them.
+CloudView input_columns(const std::vector<MappedBuffer>& cols, std::size_t n) {
+  return {cols[0].as<const double>(n), cols[1].as<const double>(n), cols[2].as<const double>(n)};
+}
+
+}  // namespace
+
+std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
+                                    const RunOptions& options, std::size_t subtree_points, std::size_t parts) {
+  const std::vector<SubtreeRange> subtrees = top_subtrees(index, subtree_points);
+  const CloudView points = index.points();
+  std::vector<double> cost(subtrees.size());
+  for (std::size_t s = 0; s < subtrees.size(); ++s) {
+    const std::size_t n = subtrees[s].end - subtrees[s].begin, stride = std::max<std::size_t>(1, n / kSamplesPerSubtree);
+    Cloud sample;
+    for (std::size_t k = subtrees[s].begin; k < subtrees[s].end; k += stride) {
+      sample.x.push_back(points.x[k]);
+      sample.y.push_back(points.y[k]);
+      sample.z.push_back(points.z[k]);
+    }
+    FastCounters fast;
+    RunOptions run = options;
+    run.progress = {};
+    tbb::enumerable_thread_specific<double> support;
+    project_each(spill.columns(), sample.view(), params, std::nullopt, run, &index, &fast,
+                 [&](std::size_t, const Projection& r) { support.local() += static_cast<double>(r.support); });
+    double supports = 0.0;
+    for (double v : support) supports += v;
+    // Per query: the points weighed in pass 1 (a leaf of about 128), the far nodes bounded, and the
+    // final set's size (the fit); scaled to the subtree's points.
+    const double per_query = (128.0 * static_cast<double>(fast.leaves_weighed) +
+                              16.0 * static_cast<double>(fast.nodes_bounded) + 4.0 * supports) /
+                             static_cast<double>(sample.size());
+    cost[s] = per_query * static_cast<double>(n);
+    index.release_pages();
+    spill.release_pages();
+  }
+  double total = 0.0;
+  for (double c : cost) total += c;
+  std::vector<PlanPart> out(std::min(parts, subtrees.size()));
+  double done = 0.0;
+  std::size_t s = 0;
+  for (std::size_t p = 0; p < out.size(); ++p) {
+    out[p].part = p;
+    const double target = total * static_cast<double>(p + 1) / static_cast<double>(out.size());
+    const std::size_t must_leave = out.size() - p - 1;  // subtrees the later parts need, one each
+    while (s < subtrees.size() - must_leave &&
+           (out[p].subtrees.empty() || p + 1 == out.size() || done + 0.5 * cost[s] <= target)) {
+      out[p].subtrees.push_back(subtrees[s]);
+      out[p].points += subtrees[s].end - subtrees[s].begin;
+      out[p].cost += cost[s];
+      done += cost[s++];
+    }
+  }
+  return out;
+}
+
+void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& index) {
+  std::error_code ec;
+  fs::create_directories(plan.dir, ec);
+  if (ec) throw OutputError(plan.dir, "cannot create the plan directory: " + ec.message());
+  fs::remove(in_dir(plan.dir, "manifest.json"));  // an old plan is incomplete from here on
+  for (const auto& entry : fs::directory_iterator(plan.dir))  // and its parts' results are stale
+    if (entry.path().filename().string().rfind("part-", 0) == 0) fs::remove(entry.path());
+  const CloudView cols = spill.columns();
+  const auto release = [&] { spill.release_pages(); };
+  write_whole_file(in_dir(plan.dir, "input.x"), cols.x.data(), cols.x.size_bytes(), release);
+  write_whole_file(in_dir(plan.dir, "input.y"), cols.y.data(), cols.y.size_bytes(), release);
+  write_whole_file(in_dir(plan.dir, "input.z"), cols.z.data(), cols.z.size_bytes(), release);
+  index.save(plan.dir);
+  nlohmann::ordered_json parts = nlohmann::json::array();
+  for (const PlanPart& p : plan.parts) {
+    nlohmann::ordered_json subtrees = nlohmann::json::array();
+    for (const SubtreeRange& s : p.subtrees) subtrees.push_back({s.node, s.begin, s.end});
+    parts.push_back({{"part", p.part}, {"points", p.points}, {"cost", p.cost}, {"subtrees", subtrees}});
+  }
+  write_json(in_dir(plan.dir, "manifest.json"), {{"format", kFormat},
+                                                 {"id", plan.id.empty() ? new_plan_id() : plan.id},
+                                                 {"input", plan.input},
+                                                 {"input_bytes", plan.input_bytes},
+                                                 {"points", plan.points},
+                                                 {"params", params_json(plan.params)},
+                                                 {"parts", parts}});
+}
+
+Plan read_plan(const std::string& dir) {
+  const std::string path = in_dir(dir, "manifest.json");
+  const nlohmann::json j = read_json(path);
+  try {
+    if (j.at("format").get<std::string>() != kFormat) throw InputError(path, "", "not a plan of this lsproj");
+    Plan p;
+    p.dir = dir;
+    p.id = j.at("id").get<std::string>();
+    p.input = j.at("input").get<std::string>();
+    p.input_bytes = j.at("input_bytes").get<std::uint64_t>();
+    p.points = j.at("points").get<std::size_t>();
+    p.params = params_from(j.at("params"));
+    for (const auto& jp : j.at("parts")) {
+      PlanPart part;
+      part.part = jp.at("part").get<std::size_t>();
+      part.points = jp.at("points").get<std::size_t>();
+      part.cost = jp.at("cost").get<double>();
+      for (const auto& s : jp.at("subtrees"))
+        part.subtrees.push_back({s.at(0).get<std::size_t>(), s.at(1).get<std::uint32_t>(), s.at(2).get<std::uint32_t>()});
+      p.parts.push_back(std::move(part));
+    }
+    return p;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, "", std::string("not a complete plan manifest: ") + e.what());
+  }
+}
+
+std::string part_points_path(const Plan& plan, std::size_t part) {
+  char name[32];
+  std::snprintf(name, sizeof name, "part-%04zu.xyz64", part);
+  return in_dir(plan.dir, name);
+}
+
+std::string part_report_path(const Plan& plan, std::size_t part) {
+  char name[32];
+  std::snprintf(name, sizeof name, "part-%04zu.json", part);
+  return in_dir(plan.dir, name);
+}
+
+RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options, FastCounters* counters,
+                  double* seconds) {
+  if (part >= plan.parts.size())
+    throw InputError(in_dir(plan.dir, "manifest.json"), "",
+                     "the plan has parts 0 to " + std::to_string(plan.parts.size() - 1) + ", not " + std::to_string(part));
+  const auto start = std::chrono::steady_clock::now();
+  const SpatialIndex index = SpatialIndex::open(plan.dir);
+  std::vector<MappedBuffer> cols;
+  for (const char* name : {"input.x", "input.y", "input.z"})
+    cols.push_back(MappedBuffer::read_only(in_dir(plan.dir, name)));
+  for (const auto& c : cols)
+    if (c.size() != plan.points * sizeof(double))
+      throw InputError(in_dir(plan.dir, "input.x"), "", "not the plan's point count");
+  const CloudView cloud = input_columns(cols, plan.points), points = index.points();
+  const PlanPart& p = plan.parts[part];
+  std::vector<double> moved(3 * p.points);
+  tbb::enumerable_thread_specific<RunStats> stats;
+  std::size_t offset = 0;
+  for (const SubtreeRange& s : p.subtrees) {
+    const std::size_t n = s.end - s.begin;
+    const CloudView queries{points.x.subspan(s.begin, n), points.y.subspan(s.begin, n), points.z.subspan(s.begin, n)};
+    double* out = moved.data() + 3 * offset;
+    project_each(cloud, queries, plan.params, std::nullopt, options, &index, counters,
+                 [&](std::size_t i, const Projection& r) {
+                   out[3 * i] = r.point.x();
+                   out[3 * i + 1] = r.point.y();
+                   out[3 * i + 2] = r.point.z();
+                   stats.local().add(r);
+                 });
+    offset += n;
+    index.release_pages();
+    for (const auto& c : cols) c.release();
+  }
+  RunStats total;
+  for (const RunStats& s : stats) total.add(s);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (seconds) *seconds = secs;
+  write_atomically(part_points_path(plan, part), moved.data(), moved.size() * sizeof(double));
+  write_json(part_report_path(plan, part), {{"plan", plan.id},
+                                            {"part", part},
+                                            {"points", p.points},
+                                            {"cost", p.cost},
+                                            {"seconds", secs},
+                                            {"queries_per_second", static_cast<double>(p.points) / secs}});
+  return total;
+}
+
+MappedBuffer gather_parts(const Plan& plan) {
+  std::string problems;
+  for (const PlanPart& p : plan.parts) {
+    const std::string why = [&]() -> std::string {
+      const std::string report = part_report_path(plan, p.part), points = part_points_path(plan, p.part);
+      if (!fs::exists(report) || !fs::exists(points)) return "missing";
+      try {
+        const nlohmann::json j = read_json(report);
+        if (j.at("plan").get<std::string>() != plan.id) return "from another plan (" + j.at("plan").get<std::string>() + ")";
+      } catch (const std::exception&) {
+        return "its report is unreadable";
+      }
+      if (fs::file_size(points) != p.points * 3 * sizeof(double)) return "incomplete";
+      return "";
+    }();
+    if (!why.empty()) problems += (problems.empty() ? "" : ", ") + ("part " + std::to_string(p.part) + " " + why);
+  }
+  if (!problems.empty()) throw InputError(plan.dir, "", "cannot merge: " + problems + " (rerun those parts)");
+  MappedBuffer moved(plan.dir, std::uint64_t{plan.points} * 3 * sizeof(double));
+  auto* out = static_cast<char*>(moved.data());
+  for (const PlanPart& p : plan.parts) {
+    const MappedBuffer part = MappedBuffer::read_only(part_points_path(plan, p.part));
+    std::memcpy(out + std::uint64_t{p.begin()} * 3 * sizeof(double), part.data(), part.size());
+    part.release();
+    moved.release();
+  }
+  return moved;
+}
+
+}  // namespace lsproj
