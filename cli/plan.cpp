@@ -1,10 +1,10 @@
 // lsproj plan INPUT --parts N -o PLAN_DIR: the shared part of a thinning job split across machines
 // (ops/plan.hpp), built in one streaming pass: the index, the parameters and the parts.
+#include "ops/plan.hpp"
 #include "cli/command.hpp"
 #include "cli/report.hpp"
 #include "engine/auto_params.hpp"
 #include "io/format.hpp"
-#include "ops/plan.hpp"
 #include "ops/thin_out_of_core.hpp"
 
 #include <lsproj/errors.hpp>
@@ -45,11 +45,12 @@ int run_plan(const Args& a) {
   const int threads = thread_count(c.run);
   const OutOfCorePlan budget = plan_out_of_core(n, c.memory_budget, threads);
   if (budget.subtree_points == 0)
-    throw UsageError("the memory budget of " + gigabytes(c.memory_budget) + " is too small for " + std::to_string(n) +
-                     " points: the smallest budget that works is --memory " +
+    throw UsageError("the memory budget of " + gigabytes(c.memory_budget) + " is too small for " +
+                     std::to_string(n) + " points: the smallest budget that works is --memory " +
                      std::to_string(smallest_out_of_core_budget(n, threads) / (1 << 20) + 1) + "M");
   // Subtrees small enough that the parts can be balanced: at least 8 a part.
-  const std::size_t subtree_points = std::max<std::size_t>(1, std::min(budget.subtree_points, n / (8 * parts)));
+  const std::size_t subtree_points =
+      std::max<std::size_t>(1, std::min(budget.subtree_points, n / (8 * parts)));
   tbb::task_arena arena(threads);
   OutOfCoreBuildStats build;
   const SpatialIndex index = timer.time("index", [&] {
@@ -63,7 +64,9 @@ int run_plan(const Args& a) {
   plan.input = std::filesystem::absolute(input).string();
   plan.input_bytes = std::filesystem::file_size(input);
   plan.points = n;
-  timer.time("spacing", [&] { plan.params = resolve(c.params, spill.columns(), index, c.run); });
+  timer.time("spacing", [&] {
+    plan.params = resolve(c.params, spill.columns(), index, c.run, [&] { spill.release_pages(); });
+  });
   timer.time("balance",
              [&] { plan.parts = balance_parts(spill, index, plan.params, c.run, subtree_points, parts); });
   timer.time("write", [&] { write_plan(plan, spill, index); });
@@ -74,17 +77,20 @@ int run_plan(const Args& a) {
   report["points"] = n;
   nlohmann::ordered_json part_rows = nlohmann::json::array();
   for (const PlanPart& p : written.parts)
-    part_rows.push_back({{"part", p.part}, {"points", p.points}, {"subtrees", p.subtrees.size()}, {"cost", p.cost}});
+    part_rows.push_back(
+        {{"part", p.part}, {"points", p.points}, {"subtrees", p.subtrees.size()}, {"cost", p.cost}});
   report["parts"] = part_rows;
   Prepared prep;
   prep.params = written.params;
   report.set_prepared(c, prep);
   report.finish(timer);
   if (!c.quiet)
-    std::printf("planned %zu points into %zu parts in %s (h = %.4g, min-support %zu): run 'lsproj thin --plan %s --part I' "
-                "for I in 0..%zu, then 'lsproj merge %s -o OUTPUT'\n",
-                n, written.parts.size(), dir.c_str(), written.params.h, written.params.min_support, dir.c_str(),
-                written.parts.size() - 1, dir.c_str());
+    std::printf(
+        "planned %zu points into %zu parts in %s (h = %.4g, min-support %zu): run 'lsproj thin --plan %s "
+        "--part I' "
+        "for I in 0..%zu, then 'lsproj merge %s -o OUTPUT'\n",
+        n, written.parts.size(), dir.c_str(), written.params.h, written.params.min_support, dir.c_str(),
+        written.parts.size() - 1, dir.c_str());
   return 0;
 }
 
@@ -137,11 +143,13 @@ int run_merge(const Args& a) {
     sum += s;
   }
   report["parts"] = rows;
-  report["load_balance"] = {{"slowest_seconds", slowest},
-                            {"mean_seconds", sum / static_cast<double>(plan.parts.size())},
-                            {"slowest_over_mean", sum > 0 ? slowest * static_cast<double>(plan.parts.size()) / sum : 0.0}};
+  report["load_balance"] = {
+      {"slowest_seconds", slowest},
+      {"mean_seconds", sum / static_cast<double>(plan.parts.size())},
+      {"slowest_over_mean", sum > 0 ? slowest * static_cast<double>(plan.parts.size()) / sum : 0.0}};
   report.finish(timer);
-  if (!c.quiet) std::printf("merged %zu parts (%zu points) into %s\n", plan.parts.size(), plan.points, output.c_str());
+  if (!c.quiet)
+    std::printf("merged %zu parts (%zu points) into %s\n", plan.parts.size(), plan.points, output.c_str());
   return 0;
 }
 
@@ -149,10 +157,12 @@ int run_merge(const Args& a) {
 
 Command add_plan(CLI::App& app) {
   Command c;
-  c.app = app.add_subcommand("plan", "Split a thinning job into parts for a cluster: index, parameters and parts");
+  c.app = app.add_subcommand("plan",
+                             "Split a thinning job into parts for a cluster: index, parameters and parts");
   positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las)");
   value_option(c, "--parts", "N", "how many parts (a Slurm array of N tasks)")->required();
-  value_option(c, "-o,--output", "PLAN_DIR", "the plan's directory, on a file system every node sees")->required();
+  value_option(c, "-o,--output", "PLAN_DIR", "the plan's directory, on a file system every node sees")
+      ->required();
   add_projection_options(c);
   add_run_options(c);
   c.run = run_plan;
@@ -163,10 +173,12 @@ Command add_merge(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("merge", "Write the output of a planned job once every part has run");
   positional(c, "PLAN_DIR", "the plan's directory (lsproj plan)");
-  value_option(c, "-o,--output", "OUTPUT", "the thinned scan, as 'lsproj thin INPUT -o OUTPUT' writes it")->required();
+  value_option(c, "-o,--output", "OUTPUT", "the thinned scan, as 'lsproj thin INPUT -o OUTPUT' writes it")
+      ->required();
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group("Run");
   value_option(c, "--memory", "SIZE", "memory budget (default 90 % of physical memory)")->group("Run");
-  value_option(c, "--report", "FILE.json", "times, and each part's points and seconds (load balance)")->group("Run");
+  value_option(c, "--report", "FILE.json", "times, and each part's points and seconds (load balance)")
+      ->group("Run");
   flag_option(c, "--quiet", "no summary")->group("Run");
   c.run = run_merge;
   return c;

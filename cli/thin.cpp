@@ -101,7 +101,7 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
   });
   Prepared prep;
   timer.time("spacing", [&] {
-    prep.params = resolve(c.params, spill.columns(), index, c.run);
+    prep.params = resolve(c.params, spill.columns(), index, c.run, [&] { spill.release_pages(); });
     spill.release_pages();
     index.release_pages();
   });

@@ -18,6 +18,9 @@ constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
 constexpr double kSupportScale = 36.0;  // m = kSupportScale (1 + noise / spacing)^3
 constexpr double kRadiusToScale = 0.7;  // h over the distance to the m-th nearest point
 constexpr int kRounds = 3;              // noise estimates, each followed by a choice of support
+// Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
+// leaves around it, which would otherwise stay resident for the whole sample.
+constexpr std::size_t kReleaseEvery = 64;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -26,22 +29,37 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
+// Drops the mapped pages of an out-of-core index and cloud (no-ops in memory).
+struct PageRelease {
+  const SpatialIndex& index;
+  const std::function<void()>& cloud;
+  void operator()() const {
+    index.release_pages();
+    if (cloud) cloud();
+  }
+};
+
 // Every (n / kSample)-th point of the cloud, in its order.
-Cloud strided_sample(const CloudView& cloud) {
+Cloud strided_sample(const CloudView& cloud, const PageRelease& release) {
   const std::size_t stride = std::max<std::size_t>(1, cloud.size() / kSample);
   Cloud s;
-  for (std::size_t i = 0; i < cloud.size(); i += stride) s.push_point(cloud.x[i], cloud.y[i], cloud.z[i]);
+  for (std::size_t i = 0; i < cloud.size(); i += stride) {
+    s.push_point(cloud.x[i], cloud.y[i], cloud.z[i]);
+    if (s.size() % kReleaseEvery == 0) release();
+  }
   return s;
 }
 
 // Median over the sample of the distance to the m-th nearest point (0 where m is too large).
-double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_t m, double spacing) {
+double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_t m, double spacing,
+                      const PageRelease& release) {
   FastScratch scratch;
   std::vector<double> r;
   r.reserve(sample.size());
   for (std::size_t i = 0; i < sample.size(); ++i) {
     const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
     r.push_back(mth_nearest_distance(index, q, m, spacing, scratch));
+    if ((i + 1) % kReleaseEvery == 0) release();
   }
   return median(std::move(r));
 }
@@ -49,14 +67,20 @@ double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_
 // The noise's standard deviation from the sample's displacements under thinning with `prm`
 // (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
 double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
-                      const ResolvedParams& prm, const RunOptions& run) {
+                      const ResolvedParams& prm, const RunOptions& run, const PageRelease& release) {
   RunOptions quiet = run;
   quiet.progress = nullptr;
   quiet.exact = false;
-  const auto results = project_queries(cloud, sample.view(), prm, std::nullopt, quiet, &index);
   std::vector<double> t;
-  t.reserve(results.size());
-  for (const auto& r : results) t.push_back(std::abs(r.t));
+  t.reserve(sample.size());
+  for (std::size_t first = 0; first < sample.size(); first += kReleaseEvery) {
+    const std::size_t n = std::min(kReleaseEvery, sample.size() - first);
+    const CloudView part{sample.view().x.subspan(first, n), sample.view().y.subspan(first, n),
+                         sample.view().z.subspan(first, n)};
+    for (const auto& r : project_queries(cloud, part, prm, std::nullopt, quiet, &index))
+      t.push_back(std::abs(r.t));
+    release();
+  }
   return 1.4826 * median(std::move(t));
 }
 
@@ -72,8 +96,9 @@ std::size_t support_for_noise(double noise_spacings) {
 }
 
 ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                       const RunOptions& run) {
-  const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index);
+                       const RunOptions& run, const std::function<void()>& release_cloud) {
+  const PageRelease release{index, release_cloud};
+  const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index, 4096, release_cloud);
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
   ResolvedParams r = resolve(params, spacing);
@@ -83,7 +108,7 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
       cloud.size() < 4 * kMaxSupport)
     return r;
 
-  const Cloud sample = strided_sample(cloud);
+  const Cloud sample = strided_sample(cloud, release);
   const auto choose = [&](std::size_t support, double radius) {
     r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
@@ -92,17 +117,17 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   // Each round estimates the noise with the support the previous one chose; the last choice is
   // applied without a further estimate.
   std::size_t m = params.min_support.value_or(kFirstSupport);
-  double radius = support_radius(index, sample, m, spacing);
+  double radius = support_radius(index, sample, m, spacing, release);
   for (int round = 0; radius > 0.0; ++round) {
     choose(m, radius);
     if (!auto_support || round == kRounds) break;
-    r.noise = noise_estimate(cloud, index, sample, r, run);
+    r.noise = noise_estimate(cloud, index, sample, r, run, release);
     // The mean spacing (sqrt(area / N)) from the m-ball: pi r^2 holds m points.
     const double area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
     const std::size_t next = support_for_noise(r.noise / area_spacing);
     if (next == m) break;
     m = next;
-    radius = support_radius(index, sample, m, spacing);
+    radius = support_radius(index, sample, m, spacing, release);
   }
   return r;
 }

@@ -10,6 +10,7 @@
 #include "engine/scheduler.hpp"
 
 #include <cstddef>
+#include <functional>
 
 namespace lsproj {
 
@@ -19,7 +20,10 @@ std::size_t support_for_noise(double noise_spacings);
 // Resolves `params` against the cloud (index built over it): spacing, and, where the support is
 // left automatic, the noise estimate and the support and h it calls for. Deterministic: the
 // sample is strided in the cloud's order and projected by the scheduler.
+// `release_cloud`, where given, drops the cloud's mapped pages (an out-of-core spill): it is called,
+// with the index's release_pages(), every few dozen sample points, so that the sample's scattered
+// reads do not gather the columns into the resident set.
 ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                       const RunOptions& run);
+                       const RunOptions& run, const std::function<void()>& release_cloud = {});
 
 }  // namespace lsproj

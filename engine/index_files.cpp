@@ -25,7 +25,9 @@ struct IndexHeader {
   double single_scale = 1.0;
 };
 
-std::string file_in(const std::string& dir, const char* name) { return (std::filesystem::path(dir) / name).string(); }
+std::string file_in(const std::string& dir, const char* name) {
+  return (std::filesystem::path(dir) / name).string();
+}
 
 template <class T>
 std::vector<T> read_table(const std::string& path, std::uint64_t count) {
@@ -33,7 +35,8 @@ std::vector<T> read_table(const std::string& path, std::uint64_t count) {
   std::vector<T> out(count);
   if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(count * sizeof(T))) ||
       in.peek() != std::char_traits<char>::eof())
-    throw InputError(path, "", "not the size its index header gives (" + std::to_string(count * sizeof(T)) + " bytes)");
+    throw InputError(path, "",
+                     "not the size its index header gives (" + std::to_string(count * sizeof(T)) + " bytes)");
   return out;
 }
 
@@ -58,7 +61,8 @@ void SpatialIndex::save(const std::string& dir) const {
   write_whole_file(file_in(dir, "index.ys"), ys_.data(), ys_.size_bytes(), release);
   write_whole_file(file_in(dir, "index.zs"), zs_.data(), zs_.size_bytes(), release);
   write_whole_file(file_in(dir, "index.nodes"), nodes_.data(), nodes_.size() * sizeof(IndexNode));
-  write_whole_file(file_in(dir, "index.records"), records_.data(), records_.size() * sizeof(kernels::NodeRecord));
+  write_whole_file(file_in(dir, "index.records"), records_.data(),
+                   records_.size() * sizeof(kernels::NodeRecord));
   write_whole_file(file_in(dir, "index.leaves"), single_leaves_.data(),
                    single_leaves_.size() * sizeof(kernels::SingleLeaf));
 }
@@ -98,8 +102,14 @@ SpatialIndex SpatialIndex::open(const std::string& dir) {
   ix.xs_ = column("index.xs", h.single_entries, 4)->as<float>(h.single_entries);
   ix.ys_ = column("index.ys", h.single_entries, 4)->as<float>(h.single_entries);
   ix.zs_ = column("index.zs", h.single_entries, 4)->as<float>(h.single_entries);
-  if (ix.nodes_.empty() || ix.nodes_[0].end != h.points)
-    throw InputError(header_path, "", "the node table does not cover the points");
+  // The tables index the columns: every range must lie inside them.
+  bool sound = !ix.nodes_.empty() && ix.nodes_[0].begin == 0 && ix.nodes_[0].end == h.points &&
+               h.first_leaf < h.nodes && (h.single_entries == 0 || h.single_stride > 0);
+  for (const IndexNode& nd : ix.nodes_) sound = sound && nd.begin <= nd.end && nd.end <= h.points;
+  for (const kernels::SingleLeaf& leaf : ix.single_leaves_)
+    sound =
+        sound && (h.single_entries == 0 || std::uint64_t{leaf.begin} + h.single_stride <= h.single_entries);
+  if (!sound) throw InputError(header_path, "", "the node tables do not match the columns");
   return ix;
 }
 

@@ -2,11 +2,12 @@
 
 #include "engine/fit.hpp"
 #include "engine/temp_storage.hpp"
+#include "ops/thin_out_of_core.hpp"
 
 #include <lsproj/errors.hpp>
 
-#include <nlohmann/json.hpp>
 #include <tbb/enumerable_thread_specific.h>
+#include <nlohmann/json.hpp>
 
 #include <unistd.h>
 
@@ -26,7 +27,9 @@ namespace {
 constexpr const char* kFormat = "lsproj-plan 1";
 constexpr std::size_t kSamplesPerSubtree = 256;
 
-std::string in_dir(const std::string& dir, const std::string& name) { return (fs::path(dir) / name).string(); }
+std::string in_dir(const std::string& dir, const std::string& name) {
+  return (fs::path(dir) / name).string();
+}
 
 // Writes a file whole under a temporary name, then renames it into place.
 void write_atomically(const std::string& path, const void* data, std::uint64_t bytes) {
@@ -63,8 +66,14 @@ std::string new_plan_id() {
 }
 
 nlohmann::ordered_json params_json(const ResolvedParams& p) {
-  return {{"h", p.h},         {"eps", p.eps},         {"max_iters", p.max_iters},  {"min_support", p.min_support},
-          {"fit", name_of(p.fit)}, {"spacing", p.spacing}, {"noise", p.noise}, {"auto_scale", p.auto_scale}};
+  return {{"h", p.h},
+          {"eps", p.eps},
+          {"max_iters", p.max_iters},
+          {"min_support", p.min_support},
+          {"fit", name_of(p.fit)},
+          {"spacing", p.spacing},
+          {"noise", p.noise},
+          {"auto_scale", p.auto_scale}};
 }
 
 ResolvedParams params_from(const nlohmann::json& j) {
@@ -87,13 +96,15 @@ CloudView input_columns(const std::vector<MappedBuffer>& cols, std::size_t n) {
 
 }  // namespace
 
-std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                                    const RunOptions& options, std::size_t subtree_points, std::size_t parts) {
+std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index,
+                                    const ResolvedParams& params, const RunOptions& options,
+                                    std::size_t subtree_points, std::size_t parts) {
   const std::vector<SubtreeRange> subtrees = top_subtrees(index, subtree_points);
   const CloudView points = index.points();
   std::vector<double> cost(subtrees.size());
   for (std::size_t s = 0; s < subtrees.size(); ++s) {
-    const std::size_t n = subtrees[s].end - subtrees[s].begin, stride = std::max<std::size_t>(1, n / kSamplesPerSubtree);
+    const std::size_t n = subtrees[s].end - subtrees[s].begin,
+                      stride = std::max<std::size_t>(1, n / kSamplesPerSubtree);
     Cloud sample;
     for (std::size_t k = subtrees[s].begin; k < subtrees[s].end; k += stride) {
       sample.x.push_back(points.x[k]);
@@ -104,8 +115,16 @@ std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex&
     RunOptions run = options;
     run.progress = {};
     tbb::enumerable_thread_specific<double> support;
-    project_each(spill.columns(), sample.view(), params, std::nullopt, run, &index, &fast,
-                 [&](std::size_t, const Projection& r) { support.local() += static_cast<double>(r.support); });
+    // In pieces with the pages dropped in between: strided queries share no pages.
+    for (std::size_t first = 0; first < sample.size(); first += 64) {
+      const std::size_t m = std::min<std::size_t>(64, sample.size() - first);
+      const CloudView piece{sample.view().x.subspan(first, m), sample.view().y.subspan(first, m),
+                            sample.view().z.subspan(first, m)};
+      project_each(
+          spill.columns(), piece, params, std::nullopt, run, &index, &fast,
+          [&](std::size_t, const Projection& r) { support.local() += static_cast<double>(r.support); });
+      index.release_pages();
+    }
     double supports = 0.0;
     for (double v : support) supports += v;
     // Per query: the points weighed in pass 1 (a leaf of about 128), the far nodes bounded, and the
@@ -141,7 +160,7 @@ void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& i
   std::error_code ec;
   fs::create_directories(plan.dir, ec);
   if (ec) throw OutputError(plan.dir, "cannot create the plan directory: " + ec.message());
-  fs::remove(in_dir(plan.dir, "manifest.json"));  // an old plan is incomplete from here on
+  fs::remove(in_dir(plan.dir, "manifest.json"));              // an old plan is incomplete from here on
   for (const auto& entry : fs::directory_iterator(plan.dir))  // and its parts' results are stale
     if (entry.path().filename().string().rfind("part-", 0) == 0) fs::remove(entry.path());
   const CloudView cols = spill.columns();
@@ -183,7 +202,8 @@ Plan read_plan(const std::string& dir) {
       part.points = jp.at("points").get<std::size_t>();
       part.cost = jp.at("cost").get<double>();
       for (const auto& s : jp.at("subtrees"))
-        part.subtrees.push_back({s.at(0).get<std::size_t>(), s.at(1).get<std::uint32_t>(), s.at(2).get<std::uint32_t>()});
+        part.subtrees.push_back(
+            {s.at(0).get<std::size_t>(), s.at(1).get<std::uint32_t>(), s.at(2).get<std::uint32_t>()});
       p.parts.push_back(std::move(part));
     }
     return p;
@@ -207,8 +227,9 @@ std::string part_report_path(const Plan& plan, std::size_t part) {
 RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options, FastCounters* counters,
                   double* seconds) {
   if (part >= plan.parts.size())
-    throw InputError(in_dir(plan.dir, "manifest.json"), "",
-                     "the plan has parts 0 to " + std::to_string(plan.parts.size() - 1) + ", not " + std::to_string(part));
+    throw InputError(
+        in_dir(plan.dir, "manifest.json"), "",
+        "the plan has parts 0 to " + std::to_string(plan.parts.size() - 1) + ", not " + std::to_string(part));
   const auto start = std::chrono::steady_clock::now();
   const SpatialIndex index = SpatialIndex::open(plan.dir);
   std::vector<MappedBuffer> cols;
@@ -217,25 +238,27 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
   for (const auto& c : cols)
     if (c.size() != plan.points * sizeof(double))
       throw InputError(in_dir(plan.dir, "input.x"), "", "not the plan's point count");
-  const CloudView cloud = input_columns(cols, plan.points), points = index.points();
+  const CloudView cloud = input_columns(cols, plan.points);
   const PlanPart& p = plan.parts[part];
   std::vector<double> moved(3 * p.points);
   tbb::enumerable_thread_specific<RunStats> stats;
   std::size_t offset = 0;
   for (const SubtreeRange& s : p.subtrees) {
-    const std::size_t n = s.end - s.begin;
-    const CloudView queries{points.x.subspan(s.begin, n), points.y.subspan(s.begin, n), points.z.subspan(s.begin, n)};
-    double* out = moved.data() + 3 * offset;
-    project_each(cloud, queries, plan.params, std::nullopt, options, &index, counters,
-                 [&](std::size_t i, const Projection& r) {
-                   out[3 * i] = r.point.x();
-                   out[3 * i + 1] = r.point.y();
-                   out[3 * i + 2] = r.point.z();
-                   stats.local().add(r);
-                 });
-    offset += n;
-    index.release_pages();
-    for (const auto& c : cols) c.release();
+    double* out = moved.data() + 3 * offset;  // the part's slots of this subtree
+    const std::uint32_t first = s.begin;
+    project_index_range(
+        cloud, index, s.begin, s.end, plan.params, options, counters,
+        [&] {
+          for (const auto& c : cols) c.release();
+        },
+        [&](std::size_t k, const Projection& r) {
+          double* slot = out + 3 * (k - first);
+          slot[0] = r.point.x();
+          slot[1] = r.point.y();
+          slot[2] = r.point.z();
+          stats.local().add(r);
+        });
+    offset += s.end - s.begin;
   }
   RunStats total;
   for (const RunStats& s : stats) total.add(s);
@@ -259,14 +282,16 @@ MappedBuffer gather_parts(const Plan& plan) {
       if (!fs::exists(report) || !fs::exists(points)) return "missing";
       try {
         const nlohmann::json j = read_json(report);
-        if (j.at("plan").get<std::string>() != plan.id) return "from another plan (" + j.at("plan").get<std::string>() + ")";
+        if (j.at("plan").get<std::string>() != plan.id)
+          return "from another plan (" + j.at("plan").get<std::string>() + ")";
       } catch (const std::exception&) {
         return "its report is unreadable";
       }
       if (fs::file_size(points) != p.points * 3 * sizeof(double)) return "incomplete";
       return "";
     }();
-    if (!why.empty()) problems += (problems.empty() ? "" : ", ") + ("part " + std::to_string(p.part) + " " + why);
+    if (!why.empty())
+      problems += (problems.empty() ? "" : ", ") + ("part " + std::to_string(p.part) + " " + why);
   }
   if (!problems.empty()) throw InputError(plan.dir, "", "cannot merge: " + problems + " (rerun those parts)");
   MappedBuffer moved(plan.dir, std::uint64_t{plan.points} * 3 * sizeof(double));

@@ -36,8 +36,9 @@ struct Plan {
 // Splits the index's top-level subtrees (of at most subtree_points points) into `parts` contiguous
 // runs of about equal estimated work: each subtree's work is measured on a strided sample of its
 // points projected through the fast path (points weighed and nodes bounded per query).
-std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                                    const RunOptions& options, std::size_t subtree_points, std::size_t parts);
+std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index,
+                                    const ResolvedParams& params, const RunOptions& options,
+                                    std::size_t subtree_points, std::size_t parts);
 
 // Writes the plan into plan.dir (the input's columns, the index, then the manifest, which marks the
 // plan complete); throws OutputError.

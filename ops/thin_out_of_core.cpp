@@ -17,7 +17,8 @@ constexpr std::size_t kThreadBytes = std::size_t{4} << 20;
 // 41 B, its moved point written, 24 B, the scheduler's order, 12 B), with the pages of its
 // neighbours' leaves and a margin.
 constexpr std::size_t kSubtreePointBytes = 192;
-// A point put back into input order: its bucket entry read (32 B) and its slot (24 B).
+// A point put back into input order: its slot (24 B), and the bucket pass's pages of the moved and
+// order columns (28 B) where one bucket holds every point.
 constexpr std::size_t kEmitPointBytes = 56;
 constexpr std::size_t kSmallestSubtree = std::size_t{1} << 12;
 
@@ -49,31 +50,50 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
   return resident_bytes(points, threads) + std::min(points, kSmallestSubtree) * kSubtreePointBytes;
 }
 
+void project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
+                         std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
+                         FastCounters* counters, const std::function<void()>& release,
+                         const std::function<void(std::size_t, const Projection&)>& take) {
+  const CloudView points = index.points();
+  for (std::size_t first = begin; first < end; first += kProjectPiece) {
+    const std::size_t n = std::min<std::size_t>(kProjectPiece, end - first);
+    const CloudView queries{points.x.subspan(first, n), points.y.subspan(first, n),
+                            points.z.subspan(first, n)};
+    RunOptions run = options;
+    if (options.progress)
+      run.progress = [&, first](std::size_t k, std::size_t) {
+        options.progress(first - begin + k, end - begin);
+      };
+    project_each(cloud, queries, params, std::nullopt, run, &index, counters,
+                 [&](std::size_t i, const Projection& r) { take(first + i, r); });
+    index.release_pages();
+    if (release) release();
+  }
+}
+
 RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
                        const RunOptions& options, const OutOfCorePlan& plan, const MappedBuffer& moved,
                        FastCounters* counters) {
-  const CloudView cloud = spill.columns(), points = index.points();
   tbb::enumerable_thread_specific<RunStats> stats;
+  double* out = static_cast<double*>(moved.data());
   std::size_t done = 0;
   for (const SubtreeRange& s : top_subtrees(index, plan.subtree_points)) {
-    const std::size_t n = s.end - s.begin;
-    const CloudView queries{points.x.subspan(s.begin, n), points.y.subspan(s.begin, n),
-                            points.z.subspan(s.begin, n)};
     RunOptions run = options;
     if (options.progress)
       run.progress = [&, done](std::size_t k, std::size_t) { options.progress(done + k, index.size()); };
-    double* out = static_cast<double*>(moved.data()) + 3 * std::size_t{s.begin};
-    project_each(cloud, queries, params, std::nullopt, run, &index, counters,
-                 [&](std::size_t i, const Projection& r) {
-                   out[3 * i] = r.point.x();
-                   out[3 * i + 1] = r.point.y();
-                   out[3 * i + 2] = r.point.z();
-                   stats.local().add(r);
-                 });
-    done += n;
-    index.release_pages();
-    spill.release_pages();
-    moved.release();
+    project_index_range(
+        spill.columns(), index, s.begin, s.end, params, run, counters,
+        [&] {
+          spill.release_pages();
+          moved.release();
+        },
+        [&](std::size_t k, const Projection& r) {
+          out[3 * k] = r.point.x();
+          out[3 * k + 1] = r.point.y();
+          out[3 * k + 2] = r.point.z();
+          stats.local().add(r);
+        });
+    done += s.end - s.begin;
   }
   RunStats total;
   for (const RunStats& s : stats) total.add(s);
@@ -116,10 +136,15 @@ MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuff
 
 void MovedInInputOrder::load(std::size_t bucket) {
   const std::size_t first = bucket * per_, count = std::min(per_, n_ - first);
-  std::vector<BucketEntry> entries(count);
-  file_.read_at(std::uint64_t{first} * sizeof(BucketEntry), entries.data(), count * sizeof(BucketEntry));
   slots_.resize(3 * count);
-  for (const BucketEntry& e : entries) std::copy_n(e.p, 3, slots_.data() + 3 * (e.id - first));
+  constexpr std::size_t kPiece = std::size_t{1} << 16;  // entries read at a time
+  std::vector<BucketEntry> entries(std::min(count, kPiece));
+  for (std::size_t at = 0; at < count; at += kPiece) {
+    const std::size_t m = std::min(kPiece, count - at);
+    file_.read_at((std::uint64_t{first} + at) * sizeof(BucketEntry), entries.data(), m * sizeof(BucketEntry));
+    for (std::size_t k = 0; k < m; ++k)
+      std::copy_n(entries[k].p, 3, slots_.data() + 3 * (entries[k].id - first));
+  }
   loaded_ = bucket;
 }
 

@@ -13,6 +13,16 @@
 
 namespace lsproj {
 
+// Projects the index's points [begin, end) (thinning's queries) onto the cloud, handing each result to
+// take(k, result) with k its position in the index's order, in pieces of at most kProjectPiece
+// queries with every mapped page dropped in between (`release`), so that the pages their balls
+// read do not pile up over a subtree.
+inline constexpr std::size_t kProjectPiece = std::size_t{1} << 20;
+void project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
+                         std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
+                         FastCounters* counters, const std::function<void()>& release,
+                         const std::function<void(std::size_t, const Projection&)>& take);
+
 // How an out-of-core job spends its memory budget.
 struct OutOfCorePlan {
   std::size_t subtree_points = 0;  // points loaded (index build) or projected at once

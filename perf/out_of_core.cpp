@@ -102,7 +102,8 @@ int main(int argc, char** argv) {
     for (const auto& r : nlohmann::ordered_json::parse(std::ifstream(record))["rows"]) {
       const bool measured_again =
           std::find(sizes.begin(), sizes.end(), r["points"].get<std::size_t>()) != sizes.end() &&
-          (r["mode"] == "in_memory" || r.value("budget", std::string()) == memory);
+          (r["mode"] == "in_memory" ? in_memory_max >= r["points"].get<std::size_t>()
+                                    : r.value("budget", std::string()) == memory);
       if (!measured_again) carried.push_back(r);
     }
   const char* commit = std::getenv("LSPROJ_COMMIT");

@@ -342,7 +342,8 @@ TEST_CASE(
 TEST_CASE("every command has --help (exit 0); --version; options of other commands are refused") {
   CHECK(run_cli({"--help"}) == 0);
   CHECK(run_cli({"--version"}) == 0);
-  for (const char* cmd : {"info", "project", "thin", "normals", "register", "curve", "contour", "demo"})
+  for (const char* cmd :
+       {"info", "project", "thin", "normals", "register", "curve", "contour", "demo", "plan", "merge"})
     CHECK_MESSAGE(run_cli({cmd, "--help"}) == 0, cmd);
   const auto dir = temp_dir("cli_help");
   write_scans(dir);

@@ -11,6 +11,9 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 
 using namespace lsproj;
@@ -127,4 +130,24 @@ TEST_CASE("thin out of core: 200,000 points in 32 or more subtrees, the in-memor
   CHECK(r["out_of_core"]["subtrees"].get<std::size_t>() >= 32);
   CHECK(r["out_of_core"]["streamed_levels"].get<std::size_t>() >= 5);
   CHECK(read_bytes(mem) == read_bytes(ooc));
+}
+
+TEST_CASE("thin out of core: SIGTERM or SIGKILL mid-run leaves no output and no temporary file") {
+  const auto dir = temp_dir("cli_ooc_signal"), temp = dir + "/tmp";
+  std::filesystem::create_directories(temp);
+  constexpr std::size_t n = 200000;
+  io::write_cloud(dir + "/scan.ply", noisy_wave(n, 0.1, 0.01, 4), io::Layout{});  // noisy: a long job
+  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+  const std::string budget = std::to_string(smallest_out_of_core_budget(n, 2) + 4000 * 192);
+  for (const char* sig : {"TERM", "KILL"}) {
+    CAPTURE(sig);
+    const std::string cmd = "timeout -s " + std::string(sig) + " 2 " + lsproj + " thin " + dir +
+                            "/scan.ply -o " + dir + "/out.ply --threads 2 --memory " + budget + " --temp " +
+                            temp + " --quiet";
+    const int status = std::system(cmd.c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) != 0);  // timeout reports the killed run (124, or 128 + 9)
+    CHECK(list_dir(temp).empty());
+    CHECK(list_dir(dir).size() == 2);  // scan.ply and tmp/ only
+  }
 }

@@ -357,10 +357,11 @@ TEST_CASE("unwritable outputs raise OutputError and leave nothing behind") {
   }
   CHECK(test::list_dir(dir).empty());
   {
-    // What a SIGINT/SIGTERM handler does: the temporary of an open output disappears.
+    // An open output is an unnamed file (O_TMPFILE) that not even SIGKILL can leave behind; where
+    // the file system lacks it, a named temporary that a SIGINT/SIGTERM handler removes.
     AtomicFile open_output(dir + "/interrupted.ply");
     open_output.write("partial");
-    CHECK(test::list_dir(dir).size() == 1);
+    CHECK(test::list_dir(dir).size() <= 1);
     remove_open_temporaries();
     CHECK(test::list_dir(dir).empty());
   }

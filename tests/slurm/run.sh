@@ -10,7 +10,7 @@ lsproj=$root/${1:-build}/lsproj
 work=$(mktemp -d /tmp/lsproj-slurm-test.XXXXXX)
 scripts/slurm-local.sh start
 export SLURM_CONF=${LSPROJ_SLURM_DIR:-/tmp/lsproj-slurm}/slurm.conf
-cleanup() { scripts/slurm-local.sh stop >/dev/null || true; rm -rf "$work"; }
+cleanup() { "$root/scripts/slurm-local.sh" stop >/dev/null || true; rm -rf "$work"; }
 trap cleanup EXIT
 cd "$work"
 

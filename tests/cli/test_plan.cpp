@@ -1,0 +1,89 @@
+// A planned job (lsproj plan, thin --plan --part, merge) against one process: the merged output has
+// the bytes of `lsproj thin`, a part rerun changes nothing, and the merge refuses missing parts,
+// parts of another plan and a changed input.
+#include "io/format.hpp"
+#include "io/las.hpp"
+#include "ops/synthetic.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+using namespace lsproj;
+using lsproj::test::exists;
+using lsproj::test::read_bytes;
+using lsproj::test::run_cli;
+using lsproj::test::temp_dir;
+using lsproj::test::write_bytes;
+
+namespace {
+
+void write_scans(const std::string& dir) {
+  Cloud c = noisy_wave(30000, 0.1, 0.003, 7);
+  const std::size_t red = c.add_attribute("red", ScalarType::u8);
+  for (std::size_t i = 0; i < c.size(); ++i) c.attributes[red].set(i, static_cast<double>(i % 256));
+  io::write_cloud(dir + "/scan.ply", c, io::Layout{});
+  Cloud l = noisy_wave(30000, 0.1, 0.003, 7);
+  for (const auto& [name, type] : io::las_fields(1)) l.add_attribute(name, type);
+  const double scale[3] = {1e-6, 1e-6, 1e-6}, offset[3] = {0.5, 0.5, 0.0};
+  auto sink = io::open_las_sink(dir + "/scan.las", io::las_layout(2, 1, 0, scale, offset), l, l.size());
+  io::write_chunks(*sink, l);
+}
+
+int run_parts(const std::string& plan, int parts) {
+  for (int p = 0; p < parts; ++p)
+    if (const int rc = run_cli({"thin", "--plan", plan, "--part", std::to_string(p), "--quiet"}); rc != 0) return rc;
+  return 0;
+}
+
+}  // namespace
+
+TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun part changes nothing") {
+  const auto dir = temp_dir("cli_plan");
+  write_scans(dir);
+  for (const std::string ext : {"ply", "las"}) {
+    CAPTURE(ext);
+    const std::string in = dir + "/scan." + ext, single = dir + "/single." + ext, merged = dir + "/merged." + ext,
+                      plan = dir + "/plan-" + ext;
+    REQUIRE(run_cli({"thin", in, "-o", single, "--min-support", "64", "--quiet"}) == 0);
+    REQUIRE(run_cli({"plan", in, "--parts", "4", "-o", plan, "--min-support", "64", "--quiet"}) == 0);
+    REQUIRE(run_parts(plan, 4) == 0);
+    const std::string part2 = read_bytes(plan + "/part-0002.xyz64");
+    REQUIRE(run_cli({"thin", "--plan", plan, "--part", "2", "--threads", "1", "--quiet"}) == 0);
+    CHECK(read_bytes(plan + "/part-0002.xyz64") == part2);
+    REQUIRE(run_cli({"merge", plan, "-o", merged, "--quiet"}) == 0);
+    CHECK(read_bytes(single) == read_bytes(merged));
+  }
+}
+
+TEST_CASE("merge refuses missing parts, parts of another plan and a changed input; thin --plan checks its part") {
+  const auto dir = temp_dir("cli_plan_bad");
+  write_scans(dir);
+  const std::string in = dir + "/scan.ply", a = dir + "/a", b = dir + "/b", out = dir + "/out.ply";
+  REQUIRE(run_cli({"plan", in, "--parts", "3", "-o", a, "--quiet"}) == 0);
+  REQUIRE(run_cli({"plan", in, "--parts", "3", "-o", b, "--quiet"}) == 0);
+  CHECK(run_cli({"thin", "--plan", a, "--part", "3", "--quiet"}) == 3);        // no such part
+  CHECK(run_cli({"thin", "--plan", a, "--part", "0", "--scale", "1"}) == 2);    // the plan fixes it
+  CHECK(run_cli({"thin", "--plan", a, "--part", "0", in, "-o", out}) == 2);      // no INPUT, no -o
+  ::unsetenv("SLURM_ARRAY_TASK_ID");
+  CHECK(run_cli({"thin", "--plan", a, "--quiet"}) == 2);  // no part given
+  ::setenv("SLURM_ARRAY_TASK_ID", "1", 1);
+  CHECK(run_cli({"thin", "--plan", a, "--quiet"}) == 0);  // the array task's part
+  ::unsetenv("SLURM_ARRAY_TASK_ID");
+  CHECK(exists(a + "/part-0001.json"));
+  CHECK(run_cli({"merge", a, "-o", out, "--quiet"}) == 3);  // parts 0 and 2 missing
+  CHECK_FALSE(exists(out));
+  REQUIRE(run_cli({"thin", "--plan", a, "--part", "0", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", "--plan", b, "--part", "2", "--quiet"}) == 0);
+  std::filesystem::copy_file(b + "/part-0002.json", a + "/part-0002.json");
+  std::filesystem::copy_file(b + "/part-0002.xyz64", a + "/part-0002.xyz64");
+  CHECK(run_cli({"merge", a, "-o", out, "--quiet"}) == 3);  // part 2 is b's
+  CHECK_FALSE(exists(out));
+  REQUIRE(run_cli({"thin", "--plan", a, "--part", "2", "--quiet"}) == 0);  // rerun: replaced
+  REQUIRE(run_cli({"merge", a, "-o", out, "--quiet"}) == 0);
+  write_bytes(in, read_bytes(in) + "x");  // the input changed after planning
+  CHECK(run_cli({"merge", a, "-o", dir + "/late.ply", "--quiet"}) == 3);
+  CHECK_FALSE(exists(dir + "/late.ply"));
+}
