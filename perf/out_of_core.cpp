@@ -98,8 +98,11 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(dir);
   nlohmann::ordered_json rows = nlohmann::json::array();
   nlohmann::ordered_json carried = nlohmann::json::array();
-  if (carry && std::filesystem::exists(record))
-    for (const auto& r : nlohmann::ordered_json::parse(std::ifstream(record))["rows"]) {
+  const nlohmann::ordered_json earlier =
+      carry && std::filesystem::exists(record) ? nlohmann::ordered_json::parse(std::ifstream(record))
+                                               : nlohmann::ordered_json::object();
+  if (earlier.contains("rows"))
+    for (const auto& r : earlier["rows"]) {
       const bool measured_again =
           std::find(sizes.begin(), sizes.end(), r["points"].get<std::size_t>()) != sizes.end() &&
           (r["mode"] == "in_memory" ? in_memory_max >= r["points"].get<std::size_t>()

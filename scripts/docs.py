@@ -121,7 +121,7 @@ def table_out_of_core(doc):
         mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
         b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
         a = my - b * mx
-        n_big, (n_last, _, w_last) = 1e9, fit[-1]
+        n_big, (n_last, _, w_last) = 1e9, max(fit)
         text += (f"\nOut-of-core wall time fitted as a power of N: exponent {b:.3f} over {len(fit)} runs. "
                  f"Projected for 10^9 points: {math.exp(a + b * math.log(n_big)) / 3600:.1f} h, "
                  f"{w_last / n_last * n_big / 1e9:.0f} GB of temporary writes (at the largest run's "
