@@ -98,9 +98,9 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(dir);
   nlohmann::ordered_json rows = nlohmann::json::array();
   nlohmann::ordered_json carried = nlohmann::json::array();
-  const nlohmann::ordered_json earlier =
-      carry && std::filesystem::exists(record) ? nlohmann::ordered_json::parse(std::ifstream(record))
-                                               : nlohmann::ordered_json::object();
+  const nlohmann::ordered_json earlier = carry && std::filesystem::exists(record)
+                                             ? nlohmann::ordered_json::parse(std::ifstream(record))
+                                             : nlohmann::ordered_json::object();
   if (earlier.contains("rows"))
     for (const auto& r : earlier["rows"]) {
       const bool measured_again =

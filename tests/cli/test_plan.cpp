@@ -34,7 +34,8 @@ void write_scans(const std::string& dir) {
 
 int run_parts(const std::string& plan, int parts) {
   for (int p = 0; p < parts; ++p)
-    if (const int rc = run_cli({"thin", "--plan", plan, "--part", std::to_string(p), "--quiet"}); rc != 0) return rc;
+    if (const int rc = run_cli({"thin", "--plan", plan, "--part", std::to_string(p), "--quiet"}); rc != 0)
+      return rc;
   return 0;
 }
 
@@ -45,8 +46,8 @@ TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun pa
   write_scans(dir);
   for (const std::string ext : {"ply", "las"}) {
     CAPTURE(ext);
-    const std::string in = dir + "/scan." + ext, single = dir + "/single." + ext, merged = dir + "/merged." + ext,
-                      plan = dir + "/plan-" + ext;
+    const std::string in = dir + "/scan." + ext, single = dir + "/single." + ext,
+                      merged = dir + "/merged." + ext, plan = dir + "/plan-" + ext;
     REQUIRE(run_cli({"thin", in, "-o", single, "--min-support", "64", "--quiet"}) == 0);
     REQUIRE(run_cli({"plan", in, "--parts", "4", "-o", plan, "--min-support", "64", "--quiet"}) == 0);
     REQUIRE(run_parts(plan, 4) == 0);
@@ -58,15 +59,16 @@ TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun pa
   }
 }
 
-TEST_CASE("merge refuses missing parts, parts of another plan and a changed input; thin --plan checks its part") {
+TEST_CASE(
+    "merge refuses missing parts, parts of another plan and a changed input; thin --plan checks its part") {
   const auto dir = temp_dir("cli_plan_bad");
   write_scans(dir);
   const std::string in = dir + "/scan.ply", a = dir + "/a", b = dir + "/b", out = dir + "/out.ply";
   REQUIRE(run_cli({"plan", in, "--parts", "3", "-o", a, "--quiet"}) == 0);
   REQUIRE(run_cli({"plan", in, "--parts", "3", "-o", b, "--quiet"}) == 0);
-  CHECK(run_cli({"thin", "--plan", a, "--part", "3", "--quiet"}) == 3);        // no such part
-  CHECK(run_cli({"thin", "--plan", a, "--part", "0", "--scale", "1"}) == 2);    // the plan fixes it
-  CHECK(run_cli({"thin", "--plan", a, "--part", "0", in, "-o", out}) == 2);      // no INPUT, no -o
+  CHECK(run_cli({"thin", "--plan", a, "--part", "3", "--quiet"}) == 3);       // no such part
+  CHECK(run_cli({"thin", "--plan", a, "--part", "0", "--scale", "1"}) == 2);  // the plan fixes it
+  CHECK(run_cli({"thin", "--plan", a, "--part", "0", in, "-o", out}) == 2);   // no INPUT, no -o
   ::unsetenv("SLURM_ARRAY_TASK_ID");
   CHECK(run_cli({"thin", "--plan", a, "--quiet"}) == 2);  // no part given
   ::setenv("SLURM_ARRAY_TASK_ID", "1", 1);
