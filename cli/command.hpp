@@ -22,7 +22,8 @@
 
 namespace lsproj {
 class MovedInInputOrder;
-}
+struct OutOfCorePlan;
+}  // namespace lsproj
 
 namespace lsproj::cli {
 
@@ -112,6 +113,9 @@ class RunReport;
 // Reads, thins and writes one file, filling `report` (thin and demo).
 void thin_file(const std::string& input, const std::string& output, const Common& c, RunReport& report,
                StageTimer& timer);
+// The out-of-core plan of a job over `points` points within --memory (ops/thin_out_of_core.hpp);
+// UsageError naming the smallest budget that works where there is none.
+OutOfCorePlan out_of_core_plan(std::size_t points, const Common& c);
 // The output of thin from moved points in input order: the input read again chunk by chunk, each
 // point replaced, through the sink (committed at the end); InputError where the input changed.
 void write_thinned(const std::string& input, io::ChunkSink& sink, std::size_t n, MovedInInputOrder& moved,

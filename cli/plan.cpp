@@ -43,11 +43,7 @@ int run_plan(const Args& a) {
   const std::size_t n = spill.size();
   if (n == 0) throw InputError(input, "", "the cloud has no points");
   const int threads = thread_count(c.run);
-  const OutOfCorePlan budget = plan_out_of_core(n, c.memory_budget, threads);
-  if (budget.subtree_points == 0)
-    throw UsageError("the memory budget of " + gigabytes(c.memory_budget) + " is too small for " +
-                     std::to_string(n) + " points: the smallest budget that works is --memory " +
-                     std::to_string(smallest_out_of_core_budget(n, threads) / (1 << 20) + 1) + "M");
+  const OutOfCorePlan budget = out_of_core_plan(n, c);
   // Subtrees small enough that the parts can be balanced: at least 8 a part.
   const std::size_t subtree_points =
       std::max<std::size_t>(1, std::min(budget.subtree_points, n / (8 * parts)));

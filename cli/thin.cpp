@@ -81,12 +81,7 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
   PointSpill& spill = *in.spill;
   const std::size_t n = spill.size();
   const int threads = thread_count(c.run);
-  const OutOfCorePlan plan = plan_out_of_core(n, c.memory_budget, threads);
-  if (plan.subtree_points == 0)
-    throw UsageError("the memory budget of " + gigabytes(c.memory_budget) + " is too small for " +
-                     std::to_string(n) +
-                     " points even out of core: the smallest budget that works is --memory " +
-                     std::to_string(smallest_out_of_core_budget(n, threads) / (1 << 20) + 1) + "M");
+  const OutOfCorePlan plan = out_of_core_plan(n, c);
   if (!std::filesystem::is_regular_file(input))
     throw UsageError("'" + input + "' is over the memory budget and not a regular file: an out-of-core job " +
                      "reads its input twice (give a file, or a larger --memory)");
@@ -107,8 +102,8 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
   });
   MappedBuffer moved(temp_dir, std::uint64_t{n} * 3 * sizeof(double));
   FastCounters fast;
-  const RunStats stats = timer.time(
-      "project", [&] { return thin_subtrees(spill, index, prep.params, c.run, plan, moved, &fast); });
+  const RunStats stats =
+      timer.time("project", [&] { return thin_spilled(spill, index, prep.params, c.run, moved, &fast); });
   timer.time("write", [&] {
     MovedInInputOrder points(index, moved, plan, temp_dir);
     write_thinned(input, *sink, n, points, c);
@@ -130,6 +125,17 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
 }
 
 }  // namespace
+
+OutOfCorePlan out_of_core_plan(std::size_t points, const Common& c) {
+  const int threads = thread_count(c.run);
+  const OutOfCorePlan plan = plan_out_of_core(points, c.memory_budget, threads);
+  if (plan.subtree_points == 0)
+    throw UsageError("the memory budget of " + gigabytes(c.memory_budget) + " is too small for " +
+                     std::to_string(points) +
+                     " points even out of core: the smallest budget that works is --memory " +
+                     std::to_string(smallest_out_of_core_budget(points, threads) / (1 << 20) + 1) + "M");
+  return plan;
+}
 
 void write_thinned(const std::string& input, io::ChunkSink& sink, std::size_t n, MovedInInputOrder& moved,
                    const Common& c) {

@@ -30,16 +30,20 @@ std::size_t physical_memory_bytes() {
   return pages > 0 && page > 0 ? static_cast<std::size_t>(pages) * static_cast<std::size_t>(page) : 0;
 }
 
-std::size_t peak_resident_bytes() {
+namespace {
+rusage self_usage() {
   rusage u{};
   ::getrusage(RUSAGE_SELF, &u);
-  return static_cast<std::size_t>(u.ru_maxrss) * 1024;  // Linux reports kilobytes
+  return u;
+}
+}  // namespace
+
+std::size_t peak_resident_bytes() {
+  return static_cast<std::size_t>(self_usage().ru_maxrss) * 1024;  // Linux reports kilobytes
 }
 
 std::size_t major_page_faults() {
-  rusage u{};
-  ::getrusage(RUSAGE_SELF, &u);
-  return static_cast<std::size_t>(u.ru_majflt);
+  return static_cast<std::size_t>(self_usage().ru_majflt);
 }
 
 std::size_t parse_size(const char* text) {

@@ -241,27 +241,12 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
   const CloudView cloud = input_columns(cols, plan.points);
   const PlanPart& p = plan.parts[part];
   std::vector<double> moved(3 * p.points);
-  tbb::enumerable_thread_specific<RunStats> stats;
-  std::size_t offset = 0;
-  for (const SubtreeRange& s : p.subtrees) {
-    double* out = moved.data() + 3 * offset;  // the part's slots of this subtree
-    const std::uint32_t first = s.begin;
-    project_index_range(
-        cloud, index, s.begin, s.end, plan.params, options, counters,
-        [&] {
-          for (const auto& c : cols) c.release();
-        },
-        [&](std::size_t k, const Projection& r) {
-          double* slot = out + 3 * (k - first);
-          slot[0] = r.point.x();
-          slot[1] = r.point.y();
-          slot[2] = r.point.z();
-          stats.local().add(r);
-        });
-    offset += s.end - s.begin;
-  }
-  RunStats total;
-  for (const RunStats& s : stats) total.add(s);
+  const RunStats total = project_index_range(
+      cloud, index, p.begin(), p.end(), plan.params, options, counters,
+      [&] {
+        for (const auto& c : cols) c.release();
+      },
+      moved.data());
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (seconds) *seconds = secs;
   write_atomically(part_points_path(plan, part), moved.data(), moved.size() * sizeof(double));

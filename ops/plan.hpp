@@ -22,7 +22,9 @@ struct PlanPart {
   std::vector<SubtreeRange> subtrees;  // in column order
   std::size_t points = 0;
   double cost = 0.0;  // estimated work (see docs/cluster.md)
+  // The part's range of the index's order: its subtrees are consecutive.
   std::uint32_t begin() const { return subtrees.front().begin; }
+  std::uint32_t end() const { return subtrees.back().end; }
 };
 
 struct Plan {

@@ -50,11 +50,11 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
   return resident_bytes(points, threads) + std::min(points, kSmallestSubtree) * kSubtreePointBytes;
 }
 
-void project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                         std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
-                         FastCounters* counters, const std::function<void()>& release,
-                         const std::function<void(std::size_t, const Projection&)>& take) {
+RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
+                             std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
+                             FastCounters* counters, const std::function<void()>& release, double* out) {
   const CloudView points = index.points();
+  tbb::enumerable_thread_specific<RunStats> stats;
   for (std::size_t first = begin; first < end; first += kProjectPiece) {
     const std::size_t n = std::min<std::size_t>(kProjectPiece, end - first);
     const CloudView queries{points.x.subspan(first, n), points.y.subspan(first, n),
@@ -64,40 +64,31 @@ void project_index_range(const CloudView& cloud, const SpatialIndex& index, std:
       run.progress = [&, first](std::size_t k, std::size_t) {
         options.progress(first - begin + k, end - begin);
       };
+    double* piece = out + 3 * (first - begin);
     project_each(cloud, queries, params, std::nullopt, run, &index, counters,
-                 [&](std::size_t i, const Projection& r) { take(first + i, r); });
+                 [&](std::size_t i, const Projection& r) {
+                   piece[3 * i] = r.point.x();
+                   piece[3 * i + 1] = r.point.y();
+                   piece[3 * i + 2] = r.point.z();
+                   stats.local().add(r);
+                 });
     index.release_pages();
     if (release) release();
-  }
-}
-
-RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                       const RunOptions& options, const OutOfCorePlan& plan, const MappedBuffer& moved,
-                       FastCounters* counters) {
-  tbb::enumerable_thread_specific<RunStats> stats;
-  double* out = static_cast<double*>(moved.data());
-  std::size_t done = 0;
-  for (const SubtreeRange& s : top_subtrees(index, plan.subtree_points)) {
-    RunOptions run = options;
-    if (options.progress)
-      run.progress = [&, done](std::size_t k, std::size_t) { options.progress(done + k, index.size()); };
-    project_index_range(
-        spill.columns(), index, s.begin, s.end, params, run, counters,
-        [&] {
-          spill.release_pages();
-          moved.release();
-        },
-        [&](std::size_t k, const Projection& r) {
-          out[3 * k] = r.point.x();
-          out[3 * k + 1] = r.point.y();
-          out[3 * k + 2] = r.point.z();
-          stats.local().add(r);
-        });
-    done += s.end - s.begin;
   }
   RunStats total;
   for (const RunStats& s : stats) total.add(s);
   return total;
+}
+
+RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
+                      const RunOptions& options, const MappedBuffer& moved, FastCounters* counters) {
+  return project_index_range(
+      spill.columns(), index, 0, static_cast<std::uint32_t>(index.size()), params, options, counters,
+      [&] {
+        spill.release_pages();
+        moved.release();
+      },
+      static_cast<double*>(moved.data()));
 }
 
 MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved,

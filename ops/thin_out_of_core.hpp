@@ -13,15 +13,14 @@
 
 namespace lsproj {
 
-// Projects the index's points [begin, end) (thinning's queries) onto the cloud, handing each result to
-// take(k, result) with k its position in the index's order, in pieces of at most kProjectPiece
-// queries with every mapped page dropped in between (`release`), so that the pages their balls
-// read do not pile up over a subtree.
+// Projects the index's points [begin, end) (thinning's queries) onto the cloud and writes each moved
+// point's x, y, z to out[3 (k - begin) ...] (k its position in the index's order), in pieces of at
+// most kProjectPiece queries with every mapped page dropped in between (the index's, and `release`
+// for the caller's), so that the pages their balls read do not pile up. Returns the counts.
 inline constexpr std::size_t kProjectPiece = std::size_t{1} << 20;
-void project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                         std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
-                         FastCounters* counters, const std::function<void()>& release,
-                         const std::function<void(std::size_t, const Projection&)>& take);
+RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
+                             std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
+                             FastCounters* counters, const std::function<void()>& release, double* out);
 
 // How an out-of-core job spends its memory budget.
 struct OutOfCorePlan {
@@ -37,19 +36,18 @@ std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t poi
 // The smallest budget plan_out_of_core accepts for that many points.
 std::size_t smallest_out_of_core_budget(std::size_t points, int threads);
 
-// The moved points of the spilled cloud (index built over it by build_out_of_core_index): each
-// top-level subtree's points projected onto the whole cloud in turn. Returns the projections'
-// counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives them,
-// its pages dropped after each subtree like the index's.
-RunStats thin_subtrees(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                       const RunOptions& options, const OutOfCorePlan& plan, const MappedBuffer& moved,
-                       FastCounters* counters);
+// The moved points of the spilled cloud (index built over it by build_out_of_core_index), every
+// point projected onto the whole cloud in index order. Returns the projections' counts; `moved`
+// (3 x index.size() doubles: x, y, z per point, in the index's order) receives them, its pages
+// dropped between pieces like the index's and the spill's.
+RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
+                      const RunOptions& options, const MappedBuffer& moved, FastCounters* counters);
 
 // The moved points in input order, read sequentially: bucketed by input index through a temporary
 // file, `plan.emit_points` points of them in memory at a time.
 class MovedInInputOrder {
  public:
-  // `moved`: x, y, z per point in the index's order (thin_subtrees' output).
+  // `moved`: x, y, z per point in the index's order (thin_spilled's output).
   MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved, const OutOfCorePlan& plan,
                     const std::string& temp_dir);
   // Input points [first, first + count) into x, y, z; calls go through the points in order.

@@ -27,6 +27,10 @@ std::string read_bytes(const std::string& path) {
   return ss.str();
 }
 
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(read_bytes(path));
+}
+
 void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
   out << bytes;

@@ -5,6 +5,8 @@
 #include <lsproj/cloud.hpp>
 #include "engine/lsp.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -13,6 +15,8 @@ namespace lsproj::test {
 // A fresh empty directory for one test case.
 std::string temp_dir(const std::string& name);
 std::string read_bytes(const std::string& path);
+// A JSON file (a report) parsed whole.
+nlohmann::json read_json(const std::string& path);
 void write_bytes(const std::string& path, const std::string& bytes);
 bool exists(const std::string& path);
 // Files in dir (names only), to check that nothing was left behind.

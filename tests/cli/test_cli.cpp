@@ -20,6 +20,7 @@ using namespace lsproj;
 using lsproj::test::exists;
 using lsproj::test::list_dir;
 using lsproj::test::read_bytes;
+using lsproj::test::read_json;
 using lsproj::test::run_cli;
 using lsproj::test::temp_dir;
 
@@ -44,10 +45,6 @@ void write_scans(const std::string& dir) {
   const double scale[3] = {1e-6, 1e-6, 1e-6}, offset[3] = {0.5, 0.5, 0.0};
   auto sink = io::open_las_sink(dir + "/scan.las", io::las_layout(2, 3, 0, scale, offset), l, l.size());
   io::write_chunks(*sink, l);
-}
-
-nlohmann::json read_json(const std::string& path) {
-  return nlohmann::json::parse(read_bytes(path));
 }
 
 }  // namespace

@@ -20,6 +20,7 @@ using namespace lsproj;
 using lsproj::test::exists;
 using lsproj::test::list_dir;
 using lsproj::test::read_bytes;
+using lsproj::test::read_json;
 using lsproj::test::run_cli;
 using lsproj::test::temp_dir;
 
@@ -51,10 +52,6 @@ void write_scans(const std::string& dir) {
 // A budget that leaves room for `more` points beyond the smallest subtree (4096 points) on 2 threads.
 std::string budget_for(std::size_t more) {
   return std::to_string(smallest_out_of_core_budget(kPoints, 2) + more * 192);
-}
-
-nlohmann::json read_json(const std::string& path) {
-  return nlohmann::json::parse(read_bytes(path));
 }
 
 }  // namespace
