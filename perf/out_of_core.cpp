@@ -11,8 +11,8 @@
 // The scans (binary PLY, x y z doubles) are the wave of lsproj demo, noise 0.25 mean spacings along
 // the normals, written a million points at a time; the scan and the outputs are removed after each N.
 #include "io/format.hpp"
-#include "ops/synthetic.hpp"
 #include "record.hpp"
+#include "scans.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -31,17 +31,6 @@ std::vector<std::size_t> sizes_of(const std::string& list) {
   std::stringstream ss(list);
   for (std::string item; std::getline(ss, item, ',');) out.push_back(std::stoull(item));
   return out;
-}
-
-// The scan of n points: chunks of a million, each uniform over the unit square with its own seed.
-void write_scan(const std::string& path, std::size_t n) {
-  const double sigma = 0.25 / std::sqrt(static_cast<double>(n));  // a quarter of the mean spacing
-  Cloud schema;
-  auto sink = io::open_sink(path, schema, n, io::Layout{}, {});
-  constexpr std::size_t kChunk = 1000000;
-  for (std::size_t start = 0, seed = 1; start < n; start += kChunk, ++seed)
-    sink->write(noisy_wave(std::min(kChunk, n - start), 0.1, sigma, seed));
-  sink->commit();
 }
 
 struct Run {
@@ -112,7 +101,7 @@ int main(int argc, char** argv) {
   const char* commit = std::getenv("LSPROJ_COMMIT");
   for (const std::size_t n : sizes) {
     const std::string scan = dir + "/scan.ply", mem = dir + "/thin-mem.ply", ooc = dir + "/thin-ooc.ply";
-    write_scan(scan, n);
+    perf::write_wave_scan(scan, n);
     const auto row = [&](const char* mode, const Run& r) {
       nlohmann::ordered_json j = {{"points", n},
                                   {"mode", mode},
