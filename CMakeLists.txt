@@ -70,6 +70,7 @@ add_library(lsproj
   engine/index.cpp
   engine/temp_storage.cpp
   engine/out_of_core_index.cpp
+  engine/input_order.cpp
   engine/index_files.cpp
   engine/fast_lsp.cpp
   engine/pass_one.cpp
@@ -84,6 +85,7 @@ add_library(lsproj
   engine/bspline.cpp
   ops/thin.cpp
   ops/thin_out_of_core.cpp
+  ops/project_out_of_core.cpp
   ops/plan.cpp
   ops/normals.cpp
   ops/register.cpp

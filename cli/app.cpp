@@ -41,6 +41,9 @@ int run_parsed(const std::vector<Command>& commands) {
 
 int run(const std::vector<std::string>& argv) {
   for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, on_fatal_signal);
+  // A file-size limit (ulimit -f) then fails the write that crosses it (EFBIG: exit 4 with a message,
+  // as a full disk does) instead of killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app("Least-squares projection of points onto raw point clouds, and the operations on it.",
                "lsproj");
   app.set_version_flag("--version", std::string("lsproj ") + kVersion);

@@ -8,6 +8,7 @@
 #include <lsproj/errors.hpp>
 
 #include <tbb/info.h>
+#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -96,28 +97,23 @@ CLI::Option* positional(Command& c, const std::string& name, const std::string& 
 }
 
 void add_projection_options(Command& c) {
-  const std::string group = "Projection";
-  value_option(
-      c, "--fit", "quadric|mean",
-      "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
-      "(default), or the paper's weighted mean p*")
-      ->group(group);
-  value_option(
-      c, "--scale", "H|auto",
-      "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
-      "min-support)")
-      ->group(group);
-  value_option(c, "--scale-factor", "F", "h = F x the median point spacing instead")->group(group);
-  value_option(c, "--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)")
-      ->group(group);
-  value_option(c, "--max-iters", "K", "pass limit (default 100)")->group(group);
-  value_option(c, "--min-support", "M",
-               "stop before the working set drops below M points (0: never; default auto: from the cloud's "
-               "estimated noise, 32 for a clean scan up to 512)")
-      ->group(group);
-  value_option(c, "--preset", "paper",
-               "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
-      ->group(group);
+  const auto option = [&](const std::string& names, const std::string& type, const std::string& help) {
+    value_option(c, names, type, help)->group("Projection");
+    c.args->projection_keys.push_back(key_of(names));
+  };
+  option("--fit", "quadric|mean",
+         "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
+         "(default), or the paper's weighted mean p*");
+  option("--scale", "H|auto",
+         "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
+         "min-support)");
+  option("--scale-factor", "F", "h = F x the median point spacing instead");
+  option("--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)");
+  option("--max-iters", "K", "pass limit (default 100)");
+  option("--min-support", "M",
+         "stop before the working set drops below M points (0: never; default auto: from the cloud's "
+         "estimated noise, 32 for a clean scan up to 512)");
+  option("--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)");
 }
 
 void add_run_options(Command& c) {
@@ -135,13 +131,22 @@ void add_run_options(Command& c) {
   value_option(
       c, "--memory", "SIZE",
       "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): thin "
-      "runs out of core past it, with the same output; other jobs over it are refused before the index is "
-      "built")
+      "and project run out of core past it, with the same output; other jobs over it are refused before "
+      "the index is built")
       ->group(group);
   value_option(c, "--report", "FILE.json",
                "parameters, counts, seconds per stage, queries per second, stop reasons")
       ->group(group);
   flag_option(c, "--quiet", "no progress line and no summary")->group(group);
+}
+
+void add_out_of_core_options(Command& c, const std::string& planned) {
+  value_option(c, "--temp", "DIR",
+               "where an out-of-core job keeps its temporary files (default: the output's directory); "
+               "they are unlinked as soon as created, so nothing is left behind")
+      ->group("Run");
+  value_option(c, "--plan", "DIR", "run one part of a job planned by " + planned)->group("Cluster");
+  value_option(c, "--part", "I", "the part to run (default: SLURM_ARRAY_TASK_ID)")->group("Cluster");
 }
 
 double number(const Args& a, const std::string& key, double fallback) {
@@ -255,12 +260,12 @@ Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::si
   for (const auto& a : cloud.attributes) attribute_bytes += size_of(a.type());
   p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes, queries);
   if (c.memory_budget > 0 && p.estimated_bytes > c.memory_budget)
-    throw UsageError("the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
-                     std::to_string(cloud.size()) + " points, above the memory budget of " +
-                     gigabytes(c.memory_budget) +
-                     " (--memory; default 90 % of physical memory); only thin's fast path runs out " +
-                     "of core: the smallest budget that works here is --memory " +
-                     std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
+    throw UsageError(
+        "the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
+        std::to_string(cloud.size()) + " points, above the memory budget of " + gigabytes(c.memory_budget) +
+        " (--memory; default 90 % of physical memory); only the fast path of thin and project runs out " +
+        "of core: the smallest budget that works here is --memory " +
+        std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
   timer.time("index", [&] {
     if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
   });
@@ -273,6 +278,65 @@ Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::si
     }
   });
   return p;
+}
+
+ReadInput read_within_budget(const std::string& input, const Common& c, const std::string& temp_dir,
+                             const std::function<bool(std::size_t, std::size_t)>& fits) {
+  auto source = io::open_source(input);
+  ReadInput r;
+  r.loaded.cloud = source->schema();
+  std::size_t attribute_bytes = 0;
+  for (const auto& a : r.loaded.cloud.attributes) attribute_bytes += size_of(a.type());
+  Cloud chunk = source->schema();
+  const auto progress = progress_line(c, "reading");
+  while (source->read(chunk, c.chunk) > 0) {
+    if (r.spill) {
+      r.spill->add(chunk.view());
+      if (progress) progress(r.spill->size(), 0);
+      continue;
+    }
+    r.loaded.cloud.append(chunk);
+    if (progress) progress(r.loaded.cloud.size(), 0);
+    if (!c.exact && c.memory_budget > 0 && !fits(r.loaded.cloud.size(), attribute_bytes))
+      r.spill_loaded(temp_dir);
+  }
+  r.loaded.layout = source->layout();
+  if (r.spill) r.spill->finish();
+  if (progress && r.size() > 0) progress(r.size(), r.size());
+  if (r.size() == 0) throw InputError(input, "", "the cloud has no points");
+  return r;
+}
+
+void ReadInput::spill_loaded(const std::string& temp_dir) {
+  spill = std::make_unique<PointSpill>(temp_dir);
+  spill->add(loaded.cloud.view());
+  loaded.cloud = loaded.cloud.empty_like();
+}
+
+SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Common& c, StageTimer& timer) {
+  tbb::task_arena arena(thread_count(c.run));
+  OutOfCoreBuildStats build;
+  SpatialIndex index = timer.time("index", [&] {
+    OutOfCoreBuild how;
+    how.subtree_points = subtree_points;
+    how.progress = progress_line(c, "indexing (subtrees)");
+    return arena.execute([&] { return build_out_of_core_index(spill, how, &build); });
+  });
+  const ResolvedParams params = timer.time("spacing", [&] {
+    const ResolvedParams p = resolve(c.params, spill.columns(), index, c.run, [&] { spill.release_pages(); });
+    spill.release_pages();
+    index.release_pages();
+    return p;
+  });
+  return {std::move(index), params, build};
+}
+
+std::optional<Vec3> direction_from(const Args& a) {
+  const auto v = numbers_of(a, "--direction", 3, "X,Y,Z");
+  if (!v) return std::nullopt;
+  const Vec3 n((*v)[0], (*v)[1], (*v)[2]);
+  if (!(n.norm() > 0)) throw UsageError("--direction must be non-zero");
+  return n;
 }
 
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {

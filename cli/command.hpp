@@ -4,8 +4,10 @@
 #pragma once
 
 #include "engine/index.hpp"
+#include "engine/out_of_core_index.hpp"
 #include "engine/params.hpp"
 #include "io/format.hpp"
+#include "ops/thin_out_of_core.hpp"
 
 #include <lsproj/cloud.hpp>
 #include <lsproj/params.hpp>
@@ -20,11 +22,6 @@
 #include <string>
 #include <vector>
 
-namespace lsproj {
-class MovedInInputOrder;
-struct OutOfCorePlan;
-}  // namespace lsproj
-
 namespace lsproj::cli {
 
 struct UsageError : std::runtime_error {
@@ -36,6 +33,7 @@ struct Args {
   std::vector<std::string> positional;
   std::map<std::string, std::string> values;
   std::map<std::string, bool> flags;
+  std::vector<std::string> projection_keys;  // the keys add_projection_options registered
   bool has(const std::string& key) const { return values.count(key) > 0; }
   bool flag(const std::string& key) const { return flags.count(key) > 0; }
 };
@@ -57,6 +55,9 @@ CLI::Option* positional(Command& c, const std::string& name, const std::string& 
 // --exact, --chunk-size, --report, --quiet, ...).
 void add_projection_options(Command& c);
 void add_run_options(Command& c);
+// What the commands that run out of core and on clusters add (thin, project): --temp, and --plan
+// and --part, one part of a job planned by `planned` ("'lsproj plan' (no INPUT, no -o)").
+void add_out_of_core_options(Command& c, const std::string& planned);
 
 // Conversions, each a UsageError naming the option where the value is wrong.
 double number(const Args& a, const std::string& key, double fallback);
@@ -101,6 +102,32 @@ class StageTimer;
 // `queries`: separate query points (project), counted in the memory estimate.
 Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries = 0);
 
+// --direction X,Y,Z of DP (non-zero), or nullopt: PointLSP.
+std::optional<Vec3> direction_from(const Args& a);
+
+// A file's points as read: in memory while fits(points, attribute bytes per point) holds for the
+// in-memory job (and the run is not --exact), else spilled to temporary files under temp_dir from
+// the chunk that crossed it on. InputError where the file holds no points.
+struct ReadInput {
+  io::LoadedCloud loaded;             // the points (none once spilled); the schema and layout always
+  std::unique_ptr<PointSpill> spill;  // finished where set
+  std::size_t size() const { return spill ? spill->size() : loaded.cloud.size(); }
+  // Moves the points in memory into a new spill (not finished).
+  void spill_loaded(const std::string& temp_dir);
+};
+ReadInput read_within_budget(const std::string& input, const Common& c, const std::string& temp_dir,
+                             const std::function<bool(std::size_t, std::size_t)>& fits);
+
+// The stages an out-of-core job starts with: the spilled cloud's index built out of core (subtrees
+// of at most subtree_points points, on --threads) and the parameters resolved against it, every
+// mapped page dropped afterwards.
+struct SpilledIndex {
+  SpatialIndex index;
+  ResolvedParams params;
+  OutOfCoreBuildStats build;
+};
+SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Common& c, StageTimer& timer);
+
 // A whole file that must hold points (InputError otherwise).
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk);
 // --samples (within [4, 10^7]) and --smooth (>= 0) of curve and contour.
@@ -115,11 +142,23 @@ void thin_file(const std::string& input, const std::string& output, const Common
                StageTimer& timer);
 // The out-of-core plan of a job over `points` points within --memory (ops/thin_out_of_core.hpp);
 // UsageError naming the smallest budget that works where there is none.
-OutOfCorePlan out_of_core_plan(std::size_t points, const Common& c);
+// emit_point_bytes: what a result put back into input order costs (thin's moved point by default).
+OutOfCorePlan out_of_core_plan(std::size_t points, const Common& c,
+                               std::size_t emit_point_bytes = kEmitPointBytes);
 // The output of thin from moved points in input order: the input read again chunk by chunk, each
 // point replaced, through the sink (committed at the end); InputError where the input changed.
 void write_thinned(const std::string& input, io::ChunkSink& sink, std::size_t n, MovedInInputOrder& moved,
                    const Common& c);
+
+// project's output from its results in query order (records of ops/project_out_of_core.hpp), a
+// chunk at a time through the sink (committed at the end).
+void write_projections(io::ChunkSink& sink, InputOrder& results, std::size_t chunk);
+// project's output rows: p*, nx ny nz, t, iterations, support, stop (projection_cloud({}): the schema).
+Cloud projection_cloud(const std::vector<Projection>& results);
+// Part I of a planned job (thin --plan, project --plan; `command` names which): the part from
+// --part, else from SLURM_ARRAY_TASK_ID; the inputs, output and projection options are the plan's.
+void run_planned_part(const Args& a, const Common& c, const std::string& command, RunReport& report,
+                      StageTimer& timer);
 
 // The subcommands, one file each.
 Command add_info(CLI::App& app);

@@ -2,6 +2,7 @@
 
 #include "engine/memory.hpp"
 #include "engine/scheduler.hpp"
+#include "engine/temp_storage.hpp"
 #include "kernels/weights.hpp"
 
 #include <cstdio>
@@ -38,6 +39,21 @@ json StageTimer::to_json() const {
 RunReport::RunReport(const std::string& command, const std::optional<std::string>& path) {
   doc_["command"] = command;
   if (path) file_.emplace(*path);
+}
+
+void RunReport::set_out_of_core(const OutOfCoreBuildStats& build, const OutOfCorePlan& plan,
+                                const std::string& temp_dir, const FarReads& far) {
+  const TempTraffic traffic = temp_traffic();
+  doc_["out_of_core"] = {{"subtrees", build.subtrees},
+                         {"subtree_points", plan.subtree_points},
+                         {"streamed_levels", build.streamed_levels},
+                         {"selection_passes", build.selection_passes},
+                         {"emit_points", plan.emit_points},
+                         {"temp_dir", temp_dir},
+                         {"temp_bytes_written", traffic.written},
+                         {"temp_bytes_read", traffic.read},
+                         {"far_pages_read", far.pages},
+                         {"page_faults_major", major_page_faults()}};
 }
 
 void RunReport::set_prepared(const Common& c, const Prepared& p) {

@@ -56,6 +56,9 @@ class RunReport {
   void set_prepared(const Common& c, const Prepared& p);
   // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
   void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
+  // "out_of_core": how an out-of-core job went (its tree, plan, temporary traffic and far reads).
+  void set_out_of_core(const OutOfCoreBuildStats& build, const OutOfCorePlan& plan,
+                       const std::string& temp_dir, const FarReads& far);
   // Adds "seconds" and the peak resident memory, and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
 

@@ -213,6 +213,14 @@ void SpatialIndex::release_pages() const {
   for (const auto& m : mapped_) m->release();
 }
 
+std::size_t SpatialIndex::resident_pages_outside(std::uint32_t begin, std::uint32_t end) const {
+  if (!out_of_core()) return 0;
+  std::size_t pages = 0;
+  for (const std::span<double>& c : {x_, y_, z_})
+    pages += resident_pages(c.data(), c.data() + begin) + resident_pages(c.data() + end, c.data() + c.size());
+  return pages;
+}
+
 SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
   const std::size_t n = cloud.size();
   if (n == 0) throw std::invalid_argument("cannot index an empty cloud");

@@ -77,6 +77,9 @@ class SpatialIndex {
   bool out_of_core() const { return !mapped_.empty(); }
   // Drops the resident pages of the mapped columns (their data stays on disk); nothing in memory.
   void release_pages() const;
+  // Resident pages of the mapped coordinate columns outside the points [begin, end) of the order
+  // (0 in memory): what projecting that range's queries read of the rest, since the last release.
+  std::size_t resident_pages_outside(std::uint32_t begin, std::uint32_t end) const;
 
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
   double nearest_squared_distance(const double q[3]) const;

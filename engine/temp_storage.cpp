@@ -6,6 +6,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -157,6 +158,17 @@ MappedBuffer& MappedBuffer::operator=(MappedBuffer&& o) noexcept {
 
 void MappedBuffer::release() const {
   if (data_) ::madvise(data_, bytes_, MADV_DONTNEED);
+}
+
+std::size_t resident_pages(const void* from, const void* to) {
+  static const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  const auto lo = (reinterpret_cast<std::uintptr_t>(from) + page - 1) / page * page,
+             hi = reinterpret_cast<std::uintptr_t>(to) / page * page;
+  if (hi <= lo) return 0;
+  std::vector<unsigned char> in_core((hi - lo) / page);
+  if (::mincore(reinterpret_cast<void*>(lo), hi - lo, in_core.data()) != 0) return 0;
+  return static_cast<std::size_t>(
+      std::count_if(in_core.begin(), in_core.end(), [](unsigned char c) { return c & 1; }));
 }
 
 TempWriter::TempWriter(TempFile& file, std::uint64_t offset, std::size_t buffer_bytes)

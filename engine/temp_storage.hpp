@@ -75,6 +75,9 @@ class MappedBuffer {
   std::uint64_t bytes_ = 0;
 };
 
+// Resident pages among the whole pages within the mapped bytes [from, to) (0 where none is mapped).
+std::size_t resident_pages(const void* from, const void* to);
+
 // Buffered sequential writing into a TempFile from an offset on (growing its reserved space).
 class TempWriter {
  public:

@@ -24,7 +24,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kFormat = "lsproj-plan 1";
+constexpr const char* kFormat = "lsproj-plan 2";
+constexpr const char* kQueriesFile = "queries.sorted";
 constexpr std::size_t kSamplesPerSubtree = 256;
 
 std::string in_dir(const std::string& dir, const std::string& name) {
@@ -96,45 +97,58 @@ CloudView input_columns(const std::vector<MappedBuffer>& cols, std::size_t n) {
 
 }  // namespace
 
-std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex& index,
-                                    const ResolvedParams& params, const RunOptions& options,
-                                    std::size_t subtree_points, std::size_t parts) {
-  const std::vector<SubtreeRange> subtrees = top_subtrees(index, subtree_points);
-  const CloudView points = index.points();
-  std::vector<double> cost(subtrees.size());
+std::size_t Plan::result_bytes() const {
+  return projects() ? sizeof(ProjectionRecord) : 3 * sizeof(double);
+}
+
+QueryBlocks point_blocks(const SpatialIndex& index, std::size_t subtree_points) {
+  QueryBlocks b;
+  b.subtrees = top_subtrees(index, subtree_points);
+  for (const SubtreeRange& s : b.subtrees) b.first.push_back(s.begin);
+  b.first.push_back(index.size());
+  return b;
+}
+
+std::vector<PlanPart> balance_parts(const CloudView& cloud, const SpatialIndex& index,
+                                    const QueryBlocks& blocks,
+                                    const std::function<Vec3(std::uint64_t)>& query_at,
+                                    const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                    const RunOptions& options, std::size_t parts,
+                                    const std::function<void()>& release) {
+  const std::vector<SubtreeRange>& subtrees = blocks.subtrees;
+  std::vector<double> cost(subtrees.size(), 0.0);
   for (std::size_t s = 0; s < subtrees.size(); ++s) {
-    const std::size_t n = subtrees[s].end - subtrees[s].begin,
-                      stride = std::max<std::size_t>(1, n / kSamplesPerSubtree);
+    const std::uint64_t first = blocks.first[s], n = blocks.first[s + 1] - first;
+    if (n == 0) continue;
+    const std::uint64_t stride = std::max<std::uint64_t>(1, n / kSamplesPerSubtree);
     Cloud sample;
-    for (std::size_t k = subtrees[s].begin; k < subtrees[s].end; k += stride) {
-      sample.x.push_back(points.x[k]);
-      sample.y.push_back(points.y[k]);
-      sample.z.push_back(points.z[k]);
+    for (std::uint64_t k = 0; k < n; k += stride) {
+      const Vec3 q = query_at(first + k);
+      sample.push_point(q.x(), q.y(), q.z());
     }
     FastCounters fast;
     RunOptions run = options;
     run.progress = {};
     tbb::enumerable_thread_specific<double> support;
     // In pieces with the pages dropped in between: strided queries share no pages.
-    for (std::size_t first = 0; first < sample.size(); first += 64) {
-      const std::size_t m = std::min<std::size_t>(64, sample.size() - first);
-      const CloudView piece{sample.view().x.subspan(first, m), sample.view().y.subspan(first, m),
-                            sample.view().z.subspan(first, m)};
+    for (std::size_t at = 0; at < sample.size(); at += 64) {
+      const std::size_t m = std::min<std::size_t>(64, sample.size() - at);
+      const CloudView piece{sample.view().x.subspan(at, m), sample.view().y.subspan(at, m),
+                            sample.view().z.subspan(at, m)};
       project_each(
-          spill.columns(), piece, params, std::nullopt, run, &index, &fast,
+          cloud, piece, params, direction, run, &index, &fast,
           [&](std::size_t, const Projection& r) { support.local() += static_cast<double>(r.support); });
       index.release_pages();
+      if (release) release();
     }
     double supports = 0.0;
     for (double v : support) supports += v;
     // Per query: the points weighed in pass 1 (a leaf of about 128), the far nodes bounded, and the
-    // final set's size (the fit); scaled to the subtree's points.
+    // final set's size (the fit); scaled to the subtree's queries.
     const double per_query = (128.0 * static_cast<double>(fast.leaves_weighed) +
                               16.0 * static_cast<double>(fast.nodes_bounded) + 4.0 * supports) /
                              static_cast<double>(sample.size());
     cost[s] = per_query * static_cast<double>(n);
-    index.release_pages();
-    spill.release_pages();
   }
   double total = 0.0;
   for (double c : cost) total += c;
@@ -143,12 +157,14 @@ std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex&
   std::size_t s = 0;
   for (std::size_t p = 0; p < out.size(); ++p) {
     out[p].part = p;
+    out[p].query_first.push_back(blocks.first[s]);
     const double target = total * static_cast<double>(p + 1) / static_cast<double>(out.size());
     const std::size_t must_leave = out.size() - p - 1;  // subtrees the later parts need, one each
     while (s < subtrees.size() - must_leave &&
            (out[p].subtrees.empty() || p + 1 == out.size() || done + 0.5 * cost[s] <= target)) {
       out[p].subtrees.push_back(subtrees[s]);
-      out[p].points += subtrees[s].end - subtrees[s].begin;
+      out[p].query_first.push_back(blocks.first[s + 1]);
+      out[p].points += blocks.first[s + 1] - blocks.first[s];
       out[p].cost += cost[s];
       done += cost[s++];
     }
@@ -156,7 +172,8 @@ std::vector<PlanPart> balance_parts(const PointSpill& spill, const SpatialIndex&
   return out;
 }
 
-void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& index) {
+void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& index,
+                const SortedQueries* queries) {
   std::error_code ec;
   fs::create_directories(plan.dir, ec);
   if (ec) throw OutputError(plan.dir, "cannot create the plan directory: " + ec.message());
@@ -169,19 +186,32 @@ void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& i
   write_whole_file(in_dir(plan.dir, "input.y"), cols.y.data(), cols.y.size_bytes(), release);
   write_whole_file(in_dir(plan.dir, "input.z"), cols.z.data(), cols.z.size_bytes(), release);
   index.save(plan.dir);
+  if (queries)
+    write_whole_file(in_dir(plan.dir, kQueriesFile), queries->records.data(), queries->view().size_bytes(),
+                     [&] { queries->records.release(); });
   nlohmann::ordered_json parts = nlohmann::json::array();
   for (const PlanPart& p : plan.parts) {
     nlohmann::ordered_json subtrees = nlohmann::json::array();
-    for (const SubtreeRange& s : p.subtrees) subtrees.push_back({s.node, s.begin, s.end});
+    for (std::size_t k = 0; k < p.subtrees.size(); ++k)
+      subtrees.push_back({p.subtrees[k].node, p.subtrees[k].begin, p.subtrees[k].end, p.query_first[k],
+                          p.query_first[k + 1]});
     parts.push_back({{"part", p.part}, {"points", p.points}, {"cost", p.cost}, {"subtrees", subtrees}});
   }
-  write_json(in_dir(plan.dir, "manifest.json"), {{"format", kFormat},
-                                                 {"id", plan.id.empty() ? new_plan_id() : plan.id},
-                                                 {"input", plan.input},
-                                                 {"input_bytes", plan.input_bytes},
-                                                 {"points", plan.points},
-                                                 {"params", params_json(plan.params)},
-                                                 {"parts", parts}});
+  nlohmann::ordered_json manifest = {{"format", kFormat},
+                                     {"id", plan.id.empty() ? new_plan_id() : plan.id},
+                                     {"job", plan.projects() ? "project" : "thin"},
+                                     {"input", plan.input},
+                                     {"input_bytes", plan.input_bytes},
+                                     {"points", plan.points},
+                                     {"params", params_json(plan.params)}};
+  if (plan.projects()) {
+    manifest["queries"] = {{"input", plan.queries_input}, {"count", plan.queries}};
+    manifest["direction"] =
+        plan.direction ? nlohmann::ordered_json{plan.direction->x(), plan.direction->y(), plan.direction->z()}
+                       : nlohmann::ordered_json(nullptr);
+  }
+  manifest["parts"] = parts;
+  write_json(in_dir(plan.dir, "manifest.json"), manifest);
 }
 
 Plan read_plan(const std::string& dir) {
@@ -196,14 +226,29 @@ Plan read_plan(const std::string& dir) {
     p.input_bytes = j.at("input_bytes").get<std::uint64_t>();
     p.points = j.at("points").get<std::size_t>();
     p.params = params_from(j.at("params"));
+    if (j.at("job").get<std::string>() == "project") {
+      p.queries_input = j.at("queries").at("input").get<std::string>();
+      p.queries = j.at("queries").at("count").get<std::size_t>();
+      if (!j.at("direction").is_null()) {
+        const auto& d = j.at("direction");
+        p.direction = Vec3(d.at(0).get<double>(), d.at(1).get<double>(), d.at(2).get<double>());
+      }
+    }
+    const std::uint64_t queries = p.projects() ? p.queries : p.points;
     for (const auto& jp : j.at("parts")) {
       PlanPart part;
       part.part = jp.at("part").get<std::size_t>();
       part.points = jp.at("points").get<std::size_t>();
       part.cost = jp.at("cost").get<double>();
-      for (const auto& s : jp.at("subtrees"))
+      for (const auto& s : jp.at("subtrees")) {
         part.subtrees.push_back(
             {s.at(0).get<std::size_t>(), s.at(1).get<std::uint32_t>(), s.at(2).get<std::uint32_t>()});
+        if (part.query_first.empty()) part.query_first.push_back(s.at(3).get<std::uint64_t>());
+        part.query_first.push_back(s.at(4).get<std::uint64_t>());
+      }
+      if (part.subtrees.empty() || part.query_end() > queries ||
+          part.query_end() - part.query_begin() != part.points || part.part != p.parts.size())
+        throw InputError(path, "", "part " + std::to_string(p.parts.size()) + " is inconsistent");
       p.parts.push_back(std::move(part));
     }
     return p;
@@ -212,9 +257,9 @@ Plan read_plan(const std::string& dir) {
   }
 }
 
-std::string part_points_path(const Plan& plan, std::size_t part) {
+std::string part_results_path(const Plan& plan, std::size_t part) {
   char name[32];
-  std::snprintf(name, sizeof name, "part-%04zu.xyz64", part);
+  std::snprintf(name, sizeof name, plan.projects() ? "part-%04zu.proj" : "part-%04zu.xyz64", part);
   return in_dir(plan.dir, name);
 }
 
@@ -225,7 +270,7 @@ std::string part_report_path(const Plan& plan, std::size_t part) {
 }
 
 RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options, FastCounters* counters,
-                  double* seconds) {
+                  FarReads* far, double* seconds) {
   if (part >= plan.parts.size())
     throw InputError(
         in_dir(plan.dir, "manifest.json"), "",
@@ -240,16 +285,31 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
       throw InputError(in_dir(plan.dir, "input.x"), "", "not the plan's point count");
   const CloudView cloud = input_columns(cols, plan.points);
   const PlanPart& p = plan.parts[part];
-  std::vector<double> moved(3 * p.points);
-  const RunStats total = project_index_range(
-      cloud, index, p.begin(), p.end(), plan.params, options, counters,
-      [&] {
-        for (const auto& c : cols) c.release();
-      },
-      moved.data());
+  const auto release_columns = [&] {
+    for (const auto& c : cols) c.release();
+  };
+  std::vector<std::uint8_t> results(p.points * plan.result_bytes());
+  RunStats total;
+  if (plan.projects()) {
+    const MappedBuffer sorted = MappedBuffer::read_only(in_dir(plan.dir, kQueriesFile));
+    if (sorted.size() != plan.queries * sizeof(QueryRecord))
+      throw InputError(in_dir(plan.dir, kQueriesFile), "", "not the plan's query count");
+    auto* out = reinterpret_cast<ProjectionRecord*>(results.data());
+    total = project_sorted(
+        cloud, index, sorted.as<const QueryRecord>(plan.queries), p.blocks(), p.query_begin(), p.query_end(),
+        kProjectPiece, plan.params, plan.direction, options, counters, far,
+        [&] {
+          release_columns();
+          sorted.release();
+        },
+        [&](std::uint32_t, const ProjectionRecord& r) { *out++ = r; });
+  } else {
+    total = project_index_range(cloud, index, p.begin(), p.end(), kProjectPiece, plan.params, options,
+                                counters, far, release_columns, reinterpret_cast<double*>(results.data()));
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (seconds) *seconds = secs;
-  write_atomically(part_points_path(plan, part), moved.data(), moved.size() * sizeof(double));
+  write_atomically(part_results_path(plan, part), results.data(), results.size());
   write_json(part_report_path(plan, part), {{"plan", plan.id},
                                             {"part", part},
                                             {"points", p.points},
@@ -259,12 +319,12 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
   return total;
 }
 
-MappedBuffer gather_parts(const Plan& plan) {
+void check_parts(const Plan& plan) {
   std::string problems;
   for (const PlanPart& p : plan.parts) {
     const std::string why = [&]() -> std::string {
-      const std::string report = part_report_path(plan, p.part), points = part_points_path(plan, p.part);
-      if (!fs::exists(report) || !fs::exists(points)) return "missing";
+      const std::string report = part_report_path(plan, p.part), results = part_results_path(plan, p.part);
+      if (!fs::exists(report) || !fs::exists(results)) return "missing";
       try {
         const nlohmann::json j = read_json(report);
         if (j.at("plan").get<std::string>() != plan.id)
@@ -272,22 +332,47 @@ MappedBuffer gather_parts(const Plan& plan) {
       } catch (const std::exception&) {
         return "its report is unreadable";
       }
-      if (fs::file_size(points) != p.points * 3 * sizeof(double)) return "incomplete";
+      if (fs::file_size(results) != p.points * plan.result_bytes()) return "incomplete";
       return "";
     }();
     if (!why.empty())
       problems += (problems.empty() ? "" : ", ") + ("part " + std::to_string(p.part) + " " + why);
   }
   if (!problems.empty()) throw InputError(plan.dir, "", "cannot merge: " + problems + " (rerun those parts)");
+}
+
+MappedBuffer gather_parts(const Plan& plan) {
+  check_parts(plan);
   MappedBuffer moved(plan.dir, std::uint64_t{plan.points} * 3 * sizeof(double));
   auto* out = static_cast<char*>(moved.data());
   for (const PlanPart& p : plan.parts) {
-    const MappedBuffer part = MappedBuffer::read_only(part_points_path(plan, p.part));
+    const MappedBuffer part = MappedBuffer::read_only(part_results_path(plan, p.part));
     std::memcpy(out + std::uint64_t{p.begin()} * 3 * sizeof(double), part.data(), part.size());
     part.release();
     moved.release();
   }
   return moved;
+}
+
+void gather_projections(const Plan& plan, InputOrder& results) {
+  check_parts(plan);
+  const MappedBuffer sorted = MappedBuffer::read_only(in_dir(plan.dir, kQueriesFile));
+  if (sorted.size() != plan.queries * sizeof(QueryRecord))
+    throw InputError(in_dir(plan.dir, kQueriesFile), "", "not the plan's query count");
+  const auto queries = sorted.as<const QueryRecord>(plan.queries);
+  for (const PlanPart& p : plan.parts) {
+    const MappedBuffer part = MappedBuffer::read_only(part_results_path(plan, p.part));
+    const auto* r = static_cast<const ProjectionRecord*>(part.data());
+    for (std::uint64_t k = 0; k < p.points; ++k) {
+      const std::uint32_t id = queries[p.query_begin() + k].id;
+      if (id >= plan.queries)
+        throw InputError(in_dir(plan.dir, kQueriesFile), "", "a query index out of range");
+      results.put(id, r + k);
+    }
+    part.release();
+    sorted.release();
+  }
+  results.finish();
 }
 
 }  // namespace lsproj

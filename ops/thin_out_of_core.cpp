@@ -17,29 +17,22 @@ constexpr std::size_t kThreadBytes = std::size_t{4} << 20;
 // 41 B, its moved point written, 24 B, the scheduler's order, 12 B), with the pages of its
 // neighbours' leaves and a margin.
 constexpr std::size_t kSubtreePointBytes = 192;
-// A point put back into input order: its slot (24 B), and the bucket pass's pages of the moved and
-// order columns (28 B) where one bucket holds every point.
-constexpr std::size_t kEmitPointBytes = 56;
 constexpr std::size_t kSmallestSubtree = std::size_t{1} << 12;
 
 std::size_t resident_bytes(std::size_t points, int threads) {
   return resident_index_bytes(points) + kFixedBytes + static_cast<std::size_t>(threads) * kThreadBytes;
 }
 
-struct BucketEntry {
-  std::uint32_t id, pad;
-  double p[3];
-};
-
 }  // namespace
 
-OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threads) {
+OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threads,
+                               std::size_t emit_point_bytes) {
   const std::size_t fixed = resident_bytes(points, threads);
   const std::size_t smallest = std::min(points, kSmallestSubtree);
   if (budget < fixed || (budget - fixed) / kSubtreePointBytes < smallest) return {};
   const std::size_t free = budget - fixed;
   return {std::min(points, free / kSubtreePointBytes),
-          std::max<std::size_t>(1, std::min(points, free / kEmitPointBytes))};
+          std::max<std::size_t>(1, std::min(points, free / emit_point_bytes))};
 }
 
 std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t points, int threads) {
@@ -50,40 +43,67 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
   return resident_bytes(points, threads) + std::min(points, kSmallestSubtree) * kSubtreePointBytes;
 }
 
-RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                             std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
-                             FastCounters* counters, const std::function<void()>& release, double* out) {
-  const CloudView points = index.points();
+RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const QueryPieces& pieces,
+                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                        const RunOptions& options, FastCounters* counters, FarReads* far,
+                        const std::function<void(std::size_t, const Projection&)>& take,
+                        const std::function<void(std::size_t, std::size_t)>& piece_done) {
   tbb::enumerable_thread_specific<RunStats> stats;
-  for (std::size_t first = begin; first < end; first += kProjectPiece) {
-    const std::size_t n = std::min<std::size_t>(kProjectPiece, end - first);
-    const CloudView queries{points.x.subspan(first, n), points.y.subspan(first, n),
-                            points.z.subspan(first, n)};
+  const std::size_t step = std::max<std::size_t>(1, pieces.piece);
+  for (std::size_t first = 0; first < pieces.count; first += step) {
+    const std::size_t n = std::min(step, pieces.count - first);
     RunOptions run = options;
     if (options.progress)
-      run.progress = [&, first](std::size_t k, std::size_t) {
-        options.progress(first - begin + k, end - begin);
-      };
-    double* piece = out + 3 * (first - begin);
-    project_each(cloud, queries, params, std::nullopt, run, &index, counters,
-                 [&](std::size_t i, const Projection& r) {
-                   piece[3 * i] = r.point.x();
-                   piece[3 * i + 1] = r.point.y();
-                   piece[3 * i + 2] = r.point.z();
+      run.progress = [&, first](std::size_t k, std::size_t) { options.progress(first + k, pieces.count); };
+    project_each(cloud, pieces.queries(first, n), params, direction, run, &index, counters,
+                 [&, first](std::size_t i, const Projection& r) {
+                   take(first + i, r);
                    stats.local().add(r);
                  });
+    if (piece_done) piece_done(first, n);
+    if (far) {
+      const auto [own_begin, own_end] = pieces.own_range(first, n);
+      far->pages += index.resident_pages_outside(own_begin, own_end);
+    }
     index.release_pages();
-    if (release) release();
+    if (pieces.release) pieces.release();
   }
   RunStats total;
   for (const RunStats& s : stats) total.add(s);
   return total;
 }
 
-RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                      const RunOptions& options, const MappedBuffer& moved, FastCounters* counters) {
+RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
+                             std::uint32_t end, std::size_t piece, const ResolvedParams& params,
+                             const RunOptions& options, FastCounters* counters, FarReads* far,
+                             const std::function<void()>& release, double* out) {
+  const CloudView points = index.points();
+  QueryPieces pieces;
+  pieces.count = end - begin;
+  pieces.piece = piece;
+  pieces.queries = [&](std::size_t first, std::size_t n) {
+    return CloudView{points.x.subspan(begin + first, n), points.y.subspan(begin + first, n),
+                     points.z.subspan(begin + first, n)};
+  };
+  pieces.own_range = [&](std::size_t first, std::size_t n) {
+    return std::pair(static_cast<std::uint32_t>(begin + first),
+                     static_cast<std::uint32_t>(begin + first + n));
+  };
+  pieces.release = release;
+  return project_pieces(cloud, index, pieces, params, std::nullopt, options, counters, far,
+                        [&](std::size_t k, const Projection& r) {
+                          out[3 * k] = r.point.x();
+                          out[3 * k + 1] = r.point.y();
+                          out[3 * k + 2] = r.point.z();
+                        });
+}
+
+RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
+                      const ResolvedParams& params, const RunOptions& options, const MappedBuffer& moved,
+                      FastCounters* counters, FarReads* far) {
   return project_index_range(
-      spill.columns(), index, 0, static_cast<std::uint32_t>(index.size()), params, options, counters,
+      spill.columns(), index, 0, static_cast<std::uint32_t>(index.size()),
+      std::max<std::size_t>(1, std::min(kProjectPiece, plan.subtree_points)), params, options, counters, far,
       [&] {
         spill.release_pages();
         moved.release();
@@ -93,57 +113,25 @@ RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const 
 
 MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved,
                                      const OutOfCorePlan& plan, const std::string& temp_dir)
-    : n_(index.size()), per_(std::max<std::size_t>(1, std::min(plan.emit_points, index.size()))) {
-  buckets_ = (n_ + per_ - 1) / per_;
+    : points_(index.size(), 3 * sizeof(double), plan.emit_points, temp_dir) {
   const auto order = index.order();
   const double* xyz = static_cast<const double*>(moved.data());
-  if (buckets_ == 1) {  // one bucket: scattered in memory directly
-    slots_.resize(3 * n_);
-    for (std::size_t k = 0; k < n_; ++k)
-      std::copy_n(xyz + 3 * k, 3, slots_.data() + 3 * std::size_t{order[k]});
-    loaded_ = 0;
-  } else {
-    // Bucket b holds the points of input indices [b per, (b + 1) per): exactly that many, so each
-    // has its fixed region of the file.
-    file_ = TempFile(temp_dir, std::uint64_t{n_} * sizeof(BucketEntry));
-    std::vector<std::unique_ptr<TempWriter>> writers;
-    for (std::size_t b = 0; b < buckets_; ++b)
-      writers.push_back(
-          std::make_unique<TempWriter>(file_, std::uint64_t{b} * per_ * sizeof(BucketEntry), 1 << 16));
-    constexpr std::size_t kRelease = std::size_t{1} << 22;  // points between dropped pages
-    for (std::size_t k = 0; k < n_; ++k) {
-      const BucketEntry e{order[k], 0, {xyz[3 * k], xyz[3 * k + 1], xyz[3 * k + 2]}};
-      writers[order[k] / per_]->append(&e, sizeof e);
-      if ((k + 1) % kRelease == 0) {
-        moved.release();
-        index.release_pages();
-      }
+  constexpr std::size_t kRelease = std::size_t{1} << 22;  // points between dropped pages
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    points_.put(order[k], xyz + 3 * k);
+    if ((k + 1) % kRelease == 0) {
+      moved.release();
+      index.release_pages();
     }
-    for (auto& w : writers) w->flush();
   }
+  points_.finish();
   moved.release();
   index.release_pages();
 }
 
-void MovedInInputOrder::load(std::size_t bucket) {
-  const std::size_t first = bucket * per_, count = std::min(per_, n_ - first);
-  slots_.resize(3 * count);
-  constexpr std::size_t kPiece = std::size_t{1} << 16;  // entries read at a time
-  std::vector<BucketEntry> entries(std::min(count, kPiece));
-  for (std::size_t at = 0; at < count; at += kPiece) {
-    const std::size_t m = std::min(kPiece, count - at);
-    file_.read_at((std::uint64_t{first} + at) * sizeof(BucketEntry), entries.data(), m * sizeof(BucketEntry));
-    for (std::size_t k = 0; k < m; ++k)
-      std::copy_n(entries[k].p, 3, slots_.data() + 3 * (entries[k].id - first));
-  }
-  loaded_ = bucket;
-}
-
 void MovedInInputOrder::read(std::size_t first, std::size_t count, double* x, double* y, double* z) {
   for (std::size_t k = 0; k < count; ++k) {
-    const std::size_t i = first + k, bucket = i / per_;
-    if (bucket != loaded_) load(bucket);
-    const double* p = slots_.data() + 3 * (i - bucket * per_);
+    const auto* p = static_cast<const double*>(points_.at(first + k));
     x[k] = p[0];
     y[k] = p[1];
     z[k] = p[2];

@@ -4,23 +4,50 @@
 // in input order. The bytes equal the in-memory job's: the same tree, parameters and queries.
 #pragma once
 
+#include "engine/input_order.hpp"
 #include "engine/out_of_core_index.hpp"
 #include "engine/scheduler.hpp"
 
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <span>
 
 namespace lsproj {
 
-// Projects the index's points [begin, end) (thinning's queries) onto the cloud and writes each moved
-// point's x, y, z to out[3 (k - begin) ...] (k its position in the index's order), in pieces of at
-// most kProjectPiece queries with every mapped page dropped in between (the index's, and `release`
-// for the caller's), so that the pages their balls read do not pile up. Returns the counts.
+// Queries projected a piece at a time out of a larger set, so that the pages their balls read do
+// not pile up: between pieces every mapped page is dropped (the index's, and the caller's through
+// `release`).
 inline constexpr std::size_t kProjectPiece = std::size_t{1} << 20;
+struct QueryPieces {
+  std::size_t count = 0;              // queries in all
+  std::size_t piece = kProjectPiece;  // the most at once
+  // The coordinates of queries [first, first + n), valid until the next call.
+  std::function<CloudView(std::size_t first, std::size_t n)> queries;
+  // The range of the index's order those queries lie in: pages outside it are far reads.
+  std::function<std::pair<std::uint32_t, std::uint32_t>(std::size_t first, std::size_t n)> own_range;
+  std::function<void()> release;
+};
+// What out-of-core projection read beyond its pieces' own ranges.
+struct FarReads {
+  std::size_t pages = 0;  // pages of the index's coordinate columns read outside a piece's own range
+};
+// Projects every query (DP along *direction where given) through the fast path over `index`, handing
+// each result to take(query, result) from the worker threads (distinct queries concurrently) and
+// calling piece_done(first, n) on the calling thread once a piece's results are all taken.
+RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const QueryPieces& pieces,
+                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                        const RunOptions& options, FastCounters* counters, FarReads* far,
+                        const std::function<void(std::size_t, const Projection&)>& take,
+                        const std::function<void(std::size_t, std::size_t)>& piece_done = {});
+
+// Thinning's queries: the index's points [begin, end) projected onto the cloud in pieces of at most
+// `piece`, each moved point's x, y, z written to out[3 (k - begin) ...] (k its position in the
+// index's order).
 RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                             std::uint32_t end, const ResolvedParams& params, const RunOptions& options,
-                             FastCounters* counters, const std::function<void()>& release, double* out);
+                             std::uint32_t end, std::size_t piece, const ResolvedParams& params,
+                             const RunOptions& options, FastCounters* counters, FarReads* far,
+                             const std::function<void()>& release, double* out);
 
 // How an out-of-core job spends its memory budget.
 struct OutOfCorePlan {
@@ -28,23 +55,28 @@ struct OutOfCorePlan {
   std::size_t emit_points = 0;     // moved points put back into input order at once
 };
 
-// The plan for `points` points within `budget` bytes on `threads` threads; subtree_points = 0 where
-// the budget is too small even out of core.
-OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threads);
+// A thinned point put back into input order: its slot (24 B), and the bucket pass's pages of the
+// moved and order columns (28 B) where one bucket holds every point.
+inline constexpr std::size_t kEmitPointBytes = 56;
+// The plan for `points` points within `budget` bytes on `threads` threads, `emit_point_bytes` per
+// result put back into input order; subtree_points = 0 where the budget is too small even out of core.
+OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threads,
+                               std::size_t emit_point_bytes = kEmitPointBytes);
 // The peak a plan is sized for (its resident tree and buffers, and one subtree in hand).
 std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t points, int threads);
 // The smallest budget plan_out_of_core accepts for that many points.
 std::size_t smallest_out_of_core_budget(std::size_t points, int threads);
 
 // The moved points of the spilled cloud (index built over it by build_out_of_core_index), every
-// point projected onto the whole cloud in index order. Returns the projections' counts; `moved`
-// (3 x index.size() doubles: x, y, z per point, in the index's order) receives them, its pages
-// dropped between pieces like the index's and the spill's.
-RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const ResolvedParams& params,
-                      const RunOptions& options, const MappedBuffer& moved, FastCounters* counters);
+// point projected onto the whole cloud in index order, at most plan.subtree_points at a time. Returns the
+// projections' counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives
+// them, its pages dropped between pieces like the index's and the spill's.
+RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
+                      const ResolvedParams& params, const RunOptions& options, const MappedBuffer& moved,
+                      FastCounters* counters, FarReads* far);
 
-// The moved points in input order, read sequentially: bucketed by input index through a temporary
-// file, `plan.emit_points` points of them in memory at a time.
+// The moved points in input order, read sequentially (engine/input_order.hpp), `plan.emit_points`
+// points of them in memory at a time.
 class MovedInInputOrder {
  public:
   // `moved`: x, y, z per point in the index's order (thin_spilled's output).
@@ -54,10 +86,7 @@ class MovedInInputOrder {
   void read(std::size_t first, std::size_t count, double* x, double* y, double* z);
 
  private:
-  void load(std::size_t bucket);
-  std::size_t n_, per_, buckets_, loaded_ = static_cast<std::size_t>(-1);
-  TempFile file_;
-  std::vector<double> slots_;  // x, y, z of the loaded bucket's points
+  InputOrder points_;
 };
 
 }  // namespace lsproj

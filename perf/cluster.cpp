@@ -45,7 +45,9 @@ std::pair<double, double> timed(const std::string& dir, const std::string& cmd) 
   return {wall, kb * 1024};
 }
 
-nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(std::ifstream(path)); }
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(std::ifstream(path));
+}
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -90,26 +92,24 @@ int main(int argc, char** argv) {
 
   // Threads as a part gets them: the same count, from the same variable.
   const std::string threads = "env SLURM_CPUS_PER_TASK=" + std::to_string(cpus) + " ";
-  const auto [single_s, single_rss] =
-      timed(dir, threads + lsproj + " thin " + scan + " -o " + single + " --quiet --report " + dir + "/single.json");
+  const auto [single_s, single_rss] = timed(dir, threads + lsproj + " thin " + scan + " -o " + single +
+                                                     " --quiet --report " + dir + "/single.json");
   nlohmann::ordered_json rows = nlohmann::json::array();
   const nlohmann::ordered_json one_process = {{"wall_s", single_s},
                                               {"peak_rss_bytes", single_rss},
                                               {"points_per_s", static_cast<double>(points) / single_s},
                                               {"seconds", read_json(dir + "/single.json")["seconds"]}};
   const auto write = [&] {
-    nlohmann::ordered_json body = {{"points", points},
-                                   {"cpus_per_task", cpus},
-                                   {"one_process", one_process},
-                                   {"splits", rows}};
+    nlohmann::ordered_json body = {
+        {"points", points}, {"cpus_per_task", cpus}, {"one_process", one_process}, {"splits", rows}};
     perf::write_record(record, "cluster", argc, argv, body);
   };
   for (const std::size_t parts : splits) {
     const std::string plan = dir + "/plan";
     std::filesystem::remove_all(plan);
-    const auto [plan_s, plan_rss] = timed(dir, threads + lsproj + " plan " + scan + " --parts " +
-                                                   std::to_string(parts) + " -o " + plan + " --quiet --report " +
-                                                   dir + "/plan.json");
+    const auto [plan_s, plan_rss] =
+        timed(dir, threads + lsproj + " plan " + scan + " --parts " + std::to_string(parts) + " -o " + plan +
+                       " --quiet --report " + dir + "/plan.json");
     const std::size_t planned = read_json(dir + "/plan.json")["parts"].size();
     const std::string script = write_part_script(dir, lsproj, cpus);
     const auto submitted = std::chrono::steady_clock::now();

@@ -129,6 +129,39 @@ def table_out_of_core(doc):
     return text
 
 
+def table_cluster(doc):
+    """A job split into 1, 2, 4 ... parts on the local Slurm: one row a split; then the projected wall
+    time of a 10^9-point job on 64 such nodes from the most-split run (plan and merge on one node,
+    the parts' work spread over the nodes with the measured imbalance, everything linear in N)."""
+    body = doc["rows"]
+    one, n = body["one_process"], body["points"]
+    rows = []
+    for r in body["splits"]:
+        rows.append([r["parts"], f"{r['plan_s']:.1f}", f"{r['part_s_sum']:.1f}",
+                     f"{r['part_s_min']:.1f} / {r['part_s_mean']:.1f} / {r['part_s_max']:.1f}",
+                     f"{r['part_s_max'] / r['part_s_mean']:.2f}", f"{r['parts_over_one_process']:.2f}",
+                     f"{r['merge_s']:.1f}",
+                     "yes" if r["same_bytes_as_one_process"] else "no"])
+    text = (f"{n:,} points (the wave at a quarter spacing of noise, binary PLY); one process: "
+            f"`lsproj thin` {one['wall_s']:.1f} s ({one['points_per_s']:,.0f} points/s, peak "
+            f"{one['peak_rss_bytes'] / 1e9:.2f} GB); every process on {body['cpus_per_task']} threads "
+            f"(SLURM_CPUS_PER_TASK), the tasks one at a time.\n\n")
+    text += md_table(["parts", "plan s", "parts' sum s", "part s fastest / mean / slowest", "slowest / mean",
+                      "parts' sum / one process", "merge s", "same bytes"], rows)
+    r = max(body["splits"], key=lambda x: x["parts"])
+    scale, nodes = 1e9 / n, 64
+    plan, merge = r["plan_s"] * scale, r["merge_s"] * scale
+    parts = r["part_s_sum"] * scale / nodes * (r["part_s_max"] / r["part_s_mean"])
+    single = one["wall_s"] * scale
+    text += (f"\nProjected for 10^9 points on {nodes} nodes like this one (from the {r['parts']}-part run, linear "
+             f"in N): plan {plan / 60:.0f} min and merge {merge / 60:.0f} min on one node, the parts "
+             f"{parts / 60:.0f} min (their work over {nodes} nodes, times the measured slowest/mean "
+             f"{r['part_s_max'] / r['part_s_mean']:.2f}): {(plan + parts + merge) / 60:.0f} min in all, against "
+             f"{single / 3600:.1f} h in one process. The plan and the merge, which stream the whole scan on "
+             f"one node, are then {(plan + merge) / (plan + parts + merge) * 100:.0f} % of the wall time.\n")
+    return text
+
+
 def table_register(doc):
     keys = list(doc["rows"][0].keys())
     return md_table(keys, [[f"{r[k]:.4g}" if isinstance(r[k], float) else r[k] for k in keys] for r in doc["rows"]])
@@ -180,7 +213,7 @@ def table_figures(_doc):
 
 
 TABLES = {"figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
-          "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "register": table_register, "throughput": table_register,
+          "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "cluster": table_cluster, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
 

@@ -379,7 +379,8 @@ TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then S
 }
 
 TEST_CASE("--memory: a budget below the job's estimate is refused, naming the smallest that works") {
-  // project runs in memory only; thin runs out of core instead (tests/cli/test_out_of_core.cpp).
+  // --exact runs in memory only; the fast path of thin and project runs out of core instead
+  // (tests/cli/test_out_of_core.cpp), so below the estimate project goes on out of core.
   const auto dir = temp_dir("cli_memory");
   write_scans(dir);
   const std::string in = dir + "/scan.ply", out = dir + "/x.ply", report = dir + "/r.json";
@@ -403,5 +404,7 @@ TEST_CASE("--memory: a budget below the job's estimate is refused, naming the sm
   // The smallest budget the message names is enough.
   const std::string smallest = std::to_string(estimate / (1 << 20) + 1) + "M";
   CHECK(project(smallest) == 0);
-  CHECK(project(std::to_string(estimate - 1)) == 2);
+  CHECK(project(std::to_string(estimate - 1), {"--exact"}) == 2);
+  REQUIRE(project(std::to_string(estimate - 1), {"--report", report}) == 0);
+  CHECK(read_json(report).contains("out_of_core"));
 }

@@ -1,6 +1,7 @@
 // thin out of core (a memory budget below the in-memory job's estimate) against thin in memory:
 // the same output bytes in every format, with attributes, for any thread count; nothing left in
 // the temporary directory; a budget too small even out of core is refused, naming one that works.
+#include "engine/memory.hpp"
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/ply.hpp"
@@ -47,6 +48,17 @@ void write_scans(const std::string& dir) {
   const double scale[3] = {1e-6, 1e-6, 1e-6}, offset[3] = {0.5, 0.5, 0.0};
   auto sink = io::open_las_sink(dir + "/scan.las", io::las_layout(2, 3, 0, scale, offset), l, l.size());
   io::write_chunks(*sink, l);
+}
+
+// Queries for project: near the surface, off it, far from it, and on cloud points.
+void write_queries(const std::string& path, std::size_t n) {
+  Cloud q = noisy_wave(n, 0.1, 0.02, 11);
+  const Cloud on = noisy_wave(50, 0.1, 0.003, 5);  // points of the scan itself
+  for (std::size_t i = 0; i < on.size(); ++i) q.push_point(on.x[i], on.y[i], on.z[i]);
+  q.push_point(5.0, 5.0, 5.0);
+  q.push_point(-3.0, 0.5, 0.2);
+  q.push_point(0.5, 0.5, 40.0);
+  io::write_cloud(path, q, io::Layout{});
 }
 
 // A budget that leaves room for `more` points beyond the smallest subtree (4096 points) on 2 threads.
@@ -127,6 +139,81 @@ TEST_CASE("thin out of core: 200,000 points in 32 or more subtrees, the in-memor
   CHECK(r["out_of_core"]["subtrees"].get<std::size_t>() >= 32);
   CHECK(r["out_of_core"]["streamed_levels"].get<std::size_t>() >= 5);
   CHECK(read_bytes(mem) == read_bytes(ooc));
+}
+
+TEST_CASE(
+    "project out of core: the in-memory bytes for PointLSP and DP, 1 and 2 threads, far reads counted") {
+  const auto dir = temp_dir("cli_ooc_project"), temp = dir + "/tmp";
+  std::filesystem::create_directories(temp);
+  write_scans(dir);
+  write_queries(dir + "/queries.ply", 12000);
+  const std::string cloud = dir + "/scan.ply", queries = dir + "/queries.ply", report = dir + "/r.json";
+  for (const std::string direction : {"", "0.2,0,1"}) {
+    for (const std::string ext : {"ply", "xyz"}) {
+      CAPTURE(direction);
+      CAPTURE(ext);
+      const std::string mem = dir + "/mem." + ext, ooc = dir + "/ooc." + ext;
+      std::vector<std::string> args = {"project", "--cloud", cloud, "--queries", queries, "--quiet"};
+      if (!direction.empty()) args.insert(args.end(), {"--direction", direction});
+      auto in_memory = args, out_of_core = args;
+      in_memory.insert(in_memory.end(), {"-o", mem, "--threads", "2"});
+      out_of_core.insert(out_of_core.end(),
+                         {"-o", ooc, "--threads", ext == "ply" ? "2" : "1", "--memory", budget_for(0),
+                          "--temp", temp, "--chunk-size", "4000", "--report", report});
+      REQUIRE(run_cli(in_memory) == 0);
+      REQUIRE(run_cli(out_of_core) == 0);
+      const auto r = read_json(report);
+      REQUIRE(r.contains("out_of_core"));
+      CHECK(r["out_of_core"]["subtrees"].get<std::size_t>() >= 2);
+      CHECK(r["out_of_core"]["far_pages_read"].get<std::size_t>() > 0);
+      CHECK(r["projection"]["queries"].get<std::size_t>() == 12053);
+      CHECK(read_bytes(mem) == read_bytes(ooc));
+      CHECK(list_dir(temp).empty());
+    }
+  }
+  // Only the queries over the budget: the cloud is spilled with them, the same bytes.
+  const std::string mem = dir + "/mem.ply", ooc = dir + "/ooc-queries.ply";
+  write_queries(dir + "/many.ply", 60000);
+  REQUIRE(run_cli({"project", "--cloud", cloud, "--queries", dir + "/many.ply", "-o", mem, "--quiet"}) == 0);
+  const std::size_t cloud_alone = estimated_job_bytes(kPoints, 5);
+  REQUIRE(run_cli({"project", "--cloud", cloud, "--queries", dir + "/many.ply", "-o", ooc, "--quiet",
+                   "--memory", std::to_string(cloud_alone + 1000), "--temp", temp, "--report", report}) == 0);
+  CHECK(read_json(report).contains("out_of_core"));
+  CHECK(read_bytes(mem) == read_bytes(ooc));
+}
+
+TEST_CASE("out of core: temporary space running out is exit 4 with a message, and nothing is left") {
+  const auto dir = temp_dir("cli_ooc_full");
+  write_scans(dir);
+  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+  const std::string in = dir + "/scan.ply", out = dir + "/out.ply", err = dir + "/err.txt";
+  const auto thin_within = [&](const std::string& prefix, const std::string& temp) {
+    const std::string cmd = prefix + lsproj + " thin " + in + " -o " + out + " --threads 2 --memory " +
+                            budget_for(0) + " --temp " + temp + " --quiet 2>" + err;
+    const int status = std::system(cmd.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  };
+  // A file-size limit (32 MiB) below the temporaries' first reservation: every write past it fails
+  // (EFBIG) as on a full disk, in any environment.
+  const std::string temp = dir + "/tmp";
+  std::filesystem::create_directories(temp);
+  CHECK(thin_within("ulimit -f 65536; exec ", temp) == 4);
+  CHECK(read_bytes(err).find("temporary space") != std::string::npos);
+  CHECK_FALSE(exists(out));
+  CHECK(list_dir(temp).empty());
+  // A file system that is full (a 2 MiB tmpfs), where this process may mount one.
+  const std::string small = dir + "/small";
+  std::filesystem::create_directories(small);
+  if (std::system(("mount -t tmpfs -o size=2m tmpfs " + small + " 2>/dev/null").c_str()) != 0) {
+    MESSAGE(
+        "no tmpfs could be mounted here: the full file system case is covered by the file-size limit only");
+    return;
+  }
+  CHECK(thin_within("exec ", small) == 4);
+  CHECK(read_bytes(err).find("No space left") != std::string::npos);
+  CHECK_FALSE(exists(out));
+  CHECK(list_dir(small).empty());
+  CHECK(std::system(("umount " + small).c_str()) == 0);
 }
 
 TEST_CASE("thin out of core: SIGTERM or SIGKILL mid-run leaves no output and no temporary file") {

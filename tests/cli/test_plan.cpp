@@ -32,9 +32,9 @@ void write_scans(const std::string& dir) {
   io::write_chunks(*sink, l);
 }
 
-int run_parts(const std::string& plan, int parts) {
+int run_parts(const std::string& plan, int parts, const std::string& command = "thin") {
   for (int p = 0; p < parts; ++p)
-    if (const int rc = run_cli({"thin", "--plan", plan, "--part", std::to_string(p), "--quiet"}); rc != 0)
+    if (const int rc = run_cli({command, "--plan", plan, "--part", std::to_string(p), "--quiet"}); rc != 0)
       return rc;
   return 0;
 }
@@ -60,7 +60,8 @@ TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun pa
 }
 
 TEST_CASE(
-    "merge refuses missing parts, parts of another plan and a changed input; thin --plan checks its part") {
+    "merge refuses missing parts, parts of another plan and a changed input, and thin --plan checks its "
+    "part") {
   const auto dir = temp_dir("cli_plan_bad");
   write_scans(dir);
   const std::string in = dir + "/scan.ply", a = dir + "/a", b = dir + "/b", out = dir + "/out.ply";
@@ -88,4 +89,41 @@ TEST_CASE(
   write_bytes(in, read_bytes(in) + "x");  // the input changed after planning
   CHECK(run_cli({"merge", a, "-o", dir + "/late.ply", "--quiet"}) == 3);
   CHECK_FALSE(exists(dir + "/late.ply"));
+}
+
+TEST_CASE("plan --queries, project --plan, merge: the bytes of one project, for PointLSP and DP") {
+  const auto dir = temp_dir("cli_plan_project");
+  write_scans(dir);
+  Cloud q = noisy_wave(10000, 0.1, 0.02, 8);
+  q.push_point(4.0, 4.0, 4.0);  // far from the cloud
+  io::write_cloud(dir + "/queries.ply", q, io::Layout{});
+  const std::string cloud = dir + "/scan.ply", queries = dir + "/queries.ply";
+  for (const std::string direction : {"", "0.2,0,1"}) {
+    CAPTURE(direction);
+    const std::string single = dir + "/single.ply", plan = dir + "/plan", merged_ply = dir + "/merged.ply";
+    std::vector<std::string> one = {"project", "--cloud", cloud,           "--queries", queries,
+                                    "-o",      single,    "--min-support", "64",        "--quiet"};
+    std::vector<std::string> planned = {"plan", cloud, "--queries",     queries, "--parts", "4",
+                                        "-o",   plan,  "--min-support", "64",    "--quiet"};
+    if (!direction.empty()) {
+      one.insert(one.end(), {"--direction", direction});
+      planned.insert(planned.end(), {"--direction", direction});
+    }
+    REQUIRE(run_cli(one) == 0);
+    REQUIRE(run_cli(planned) == 0);
+    CHECK(run_cli({"thin", "--plan", plan, "--part", "0", "--quiet"}) == 2);  // a projection plan
+    CHECK(run_cli({"project", "--plan", plan, "--part", "0", "--queries", queries, "--quiet"}) == 2);
+    CHECK(run_cli({"merge", plan, "-o", merged_ply, "--quiet"}) == 3);  // no part has run
+    REQUIRE(run_parts(plan, 4, "project") == 0);
+    const std::string part1 = read_bytes(plan + "/part-0001.proj");
+    REQUIRE(run_cli({"project", "--plan", plan, "--part", "1", "--threads", "1", "--quiet"}) == 0);
+    CHECK(read_bytes(plan + "/part-0001.proj") == part1);
+    REQUIRE(run_cli({"merge", plan, "-o", merged_ply, "--quiet"}) == 0);
+    CHECK(read_bytes(single) == read_bytes(merged_ply));
+  }
+  CHECK(run_cli({"project", "--plan", dir + "/plan-thin-none", "--part", "0", "--quiet"}) == 3);  // no plan
+  REQUIRE(run_cli({"plan", cloud, "--parts", "2", "-o", dir + "/thin-plan", "--quiet"}) == 0);
+  CHECK(run_cli({"project", "--plan", dir + "/thin-plan", "--part", "0", "--quiet"}) ==
+        2);  // a thinning plan
+  CHECK(run_cli({"plan", cloud, "--parts", "2", "-o", dir + "/p", "--direction", "0,0,1", "--quiet"}) == 2);
 }

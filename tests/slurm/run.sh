@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# A planned thinning job on a real (one-node) Slurm cluster: a ~10^5-point scan planned into 8
-# parts, the parts submitted as a job array, one part killed mid-run and resubmitted, the merge
-# submitted with --dependency=afterok; its output must have the bytes of one `lsproj thin`.
+# Planned jobs on a real (one-node) Slurm cluster through examples/slurm's scripts: a ~10^5-point
+# scan planned into 8 parts, the parts submitted as a job array, one part killed mid-run and
+# resubmitted, the merge submitted with --dependency=afterok; its output must have the bytes of one
+# `lsproj thin`. Then a projection plan of 4 parts against one `lsproj project`.
 # Usage: tests/slurm/run.sh [BUILD_DIR]   (run by .ci/run; starts and stops scripts/slurm-local.sh)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -18,24 +19,17 @@ cd "$work"
 "$lsproj" thin demo/scan.ply -o single.ply --min-support 256 --quiet
 "$lsproj" plan demo/scan.ply --parts 8 -o plan --min-support 256 --quiet
 
-# The parts: each task runs one part on one thread (so that several run at once).
-cat > part.sbatch <<SB
-#!/bin/bash
-#SBATCH --cpus-per-task=1
-#SBATCH --output=$work/part-%a.out
-exec "$lsproj" thin --plan "$work/plan" --part "\$SLURM_ARRAY_TASK_ID" --threads 1 --quiet
-SB
-cat > merge.sbatch <<SB
-#!/bin/bash
-#SBATCH --output=$work/merge.out
-exec "$lsproj" merge "$work/plan" -o "$work/merged.ply" --quiet --report "$work/merge.json"
-SB
+# The parts through examples/slurm's scripts, each task on one CPU (so that two run at once).
+export LSPROJ=$lsproj
+parts="$root/examples/slurm/part-array.sbatch"
+merge="$root/examples/slurm/merge.sbatch"
+one_cpu=(--cpus-per-task=1 --mem=1G --output="$work/part-%a.out")
 
-jid=$(sbatch --parsable --array=0-7 part.sbatch)
+jid=$(sbatch --parsable "${one_cpu[@]}" --array=0-7 "$parts" "$work/plan")
 # Kill part 3 while its lsproj runs.
 killed=no
 for _ in $(seq 600); do
-  if pgrep -f "thin --plan $work/plan --part 3 " >/dev/null; then
+  if pgrep -f "thin --plan $work/plan .*report-part-3.json" >/dev/null; then
     scancel --signal=KILL "${jid}_3" && killed=yes
     break
   fi
@@ -53,7 +47,16 @@ if [ "$killed" = yes ] && [ ! -f plan/part-0003.json ]; then
 fi
 
 # Resubmit the killed part, then the merge after it.
-jid2=$(sbatch --parsable --array=3 part.sbatch)
-jid3=$(sbatch --parsable --dependency=afterok:"$jid2" --wait merge.sbatch)
+jid2=$(sbatch --parsable "${one_cpu[@]}" --array=3 "$parts" "$work/plan")
+sbatch --parsable --mem=1G --dependency=afterok:"$jid2" --output="$work/merge.out" --wait "$merge" "$work/plan" "$work/merged.ply" >/dev/null
 cmp single.ply merged.ply
 echo "slurm: merged output of 8 parts (part 3 resubmitted) equals one process's, byte for byte"
+
+# A projection job through the same scripts: the bytes of one lsproj project.
+"$lsproj" demo --surface wave --points 20000 --noise 0.02 --seed 2 --out probes --quiet
+"$lsproj" project --cloud demo/scan.ply --queries probes/scan.ply -o projected.ply --min-support 256 --quiet
+"$lsproj" plan demo/scan.ply --queries probes/scan.ply --parts 4 -o qplan --min-support 256 --quiet
+jid4=$(sbatch --parsable "${one_cpu[@]}" --array=0-3 "$parts" "$work/qplan")
+sbatch --parsable --mem=1G --dependency=afterok:"$jid4" --output="$work/merge-q.out" --wait "$merge" "$work/qplan" "$work/qmerged.ply" >/dev/null
+cmp projected.ply qmerged.ply
+echo "slurm: merged projection of 4 parts equals one process's, byte for byte"
