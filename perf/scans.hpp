@@ -26,13 +26,13 @@ inline double benchmark_distance(const Vec3& p_mm) {
 
 // The scan of the out-of-core and cluster benchmarks, written as binary PLY (x y z doubles) without
 // holding it: the wave of lsproj demo on the unit square, noise a quarter of the mean spacing along
-// the normals, in chunks of a million points, each with its own seed.
-inline void write_wave_scan(const std::string& path, std::size_t n) {
+// the normals, in chunks of a million points, each with its own seed (from first_seed on).
+inline void write_wave_scan(const std::string& path, std::size_t n, std::size_t first_seed = 1) {
   const double sigma = 0.25 / std::sqrt(static_cast<double>(n));
   Cloud schema;
   auto sink = io::open_sink(path, schema, n, io::Layout{}, {});
   constexpr std::size_t kChunk = 1000000;
-  for (std::size_t start = 0, seed = 1; start < n; start += kChunk, ++seed)
+  for (std::size_t start = 0, seed = first_seed; start < n; start += kChunk, ++seed)
     sink->write(noisy_wave(std::min(kChunk, n - start), 0.1, sigma, seed));
   sink->commit();
 }
