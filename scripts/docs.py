@@ -106,14 +106,14 @@ def table_out_of_core(doc):
     for r in doc["rows"]:
         ooc = r.get("out_of_core")
         same = r.get("same_bytes_as_in_memory")
-        rows.append([f"{r['points']:,}", "out of core" if ooc else "in memory",
+        rows.append([r.get("job", "thin"), f"{r['points']:,}", "out of core" if ooc else "in memory",
                      f"{r['memory']['budget_bytes'] / 2**30:.1f}",
                      f"{r['wall_s']:.0f}", f"{r['points_per_s']:,.0f}", f"{r['peak_rss_bytes'] / 1e9:.2f}",
                      f"{ooc['temp_bytes_written'] / 1e9:.1f}" if ooc else "—",
                      ooc["subtrees"] if ooc else "—", "yes" if same else ("no" if same is False else "—")])
-        if ooc:
+        if ooc and r.get("job", "thin") == "thin":
             fit.append((r["points"], r["wall_s"], ooc["temp_bytes_written"]))
-    text = md_table(["points", "mode", "budget GiB", "wall s", "points/s", "peak RSS GB", "temp written GB",
+    text = md_table(["job", "points", "mode", "budget GiB", "wall s", "points/s", "peak RSS GB", "temp written GB",
                      "subtrees", "same bytes as in memory"], rows)
     if len(fit) >= 2:
         xs = [math.log(n) for n, _, _ in fit]
@@ -122,7 +122,7 @@ def table_out_of_core(doc):
         b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
         a = my - b * mx
         n_big, (n_last, _, w_last) = 1e9, max(fit)
-        text += (f"\nOut-of-core wall time fitted as a power of N: exponent {b:.3f} over {len(fit)} runs. "
+        text += (f"\nOut-of-core thinning's wall time fitted as a power of N: exponent {b:.3f} over {len(fit)} runs. "
                  f"Projected for 10^9 points: {math.exp(a + b * math.log(n_big)) / 3600:.1f} h, "
                  f"{w_last / n_last * n_big / 1e9:.0f} GB of temporary writes (at the largest run's "
                  f"{w_last / n_last:.0f} bytes a point).\n")
