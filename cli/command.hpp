@@ -171,5 +171,6 @@ Command add_contour(CLI::App& app);
 Command add_demo(CLI::App& app);
 Command add_plan(CLI::App& app);
 Command add_merge(CLI::App& app);
+Command add_translate(CLI::App& app);
 
 }  // namespace lsproj::cli

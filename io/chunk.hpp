@@ -97,6 +97,9 @@ class ChunkSink {
   virtual void write(const Cloud& chunk) = 0;
   // Finishes the file and renames it into place; without it nothing is left behind.
   virtual void commit() = 0;
+  // The schema's attributes this file cannot hold, which it does not write (a LAS point format's
+  // fixed fields leave the others out).
+  virtual std::vector<std::string> dropped() const { return {}; }
 };
 
 }  // namespace lsproj::io

@@ -4,6 +4,7 @@
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -285,6 +286,9 @@ class LasSink final : public ChunkSink {
     for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
     for (std::size_t b = 0; b < extra; ++b)
       columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
+    for (std::size_t k = 0; k < schema.attributes.size(); ++k)
+      if (std::find(columns_.begin(), columns_.end(), static_cast<int>(k)) == columns_.end())
+        dropped_.push_back(schema.attributes[k].name());
     out_.write(layout_.head.data(), layout_.head.size());  // rewritten with the final counts on commit
     if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() &&
         layout_.version_minor < 4)
@@ -307,6 +311,8 @@ class LasSink final : public ChunkSink {
     patch_header();
     out_.commit();
   }
+
+  std::vector<std::string> dropped() const override { return dropped_; }
 
  private:
   static int find(const Cloud& schema, const std::string& name, ScalarType) {
@@ -408,6 +414,7 @@ class LasSink final : public ChunkSink {
   std::uint64_t count_ = 0, written_ = 0;
   std::vector<Field> fields_;
   std::vector<int> columns_;
+  std::vector<std::string> dropped_;  // the schema's attributes no field holds
   std::vector<std::uint8_t> buffer_;
   std::array<std::uint64_t, 15> by_return_{};
   double min_[3] = {0, 0, 0}, max_[3] = {0, 0, 0};

@@ -12,13 +12,15 @@ constexpr std::size_t kChunkRecords = std::size_t{1} << 16;
 
 // The subtree a point falls in: from the root towards the child whose box is nearer (the left one on
 // a tie, the non-empty one where a child is empty) until a subtree's node.
-std::size_t locate(const SpatialIndex& index, const std::vector<std::int64_t>& subtree_of, const double q[3]) {
+std::size_t locate(const SpatialIndex& index, const std::vector<std::int64_t>& subtree_of,
+                   const double q[3]) {
   const auto& nodes = index.nodes();
   std::size_t i = 0;
   while (i >= subtree_of.size() || subtree_of[i] < 0) {
     const std::size_t l = 2 * i + 1, r = 2 * i + 2;
     const bool l_empty = nodes[l].begin == nodes[l].end, r_empty = nodes[r].begin == nodes[r].end;
-    i = r_empty || (!l_empty && box_min_squared_distance(nodes[l], q) <= box_min_squared_distance(nodes[r], q))
+    i = r_empty ||
+                (!l_empty && box_min_squared_distance(nodes[l], q) <= box_min_squared_distance(nodes[r], q))
             ? l
             : r;
   }
@@ -52,7 +54,9 @@ void QuerySpill::add(const CloudView& chunk) {
   n_ += chunk.size();
 }
 
-void QuerySpill::finish() { writer_->flush(); }
+void QuerySpill::finish() {
+  writer_->flush();
+}
 
 std::pair<std::uint32_t, std::uint32_t> QueryBlocks::own_range(std::size_t q, std::size_t n) const {
   const auto block = [&](std::uint64_t k) {
@@ -69,7 +73,8 @@ SortedQueries sort_by_subtree(const QuerySpill& spill, const SpatialIndex& index
   std::size_t top = 0;
   for (const SubtreeRange& s : b.subtrees) top = std::max(top, s.node + 1);
   std::vector<std::int64_t> subtree_of(top, -1);
-  for (std::size_t s = 0; s < b.subtrees.size(); ++s) subtree_of[b.subtrees[s].node] = static_cast<std::int64_t>(s);
+  for (std::size_t s = 0; s < b.subtrees.size(); ++s)
+    subtree_of[b.subtrees[s].node] = static_cast<std::int64_t>(s);
   // Two passes over the spill: the queries per subtree, then each written into its subtree's region.
   std::vector<std::uint64_t> count(b.subtrees.size(), 0);
   for_each_query(spill, [&](const QueryRecord& r) { ++count[locate(index, subtree_of, r.p)]; });
@@ -77,15 +82,13 @@ SortedQueries sort_by_subtree(const QuerySpill& spill, const SpatialIndex& index
   for (std::size_t s = 0; s < count.size(); ++s) b.first[s + 1] = b.first[s] + count[s];
   TempFile sorted(temp_dir, std::uint64_t{spill.size()} * sizeof(QueryRecord));
   // Writers' buffers within 64 MiB together, from 4 KiB to 1 MiB each.
-  const std::size_t buffer =
-      std::clamp<std::size_t>((std::size_t{64} << 20) / std::max<std::size_t>(1, b.subtrees.size()), 4096,
-                              std::size_t{1} << 20);
+  const std::size_t buffer = std::clamp<std::size_t>(
+      (std::size_t{64} << 20) / std::max<std::size_t>(1, b.subtrees.size()), 4096, std::size_t{1} << 20);
   std::vector<std::unique_ptr<TempWriter>> writers;
   for (std::size_t s = 0; s < b.subtrees.size(); ++s)
     writers.push_back(std::make_unique<TempWriter>(sorted, b.first[s] * sizeof(QueryRecord), buffer));
-  for_each_query(spill, [&](const QueryRecord& r) {
-    writers[locate(index, subtree_of, r.p)]->append(&r, sizeof r);
-  });
+  for_each_query(
+      spill, [&](const QueryRecord& r) { writers[locate(index, subtree_of, r.p)]->append(&r, sizeof r); });
   for (auto& w : writers) w->flush();
   index.release_pages();
   out.records = MappedBuffer(std::move(sorted), std::uint64_t{spill.size()} * sizeof(QueryRecord));
@@ -118,11 +121,11 @@ Projection from_record(const ProjectionRecord& r) {
   return o;
 }
 
-RunStats project_sorted(const CloudView& cloud, const SpatialIndex& index, std::span<const QueryRecord> sorted,
-                        const QueryBlocks& blocks, std::size_t begin, std::size_t end, std::size_t piece,
-                        const ResolvedParams& params, const std::optional<Vec3>& direction,
-                        const RunOptions& options, FastCounters* counters, FarReads* far,
-                        const std::function<void()>& release,
+RunStats project_sorted(const CloudView& cloud, const SpatialIndex& index,
+                        std::span<const QueryRecord> sorted, const QueryBlocks& blocks, std::size_t begin,
+                        std::size_t end, std::size_t piece, const ResolvedParams& params,
+                        const std::optional<Vec3>& direction, const RunOptions& options,
+                        FastCounters* counters, FarReads* far, const std::function<void()>& release,
                         const std::function<void(std::uint32_t, const ProjectionRecord&)>& put) {
   Cloud coords;
   std::vector<ProjectionRecord> results;  // the piece's, by position in it

@@ -78,11 +78,11 @@ inline constexpr std::size_t kEmitProjectionBytes = 3 * sizeof(ProjectionRecord)
 
 // Projects the sorted queries [begin, end) (`blocks` must cover them) onto the cloud, in pieces of
 // at most `piece`, calling put(input index, result) for each in sorted order on the calling thread.
-RunStats project_sorted(const CloudView& cloud, const SpatialIndex& index, std::span<const QueryRecord> sorted,
-                        const QueryBlocks& blocks, std::size_t begin, std::size_t end, std::size_t piece,
-                        const ResolvedParams& params, const std::optional<Vec3>& direction,
-                        const RunOptions& options, FastCounters* counters, FarReads* far,
-                        const std::function<void()>& release,
+RunStats project_sorted(const CloudView& cloud, const SpatialIndex& index,
+                        std::span<const QueryRecord> sorted, const QueryBlocks& blocks, std::size_t begin,
+                        std::size_t end, std::size_t piece, const ResolvedParams& params,
+                        const std::optional<Vec3>& direction, const RunOptions& options,
+                        FastCounters* counters, FarReads* far, const std::function<void()>& release,
                         const std::function<void(std::uint32_t, const ProjectionRecord&)>& put);
 
 }  // namespace lsproj

@@ -40,10 +40,11 @@ struct Run {
 };
 
 // `lsproj thin IN -o OUT`, or with queries `lsproj project --cloud IN --queries QUERIES -o OUT`.
-Run run_job(const std::string& lsproj, const std::string& dir, const std::string& in, const std::string& queries,
-            const std::string& out, const std::string& memory) {
+Run run_job(const std::string& lsproj, const std::string& dir, const std::string& in,
+            const std::string& queries, const std::string& out, const std::string& memory) {
   const std::string time_file = dir + "/time.txt", report = dir + "/report.json";
-  const std::string job = queries.empty() ? " thin " + in : " project --cloud " + in + " --queries " + queries;
+  const std::string job =
+      queries.empty() ? " thin " + in : " project --cloud " + in + " --queries " + queries;
   std::string cmd = "/usr/bin/time -o " + time_file + " -f '%M %e' " + lsproj + job + " -o " + out +
                     " --quiet --report " + report + " --temp " + dir;
   if (!memory.empty()) cmd += " --memory " + memory;

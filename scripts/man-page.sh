@@ -8,7 +8,7 @@ include=$(mktemp)
 trap 'rm -f "$include"' EXIT
 {
   echo "[COMMANDS]"
-  for cmd in info project thin normals register curve contour demo plan merge; do
+  for cmd in info project thin normals register curve contour demo plan merge translate; do
     echo ".SS $cmd"
     echo ".nf"
     "$bin" "$cmd" --help | sed 's/\\/\\\\/g; s/^\./\\\&./'

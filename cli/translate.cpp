@@ -1,0 +1,103 @@
+// lsproj translate IN -o OUT: a point file converted to the format OUT's extension names, streamed
+// in two passes (the count, bounds and layout, then the points), every attribute carried as far as
+// the target holds it. Between files of one format the header, its records and the encoding stay
+// (LAS: version, point format, scale, offset, VLRs and EVLRs).
+#include "cli/command.hpp"
+#include "cli/report.hpp"
+#include "io/format.hpp"
+
+#include <lsproj/errors.hpp>
+
+#include <cstdio>
+
+namespace lsproj::cli {
+
+namespace {
+
+// What the first pass learns: the point count, the bounds, the layout (complete only at the end).
+struct Scanned {
+  Cloud schema;
+  std::uint64_t points = 0;
+  Bounds bounds;
+  io::Layout layout;
+};
+
+Scanned scan(const std::string& input, std::size_t chunk_points) {
+  auto source = io::open_source(input);
+  Scanned s;
+  s.schema = source->schema();
+  Cloud chunk = source->schema();
+  while (source->read(chunk, chunk_points) > 0) {
+    const Bounds b = chunk.bounds();
+    s.bounds.min = s.points == 0 ? b.min : s.bounds.min.cwiseMin(b.min);
+    s.bounds.max = s.points == 0 ? b.max : s.bounds.max.cwiseMax(b.max);
+    s.bounds.empty = false;
+    s.points += chunk.size();
+  }
+  s.layout = source->layout();
+  return s;
+}
+
+int run_translate(const Args& a) {
+  const Common c = common_from(a);
+  const std::string input = a.positional.at(0), output = required(a, "-o");
+  RunReport report("translate", c.report);
+  StageTimer timer;
+  const Scanned s = timer.time("scan", [&] { return scan(input, c.chunk); });
+  auto sink = io::open_sink(output, s.schema, s.points, s.layout, s.bounds);
+  const std::vector<std::string> dropped = sink->dropped();
+  timer.time("write", [&] {
+    auto source = io::open_source(input);
+    Cloud chunk = source->schema();
+    std::uint64_t written = 0;
+    while (source->read(chunk, c.chunk) > 0) {
+      if (written + chunk.size() > s.points) break;
+      sink->write(chunk);
+      written += chunk.size();
+    }
+    if (written != s.points || chunk.size() != 0)
+      throw InputError(input, "", "the file changed while it was being translated");
+    sink->commit();
+  });
+  nlohmann::ordered_json kept = nlohmann::json::array(), lost = nlohmann::json::array();
+  for (const auto& at : s.schema.attributes)
+    (std::find(dropped.begin(), dropped.end(), at.name()) == dropped.end() ? kept : lost).push_back(at.name());
+  report["input"] = input;
+  report["output"] = output;
+  report["points"] = s.points;
+  report["from"] = io::describe(s.layout);
+  report["attributes_kept"] = kept;
+  report["attributes_dropped"] = lost;
+  report.finish(timer);
+  if (!dropped.empty()) {  // lost data is said even with --quiet
+    std::string names;
+    for (const auto& d : dropped) names += (names.empty() ? "" : ", ") + d;
+    std::fprintf(stderr, "translate: %s holds no field for %zu attribute%s, not written: %s\n", output.c_str(),
+                 dropped.size(), dropped.size() == 1 ? "" : "s", names.c_str());
+  }
+  if (!c.quiet)
+    std::printf("translated %llu points from %s (%s) to %s\n", static_cast<unsigned long long>(s.points),
+                input.c_str(), io::describe(s.layout).c_str(), output.c_str());
+  return 0;
+}
+
+}  // namespace
+
+Command add_translate(CLI::App& app) {
+  Command c;
+  c.app = app.add_subcommand("translate",
+                             "Convert a point file to another format, keeping every attribute the target holds");
+  positional(c, "INPUT", "the point file (.ply .xyz .txt .pts .csv .las)");
+  value_option(c, "-o,--output", "OUTPUT",
+               "the converted file, in the format its extension names (the same format keeps the input's "
+               "header and encoding)")
+      ->required();
+  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group("Run");
+  value_option(c, "--report", "FILE.json", "points, the input's format, the attributes kept and dropped")
+      ->group("Run");
+  flag_option(c, "--quiet", "no summary (dropped attributes are still named on stderr)")->group("Run");
+  c.run = run_translate;
+  return c;
+}
+
+}  // namespace lsproj::cli
