@@ -100,6 +100,8 @@ add_library(lsproj
   io/ply.cpp
   io/xyz.cpp
   io/las.cpp
+  io/laz.cpp
+  io/laz_codec.cpp
   io/format.cpp
   io/transform.cpp
   io/image.cpp

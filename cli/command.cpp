@@ -339,6 +339,22 @@ std::optional<Vec3> direction_from(const Args& a) {
   return n;
 }
 
+FileSummary summarize_file(const std::string& path, std::size_t chunk_points) {
+  auto source = io::open_source(path);
+  FileSummary s;
+  s.schema = source->schema();
+  Cloud chunk = source->schema();
+  while (source->read(chunk, chunk_points) > 0) {
+    const Bounds b = chunk.bounds();
+    s.bounds.min = s.points == 0 ? b.min : s.bounds.min.cwiseMin(b.min);
+    s.bounds.max = s.points == 0 ? b.max : s.bounds.max.cwiseMax(b.max);
+    s.bounds.empty = false;
+    s.points += chunk.size();
+  }
+  s.layout = source->layout();
+  return s;
+}
+
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
   auto loaded = io::read_cloud(path, chunk);
   if (loaded.cloud.empty()) throw InputError(path, "", "the cloud has no points");

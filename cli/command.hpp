@@ -128,6 +128,16 @@ struct SpilledIndex {
 };
 SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Common& c, StageTimer& timer);
 
+// What one pass over a file learns without keeping its points: its schema, point count, bounds and
+// layout (complete only at the end: a LAS file's EVLRs follow its points).
+struct FileSummary {
+  Cloud schema;
+  std::uint64_t points = 0;
+  Bounds bounds;
+  io::Layout layout;
+};
+FileSummary summarize_file(const std::string& path, std::size_t chunk);
+
 // A whole file that must hold points (InputError otherwise).
 io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk);
 // --samples (within [4, 10^7]) and --smooth (>= 0) of curve and contour.

@@ -39,7 +39,7 @@ int run_info(const Args& a) {
 Command add_info(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("info", "Format, point count, bounds, attributes and spacing of a point file");
-  positional(c, "FILE", "the point file (.ply .xyz .txt .pts .csv .las)");
+  positional(c, "FILE", "the point file (.ply .xyz .txt .pts .csv .las .laz)");
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)");
   c.run = run_info;
   return c;

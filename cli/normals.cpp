@@ -94,7 +94,7 @@ int run_normals(const Args& a) {
 Command add_normals(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("normals", "Oriented normals of a scan (nx ny nz added to every point)");
-  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las)");
+  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las .laz)");
   value_option(c, "-o,--output", "OUTPUT",
                "the scan with nx ny nz (.ply .xyz .csv: LAS has no normal fields)")
       ->required();

@@ -125,27 +125,14 @@ void merge_thinned(const Plan& plan, const std::string& output, const Common& c,
   MappedBuffer moved = timer.time("gather", [&] { return gather_parts(plan); });
   // The output's header and layout come from the input read to its end (a LAS file's EVLRs follow
   // its points), as thin has them.
-  io::LoadedCloud head;
-  Bounds bounds;
-  timer.time("read", [&] {
-    auto source = io::open_source(plan.input);
-    head.cloud = source->schema();
-    Cloud chunk = source->schema();
-    std::size_t seen = 0;
-    while (source->read(chunk, c.chunk) > 0) {
-      const Bounds b = chunk.bounds();
-      bounds.min = seen == 0 ? b.min : bounds.min.cwiseMin(b.min);
-      bounds.max = seen == 0 ? b.max : bounds.max.cwiseMax(b.max);
-      seen += chunk.size();
-    }
-    head.layout = source->layout();
-    if (seen != plan.points) throw InputError(plan.input, "", "the input no longer holds the plan's points");
-  });
+  const FileSummary head = timer.time("read", [&] { return summarize_file(plan.input, c.chunk); });
+  if (head.points != plan.points)
+    throw InputError(plan.input, "", "the input no longer holds the plan's points");
   timer.time("write", [&] {
     const SpatialIndex index = SpatialIndex::open(plan.dir);
     const OutOfCorePlan budget = plan_out_of_core(plan.points, c.memory_budget, thread_count(c.run));
     MovedInInputOrder points(index, moved, budget.emit_points ? budget : OutOfCorePlan{1, 1 << 20}, plan.dir);
-    auto sink = io::open_sink(output, head.cloud, plan.points, head.layout, bounds);
+    auto sink = io::open_sink(output, head.schema, plan.points, head.layout, head.bounds);
     write_thinned(plan.input, *sink, plan.points, points, c);
   });
 }
@@ -252,7 +239,7 @@ Command add_plan(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand(
       "plan", "Split a thinning (or projection) job into parts for a cluster: index, parameters and parts");
-  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las)");
+  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las .laz)");
   value_option(c, "--parts", "N", "how many parts (a Slurm array of N tasks)")->required();
   value_option(c, "--queries", "QUERIES",
                "plan a projection of these points onto the cloud (lsproj project) instead of thinning it");

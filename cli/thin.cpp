@@ -139,7 +139,7 @@ int run_thin(const Args& a) {
 Command add_thin(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand("thin", "Denoise a scan: every point moved to its projection onto the cloud");
-  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las)")->required(false);
+  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las .laz)")->required(false);
   value_option(c, "-o,--output", "OUTPUT", "the thinned scan, in the format its extension names");
   add_projection_options(c);
   add_run_options(c);

@@ -14,36 +14,12 @@ namespace lsproj::cli {
 
 namespace {
 
-// What the first pass learns: the point count, the bounds, the layout (complete only at the end).
-struct Scanned {
-  Cloud schema;
-  std::uint64_t points = 0;
-  Bounds bounds;
-  io::Layout layout;
-};
-
-Scanned scan(const std::string& input, std::size_t chunk_points) {
-  auto source = io::open_source(input);
-  Scanned s;
-  s.schema = source->schema();
-  Cloud chunk = source->schema();
-  while (source->read(chunk, chunk_points) > 0) {
-    const Bounds b = chunk.bounds();
-    s.bounds.min = s.points == 0 ? b.min : s.bounds.min.cwiseMin(b.min);
-    s.bounds.max = s.points == 0 ? b.max : s.bounds.max.cwiseMax(b.max);
-    s.bounds.empty = false;
-    s.points += chunk.size();
-  }
-  s.layout = source->layout();
-  return s;
-}
-
 int run_translate(const Args& a) {
   const Common c = common_from(a);
   const std::string input = a.positional.at(0), output = required(a, "-o");
   RunReport report("translate", c.report);
   StageTimer timer;
-  const Scanned s = timer.time("scan", [&] { return scan(input, c.chunk); });
+  const FileSummary s = timer.time("scan", [&] { return summarize_file(input, c.chunk); });
   auto sink = io::open_sink(output, s.schema, s.points, s.layout, s.bounds);
   const std::vector<std::string> dropped = sink->dropped();
   timer.time("write", [&] {
@@ -61,7 +37,8 @@ int run_translate(const Args& a) {
   });
   nlohmann::ordered_json kept = nlohmann::json::array(), lost = nlohmann::json::array();
   for (const auto& at : s.schema.attributes)
-    (std::find(dropped.begin(), dropped.end(), at.name()) == dropped.end() ? kept : lost).push_back(at.name());
+    (std::find(dropped.begin(), dropped.end(), at.name()) == dropped.end() ? kept : lost)
+        .push_back(at.name());
   report["input"] = input;
   report["output"] = output;
   report["points"] = s.points;
@@ -72,8 +49,8 @@ int run_translate(const Args& a) {
   if (!dropped.empty()) {  // lost data is said even with --quiet
     std::string names;
     for (const auto& d : dropped) names += (names.empty() ? "" : ", ") + d;
-    std::fprintf(stderr, "translate: %s holds no field for %zu attribute%s, not written: %s\n", output.c_str(),
-                 dropped.size(), dropped.size() == 1 ? "" : "s", names.c_str());
+    std::fprintf(stderr, "translate: %s holds no field for %zu attribute%s, not written: %s\n",
+                 output.c_str(), dropped.size(), dropped.size() == 1 ? "" : "s", names.c_str());
   }
   if (!c.quiet)
     std::printf("translated %llu points from %s (%s) to %s\n", static_cast<unsigned long long>(s.points),
@@ -85,9 +62,9 @@ int run_translate(const Args& a) {
 
 Command add_translate(CLI::App& app) {
   Command c;
-  c.app = app.add_subcommand("translate",
-                             "Convert a point file to another format, keeping every attribute the target holds");
-  positional(c, "INPUT", "the point file (.ply .xyz .txt .pts .csv .las)");
+  c.app = app.add_subcommand(
+      "translate", "Convert a point file to another format, keeping every attribute the target holds");
+  positional(c, "INPUT", "the point file (.ply .xyz .txt .pts .csv .las .laz)");
   value_option(c, "-o,--output", "OUTPUT",
                "the converted file, in the format its extension names (the same format keeps the input's "
                "header and encoding)")

@@ -229,7 +229,10 @@ void PointSpill::add(const CloudView& chunk) {
     throw std::invalid_argument("the index holds at most 2^32 - 1 points");
   for (std::size_t k = 0; k < chunk.size(); ++k) {
     const Vec3 p = chunk.point(k);
-    if (n_ + k == 0) bounds_.min = bounds_.max = p;
+    if (n_ + k == 0) {
+      bounds_.min = bounds_.max = p;
+      bounds_.empty = false;
+    }
     bounds_.min = bounds_.min.cwiseMin(p);
     bounds_.max = bounds_.max.cwiseMax(p);
     const PointRecord r{{p.x(), p.y(), p.z()}, static_cast<std::uint32_t>(n_ + k), 0};

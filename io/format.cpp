@@ -18,10 +18,9 @@ Format format_of(const std::string& path) {
   if (ext == "xyz" || ext == "txt" || ext == "pts") return Format::xyz;
   if (ext == "csv") return Format::csv;
   if (ext == "las") return Format::las;
-  if (ext == "laz")
-    throw InputError(path, "", "compressed LAZ files are not supported; decompress to .las first");
+  if (ext == "laz") return Format::laz;
   throw InputError(path, "",
-                   "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las)");
+                   "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las .laz)");
 }
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path) {
@@ -33,6 +32,7 @@ std::unique_ptr<ChunkSource> open_source(const std::string& path) {
     case Format::csv:
       return open_xyz_source(path, ',');
     case Format::las:
+    case Format::laz:  // the LAS reader decodes LASzip point data
       return open_las_source(path);
   }
   return nullptr;
@@ -82,6 +82,8 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
       const auto* l = std::get_if<LasLayout>(&like);
       return open_las_sink(path, l ? *l : las_layout_for(schema, bounds), schema, count);
     }
+    case Format::laz:
+      throw OutputError(path, "writing LAZ is not supported yet (it reads): write .las");
   }
   return nullptr;
 }

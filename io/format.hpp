@@ -9,9 +9,9 @@
 
 namespace lsproj::io {
 
-enum class Format { ply, xyz, csv, las };
+enum class Format { ply, xyz, csv, las, laz };
 
-// .ply, .xyz/.txt/.pts, .csv, .las (case-insensitive); throws InputError otherwise (.laz included).
+// .ply, .xyz/.txt/.pts, .csv, .las, .laz (case-insensitive; .laz is read only); throws InputError otherwise.
 Format format_of(const std::string& path);
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path);

@@ -3,11 +3,17 @@
 #include <lsproj/errors.hpp>
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
+#include "io/laz.hpp"
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 
 namespace lsproj::io {
@@ -105,6 +111,40 @@ std::string byte_pos(std::uint64_t at) {
   return "byte " + std::to_string(at);
 }
 
+// Points a LAZ chunk may claim per byte of its data: real scans take some bytes a point, only
+// exact repetitions compress below a byte; the limit keeps a lying header or chunk table from
+// making a small file decode for hours.
+constexpr std::uint64_t kMaxLazPointsPerByte = 1024;
+
+// Reads of a regular file at given offsets (a LAZ file's chunk table and EVLRs follow its chunks).
+class RandomAccess {
+ public:
+  explicit RandomAccess(const std::string& path) : path_(path), f_(std::fopen(path.c_str(), "rb")) {
+    if (!f_) throw InputError(path, "", std::string("cannot open: ") + std::strerror(errno));
+    if (::fseeko(f_, 0, SEEK_END) != 0) throw InputError(path, "", "cannot seek");
+    size_ = static_cast<std::uint64_t>(::ftello(f_));
+  }
+  ~RandomAccess() { std::fclose(f_); }
+  RandomAccess(const RandomAccess&) = delete;
+  RandomAccess& operator=(const RandomAccess&) = delete;
+  std::uint64_t size() const { return size_; }
+  void read(std::uint64_t at, void* dst, std::size_t n, const char* what) {
+    if (at > size_ || n > size_ - at || ::fseeko(f_, static_cast<off_t>(at), SEEK_SET) != 0 ||
+        std::fread(dst, 1, n, f_) != n)
+      throw InputError(path_, byte_pos(at), std::string("unexpected end of file while reading ") + what);
+  }
+  std::uint64_t read_u64(std::uint64_t at, const char* what) {
+    std::uint8_t b[8];
+    read(at, b, 8, what);
+    return load<std::uint64_t>(b, false);
+  }
+
+ private:
+  std::string path_;
+  std::FILE* f_;
+  std::uint64_t size_ = 0;
+};
+
 class LasSource final : public ChunkSource {
  public:
   explicit LasSource(const std::string& path) : in_(path) {
@@ -124,10 +164,8 @@ class LasSource final : public ChunkSource {
     const std::uint16_t header_size = get<std::uint16_t>(h, kHeaderSize);
     const std::uint32_t point_offset = get<std::uint32_t>(h, kPointOffset);
     const std::uint8_t raw_format = h[kFormat];
-    if (raw_format & 0xC0)
-      throw InputError(file, byte_pos(kFormat),
-                       "compressed (LAZ) point data is not supported; decompress it first");
-    const std::uint8_t format = raw_format;
+    const bool compressed = (raw_format & 0xC0) != 0;  // LASzip marks its point data so
+    const std::uint8_t format = raw_format & 0x3F;
     if (format > 10)
       throw InputError(file, byte_pos(kFormat), "unknown point data format " + std::to_string(format));
     if (minor < 2 && format > 1)
@@ -168,7 +206,9 @@ class LasSource final : public ChunkSource {
       const auto count64 = get<std::uint64_t>(layout_.head, kCount);
       if (count64 != 0 || format >= 6) count_ = count64;
     }
-    if (count_ > in_.remaining() / record_length)
+    if (compressed) {
+      laz_ = std::make_unique<LazPoints>(open_laz(header_size, point_offset));
+    } else if (count_ > in_.remaining() / record_length)
       throw InputError(file, "header",
                        "header claims " + std::to_string(count_) + " points of " +
                            std::to_string(record_length) + " bytes but only " +
@@ -189,9 +229,16 @@ class LasSource final : public ChunkSource {
     chunk.resize(n);
     const std::size_t rec = layout_.record_length;
     buffer_.resize(n * rec);
-    in_.read_exact(buffer_.data(), buffer_.size(), "point records");
+    if (laz_)
+      read_laz(n);
+    else
+      in_.read_exact(buffer_.data(), buffer_.size(), "point records");
     for (std::size_t r = 0; r < n; ++r) decode(buffer_.data() + r * rec, chunk, r);
     done_ += n;
+    if (n == 0 && !tail_read_ && laz_) {  // the EVLRs, read when the chunk table was
+      check_evlrs();
+      tail_read_ = true;
+    }
     if (n == 0 && !tail_read_) {
       in_.read_to_end(layout_.tail, ByteReader::kUnknown, "data after the point records");
       check_evlrs();
@@ -268,6 +315,142 @@ class LasSource final : public ChunkSource {
       *chunk.attributes[k++].raw(r) = p[b];
   }
 
+  // LAZ: the chunks in order, each decoded as the records are asked for.
+  struct LazPoints {
+    laz::Vlr vlr;
+    std::vector<laz::Chunk> chunks;
+    std::size_t next_chunk = 0;
+    std::uint64_t left_in_chunk = 0;
+    std::optional<laz::ChunkReader> reader;
+  };
+
+  // The LASzip VLR, the chunk table and the EVLRs of a LAZ file; the layout becomes the one of the
+  // same points uncompressed (that VLR removed, the format's compression bit cleared), which is
+  // what a LAS writer reproduces.
+  LazPoints open_laz(std::uint16_t header_size, std::uint32_t point_offset) {
+    const std::string& file = in_.path();
+    auto& h = layout_.head;
+    LazPoints z;
+    std::uint64_t at = header_size, vlr_at = 0, vlr_size = 0;
+    for (std::uint32_t i = 0; i < get<std::uint32_t>(h, kVlrCount); ++i) {
+      const std::uint16_t length = get<std::uint16_t>(h, static_cast<std::size_t>(at) + 20);
+      if (std::memcmp(h.data() + at + 2, laz::kVlrUser, sizeof laz::kVlrUser - 1) == 0 &&
+          get<std::uint16_t>(h, static_cast<std::size_t>(at) + 18) == laz::kVlrRecord) {
+        z.vlr = laz::parse_vlr(h.data() + at + kVlrHeader, length, file, at + kVlrHeader);
+        vlr_at = at;
+        vlr_size = kVlrHeader + length;
+      }
+      at += kVlrHeader + length;
+    }
+    if (vlr_size == 0)
+      throw InputError(file, byte_pos(kFormat), "compressed (LAZ) point data without a LASzip VLR");
+    std::size_t item_bytes = 0;
+    for (const auto& it : z.vlr.items) item_bytes += it.size;
+    if (item_bytes != layout_.record_length)
+      throw InputError(file, byte_pos(kRecordLength),
+                       "the LASzip items hold " + std::to_string(item_bytes) + " bytes a point, the header " +
+                           std::to_string(layout_.record_length));
+    if (!in_.size_known())
+      throw InputError(file, "", "a LAZ file must be a regular file (its chunk table is at its end)");
+    RandomAccess file_at(file);
+    const std::uint64_t size = file_at.size();
+    // The EVLRs (LAS 1.4) follow the point data (and its chunk table).
+    std::uint64_t tail_at = size;
+    if (layout_.version_minor >= 4 && get<std::uint32_t>(h, kEvlrCount) > 0) {
+      tail_at = get<std::uint64_t>(h, kEvlrStart);
+      if (tail_at < point_offset || tail_at > size)
+        throw InputError(file, byte_pos(kEvlrStart), "the first EVLR is not after the LAZ point data");
+    }
+    z.chunks = read_chunk_table(file_at, point_offset, tail_at, z.vlr.variable_chunks());
+    std::uint64_t points = 0, bytes = 0;
+    for (std::size_t c = 0; c < z.chunks.size(); ++c) {
+      auto& ch = z.chunks[c];
+      if (!z.vlr.variable_chunks())
+        ch.points = std::min<std::uint64_t>(z.vlr.chunk_size, count_ - std::min(count_, points));
+      if (ch.points > (ch.bytes + 1) * kMaxLazPointsPerByte)
+        throw InputError(file, byte_pos(point_offset),
+                         "LAZ chunk " + std::to_string(c) + " claims " + std::to_string(ch.points) +
+                             " points in " + std::to_string(ch.bytes) + " bytes");
+      points += ch.points;
+      bytes += ch.bytes;
+    }
+    if (points != count_ || bytes > tail_at - point_offset)
+      throw InputError(file, byte_pos(point_offset),
+                       "the LAZ chunks hold " + std::to_string(points) + " points in " +
+                           std::to_string(bytes) + " bytes; the header claims " + std::to_string(count_) +
+                           " points and " + std::to_string(tail_at - point_offset) + " bytes of point data");
+    // The same points as LAS: the LASzip VLR out, the compression bit cleared, the EVLRs after
+    // the records.
+    h.erase(h.begin() + static_cast<std::ptrdiff_t>(vlr_at),
+            h.begin() + static_cast<std::ptrdiff_t>(vlr_at + vlr_size));
+    put<std::uint32_t>(h, kVlrCount, get<std::uint32_t>(h, kVlrCount) - 1);
+    put<std::uint32_t>(h, kPointOffset, static_cast<std::uint32_t>(h.size()));
+    h[kFormat] = layout_.point_format;
+    layout_.tail.resize(static_cast<std::size_t>(size - tail_at));
+    file_at.read(tail_at, layout_.tail.data(), layout_.tail.size(), "the EVLRs");
+    if (layout_.version_minor >= 4 && get<std::uint32_t>(h, kEvlrCount) > 0)
+      put<std::uint64_t>(h, kEvlrStart, h.size() + count_ * layout_.record_length);
+    return z;
+  }
+
+  // A chunked LAZ file's chunk table: its offset in the 8 bytes before the chunks (or, where that is
+  // -1, in the file's last 8), then version 0, the chunk count and the coded entries.
+  std::vector<laz::Chunk> read_chunk_table(RandomAccess& file_at, std::uint32_t point_offset,
+                                           std::uint64_t tail_at, bool variable) {
+    const std::string& file = in_.path();
+    std::int64_t table_at = 0;
+    in_.read_exact(&table_at, 8, "the LAZ chunk table offset");
+    const std::uint64_t data_start = point_offset + 8;
+    if (table_at == -1)
+      table_at = static_cast<std::int64_t>(
+          file_at.read_u64(file_at.size() - 8, "the chunk table offset at the end"));
+    if (table_at < static_cast<std::int64_t>(data_start) ||
+        static_cast<std::uint64_t>(table_at) + 8 > tail_at)
+      throw InputError(
+          file, byte_pos(point_offset),
+          "the LAZ chunk table offset " + std::to_string(table_at) + " is not inside the point data");
+    const std::uint64_t table = static_cast<std::uint64_t>(table_at);
+    std::uint8_t head8[8];
+    file_at.read(table, head8, 8, "the LAZ chunk table");
+    const auto version = load<std::uint32_t>(head8, false), count = load<std::uint32_t>(head8 + 4, false);
+    if (version != 0)
+      throw InputError(file, byte_pos(table),
+                       "LAZ chunk table version " + std::to_string(version) + " (0 is known)");
+    if (count > (table - data_start) / layout_.record_length)  // each chunk starts with a raw record
+      throw InputError(file, byte_pos(table + 4),
+                       "the LAZ chunk table claims " + std::to_string(count) + " chunks in " +
+                           std::to_string(table - data_start) + " bytes");
+    std::vector<std::uint8_t> coded(static_cast<std::size_t>(tail_at - table - 8));
+    file_at.read(table + 8, coded.data(), coded.size(), "the LAZ chunk table");
+    auto chunks = laz::decode_chunk_table(coded.data(), coded.size(), count, variable);
+    std::uint64_t bytes = 0;
+    for (const auto& c : chunks) bytes += c.bytes;
+    if (bytes > table - data_start)
+      throw InputError(file, byte_pos(table),
+                       "the LAZ chunk table's " + std::to_string(bytes) + " bytes of chunks run past it");
+    return chunks;
+  }
+
+  // The next n records of a LAZ file into buffer_.
+  void read_laz(std::size_t n) {
+    LazPoints& z = *laz_;
+    std::uint8_t* out = buffer_.data();
+    while (n > 0) {
+      if (z.left_in_chunk == 0) {
+        const laz::Chunk& c = z.chunks.at(z.next_chunk++);
+        std::vector<std::uint8_t> bytes(static_cast<std::size_t>(c.bytes));
+        in_.read_exact(bytes.data(), bytes.size(), "a LAZ chunk");
+        z.reader.emplace(z.vlr, std::move(bytes));
+        z.left_in_chunk = c.points;
+      }
+      const std::size_t take = static_cast<std::size_t>(std::min<std::uint64_t>(n, z.left_in_chunk));
+      z.reader->read(take, out);
+      out += take * layout_.record_length;
+      z.left_in_chunk -= take;
+      n -= take;
+    }
+  }
+
   ByteReader in_;
   LasLayout layout_;
   Cloud schema_;
@@ -275,6 +458,7 @@ class LasSource final : public ChunkSource {
   std::uint64_t count_ = 0, done_ = 0;
   bool tail_read_ = false;
   std::vector<std::uint8_t> buffer_;
+  std::unique_ptr<LazPoints> laz_;
 };
 
 class LasSink final : public ChunkSink {

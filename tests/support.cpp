@@ -137,4 +137,8 @@ double outside_box(const double c[3], const double mid[3], const double half[3])
   return std::sqrt(d2);
 }
 
+std::string pdal_dir() {
+  return std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las";
+}
+
 }  // namespace lsproj::test

@@ -45,6 +45,9 @@ void add_direct_sums(const CloudView& pts, std::uint32_t begin, std::uint32_t en
 // plus a ball: this distance must not exceed the ball's radius.
 double outside_box(const double c[3], const double mid[3], const double half[3]);
 
+// PDAL's reference LAS/LAZ files (../shared/data/pdal-las beside the checkout).
+std::string pdal_dir();
+
 // Runs the CLI in-process, capturing nothing; returns the exit code.
 int run_cli(const std::vector<std::string>& args);
 

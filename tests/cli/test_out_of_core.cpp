@@ -100,6 +100,11 @@ TEST_CASE("thin out of core: the same bytes for 1 and 2 threads, any budget and 
   CHECK(read_bytes(a) == read_bytes(b));
   CHECK(read_bytes(a) == read_bytes(c));
   CHECK(list_dir(dir).size() == 8);  // the five inputs and the three outputs: no temporaries beside them
+  // Into another format: a fresh LAS layout from the same bounds.
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/m.las", "--threads", "2", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/o.las", "--threads", "2", "--memory", budget_for(0),
+                   "--quiet"}) == 0);
+  CHECK(read_bytes(dir + "/m.las") == read_bytes(dir + "/o.las"));
 }
 
 TEST_CASE("thin out of core: a budget too small even out of core is refused, and the one it names works") {

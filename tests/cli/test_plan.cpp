@@ -57,6 +57,11 @@ TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun pa
     REQUIRE(run_cli({"merge", plan, "-o", merged, "--quiet"}) == 0);
     CHECK(read_bytes(single) == read_bytes(merged));
   }
+  // PLY in, LAS out: the merge makes the fresh LAS layout thin makes.
+  REQUIRE(run_cli({"thin", dir + "/scan.ply", "-o", dir + "/single-ply.las", "--min-support", "64",
+                   "--quiet"}) == 0);
+  REQUIRE(run_cli({"merge", dir + "/plan-ply", "-o", dir + "/merged-ply.las", "--quiet"}) == 0);
+  CHECK(read_bytes(dir + "/single-ply.las") == read_bytes(dir + "/merged-ply.las"));
 }
 
 TEST_CASE(

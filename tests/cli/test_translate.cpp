@@ -1,6 +1,6 @@
 // lsproj translate: format conversion streamed in two passes. LAS to LAS gives back PDAL's reference
-// files (records, VLRs, EVLRs and the header but for the fields recomputed from the points); PLY to LAS names what the point format cannot
-// hold; values survive a round trip through the text formats.
+// files (records, VLRs, EVLRs and the header but for the fields recomputed from the points); PLY to LAS names
+// what the point format cannot hold; values survive a round trip through the text formats.
 #include "io/format.hpp"
 #include "ops/synthetic.hpp"
 #include "support.hpp"
@@ -19,14 +19,15 @@ using lsproj::test::temp_dir;
 
 namespace {
 
-const std::string kPdal = std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las";
+const std::string kPdal = test::pdal_dir();
 
 // A LAS file with the header fields a writer recomputes from the points zeroed: the bounds (bytes
 // 179-226), and where LAS 1.4 holds point formats 6-10 the legacy counts (107-130), which the
 // specification has zero there and some writers fill.
 std::string recomputed_fields_zeroed(std::string las) {
   std::fill(las.begin() + 179, las.begin() + 227, '\0');
-  if (las[25] == 4 && static_cast<unsigned char>(las[104]) >= 6) std::fill(las.begin() + 107, las.begin() + 131, '\0');
+  if (las[25] == 4 && static_cast<unsigned char>(las[104]) >= 6)
+    std::fill(las.begin() + 107, las.begin() + 131, '\0');
   return las;
 }
 
@@ -37,7 +38,8 @@ TEST_CASE("translate: LAS to LAS keeps PDAL's reference files: records, VLRs, EV
   std::vector<std::string> files = {kPdal + "/simple.las", kPdal + "/test1_4.las", kPdal + "/extrabytes.las",
                                     kPdal + "/1.2-with-color.las", kPdal + "/100-points.las"};
   for (const auto& entry : std::filesystem::directory_iterator(kPdal + "/permutations"))
-    if (entry.path().extension() == ".las" && entry.path().filename().string().find("bad") == std::string::npos)
+    if (entry.path().extension() == ".las" &&
+        entry.path().filename().string().find("bad") == std::string::npos)
       files.push_back(entry.path().string());
   REQUIRE(files.size() > 5);
   for (const std::string& in : files) {

@@ -307,7 +307,8 @@ TEST_CASE("bad input: truncated files, lying counts, wrong types, NaN, garbage")
   CHECK(error_of([&] { read_cloud(dir + "/garbage.las"); }).find("LASF") != std::string::npos);
 
   CHECK(error_of([&] { read_cloud(dir + "/missing.ply"); }).find("cannot open") != std::string::npos);
-  CHECK(error_of([&] { read_cloud(dir + "/x.laz"); }).find("LAZ") != std::string::npos);
+  CHECK(error_of([&] { read_cloud(dir + "/x.laz"); }).find("cannot open") !=
+        std::string::npos);  // read as LAS
   CHECK(error_of([&] { read_cloud(dir + "/x.obj"); }).find("unknown point-cloud format") !=
         std::string::npos);
 
@@ -507,7 +508,7 @@ TEST_CASE("LAS 1.0 and 1.1: read like 1.2 and written back in their own version"
   CHECK_THROWS_WITH_AS(read_cloud(dir + "/bad.las"), doctest::Contains("does not exist in LAS 1.1"),
                        InputError);
   // PDAL's permutations of one file in every version read to the same points, when the corpus is here.
-  const std::string pdal = std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las/permutations";
+  const std::string pdal = test::pdal_dir() + "/permutations";
   if (!test::exists(pdal + "/1.2_0.las")) {
     MESSAGE("PDAL corpus not found at " << pdal << ": only the generated files were checked");
     return;

@@ -1,0 +1,74 @@
+// LASzip's entropy coding, decoding side: the adaptive arithmetic (range) decoder, its bit and
+// symbol models, and the integer "corrector" coding the point items are built on. Written from the
+// LAZ format's description (an adaptive multi-symbol range coder after Said's FastAC, 32-bit
+// state, model tables rebuilt at growing intervals). A decoder reads from a byte range and never
+// past it (bytes past the end read as zero), so a truncated or hostile chunk decodes to garbage
+// values at worst, never out of bounds.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace lsproj::io::laz {
+
+// A binary model: the probability of a 0, re-estimated from the counts at growing intervals.
+struct BitModel {
+  std::uint32_t zero_prob = 1u << 12, zeros = 1, total = 2, cycle = 4, until_update = 4;
+  void update();
+};
+
+// A model of `symbols` symbols (2 to 2048): the cumulative distribution, re-estimated from the
+// counts at growing intervals, with a lookup table for the decoder where there are more than 16.
+class SymbolModel {
+ public:
+  explicit SymbolModel(std::uint32_t symbols);
+  void reset();
+  void update();
+
+  std::uint32_t symbols, last, table_shift = 0, total = 0, cycle = 0, until_update = 0;
+  std::vector<std::uint32_t> distribution, counts, table;  // table: decoder lookup (empty: none)
+};
+
+class Decoder {
+ public:
+  // Starts decoding the bytes [data, data + size).
+  Decoder(const std::uint8_t* data, std::size_t size);
+  std::uint32_t bit(BitModel& m);
+  std::uint32_t symbol(SymbolModel& m);
+  std::uint32_t raw_bits(std::uint32_t bits);  // 1 to 32 bits, uniformly coded
+  std::uint32_t raw_u32() { return raw_bits(32); }
+  // Bytes consumed so far (reads past the end count too).
+  std::size_t position() const { return at_; }
+
+ private:
+  std::uint8_t next_byte() { return at_ < size_ ? data_[at_++] : (++at_, std::uint8_t{0}); }
+  void renormalize();
+  const std::uint8_t* data_;
+  std::size_t size_, at_ = 0;
+  std::uint32_t value_ = 0, length_ = 0xFFFFFFFFu;
+};
+
+// A signed difference from a prediction, coded as its bit length k (one symbol model per context)
+// then its value within [-(2^k - 1), 2^k] (a symbol model per k for the high bits, raw low bits).
+class IntegerDecoder {
+ public:
+  // Differences of `bits` bits (32: any), `contexts` contexts, at most bits_high high bits modelled.
+  IntegerDecoder(std::uint32_t bits, std::uint32_t contexts = 1, std::uint32_t bits_high = 8,
+                 std::uint32_t range = 0);
+  void reset();
+  // The value predicted by `pred`, wrapped into the coder's range.
+  std::int32_t decode(Decoder& d, std::int32_t pred, std::uint32_t context = 0);
+  // The bit length of the last difference (the point items use it as context).
+  std::uint32_t last_k() const { return k_; }
+
+ private:
+  std::int32_t corrector(Decoder& d, std::uint32_t context);
+  std::uint32_t bits_high_, corr_bits_ = 32, corr_range_ = 0, k_ = 0;
+  std::int32_t corr_min_ = 0, corr_max_ = 0;
+  std::vector<SymbolModel> k_models_;
+  BitModel zero_or_one_;
+  std::vector<SymbolModel> high_models_;  // index k - 1 for k = 1 .. corr_bits
+};
+
+}  // namespace lsproj::io::laz
