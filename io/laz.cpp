@@ -24,15 +24,19 @@ void store_le(std::uint8_t* p, T v) {
   std::memcpy(p, &v, sizeof v);
 }
 
-std::uint8_t fold(std::int32_t v) { return static_cast<std::uint8_t>(v); }
-std::int32_t clamp_byte(std::int32_t v) { return v <= 0 ? 0 : v >= 255 ? 255 : v; }
+std::uint8_t fold(std::int32_t v) {
+  return static_cast<std::uint8_t>(v);
+}
+std::int32_t clamp_byte(std::int32_t v) {
+  return v <= 0 ? 0 : v >= 255 ? 255 : v;
+}
 
 // The context of a point's (number of returns n, return number r), as LASzip assigns them: one for
 // each proper pair r <= n <= 5, the rest of the 8 x 8 table filled with the nearest of them.
 constexpr std::uint8_t kReturnContext[8][8] = {
-    {15, 14, 13, 12, 11, 10, 9, 8},   {14, 0, 1, 3, 6, 10, 10, 9},     {13, 1, 2, 4, 7, 11, 11, 10},
-    {12, 3, 4, 5, 8, 12, 12, 11},     {11, 6, 7, 8, 9, 13, 13, 12},    {10, 10, 11, 12, 13, 14, 14, 13},
-    {9, 10, 11, 12, 13, 14, 15, 14},  {8, 9, 10, 11, 12, 13, 14, 15}};
+    {15, 14, 13, 12, 11, 10, 9, 8},  {14, 0, 1, 3, 6, 10, 10, 9},   {13, 1, 2, 4, 7, 11, 11, 10},
+    {12, 3, 4, 5, 8, 12, 12, 11},    {11, 6, 7, 8, 9, 13, 13, 12},  {10, 10, 11, 12, 13, 14, 14, 13},
+    {9, 10, 11, 12, 13, 14, 15, 14}, {8, 9, 10, 11, 12, 13, 14, 15}};
 
 // The median of the last five values added (starting from five zeros), kept sorted.
 class Median5 {
@@ -219,7 +223,9 @@ class GpsTime11 final : public ItemDecoder {
   // a new difference after more than three in a row).
   std::int32_t scaled_difference(Decoder& d, std::int32_t multi) {
     const std::int32_t last = diff_[last_];
-    const auto wrapped = [](std::int64_t v) { return static_cast<std::int32_t>(static_cast<std::uint32_t>(v)); };
+    const auto wrapped = [](std::int64_t v) {
+      return static_cast<std::int32_t>(static_cast<std::uint32_t>(v));
+    };
     std::int32_t diff;
     bool extreme = false;
     if (multi == 0) {
@@ -365,7 +371,9 @@ Vlr parse_vlr(const std::uint8_t* p, std::size_t n, const std::string& file, std
     const Item it{load_le<std::uint16_t>(q), load_le<std::uint16_t>(q + 2), load_le<std::uint16_t>(q + 4)};
     const bool known = (it.type == kPoint10 && it.size == 20) || (it.type == kGpsTime11 && it.size == 8) ||
                        (it.type == kRgb12 && it.size == 6) || (it.type == kByte && it.size > 0);
-    if (!known) throw bad("item type " + std::to_string(it.type) + " of " + std::to_string(it.size) + " bytes is not supported");
+    if (!known)
+      throw bad("item type " + std::to_string(it.type) + " of " + std::to_string(it.size) +
+                " bytes is not supported");
     if (it.version != 2)
       throw bad("item type " + std::to_string(it.type) + " version " + std::to_string(it.version) +
                 " is not supported (version 2 is)");
@@ -375,7 +383,8 @@ Vlr parse_vlr(const std::uint8_t* p, std::size_t n, const std::string& file, std
   return v;
 }
 
-std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std::uint32_t count, bool variable) {
+std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std::uint32_t count,
+                                      bool variable) {
   std::vector<Chunk> chunks(count);
   Decoder d(p, n);
   IntegerDecoder ic(32, 2);
@@ -389,7 +398,8 @@ std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std:
   return chunks;
 }
 
-ChunkReader::ChunkReader(const Vlr& vlr, std::vector<std::uint8_t> bytes) : vlr_(&vlr), bytes_(std::move(bytes)) {
+ChunkReader::ChunkReader(const Vlr& vlr, std::vector<std::uint8_t> bytes)
+    : vlr_(&vlr), bytes_(std::move(bytes)) {
   for (const Item& it : vlr.items) record_bytes_ += it.size;
 }
 ChunkReader::~ChunkReader() = default;

@@ -76,7 +76,7 @@ TEST_CASE("LAZ: thin in.laz writes the records thin in.las writes") {
   CHECK(records_of(read_bytes(dir + "/a.las")) == records_of(read_bytes(dir + "/b.las")));
   CHECK(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/c.laz", "--quiet"}) == 4);  // not written yet
   CHECK_FALSE(test::exists(dir + "/c.laz"));
-  CHECK(run_cli({"info", kPdal + "/1.2-with-color.copc.laz"}) == 3);  // layered: not yet
+  CHECK(run_cli({"info", kPdal + "/1.2-with-color.copc.laz"}) == 3);                     // layered: not yet
   CHECK(run_cli({"info", kPdal + "/simple-laszip-compressor-version-1.2r0.laz"}) == 3);  // version 1 items
 }
 
@@ -95,14 +95,19 @@ TEST_CASE("LAZ: truncated, cut and corrupted files are InputError, never a crash
       ++refused;
     }
   };
-  for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000}) attempt(good.substr(0, std::min(cut, good.size() - 1)));
+  for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000})
+    attempt(good.substr(0, std::min(cut, good.size() - 1)));
   for (std::size_t at = 600; at < good.size(); at += 997) {  // a byte flipped: garbage values at worst
     std::string b = good;
     b[at] = static_cast<char>(b[at] ^ 0x5A);
     attempt(b);
   }
   std::string lying = good;  // the chunk table said to lie past the end
-  const std::uint32_t offset = [&] { std::uint32_t o; std::memcpy(&o, good.data() + 96, 4); return o; }();
+  const std::uint32_t offset = [&] {
+    std::uint32_t o;
+    std::memcpy(&o, good.data() + 96, 4);
+    return o;
+  }();
   const std::int64_t far = 1 << 30;
   std::memcpy(lying.data() + offset, &far, 8);
   attempt(lying);
