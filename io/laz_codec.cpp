@@ -204,4 +204,106 @@ std::int32_t IntegerDecoder::decode(Decoder& d, std::int32_t pred, std::uint32_t
   return static_cast<std::int32_t>(real);
 }
 
+void Encoder::add(std::uint32_t x) {
+  const std::uint32_t before = base_;
+  base_ += x;
+  if (base_ < before)  // carry into the bytes already written
+    for (auto it = out_.rbegin(); it != out_.rend(); ++it)
+      if (++*it != 0) break;
+}
+
+void Encoder::renormalize() {
+  do {
+    out_.push_back(static_cast<std::uint8_t>(base_ >> 24));
+    base_ <<= 8;
+  } while ((length_ <<= 8) < kMinLength);
+}
+
+void Encoder::bit(BitModel& m, std::uint32_t bit) {
+  const std::uint32_t x = m.zero_prob * (length_ >> kBitShift);
+  if (bit == 0) {
+    length_ = x;
+    ++m.zeros;
+  } else {
+    add(x);
+    length_ -= x;
+  }
+  if (length_ < kMinLength) renormalize();
+  if (--m.until_update == 0) m.update();
+}
+
+void Encoder::symbol(SymbolModel& m, std::uint32_t sym) {
+  if (sym == m.last) {
+    const std::uint32_t x = m.distribution[sym] * (length_ >> kSymbolShift);
+    add(x);
+    length_ -= x;
+  } else {
+    const std::uint32_t x = m.distribution[sym] * (length_ >>= kSymbolShift);
+    add(x);
+    length_ = m.distribution[sym + 1] * length_ - x;
+  }
+  if (length_ < kMinLength) renormalize();
+  ++m.counts[sym];
+  if (--m.until_update == 0) m.update();
+}
+
+void Encoder::raw_bits(std::uint32_t bits, std::uint32_t value) {
+  if (bits > 19) {  // the low 16 bits first, as the decoder reads them
+    raw_bits(16, value & 0xFFFF);
+    raw_bits(bits - 16, value >> 16);
+    return;
+  }
+  add(value * (length_ >>= bits));
+  if (length_ < kMinLength) renormalize();
+}
+
+std::vector<std::uint8_t>& Encoder::finish() {
+  // A final interval inside the current one, written out whole; then zeros, so that the decoder's
+  // four bytes of look-ahead stay inside the stream.
+  if (length_ > 2 * kMinLength) {
+    add(kMinLength);
+    length_ = kMinLength >> 1;
+  } else {
+    add(kMinLength >> 1);
+    length_ = kMinLength >> 9;
+  }
+  renormalize();
+  out_.insert(out_.end(), 3, 0);
+  return out_;
+}
+
+void IntegerDecoder::encode(Encoder& e, std::int32_t pred, std::int32_t real, std::uint32_t context) {
+  // The corrector folded into [corr_min, corr_max] (32 bits: the wrapped difference).
+  std::int64_t c =
+      corr_range_ == 0
+          ? static_cast<std::int32_t>(static_cast<std::uint32_t>(real) - static_cast<std::uint32_t>(pred))
+          : static_cast<std::int64_t>(real) - pred;
+  if (corr_range_ != 0) {
+    if (c < corr_min_)
+      c += corr_range_;
+    else if (c > corr_max_)
+      c -= corr_range_;
+  }
+  // k: the smallest with c in [-(2^k - 1), 2^k].
+  std::uint64_t magnitude = c <= 0 ? static_cast<std::uint64_t>(-c) : static_cast<std::uint64_t>(c - 1);
+  k_ = 0;
+  while (magnitude) {
+    magnitude >>= 1;
+    ++k_;
+  }
+  e.symbol(k_models_[context], k_);
+  if (k_ == 0) {
+    e.bit(zero_or_one_, static_cast<std::uint32_t>(c));
+    return;
+  }
+  const std::uint64_t v = static_cast<std::uint64_t>(c < 0 ? c + ((std::int64_t{1} << k_) - 1) : c - 1);
+  if (k_ <= bits_high_) {
+    e.symbol(high_models_[k_ - 1], static_cast<std::uint32_t>(v));
+  } else {
+    const std::uint32_t low_bits = k_ - bits_high_;
+    e.symbol(high_models_[k_ - 1], static_cast<std::uint32_t>(v >> low_bits));
+    e.raw_bits(low_bits, static_cast<std::uint32_t>(v & ((std::uint64_t{1} << low_bits) - 1)));
+  }
+}
+
 }  // namespace lsproj::io::laz

@@ -1,5 +1,5 @@
-// LASzip's entropy coding, decoding side: the adaptive arithmetic (range) decoder, its bit and
-// symbol models, and the integer "corrector" coding the point items are built on. Written from the
+// LASzip's entropy coding: the adaptive arithmetic (range) coder, its bit and symbol models, and
+// the integer "corrector" coding the point items are built on, both ways. Written from the
 // LAZ format's description (an adaptive multi-symbol range coder after Said's FastAC, 32-bit
 // state, model tables rebuilt at growing intervals). A decoder reads from a byte range and never
 // past it (bytes past the end read as zero), so a truncated or hostile chunk decodes to garbage
@@ -49,9 +49,26 @@ class Decoder {
   std::uint32_t value_ = 0, length_ = 0xFFFFFFFFu;
 };
 
+class Encoder {
+ public:
+  void bit(BitModel& m, std::uint32_t bit);
+  void symbol(SymbolModel& m, std::uint32_t sym);
+  void raw_bits(std::uint32_t bits, std::uint32_t value);  // 1 to 32 bits
+  void raw_u32(std::uint32_t value) { raw_bits(32, value); }
+  // Ends the stream: the bytes that make the decoder's reads land inside it.
+  std::vector<std::uint8_t>& finish();
+  const std::vector<std::uint8_t>& bytes() const { return out_; }
+
+ private:
+  void add(std::uint32_t x);  // base += x, with the carry into the bytes written
+  void renormalize();
+  std::vector<std::uint8_t> out_;
+  std::uint32_t base_ = 0, length_ = 0xFFFFFFFFu;
+};
+
 // A signed difference from a prediction, coded as its bit length k (one symbol model per context)
 // then its value within [-(2^k - 1), 2^k] (a symbol model per k for the high bits, raw low bits).
-class IntegerDecoder {
+class IntegerDecoder {  // (and encoder: the models are the same)
  public:
   // Differences of `bits` bits (32: any), `contexts` contexts, at most bits_high high bits modelled.
   IntegerDecoder(std::uint32_t bits, std::uint32_t contexts = 1, std::uint32_t bits_high = 8,
@@ -59,6 +76,8 @@ class IntegerDecoder {
   void reset();
   // The value predicted by `pred`, wrapped into the coder's range.
   std::int32_t decode(Decoder& d, std::int32_t pred, std::uint32_t context = 0);
+  // Codes `real` against `pred` (the inverse of decode).
+  void encode(Encoder& e, std::int32_t pred, std::int32_t real, std::uint32_t context = 0);
   // The bit length of the last difference (the point items use it as context).
   std::uint32_t last_k() const { return k_; }
 

@@ -4,6 +4,7 @@
 // writing .laz, the version 1 items of old LASzip and the layered LAZ of point formats 6-10 are
 // refused with a message.
 #include "io/format.hpp"
+#include "io/laz_codec.hpp"
 #include "support.hpp"
 
 #include <lsproj/errors.hpp>
@@ -11,6 +12,7 @@
 #include <doctest/doctest.h>
 
 #include <cstring>
+#include <random>
 
 using namespace lsproj;
 using namespace lsproj::io;
@@ -113,4 +115,85 @@ TEST_CASE("LAZ: truncated, cut and corrupted files are InputError, never a crash
   attempt(lying);
   CHECK(refused >= 8);  // every cut file and the lying offset
   CHECK(refused + read > 8);
+}
+
+TEST_CASE("LAZ codec: what the encoder writes, the decoder reads back: symbols, bits, raw bits, integers") {
+  std::mt19937 rng(7);
+  enum Op { kBit, kSymbol, kRaw, kInt32, kInt16 };
+  struct Step {
+    Op op;
+    std::uint32_t a, b;  // bits or model; the value
+    std::int32_t pred, real;
+  };
+  std::vector<Step> steps;
+  const std::int32_t extremes[] = {0,     1,     -1, 2, INT32_MAX, INT32_MIN, INT32_MAX - 1, INT32_MIN + 1,
+                                   65535, -65536};
+  for (int i = 0; i < 200000; ++i) {
+    const Op op = static_cast<Op>(rng() % 5);
+    Step s{op, 0, 0, 0, 0};
+    switch (op) {
+      case kBit:
+        s.b = (rng() % 10) < 8;  // skewed, so the model adapts
+        break;
+      case kSymbol:
+        s.a = rng() % 3;  // model 2, 64 or 600 symbols
+        s.b = static_cast<std::uint32_t>(std::min<double>(std::exponential_distribution<>(0.2)(rng), 1.0e9));
+        s.b %= (s.a == 0 ? 2 : s.a == 1 ? 64 : 600);
+        break;
+      case kRaw:
+        s.a = 1 + rng() % 32;
+        s.b = s.a == 32 ? static_cast<std::uint32_t>(rng())
+                        : static_cast<std::uint32_t>(rng()) & ((1u << s.a) - 1);
+        break;
+      case kInt32:
+      case kInt16: {
+        const bool wide = op == kInt32;
+        s.a = rng() % 3;  // context
+        s.pred = (rng() % 8 == 0) ? extremes[rng() % 10] : static_cast<std::int32_t>(rng() % 2000) - 1000;
+        const std::int32_t step =
+            (rng() % 8 == 0) ? extremes[rng() % 10] : static_cast<std::int32_t>(rng() % 64) - 32;
+        s.real =
+            static_cast<std::int32_t>(static_cast<std::uint32_t>(s.pred) + static_cast<std::uint32_t>(step));
+        if (!wide) {
+          s.pred &= 0xFFFF;
+          s.real &= 0xFFFF;
+        }
+        break;
+      }
+    }
+    steps.push_back(s);
+  }
+  using namespace lsproj::io::laz;
+  const auto models = [] {
+    return std::tuple<BitModel, std::vector<SymbolModel>, IntegerDecoder, IntegerDecoder>(
+        BitModel{}, {SymbolModel(2), SymbolModel(64), SymbolModel(600)}, IntegerDecoder(32, 3),
+        IntegerDecoder(16, 3));
+  };
+  auto [ebit, esym, e32, e16] = models();
+  Encoder e;
+  for (const Step& s : steps) {
+    if (s.op == kBit) e.bit(ebit, s.b);
+    if (s.op == kSymbol) e.symbol(esym[s.a], s.b);
+    if (s.op == kRaw) e.raw_bits(s.a, s.b);
+    if (s.op == kInt32) e32.encode(e, s.pred, s.real, s.a);
+    if (s.op == kInt16) e16.encode(e, s.pred, s.real, s.a);
+  }
+  const std::vector<std::uint8_t> bytes = e.finish();
+  auto [dbit, dsym, d32, d16] = models();
+  Decoder d(bytes.data(), bytes.size());
+  std::size_t wrong = 0;
+  for (const Step& s : steps) {
+    std::uint32_t got = 0, want = s.b;
+    if (s.op == kBit) got = d.bit(dbit);
+    if (s.op == kSymbol) got = d.symbol(dsym[s.a]);
+    if (s.op == kRaw) got = d.raw_bits(s.a);
+    if (s.op == kInt32)
+      got = static_cast<std::uint32_t>(d32.decode(d, s.pred, s.a)), want = static_cast<std::uint32_t>(s.real);
+    if (s.op == kInt16)
+      got = static_cast<std::uint32_t>(d16.decode(d, s.pred, s.a)), want = static_cast<std::uint32_t>(s.real);
+    wrong += got != want;
+  }
+  CHECK(wrong == 0);
+  CHECK(d.position() <= bytes.size());  // the decoder's reads stay inside the stream
+  CHECK(bytes.size() < 200000 * 3);     // it compresses (the skewed bits and symbols)
 }
