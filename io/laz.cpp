@@ -349,6 +349,252 @@ std::unique_ptr<ItemDecoder> item_decoder(const Item& item) {
 
 }  // namespace
 
+class ItemEncoder {
+ public:
+  virtual ~ItemEncoder() = default;
+  virtual void start(const std::uint8_t* item) = 0;
+  virtual void next(Encoder& e, const std::uint8_t* item) = 0;
+};
+
+namespace {
+
+// The encoders mirror the decoders above: the same models in the same order.
+class Point10Encoder final : public ItemEncoder {
+ public:
+  void start(const std::uint8_t* item) override {
+    std::memcpy(last_, item, 20);
+    last_[12] = last_[13] = 0;
+  }
+
+  void next(Encoder& e, const std::uint8_t* item) override {
+    const std::uint32_t r = item[14] & 7, n = (item[14] >> 3) & 7;
+    const std::uint32_t m = kReturnContext[n][r], l = n > r ? n - r : r - n;
+    const std::uint16_t intensity = load_le<std::uint16_t>(item + 12);
+    const std::uint16_t source = load_le<std::uint16_t>(item + 18),
+                        last_source = load_le<std::uint16_t>(last_ + 18);
+    const std::uint32_t changed =
+        (std::uint32_t{last_[14] != item[14]} << 5) | (std::uint32_t{intensity_[m] != intensity} << 4) |
+        (std::uint32_t{last_[15] != item[15]} << 3) | (std::uint32_t{last_[16] != item[16]} << 2) |
+        (std::uint32_t{last_[17] != item[17]} << 1) | std::uint32_t{last_source != source};
+    e.symbol(changed_, changed);
+    if (changed & 32) e.symbol(bit_byte_[last_[14]], item[14]);
+    if (changed & 16) {
+      ic_intensity_.encode(e, intensity_[m], intensity, m < 3 ? m : 3);
+      intensity_[m] = intensity;
+    }
+    if (changed & 8) e.symbol(classification_[last_[15]], item[15]);
+    if (changed & 4) e.symbol(scan_angle_[(item[14] >> 6) & 1], fold(item[16] - last_[16]));
+    if (changed & 2) e.symbol(user_data_[last_[17]], item[17]);
+    if (changed & 1) ic_source_.encode(e, last_source, source);
+    const std::uint32_t single = n == 1;
+    const auto delta = [&](int at) {
+      return static_cast<std::int32_t>(load_le<std::uint32_t>(item + at) -
+                                       load_le<std::uint32_t>(last_ + at));
+    };
+    const std::int32_t dx = delta(0);
+    ic_dx_.encode(e, dx_[m].get(), dx, single);
+    dx_[m].add(dx);
+    std::uint32_t k = ic_dx_.last_k();
+    const std::int32_t dy = delta(4);
+    ic_dy_.encode(e, dy_[m].get(), dy, single + (k < 20 ? k & ~1u : 20));
+    dy_[m].add(dy);
+    k = (ic_dx_.last_k() + ic_dy_.last_k()) / 2;
+    const std::int32_t z = load_le<std::int32_t>(item + 8);
+    ic_z_.encode(e, height_[l], z, single + (k < 18 ? k & ~1u : 18));
+    height_[l] = z;
+    std::memcpy(last_, item, 20);
+  }
+
+ private:
+  std::uint8_t last_[20] = {};
+  std::uint16_t intensity_[16] = {};
+  std::int32_t height_[8] = {};
+  Median5 dx_[16], dy_[16];
+  SymbolModel changed_{64};
+  SymbolModel scan_angle_[2] = {SymbolModel(256), SymbolModel(256)};
+  LazyModels bit_byte_, classification_, user_data_;
+  IntegerDecoder ic_intensity_{16, 4}, ic_source_{16}, ic_dx_{32, 2}, ic_dy_{32, 22}, ic_z_{32, 20};
+};
+
+class GpsTime11Encoder final : public ItemEncoder {
+ public:
+  using G = GpsTime11;
+  void start(const std::uint8_t* item) override { time_[0] = load_le<std::int64_t>(item); }
+
+  void next(Encoder& e, const std::uint8_t* item) override {
+    const std::int64_t t = load_le<std::int64_t>(item);
+    for (;;) {  // a switch to another sequence codes again
+      const bool zero_diff = diff_[last_] == 0;
+      if (t == time_[last_]) {
+        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 0 : G::kUnchanged);
+        return;
+      }
+      const std::int64_t d64 =
+          static_cast<std::int64_t>(static_cast<std::uint64_t>(t) - static_cast<std::uint64_t>(time_[last_]));
+      if (d64 == static_cast<std::int32_t>(d64)) {
+        const std::int32_t d = static_cast<std::int32_t>(d64);
+        if (zero_diff) {
+          e.symbol(zero_diff_, 1);
+          ic_.encode(e, 0, d, 0);
+          diff_[last_] = d;
+          extreme_[last_] = 0;
+        } else {
+          code_multiple(e, d);
+        }
+        time_[last_] = t;
+        return;
+      }
+      // Too far for 32 bits: another sequence within reach, else a new one coded whole.
+      std::uint32_t other = 1;
+      for (; other < 4; ++other) {
+        const std::uint32_t s = (last_ + other) & 3;
+        const std::int64_t o =
+            static_cast<std::int64_t>(static_cast<std::uint64_t>(t) - static_cast<std::uint64_t>(time_[s]));
+        if (o == static_cast<std::int32_t>(o)) break;
+      }
+      if (other < 4) {
+        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? other + 2 : G::kCodeFull + other);
+        last_ = (last_ + other) & 3;
+        continue;
+      }
+      e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 2 : G::kCodeFull);
+      next_ = (next_ + 1) & 3;
+      ic_.encode(e, static_cast<std::int32_t>(static_cast<std::uint64_t>(time_[last_]) >> 32),
+                 static_cast<std::int32_t>(static_cast<std::uint64_t>(t) >> 32), 8);
+      e.raw_u32(static_cast<std::uint32_t>(static_cast<std::uint64_t>(t)));
+      last_ = next_;
+      time_[last_] = t;
+      diff_[last_] = 0;
+      extreme_[last_] = 0;
+      return;
+    }
+  }
+
+ private:
+  // The difference as a multiple of the sequence's last one: the decoder's scaled_difference.
+  void code_multiple(Encoder& e, std::int32_t d) {
+    const std::int32_t last = diff_[last_];
+    const auto wrapped = [](std::int64_t v) {
+      return static_cast<std::int32_t>(static_cast<std::uint32_t>(v));
+    };
+    const float ratio = std::clamp(static_cast<float>(d) / static_cast<float>(last), -1.0e9f, 1.0e9f);
+    const std::int32_t multi = static_cast<std::int32_t>(ratio >= 0 ? ratio + 0.5f : ratio - 0.5f);
+    bool extreme = false;
+    if (multi == 1) {
+      e.symbol(multi_, 1);
+      ic_.encode(e, last, d, 1);
+      extreme_[last_] = 0;
+      return;
+    }
+    if (multi > 0) {
+      if (multi < G::kMulti) {
+        e.symbol(multi_, static_cast<std::uint32_t>(multi));
+        ic_.encode(e, wrapped(std::int64_t{multi} * last), d, multi < 10 ? 2 : 3);
+      } else {
+        e.symbol(multi_, G::kMulti);
+        ic_.encode(e, wrapped(std::int64_t{G::kMulti} * last), d, 4);
+        extreme = true;
+      }
+    } else if (multi < 0) {
+      if (multi > G::kMultiMinus) {
+        e.symbol(multi_, static_cast<std::uint32_t>(G::kMulti - multi));
+        ic_.encode(e, wrapped(std::int64_t{multi} * last), d, 5);
+      } else {
+        e.symbol(multi_, static_cast<std::uint32_t>(G::kMulti - G::kMultiMinus));
+        ic_.encode(e, wrapped(std::int64_t{G::kMultiMinus} * last), d, 6);
+        extreme = true;
+      }
+    } else {
+      e.symbol(multi_, 0);
+      ic_.encode(e, 0, d, 7);
+      extreme = true;
+    }
+    if (extreme && ++extreme_[last_] > 3) {
+      diff_[last_] = d;
+      extreme_[last_] = 0;
+    }
+  }
+
+  std::int64_t time_[4] = {};
+  std::int32_t diff_[4] = {}, extreme_[4] = {};
+  std::uint32_t last_ = 0, next_ = 0;
+  SymbolModel multi_{G::kTotal}, zero_diff_{6};
+  IntegerDecoder ic_{32, 9};
+};
+
+class Rgb12Encoder final : public ItemEncoder {
+ public:
+  void start(const std::uint8_t* item) override {
+    for (int c = 0; c < 3; ++c) last_[c] = load_le<std::uint16_t>(item + 2 * c);
+  }
+
+  void next(Encoder& e, const std::uint8_t* item) override {
+    std::uint16_t v[3];
+    for (int c = 0; c < 3; ++c) v[c] = load_le<std::uint16_t>(item + 2 * c);
+    const auto lo = [](std::uint16_t x) { return static_cast<std::int32_t>(x & 0xFF); };
+    const auto hi = [](std::uint16_t x) { return static_cast<std::int32_t>(x >> 8); };
+    std::uint32_t sym = 0;
+    for (int c = 0; c < 3; ++c) {
+      sym |= std::uint32_t{lo(v[c]) != lo(last_[c])} << (2 * c);
+      sym |= std::uint32_t{hi(v[c]) != hi(last_[c])} << (2 * c + 1);
+    }
+    sym |= std::uint32_t{v[0] != v[1] || v[0] != v[2]} << 6;
+    e.symbol(used_, sym);
+    std::int32_t diff_lo = lo(v[0]) - lo(last_[0]), diff_hi = hi(v[0]) - hi(last_[0]);
+    if (sym & 1) e.symbol(diff_[0], fold(diff_lo));
+    if (sym & 2) e.symbol(diff_[1], fold(diff_hi));
+    if (sym & 64) {
+      if (sym & 4) e.symbol(diff_[2], fold(lo(v[1]) - clamp_byte(diff_lo + lo(last_[1]))));
+      if (sym & 16) {
+        diff_lo = (diff_lo + lo(v[1]) - lo(last_[1])) / 2;
+        e.symbol(diff_[4], fold(lo(v[2]) - clamp_byte(diff_lo + lo(last_[2]))));
+      }
+      if (sym & 8) e.symbol(diff_[3], fold(hi(v[1]) - clamp_byte(diff_hi + hi(last_[1]))));
+      if (sym & 32) {
+        diff_hi = (diff_hi + hi(v[1]) - hi(last_[1])) / 2;
+        e.symbol(diff_[5], fold(hi(v[2]) - clamp_byte(diff_hi + hi(last_[2]))));
+      }
+    }
+    for (int c = 0; c < 3; ++c) last_[c] = v[c];
+  }
+
+ private:
+  std::uint16_t last_[3] = {};
+  SymbolModel used_{128};
+  std::vector<SymbolModel> diff_ = std::vector<SymbolModel>(6, SymbolModel(256));
+};
+
+class BytesEncoder final : public ItemEncoder {
+ public:
+  explicit BytesEncoder(std::size_t n) : last_(n), models_(n, SymbolModel(256)) {}
+  void start(const std::uint8_t* item) override { std::memcpy(last_.data(), item, last_.size()); }
+  void next(Encoder& e, const std::uint8_t* item) override {
+    for (std::size_t i = 0; i < last_.size(); ++i) {
+      e.symbol(models_[i], fold(item[i] - last_[i]));
+      last_[i] = item[i];
+    }
+  }
+
+ private:
+  std::vector<std::uint8_t> last_;
+  std::vector<SymbolModel> models_;
+};
+
+std::unique_ptr<ItemEncoder> item_encoder(const Item& item) {
+  switch (item.type) {
+    case kPoint10:
+      return std::make_unique<Point10Encoder>();
+    case kGpsTime11:
+      return std::make_unique<GpsTime11Encoder>();
+    case kRgb12:
+      return std::make_unique<Rgb12Encoder>();
+    default:
+      return std::make_unique<BytesEncoder>(item.size);
+  }
+}
+
+}  // namespace
+
 Vlr parse_vlr(const std::uint8_t* p, std::size_t n, const std::string& file, std::uint64_t at) {
   const auto bad = [&](const std::string& what) {
     return InputError(file, "byte " + std::to_string(at), "LASzip VLR: " + what);
@@ -430,6 +676,53 @@ void ChunkReader::read(std::size_t count, std::uint8_t* records) {
       at += vlr_->items[i].size;
     }
   }
+}
+
+ChunkWriter::ChunkWriter(const Vlr& vlr) : vlr_(&vlr), encoder_(std::make_unique<Encoder>()) {
+  for (const Item& it : vlr.items) {
+    record_bytes_ += it.size;
+    items_.push_back(item_encoder(it));
+  }
+}
+ChunkWriter::~ChunkWriter() = default;
+
+void ChunkWriter::write(const std::uint8_t* record) {
+  std::size_t at = 0;
+  if (points_++ == 0) {  // raw, and the items' starting state
+    first_.assign(record, record + record_bytes_);
+    for (std::size_t i = 0; i < items_.size(); ++i) {
+      items_[i]->start(record + at);
+      at += vlr_->items[i].size;
+    }
+    return;
+  }
+  for (std::size_t i = 0; i < items_.size(); ++i) {
+    items_[i]->next(*encoder_, record + at);
+    at += vlr_->items[i].size;
+  }
+}
+
+std::vector<std::uint8_t> ChunkWriter::finish() {
+  // The coded stream is closed even after a single point: readers start their decoder there.
+  std::vector<std::uint8_t> out = std::move(first_);
+  const std::vector<std::uint8_t>& coded = encoder_->finish();
+  out.insert(out.end(), coded.begin(), coded.end());
+  return out;
+}
+
+std::vector<std::uint8_t> encode_chunk_table(const std::vector<Chunk>& chunks, bool variable) {
+  Encoder e;
+  IntegerDecoder ic(32, 2);
+  std::int32_t points = 0, bytes = 0;
+  for (const Chunk& c : chunks) {
+    if (variable) {
+      ic.encode(e, points, static_cast<std::int32_t>(c.points), 0);
+      points = static_cast<std::int32_t>(c.points);
+    }
+    ic.encode(e, bytes, static_cast<std::int32_t>(c.bytes), 1);
+    bytes = static_cast<std::int32_t>(c.bytes);
+  }
+  return e.finish();
 }
 
 }  // namespace lsproj::io::laz

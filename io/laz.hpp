@@ -39,7 +39,9 @@ std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std:
                                       bool variable);
 
 class ItemDecoder;
+class ItemEncoder;
 class Decoder;
+class Encoder;
 
 // One chunk's records decoded in order, a few at a time (the records' bytes: the items in order).
 class ChunkReader {
@@ -61,5 +63,27 @@ class ChunkReader {
   std::vector<std::unique_ptr<ItemDecoder>> items_;
   std::unique_ptr<Decoder> decoder_;
 };
+
+// One chunk's records encoded in order (the inverse of ChunkReader): the first raw, the rest
+// arithmetic-coded with the items' models.
+class ChunkWriter {
+ public:
+  explicit ChunkWriter(const Vlr& vlr);
+  ~ChunkWriter();
+  void write(const std::uint8_t* record);
+  std::size_t points() const { return points_; }
+  // The chunk's bytes; the writer is done.
+  std::vector<std::uint8_t> finish();
+
+ private:
+  const Vlr* vlr_;
+  std::size_t record_bytes_ = 0, points_ = 0;
+  std::vector<std::uint8_t> first_;
+  std::vector<std::unique_ptr<ItemEncoder>> items_;
+  std::unique_ptr<Encoder> encoder_;
+};
+
+// The chunk table's coded entries (what decode_chunk_table reads).
+std::vector<std::uint8_t> encode_chunk_table(const std::vector<Chunk>& chunks, bool variable);
 
 }  // namespace lsproj::io::laz

@@ -4,6 +4,7 @@
 // writing .laz, the version 1 items of old LASzip and the layered LAZ of point formats 6-10 are
 // refused with a message.
 #include "io/format.hpp"
+#include "io/laz.hpp"
 #include "io/laz_codec.hpp"
 #include "support.hpp"
 
@@ -196,4 +197,57 @@ TEST_CASE("LAZ codec: what the encoder writes, the decoder reads back: symbols, 
   CHECK(wrong == 0);
   CHECK(d.position() <= bytes.size());  // the decoder's reads stay inside the stream
   CHECK(bytes.size() < 200000 * 3);     // it compresses (the skewed bits and symbols)
+}
+
+TEST_CASE("LAZ chunks: PDAL's records encoded then decoded come back, about as small as LASzip's") {
+  if (!corpus_here()) return;
+  using namespace lsproj::io::laz;
+  const std::string las = read_bytes(kPdal + "/simple.las"), records = records_of(las);
+  constexpr std::size_t kRecord = 34, kPoints = 1065;
+  REQUIRE(records.size() == kRecord * kPoints);
+  Vlr vlr;
+  vlr.compressor = 2;
+  vlr.chunk_size = 50000;
+  vlr.items = {{kPoint10, 20, 2}, {kGpsTime11, 8, 2}, {kRgb12, 6, 2}};
+  for (std::size_t chunk : {std::size_t{1}, std::size_t{7}, std::size_t{500}, kPoints}) {
+    CAPTURE(chunk);
+    std::string decoded, coded;
+    std::size_t coded_bytes = 0;
+    for (std::size_t first = 0; first < kPoints; first += chunk) {
+      const std::size_t n = std::min(chunk, kPoints - first);
+      ChunkWriter w(vlr);
+      for (std::size_t r = first; r < first + n; ++r)
+        w.write(reinterpret_cast<const std::uint8_t*>(records.data()) + r * kRecord);
+      std::vector<std::uint8_t> bytes = w.finish();
+      coded_bytes += bytes.size();
+      coded.append(bytes.begin(), bytes.end());
+      ChunkReader reader(vlr, std::move(bytes));
+      std::string out(n * kRecord, '\0');
+      reader.read(n, reinterpret_cast<std::uint8_t*>(out.data()));
+      decoded += out;
+    }
+    CHECK(decoded == records);
+    if (chunk == kPoints) {
+      // LASzip's own file of these records: its one chunk is the point data less the table.
+      const std::string laz = read_bytes(kPdal + "/simple.laz");
+      std::uint32_t offset;
+      std::memcpy(&offset, laz.data() + 96, 4);
+      std::int64_t table;
+      std::memcpy(&table, laz.data() + offset, 8);
+      const double reference = static_cast<double>(table - offset - 8);
+      MESSAGE("one chunk of 1065 records: " << coded_bytes << " bytes, LASzip's " << reference);
+      CHECK(std::abs(static_cast<double>(coded_bytes) - reference) <= 0.02 * reference);
+      CHECK(coded == laz.substr(offset + 8, static_cast<std::size_t>(reference)));  // LASzip's very bytes
+    }
+  }
+  // The chunk table round trip, fixed and variable.
+  const std::vector<Chunk> chunks = {{50000, 123456}, {50000, 99999}, {17, 40}, {3, 5000000}};
+  for (bool variable : {false, true}) {
+    const auto bytes = encode_chunk_table(chunks, variable);
+    const auto back = decode_chunk_table(bytes.data(), bytes.size(), 4, variable);
+    for (std::size_t c = 0; c < 4; ++c) {
+      CHECK(back[c].bytes == chunks[c].bytes);
+      if (variable) CHECK(back[c].points == chunks[c].points);
+    }
+  }
 }
