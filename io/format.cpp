@@ -78,12 +78,12 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
       if (l && l->delimiter == delimiter) return open_xyz_sink(path, *l, schema, count);
       return open_xyz_sink(path, xyz_layout_for(schema, delimiter), schema, count);
     }
-    case Format::las: {
+    case Format::las:
+    case Format::laz: {
       const auto* l = std::get_if<LasLayout>(&like);
-      return open_las_sink(path, l ? *l : las_layout_for(schema, bounds), schema, count);
+      return open_las_sink(path, l ? *l : las_layout_for(schema, bounds, f == Format::laz), schema, count,
+                           f == Format::laz);
     }
-    case Format::laz:
-      throw OutputError(path, "writing LAZ is not supported yet (it reads): write .las");
   }
   return nullptr;
 }

@@ -11,7 +11,7 @@ namespace lsproj::io {
 
 enum class Format { ply, xyz, csv, las, laz };
 
-// .ply, .xyz/.txt/.pts, .csv, .las, .laz (case-insensitive; .laz is read only); throws InputError otherwise.
+// .ply, .xyz/.txt/.pts, .csv, .las, .laz (case-insensitive); throws InputError otherwise.
 Format format_of(const std::string& path);
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path);

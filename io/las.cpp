@@ -463,8 +463,9 @@ class LasSource final : public ChunkSource {
 
 class LasSink final : public ChunkSink {
  public:
-  LasSink(const std::string& path, LasLayout layout, const Cloud& schema, std::uint64_t count)
+  LasSink(const std::string& path, LasLayout layout, const Cloud& schema, std::uint64_t count, bool compress)
       : out_(path), layout_(std::move(layout)), count_(count) {
+    if (compress) start_laz(path);
     fields_ = fields_of(layout_.point_format);
     const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
     for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
@@ -474,6 +475,7 @@ class LasSink final : public ChunkSink {
       if (std::find(columns_.begin(), columns_.end(), static_cast<int>(k)) == columns_.end())
         dropped_.push_back(schema.attributes[k].name());
     out_.write(layout_.head.data(), layout_.head.size());  // rewritten with the final counts on commit
+    if (laz_) out_.write(std::string(8, '\0'));            // the chunk table's offset, known at the end
     if (layout_.point_format <= 5 && count > std::numeric_limits<std::uint32_t>::max() &&
         layout_.version_minor < 4)
       throw OutputError(path, "more than 2^32 points need LAS 1.4");
@@ -483,7 +485,10 @@ class LasSink final : public ChunkSink {
     const std::size_t rec = layout_.record_length;
     buffer_.assign(chunk.size() * rec, 0);
     for (std::size_t r = 0; r < chunk.size(); ++r) encode(chunk, r, buffer_.data() + r * rec);
-    out_.write(buffer_.data(), buffer_.size());
+    if (laz_)
+      for (std::size_t r = 0; r < chunk.size(); ++r) compress_record(buffer_.data() + r * rec);
+    else
+      out_.write(buffer_.data(), buffer_.size());
     written_ += chunk.size();
   }
 
@@ -491,8 +496,10 @@ class LasSink final : public ChunkSink {
     if (written_ != count_)
       throw OutputError(out_.path(), "internal: " + std::to_string(written_) + " points written, " +
                                          std::to_string(count_) + " declared");
+    std::uint64_t point_end = layout_.head.size() + count_ * layout_.record_length;
+    if (laz_) point_end = finish_laz();
     out_.write(layout_.tail.data(), layout_.tail.size());
-    patch_header();
+    patch_header(point_end);
     out_.commit();
   }
 
@@ -556,7 +563,8 @@ class LasSink final : public ChunkSink {
     if (n >= 1 && n <= 15) ++by_return_[n - 1];
   }
 
-  void patch_header() {
+  // point_end: where the points (and a LAZ file's chunk table) end, the tail begins.
+  void patch_header(std::uint64_t point_end) {
     auto& h = layout_.head;
     const bool legacy_ok = layout_.point_format <= 5 && count_ <= std::numeric_limits<std::uint32_t>::max();
     put<std::uint32_t>(h, kLegacyCount, legacy_ok ? static_cast<std::uint32_t>(count_) : 0);
@@ -572,7 +580,6 @@ class LasSink final : public ChunkSink {
       for (int k = 0; k < 15; ++k) put<std::uint64_t>(h, kByReturn + 8 * k, by_return_[k]);
     }
     // Offsets into the tail move when the number of points differs from the template's.
-    const std::uint64_t point_end = h.size() + count_ * layout_.record_length;
     const std::uint64_t old_end = point_end_of_template_();
     auto shift = [&](std::size_t at) {
       const auto v = get<std::uint64_t>(h, at);
@@ -584,6 +591,7 @@ class LasSink final : public ChunkSink {
   }
 
   std::uint64_t point_end_of_template_() const {
+    if (laz_ && template_end_) return template_end_;
     const auto& h = layout_.head;
     std::uint64_t n = get<std::uint32_t>(h, kLegacyCount);
     if (layout_.version_minor >= 4) {
@@ -593,9 +601,99 @@ class LasSink final : public ChunkSink {
     return h.size() + n * layout_.record_length;
   }
 
+  // LAZ: the LASzip VLR added after the others and the compression bit set (point formats 0-3),
+  // the records compressed a chunk of 50,000 at a time after the chunk table's offset.
+  static constexpr std::uint32_t kLazChunk = 50000;
+  struct LazOut {
+    laz::Vlr vlr;
+    std::optional<laz::ChunkWriter> chunk;
+    std::vector<laz::Chunk> chunks;
+    std::uint64_t bytes = 0;  // of the chunks written
+  };
+
+  void start_laz(const std::string& path) {
+    const std::uint8_t format = layout_.point_format;
+    if (format > 3)
+      throw OutputError(path, "LAZ is written for point formats 0-3 so far, not " + std::to_string(format) +
+                                  " (write .las)");
+    laz_ = std::make_unique<LazOut>();
+    laz::Vlr& v = laz_->vlr;
+    v.compressor = 2;
+    v.chunk_size = kLazChunk;
+    v.items.push_back({laz::kPoint10, 20, 2});
+    if (format == 1 || format == 3) v.items.push_back({laz::kGpsTime11, 8, 2});
+    if (format == 2 || format == 3) v.items.push_back({laz::kRgb12, 6, 2});
+    const std::size_t extra = layout_.record_length - kRecordSize[format];
+    if (extra) v.items.push_back({laz::kByte, static_cast<std::uint16_t>(extra), 2});
+    // The VLR: 54-byte header (reserved, user id, record id, length, description), then the payload.
+    std::vector<std::uint8_t> payload(34 + 6 * v.items.size(), 0);
+    store<std::uint16_t>(payload.data(), v.compressor, false);
+    payload[4] = 3;  // LASzip version 3.4, as other writers of these items say
+    payload[5] = 4;
+    store<std::uint32_t>(payload.data() + 12, v.chunk_size, false);
+    store<std::int64_t>(payload.data() + 16, -1, false);  // no special EVLRs
+    store<std::int64_t>(payload.data() + 24, -1, false);
+    store<std::uint16_t>(payload.data() + 32, static_cast<std::uint16_t>(v.items.size()), false);
+    for (std::size_t i = 0; i < v.items.size(); ++i) {
+      store<std::uint16_t>(payload.data() + 34 + 6 * i, v.items[i].type, false);
+      store<std::uint16_t>(payload.data() + 36 + 6 * i, v.items[i].size, false);
+      store<std::uint16_t>(payload.data() + 38 + 6 * i, v.items[i].version, false);
+    }
+    std::vector<std::uint8_t> vlr(kVlrHeader, 0);
+    std::memcpy(vlr.data() + 2, laz::kVlrUser, sizeof laz::kVlrUser - 1);
+    store<std::uint16_t>(vlr.data() + 18, laz::kVlrRecord, false);
+    store<std::uint16_t>(vlr.data() + 20, static_cast<std::uint16_t>(payload.size()), false);
+    const char description[] = "lsproj LAZ (LASzip items v2)";
+    std::memcpy(vlr.data() + 22, description, sizeof description - 1);
+    vlr.insert(vlr.end(), payload.begin(), payload.end());
+    auto& h = layout_.head;
+    const std::uint64_t old_end = point_end_of_template_();
+    h.insert(h.end(), vlr.begin(), vlr.end());
+    put<std::uint32_t>(h, kVlrCount, get<std::uint32_t>(h, kVlrCount) + 1);
+    put<std::uint32_t>(h, kPointOffset, static_cast<std::uint32_t>(h.size()));
+    h[kFormat] = static_cast<std::uint8_t>(format | 0x80);
+    template_end_ = old_end;
+  }
+
+  void compress_record(const std::uint8_t* record) {
+    LazOut& z = *laz_;
+    if (!z.chunk) z.chunk.emplace(z.vlr);
+    z.chunk->write(record);
+    if (z.chunk->points() == kLazChunk) close_chunk();
+  }
+
+  void close_chunk() {
+    LazOut& z = *laz_;
+    const std::size_t points = z.chunk->points();
+    const std::vector<std::uint8_t> bytes = z.chunk->finish();
+    out_.write(bytes.data(), bytes.size());
+    z.chunks.push_back({points, bytes.size()});
+    z.bytes += bytes.size();
+    z.chunk.reset();
+  }
+
+  // The last chunk, the chunk table and its offset; returns where the table ends.
+  std::uint64_t finish_laz() {
+    LazOut& z = *laz_;
+    if (z.chunk) close_chunk();
+    const std::uint64_t table = layout_.head.size() + 8 + z.bytes;
+    std::uint8_t head8[8];
+    store<std::uint32_t>(head8, 0, false);
+    store<std::uint32_t>(head8 + 4, static_cast<std::uint32_t>(z.chunks.size()), false);
+    out_.write(head8, 8);
+    const std::vector<std::uint8_t> coded = laz::encode_chunk_table(z.chunks, false);
+    out_.write(coded.data(), coded.size());
+    std::uint8_t at[8];
+    store<std::int64_t>(at, static_cast<std::int64_t>(table), false);
+    out_.rewrite_at(layout_.head.size(), at, 8);
+    return table + 8 + coded.size();
+  }
+
   AtomicFile out_;
   LasLayout layout_;
   std::uint64_t count_ = 0, written_ = 0;
+  std::unique_ptr<LazOut> laz_;
+  std::uint64_t template_end_ = 0;  // LAZ: the input template's end of points, before the VLR was added
   std::vector<Field> fields_;
   std::vector<int> columns_;
   std::vector<std::string> dropped_;  // the schema's attributes no field holds
@@ -618,8 +716,8 @@ std::unique_ptr<ChunkSource> open_las_source(const std::string& path) {
 }
 
 std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout,
-                                         const Cloud& schema, std::uint64_t count) {
-  return std::make_unique<LasSink>(path, layout, schema, count);
+                                         const Cloud& schema, std::uint64_t count, bool compress) {
+  return std::make_unique<LasSink>(path, layout, schema, count, compress);
 }
 
 LasLayout las_layout(std::uint8_t version_minor, std::uint8_t point_format, std::uint16_t extra_bytes,
@@ -655,7 +753,7 @@ LasLayout las_layout(std::uint8_t version_minor, std::uint8_t point_format, std:
   return l;
 }
 
-LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds) {
+LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds, bool legacy_formats) {
   double scale[3], offset[3];
   for (int a = 0; a < 3; ++a) {
     const double lo = bounds.empty ? 0.0 : bounds.min[a], hi = bounds.empty ? 0.0 : bounds.max[a];
@@ -663,6 +761,11 @@ LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds) {
     // About 1e7-1e8 steps over the extent: int32 holds it, and precision stays relative to it.
     scale[a] = std::pow(10.0, std::floor(std::log10(extent)) - 7);
     offset[a] = std::nearbyint((lo + hi) / 2 / scale[a]) * scale[a];
+  }
+  if (legacy_formats) {  // LAS 1.2's formats 0-3: GPS time and colour where the points have them
+    const std::uint8_t format =
+        static_cast<std::uint8_t>((schema.find("gps_time") ? 1 : 0) + (schema.find("red") ? 2 : 0));
+    return las_layout(2, format, 0, scale, offset);
   }
   const std::uint8_t format = schema.find("nir") ? 8 : schema.find("red") ? 7 : 6;
   return las_layout(4, format, 0, scale, offset);

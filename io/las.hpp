@@ -12,13 +12,15 @@ namespace lsproj::io {
 std::unique_ptr<ChunkSource> open_las_source(const std::string& path);
 
 // A writer of `count` points shaped like `layout`; the header's counts, per-return counts and
-// bounds are recomputed from the points written.
+// bounds are recomputed from the points written. `compress`: LAZ (LASzip's chunked items, point
+// formats 0-3; the LASzip VLR added after the layout's).
 std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout,
-                                         const Cloud& schema, std::uint64_t count);
+                                         const Cloud& schema, std::uint64_t count, bool compress = false);
 
 // A fresh LAS 1.4 layout for a cloud: point format 6, 7 or 8 by the attributes present (matched
 // by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.
-LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds);
+// legacy_formats (LAZ, whose writer has formats 0-3): LAS 1.2, format 0-3 by GPS time and colour.
+LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds, bool legacy_formats = false);
 
 // A fresh layout of a given version (1.2-1.4), point format (0-10; 6-10 need 1.4), extra bytes
 // per record, scale and offset. Throws std::invalid_argument for impossible combinations.

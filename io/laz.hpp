@@ -1,6 +1,6 @@
-// LAZ (LASzip) point data, decoding side: the LASzip VLR naming the compressed items, the chunk
-// table, and the chunks themselves (each one's first record raw, then the arithmetic-coded rest).
-// Items: POINT10, GPSTIME11, RGB12 and BYTE in version 2, the point formats 0-3 of LAS 1.0-1.4.
+// LAZ (LASzip) point data, both ways: the LASzip VLR naming the compressed items, the chunk table,
+// and the chunks themselves (each one's first record raw, then the arithmetic-coded rest). Items:
+// POINT10, GPSTIME11, RGB12 and BYTE in version 2, the point formats 0-3 of LAS 1.0-1.4.
 #pragma once
 
 #include <cstddef>

@@ -258,17 +258,20 @@ void Encoder::raw_bits(std::uint32_t bits, std::uint32_t value) {
 }
 
 std::vector<std::uint8_t>& Encoder::finish() {
-  // A final interval inside the current one, written out whole; then zeros, so that the decoder's
-  // four bytes of look-ahead stay inside the stream.
+  // A final interval inside the current one, written out whole (one more byte, or two); then zeros
+  // up to what the decoder has read by the stream's last symbol (its four bytes of look-ahead), so
+  // that a reader that takes chunks one after another, without the chunk table, stays in step.
+  std::size_t zeros = 3;
   if (length_ > 2 * kMinLength) {
     add(kMinLength);
     length_ = kMinLength >> 1;
   } else {
     add(kMinLength >> 1);
     length_ = kMinLength >> 9;
+    zeros = 2;
   }
   renormalize();
-  out_.insert(out_.end(), 3, 0);
+  out_.insert(out_.end(), zeros, 0);
   return out_;
 }
 

@@ -55,7 +55,8 @@ class Encoder {
   void symbol(SymbolModel& m, std::uint32_t sym);
   void raw_bits(std::uint32_t bits, std::uint32_t value);  // 1 to 32 bits
   void raw_u32(std::uint32_t value) { raw_bits(32, value); }
-  // Ends the stream: the bytes that make the decoder's reads land inside it.
+  // Ends the stream: exactly the bytes the decoder reads (readers that go from chunk to chunk
+  // without the chunk table depend on it).
   std::vector<std::uint8_t>& finish();
   const std::vector<std::uint8_t>& bytes() const { return out_; }
 

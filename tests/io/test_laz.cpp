@@ -1,9 +1,11 @@
 // LAZ reading against PDAL's reference files: every .laz written by LASzip and libLAS (LAS 1.2
 // point format 3, one with padding before the points) decodes to exactly the records of the .las
 // it came from, and thin reads it as it reads the .las; malformed LAZ is InputError, never a crash;
-// writing .laz, the version 1 items of old LASzip and the layered LAZ of point formats 6-10 are
-// refused with a message.
+// LAZ written by lsproj (formats 0-3, several chunks) reads back, by lsproj and by laz-perf (npm), to
+// the records written; the version 1 items of old LASzip and the layered LAZ of point formats 6-10
+// are refused with a message, read or written.
 #include "io/format.hpp"
+#include "io/las.hpp"
 #include "io/laz.hpp"
 #include "io/laz_codec.hpp"
 #include "support.hpp"
@@ -12,7 +14,9 @@
 
 #include <doctest/doctest.h>
 
+#include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <random>
 
 using namespace lsproj;
@@ -34,6 +38,18 @@ std::string records_of(const std::string& las) {
   std::memcpy(&length, las.data() + 105, 2);
   std::memcpy(&count, las.data() + 107, 4);
   return las.substr(offset, std::size_t{count} * length);
+}
+
+// laz-perf's decoding of a LAZ file (tests/laz-perf/decode.cjs): its records, or nullopt where
+// laz-perf is not installed (scripts/laz-perf.sh).
+std::optional<std::string> laz_perf_records(const std::string& laz) {
+  const std::string modules = std::string(LSPROJ_TEST_TMP) + "/../../laz-perf/node_modules";
+  if (!test::exists(modules + "/laz-perf/package.json")) return std::nullopt;
+  const std::string out = laz + ".laz-perf";
+  const std::string cmd = "NODE_PATH=" + modules + " node " + std::string(LSPROJ_SOURCE_DIR) +
+                          "/tests/laz-perf/decode.cjs " + laz + " " + out + " > /dev/null";
+  if (std::system(cmd.c_str()) != 0) return std::string("laz-perf failed");
+  return read_bytes(out);
 }
 
 bool corpus_here() {
@@ -77,7 +93,8 @@ TEST_CASE("LAZ: thin in.laz writes the records thin in.las writes") {
   REQUIRE(run_cli({"thin", kPdal + "/simple.laz", "-o", dir + "/a.las", "--quiet"}) == 0);
   REQUIRE(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/b.las", "--quiet"}) == 0);
   CHECK(records_of(read_bytes(dir + "/a.las")) == records_of(read_bytes(dir + "/b.las")));
-  CHECK(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/c.laz", "--quiet"}) == 4);  // not written yet
+  CHECK(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.laz", "--quiet"}) ==
+        4);  // format 6: not yet
   CHECK_FALSE(test::exists(dir + "/c.laz"));
   CHECK(run_cli({"info", kPdal + "/1.2-with-color.copc.laz"}) == 3);                     // layered: not yet
   CHECK(run_cli({"info", kPdal + "/simple-laszip-compressor-version-1.2r0.laz"}) == 3);  // version 1 items
@@ -195,7 +212,7 @@ TEST_CASE("LAZ codec: what the encoder writes, the decoder reads back: symbols, 
     wrong += got != want;
   }
   CHECK(wrong == 0);
-  CHECK(d.position() <= bytes.size());  // the decoder's reads stay inside the stream
+  CHECK(d.position() == bytes.size());  // the decoder reads exactly the stream: readers stay in step
   CHECK(bytes.size() < 200000 * 3);     // it compresses (the skewed bits and symbols)
 }
 
@@ -250,4 +267,79 @@ TEST_CASE("LAZ chunks: PDAL's records encoded then decoded come back, about as s
       if (variable) CHECK(back[c].points == chunks[c].points);
     }
   }
+}
+
+TEST_CASE("LAZ writing: LAS to LAZ to LAS gives the LAS back byte for byte, with LASzip's chunk bytes") {
+  if (!corpus_here()) return;
+  const auto dir = temp_dir("laz_write_simple");
+  REQUIRE(run_cli({"translate", kPdal + "/simple.las", "-o", dir + "/a.laz", "--quiet"}) == 0);
+  REQUIRE(run_cli({"translate", dir + "/a.laz", "-o", dir + "/b.las", "--quiet"}) == 0);
+  CHECK(read_bytes(dir + "/b.las") == read_bytes(kPdal + "/simple.las"));
+  // The same points as LASzip wrote them into simple.laz: the same chunk, the same file size.
+  const std::string ours = read_bytes(dir + "/a.laz"), theirs = read_bytes(kPdal + "/simple.laz");
+  const auto chunk = [](const std::string& laz) {
+    std::uint32_t offset;
+    std::int64_t table;
+    std::memcpy(&offset, laz.data() + 96, 4);
+    std::memcpy(&table, laz.data() + offset, 8);
+    return laz.substr(offset + 8, static_cast<std::size_t>(table) - offset - 8);
+  };
+  CHECK(chunk(ours) == chunk(theirs));
+  CHECK(ours.size() == theirs.size());
+  if (const auto r = laz_perf_records(dir + "/a.laz"))
+    CHECK(*r == records_of(read_bytes(kPdal + "/simple.las")));
+  // thin in.laz -o out.laz: the records thin writes as LAS.
+  REQUIRE(run_cli({"thin", dir + "/a.laz", "-o", dir + "/t.laz", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/t.las", "--quiet"}) == 0);
+  REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
+  CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
+}
+
+TEST_CASE(
+    "LAZ writing: formats 0-3 with and without extra bytes, several chunks: lsproj and laz-perf read "
+    "back the records") {
+  const auto dir = temp_dir("laz_write_formats");
+  constexpr std::size_t n = 120000;  // three chunks of 50,000
+  bool laz_perf = true;
+  for (std::uint8_t format = 0; format <= 3; ++format) {
+    for (std::uint16_t extra : {std::uint16_t{0}, std::uint16_t{3}}) {
+      CAPTURE(int{format});
+      CAPTURE(extra);
+      Cloud c;
+      for (const auto& [name, type] : las_fields(format)) c.add_attribute(name, type);
+      for (std::uint16_t b = 0; b < extra; ++b)
+        c.add_attribute("extra_byte_" + std::to_string(b), ScalarType::u8);
+      c.resize(n);
+      std::mt19937 rng(format * 10 + extra);
+      for (std::size_t i = 0; i < n; ++i) {
+        c.x[i] = 100.0 + 0.01 * static_cast<double>(i % 997) + 0.001 * static_cast<double>(rng() % 50);
+        c.y[i] = 200.0 + 0.02 * static_cast<double>(i / 997);
+        c.z[i] = 10.0 + 0.001 * static_cast<double>(rng() % 3000);
+        for (auto& a : c.attributes) {
+          if (a.name() == "gps_time")  // steady, with jumps past 32 bits and back
+            a.set(i, 1.0e5 + 1e-4 * static_cast<double>(i) + (i % 5000 < 10 ? 1.0e9 : 0.0));
+          else if (a.name() == "return_number" || a.name() == "number_of_returns")
+            a.set(i, static_cast<double>(1 + (i + rng() % 2) % 5));
+          else if (a.name() == "red" || a.name() == "green" || a.name() == "blue")
+            a.set(i, static_cast<double>((i * 37 + (a.name() == "red" ? 0 : rng() % 300)) % 65536));
+          else if (rng() % 4 == 0)
+            a.set(i, static_cast<double>(rng() % 256));
+        }
+      }
+      const double scale[3] = {0.001, 0.001, 0.001}, offset[3] = {100, 200, 0};
+      const std::string las = dir + "/p" + std::to_string(format) + "-" + std::to_string(extra) + ".las",
+                        laz = las.substr(0, las.size() - 4) + ".laz";
+      write_cloud(las, c, Layout{las_layout(2, format, extra, scale, offset)});
+      REQUIRE(run_cli({"translate", las, "-o", laz, "--quiet", "--chunk-size", "7777"}) == 0);
+      const std::string want = records_of(read_bytes(las));
+      REQUIRE(run_cli({"translate", laz, "-o", dir + "/back.las", "--quiet"}) == 0);
+      CHECK(read_bytes(dir + "/back.las") == read_bytes(las));
+      CHECK(read_bytes(laz).size() < read_bytes(las).size());
+      if (const auto r = laz_perf_records(laz))
+        CHECK(*r == want);
+      else
+        laz_perf = false;
+    }
+  }
+  if (!laz_perf) MESSAGE("SKIPPED: laz-perf is not installed (scripts/laz-perf.sh): checked by lsproj alone");
 }
