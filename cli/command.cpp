@@ -254,11 +254,15 @@ std::string gigabytes(std::size_t bytes) {
   return buf;
 }
 
+std::size_t attribute_bytes_of(const Cloud& cloud) {
+  std::size_t bytes = 0;
+  for (const auto& a : cloud.attributes) bytes += size_of(a.type());
+  return bytes;
+}
+
 Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries) {
   Prepared p;
-  std::size_t attribute_bytes = 0;
-  for (const auto& a : cloud.attributes) attribute_bytes += size_of(a.type());
-  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes, queries);
+  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes_of(cloud), queries);
   if (c.memory_budget > 0 && p.estimated_bytes > c.memory_budget)
     throw UsageError(
         "the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
@@ -285,8 +289,7 @@ ReadInput read_within_budget(const std::string& input, const Common& c, const st
   auto source = io::open_source(input);
   ReadInput r;
   r.loaded.cloud = source->schema();
-  std::size_t attribute_bytes = 0;
-  for (const auto& a : r.loaded.cloud.attributes) attribute_bytes += size_of(a.type());
+  const std::size_t attribute_bytes = attribute_bytes_of(r.loaded.cloud);
   Cloud chunk = source->schema();
   const auto progress = progress_line(c, "reading");
   while (source->read(chunk, c.chunk) > 0) {
@@ -297,8 +300,7 @@ ReadInput read_within_budget(const std::string& input, const Common& c, const st
     }
     r.loaded.cloud.append(chunk);
     if (progress) progress(r.loaded.cloud.size(), 0);
-    if (!c.exact && c.memory_budget > 0 && !fits(r.loaded.cloud.size(), attribute_bytes))
-      r.spill_loaded(temp_dir);
+    if (may_go_out_of_core(c) && !fits(r.loaded.cloud.size(), attribute_bytes)) r.spill_loaded(temp_dir);
   }
   r.loaded.layout = source->layout();
   if (r.spill) r.spill->finish();

@@ -105,6 +105,13 @@ Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::si
 // --direction X,Y,Z of DP (non-zero), or nullopt: PointLSP.
 std::optional<Vec3> direction_from(const Args& a);
 
+// Bytes of attributes a point of the cloud holds (its schema's columns).
+std::size_t attribute_bytes_of(const Cloud& cloud);
+// Whether a job may leave memory when its estimate crosses --memory: the fast path with a budget.
+inline bool may_go_out_of_core(const Common& c) {
+  return !c.exact && c.memory_budget > 0;
+}
+
 // A file's points as read: in memory while fits(points, attribute bytes per point) holds for the
 // in-memory job (and the run is not --exact), else spilled to temporary files under temp_dir from
 // the chunk that crossed it on. InputError where the file holds no points.

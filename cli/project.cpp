@@ -52,12 +52,11 @@ struct ProjectInput {
 ProjectInput read_project_input(const std::string& cloud_path, const std::string& query_path, const Common& c,
                                 const std::string& temp_dir) {
   ProjectInput in;
-  std::size_t cloud_attribute_bytes = 0;
   in.cloud =
       read_within_budget(cloud_path, c, temp_dir, [&](std::size_t points, std::size_t attribute_bytes) {
-        cloud_attribute_bytes = attribute_bytes;
         return estimated_job_bytes(points, attribute_bytes) <= c.memory_budget;
       });
+  const std::size_t cloud_attribute_bytes = attribute_bytes_of(in.cloud.loaded.cloud);  // the schema's
   auto source = io::open_source(query_path);
   Cloud chunk = source->schema();
   const auto progress = progress_line(c, "reading queries");
@@ -73,7 +72,7 @@ ProjectInput read_project_input(const std::string& cloud_path, const std::string
     } else {
       for (std::size_t k = 0; k < chunk.size(); ++k)
         in.queries.push_point(chunk.x[k], chunk.y[k], chunk.z[k]);
-      if (!c.exact && c.memory_budget > 0 &&
+      if (may_go_out_of_core(c) &&
           estimated_job_bytes(in.cloud.size(), cloud_attribute_bytes, in.queries.size()) > c.memory_budget) {
         in.cloud.spill_loaded(temp_dir);
         in.cloud.spill->finish();
