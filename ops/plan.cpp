@@ -90,6 +90,18 @@ ResolvedParams params_from(const nlohmann::json& j) {
   return p;
 }
 
+// A file of the plan mapped read-only, which must hold `bytes` (`what`: the count it is sized by).
+MappedBuffer map_plan_file(const Plan& plan, const char* name, std::uint64_t bytes, const char* what) {
+  MappedBuffer m = MappedBuffer::read_only(in_dir(plan.dir, name));
+  if (m.size() != bytes) throw InputError(in_dir(plan.dir, name), "", std::string("not the plan's ") + what);
+  return m;
+}
+
+// The plan's sorted queries (a projection plan).
+MappedBuffer map_sorted_queries(const Plan& plan) {
+  return map_plan_file(plan, kQueriesFile, std::uint64_t{plan.queries} * sizeof(QueryRecord), "query count");
+}
+
 // The input's columns (input order) as the part runs map them.
 CloudView input_columns(const std::vector<MappedBuffer>& cols, std::size_t n) {
   return {cols[0].as<const double>(n), cols[1].as<const double>(n), cols[2].as<const double>(n)};
@@ -279,10 +291,7 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
   const SpatialIndex index = SpatialIndex::open(plan.dir);
   std::vector<MappedBuffer> cols;
   for (const char* name : {"input.x", "input.y", "input.z"})
-    cols.push_back(MappedBuffer::read_only(in_dir(plan.dir, name)));
-  for (const auto& c : cols)
-    if (c.size() != plan.points * sizeof(double))
-      throw InputError(in_dir(plan.dir, "input.x"), "", "not the plan's point count");
+    cols.push_back(map_plan_file(plan, name, std::uint64_t{plan.points} * sizeof(double), "point count"));
   const CloudView cloud = input_columns(cols, plan.points);
   const PlanPart& p = plan.parts[part];
   const auto release_columns = [&] {
@@ -291,9 +300,7 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
   std::vector<std::uint8_t> results(p.points * plan.result_bytes());
   RunStats total;
   if (plan.projects()) {
-    const MappedBuffer sorted = MappedBuffer::read_only(in_dir(plan.dir, kQueriesFile));
-    if (sorted.size() != plan.queries * sizeof(QueryRecord))
-      throw InputError(in_dir(plan.dir, kQueriesFile), "", "not the plan's query count");
+    const MappedBuffer sorted = map_sorted_queries(plan);
     auto* out = reinterpret_cast<ProjectionRecord*>(results.data());
     total = project_sorted(
         cloud, index, sorted.as<const QueryRecord>(plan.queries), p.blocks(), p.query_begin(), p.query_end(),
@@ -356,9 +363,7 @@ MappedBuffer gather_parts(const Plan& plan) {
 
 void gather_projections(const Plan& plan, InputOrder& results) {
   check_parts(plan);
-  const MappedBuffer sorted = MappedBuffer::read_only(in_dir(plan.dir, kQueriesFile));
-  if (sorted.size() != plan.queries * sizeof(QueryRecord))
-    throw InputError(in_dir(plan.dir, kQueriesFile), "", "not the plan's query count");
+  const MappedBuffer sorted = map_sorted_queries(plan);
   const auto queries = sorted.as<const QueryRecord>(plan.queries);
   for (const PlanPart& p : plan.parts) {
     const MappedBuffer part = MappedBuffer::read_only(part_results_path(plan, p.part));
