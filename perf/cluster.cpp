@@ -8,6 +8,7 @@
 // Needs a running cluster (SLURM_CONF; scripts/slurm-local.sh start). With --cpus-per-task equal to
 // the node's CPUs the tasks run one at a time, so each part's time is its own and their sum, against
 // the one process's, is the cost of splitting. The scan is perf/scans.hpp's wave (binary PLY).
+#include "args.hpp"
 #include "record.hpp"
 #include "scans.hpp"
 
@@ -17,18 +18,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 using namespace lsproj;
 
 namespace {
-
-std::vector<std::size_t> list_of(const std::string& list) {
-  std::vector<std::size_t> out;
-  std::stringstream ss(list);
-  for (std::string item; std::getline(ss, item, ',');) out.push_back(std::stoull(item));
-  return out;
-}
 
 void run(const std::string& cmd) {
   std::cerr << cmd << "\n";
@@ -83,7 +76,7 @@ int main(int argc, char** argv) {
   for (int i = 4; i + 1 < argc; i += 2) {
     const std::string key = argv[i];
     if (key == "--points") points = std::stoull(argv[i + 1]);
-    if (key == "--parts") splits = list_of(argv[i + 1]);
+    if (key == "--parts") splits = perf::counts_of(argv[i + 1]);
     if (key == "--cpus-per-task") cpus = std::stoull(argv[i + 1]);
   }
   std::filesystem::create_directories(dir);

@@ -11,6 +11,7 @@
 //
 // The scans (binary PLY, x y z doubles) are the wave of lsproj demo, noise 0.25 mean spacings along
 // the normals, written a million points at a time; the scan and the outputs are removed after each N.
+#include "args.hpp"
 #include "io/format.hpp"
 #include "record.hpp"
 #include "scans.hpp"
@@ -21,18 +22,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 using namespace lsproj;
 
 namespace {
-
-std::vector<std::size_t> sizes_of(const std::string& list) {
-  std::vector<std::size_t> out;
-  std::stringstream ss(list);
-  for (std::string item; std::getline(ss, item, ',');) out.push_back(std::stoull(item));
-  return out;
-}
 
 struct Run {
   double wall_s = 0, peak_rss_bytes = 0;
@@ -86,7 +79,7 @@ int main(int argc, char** argv) {
       --i;
       continue;
     }
-    if (key == "--points") sizes = sizes_of(argv[i + 1]);
+    if (key == "--points") sizes = perf::counts_of(argv[i + 1]);
     if (key == "--memory") memory = argv[i + 1];
     if (key == "--in-memory-max") in_memory_max = std::stoull(argv[i + 1]);
   }
