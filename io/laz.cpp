@@ -123,14 +123,56 @@ class ItemDecoder {
 
 namespace {
 
-// POINT10 v2 (20 bytes: x y z, intensity, return bits, classification, scan angle, user data,
-// point source): which fields changed, then each from its own context.
-class Point10 final : public ItemDecoder {
- public:
-  void start(const std::uint8_t* item) override {
+// Each item's coding state, the same for its decoder and its encoder: the last values and the
+// models, which both sides must create and update alike.
+struct Point10State {
+  void begin(const std::uint8_t* item) {
     std::memcpy(last_, item, 20);
     last_[12] = last_[13] = 0;  // intensity predicted from the per-context history
   }
+  std::uint8_t last_[20] = {};
+  std::uint16_t intensity_[16] = {};
+  std::int32_t height_[8] = {};
+  Median5 dx_[16], dy_[16];
+  SymbolModel changed_{64};
+  SymbolModel scan_angle_[2] = {SymbolModel(256), SymbolModel(256)};
+  LazyModels bit_byte_, classification_, user_data_;
+  IntegerDecoder ic_intensity_{16, 4}, ic_source_{16}, ic_dx_{32, 2}, ic_dy_{32, 22}, ic_z_{32, 20};
+};
+
+struct GpsTime11State {
+  static constexpr std::int32_t kMulti = 500, kMultiMinus = -10;
+  static constexpr std::int32_t kUnchanged = kMulti - kMultiMinus + 1, kCodeFull = kMulti - kMultiMinus + 2;
+  static constexpr std::uint32_t kTotal = kMulti - kMultiMinus + 6;
+  void begin(const std::uint8_t* item) { time_[0] = load_le<std::int64_t>(item); }
+  std::int64_t time_[4] = {};
+  std::int32_t diff_[4] = {}, extreme_[4] = {};
+  std::uint32_t last_ = 0, next_ = 0;
+  SymbolModel multi_{kTotal}, zero_diff_{6};
+  IntegerDecoder ic_{32, 9};
+};
+
+struct Rgb12State {
+  void begin(const std::uint8_t* item) {
+    for (int c = 0; c < 3; ++c) last_[c] = load_le<std::uint16_t>(item + 2 * c);
+  }
+  std::uint16_t last_[3] = {};
+  SymbolModel used_{128};
+  std::vector<SymbolModel> diff_ = std::vector<SymbolModel>(6, SymbolModel(256));
+};
+
+struct BytesState {
+  explicit BytesState(std::size_t n) : last_(n), models_(n, SymbolModel(256)) {}
+  void begin(const std::uint8_t* item) { std::memcpy(last_.data(), item, last_.size()); }
+  std::vector<std::uint8_t> last_;
+  std::vector<SymbolModel> models_;
+};
+
+// POINT10 v2 (20 bytes: x y z, intensity, return bits, classification, scan angle, user data,
+// point source): which fields changed, then each from its own context.
+class Point10 final : public ItemDecoder, Point10State {
+ public:
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Decoder& d, std::uint8_t* item) override {
     const std::uint32_t changed = d.symbol(changed_);
@@ -163,27 +205,13 @@ class Point10 final : public ItemDecoder {
     store_le<std::int32_t>(last_ + 8, height_[l]);
     std::memcpy(item, last_, 20);
   }
-
- private:
-  std::uint8_t last_[20] = {};
-  std::uint16_t intensity_[16] = {};
-  std::int32_t height_[8] = {};
-  Median5 dx_[16], dy_[16];
-  SymbolModel changed_{64};
-  SymbolModel scan_angle_[2] = {SymbolModel(256), SymbolModel(256)};
-  LazyModels bit_byte_, classification_, user_data_;
-  IntegerDecoder ic_intensity_{16, 4}, ic_source_{16}, ic_dx_{32, 2}, ic_dy_{32, 22}, ic_z_{32, 20};
 };
 
 // GPSTIME11 v2 (a double): four sequences of times, each predicted from its last difference times
 // a small multiple, or coded whole.
-class GpsTime11 final : public ItemDecoder {
+class GpsTime11 final : public ItemDecoder, GpsTime11State {
  public:
-  static constexpr std::int32_t kMulti = 500, kMultiMinus = -10;
-  static constexpr std::int32_t kUnchanged = kMulti - kMultiMinus + 1, kCodeFull = kMulti - kMultiMinus + 2;
-  static constexpr std::uint32_t kTotal = kMulti - kMultiMinus + 6;
-
-  void start(const std::uint8_t* item) override { time_[0] = load_le<std::int64_t>(item); }
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Decoder& d, std::uint8_t* item) override {
     for (;;) {  // a switch to another sequence decodes again
@@ -262,21 +290,13 @@ class GpsTime11 final : public ItemDecoder {
     diff_[last_] = 0;
     extreme_[last_] = 0;
   }
-
-  std::int64_t time_[4] = {};
-  std::int32_t diff_[4] = {}, extreme_[4] = {};
-  std::uint32_t last_ = 0, next_ = 0;
-  SymbolModel multi_{kTotal}, zero_diff_{6};
-  IntegerDecoder ic_{32, 9};
 };
 
 // RGB12 v2 (three u16): which bytes changed, the low and high bytes of green and blue predicted
 // from red's change.
-class Rgb12 final : public ItemDecoder {
+class Rgb12 final : public ItemDecoder, Rgb12State {
  public:
-  void start(const std::uint8_t* item) override {
-    for (int c = 0; c < 3; ++c) last_[c] = load_le<std::uint16_t>(item + 2 * c);
-  }
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Decoder& d, std::uint8_t* item) override {
     const std::uint32_t sym = d.symbol(used_);
@@ -312,26 +332,17 @@ class Rgb12 final : public ItemDecoder {
       store_le<std::uint16_t>(item + 2 * c, out[c]);
     }
   }
-
- private:
-  std::uint16_t last_[3] = {};
-  SymbolModel used_{128};
-  std::vector<SymbolModel> diff_ = std::vector<SymbolModel>(6, SymbolModel(256));
 };
 
 // BYTE v2 (extra bytes): each byte's difference from the last record's, a model per byte.
-class Bytes final : public ItemDecoder {
+class Bytes final : public ItemDecoder, BytesState {
  public:
-  explicit Bytes(std::size_t n) : last_(n), models_(n, SymbolModel(256)) {}
-  void start(const std::uint8_t* item) override { std::memcpy(last_.data(), item, last_.size()); }
+  explicit Bytes(std::size_t n) : BytesState(n) {}
+  void start(const std::uint8_t* item) override { begin(item); }
   void next(Decoder& d, std::uint8_t* item) override {
     for (std::size_t i = 0; i < last_.size(); ++i)
       item[i] = last_[i] = fold(last_[i] + static_cast<std::int32_t>(d.symbol(models_[i])));
   }
-
- private:
-  std::vector<std::uint8_t> last_;
-  std::vector<SymbolModel> models_;
 };
 
 std::unique_ptr<ItemDecoder> item_decoder(const Item& item) {
@@ -358,13 +369,10 @@ class ItemEncoder {
 
 namespace {
 
-// The encoders mirror the decoders above: the same models in the same order.
-class Point10Encoder final : public ItemEncoder {
+// The encoders mirror the decoders above, on the same states.
+class Point10Encoder final : public ItemEncoder, Point10State {
  public:
-  void start(const std::uint8_t* item) override {
-    std::memcpy(last_, item, 20);
-    last_[12] = last_[13] = 0;
-  }
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Encoder& e, const std::uint8_t* item) override {
     const std::uint32_t r = item[14] & 7, n = (item[14] >> 3) & 7;
@@ -404,29 +412,18 @@ class Point10Encoder final : public ItemEncoder {
     height_[l] = z;
     std::memcpy(last_, item, 20);
   }
-
- private:
-  std::uint8_t last_[20] = {};
-  std::uint16_t intensity_[16] = {};
-  std::int32_t height_[8] = {};
-  Median5 dx_[16], dy_[16];
-  SymbolModel changed_{64};
-  SymbolModel scan_angle_[2] = {SymbolModel(256), SymbolModel(256)};
-  LazyModels bit_byte_, classification_, user_data_;
-  IntegerDecoder ic_intensity_{16, 4}, ic_source_{16}, ic_dx_{32, 2}, ic_dy_{32, 22}, ic_z_{32, 20};
 };
 
-class GpsTime11Encoder final : public ItemEncoder {
+class GpsTime11Encoder final : public ItemEncoder, GpsTime11State {
  public:
-  using G = GpsTime11;
-  void start(const std::uint8_t* item) override { time_[0] = load_le<std::int64_t>(item); }
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Encoder& e, const std::uint8_t* item) override {
     const std::int64_t t = load_le<std::int64_t>(item);
     for (;;) {  // a switch to another sequence codes again
       const bool zero_diff = diff_[last_] == 0;
       if (t == time_[last_]) {
-        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 0 : G::kUnchanged);
+        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 0 : kUnchanged);
         return;
       }
       const std::int64_t d64 =
@@ -453,11 +450,11 @@ class GpsTime11Encoder final : public ItemEncoder {
         if (o == static_cast<std::int32_t>(o)) break;
       }
       if (other < 4) {
-        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? other + 2 : G::kCodeFull + other);
+        e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? other + 2 : kCodeFull + other);
         last_ = (last_ + other) & 3;
         continue;
       }
-      e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 2 : G::kCodeFull);
+      e.symbol(zero_diff ? zero_diff_ : multi_, zero_diff ? 2 : kCodeFull);
       next_ = (next_ + 1) & 3;
       ic_.encode(e, static_cast<std::int32_t>(static_cast<std::uint64_t>(time_[last_]) >> 32),
                  static_cast<std::int32_t>(static_cast<std::uint64_t>(t) >> 32), 8);
@@ -487,21 +484,21 @@ class GpsTime11Encoder final : public ItemEncoder {
       return;
     }
     if (multi > 0) {
-      if (multi < G::kMulti) {
+      if (multi < kMulti) {
         e.symbol(multi_, static_cast<std::uint32_t>(multi));
         ic_.encode(e, wrapped(std::int64_t{multi} * last), d, multi < 10 ? 2 : 3);
       } else {
-        e.symbol(multi_, G::kMulti);
-        ic_.encode(e, wrapped(std::int64_t{G::kMulti} * last), d, 4);
+        e.symbol(multi_, kMulti);
+        ic_.encode(e, wrapped(std::int64_t{kMulti} * last), d, 4);
         extreme = true;
       }
     } else if (multi < 0) {
-      if (multi > G::kMultiMinus) {
-        e.symbol(multi_, static_cast<std::uint32_t>(G::kMulti - multi));
+      if (multi > kMultiMinus) {
+        e.symbol(multi_, static_cast<std::uint32_t>(kMulti - multi));
         ic_.encode(e, wrapped(std::int64_t{multi} * last), d, 5);
       } else {
-        e.symbol(multi_, static_cast<std::uint32_t>(G::kMulti - G::kMultiMinus));
-        ic_.encode(e, wrapped(std::int64_t{G::kMultiMinus} * last), d, 6);
+        e.symbol(multi_, static_cast<std::uint32_t>(kMulti - kMultiMinus));
+        ic_.encode(e, wrapped(std::int64_t{kMultiMinus} * last), d, 6);
         extreme = true;
       }
     } else {
@@ -514,19 +511,11 @@ class GpsTime11Encoder final : public ItemEncoder {
       extreme_[last_] = 0;
     }
   }
-
-  std::int64_t time_[4] = {};
-  std::int32_t diff_[4] = {}, extreme_[4] = {};
-  std::uint32_t last_ = 0, next_ = 0;
-  SymbolModel multi_{G::kTotal}, zero_diff_{6};
-  IntegerDecoder ic_{32, 9};
 };
 
-class Rgb12Encoder final : public ItemEncoder {
+class Rgb12Encoder final : public ItemEncoder, Rgb12State {
  public:
-  void start(const std::uint8_t* item) override {
-    for (int c = 0; c < 3; ++c) last_[c] = load_le<std::uint16_t>(item + 2 * c);
-  }
+  void start(const std::uint8_t* item) override { begin(item); }
 
   void next(Encoder& e, const std::uint8_t* item) override {
     std::uint16_t v[3];
@@ -557,27 +546,18 @@ class Rgb12Encoder final : public ItemEncoder {
     }
     for (int c = 0; c < 3; ++c) last_[c] = v[c];
   }
-
- private:
-  std::uint16_t last_[3] = {};
-  SymbolModel used_{128};
-  std::vector<SymbolModel> diff_ = std::vector<SymbolModel>(6, SymbolModel(256));
 };
 
-class BytesEncoder final : public ItemEncoder {
+class BytesEncoder final : public ItemEncoder, BytesState {
  public:
-  explicit BytesEncoder(std::size_t n) : last_(n), models_(n, SymbolModel(256)) {}
-  void start(const std::uint8_t* item) override { std::memcpy(last_.data(), item, last_.size()); }
+  explicit BytesEncoder(std::size_t n) : BytesState(n) {}
+  void start(const std::uint8_t* item) override { begin(item); }
   void next(Encoder& e, const std::uint8_t* item) override {
     for (std::size_t i = 0; i < last_.size(); ++i) {
       e.symbol(models_[i], fold(item[i] - last_[i]));
       last_[i] = item[i];
     }
   }
-
- private:
-  std::vector<std::uint8_t> last_;
-  std::vector<SymbolModel> models_;
 };
 
 std::unique_ptr<ItemEncoder> item_encoder(const Item& item) {
