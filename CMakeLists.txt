@@ -102,6 +102,8 @@ add_library(lsproj
   io/las.cpp
   io/laz.cpp
   io/laz_codec.cpp
+  io/laz_items.cpp
+  io/laz_layered.cpp
   io/format.cpp
   io/transform.cpp
   io/image.cpp

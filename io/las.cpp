@@ -465,7 +465,7 @@ class LasSink final : public ChunkSink {
  public:
   LasSink(const std::string& path, LasLayout layout, const Cloud& schema, std::uint64_t count, bool compress)
       : out_(path), layout_(std::move(layout)), count_(count) {
-    if (compress) start_laz(path);
+    if (compress) start_laz();
     fields_ = fields_of(layout_.point_format);
     const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
     for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
@@ -601,8 +601,8 @@ class LasSink final : public ChunkSink {
     return h.size() + n * layout_.record_length;
   }
 
-  // LAZ: the LASzip VLR added after the others and the compression bit set (point formats 0-3),
-  // the records compressed a chunk of 50,000 at a time after the chunk table's offset.
+  // LAZ: the LASzip VLR added after the others and the compression bit set, the records compressed
+  // a chunk of 50,000 at a time after the chunk table's offset.
   static constexpr std::uint32_t kLazChunk = 50000;
   struct LazOut {
     laz::Vlr vlr;
@@ -611,20 +611,11 @@ class LasSink final : public ChunkSink {
     std::uint64_t bytes = 0;  // of the chunks written
   };
 
-  void start_laz(const std::string& path) {
+  void start_laz() {
     const std::uint8_t format = layout_.point_format;
-    if (format > 3)
-      throw OutputError(path, "LAZ is written for point formats 0-3 so far, not " + std::to_string(format) +
-                                  " (write .las)");
     laz_ = std::make_unique<LazOut>();
-    laz::Vlr& v = laz_->vlr;
-    v.compressor = 2;
-    v.chunk_size = kLazChunk;
-    v.items.push_back({laz::kPoint10, 20, 2});
-    if (format == 1 || format == 3) v.items.push_back({laz::kGpsTime11, 8, 2});
-    if (format == 2 || format == 3) v.items.push_back({laz::kRgb12, 6, 2});
-    const std::size_t extra = layout_.record_length - kRecordSize[format];
-    if (extra) v.items.push_back({laz::kByte, static_cast<std::uint16_t>(extra), 2});
+    laz_->vlr = laz::vlr_for(format, layout_.record_length - kRecordSize[format], kLazChunk);
+    const laz::Vlr& v = laz_->vlr;
     // The VLR: 54-byte header (reserved, user id, record id, length, description), then the payload.
     std::vector<std::uint8_t> payload(34 + 6 * v.items.size(), 0);
     store<std::uint16_t>(payload.data(), v.compressor, false);
@@ -643,7 +634,7 @@ class LasSink final : public ChunkSink {
     std::memcpy(vlr.data() + 2, laz::kVlrUser, sizeof laz::kVlrUser - 1);
     store<std::uint16_t>(vlr.data() + 18, laz::kVlrRecord, false);
     store<std::uint16_t>(vlr.data() + 20, static_cast<std::uint16_t>(payload.size()), false);
-    const char description[] = "lsproj LAZ (LASzip items v2)";
+    const char description[] = "lsproj LAZ (LASzip compatible)";
     std::memcpy(vlr.data() + 22, description, sizeof description - 1);
     vlr.insert(vlr.end(), payload.begin(), payload.end());
     auto& h = layout_.head;

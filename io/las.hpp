@@ -19,7 +19,8 @@ std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayou
 
 // A fresh LAS 1.4 layout for a cloud: point format 6, 7 or 8 by the attributes present (matched
 // by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.
-// legacy_formats (LAZ, whose writer has formats 0-3): LAS 1.2, format 0-3 by GPS time and colour.
+// legacy_formats (a fresh LAZ, which every LAZ reader then decodes): LAS 1.2, format 0-3 by GPS
+// time and colour.
 LasLayout las_layout_for(const Cloud& schema, const Bounds& bounds, bool legacy_formats = false);
 
 // A fresh layout of a given version (1.2-1.4), point format (0-10; 6-10 need 1.4), extra bytes

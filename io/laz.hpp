@@ -1,6 +1,8 @@
 // LAZ (LASzip) point data, both ways: the LASzip VLR naming the compressed items, the chunk table,
-// and the chunks themselves (each one's first record raw, then the arithmetic-coded rest). Items:
-// POINT10, GPSTIME11, RGB12 and BYTE in version 2, the point formats 0-3 of LAS 1.0-1.4.
+// and the chunks themselves (each one's first record raw, then the arithmetic-coded rest). Point
+// formats 0-5 are coded point by point (compressor 2: POINT10, GPSTIME11, RGB12 and BYTE version 2,
+// WAVEPACKET13 version 1); formats 6-10 in layers, a coded stream per field group and scanner
+// channel contexts (compressor 3: POINT14, RGB14, RGBNIR14, WAVEPACKET14 and BYTE14 version 3).
 #pragma once
 
 #include <cstddef>
@@ -14,7 +16,19 @@ namespace lsproj::io::laz {
 inline constexpr char kVlrUser[] = "laszip encoded";
 inline constexpr std::uint16_t kVlrRecord = 22204;
 
-enum ItemType : std::uint16_t { kByte = 0, kPoint10 = 6, kGpsTime11 = 7, kRgb12 = 8, kPoint14 = 10 };
+enum ItemType : std::uint16_t {
+  kByte = 0,
+  kPoint10 = 6,
+  kGpsTime11 = 7,
+  kRgb12 = 8,
+  kWavePacket13 = 9,
+  kPoint14 = 10,
+  kRgb14 = 11,
+  kRgbNir14 = 12,
+  kWavePacket14 = 13,
+  kByte14 = 14
+};
+inline constexpr std::uint16_t kPointwise = 2, kLayered = 3;  // the VLR's compressor
 
 struct Item {
   std::uint16_t type = 0, size = 0, version = 0;
@@ -27,6 +41,10 @@ struct Vlr {
   bool variable_chunks() const { return chunk_size == 0xFFFFFFFFu; }
 };
 
+// The VLR LASzip writes for LAS point format `format` (0-10) with `extra` bytes after its fields,
+// in chunks of `chunk_size` points.
+Vlr vlr_for(std::uint8_t format, std::size_t extra, std::uint32_t chunk_size);
+
 // The LASzip VLR's payload; throws InputError (file, `at` its position) where it is malformed or
 // names items this reader does not decode.
 Vlr parse_vlr(const std::uint8_t* p, std::size_t n, const std::string& file, std::uint64_t at);
@@ -38,10 +56,8 @@ struct Chunk {
 std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std::uint32_t count,
                                       bool variable);
 
-class ItemDecoder;
-class ItemEncoder;
-class Decoder;
-class Encoder;
+class ChunkDecoding;
+class ChunkEncoding;
 
 // One chunk's records decoded in order, a few at a time (the records' bytes: the items in order).
 class ChunkReader {
@@ -53,15 +69,9 @@ class ChunkReader {
   ChunkReader& operator=(ChunkReader&&) noexcept;
   // The next `count` records into `records` (record_bytes() each).
   void read(std::size_t count, std::uint8_t* records);
-  std::size_t record_bytes() const { return record_bytes_; }
 
  private:
-  const Vlr* vlr_;
-  std::vector<std::uint8_t> bytes_;
-  std::size_t record_bytes_ = 0;
-  bool started_ = false;
-  std::vector<std::unique_ptr<ItemDecoder>> items_;
-  std::unique_ptr<Decoder> decoder_;
+  std::unique_ptr<ChunkDecoding> body_;
 };
 
 // One chunk's records encoded in order (the inverse of ChunkReader): the first raw, the rest
@@ -76,11 +86,8 @@ class ChunkWriter {
   std::vector<std::uint8_t> finish();
 
  private:
-  const Vlr* vlr_;
-  std::size_t record_bytes_ = 0, points_ = 0;
-  std::vector<std::uint8_t> first_;
-  std::vector<std::unique_ptr<ItemEncoder>> items_;
-  std::unique_ptr<Encoder> encoder_;
+  std::unique_ptr<ChunkEncoding> body_;
+  std::size_t points_ = 0;
 };
 
 // The chunk table's coded entries (what decode_chunk_table reads).

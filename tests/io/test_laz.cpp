@@ -1,9 +1,10 @@
-// LAZ reading against PDAL's reference files: every .laz written by LASzip and libLAS (LAS 1.2
-// point format 3, one with padding before the points) decodes to exactly the records of the .las
-// it came from, and thin reads it as it reads the .las; malformed LAZ is InputError, never a crash;
-// LAZ written by lsproj (formats 0-3, several chunks) reads back, by lsproj and by laz-perf (npm), to
-// the records written; the version 1 items of old LASzip and the layered LAZ of point formats 6-10
-// are refused with a message, read or written.
+// LAZ against PDAL's reference files: every .laz written by LASzip and libLAS (LAS 1.2 point format
+// 3, one with padding before the points) decodes to exactly the records of the .las it came from,
+// and thin reads it as it reads the .las; PDAL's COPC file (LAS 1.4 format 7, layered chunks) holds
+// the records of its .las, and lsproj re-encodes its chunks to their very bytes; malformed LAZ is
+// InputError, never a crash; LAZ written by lsproj (formats 0-10, several chunks and scanner
+// channels) reads back, by lsproj and by laz-perf (npm, for the formats it has: 0-3 and 6-8), to the
+// records written; the version 1 items of old LASzip are refused with a message.
 #include "io/format.hpp"
 #include "io/las.hpp"
 #include "io/laz.hpp"
@@ -14,6 +15,8 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <optional>
@@ -30,14 +33,18 @@ namespace {
 
 const std::string kPdal = test::pdal_dir();
 
-// The point records of a LAS file (from its header's offset, count and record length).
+// The point records of a LAS file (from its header's offset, count and record length; LAS 1.4's
+// 64-bit count where the legacy one is 0).
 std::string records_of(const std::string& las) {
-  std::uint32_t offset, count;
+  std::uint32_t offset, legacy;
+  std::uint64_t count = 0;
   std::uint16_t length;
   std::memcpy(&offset, las.data() + 96, 4);
   std::memcpy(&length, las.data() + 105, 2);
-  std::memcpy(&count, las.data() + 107, 4);
-  return las.substr(offset, std::size_t{count} * length);
+  std::memcpy(&legacy, las.data() + 107, 4);
+  count = legacy;
+  if (count == 0 && las[25] >= 4) std::memcpy(&count, las.data() + 247, 8);
+  return las.substr(offset, static_cast<std::size_t>(count) * length);
 }
 
 // laz-perf's decoding of a LAZ file (tests/laz-perf/decode.cjs): its records, or nullopt where
@@ -93,10 +100,12 @@ TEST_CASE("LAZ: thin in.laz writes the records thin in.las writes") {
   REQUIRE(run_cli({"thin", kPdal + "/simple.laz", "-o", dir + "/a.las", "--quiet"}) == 0);
   REQUIRE(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/b.las", "--quiet"}) == 0);
   CHECK(records_of(read_bytes(dir + "/a.las")) == records_of(read_bytes(dir + "/b.las")));
-  CHECK(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.laz", "--quiet"}) ==
-        4);  // format 6: not yet
-  CHECK_FALSE(test::exists(dir + "/c.laz"));
-  CHECK(run_cli({"info", kPdal + "/1.2-with-color.copc.laz"}) == 3);                     // layered: not yet
+  // LAS 1.4 format 6 (layered LAZ) the same way.
+  REQUIRE(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.laz", "--quiet"}) == 0);
+  REQUIRE(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.las", "--quiet"}) == 0);
+  REQUIRE(run_cli({"translate", dir + "/c.laz", "-o", dir + "/c2.las", "--quiet"}) == 0);
+  CHECK(read_bytes(dir + "/c2.las") == read_bytes(dir + "/c.las"));
+  if (const auto r = laz_perf_records(dir + "/c.laz")) CHECK(*r == records_of(read_bytes(dir + "/c.las")));
   CHECK(run_cli({"info", kPdal + "/simple-laszip-compressor-version-1.2r0.laz"}) == 3);  // version 1 items
 }
 
@@ -296,12 +305,12 @@ TEST_CASE("LAZ writing: LAS to LAZ to LAS gives the LAS back byte for byte, with
 }
 
 TEST_CASE(
-    "LAZ writing: formats 0-3 with and without extra bytes, several chunks: lsproj and laz-perf read "
-    "back the records") {
+    "LAZ writing: formats 0-10 with and without extra bytes, several chunks and scanner channels: lsproj "
+    "and laz-perf read back the records") {
   const auto dir = temp_dir("laz_write_formats");
   constexpr std::size_t n = 120000;  // three chunks of 50,000
   bool laz_perf = true;
-  for (std::uint8_t format = 0; format <= 3; ++format) {
+  for (std::uint8_t format = 0; format <= 10; ++format) {
     for (std::uint16_t extra : {std::uint16_t{0}, std::uint16_t{3}}) {
       CAPTURE(int{format});
       CAPTURE(extra);
@@ -316,25 +325,40 @@ TEST_CASE(
         c.y[i] = 200.0 + 0.02 * static_cast<double>(i / 997);
         c.z[i] = 10.0 + 0.001 * static_cast<double>(rng() % 3000);
         for (auto& a : c.attributes) {
-          if (a.name() == "gps_time")  // steady, with jumps past 32 bits and back
+          const std::string& name = a.name();
+          if (name == "gps_time")  // steady, with jumps past 32 bits and back
             a.set(i, 1.0e5 + 1e-4 * static_cast<double>(i) + (i % 5000 < 10 ? 1.0e9 : 0.0));
-          else if (a.name() == "return_number" || a.name() == "number_of_returns")
-            a.set(i, static_cast<double>(1 + (i + rng() % 2) % 5));
-          else if (a.name() == "red" || a.name() == "green" || a.name() == "blue")
-            a.set(i, static_cast<double>((i * 37 + (a.name() == "red" ? 0 : rng() % 300)) % 65536));
+          else if (name == "return_number" || name == "number_of_returns")
+            a.set(i, static_cast<double>(1 + (i + rng() % 2) % (format >= 6 ? 15 : 5)));
+          else if (name == "red" || name == "green" || name == "blue" || name == "nir")
+            a.set(i, static_cast<double>((i * 37 + (name == "red" ? 0 : rng() % 300)) % 65536));
+          else if (name == "scanner_channel")  // runs on one channel, some switching at every point
+            a.set(i, static_cast<double>(i % 20000 < 500 ? rng() % 4 : (i / 7000) % 4));
+          else if (name == "wave_byte_offset")  // mostly the packet after the last, some far
+            a.set(i, static_cast<double>(i % 900 == 0 ? (std::uint64_t{1} << 40) + i : 4096 * i));
+          else if (name == "wave_packet_size")
+            a.set(i, i % 300 == 0 ? 2048.0 : 4096.0);
+          else if (name == "scan_angle" && format >= 6)
+            a.set(i, static_cast<double>(static_cast<int>(rng() % 60000) - 30000));
           else if (rng() % 4 == 0)
             a.set(i, static_cast<double>(rng() % 256));
         }
       }
       const double scale[3] = {0.001, 0.001, 0.001}, offset[3] = {100, 200, 0};
-      const std::string las = dir + "/p" + std::to_string(format) + "-" + std::to_string(extra) + ".las",
-                        laz = las.substr(0, las.size() - 4) + ".laz";
-      write_cloud(las, c, Layout{las_layout(2, format, extra, scale, offset)});
+      const std::string stem = dir + "/p" + std::to_string(format) + "-" + std::to_string(extra);
+      const std::string las = stem + ".las", laz = stem + ".laz";
+      const std::uint8_t minor = format >= 6 ? 4 : format >= 4 ? 3 : 2;
+      write_cloud(las, c, Layout{las_layout(minor, format, extra, scale, offset)});
       REQUIRE(run_cli({"translate", las, "-o", laz, "--quiet", "--chunk-size", "7777"}) == 0);
       const std::string want = records_of(read_bytes(las));
       REQUIRE(run_cli({"translate", laz, "-o", dir + "/back.las", "--quiet"}) == 0);
       CHECK(read_bytes(dir + "/back.las") == read_bytes(las));
+      MESSAGE("format " << int{format} << " + " << extra << " bytes: LAZ " << read_bytes(laz).size()
+                        << " bytes, LAS " << read_bytes(las).size());
       CHECK(read_bytes(laz).size() < read_bytes(las).size());
+      // laz-perf decodes formats 0-3 and 6-8 (it has no wave packets).
+      const bool wave = format == 4 || format == 5 || format == 9 || format == 10;
+      if (wave) continue;
       if (const auto r = laz_perf_records(laz))
         CHECK(*r == want);
       else
@@ -342,4 +366,87 @@ TEST_CASE(
     }
   }
   if (!laz_perf) MESSAGE("SKIPPED: laz-perf is not installed (scripts/laz-perf.sh): checked by lsproj alone");
+}
+
+TEST_CASE(
+    "LAZ 1.4: PDAL's COPC file (format 7, 65 variable chunks) decodes to the records of its .las, "
+    "and its chunks re-encode to their own bytes") {
+  if (!corpus_here()) return;
+  using namespace lsproj::io::laz;
+  const std::string copc = read_bytes(kPdal + "/1.2-with-color.copc.laz");
+  // The same points as 1.2-with-color.las (format 3), in the octree's order: compared field by field
+  // as sorted rows.
+  const auto a = read_cloud(kPdal + "/1.2-with-color.copc.laz"),
+             b = read_cloud(kPdal + "/1.2-with-color.las");
+  REQUIRE(a.cloud.size() == b.cloud.size());
+  const std::vector<std::string> shared = {"intensity",
+                                           "return_number",
+                                           "number_of_returns",
+                                           "classification",
+                                           "user_data",
+                                           "point_source_id",
+                                           "gps_time",
+                                           "red",
+                                           "green",
+                                           "blue"};
+  const auto rows = [&](const Cloud& c) {
+    std::vector<std::vector<double>> r(c.size());
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const Vec3 p = c.point(i);
+      r[i] = {std::round(p.x() * 100), std::round(p.y() * 100), std::round(p.z() * 100)};
+      for (const auto& name : shared) r[i].push_back(c.find(name)->get(i));
+    }
+    std::sort(r.begin(), r.end());
+    return r;
+  };
+  CHECK(rows(a.cloud) == rows(b.cloud));
+  // Its chunks: each decoded, then encoded again by lsproj.
+  const auto u32 = [&](std::size_t at) {
+    std::uint32_t v;
+    std::memcpy(&v, copc.data() + at, 4);
+    return v;
+  };
+  const auto u16 = [&](std::size_t at) {
+    std::uint16_t v;
+    std::memcpy(&v, copc.data() + at, 2);
+    return v;
+  };
+  std::optional<Vlr> vlr;
+  for (std::size_t at = u16(94), i = 0; i < u32(100); ++i, at += 54 + u16(at + 20))
+    if (copc.compare(at + 2, 14, "laszip encoded") == 0)
+      vlr = parse_vlr(reinterpret_cast<const std::uint8_t*>(copc.data()) + at + 54, u16(at + 20), "copc", at);
+  REQUIRE(vlr);
+  CHECK(vlr->compressor == kLayered);
+  CHECK(vlr->variable_chunks());
+  const std::size_t points_at = u32(96), record = 36;
+  std::int64_t table;
+  std::memcpy(&table, copc.data() + points_at, 8);
+  const std::uint32_t count = u32(static_cast<std::size_t>(table) + 4);
+  const auto* coded = reinterpret_cast<const std::uint8_t*>(copc.data()) + table + 8;
+  const auto chunks =
+      decode_chunk_table(coded, copc.size() - static_cast<std::size_t>(table) - 8, count, true);
+  REQUIRE(chunks.size() == 65);
+  std::size_t at = points_at + 8, theirs = 0, ours = 0, same = 0, points = 0;
+  for (const Chunk& c : chunks) {
+    const std::vector<std::uint8_t> bytes(copc.begin() + static_cast<std::ptrdiff_t>(at),
+                                          copc.begin() + static_cast<std::ptrdiff_t>(at + c.bytes));
+    at += c.bytes;
+    std::vector<std::uint8_t> records(c.points * record);
+    ChunkReader(*vlr, bytes).read(c.points, records.data());
+    ChunkWriter w(*vlr);
+    for (std::size_t r = 0; r < c.points; ++r) w.write(records.data() + r * record);
+    const std::vector<std::uint8_t> again = w.finish();
+    std::vector<std::uint8_t> back(c.points * record);
+    ChunkReader(*vlr, again).read(c.points, back.data());
+    REQUIRE(back == records);
+    theirs += bytes.size();
+    ours += again.size();
+    same += again == bytes;
+    points += c.points;
+  }
+  CHECK(points == 1065);
+  MESSAGE("COPC chunks: " << theirs << " bytes; lsproj's encoding of the same records and chunks: " << ours
+                          << " bytes, " << same << " of 65 chunks byte for byte");
+  CHECK(same == 65);
+  CHECK(ours == theirs);
 }
