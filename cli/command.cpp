@@ -7,6 +7,7 @@
 
 #include <lsproj/errors.hpp>
 
+#include <tbb/global_control.h>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
 #include <unistd.h>
@@ -16,11 +17,22 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <sstream>
 
 namespace lsproj::cli {
 
 namespace {
+
+// The command's threads for all of TBB: the scheduler's arenas, and the readers' parallel decoding
+// (LAZ chunks), which run in no arena of their own. 0: every hardware thread.
+void limit_parallelism(int threads) {
+  static std::unique_ptr<tbb::global_control> limit;
+  limit.reset();
+  if (threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  static_cast<std::size_t>(threads));
+}
 
 // The key of an option: its first long name ("--scale"), or "-o" for the output.
 std::string key_of(const std::string& names) {
@@ -214,6 +226,7 @@ Common common_from(const Args& a) {
   } else {
     c.threads_from = "hardware";
   }
+  limit_parallelism(c.run.threads);
   c.run.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
   c.chunk = std::max<std::size_t>(1, count(a, "--chunk-size", c.chunk));
   if (auto m = value(a, "--memory")) {

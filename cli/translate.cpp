@@ -70,6 +70,10 @@ Command add_translate(CLI::App& app) {
                "header and encoding)")
       ->required();
   value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group("Run");
+  value_option(c, "--threads", "N",
+               "threads decoding LAZ chunks and records (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, "
+               "else every hardware thread)")
+      ->group("Run");
   value_option(c, "--report", "FILE.json", "points, the input's format, the attributes kept and dropped")
       ->group("Run");
   flag_option(c, "--quiet", "no summary (dropped attributes are still named on stderr)")->group("Run");

@@ -16,6 +16,9 @@
 #include <optional>
 #include <stdexcept>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace lsproj::io {
 
 namespace {
@@ -233,7 +236,11 @@ class LasSource final : public ChunkSource {
       read_laz(n);
     else
       in_.read_exact(buffer_.data(), buffer_.size(), "point records");
-    for (std::size_t r = 0; r < n; ++r) decode(buffer_.data() + r * rec, chunk, r);
+    // Records to columns, in parallel (in the caller's arena): each row is its own.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384),
+                      [&](const tbb::blocked_range<std::size_t>& rows) {
+                        decode(buffer_.data(), chunk, rows.begin(), rows.end());
+                      });
     done_ += n;
     if (n == 0 && !tail_read_ && laz_) {  // the EVLRs, read when the chunk table was
       check_evlrs();
@@ -298,31 +305,58 @@ class LasSource final : public ChunkSource {
     }
   }
 
-  void decode(const std::uint8_t* p, Cloud& chunk, std::size_t r) const {
-    chunk.x[r] = load<std::int32_t>(p, false) * layout_.scale[0] + layout_.offset[0];
-    chunk.y[r] = load<std::int32_t>(p + 4, false) * layout_.scale[1] + layout_.offset[1];
-    chunk.z[r] = load<std::int32_t>(p + 8, false) * layout_.scale[2] + layout_.offset[2];
+  // Records [first, last) of `records` into the chunk's rows, a column at a time (each a copy of one
+  // fixed size, or a bit field).
+  void decode(const std::uint8_t* records, Cloud& chunk, std::size_t first, std::size_t last) const {
+    const std::size_t rec = layout_.record_length;
+    double* xyz[3] = {chunk.x.data(), chunk.y.data(), chunk.z.data()};
+    for (int a = 0; a < 3; ++a)
+      for (std::size_t r = first; r < last; ++r)
+        xyz[a][r] =
+            load<std::int32_t>(records + r * rec + 4 * a, false) * layout_.scale[a] + layout_.offset[a];
     std::size_t k = 0;
     for (const auto& f : fields_) {
-      auto& col = chunk.attributes[k++];
+      std::uint8_t* col = chunk.attributes[k++].raw(0);
+      const std::uint8_t* p = records + f.offset;
       if (f.bit_count) {
-        *col.raw(r) = static_cast<std::uint8_t>((p[f.offset] >> f.bit_shift) & ((1u << f.bit_count) - 1));
-      } else {
-        std::memcpy(col.raw(r), p + f.offset, size_of(f.type));  // LAS is little-endian, as is the host
+        const auto mask = static_cast<std::uint8_t>((1u << f.bit_count) - 1);
+        for (std::size_t r = first; r < last; ++r)
+          col[r] = static_cast<std::uint8_t>((p[r * rec] >> f.bit_shift) & mask);
+        continue;
+      }
+      switch (size_of(f.type)) {  // LAS is little-endian, as is the host
+        case 1:
+          for (std::size_t r = first; r < last; ++r) col[r] = p[r * rec];
+          break;
+        case 2:
+          for (std::size_t r = first; r < last; ++r) std::memcpy(col + 2 * r, p + r * rec, 2);
+          break;
+        case 4:
+          for (std::size_t r = first; r < last; ++r) std::memcpy(col + 4 * r, p + r * rec, 4);
+          break;
+        default:
+          for (std::size_t r = first; r < last; ++r) std::memcpy(col + 8 * r, p + r * rec, 8);
+          break;
       }
     }
-    for (std::size_t b = kRecordSize[layout_.point_format]; b < layout_.record_length; ++b)
-      *chunk.attributes[k++].raw(r) = p[b];
+    for (std::size_t b = kRecordSize[layout_.point_format]; b < rec; ++b) {
+      std::uint8_t* col = chunk.attributes[k++].raw(0);
+      for (std::size_t r = first; r < last; ++r) col[r] = records[r * rec + b];
+    }
   }
 
-  // LAZ: the chunks in order, each decoded as the records are asked for.
+  // LAZ: the chunks in order. Runs of them are decoded in parallel into `decoded` (at most
+  // kLazBatchBytes of records); a chunk too large for that is decoded as its records are asked for.
   struct LazPoints {
     laz::Vlr vlr;
     std::vector<laz::Chunk> chunks;
     std::size_t next_chunk = 0;
-    std::uint64_t left_in_chunk = 0;
+    std::vector<std::uint8_t> decoded;
+    std::size_t decoded_at = 0;       // bytes of `decoded` handed out
+    std::uint64_t left_in_chunk = 0;  // of the chunk `reader` decodes
     std::optional<laz::ChunkReader> reader;
   };
+  static constexpr std::size_t kLazBatchBytes = std::size_t{64} << 20;
 
   // The LASzip VLR, the chunk table and the EVLRs of a LAZ file; the layout becomes the one of the
   // same points uncompressed (that VLR removed, the format's compression bit cleared), which is
@@ -434,21 +468,63 @@ class LasSource final : public ChunkSource {
   // The next n records of a LAZ file into buffer_.
   void read_laz(std::size_t n) {
     LazPoints& z = *laz_;
+    const std::size_t rec = layout_.record_length;
     std::uint8_t* out = buffer_.data();
     while (n > 0) {
-      if (z.left_in_chunk == 0) {
-        const laz::Chunk& c = z.chunks.at(z.next_chunk++);
-        std::vector<std::uint8_t> bytes(static_cast<std::size_t>(c.bytes));
-        in_.read_exact(bytes.data(), bytes.size(), "a LAZ chunk");
-        z.reader.emplace(z.vlr, std::move(bytes));
-        z.left_in_chunk = c.points;
+      std::size_t take = 0;
+      if (z.decoded_at < z.decoded.size()) {
+        take = std::min(n, (z.decoded.size() - z.decoded_at) / rec);
+        std::memcpy(out, z.decoded.data() + z.decoded_at, take * rec);
+        z.decoded_at += take * rec;
+      } else if (z.left_in_chunk > 0) {
+        take = static_cast<std::size_t>(std::min<std::uint64_t>(n, z.left_in_chunk));
+        z.reader->read(take, out);
+        z.left_in_chunk -= take;
+      } else {
+        decode_laz_chunks();
+        continue;
       }
-      const std::size_t take = static_cast<std::size_t>(std::min<std::uint64_t>(n, z.left_in_chunk));
-      z.reader->read(take, out);
-      out += take * layout_.record_length;
-      z.left_in_chunk -= take;
+      out += take * rec;
       n -= take;
     }
+  }
+
+  // The next run of chunks whose records fit kLazBatchBytes, decoded in parallel (in the caller's
+  // arena); or the next chunk alone, set up to decode as it is read, where it is larger than that.
+  void decode_laz_chunks() {
+    LazPoints& z = *laz_;
+    const std::size_t rec = layout_.record_length;
+    if (z.next_chunk >= z.chunks.size())
+      throw InputError(in_.path(), "", "the LAZ chunks end before the header's point count");
+    const laz::Chunk& first = z.chunks[z.next_chunk];
+    if (first.points * rec > kLazBatchBytes) {
+      ++z.next_chunk;
+      z.reader.emplace(z.vlr, read_chunk_bytes(first));
+      z.left_in_chunk = first.points;
+      return;
+    }
+    std::vector<std::vector<std::uint8_t>> bytes;
+    std::vector<std::size_t> starts;  // of each chunk's records in `decoded`
+    std::size_t total = 0;
+    while (z.next_chunk < z.chunks.size() && total + z.chunks[z.next_chunk].points * rec <= kLazBatchBytes) {
+      const laz::Chunk& c = z.chunks[z.next_chunk++];
+      starts.push_back(total);
+      total += static_cast<std::size_t>(c.points) * rec;
+      bytes.push_back(read_chunk_bytes(c));
+    }
+    z.decoded.resize(total);
+    z.decoded_at = 0;
+    const std::size_t first_chunk = z.next_chunk - bytes.size();
+    tbb::parallel_for(std::size_t{0}, bytes.size(), [&](std::size_t i) {
+      const auto points = static_cast<std::size_t>(z.chunks[first_chunk + i].points);
+      laz::ChunkReader(z.vlr, std::move(bytes[i])).read(points, z.decoded.data() + starts[i]);
+    });
+  }
+
+  std::vector<std::uint8_t> read_chunk_bytes(const laz::Chunk& c) {
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(c.bytes));
+    in_.read_exact(bytes.data(), bytes.size(), "a LAZ chunk");
+    return bytes;
   }
 
   ByteReader in_;
@@ -468,7 +544,10 @@ class LasSink final : public ChunkSink {
     if (compress) start_laz();
     fields_ = fields_of(layout_.point_format);
     const std::size_t extra = layout_.record_length - kRecordSize[layout_.point_format];
-    for (const auto& f : fields_) columns_.push_back(find(schema, f.name, f.type));
+    for (const auto& f : fields_) {
+      if (std::string_view(f.name) == "return_number") return_field_ = columns_.size();
+      columns_.push_back(find(schema, f.name, f.type));
+    }
     for (std::size_t b = 0; b < extra; ++b)
       columns_.push_back(find(schema, "extra_byte_" + std::to_string(b), ScalarType::u8));
     for (std::size_t k = 0; k < schema.attributes.size(); ++k)
@@ -548,7 +627,7 @@ class LasSink final : public ChunkSink {
       if (f.bit_count) {
         const std::uint8_t mask = static_cast<std::uint8_t>(((1u << f.bit_count) - 1) << f.bit_shift);
         p[f.offset] = static_cast<std::uint8_t>((p[f.offset] & ~mask) | ((value[0] << f.bit_shift) & mask));
-        if (std::string_view(f.name) == "return_number") count_return(value[0]);
+        if (k - 1 == return_field_) count_return(value[0]);
       } else {
         std::memcpy(p + f.offset, value, size_of(f.type));
       }
@@ -687,7 +766,9 @@ class LasSink final : public ChunkSink {
   std::uint64_t template_end_ = 0;  // LAZ: the input template's end of points, before the VLR was added
   std::vector<Field> fields_;
   std::vector<int> columns_;
-  std::vector<std::string> dropped_;  // the schema's attributes no field holds
+  std::size_t return_field_ =
+      std::numeric_limits<std::size_t>::max();  // counted by return (the header's table)
+  std::vector<std::string> dropped_;            // the schema's attributes no field holds
   std::vector<std::uint8_t> buffer_;
   std::array<std::uint64_t, 15> by_return_{};
   double min_[3] = {0, 0, 0}, max_[3] = {0, 0, 0};

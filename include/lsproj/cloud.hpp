@@ -18,7 +18,23 @@ using Vec3 = Eigen::Vector3d;
 
 enum class ScalarType : std::uint8_t { i8, u8, i16, u16, i32, u32, i64, u64, f32, f64 };
 
-std::size_t size_of(ScalarType t);
+// Bytes a value of type t takes (inline: every attribute access goes through it).
+constexpr std::size_t size_of(ScalarType t) {
+  switch (t) {
+    case ScalarType::i8:
+    case ScalarType::u8:
+      return 1;
+    case ScalarType::i16:
+    case ScalarType::u16:
+      return 2;
+    case ScalarType::i32:
+    case ScalarType::u32:
+    case ScalarType::f32:
+      return 4;
+    default:
+      return 8;
+  }
+}
 std::string_view name_of(ScalarType t);  // "int8", "uint16", "float64", ...
 bool is_float(ScalarType t);
 // Native bytes of type t at p, converted to double / from double (integers rounded and clamped).
