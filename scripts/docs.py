@@ -212,7 +212,29 @@ def table_figures(_doc):
     return md_table(["picture", "what it shows"], rows)
 
 
-TABLES = {"figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
+def table_laz(doc):
+    """LAZ against LAS on one scan, a row a point format: sizes, then each pass's seconds and points/s;
+    laz-perf (WASM, one thread) decoding the same LAZ in the same run."""
+    rows = []
+    for r in doc["rows"]:
+        def rate(k):
+            x = r[k]
+            return f"{x['seconds']:.2f} s, {x['points_per_s'] / 1e6:.2f} M/s"
+        lp = r["laz_perf_decode"]
+        rows.append([r["point_format"], f"{r['las_bytes'] / 1e6:.1f}", f"{r['laz_bytes'] / 1e6:.1f}", f"{r['ratio']:.2f}",
+                     rate("write_las"), rate("write_laz"), rate("read_las_2_threads"), rate("read_laz_1_thread"),
+                     rate("read_laz_2_threads"),
+                     "not installed" if lp is None else
+                     f"{lp['seconds']:.2f} s, {lp['points_per_s'] / 1e6:.2f} M/s" + ("" if lp["same_records"] else " (records differ)")])
+    n = doc["rows"][0]["points"]
+    text = (f"{n:,} points (an airborne-like scan in scan order); M/s: million points a second; reading streams the "
+            f"file chunk by chunk into columns, writing is one thread; laz-perf (node, WASM) decodes the same LAZ, "
+            f"its records checked equal to lsproj's.\n\n")
+    return text + md_table(["format", "LAS MB", "LAZ MB", "LAS / LAZ", "write LAS", "write LAZ", "read LAS (2 threads)",
+                            "read LAZ (1 thread)", "read LAZ (2 threads)", "laz-perf decode"], rows)
+
+
+TABLES = {"laz": table_laz, "figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
           "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "cluster": table_cluster, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
