@@ -112,36 +112,39 @@ TEST_CASE("LAZ: thin in.laz writes the records thin in.las writes") {
 TEST_CASE("LAZ: truncated, cut and corrupted files are InputError, never a crash") {
   if (!corpus_here()) return;
   const auto dir = temp_dir("laz_bad");
-  const std::string good = read_bytes(kPdal + "/simple.laz");
-  const std::string path = dir + "/bad.laz";
-  std::size_t refused = 0, read = 0;
-  const auto attempt = [&](const std::string& bytes) {
-    write_bytes(path, bytes);
-    try {
-      read_cloud(path);
-      ++read;
-    } catch (const InputError&) {
-      ++refused;
+  for (const char* name : {"simple.laz", "1.2-with-color.copc.laz"}) {  // pointwise and layered chunks
+    CAPTURE(name);
+    const std::string good = read_bytes(kPdal + "/" + name);
+    const std::string path = dir + "/bad.laz";
+    std::size_t refused = 0, read = 0;
+    const auto attempt = [&](const std::string& bytes) {
+      write_bytes(path, bytes);
+      try {
+        read_cloud(path);
+        ++read;
+      } catch (const InputError&) {
+        ++refused;
+      }
+    };
+    for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000})
+      attempt(good.substr(0, std::min(cut, good.size() - 1)));
+    for (std::size_t at = 600; at < good.size(); at += 997) {  // a byte flipped: garbage values at worst
+      std::string b = good;
+      b[at] = static_cast<char>(b[at] ^ 0x5A);
+      attempt(b);
     }
-  };
-  for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000})
-    attempt(good.substr(0, std::min(cut, good.size() - 1)));
-  for (std::size_t at = 600; at < good.size(); at += 997) {  // a byte flipped: garbage values at worst
-    std::string b = good;
-    b[at] = static_cast<char>(b[at] ^ 0x5A);
-    attempt(b);
+    std::string lying = good;  // the chunk table said to lie past the end
+    const std::uint32_t offset = [&] {
+      std::uint32_t o;
+      std::memcpy(&o, good.data() + 96, 4);
+      return o;
+    }();
+    const std::int64_t far = 1 << 30;
+    std::memcpy(lying.data() + offset, &far, 8);
+    attempt(lying);
+    CHECK(refused >= 8);  // every cut file and the lying offset
+    CHECK(refused + read > 8);
   }
-  std::string lying = good;  // the chunk table said to lie past the end
-  const std::uint32_t offset = [&] {
-    std::uint32_t o;
-    std::memcpy(&o, good.data() + 96, 4);
-    return o;
-  }();
-  const std::int64_t far = 1 << 30;
-  std::memcpy(lying.data() + offset, &far, 8);
-  attempt(lying);
-  CHECK(refused >= 8);  // every cut file and the lying offset
-  CHECK(refused + read > 8);
 }
 
 TEST_CASE("LAZ codec: what the encoder writes, the decoder reads back: symbols, bits, raw bits, integers") {
