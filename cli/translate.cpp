@@ -1,10 +1,11 @@
 // lsproj translate IN -o OUT: a point file converted to the format OUT's extension names, streamed
-// in two passes (the count, bounds and layout, then the points), every attribute carried as far as
-// the target holds it. Between files of one format the header, its records and the encoding stay
-// (LAS: version, point format, scale, offset, VLRs and EVLRs).
+// in two passes (the count, bounds and layout, then the points; one for LAZ into LAS or LAZ), every attribute
+// carried as far as the target holds it. Between files of one format the header, its records and the encoding
+// stay (LAS: version, point format, scale, offset, VLRs and EVLRs).
 #include "cli/command.hpp"
 #include "cli/report.hpp"
 #include "io/format.hpp"
+#include "io/las.hpp"
 
 #include <lsproj/errors.hpp>
 
@@ -14,12 +15,36 @@ namespace lsproj::cli {
 
 namespace {
 
+bool is_las(const std::string& path) {
+  try {
+    const io::Format f = io::format_of(path);
+    return f == io::Format::las || f == io::Format::laz;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+// What the writer needs before the points. A LAZ input read into LAS or LAZ keeps its layout, whose
+// header already gives the count (and whose EVLRs the reader has read with the chunk table): no
+// first pass, which would decode every chunk once more. Else a pass for the count and the bounds.
+FileSummary scan_for_translate(const std::string& input, const std::string& output, std::size_t chunk) {
+  if (io::format_of(input) == io::Format::laz && is_las(output)) {
+    const auto source = io::open_source(input);
+    FileSummary s;
+    s.schema = source->schema();
+    s.layout = source->layout();
+    s.points = io::las_point_count(std::get<io::LasLayout>(s.layout));
+    return s;
+  }
+  return summarize_file(input, chunk);
+}
+
 int run_translate(const Args& a) {
   const Common c = common_from(a);
   const std::string input = a.positional.at(0), output = required(a, "-o");
   RunReport report("translate", c.report);
   StageTimer timer;
-  const FileSummary s = timer.time("scan", [&] { return summarize_file(input, c.chunk); });
+  const FileSummary s = timer.time("scan", [&] { return scan_for_translate(input, output, c.chunk); });
   auto sink = io::open_sink(output, s.schema, s.points, s.layout, s.bounds);
   const std::vector<std::string> dropped = sink->dropped();
   timer.time("write", [&] {

@@ -671,13 +671,7 @@ class LasSink final : public ChunkSink {
 
   std::uint64_t point_end_of_template_() const {
     if (laz_ && template_end_) return template_end_;
-    const auto& h = layout_.head;
-    std::uint64_t n = get<std::uint32_t>(h, kLegacyCount);
-    if (layout_.version_minor >= 4) {
-      const auto n64 = get<std::uint64_t>(h, kCount);
-      if (n64 != 0 || layout_.point_format >= 6) n = n64;
-    }
-    return h.size() + n * layout_.record_length;
+    return layout_.head.size() + las_point_count(layout_) * layout_.record_length;
   }
 
   // LAZ: the LASzip VLR added after the others and the compression bit set, the records compressed
@@ -781,6 +775,17 @@ std::vector<std::pair<std::string, ScalarType>> las_fields(std::uint8_t point_fo
   std::vector<std::pair<std::string, ScalarType>> r;
   for (const auto& f : fields_of(point_format)) r.emplace_back(f.name, f.type);
   return r;
+}
+
+std::uint64_t las_point_count(const LasLayout& layout) {
+  const auto& h = layout.head;
+  if (h.size() < kCount + 8) return h.size() >= kLegacyCount + 4 ? get<std::uint32_t>(h, kLegacyCount) : 0;
+  std::uint64_t n = get<std::uint32_t>(h, kLegacyCount);
+  if (layout.version_minor >= 4) {
+    const auto n64 = get<std::uint64_t>(h, kCount);
+    if (n64 != 0 || layout.point_format >= 6) n = n64;
+  }
+  return n;
 }
 
 std::unique_ptr<ChunkSource> open_las_source(const std::string& path) {

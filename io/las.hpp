@@ -17,6 +17,9 @@ std::unique_ptr<ChunkSource> open_las_source(const std::string& path);
 std::unique_ptr<ChunkSink> open_las_sink(const std::string& path, const LasLayout& layout,
                                          const Cloud& schema, std::uint64_t count, bool compress = false);
 
+// The point count a LAS layout's header gives (LAS 1.4's 64-bit count where it holds one).
+std::uint64_t las_point_count(const LasLayout& layout);
+
 // A fresh LAS 1.4 layout for a cloud: point format 6, 7 or 8 by the attributes present (matched
 // by the reader's field names), scale 1e-7 of the extent's order of magnitude, offset at the centre.
 // legacy_formats (a fresh LAZ, which every LAZ reader then decodes): LAS 1.2, format 0-3 by GPS
