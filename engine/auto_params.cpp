@@ -18,6 +18,9 @@ constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
 constexpr double kSupportScale = 36.0;  // m = kSupportScale (1 + noise / spacing)^3
 constexpr double kRadiusToScale = 0.7;  // h over the distance to the m-th nearest point
 constexpr int kRounds = 3;              // noise estimates, each followed by a choice of support
+// Past the largest support, h = kRadiusToScale x the radius x (1 + kWidening (x - kWidenFrom)) for
+// an estimate of x spacings, at most kMaxWidening.
+constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -95,6 +98,14 @@ std::size_t support_for_noise(double noise_spacings) {
   return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
 }
 
+double scale_widening_for_noise(double noise_spacings) {
+  // Fitted on the pig mesh at 1M points (docs/fit.md): the estimate reads 1.84 spacings at 2 of true
+  // noise, where widening gained 3 % at twice the time, and 2.98 at 4, where h x 1.6 gave 41 % less
+  // error than x 1 (x 2: 38 %).
+  const double x = std::isfinite(noise_spacings) ? noise_spacings : 0.0;
+  return std::clamp(1.0 + kWidening * (x - kWidenFrom), 1.0, kMaxWidening);
+}
+
 ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
                        const RunOptions& run, const std::function<void()>& release_cloud) {
   const PageRelease release{index, release_cloud};
@@ -118,16 +129,24 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   // applied without a further estimate.
   std::size_t m = params.min_support.value_or(kFirstSupport);
   double radius = support_radius(index, sample, m, spacing, release);
+  double noise_spacings = 0.0;  // the last estimate, in the spacings of the support it used
   for (int round = 0; radius > 0.0; ++round) {
     choose(m, radius);
     if (!auto_support || round == kRounds) break;
     r.noise = noise_estimate(cloud, index, sample, r, run, release);
     // The mean spacing (sqrt(area / N)) from the m-ball: pi r^2 holds m points.
     const double area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
-    const std::size_t next = support_for_noise(r.noise / area_spacing);
+    noise_spacings = r.noise / area_spacing;
+    const std::size_t next = support_for_noise(noise_spacings);
     if (next == m) break;
     m = next;
     radius = support_radius(index, sample, m, spacing, release);
+  }
+  // Past the largest support the weights widen instead, once, after the estimates (each made with
+  // an unwidened h, so the widening does not feed back into them).
+  if (auto_support && auto_scale && m == kMaxSupport) {
+    r.h *= scale_widening_for_noise(noise_spacings);
+    r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   }
   return r;
 }

@@ -17,6 +17,11 @@ namespace lsproj {
 // The support (min-support m) the rule gives for a noise of `noise_spacings` mean spacings.
 std::size_t support_for_noise(double noise_spacings);
 
+// The factor on h the rule gives past the largest support, for a noise estimate of
+// `noise_spacings` (made with that support): 1 up to 2.1 spacings, then growing to 2 (a wider
+// Gaussian weighs more of the points, which the heaviest noise needs).
+double scale_widening_for_noise(double noise_spacings);
+
 // Resolves `params` against the cloud (index built over it): spacing, and, where the support is
 // left automatic, the noise estimate and the support and h it calls for. Deterministic: the
 // sample is strided in the cloud's order and projected by the scheduler.

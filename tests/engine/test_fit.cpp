@@ -201,6 +201,14 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(support_for_noise(1e9) == 512);
   CHECK(support_for_noise(std::nan("")) == 32);
   for (double x = 0; x < 8; x += 0.25) CHECK(support_for_noise(x + 0.25) >= support_for_noise(x));
+  // Past the largest support h widens: not at all below 2.1 spacings, then steadily, at most twice.
+  CHECK(scale_widening_for_noise(0.0) == 1.0);
+  CHECK(scale_widening_for_noise(2.1) == 1.0);
+  CHECK(scale_widening_for_noise(std::nan("")) == 1.0);
+  CHECK(scale_widening_for_noise(3.0) == doctest::Approx(1.612));
+  CHECK(scale_widening_for_noise(1e9) == 2.0);
+  for (double x = 0; x < 8; x += 0.25)
+    CHECK(scale_widening_for_noise(x + 0.25) >= scale_widening_for_noise(x));
   std::size_t previous = 0;
   for (const double sigma : {0.0005, 0.002, 0.008}) {
     const Cloud c = noisy_sphere(30000, 1.0, sigma, 3);
