@@ -17,15 +17,24 @@ import os
 
 
 def load(paths):
-    rows = []
+    """The rows of the records; where two records hold the same shape and noise level, the later
+    record's rows (by its date) replace the earlier one's (a re-run after the code changed)."""
+    docs = []
     for p in paths:
         with open(p) as f:
             doc = json.load(f)
+        doc["path"] = p
+        docs.append(doc)
+    docs.sort(key=lambda d: d.get("date", ""))
+    cells = {}
+    for doc in docs:
+        mine = collections.defaultdict(list)
         for r in doc["rows"]:
-            r["record"] = os.path.basename(p)
+            r["record"] = os.path.basename(doc["path"])
             r["commit"] = doc.get("commit", "")
-            rows.append(r)
-    return rows
+            mine[(r["shape"], r["noise_spacings"])].append(r)
+        cells.update(mine)
+    return [r for key in sorted(cells) for r in cells[key]]
 
 
 def table(rows):
