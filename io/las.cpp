@@ -378,8 +378,7 @@ class LasSource final : public ChunkSource {
     }
     if (vlr_size == 0)
       throw InputError(file, byte_pos(kFormat), "compressed (LAZ) point data without a LASzip VLR");
-    std::size_t item_bytes = 0;
-    for (const auto& it : z.vlr.items) item_bytes += it.size;
+    const std::size_t item_bytes = laz::record_bytes_of(z.vlr);
     if (item_bytes != layout_.record_length)
       throw InputError(file, byte_pos(kRecordLength),
                        "the LASzip items hold " + std::to_string(item_bytes) + " bytes a point, the header " +

@@ -297,6 +297,12 @@ constexpr KnownItem kKnownItems[] = {{kPoint10, 20, 2, kPointwise},    {kGpsTime
 
 }  // namespace
 
+std::size_t record_bytes_of(const Vlr& vlr) {
+  std::size_t n = 0;
+  for (const Item& it : vlr.items) n += it.size;
+  return n;
+}
+
 Vlr vlr_for(std::uint8_t format, std::size_t extra, std::uint32_t chunk_size) {
   Vlr v;
   v.chunk_size = chunk_size;
@@ -374,12 +380,6 @@ std::vector<Chunk> decode_chunk_table(const std::uint8_t* p, std::size_t n, std:
 }
 
 namespace {
-
-std::size_t record_bytes_of(const Vlr& vlr) {
-  std::size_t n = 0;
-  for (const Item& it : vlr.items) n += it.size;
-  return n;
-}
 
 // Compressor 2: the first record raw, then every record's items in one coded stream.
 class PointwiseDecoding final : public ChunkDecoding {

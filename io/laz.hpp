@@ -41,6 +41,9 @@ struct Vlr {
   bool variable_chunks() const { return chunk_size == 0xFFFFFFFFu; }
 };
 
+// The bytes of a record its items hold.
+std::size_t record_bytes_of(const Vlr& vlr);
+
 // The VLR LASzip writes for LAS point format `format` (0-10) with `extra` bytes after its fields,
 // in chunks of `chunk_size` points.
 Vlr vlr_for(std::uint8_t format, std::size_t extra, std::uint32_t chunk_size);

@@ -142,9 +142,22 @@ std::uint32_t last_return_context(const Point14& last) {
   return std::uint32_t{last.r == 1} + (last.r >= last.n ? 2u : 0u) + (last.gps_changed ? 4u : 0u);
 }
 
-class Point14Channels {
+// An item's side of a layered chunk: its layers, its first record, then each record in turn. The
+// context the items after POINT14 follow is, as LASzip sets it (and its readers expect), the first
+// record's scanner channel, then the channel of a record that switches channels, else 0.
+class LayeredItem {
  public:
-  void begin(const std::uint8_t* item, std::uint32_t& context) {
+  virtual ~LayeredItem() = default;
+  virtual std::size_t layers() const = 0;
+  virtual void begin(const std::uint8_t* item, std::uint32_t& context) = 0;
+  virtual void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) = 0;
+  virtual void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) = 0;
+};
+
+class Point14Item final : public LayeredItem {
+ public:
+  std::size_t layers() const override { return kPoint14Layers; }
+  void begin(const std::uint8_t* item, std::uint32_t& context) override {
     const Point14 p = Point14::from(item);
     for (auto& c : ctx_) c.reset();
     current_ = p.channel;
@@ -152,7 +165,7 @@ class Point14Channels {
     context = current_;
   }
 
-  void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) {
+  void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) override {
     Point14Context* c = ctx_[current_].get();
     Decoder& xy = *in[kXY].d;
     const std::uint32_t changed = xy.symbol(c->changed[last_return_context(c->last)]);
@@ -224,7 +237,7 @@ class Point14Channels {
     p.gps_changed = gps_change != 0;
   }
 
-  void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) {
+  void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) override {
     const Point14 q = Point14::from(item);
     Point14Context* c = ctx_[current_].get();
     const std::uint32_t lpr = last_return_context(c->last);
@@ -306,10 +319,12 @@ class Point14Channels {
 template <class Models, class Last>
 class Channels {
  public:
+  // `fresh`: the models as a channel starts them (copied at each channel's first occurrence).
+  explicit Channels(Models fresh = Models()) : fresh_(std::move(fresh)) {}
   void begin(std::uint32_t context, const Last& from) {
     for (auto& m : models_) m.reset();
     current_ = context;
-    models_[current_] = std::make_unique<Models>();
+    models_[current_] = std::make_unique<Models>(fresh_);
     last_[current_] = from;
   }
   std::pair<Models&, Last&> at(std::uint32_t context) {
@@ -317,7 +332,7 @@ class Channels {
     if (context != current_) {
       current_ = context;
       if (!models_[current_]) {
-        models_[current_] = std::make_unique<Models>();
+        models_[current_] = std::make_unique<Models>(fresh_);
         last_[current_] = *last;
         last = &last_[current_];
       }
@@ -326,36 +341,10 @@ class Channels {
   }
 
  private:
+  Models fresh_;
   std::array<std::unique_ptr<Models>, 4> models_;
   std::array<Last, 4> last_{};
   std::uint32_t current_ = 0;
-};
-
-// An item's side of a layered chunk: its layers, its first record, then each record in turn. The
-// context the items after POINT14 follow is, as LASzip sets it (and its readers expect), the first
-// record's scanner channel, then the channel of a record that switches channels, else 0.
-class LayeredItem {
- public:
-  virtual ~LayeredItem() = default;
-  virtual std::size_t layers() const = 0;
-  virtual void begin(const std::uint8_t* item, std::uint32_t& context) = 0;
-  virtual void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) = 0;
-  virtual void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) = 0;
-};
-
-class Point14Item final : public LayeredItem {
- public:
-  std::size_t layers() const override { return kPoint14Layers; }
-  void begin(const std::uint8_t* item, std::uint32_t& context) override { channels_.begin(item, context); }
-  void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) override {
-    channels_.decode(in, item, context);
-  }
-  void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) override {
-    channels_.encode(out, item, context);
-  }
-
- private:
-  Point14Channels channels_;
 };
 
 using Rgb = std::array<std::uint16_t, 3>;
@@ -466,51 +455,30 @@ class WavePacket14Item final : public LayeredItem {
 // BYTE14: a layer per extra byte, each byte's difference from the last.
 class Bytes14Item final : public LayeredItem {
  public:
-  explicit Bytes14Item(std::size_t n) : n_(n) {}
+  explicit Bytes14Item(std::size_t n) : n_(n), ch_(std::vector<SymbolModel>(n, SymbolModel(256))) {}
   std::size_t layers() const override { return n_; }
   void begin(const std::uint8_t* item, std::uint32_t& context) override {
-    for (auto& m : models_) m.reset();
-    current_ = context;
-    start(current_, std::vector<std::uint8_t>(item, item + n_));
+    ch_.begin(context, std::vector<std::uint8_t>(item, item + n_));
   }
   void decode(std::vector<InLayer>& in, std::uint8_t* item, std::uint32_t& context) override {
-    std::vector<std::uint8_t>& last = switch_to(context);
+    auto [m, last] = ch_.at(context);
     for (std::size_t i = 0; i < n_; ++i) {
-      if (in[i].d)
-        last[i] = fold(last[i] + static_cast<std::int32_t>(in[i].d->symbol((*models_[current_])[i])));
+      if (in[i].d) last[i] = fold(last[i] + static_cast<std::int32_t>(in[i].d->symbol(m[i])));
       item[i] = last[i];
     }
   }
   void encode(std::vector<OutLayer>& out, const std::uint8_t* item, std::uint32_t& context) override {
-    std::vector<std::uint8_t>& last = switch_to(context);
+    auto [m, last] = ch_.at(context);
     for (std::size_t i = 0; i < n_; ++i) {
-      out[i].e.symbol((*models_[current_])[i], fold(item[i] - last[i]));
+      out[i].e.symbol(m[i], fold(item[i] - last[i]));
       out[i].changed |= item[i] != last[i];
       last[i] = item[i];
     }
   }
 
  private:
-  void start(std::uint32_t channel, std::vector<std::uint8_t> from) {
-    models_[channel] = std::make_unique<std::vector<SymbolModel>>(n_, SymbolModel(256));
-    last_[channel] = std::move(from);
-  }
-  // The same switch as Channels (which a vector of models would make copy its models).
-  std::vector<std::uint8_t>& switch_to(std::uint32_t context) {
-    std::vector<std::uint8_t>* last = &last_[current_];
-    if (context != current_) {
-      current_ = context;
-      if (!models_[current_]) {
-        start(current_, *last);
-        last = &last_[current_];
-      }
-    }
-    return *last;
-  }
   std::size_t n_;
-  std::array<std::unique_ptr<std::vector<SymbolModel>>, 4> models_;
-  std::array<std::vector<std::uint8_t>, 4> last_;
-  std::uint32_t current_ = 0;
+  Channels<std::vector<SymbolModel>, std::vector<std::uint8_t>> ch_;
 };
 
 std::vector<std::unique_ptr<LayeredItem>> layered_items(const Vlr& vlr) {
@@ -540,9 +508,11 @@ std::vector<std::unique_ptr<LayeredItem>> layered_items(const Vlr& vlr) {
 class LayeredDecoding final : public ChunkDecoding {
  public:
   LayeredDecoding(const Vlr& vlr, std::vector<std::uint8_t> bytes)
-      : vlr_(&vlr), bytes_(std::move(bytes)), items_(layered_items(vlr)), in_(items_.size()) {
-    for (const Item& it : vlr.items) record_bytes_ += it.size;
-  }
+      : vlr_(&vlr),
+        bytes_(std::move(bytes)),
+        items_(layered_items(vlr)),
+        in_(items_.size()),
+        record_bytes_(record_bytes_of(vlr)) {}
 
   void read(std::size_t count, std::uint8_t* records) override {
     if (count == 0) return;
@@ -599,15 +569,15 @@ class LayeredDecoding final : public ChunkDecoding {
   std::vector<std::uint8_t> bytes_;
   std::vector<std::unique_ptr<LayeredItem>> items_;
   std::vector<std::vector<InLayer>> in_;
-  std::size_t record_bytes_ = 0;
+  std::size_t record_bytes_;
   std::uint32_t context_ = 0;
   bool started_ = false;
 };
 
 class LayeredEncoding final : public ChunkEncoding {
  public:
-  explicit LayeredEncoding(const Vlr& vlr) : vlr_(&vlr), items_(layered_items(vlr)), out_(items_.size()) {
-    for (const Item& it : vlr.items) record_bytes_ += it.size;
+  explicit LayeredEncoding(const Vlr& vlr)
+      : vlr_(&vlr), items_(layered_items(vlr)), out_(items_.size()), record_bytes_(record_bytes_of(vlr)) {
     for (std::size_t i = 0; i < items_.size(); ++i) out_[i].resize(items_[i]->layers());
   }
 
@@ -657,7 +627,7 @@ class LayeredEncoding final : public ChunkEncoding {
   std::vector<std::unique_ptr<LayeredItem>> items_;
   std::vector<std::vector<OutLayer>> out_;
   std::vector<std::uint8_t> first_;
-  std::size_t record_bytes_ = 0, points_ = 0;
+  std::size_t record_bytes_, points_ = 0;
   std::uint32_t context_ = 0;
 };
 

@@ -15,13 +15,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <variant>
 
 using namespace lsproj;
 using Clock = std::chrono::steady_clock;
@@ -71,17 +71,12 @@ std::string file_bytes(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// The point records of a LAS file.
+// The point records of a LAS file: after its header and VLRs, as many as its header counts.
 std::string records_of(const std::string& las) {
-  std::uint32_t offset, legacy;
-  std::uint64_t count;
-  std::uint16_t length;
-  std::memcpy(&offset, las.data() + 96, 4);
-  std::memcpy(&length, las.data() + 105, 2);
-  std::memcpy(&legacy, las.data() + 107, 4);
-  count = legacy;
-  if (count == 0 && las[25] >= 4) std::memcpy(&count, las.data() + 247, 8);
-  return las.substr(offset, static_cast<std::size_t>(count) * length);
+  const auto source = io::open_source(las);
+  const auto& layout = std::get<io::LasLayout>(source->layout());
+  return file_bytes(las).substr(layout.head.size(),
+                                static_cast<std::size_t>(io::las_point_count(layout)) * layout.record_length);
 }
 
 // The file streamed through its reader chunk by chunk (as lsproj's streaming passes read), the
@@ -158,7 +153,7 @@ int main(int argc, char** argv) {
       t0 = Clock::now();
       if (std::system(cmd.c_str()) != 0) throw std::runtime_error("failed: " + cmd);
       laz_perf_s = seconds_since(t0);
-      const bool same = file_bytes(out) == records_of(file_bytes(las));
+      const bool same = file_bytes(out) == records_of(las);
       laz_perf_row = {{"seconds", laz_perf_s},
                       {"points_per_s", static_cast<double>(n) / laz_perf_s},
                       {"same_records", same}};
