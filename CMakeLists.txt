@@ -37,11 +37,11 @@ if(LSPROJ_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# The kernels once per instruction set (kernels/weights_isa.cpp, kernels/far_field_isa.cpp), chosen at run time: on x86-64
+# The kernels once per instruction set (kernels/*_isa.cpp), chosen at run time: on x86-64
 # the baseline, AVX2 and AVX-512, all without contracted multiply-adds so that they agree bit for bit.
 set(LSPROJ_KERNEL_OBJECTS "")
 function(lsproj_kernel_isa name)
-  add_library(lsproj_kernels_${name} OBJECT kernels/weights_isa.cpp kernels/far_field_isa.cpp)
+  add_library(lsproj_kernels_${name} OBJECT kernels/weights_isa.cpp kernels/far_field_isa.cpp kernels/fit_sums_isa.cpp)
   target_compile_definitions(lsproj_kernels_${name} PRIVATE LSPROJ_ISA_NAME=${name} $<$<BOOL:${LSPROJ_SIMD}>:LSPROJ_SIMD=1>)
   target_compile_options(lsproj_kernels_${name} PRIVATE -ffp-contract=off -Wall -Wextra -Wpedantic ${ARGN})
   target_include_directories(lsproj_kernels_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -18,6 +18,11 @@ inline constexpr double kUnit = std::numeric_limits<double>::epsilon();
 // The fourth-order remainder (units of r) a far node may keep without being opened: larger opens
 // less but decides less often (docs/fast-path.md: tuning).
 inline constexpr double kOpenTolerance = 1e-3;
+// With eps = 0, the largest share of c0 (over the cloud's size) a far node may be bounded by
+// without being opened in pass 1's descent. Pass 1 decides S2 through alpha_mean = c0 / N, so its
+// bounds must narrow alpha_lim below the gap between the ball's weights around it; opening in the
+// descent is cheaper than refinement rounds, which rescan the ball (docs/fast-path.md: tuning).
+inline constexpr double kC0OpenTolerance = 1e-6;
 // The remainder (units of h) a node may bring into a block's local expansion.
 inline constexpr double kExpansionTolerance = 1e-3;
 // The node id of a block's local expansion among the far nodes of a query.

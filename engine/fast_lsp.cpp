@@ -19,11 +19,11 @@ enum class Verdict {
   returned,       // pass 1 is the returned pass, evaluated exactly into `out`
   direct,         // cheaper (or only possible) by the direct evaluation
   two_converged,  // pass 2 on the certain S2 converged
-  more_passes,    // pass 2 did not converge: later passes are prefixes of the sorted S2
+  more_passes,    // pass 2 did not converge: later passes shrink S2 in place
 };
 
 // One query through the fast path: pass 1 from bounds tightened round by round until its decisions
-// (eps at K = 1, the set S2, eps at K = 2) are certain, then every later pass on the sorted S2.
+// (eps at K = 1, the set S2, eps at K = 2) are certain, then every later pass on S2.
 class FastQuery {
  public:
   FastQuery(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
@@ -104,7 +104,7 @@ class FastQuery {
     const int converged1 = below(dir_ ? distance_to(t1, 0.0) : t1, prm_.eps);
     if (converged1 < 0) return Verdict::tighten;
     if (converged1 == 1) return return_pass_one(p1, StopReason::converged, out);
-    if (!sorted_) {
+    if (!gathered_) {
       const Verdict v = choose_s2(p1, out);
       if (v != Verdict::more_passes) return v;
     }
@@ -116,7 +116,7 @@ class FastQuery {
   }
 
   // S2 = { alpha >= alpha_lim(1) }, or the m heaviest points where fewer than m would be kept
-  // whatever alpha_lim is in its interval; once certain, sorted with pass 2 computed on it.
+  // whatever alpha_lim is in its interval; once certain, gathered with pass 2 computed on it.
   Verdict choose_s2(const PassOne& p1, Projection& out) {
     // alpha_lim is monotone in alpha_mean = c0 / N (a few ulps of pad).
     const double n = static_cast<double>(p1.n);
@@ -140,11 +140,14 @@ class FastQuery {
       if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
         return leave_to_direct(), Verdict::direct;
       kept_ = s_.ball.size();
+    } else {
+      keep_at_least(s_, s_.ball.size(), std::nextafter(lim_hi, 2.0));  // S2: the ball's edge goes
+      s_.ball.resize(kept_);
     }
     counters_.certified_decisions += 2;
-    sort_ball(s_, kept_);
-    sorted_ = true;
-    pass_result(prefix_moments(s_, kept_), q_, dir_, second_);
+    sort_by_index(s_);
+    gathered_ = true;
+    pass_result(ball_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;
   }
 
@@ -167,31 +170,32 @@ class FastQuery {
     out.iterations = 2;
     out.support = kept_;
     out.stop = StopReason::converged;
-    if (prm_.fit != Fit::mean) fit_result(prm_.fit, prefix_set(s_, kept_), q_, dir_, out);
+    if (prm_.fit != Fit::mean) fit_result(prm_.fit, fit_set(s_, kept_), q_, dir_, out);
     return true;
   }
 
-  // Pass 2 (not converged) onwards, each set a prefix of the sorted S2; only the returned pass
+  // Pass 2 (not converged) onwards, each set the front of the last one in S2; only the returned pass
   // needs its point and direction.
   bool later_passes(Projection& out) {
     std::size_t size = kept_;
     double t = 0.0;
     for (std::uint32_t K = 2;; ++K) {
-      const auto mom = prefix_moments(s_, size);
+      const auto mom = ball_moments(s_, size);
       const double t_k = pass_t(mom, dir_);
       const auto finish = [&](StopReason why) {
         pass_result(mom, q_, dir_, out);
         out.iterations = K;
         out.support = size;
         out.stop = why;
-        if (prm_.fit != Fit::mean) fit_result(prm_.fit, prefix_set(s_, size), q_, dir_, out);
+        if (prm_.fit != Fit::mean) fit_result(prm_.fit, fit_set(s_, size), q_, dir_, out);
         return true;
       };
       if (K > 2 && std::abs(t - t_k) < prm_.eps) return finish(StopReason::converged);
       const double limit = alpha_limit(K, mom.c0 / static_cast<double>(size), mom.alpha_max);
-      const std::size_t next = kept_prefix(s_, size, limit);
+      const std::size_t next = count_at_least(s_, size, limit);
       if (next < prm_.min_support) return finish(StopReason::min_support);
       if (K >= static_cast<std::uint32_t>(prm_.max_iters)) return finish(StopReason::max_iters);
+      keep_at_least(s_, size, limit);
       size = next;
       t = t_k;
     }
@@ -206,7 +210,7 @@ class FastQuery {
   FastCounters& counters_;
   kernels::WeightScale scale_{};
   double alpha_max_ = 0.0, r2_ = 0.0;
-  bool counted_exact_ = false, sorted_ = false;
+  bool counted_exact_ = false, gathered_ = false;
   std::size_t kept_ = 0;  // |S2|
   Projection second_;     // pass 2, computed exactly on S2 once S2 is certain
 };

@@ -48,7 +48,8 @@ struct FastScratch {
     double alpha, dx, dy, dz;  // weight and p_i - q
     std::uint32_t index;       // original index, the tie-break of the sort
   };
-  std::vector<Candidate> ball;
+  std::vector<Candidate> ball, ball_spare;      // the spare: the sort by index gathers into it
+  std::vector<std::uint64_t> keys, keys_spare;  // the sort by index's keys and their other half
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel
   // writes (kernels/far_field.hpp).
   struct FarRows {
@@ -68,11 +69,11 @@ struct FastScratch {
   std::vector<FarEntry> far;           // the ones still bounded: a max-heap on width once refinement begins
   std::vector<std::uint32_t> pending;  // nodes the descent found far, bounded together
   std::vector<kernels::SingleLeaf>
-      single_pending;                         // leaves beyond the ball, weighed together in single precision
-  std::vector<std::uint32_t> single_held;     // the leaves held in single precision for the current query
-  std::vector<std::uint32_t> single_others;   // leaves the single-precision kernel left to double
-  std::vector<double> alpha, c0, cx, cy, cz;  // leaf weights; prefix sums over the sorted ball
-  std::vector<double> fit_dx, fit_dy, fit_dz, fit_alpha;  // the returned prefix, for the fit
+      single_pending;                        // leaves beyond the ball, weighed together in single precision
+  std::vector<std::uint32_t> single_held;    // the leaves held in single precision for the current query
+  std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
+  std::vector<double> alpha;                 // leaf weights
+  std::vector<double> fit_dx, fit_dy, fit_dz, fit_alpha;  // the returned set, for the fit
   std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
   std::vector<std::uint32_t> stack;
 };

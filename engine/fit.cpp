@@ -1,5 +1,7 @@
 #include "engine/fit.hpp"
 
+#include "kernels/fit_sums.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
@@ -62,27 +64,23 @@ struct Frame {
   bool planar = false;  // spans a plane that q is not in: u, v, w are defined
 };
 
+kernels::FitPoints points_of(const FitSet& set) {
+  return {set.dx, set.dy, set.dz, set.alpha};
+}
+
 Frame weighted_frame(const FitSet& set) {
   Frame f;
-  double c0 = 0.0, a2 = 0.0, extent = 0.0;
-  Vec3 c = Vec3::Zero();
-  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
-    const double a = set.alpha[i];
-    c0 += a;
-    a2 += a * a;
-    c += a * Vec3(set.dx[i], set.dy[i], set.dz[i]);
-    extent = std::max({extent, std::abs(set.dx[i]), std::abs(set.dy[i]), std::abs(set.dz[i])});
-  }
+  const kernels::SetSums sums = kernels::set_sums(points_of(set));
+  const double c0 = sums.c0, extent = sums.extent;
   if (!(c0 > 0.0) || !(extent > 0.0) || !std::isfinite(extent)) return f;
-  f.mu = c / c0;
-  f.n_eff = c0 * c0 / a2;
+  f.mu = Vec3(sums.c[0], sums.c[1], sums.c[2]) / c0;
+  f.n_eff = c0 * c0 / sums.a2;
   // The covariance of the offsets in units of their extent: squares of 1e-200 or 1e200 stay in range.
-  const double inv_extent = 1.0 / extent;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
-    const Vec3 d = (Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu) * inv_extent;
-    cov.noalias() += set.alpha[i] * (d * d.transpose());
-  }
+  const double centre[3] = {f.mu.x(), f.mu.y(), f.mu.z()};
+  const kernels::SpreadSums spread = kernels::spread_sums(points_of(set), centre, 1.0 / extent);
+  Eigen::Matrix3d cov;
+  cov << spread.m[0], spread.m[1], spread.m[2], spread.m[1], spread.m[3], spread.m[4], spread.m[2],
+      spread.m[4], spread.m[5];
   cov /= c0;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
   const Vec3 lambda = eig.eigenvalues();  // ascending
@@ -107,34 +105,18 @@ struct Quadric {
 };
 
 // The weighted moments of the set in the frame (scaled to unit spread) that the quadric's normal
-// equations read: sum alpha x^i y^j for i + j <= 4, sum alpha z x^i y^j for i + j <= 2, and the
-// largest tangent distance from the centre.
+// equations read (kernels::HeightSums), and the largest tangent distance from the centre.
 struct FrameMoments {
-  // 1, x, y, xx, xy, yy, xxx, xxy, xyy, yyy, xxxx, xxxy, xxyy, xyyy, yyyy
-  double s[15] = {};
-  // z, zx, zy, zxx, zxy, zyy
-  double t[6] = {};
+  kernels::HeightSums sums;
   double radius = 0.0;
 };
 
 FrameMoments frame_moments(const FitSet& set, const Frame& f) {
+  const double centre[3] = {f.mu.x(), f.mu.y(), f.mu.z()};
+  const double axes[9] = {f.u.x(), f.u.y(), f.u.z(), f.v.x(), f.v.y(), f.v.z(), f.w.x(), f.w.y(), f.w.z()};
   FrameMoments m;
-  double r2 = 0.0;
-  const double inv_s = 1.0 / f.s;
-  for (std::size_t i = 0; i < set.alpha.size(); ++i) {
-    const Vec3 d = (Vec3(set.dx[i], set.dy[i], set.dz[i]) - f.mu) * inv_s;
-    const double x = d.dot(f.u), y = d.dot(f.v), z = d.dot(f.w), a = set.alpha[i];
-    const double ax = a * x, ay = a * y, axx = ax * x, axy = ax * y, ayy = ay * y;
-    const double axxx = axx * x, axxy = axx * y, axyy = axy * y, ayyy = ayy * y;
-    const double terms[15] = {a,    ax,   ay,       axx,      axy,      ayy,      axxx,    axxy,
-                              axyy, ayyy, axxx * x, axxx * y, axxy * y, axyy * y, ayyy * y};
-    for (int k = 0; k < 15; ++k) m.s[k] += terms[k];
-    const double az = a * z, azx = az * x, azy = az * y;
-    const double zterms[6] = {az, azx, azy, azx * x, azx * y, azy * y};
-    for (int k = 0; k < 6; ++k) m.t[k] += zterms[k];
-    r2 = std::max(r2, x * x + y * y);
-  }
-  m.radius = std::sqrt(r2);
+  m.sums = kernels::height_sums(points_of(set), centre, 1.0 / f.s, axes);
+  m.radius = std::sqrt(m.sums.r2);
   return m;
 }
 
@@ -147,8 +129,8 @@ bool fit_quadric(const FrameMoments& m, Quadric& out) {
                                        {3, 6, 7, 10, 11, 12}, {4, 7, 8, 11, 12, 13}, {5, 8, 9, 12, 13, 14}};
   Mat6 normal;
   for (int i = 0; i < 6; ++i)
-    for (int j = 0; j < 6; ++j) normal(i, j) = m.s[kEntry[i][j]];
-  const Vec6 rhs = Eigen::Map<const Vec6>(m.t);
+    for (int j = 0; j < 6; ++j) normal(i, j) = m.sums.s[kEntry[i][j]];
+  const Vec6 rhs = Eigen::Map<const Vec6>(m.sums.t);
   const Eigen::LLT<Mat6> llt(normal);
   if (llt.info() != Eigen::Success || !(llt.rcond() > kMinRcond)) return false;
   const Vec6 k = llt.solve(rhs);

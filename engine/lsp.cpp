@@ -72,30 +72,21 @@ void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Proj
 
 namespace {
 
-// The returned set as offsets from q (the fit's input) in the fast path's order: by weight, ties by
-// position (the set keeps the cloud's order), so both evaluations fit the same numbers in the same
-// order and give the same bits.
+// The returned set as offsets from q (the fit's input) in the cloud's order, which the fast path
+// sorts its set into, so both evaluations fit the same numbers in the same order and give the
+// same bits.
 FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                     std::span<const double> alpha, const Vec3& q, DirectScratch& s) {
   const std::size_t n = x.size();
-  s.order.resize(n);
-  for (std::size_t i = 0; i < n; ++i) s.order[i] = static_cast<std::uint32_t>(i);
-  std::sort(s.order.begin(), s.order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    return alpha[a] > alpha[b] || (alpha[a] == alpha[b] && a < b);
-  });
   s.dx.resize(n);
   s.dy.resize(n);
   s.dz.resize(n);
-  s.da.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::uint32_t i = s.order[k];
-    s.dx[k] = x[i] - q.x();
-    s.dy[k] = y[i] - q.y();
-    s.dz[k] = z[i] - q.z();
-    s.da[k] = alpha[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    s.dx[i] = x[i] - q.x();
+    s.dy[i] = y[i] - q.y();
+    s.dz[i] = z[i] - q.z();
   }
-  return {std::span<const double>(s.dx), std::span<const double>(s.dy), std::span<const double>(s.dz),
-          std::span<const double>(s.da)};
+  return {std::span<const double>(s.dx), std::span<const double>(s.dy), std::span<const double>(s.dz), alpha};
 }
 
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the

@@ -26,8 +26,7 @@ struct PassTrace {
 // Reusable per-thread buffers of the direct evaluation (no allocation once they are large enough).
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
-  std::vector<double> dx, dy, dz, da;  // the returned set's offsets from q and weights, for the fit
-  std::vector<std::uint32_t> order;
+  std::vector<double> dx, dy, dz;           // the returned set's offsets from q, for the fit
   std::vector<double> heaviest;             // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };

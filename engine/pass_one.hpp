@@ -179,7 +179,7 @@ class PassOneBounds {
       const IndexNode& nd = nodes[i];
       if (nd.end == nd.begin) continue;
       const double dmin2 = box_min_squared_distance(nd, q_);
-      if (dmin2 > r2_ && (c0_only_ || well_separated(nd, dmin2))) {
+      if (dmin2 > r2_ && (c0_only_ ? narrow_in_c0(nd, dmin2) : well_separated(nd, dmin2))) {
         s_.pending.push_back(i);
       } else if (index_.is_leaf(i)) {
         weigh_leaf(i);
@@ -196,6 +196,11 @@ class PassOneBounds {
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
   // and opening them in the refinement rounds later.
   bool well_separated(const IndexNode& nd, double dmin2) const { return separated_(nd, dmin2); }
+  // With eps = 0 only c0 is bounded: a node whose share of it may exceed the tolerance is opened in
+  // the descent, so that few queries need refinement rounds (each rescans the ball).
+  bool narrow_in_c0(const IndexNode& nd, double dmin2) const {
+    return static_cast<double>(nd.end - nd.begin) * weight(dmin2, scale_) <= c0_tolerance_;
+  }
 
  public:
   // Tightens to a smaller opening tolerance: every far entry that fails it is opened (the block
@@ -438,6 +443,7 @@ class PassOneBounds {
   kernels::WeightScale scale_;
   kernels::FarQuery query_;
   SeparationTest separated_{scale_.inv_r2, kOpenTolerance};  // the opening tolerance of the descent
+  double c0_tolerance_ = kC0OpenTolerance * static_cast<double>(index_.size());
   double r2_;
   double edge_alpha_ = weight(r2_, scale_);  // the weight at the ball's edge
   std::size_t ball_limit_;

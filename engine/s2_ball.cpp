@@ -3,23 +3,72 @@
 #include "engine/bound_math.hpp"
 
 #include <algorithm>
+#include <array>
 #include <functional>
+#include <utility>
 
 namespace lsproj {
 namespace detail {
 
-kernels::Moments prefix_moments(const FastScratch& s, std::size_t n) {
-  return {s.c0[n], s.cx[n], s.cy[n], s.cz[n], s.ball[0].alpha};
+void sort_by_index(FastScratch& s) {
+  // Keys (index << 32 | position) sorted a byte of the index at a time, skipping the bytes every
+  // index shares; then the entries gathered in that order.
+  std::vector<FastScratch::Candidate>& ball = s.ball;
+  const std::size_t n = ball.size();
+  if (n < 2) return;
+  std::vector<std::uint64_t>& keys = s.keys;
+  std::vector<std::uint64_t>& spare = s.keys_spare;
+  keys.resize(n);
+  spare.resize(n);
+  std::array<std::array<std::uint32_t, 256>, 4> start{};
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = ball[k].index;
+    keys[k] = std::uint64_t{i} << 32 | k;
+    for (int d = 0; d < 4; ++d) ++start[d][(i >> (8 * d)) & 255];
+  }
+  bool moved = false;
+  for (int d = 0; d < 4; ++d) {
+    auto& slot = start[d];
+    const int shift = 32 + 8 * d;
+    if (slot[(keys[0] >> shift) & 255] == n) continue;
+    std::uint32_t total = 0;
+    for (auto& c : slot) total += std::exchange(c, total);
+    for (const std::uint64_t key : keys) spare[slot[(key >> shift) & 255]++] = key;
+    keys.swap(spare);
+    moved = true;
+  }
+  if (!moved) return;
+  s.ball_spare.resize(n);
+  for (std::size_t k = 0; k < n; ++k) s.ball_spare[k] = ball[keys[k] & 0xffffffffu];
+  ball.swap(s.ball_spare);
 }
 
-std::size_t kept_prefix(const FastScratch& s, std::size_t n, double limit) {
-  const auto end = s.ball.begin() + static_cast<std::ptrdiff_t>(n);
-  return static_cast<std::size_t>(
-      std::partition_point(s.ball.begin(), end, [limit](const auto& c) { return c.alpha >= limit; }) -
-      s.ball.begin());
+kernels::Moments ball_moments(const FastScratch& s, std::size_t n) {
+  kernels::Moments m;
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto& c = s.ball[k];
+    m.c0 += c.alpha;
+    m.cx += c.alpha * c.dx;
+    m.cy += c.alpha * c.dy;
+    m.cz += c.alpha * c.dz;
+    m.alpha_max = std::max(m.alpha_max, c.alpha);
+  }
+  return m;
 }
 
-FitSet prefix_set(FastScratch& s, std::size_t n) {
+std::size_t count_at_least(const FastScratch& s, std::size_t n, double limit) {
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < n; ++k) kept += s.ball[k].alpha >= limit;
+  return kept;
+}
+
+void keep_at_least(FastScratch& s, std::size_t n, double limit) {
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < n; ++k)
+    if (s.ball[k].alpha >= limit) s.ball[kept++] = s.ball[k];
+}
+
+FitSet fit_set(FastScratch& s, std::size_t n) {
   s.fit_dx.resize(n);
   s.fit_dy.resize(n);
   s.fit_dz.resize(n);
@@ -33,29 +82,6 @@ FitSet prefix_set(FastScratch& s, std::size_t n) {
   }
   return {std::span<const double>(s.fit_dx), std::span<const double>(s.fit_dy),
           std::span<const double>(s.fit_dz), std::span<const double>(s.fit_alpha)};
-}
-
-void sort_ball(FastScratch& s, std::size_t kept) {
-  const auto heavier = [](const auto& a, const auto& b) {
-    return a.alpha > b.alpha || (a.alpha == b.alpha && a.index < b.index);
-  };
-  if (kept < s.ball.size()) {  // the ball's edge beyond S2 needs no order
-    std::nth_element(s.ball.begin(), s.ball.begin() + static_cast<std::ptrdiff_t>(kept), s.ball.end(),
-                     heavier);
-    s.ball.resize(kept);
-  }
-  std::sort(s.ball.begin(), s.ball.end(), heavier);
-  s.c0.assign(kept + 1, 0.0);
-  s.cx.assign(kept + 1, 0.0);
-  s.cy.assign(kept + 1, 0.0);
-  s.cz.assign(kept + 1, 0.0);
-  for (std::size_t k = 0; k < kept; ++k) {
-    const auto& c = s.ball[k];
-    s.c0[k + 1] = s.c0[k] + c.alpha;
-    s.cx[k + 1] = s.cx[k] + c.alpha * c.dx;
-    s.cy[k + 1] = s.cy[k] + c.alpha * c.dy;
-    s.cz[k + 1] = s.cz[k] + c.alpha * c.dz;
-  }
 }
 
 // Spec §4's pass-1 min-support set: the m heaviest points of the cloud for q, every point as heavy

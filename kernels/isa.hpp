@@ -3,9 +3,17 @@
 #pragma once
 
 #include "kernels/far_field.hpp"
+#include "kernels/fit_sums.hpp"
 #include "kernels/weights.hpp"
 
 namespace lsproj::kernels {
+
+// The fit's sums of one set (kernels/fit_sums_isa.cpp).
+struct FitSumsTable {
+  SetSums (*set_sums)(const FitPoints&);
+  SpreadSums (*spread_sums)(const FitPoints&, const double*, double);
+  HeightSums (*height_sums)(const FitPoints&, const double*, double, const double*);
+};
 
 struct KernelTable {
   const char* name;
@@ -22,6 +30,7 @@ struct KernelTable {
                                  std::span<std::uint32_t>, std::span<std::uint32_t>);
   NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>,
                                      const FarQuery&, double, const NodeBoundColumns&);
+  FitSumsTable fit;
 };
 
 // The far-node bounds of each set (kernels/far_field_isa.cpp), entered into its table.
@@ -31,6 +40,10 @@ NodeBoundTotals far_node_bounds_avx2(std::span<const NodeRecord>, std::span<cons
                                      const FarQuery&, double, const NodeBoundColumns&);
 NodeBoundTotals far_node_bounds_avx512(std::span<const NodeRecord>, std::span<const std::uint32_t>,
                                        const FarQuery&, double, const NodeBoundColumns&);
+
+FitSumsTable fit_sums_table_baseline();
+FitSumsTable fit_sums_table_avx2();
+FitSumsTable fit_sums_table_avx512();
 
 // One per compiled instruction set (LSPROJ_ISA_NAME of kernels/weights_isa.cpp).
 KernelTable kernel_table_baseline();

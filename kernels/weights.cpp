@@ -130,6 +130,18 @@ SingleBound single_moments_bound(std::size_t length, std::size_t count, double r
   return b;
 }
 
+SetSums set_sums(const FitPoints& p) {
+  return table().fit.set_sums(p);
+}
+
+SpreadSums spread_sums(const FitPoints& p, const double centre[3], double scale) {
+  return table().fit.spread_sums(p, centre, scale);
+}
+
+HeightSums height_sums(const FitPoints& p, const double centre[3], double scale, const double axes[9]) {
+  return table().fit.height_sums(p, centre, scale, axes);
+}
+
 NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
                                 const FarQuery& query, double r2, const NodeBoundColumns& out) {
   return table().far_node_bounds(records, nodes, query, r2, out);

@@ -287,7 +287,8 @@ KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
           &this_isa::weighted_moments,
           &this_isa::weighted_moments_at,
           &this_isa::single_moments,
-          &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME)};
+          &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME),
+          LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)()};
 }
 
 }  // namespace lsproj::kernels

@@ -123,12 +123,20 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   FastCounters counters;
   const RunStats stats = thin_in_place(c, prm, options, &index, &counters);
   Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
-  r.extra = {{"h", prm.h},
-             {"min_support", prm.min_support},
-             {"fit", name_of(prm.fit)},
-             {"noise_estimate", prm.noise},
-             {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
-             {"fallbacks", counters.fallbacks + counters.direct_by_cost}};
+  r.extra = {
+      {"h", prm.h},
+      {"min_support", prm.min_support},
+      {"fit", name_of(prm.fit)},
+      {"noise_estimate", prm.noise},
+      {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
+      {"fallbacks", counters.fallbacks + counters.direct_by_cost},
+      {"leaves_weighed_per_query",
+       static_cast<double>(counters.leaves_weighed) / static_cast<double>(c.size())},
+      {"nodes_bounded_per_query",
+       static_cast<double>(counters.nodes_bounded) / static_cast<double>(c.size())},
+      {"rounds_per_query", static_cast<double>(counters.refinement_rounds) / static_cast<double>(c.size())},
+      {"mean_iterations", static_cast<double>(stats.iterations_total) / static_cast<double>(stats.count())},
+      {"mean_support", static_cast<double>(stats.support_total) / static_cast<double>(stats.count())}};
   return r;
 }
 

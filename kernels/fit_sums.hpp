@@ -1,0 +1,41 @@
+// The weighted sums the surface fit (engine/fit.cpp) reads off its set: pure functions over spans of
+// structure-of-arrays offsets from the query and their weights. No I/O, no threads, no allocation.
+// Every instruction set sums in the same 8 logical lanes (kernels/isa_unit.hpp), so all give the
+// same bits, and the fast path and the direct evaluation, which hand the fit the same set in the
+// same order, fit the same numbers.
+#pragma once
+
+#include <cstddef>
+#include <span>
+
+namespace lsproj::kernels {
+
+// The set's offsets d_i and weights a_i, all of one length.
+struct FitPoints {
+  std::span<const double> dx, dy, dz, alpha;
+};
+
+// sum a, sum a^2, sum a d, and the largest |coordinate| of any d.
+struct SetSums {
+  double c0 = 0.0, a2 = 0.0, c[3] = {0.0, 0.0, 0.0}, extent = 0.0;
+};
+SetSums set_sums(const FitPoints& p);
+
+// sum a e e^T for e = (d - centre) * scale: xx, xy, xz, yy, yz, zz.
+struct SpreadSums {
+  double m[6] = {};
+};
+SpreadSums spread_sums(const FitPoints& p, const double centre[3], double scale);
+
+// In the frame of the unit axes u, v, w (rows of `axes`): for e = (d - centre) * scale,
+// x = e.u, y = e.v, z = e.w, the quadric's normal-equation sums
+//   s: sum a x^i y^j for i + j <= 4 (1, x, y, xx, xy, yy, xxx, xxy, xyy, yyy, xxxx, xxxy, xxyy,
+//      xyyy, yyyy),
+//   t: sum a z x^i y^j for i + j <= 2 (z, zx, zy, zxx, zxy, zyy),
+// and the largest x^2 + y^2.
+struct HeightSums {
+  double s[15] = {}, t[6] = {}, r2 = 0.0;
+};
+HeightSums height_sums(const FitPoints& p, const double centre[3], double scale, const double axes[9]);
+
+}  // namespace lsproj::kernels
