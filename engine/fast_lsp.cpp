@@ -123,14 +123,13 @@ class FastQuery {
     const double lim_lo = alpha_limit(1, p1.c0.lo / n, alpha_max_) * (1 - 8 * kUnit);
     const double lim_hi = alpha_limit(1, p1.c0.hi / n, alpha_max_) * (1 + 8 * kUnit);
     if (weight(r2_, scale_) >= lim_lo) return Verdict::undecided;  // cannot happen: r2 holds the largest S2
-    bool ambiguous = false;
     std::size_t kept_at_most = 0;
     kept_ = 0;
     for (const auto& c : s_.ball) {
-      ambiguous = ambiguous || (c.alpha >= lim_lo && c.alpha <= lim_hi);
       kept_ += c.alpha > lim_hi;
       kept_at_most += c.alpha >= lim_lo;
     }
+    const bool ambiguous = kept_at_most > kept_;  // some weight within [lim_lo, lim_hi]
     const bool heaviest = kept_at_most < prm_.min_support;
     if (ambiguous && !heaviest) return Verdict::tighten;
     if (heaviest && p1.n < prm_.min_support) return return_pass_one(p1, StopReason::min_support, out);
@@ -140,14 +139,11 @@ class FastQuery {
       if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
         return leave_to_direct(), Verdict::direct;
       kept_ = s_.ball.size();
-    } else {
-      keep_at_least(s_, s_.ball.size(), std::nextafter(lim_hi, 2.0));  // S2: the ball's edge goes
-      s_.ball.resize(kept_);
     }
     counters_.certified_decisions += 2;
-    sort_by_index(s_);
+    sort_by_index(s_, heaviest ? -1.0 : lim_hi);  // S2: without the ball's edge beyond it
     gathered_ = true;
-    pass_result(ball_moments(s_, kept_), q_, dir_, second_);
+    pass_result(set_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;
   }
 
@@ -170,7 +166,7 @@ class FastQuery {
     out.iterations = 2;
     out.support = kept_;
     out.stop = StopReason::converged;
-    if (prm_.fit != Fit::mean) fit_result(prm_.fit, fit_set(s_, kept_), q_, dir_, out);
+    if (prm_.fit != Fit::mean) fit_result(prm_.fit, set_of(s_, kept_), q_, dir_, out);
     return true;
   }
 
@@ -180,19 +176,19 @@ class FastQuery {
     std::size_t size = kept_;
     double t = 0.0;
     for (std::uint32_t K = 2;; ++K) {
-      const auto mom = ball_moments(s_, size);
+      const auto mom = set_moments(s_, size);
       const double t_k = pass_t(mom, dir_);
       const auto finish = [&](StopReason why) {
         pass_result(mom, q_, dir_, out);
         out.iterations = K;
         out.support = size;
         out.stop = why;
-        if (prm_.fit != Fit::mean) fit_result(prm_.fit, fit_set(s_, size), q_, dir_, out);
+        if (prm_.fit != Fit::mean) fit_result(prm_.fit, set_of(s_, size), q_, dir_, out);
         return true;
       };
       if (K > 2 && std::abs(t - t_k) < prm_.eps) return finish(StopReason::converged);
       const double limit = alpha_limit(K, mom.c0 / static_cast<double>(size), mom.alpha_max);
-      const std::size_t next = count_at_least(s_, size, limit);
+      const std::size_t next = kernels::count_at_least(set_of(s_, size).alpha, limit);
       if (next < prm_.min_support) return finish(StopReason::min_support);
       if (K >= static_cast<std::uint32_t>(prm_.max_iters)) return finish(StopReason::max_iters);
       keep_at_least(s_, size, limit);

@@ -48,8 +48,9 @@ struct FastScratch {
     double alpha, dx, dy, dz;  // weight and p_i - q
     std::uint32_t index;       // original index, the tie-break of the sort
   };
-  std::vector<Candidate> ball, ball_spare;      // the spare: the sort by index gathers into it
+  std::vector<Candidate> ball;                  // the gathered ball
   std::vector<std::uint64_t> keys, keys_spare;  // the sort by index's keys and their other half
+  std::vector<std::uint32_t> radix_counts;
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel
   // writes (kernels/far_field.hpp).
   struct FarRows {
@@ -73,7 +74,7 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;    // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
-  std::vector<double> fit_dx, fit_dy, fit_dz, fit_alpha;  // the returned set, for the fit
+  std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, by original index: offsets and weights
   std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
   std::vector<std::uint32_t> stack;
 };

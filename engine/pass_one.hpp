@@ -196,10 +196,12 @@ class PassOneBounds {
   // Nodes not well separated get opened during the descent, which is cheaper than bounding them
   // and opening them in the refinement rounds later.
   bool well_separated(const IndexNode& nd, double dmin2) const { return separated_(nd, dmin2); }
-  // With eps = 0 only c0 is bounded: a node whose share of it may exceed the tolerance is opened in
-  // the descent, so that few queries need refinement rounds (each rescans the ball).
+  // With eps = 0 only c0 is bounded: a node whose share of it is uncertain by more than the
+  // tolerance (its count times the weight's spread over its box) is opened in the descent, so that
+  // few queries need refinement rounds (each rescans the ball).
   bool narrow_in_c0(const IndexNode& nd, double dmin2) const {
-    return static_cast<double>(nd.end - nd.begin) * weight(dmin2, scale_) <= c0_tolerance_;
+    const double spread = weight(dmin2, scale_) - weight(box_max_squared_distance(nd, q_), scale_);
+    return static_cast<double>(nd.end - nd.begin) * spread <= c0_tolerance_;
   }
 
  public:
@@ -352,13 +354,21 @@ class PassOneBounds {
     add_near(kernels::weighted_moments_at(x, y, z, q_, scale_, s_.alpha), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
-    // (Locals, so that the pushes do not make every iteration reload them.)
+    // Every point is written and only the kept advance (no branch to mispredict at the edge);
+    // locals, so that the writes do not make every iteration reload them.
     const std::uint32_t* order = index_.order().data() + nd.begin;
     const double* alpha = s_.alpha.data();
     const double edge = edge_alpha_, qx = q_[0], qy = q_[1], qz = q_[2];
     std::vector<FastScratch::Candidate>& ball = s_.ball;
-    for (std::size_t k = 0; k < count; ++k)
-      if (alpha[k] >= edge) ball.push_back({alpha[k], x[k] - qx, y[k] - qy, z[k] - qz, order[k]});
+    const std::size_t first = ball.size();
+    ball.resize(first + count);
+    FastScratch::Candidate* out = ball.data() + first;
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < count; ++k) {
+      out[kept] = {alpha[k], x[k] - qx, y[k] - qy, z[k] - qz, order[k]};
+      kept += alpha[k] >= edge;
+    }
+    ball.resize(first + kept);
   }
 
   // A block plan's near leaves: those beyond the ball in single precision where it is available.

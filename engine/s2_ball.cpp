@@ -4,84 +4,72 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <functional>
 #include <utility>
 
 namespace lsproj {
 namespace detail {
 
-void sort_by_index(FastScratch& s) {
-  // Keys (index << 32 | position) sorted a byte of the index at a time, skipping the bytes every
-  // index shares; then the entries gathered in that order.
-  std::vector<FastScratch::Candidate>& ball = s.ball;
-  const std::size_t n = ball.size();
-  if (n < 2) return;
+std::size_t sort_by_index(FastScratch& s, double above) {
+  // Keys (index << 32 | position) sorted by the bits in which the indices differ, in at most three
+  // passes of at most 11 bits (2048 counters); then the entries gathered in that order into the
+  // set's columns.
+  const std::vector<FastScratch::Candidate>& ball = s.ball;
   std::vector<std::uint64_t>& keys = s.keys;
   std::vector<std::uint64_t>& spare = s.keys_spare;
+  keys.resize(ball.size());
+  std::size_t n = 0;
+  std::uint32_t differ = 0;
+  for (std::size_t k = 0; k < ball.size(); ++k) {  // no branch: a dropped key is overwritten
+    keys[n] = std::uint64_t{ball[k].index} << 32 | k;
+    differ |= ball[k].index ^ ball[0].index;
+    n += ball[k].alpha > above;
+  }
   keys.resize(n);
   spare.resize(n);
-  std::array<std::array<std::uint32_t, 256>, 4> start{};
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::uint32_t i = ball[k].index;
-    keys[k] = std::uint64_t{i} << 32 | k;
-    for (int d = 0; d < 4; ++d) ++start[d][(i >> (8 * d)) & 255];
-  }
-  bool moved = false;
-  for (int d = 0; d < 4; ++d) {
-    auto& slot = start[d];
-    const int shift = 32 + 8 * d;
-    if (slot[(keys[0] >> shift) & 255] == n) continue;
+  const int bits = differ == 0 ? 0 : std::bit_width(differ);
+  const int passes = (bits + 10) / 11, width = passes == 0 ? 0 : (bits + passes - 1) / passes;
+  const std::uint64_t mask = (std::uint64_t{1} << width) - 1;
+  auto& count = s.radix_counts;
+  for (int pass = 0; pass < passes && n > 1; ++pass) {
+    const int shift = 32 + pass * width;
+    count.assign(std::size_t{1} << width, 0);
+    for (const std::uint64_t key : keys) ++count[(key >> shift) & mask];
     std::uint32_t total = 0;
-    for (auto& c : slot) total += std::exchange(c, total);
-    for (const std::uint64_t key : keys) spare[slot[(key >> shift) & 255]++] = key;
+    for (auto& c : count) total += std::exchange(c, total);
+    for (const std::uint64_t key : keys) spare[count[(key >> shift) & mask]++] = key;
     keys.swap(spare);
-    moved = true;
   }
-  if (!moved) return;
-  s.ball_spare.resize(n);
-  for (std::size_t k = 0; k < n; ++k) s.ball_spare[k] = ball[keys[k] & 0xffffffffu];
-  ball.swap(s.ball_spare);
-}
-
-kernels::Moments ball_moments(const FastScratch& s, std::size_t n) {
-  kernels::Moments m;
+  s.set_dx.resize(n);
+  s.set_dy.resize(n);
+  s.set_dz.resize(n);
+  s.set_alpha.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    const auto& c = s.ball[k];
-    m.c0 += c.alpha;
-    m.cx += c.alpha * c.dx;
-    m.cy += c.alpha * c.dy;
-    m.cz += c.alpha * c.dz;
-    m.alpha_max = std::max(m.alpha_max, c.alpha);
+    const auto& c = ball[keys[k] & 0xffffffffu];
+    s.set_dx[k] = c.dx;
+    s.set_dy[k] = c.dy;
+    s.set_dz[k] = c.dz;
+    s.set_alpha[k] = c.alpha;
   }
-  return m;
+  return n;
 }
 
-std::size_t count_at_least(const FastScratch& s, std::size_t n, double limit) {
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < n; ++k) kept += s.ball[k].alpha >= limit;
-  return kept;
+FitSet set_of(const FastScratch& s, std::size_t n) {
+  return {std::span<const double>(s.set_dx.data(), n), std::span<const double>(s.set_dy.data(), n),
+          std::span<const double>(s.set_dz.data(), n), std::span<const double>(s.set_alpha.data(), n)};
 }
 
-void keep_at_least(FastScratch& s, std::size_t n, double limit) {
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < n; ++k)
-    if (s.ball[k].alpha >= limit) s.ball[kept++] = s.ball[k];
+kernels::Moments set_moments(const FastScratch& s, std::size_t n) {
+  static constexpr double kOrigin[3] = {0.0, 0.0, 0.0};  // the columns are offsets from q already
+  const FitSet set = set_of(s, n);
+  return kernels::weighted_moments(set.dx, set.dy, set.dz, set.alpha, kOrigin);
 }
 
-FitSet fit_set(FastScratch& s, std::size_t n) {
-  s.fit_dx.resize(n);
-  s.fit_dy.resize(n);
-  s.fit_dz.resize(n);
-  s.fit_alpha.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto& c = s.ball[k];
-    s.fit_dx[k] = c.dx;
-    s.fit_dy[k] = c.dy;
-    s.fit_dz[k] = c.dz;
-    s.fit_alpha[k] = c.alpha;
-  }
-  return {std::span<const double>(s.fit_dx), std::span<const double>(s.fit_dy),
-          std::span<const double>(s.fit_dz), std::span<const double>(s.fit_alpha)};
+std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
+  const FitSet set = set_of(s, n);
+  return kernels::keep_at_least(set.dx, set.dy, set.dz, set.alpha, limit, s.set_dx, s.set_dy, s.set_dz,
+                                s.set_alpha);
 }
 
 // Spec §4's pass-1 min-support set: the m heaviest points of the cloud for q, every point as heavy

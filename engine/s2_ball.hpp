@@ -19,19 +19,19 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
 
 namespace detail {
 
-// Sorts the ball by original index (a stable radix sort a byte at a time): the order every later
-// step keeps, a function of the set alone, so that neither the walk that gathered it (a block plan,
-// a refinement) nor the thread count nor the memory budget changes a bit of the result.
-void sort_by_index(FastScratch& s);
-// Moments of the first n entries of the ball, summed in its order.
-kernels::Moments ball_moments(const FastScratch& s, std::size_t n);
-// How many of the first n entries have alpha >= limit.
-std::size_t count_at_least(const FastScratch& s, std::size_t n, double limit);
-// Moves those entries to the front, in their order (each pass's set is the front of the last's).
-void keep_at_least(FastScratch& s, std::size_t n, double limit);
-// The first n entries as the fit reads them. In index order: the direct evaluation hands the fit
-// its set in the cloud's order, so both fit the same numbers in the same order and give the same bits.
-FitSet fit_set(FastScratch& s, std::size_t n);
+// The ball's entries heavier than `above`, sorted by original index (a radix sort) into the set's
+// columns; returns how many. The order
+// every later step keeps, a function of the set alone, so that neither the walk that gathered it
+// (a block plan, a refinement) nor the thread count nor the memory budget changes a bit of the result.
+std::size_t sort_by_index(FastScratch& s, double above);
+// The first n entries of the set's columns. The fit reads them in this order, the cloud's: the
+// direct evaluation hands the fit its set in that order too, so both give the same bits.
+FitSet set_of(const FastScratch& s, std::size_t n);
+// Moments of the first n entries of the set, relative to q.
+kernels::Moments set_moments(const FastScratch& s, std::size_t n);
+// Keeps, in order, those of the first n entries with alpha >= limit at the front (each pass's set
+// is the front of the last's); returns how many.
+std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit);
 // Spec §4's pass-1 min-support set (the m heaviest points for q, ties included) into s.ball; false
 // when it holds over a quarter of the cloud (the direct evaluation is cheaper then).
 bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,

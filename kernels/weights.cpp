@@ -150,15 +150,16 @@ NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<c
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                           std::span<const double> alpha, double limit, std::span<double> ox,
                           std::span<double> oy, std::span<double> oz, std::span<double> oalpha) {
+  // Every entry is written and only the kept advance (no branch to mispredict); slot k <= i is
+  // free even in place, and the writes stop where the output is full.
+  const std::size_t room = std::min({ox.size(), oy.size(), oz.size(), oalpha.size()});
   std::size_t k = 0;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    if (alpha[i] >= limit) {
-      ox[k] = x[i];
-      oy[k] = y[i];
-      oz[k] = z[i];
-      oalpha[k] = alpha[i];
-      ++k;
-    }
+  for (std::size_t i = 0; i < x.size() && k < room; ++i) {
+    ox[k] = x[i];
+    oy[k] = y[i];
+    oz[k] = z[i];
+    oalpha[k] = alpha[i];
+    k += alpha[i] >= limit;
   }
   return k;
 }

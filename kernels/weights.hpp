@@ -121,7 +121,8 @@ const char* kernel_isa();                      // the set in use
 bool use_kernel_isa(const std::string& name);  // false (and no change) when this CPU lacks it
 
 // Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
-// to the front of the output spans, which may alias the inputs. Returns how many were kept.
+// to the front of the output spans, which may alias the inputs and must hold every kept entry;
+// what follows the kept entries in them is overwritten. Returns how many were kept.
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                           std::span<const double> alpha, double limit, std::span<double> ox,
                           std::span<double> oy, std::span<double> oz, std::span<double> oalpha);

@@ -99,6 +99,12 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
   CHECK(x[2] == 3);
   CHECK(z[2] == 8);
   CHECK(a[2] == 0.7);
+  // Into outputs that hold exactly the kept entries (the direct evaluation's first shrink).
+  const std::vector<double> bx = {9, 8, 7, 6, 5, 4, 3}, ba = {0.1, 0.9, 0.2, 0.9, 0.3, 0.4, 0.1};
+  std::vector<double> ox(3), oy(3), oz(3), oa(3);
+  REQUIRE(keep_at_least(bx, bx, bx, ba, 0.35, ox, oy, oz, oa) == 3);
+  CHECK(ox == std::vector<double>{8, 6, 4});
+  CHECK(oa == std::vector<double>{0.9, 0.9, 0.4});
 }
 
 namespace {
