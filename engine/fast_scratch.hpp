@@ -46,7 +46,7 @@ struct FastCounters {
 struct FastScratch {
   struct Candidate {
     double alpha, dx, dy, dz;  // weight and p_i - q
-    std::uint32_t index;       // original index, the tie-break of the sort
+    std::uint32_t index;       // original index, the key of S2's sort
   };
   std::vector<Candidate> ball;                  // the gathered ball
   std::vector<std::uint64_t> keys, keys_spare;  // the sort by index's keys and their other half

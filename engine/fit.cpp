@@ -1,7 +1,5 @@
 #include "engine/fit.hpp"
 
-#include "kernels/fit_sums.hpp"
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
@@ -64,20 +62,16 @@ struct Frame {
   bool planar = false;  // spans a plane that q is not in: u, v, w are defined
 };
 
-kernels::FitPoints points_of(const FitSet& set) {
-  return {set.dx, set.dy, set.dz, set.alpha};
-}
-
 Frame weighted_frame(const FitSet& set) {
   Frame f;
-  const kernels::SetSums sums = kernels::set_sums(points_of(set));
+  const kernels::SetSums sums = kernels::set_sums(set);
   const double c0 = sums.c0, extent = sums.extent;
   if (!(c0 > 0.0) || !(extent > 0.0) || !std::isfinite(extent)) return f;
   f.mu = Vec3(sums.c[0], sums.c[1], sums.c[2]) / c0;
   f.n_eff = c0 * c0 / sums.a2;
   // The covariance of the offsets in units of their extent: squares of 1e-200 or 1e200 stay in range.
   const double centre[3] = {f.mu.x(), f.mu.y(), f.mu.z()};
-  const kernels::SpreadSums spread = kernels::spread_sums(points_of(set), centre, 1.0 / extent);
+  const kernels::SpreadSums spread = kernels::spread_sums(set, centre, 1.0 / extent);
   Eigen::Matrix3d cov;
   cov << spread.m[0], spread.m[1], spread.m[2], spread.m[1], spread.m[3], spread.m[4], spread.m[2],
       spread.m[4], spread.m[5];
@@ -115,7 +109,7 @@ FrameMoments frame_moments(const FitSet& set, const Frame& f) {
   const double centre[3] = {f.mu.x(), f.mu.y(), f.mu.z()};
   const double axes[9] = {f.u.x(), f.u.y(), f.u.z(), f.v.x(), f.v.y(), f.v.z(), f.w.x(), f.w.y(), f.w.z()};
   FrameMoments m;
-  m.sums = kernels::height_sums(points_of(set), centre, 1.0 / f.s, axes);
+  m.sums = kernels::height_sums(set, centre, 1.0 / f.s, axes);
   m.radius = std::sqrt(m.sums.r2);
   return m;
 }

@@ -8,6 +8,8 @@
 #include <lsproj/params.hpp>
 #include <lsproj/projection.hpp>
 
+#include "kernels/fit_sums.hpp"
+
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -15,10 +17,9 @@
 
 namespace lsproj {
 
-// S_K as offsets from the query (p_i - q) with their weights alpha_i, in any order.
-struct FitSet {
-  std::span<const double> dx, dy, dz, alpha;
-};
+// S_K as offsets from the query (p_i - q) with their weights alpha_i: the columns the fit's sums
+// (kernels/fit_sums.hpp) read. Their order is part of the result's bits.
+using FitSet = kernels::FitPoints;
 
 struct SurfaceProjection {
   Vec3 point = Vec3::Zero();   // the projection of q onto the fitted surface

@@ -20,9 +20,9 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
 namespace detail {
 
 // The ball's entries heavier than `above`, sorted by original index (a radix sort) into the set's
-// columns; returns how many. The order
-// every later step keeps, a function of the set alone, so that neither the walk that gathered it
-// (a block plan, a refinement) nor the thread count nor the memory budget changes a bit of the result.
+// columns; returns how many. The order every later step keeps is a function of the set alone, so
+// neither the walk that gathered it (a block plan, a refinement) nor the thread count nor the
+// memory budget changes a bit of the result.
 std::size_t sort_by_index(FastScratch& s, double above);
 // The first n entries of the set's columns. The fit reads them in this order, the cloud's: the
 // direct evaluation hands the fit its set in that order too, so both give the same bits.

@@ -37,6 +37,13 @@ B magnitude(const B& a) {
 }
 #endif
 
+// (d - centre) * scale, in the value type of d (one point or a batch).
+template <class T>
+std::array<T, 3> centred(const T& dx, const T& dy, const T& dz, const double centre[3], double scale) {
+  const T s(scale);
+  return {(dx - T(centre[0])) * s, (dy - T(centre[1])) * s, (dz - T(centre[2])) * s};
+}
+
 // N sums, then M maxima of values >= 0, over the points: `add(acc, dx, dy, dz, a)` adds one point
 // (or one batch of them) to the accumulators, with the value type of its arguments.
 template <std::size_t N, std::size_t M, class Add>
@@ -91,8 +98,7 @@ SetSums set_sums(const FitPoints& p) {
 SpreadSums spread_sums(const FitPoints& p, const double centre[3], double scale) {
   const auto v = lane_sums<6, 0>(p, [&](auto& acc, auto dx, auto dy, auto dz, auto a) {
     using T = decltype(a);
-    const T s(scale);
-    const T ex = (dx - T(centre[0])) * s, ey = (dy - T(centre[1])) * s, ez = (dz - T(centre[2])) * s;
+    const auto [ex, ey, ez] = centred(dx, dy, dz, centre, scale);
     const T ax = a * ex, ay = a * ey;
     acc[0] += ax * ex;
     acc[1] += ax * ey;
@@ -109,8 +115,7 @@ SpreadSums spread_sums(const FitPoints& p, const double centre[3], double scale)
 HeightSums height_sums(const FitPoints& p, const double centre[3], double scale, const double axes[9]) {
   const auto v = lane_sums<21, 1>(p, [&](auto& acc, auto dx, auto dy, auto dz, auto a) {
     using T = decltype(a);
-    const T s(scale);
-    const T ex = (dx - T(centre[0])) * s, ey = (dy - T(centre[1])) * s, ez = (dz - T(centre[2])) * s;
+    const auto [ex, ey, ez] = centred(dx, dy, dz, centre, scale);
     const T x = ex * T(axes[0]) + ey * T(axes[1]) + ez * T(axes[2]);
     const T y = ex * T(axes[3]) + ey * T(axes[4]) + ez * T(axes[5]);
     const T z = ex * T(axes[6]) + ey * T(axes[7]) + ez * T(axes[8]);
