@@ -66,6 +66,8 @@ Params params_from(const Args& a) {
   }
   if (a.has("--min-support")) p.min_support = count(a, "--min-support", 0);
   if (a.has("--scale-factor")) p.scale_factor = number(a, "--scale-factor", 1.0);
+  if (a.has("--fit-scales"))
+    p.fit_scales = static_cast<int>(std::min<std::size_t>(count(a, "--fit-scales", 1), 1000));
   if (auto fit = value(a, "--fit")) {
     const auto f = parse_fit(*fit);
     if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
@@ -116,6 +118,10 @@ void add_projection_options(Command& c) {
   option("--fit", "quadric|mean",
          "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
          "(default), or the paper's weighted mean p*");
+  option(
+      "--fit-scales", "N",
+      "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's residuals "
+      "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)");
   option("--scale", "H|auto",
          "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
          "min-support, widened for heavy noise past M = 512)");

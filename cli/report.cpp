@@ -67,7 +67,9 @@ void RunReport::set_prepared(const Common& c, const Prepared& p) {
                     {"max_iters", r.max_iters},
                     {"min_support", r.min_support},
                     {"fit", name_of(r.fit)},
-                    {"noise", r.noise}};
+                    {"noise", r.noise},
+                    {"fit_scales", r.fit_scales},
+                    {"fit_residual", r.fit_residual}};
   doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
 }
 

@@ -67,24 +67,44 @@ double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_
   return median(std::move(r));
 }
 
-// The noise's standard deviation from the sample's displacements under thinning with `prm`
-// (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
-double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
-                      const ResolvedParams& prm, const RunOptions& run, const PageRelease& release) {
+// The sample projected with `prm` by the fast path, the pages dropped every kReleaseEvery queries.
+std::vector<Projection> project_sample(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                                       const ResolvedParams& prm, const RunOptions& run,
+                                       const PageRelease& release) {
   RunOptions quiet = run;
   quiet.progress = nullptr;
   quiet.exact = false;
-  std::vector<double> t;
-  t.reserve(sample.size());
+  std::vector<Projection> out;
+  out.reserve(sample.size());
   for (std::size_t first = 0; first < sample.size(); first += kReleaseEvery) {
     const std::size_t n = std::min(kReleaseEvery, sample.size() - first);
     const CloudView part{sample.view().x.subspan(first, n), sample.view().y.subspan(first, n),
                          sample.view().z.subspan(first, n)};
-    for (const auto& r : project_queries(cloud, part, prm, std::nullopt, quiet, &index))
-      t.push_back(std::abs(r.t));
+    const auto r = project_queries(cloud, part, prm, std::nullopt, quiet, &index);
+    out.insert(out.end(), r.begin(), r.end());
     release();
   }
+  return out;
+}
+
+// The noise's standard deviation from the sample's displacements under thinning with `prm`
+// (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
+double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                      const ResolvedParams& prm, const RunOptions& run, const PageRelease& release) {
+  std::vector<double> t;
+  for (const auto& r : project_sample(cloud, index, sample, prm, run, release)) t.push_back(std::abs(r.t));
   return 1.4826 * median(std::move(t));
+}
+
+// The median over the sample of the quadric's residual variance with `prm` at its one scale: the
+// level of a point's residuals where the surface is smooth at h, which most of a scan is.
+double residual_reference(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                          ResolvedParams prm, const RunOptions& run, const PageRelease& release) {
+  prm.fit_scales = 1;
+  std::vector<double> v;
+  for (const auto& r : project_sample(cloud, index, sample, prm, run, release))
+    if (r.surface == FittedSurface::quadric) v.push_back(r.residual);
+  return median(std::move(v));
 }
 
 }  // namespace
@@ -106,27 +126,20 @@ double scale_widening_for_noise(double noise_spacings) {
   return std::clamp(1.0 + kWidening * (x - kWidenFrom), 1.0, kMaxWidening);
 }
 
-ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                       const RunOptions& run, const std::function<void()>& release_cloud) {
-  const PageRelease release{index, release_cloud};
-  const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index, 4096, release_cloud);
+namespace {
+
+// The support and h from the noise (docs/fit.md): each round estimates the noise with the support
+// the previous one chose; the last choice is applied without a further estimate.
+void choose_support(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                    const Cloud& sample, double spacing, const RunOptions& run, const PageRelease& release,
+                    ResolvedParams& r) {
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
-  ResolvedParams r = resolve(params, spacing);
-  // The rule is the quadric's: the mean, which flattens curvature more the larger its set, keeps the
-  // fixed defaults it was tuned with (docs/perf-log.md).
-  if ((!auto_support && !auto_scale) || params.fit == Fit::mean || !(spacing > 0.0) ||
-      cloud.size() < 4 * kMaxSupport)
-    return r;
-
-  const Cloud sample = strided_sample(cloud, release);
   const auto choose = [&](std::size_t support, double radius) {
     r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   };
-  // Each round estimates the noise with the support the previous one chose; the last choice is
-  // applied without a further estimate.
   std::size_t m = params.min_support.value_or(kFirstSupport);
   double radius = support_radius(index, sample, m, spacing, release);
   double noise_spacings = 0.0;  // the last estimate, in the spacings of the support it used
@@ -148,6 +161,23 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
     r.h *= scale_widening_for_noise(noise_spacings);
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   }
+}
+
+}  // namespace
+
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                       const RunOptions& run, const std::function<void()>& release_cloud) {
+  const PageRelease release{index, release_cloud};
+  const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index, 4096, release_cloud);
+  ResolvedParams r = resolve(params, spacing);
+  if (params.fit == Fit::mean) return r;  // the fixed defaults the mean was tuned with (docs/perf-log.md)
+  const Cloud sample = strided_sample(cloud, release);
+  const bool auto_support = !params.min_support;
+  const bool auto_scale = !params.scale && !params.scale_factor;
+  if ((auto_support || auto_scale) && spacing > 0.0 && cloud.size() >= 4 * kMaxSupport)
+    choose_support(params, cloud, index, sample, spacing, run, release, r);
+  r.fit_scales = params.fit_scales.value_or(kAutoFitScales);
+  if (r.fit_scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
   return r;
 }
 

@@ -166,7 +166,7 @@ class FastQuery {
     out.iterations = 2;
     out.support = kept_;
     out.stop = StopReason::converged;
-    if (prm_.fit != Fit::mean) fit_result(prm_.fit, set_of(s_, kept_), q_, dir_, out);
+    if (prm_.fit != Fit::mean) fit_result(prm_, set_of(s_, kept_), q_, dir_, s_.fit_weights, out);
     return true;
   }
 
@@ -183,7 +183,7 @@ class FastQuery {
         out.iterations = K;
         out.support = size;
         out.stop = why;
-        if (prm_.fit != Fit::mean) fit_result(prm_.fit, set_of(s_, size), q_, dir_, out);
+        if (prm_.fit != Fit::mean) fit_result(prm_, set_of(s_, size), q_, dir_, s_.fit_weights, out);
         return true;
       };
       if (K > 2 && std::abs(t - t_k) < prm_.eps) return finish(StopReason::converged);

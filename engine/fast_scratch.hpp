@@ -75,7 +75,8 @@ struct FastScratch {
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
   std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, by original index: offsets and weights
-  std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
+  std::vector<double> heaviest;     // the m largest weights (a min-heap) of the min-support set
+  std::vector<double> fit_weights;  // the fit's weights at its smaller scales
   std::vector<std::uint32_t> stack;
 };
 

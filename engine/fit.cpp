@@ -1,10 +1,13 @@
 #include "engine/fit.hpp"
 
+#include "kernels/weights.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace lsproj {
 
@@ -45,6 +48,10 @@ constexpr double kCoplanar = 1e-24;
 // Reciprocal condition of the quadric's normal equations (in the frame scaled to unit spread) below
 // which the points do not determine a quadric (a ring of points, two lines).
 constexpr double kMinRcond = 1e-10;
+// A fit is kept where its residual variance is at most the cloud's reference times
+// 1 + kResidualTolerance x sqrt(2 / n_eff): that many standard deviations of a chi-square mean
+// square over n_eff points (docs/fit.md, "Per-point scale").
+constexpr double kResidualTolerance = 3.0;
 constexpr int kNewtonSteps = 32;
 constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // The fit is trusted where it has data: the projection must lie within the set's radius in the
@@ -59,6 +66,7 @@ struct Frame {
   Vec3 mu = Vec3::Zero(), u = Vec3::UnitX(), v = Vec3::UnitY(), w = Vec3::UnitZ();
   double s = 0.0;
   double n_eff = 0.0;
+  double var_w = 0.0;   // the set's weighted variance along w
   bool planar = false;  // spans a plane that q is not in: u, v, w are defined
 };
 
@@ -80,6 +88,7 @@ Frame weighted_frame(const FitSet& set) {
   const Vec3 lambda = eig.eigenvalues();  // ascending
   if (!(lambda[2] > 0.0) || !(lambda[1] > kCollinear * lambda[2])) return f;
   f.w = eig.eigenvectors().col(0);
+  f.var_w = std::max(lambda[0], 0.0) * extent * extent;
   f.s = std::sqrt(lambda[2]) * extent;
   if (lambda[0] <= kCoplanar * lambda[2] && std::abs(f.mu.dot(f.w)) <= 1e-12 * f.s) return f;
   f.v = eig.eigenvectors().col(1);
@@ -131,6 +140,16 @@ bool fit_quadric(const FrameMoments& m, Quadric& out) {
   if (!k.allFinite()) return false;
   for (int i = 0; i < 6; ++i) out.k[i] = k[i];
   return true;
+}
+
+// The noise variance the fit's residuals estimate: their weighted mean square, sum a r^2 / c0 with
+// sum a r^2 = sum a z^2 - k . t at the least-squares solution (sum a z^2 = c0 x the set's variance
+// along w), over 1 - 6 / n_eff for the six fitted coefficients.
+double residual_variance(const Frame& f, const FrameMoments& m, const Quadric& qd) {
+  double explained = 0.0;  // k . t, in units of the spread
+  for (int i = 0; i < 6; ++i) explained += qd.k[i] * m.sums.t[i];
+  const double mean_square = std::max(0.0, f.var_w - f.s * f.s * explained / m.sums.s[0]);
+  return mean_square / (1.0 - 6.0 / f.n_eff);
 }
 
 // Closest point of the quadric's surface to (x0, y0, z0): Newton on the squared distance over
@@ -258,6 +277,11 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
     if (std::abs(local_query(f).z) > reach) return mean_projection(q, dir, mean_point);
     return plane_projection(f, reach, q, dir, mean_point);
   }
+  const auto with_residual = [&](SurfaceProjection r) {
+    r.n_eff = f.n_eff;
+    r.residual = residual_variance(f, moments, qd);
+    return r;
+  };
   const Local ql = local_query(f);
   const auto to_offset = [&](double x, double y) {
     return f.mu + f.s * (x * f.u + y * f.v + qd.z(x, y) * f.w);
@@ -272,7 +296,7 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
       y = ql.y;
       if (std::hypot(x, y) > reach) return mean_projection(q, dir, mean_point);
     }
-    return lsp_on(q, to_offset(x, y), normal_at(x, y), FittedSurface::quadric);
+    return with_residual(lsp_on(q, to_offset(x, y), normal_at(x, y), FittedSurface::quadric));
   }
   // DP: z0 + t ez = quadric(x0 + t ex, y0 + t ey), a quadratic in t (units of the spread).
   const double ex = dir->dot(f.u), ey = dir->dot(f.v), ez = dir->dot(f.w);
@@ -282,7 +306,33 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
   double t = 0.0;
   if (!nearest_root(a, b, c, t) || std::hypot(ql.x + t * ex, ql.y + t * ey) > reach)
     return plane_projection(f, reach, q, dir, mean_point);  // the line misses the fitted patch
-  return dp_on(q, *dir, t * f.s, FittedSurface::quadric);
+  return with_residual(dp_on(q, *dir, t * f.s, FittedSurface::quadric));
+}
+
+SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* dir,
+                                          const Vec3& mean_point, const FitScales& scales,
+                                          std::vector<double>& weights) {
+  const auto fits_well = [&](const SurfaceProjection& f) {
+    return f.residual <= scales.reference * (1.0 + kResidualTolerance * std::sqrt(2.0 / f.n_eff));
+  };
+  const SurfaceProjection top = project_onto_quadric(set, q, dir, mean_point);
+  if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_well(top)) return top;
+  weights.resize(set.alpha.size());
+  const double origin[3] = {0.0, 0.0, 0.0};
+  const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
+  SurfaceProjection chosen = top;
+  double h = scales.h;
+  for (int j = 1; j < scales.count; ++j) {
+    h *= std::sqrt(0.5);
+    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
+                                     weights);
+    const SurfaceProjection smaller =
+        project_onto_quadric({set.dx, set.dy, set.dz, weights}, q, dir, mean_point);
+    if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
+    chosen = smaller;
+    if (fits_well(smaller)) break;
+  }
+  return chosen;
 }
 
 }  // namespace lsproj

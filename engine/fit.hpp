@@ -14,6 +14,7 @@
 #include <optional>
 #include <span>
 #include <string_view>
+#include <vector>
 
 namespace lsproj {
 
@@ -27,6 +28,8 @@ struct SurfaceProjection {
                                // DP: the given direction
   double t = 0.0;              // point = q + t * normal (t >= 0 for LSP)
   FittedSurface surface = FittedSurface::mean;
+  double n_eff = 0.0;     // the set's effective size, (sum alpha)^2 / sum alpha^2
+  double residual = 0.0;  // the quadric's residual variance (0 for the plane and the mean)
 };
 
 // The quadric fit of `set` and q's projection onto it: the closest point (Newton from q's foot in
@@ -35,5 +38,17 @@ struct SurfaceProjection {
 // with surface = mean where the set spans no plane. Degenerate sets never give NaN.
 SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const Vec3* direction,
                                        const Vec3& mean_point);
+// The per-point choice of scale: the quadric fit of `set` with its weights (scale h), and, where its
+// residual variance exceeds the cloud's (the surface is not a quadric over the set: an edge, a
+// tight bend), the fit with the weights of h / sqrt(2), h / 2, ... on the same set, the largest one
+// whose residuals the noise explains (docs/fit.md). A function of the set alone, like the fit.
+struct FitScales {
+  int count = 1;           // scales to choose from (1: the fit of the set's own weights)
+  double h = 1.0;          // the scale of the set's weights
+  double reference = 0.0;  // the cloud's median residual variance at h
+};
+SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* direction,
+                                          const Vec3& mean_point, const FitScales& scales,
+                                          std::vector<double>& weights);
 
 }  // namespace lsproj

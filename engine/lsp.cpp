@@ -60,14 +60,17 @@ void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Pr
   out.point = q + m;
 }
 
-void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Projection& out) {
-  if (fit == Fit::mean) return;
-  const SurfaceProjection sp = project_onto_quadric(set, q, dir, out.point);
+void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
+                std::vector<double>& weights, Projection& out) {
+  if (prm.fit == Fit::mean) return;
+  const FitScales scales{prm.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.fit_residual};
+  const SurfaceProjection sp = project_per_point_scale(set, q, dir, out.point, scales, weights);
   if (sp.surface == FittedSurface::mean) return;  // the pass's own p*, n and t stand
   out.point = sp.point;
   out.direction = sp.normal;
   out.t = sp.t;
   out.surface = sp.surface;
+  out.residual = sp.residual;
 }
 
 namespace {
@@ -106,7 +109,7 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
   Projection out;
   auto finish = [&](StopReason why) {  // the returned pass: its set S is the one fitted
     out.stop = why;
-    if (prm.fit != Fit::mean) fit_result(prm.fit, offsets_from(sx, sy, sz, sa, q, s), q, dir, out);
+    if (prm.fit != Fit::mean) fit_result(prm, offsets_from(sx, sy, sz, sa, q, s), q, dir, s.fit_weights, out);
     return out;
   };
   double t = 0.0;

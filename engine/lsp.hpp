@@ -27,6 +27,7 @@ struct PassTrace {
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
   std::vector<double> dx, dy, dz;           // the returned set's offsets from q, for the fit
+  std::vector<double> fit_weights;          // the fit's weights at its smaller scales
   std::vector<double> heaviest;             // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
 };
@@ -38,9 +39,11 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
 // p*, n and t* of one pass from its moments (c relative to q): LSP when dir is null (n = m / |m|,
 // zero where m = 0), DP along the unit vector *dir otherwise. Shared by both evaluations.
 void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir, Projection& out);
-// Replaces the pass's mean result in `out` by the projection onto the surface `fit` makes of the
-// returned set S_K (nothing for Fit::mean). Shared by both evaluations.
-void fit_result(Fit fit, const FitSet& set, const Vec3& q, const Vec3* dir, Projection& out);
+// Replaces the pass's mean result in `out` by the projection onto the surface prm.fit makes of the
+// returned set S_K, at the scale chosen for the point (engine/fit.hpp; nothing for Fit::mean), with
+// `weights` as scratch. Shared by both evaluations.
+void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
+                std::vector<double>& weights, Projection& out);
 // The t that pass_result stores (the same bits), without the point and direction: the passes
 // before the returned one only need it.
 double pass_t(const kernels::Moments& moments, const Vec3* dir);

@@ -22,6 +22,8 @@ std::string validate(const Params& p) {
   if (p.eps && !(std::isfinite(*p.eps) && *p.eps >= 0.0)) return "eps must be a finite number >= 0";
   if (!(std::isfinite(p.eps_factor) && p.eps_factor >= 0.0)) return "eps factor must be a finite number >= 0";
   if (p.max_iters < 1) return "max-iters must be >= 1";
+  if (p.fit_scales && (*p.fit_scales < 1 || *p.fit_scales > kMaxFitScales))
+    return "fit scales must be 1 to " + std::to_string(kMaxFitScales);
   return {};
 }
 
@@ -40,6 +42,7 @@ ResolvedParams resolve(const Params& p, double spacing) {
   r.max_iters = p.max_iters;
   r.min_support = p.min_support.value_or(kFixedMinSupport);
   r.fit = p.fit;
+  r.fit_scales = p.fit == Fit::quadric ? p.fit_scales.value_or(1) : 1;
   return r;
 }
 

@@ -74,6 +74,8 @@ nlohmann::ordered_json params_json(const ResolvedParams& p) {
           {"fit", name_of(p.fit)},
           {"spacing", p.spacing},
           {"noise", p.noise},
+          {"fit_scales", p.fit_scales},
+          {"fit_residual", p.fit_residual},
           {"auto_scale", p.auto_scale}};
 }
 
@@ -86,6 +88,8 @@ ResolvedParams params_from(const nlohmann::json& j) {
   p.fit = parse_fit(j.at("fit").get<std::string>()).value_or(Fit::quadric);
   p.spacing = j.at("spacing").get<double>();
   p.noise = j.at("noise").get<double>();
+  p.fit_scales = j.at("fit_scales").get<int>();
+  p.fit_residual = j.at("fit_residual").get<double>();
   p.auto_scale = j.at("auto_scale").get<bool>();
   return p;
 }

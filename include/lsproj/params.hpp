@@ -35,6 +35,10 @@ struct Params {
   std::optional<std::size_t> min_support;
   // The surface fitted to the final working set: the paper's weighted mean, or a quadric.
   Fit fit = Fit::quadric;
+  // Scales the quadric may choose from per point (h, h / sqrt 2, h / 2, ...: the largest whose fit's
+  // residuals the cloud's noise explains). Unset means automatic: kAutoFitScales where the cloud is
+  // seen, 1 where it is not (the reference residual is measured on the cloud).
+  std::optional<int> fit_scales;
 
   // h = 1, eps = 1e-4, 100 passes, no min-support, the mean: the paper exactly (spec §4).
   static Params paper();
@@ -43,6 +47,8 @@ struct Params {
 // The automatic choices where only the spacing is known (resolve with a spacing, not a cloud).
 constexpr double kFixedScaleFactor = 4.0;
 constexpr std::size_t kFixedMinSupport = 16;
+constexpr int kAutoFitScales = 3;
+constexpr int kMaxFitScales = 8;
 
 // Parameters with every automatic choice made, as the projections use them. Its defaults are the
 // library's where they need no cloud (those of resolve(Params{}, 0): h = 1 stands for the scale).
@@ -54,6 +60,11 @@ struct ResolvedParams {
   Fit fit = Fit::quadric;
   double spacing = 0.0;  // the spacing estimate used (0 when h was given)
   double noise = 0.0;    // the noise estimate the support was chosen for (0 when not estimated)
+  // The quadric's per-point choice of scale (engine/fit.hpp): how many scales (h, h / sqrt 2, h / 2,
+  // ...) it chooses from, 1 for the fit of S_K's own weights, and the cloud's median residual
+  // variance at h that each point's fit is held to (0: not measured, one scale).
+  int fit_scales = 1;
+  double fit_residual = 0.0;
   bool auto_scale = false;
 };
 

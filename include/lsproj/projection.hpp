@@ -28,6 +28,7 @@ struct Projection {
   std::uint64_t support = 0;      // |S| of the set p* was computed on
   StopReason stop = StopReason::converged;
   FittedSurface surface = FittedSurface::mean;  // what the point was projected onto (engine/fit.hpp)
+  double residual = 0.0;  // the quadric's residual variance, an estimate of the noise's (0 otherwise)
 };
 
 // Counts over many projections: stop reasons, fitted surfaces, passes and supports.

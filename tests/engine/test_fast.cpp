@@ -688,9 +688,11 @@ TEST_CASE("min-support at pass 1 denoises where pass 1 used to return the whole 
   CHECK(counters.tightened == 0);
 }
 
-TEST_CASE("fast path = direct for every fit: the quadric on the same S_K, LSP and DP, adversarial clouds") {
+TEST_CASE(
+    "fast path = direct for every fit: the quadric on the same S_K at any scale, LSP and DP, adversarial "
+    "clouds") {
   const auto clouds = adversarial_clouds(3000, 31, 400, 9);
-  std::size_t total = 0, mismatches = 0, quadric = 0;
+  std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0;
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     Cloud q = every_kth(*c, 11);
     q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
@@ -708,10 +710,29 @@ TEST_CASE("fast path = direct for every fit: the quadric on the same S_K, LSP an
         if (fit == Fit::quadric) {
           const auto r = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
           quadric += summarize(r).surfaces[static_cast<int>(FittedSurface::quadric)];
+          // The per-point scale, held to half the median residual so that many points take a
+          // smaller one: both evaluations still fit the same numbers.
+          std::vector<double> residuals;
+          for (const auto& p1 : r)
+            if (p1.surface == FittedSurface::quadric) residuals.push_back(p1.residual);
+          if (residuals.empty()) continue;  // too few points for a quadric at m = 24
+          std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
+          ResolvedParams scaled = prm;
+          scaled.fit_scales = 3;
+          scaled.fit_residual = 0.5 * residuals[residuals.size() / 2];
+          for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
+            const auto cmp = compare(*c, q, scaled, dir);
+            total += cmp.queries;
+            mismatches += cmp.mismatches;
+          }
+          const auto s = project_queries(c->view(), q.view(), scaled, std::nullopt, RunOptions{});
+          for (std::size_t i = 0; i < r.size(); ++i) rescaled += s[i].point != r[i].point;
         }
       }
   }
-  MESSAGE(total << " queries compared, " << quadric << " LSP results on a quadric");
+  MESSAGE(total << " queries compared, " << quadric << " LSP results on a quadric, " << rescaled
+                << " on a smaller scale");
   CHECK(quadric > total / 8);
+  CHECK(rescaled > quadric / 8);
   CHECK(mismatches == 0);
 }
