@@ -142,7 +142,9 @@ TEST_CASE("project: OUT.ply holds x y z nx ny nz t iterations support stop per q
   }
 }
 
-TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any thread count and chunk size") {
+TEST_CASE(
+    "thin: the noise-adaptive defaults, --fit and --fit-scales, the same bytes for any thread count and "
+    "chunk size") {
   const auto dir = temp_dir("cli_fit");
   io::write_cloud(dir + "/s.ply", noisy_sphere(6000, 1.0, 0.02, 5), io::Layout{});
   const std::string in = dir + "/s.ply";
@@ -170,6 +172,17 @@ TEST_CASE("thin: the noise-adaptive defaults and --fit, the same bytes for any t
   CHECK(e["params"]["h"].get<double>() == doctest::Approx(3.0 * e["params"]["spacing"].get<double>()));
   CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit", "cubic", "--quiet"}) == 2);
   CHECK(!exists(dir + "/x.ply"));
+  // The per-point scale: 3 by default with its measured reference; --fit-scales 1 is the one fit.
+  CHECK(r["params"]["fit_scales"] == 3);
+  CHECK(r["params"]["fit_residual"].get<double>() > 0.0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/one.ply", "--fit-scales", "1", "--report", dir + "/one.json",
+                   "--quiet"}) == 0);
+  CHECK(read_json(dir + "/one.json")["params"]["fit_scales"] == 1);
+  CHECK(read_bytes(dir + "/one.ply") != read_bytes(dir + "/a.ply"));
+  for (const char* bad : {"0", "9", "2.5"}) {
+    CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit-scales", bad, "--quiet"}) == 2);
+    CHECK(!exists(dir + "/x.ply"));
+  }
 }
 
 TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {
