@@ -86,6 +86,119 @@ SurfaceProjection per_point(const Set& s, const Vec3& q, const FitScales& scales
 
 }  // namespace
 
+TEST_CASE("quadric fit: points of a known quadric project onto it, at the closest point, in any pose") {
+  KnownQuadric s;
+  s.pose = Eigen::Translation3d(5.0, -3.0, 2.0) * Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized());
+  for (const double lift : {0.0, 0.05, -0.2, 0.4}) {
+    const Vec3 q = s.pose * Vec3(0.1, -0.15, s.height(0.1, -0.15) + lift);
+    const Set set = sample_quadric(s, q, 1.0, 7);
+    const SurfaceProjection p = fit(set, q);
+    CHECK(p.surface == FittedSurface::quadric);
+    CHECK(std::abs(s.residual(p.point)) < 1e-10);
+    // Closest point: q - p* lies along the surface normal there.
+    CHECK((p.point - q).cross(p.normal).norm() < 1e-9);
+    CHECK(std::abs(p.normal.norm() - 1.0) < 1e-12);
+    CHECK((p.point - (q + p.t * p.normal)).norm() < 1e-10);
+    CHECK(p.t >= 0.0);
+  }
+}
+
+TEST_CASE("quadric fit: directed projection meets the quadric along the direction") {
+  KnownQuadric s;
+  s.pose = Eigen::Translation3d(0.0, 1.0, -1.0) * Eigen::AngleAxisd(-0.4, Vec3(0, 1, 1).normalized());
+  const Vec3 q = s.pose * Vec3(0.0, 0.1, 0.3);
+  const Set set = sample_quadric(s, q, 1.0, 8);
+  const Vec3 dir = (s.pose.linear() * Vec3(0.2, -0.1, -1.0)).normalized();
+  const SurfaceProjection p = fit(set, q, &dir);
+  CHECK(p.surface == FittedSurface::quadric);
+  CHECK(std::abs(s.residual(p.point)) < 1e-10);
+  CHECK(((p.point - q) - p.t * dir).norm() < 1e-12);
+  CHECK(p.normal == dir);
+  // A line parallel to the patch misses it: the plane cannot be met either, so the mean's DP.
+  const Vec3 along = s.pose.linear() * Vec3(1, 0, 0);
+  const Vec3 far = s.pose * Vec3(0.0, 0.0, 0.9);
+  const SurfaceProjection miss = fit(sample_quadric(s, far, 1.0, 8), far, &along);
+  CHECK(miss.surface != FittedSurface::quadric);
+  CHECK(miss.point.allFinite());
+}
+
+TEST_CASE("quadric fit: invariant under rigid motions and uniform scaling (x1000, x2^-10, x1e-200, x1e200)") {
+  Random rng(5);
+  Set base;
+  const Vec3 q(0.01, -0.02, 0.03);
+  for (int i = 0; i < 150; ++i) {
+    const double x = rng.uniform(-1, 1), y = rng.uniform(-1, 1);
+    const Vec3 p(x, y, 0.4 * x * x - 0.1 * y * y + 0.02 * rng.normal());
+    const double d = (p - q).norm();
+    base.add(p, q, 1.0 / (1.0 + d * d * d * d));
+  }
+  const SurfaceProjection ref = fit(base, q);
+  REQUIRE(ref.surface == FittedSurface::quadric);
+  const Eigen::Isometry3d motion =
+      Eigen::Translation3d(1e3, -2e3, 5e2) * Eigen::AngleAxisd(2.1, Vec3(-1, 0.5, 2).normalized());
+  for (const double scale : {1.0, 1000.0, std::ldexp(1.0, -10), 1e-200, 1e200}) {
+    Set moved;
+    const Vec3 mq = scale * (motion * q);
+    for (std::size_t i = 0; i < base.alpha.size(); ++i) {
+      const Vec3 p = q + Vec3(base.dx[i], base.dy[i], base.dz[i]);
+      moved.add(scale * (motion * p), mq, base.alpha[i]);
+    }
+    const SurfaceProjection got = fit(moved, mq);
+    const Vec3 expect = scale * (motion * ref.point);
+    CHECK(got.surface == FittedSurface::quadric);
+    CHECK(((got.point - expect) / scale).norm() < 1e-12 * 4e3);  // divided first: 1e200 squared overflows
+    CHECK((got.normal - motion.linear() * ref.normal).norm() < 1e-9);
+    CHECK(std::abs(got.t / scale - ref.t) < 1e-12 * 4e3);
+  }
+}
+
+TEST_CASE("quadric fit: degenerate sets give the plane or the mean, never NaN") {
+  const Vec3 q(0.5, 0.5, 0.1);
+  auto check_finite = [](const SurfaceProjection& p) {
+    CHECK(p.point.allFinite());
+    CHECK(p.normal.allFinite());
+    CHECK(std::isfinite(p.t));
+  };
+  Set one;
+  one.add(Vec3(0.5, 0.5, 0.0), q, 1.0);
+  auto r = fit(one, q);
+  CHECK(r.surface == FittedSurface::mean);
+  CHECK((r.point - Vec3(0.5, 0.5, 0.0)).norm() < 1e-15);
+  check_finite(r);
+
+  Set dups;  // one point 40 times, and 40 points on a line
+  Set line;
+  for (int i = 0; i < 40; ++i) {
+    dups.add(Vec3(1, 2, 3), q, 0.5);
+    line.add(Vec3(0.1 * i, 0.05 * i, 0.0), q, 1.0);
+  }
+  check_finite(r = fit(dups, q));
+  CHECK(r.surface == FittedSurface::mean);
+  check_finite(r = fit(line, q));
+  CHECK(r.surface == FittedSurface::mean);
+
+  Set ring, few;  // a ring of points determines no quadric; 6 points are too few effective points
+  for (int i = 0; i < 64; ++i)
+    ring.add(Vec3(std::cos(i * 0.0981747704), std::sin(i * 0.0981747704), 0.2), Vec3(0.1, 0, 0.25), 1.0);
+  for (int i = 0; i < 6; ++i) few.add(Vec3(i % 3, i / 3, 0.01 * i), q, 1.0);
+  check_finite(r = fit(ring, Vec3(0.1, 0, 0.25)));
+  CHECK(r.surface == FittedSurface::plane);
+  CHECK(std::abs(r.point.z() - 0.2) < 1e-12);
+  check_finite(r = fit(few, q));
+  CHECK(r.surface == FittedSurface::plane);
+
+  Set flat;  // a 2-D cloud with the query in its plane keeps the mean
+  for (int i = 0; i < 100; ++i) flat.add(Vec3(i % 10, i / 10, 0.0), Vec3(4.2, 4.7, 0.0), 1.0);
+  check_finite(r = fit(flat, Vec3(4.2, 4.7, 0.0)));
+  CHECK(r.surface == FittedSurface::mean);
+
+  Set zero;  // weights underflowed to 0
+  for (int i = 0; i < 30; ++i) zero.add(Vec3(i, i * i, 1), q, 0.0);
+  r = project_onto_quadric(zero.view(), q, nullptr, q);
+  check_finite(r);
+  CHECK(r.surface == FittedSurface::mean);
+}
+
 TEST_CASE("quadric fit: its residual variance estimates the noise's") {
   const Vec3 q(0.0, 0.0, 0.05);
   for (const double sigma : {0.001, 0.01, 0.03}) {
