@@ -130,11 +130,10 @@ namespace {
 
 // The support and h from the noise (docs/fit.md): each round estimates the noise with the support
 // the previous one chose; the last choice is applied without a further estimate.
-void choose_support(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                    const Cloud& sample, double spacing, const RunOptions& run, const PageRelease& release,
-                    ResolvedParams& r) {
-  const bool auto_support = !params.min_support;
-  const bool auto_scale = !params.scale && !params.scale_factor;
+// `auto_support` and `auto_scale`: whether the user left m, and h, to the rule.
+void choose_support(const Params& params, bool auto_support, bool auto_scale, const CloudView& cloud,
+                    const SpatialIndex& index, const Cloud& sample, double spacing, const RunOptions& run,
+                    const PageRelease& release, ResolvedParams& r) {
   const auto choose = [&](std::size_t support, double radius) {
     r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
@@ -171,13 +170,16 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index, 4096, release_cloud);
   ResolvedParams r = resolve(params, spacing);
   if (params.fit == Fit::mean) return r;  // the fixed defaults the mean was tuned with (docs/perf-log.md)
-  const Cloud sample = strided_sample(cloud, release);
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
-  if ((auto_support || auto_scale) && spacing > 0.0 && cloud.size() >= 4 * kMaxSupport)
-    choose_support(params, cloud, index, sample, spacing, run, release, r);
-  r.fit_scales = params.fit_scales.value_or(kAutoFitScales);
-  if (r.fit_scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
+  const bool by_noise = (auto_support || auto_scale) && spacing > 0.0 && cloud.size() >= 4 * kMaxSupport;
+  const int scales = params.fit_scales.value_or(kAutoFitScales);
+  if (!by_noise && scales <= 1) return r;  // nothing to measure on a sample
+  const Cloud sample = strided_sample(cloud, release);
+  if (by_noise) choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
+  if (scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
+  // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
+  r.fit_scales = r.fit_residual > 0.0 ? scales : 1;
   return r;
 }
 
