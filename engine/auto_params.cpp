@@ -176,7 +176,8 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   const int scales = params.fit_scales.value_or(kAutoFitScales);
   if (!by_noise && scales <= 1) return r;  // nothing to measure on a sample
   const Cloud sample = strided_sample(cloud, release);
-  if (by_noise) choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
+  if (by_noise)
+    choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
   if (scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
   r.fit_scales = r.fit_residual > 0.0 ? scales : 1;
