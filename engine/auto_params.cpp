@@ -15,9 +15,10 @@ namespace {
 constexpr std::size_t kSample = 2048;      // points whose self-projection measures the noise
 constexpr std::size_t kFirstSupport = 64;  // the support of the first noise estimate
 constexpr std::size_t kMinSupport = 32, kMaxSupport = 512;
-constexpr double kSupportScale = 36.0;  // m = kSupportScale (1 + noise / spacing)^3
-constexpr double kRadiusToScale = 0.7;  // h over the distance to the m-th nearest point
-constexpr int kRounds = 3;              // noise estimates, each followed by a choice of support
+constexpr double kSupportScale = 36.0;      // m = kSupportScale (1 + noise / spacing)^3 ...
+constexpr double kLowNoiseSupport = 200.0;  // ... + kLowNoiseSupport x (1 - x)^2 below 1 spacing
+constexpr double kRadiusToScale = 0.7;      // h over the distance to the m-th nearest point
+constexpr int kRounds = 3;                  // noise estimates, each followed by a choice of support
 // Past the largest support, h = kRadiusToScale x the radius x (1 + kWidening (x - kWidenFrom)) for
 // an estimate of x spacings, at most kMaxWidening.
 constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
@@ -112,8 +113,11 @@ double residual_reference(const CloudView& cloud, const SpatialIndex& index, con
 std::size_t support_for_noise(double noise_spacings) {
   const double x = std::isfinite(noise_spacings) ? std::max(noise_spacings, 0.0) : 0.0;
   // Fitted to the best fixed supports of the thinning benchmark (docs/fit.md): 64 at 0.25 spacings
-  // of noise, 256 at 1, on a 1M-point camel.
-  const double m = kSupportScale * (1.0 + x) * (1.0 + x) * (1.0 + x);
+  // of noise, 256 at 1, on a 1M-point camel; with the per-point scale, which shrinks the fit where a
+  // large support crosses an edge, 96 and 144 at 0.25 and 0.5 spacings did better on five of six
+  // shapes, hence the second term, which is gone by 1 spacing and 0 for a clean scan.
+  const double low_noise = x < 1.0 ? kLowNoiseSupport * x * (1.0 - x) * (1.0 - x) : 0.0;
+  const double m = kSupportScale * (1.0 + x) * (1.0 + x) * (1.0 + x) + low_noise;
   const double rounded = 16.0 * std::round(std::min(m, static_cast<double>(kMaxSupport)) / 16.0);
   return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
 }

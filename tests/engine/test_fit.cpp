@@ -271,6 +271,11 @@ TEST_CASE("quadric thinning denoises a curved scan better than the mean on the s
 
 TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice follows the units") {
   CHECK(support_for_noise(0.0) == 32);
+  // 36 (1 + x)^3, and below 1 spacing + 200 x (1 - x)^2 (docs/fit.md), rounded to 16.
+  CHECK(support_for_noise(0.25) == 96);
+  CHECK(support_for_noise(0.5) == 144);
+  CHECK(support_for_noise(1.0) == 288);
+  CHECK(support_for_noise(2.0) == 512);
   CHECK(support_for_noise(1e9) == 512);
   CHECK(support_for_noise(std::nan("")) == 32);
   for (double x = 0; x < 8; x += 0.25) CHECK(support_for_noise(x + 0.25) >= support_for_noise(x));
