@@ -1,6 +1,9 @@
 // The head of a benchmark's JSON record under perf/results/: what ran, on which code, when, on how
-// many threads. The commit comes from LSPROJ_COMMIT (the scripts set it from git).
+// many threads, and the kernels' instruction set (a job's speed against a peer's differs between
+// AVX2 and AVX-512 machines). The commit comes from LSPROJ_COMMIT (the scripts set it from git).
 #pragma once
+
+#include "kernels/weights.hpp"
 
 #include <tbb/info.h>
 #include <nlohmann/json.hpp>
@@ -40,8 +43,13 @@ inline nlohmann::ordered_json record_head(const std::string& benchmark, int argc
   std::string command = "perf/" + benchmark;
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   const char* commit = std::getenv("LSPROJ_COMMIT");
-  return {{"benchmark", benchmark}, {"command", command},   {"commit", commit ? commit : "unknown"},
-          {"date", now_utc()},      {"machine", machine()}, {"threads", tbb::info::default_concurrency()}};
+  return {{"benchmark", benchmark},
+          {"command", command},
+          {"commit", commit ? commit : "unknown"},
+          {"date", now_utc()},
+          {"machine", machine()},
+          {"kernels", kernels::kernel_isa()},
+          {"threads", tbb::info::default_concurrency()}};
 }
 
 // Writes the record: the head, then `rows` (the benchmark's numbers) under "rows".
