@@ -289,17 +289,10 @@ Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::si
         " (--memory; default 90 % of physical memory); only the fast path of thin and project runs out " +
         "of core: the smallest budget that works here is --memory " +
         std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
-  timer.time("index", [&] {
-    if (!c.exact) p.index.emplace(build_index(cloud.view(), c.run));
-  });
-  timer.time("spacing", [&] {
-    if (p.index) {
-      p.params = resolve(c.params, cloud.view(), *p.index, c.run);
-    } else {  // --exact: the defaults' estimates still read an index, built for them alone
-      const SpatialIndex estimates = build_index(cloud.view(), c.run);
-      p.params = resolve(c.params, cloud.view(), estimates, c.run);
-    }
-  });
+  // --exact needs the index too: the defaults' estimates read it, and the direct evaluation runs on
+  // its points (in its order, which the fast path's sets keep).
+  timer.time("index", [&] { p.index.emplace(build_index(cloud.view(), c.run)); });
+  timer.time("spacing", [&] { p.params = resolve(c.params, cloud.view(), *p.index, c.run); });
   return p;
 }
 

@@ -89,9 +89,9 @@ std::string gigabytes(std::size_t bytes);
 inline constexpr double kDefaultMemoryShare = 0.9;
 Common common_from(const Args& a);
 
-// The stages between reading and projecting, shared by the commands that project: the fast path's
-// index (none with --exact) and the parameters resolved against the cloud, whose estimates reuse
-// that index when there is one.
+// The stages between reading and projecting, shared by the commands that project: the cloud's index
+// (with --exact too: the direct evaluation runs on its points) and the parameters resolved against
+// the cloud, whose estimates reuse that index.
 struct Prepared {
   std::optional<SpatialIndex> index;
   ResolvedParams params;

@@ -38,9 +38,7 @@ int run_register(const Args& a) {
     auto t = load_nonempty(target_path, c.chunk);
     return std::pair(std::move(s), std::move(t));
   });
-  Common for_target = c;
-  for_target.exact = c.exact || o.pairing == Correspondence::closest_point;  // no LSP index needed then
-  const Prepared prep = prepare(target.cloud, for_target, timer);
+  const Prepared prep = prepare(target.cloud, c, timer);
   const IcpResult r = timer.time("project", [&] {
     return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, c.run,
                         prep.index_or_null());

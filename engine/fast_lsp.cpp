@@ -141,7 +141,7 @@ class FastQuery {
       kept_ = s_.ball.size();
     }
     counters_.certified_decisions += 2;
-    sort_by_index(s_, heaviest ? -1.0 : lim_hi);  // S2: without the ball's edge beyond it
+    gather_in_index_order(s_, heaviest ? -1.0 : lim_hi);  // S2: without the ball's edge beyond it
     gathered_ = true;
     pass_result(set_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;

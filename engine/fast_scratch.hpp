@@ -46,11 +46,24 @@ struct FastCounters {
 struct FastScratch {
   struct Candidate {
     double alpha, dx, dy, dz;  // weight and p_i - q
-    std::uint32_t index;       // original index, the key of S2's sort
   };
-  std::vector<Candidate> ball;                  // the gathered ball
-  std::vector<std::uint64_t> keys, keys_spare;  // the sort by index's keys and their other half
-  std::vector<std::uint32_t> radix_counts;
+  // The entries one leaf added to the ball, in the leaf's (the index's) order.
+  struct BallRun {
+    std::uint32_t leaf_begin;    // the leaf's first position in the index: the runs' sort key
+    std::uint32_t first, count;  // where its entries lie in `ball`
+  };
+  std::vector<Candidate> ball;     // the gathered ball, leaf by leaf
+  std::vector<BallRun> ball_runs;  // one per leaf that added entries
+  // Records the entries added to the ball since `first` as the run of the leaf starting at `begin`.
+  void end_run(std::size_t leaf_begin, std::size_t first) {
+    if (ball.size() > first)
+      ball_runs.push_back({static_cast<std::uint32_t>(leaf_begin), static_cast<std::uint32_t>(first),
+                           static_cast<std::uint32_t>(ball.size() - first)});
+  }
+  void clear_ball() {
+    ball.clear();
+    ball_runs.clear();
+  }
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel
   // writes (kernels/far_field.hpp).
   struct FarRows {
@@ -74,7 +87,7 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;    // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
-  std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, by original index: offsets and weights
+  std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, in the index's order: offsets and weights
   std::vector<double> heaviest;     // the m largest weights (a min-heap) of the min-support set
   std::vector<double> fit_weights;  // the fit's weights at its smaller scales
   std::vector<std::uint32_t> stack;

@@ -75,9 +75,9 @@ void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, con
 
 namespace {
 
-// The returned set as offsets from q (the fit's input) in the cloud's order, which the fast path
-// sorts its set into, so both evaluations fit the same numbers in the same order and give the
-// same bits.
+// The returned set as offsets from q (the fit's input) in the cloud's order. The scheduler runs the
+// direct evaluation on the index's points, whose order the fast path's sets keep, so both
+// evaluations fit the same numbers in the same order and give the same bits.
 FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                     std::span<const double> alpha, const Vec3& q, DirectScratch& s) {
   const std::size_t n = x.size();

@@ -300,7 +300,7 @@ class PassOneBounds {
   }
 
   void clear_scratch() {
-    s_.ball.clear();
+    s_.clear_ball();
     s_.far.clear();
     s_.far_rows.resize(0);
   }
@@ -356,7 +356,6 @@ class PassOneBounds {
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
     // Every point is written and only the kept advance (no branch to mispredict at the edge);
     // locals, so that the writes do not make every iteration reload them.
-    const std::uint32_t* order = index_.order().data() + nd.begin;
     const double* alpha = s_.alpha.data();
     const double edge = edge_alpha_, qx = q_[0], qy = q_[1], qz = q_[2];
     std::vector<FastScratch::Candidate>& ball = s_.ball;
@@ -365,10 +364,11 @@ class PassOneBounds {
     FastScratch::Candidate* out = ball.data() + first;
     std::size_t kept = 0;
     for (std::size_t k = 0; k < count; ++k) {
-      out[kept] = {alpha[k], x[k] - qx, y[k] - qy, z[k] - qz, order[k]};
+      out[kept] = {alpha[k], x[k] - qx, y[k] - qy, z[k] - qz};
       kept += alpha[k] >= edge;
     }
     ball.resize(first + kept);
+    s_.end_run(nd.begin, first);
   }
 
   // A block plan's near leaves: those beyond the ball in single precision where it is available.

@@ -3,55 +3,39 @@
 #include "engine/bound_math.hpp"
 
 #include <algorithm>
-#include <array>
-#include <bit>
 #include <functional>
 #include <utility>
 
 namespace lsproj {
 namespace detail {
 
-std::size_t sort_by_index(FastScratch& s, double above) {
-  // Keys (index << 32 | position) sorted by the bits in which the indices differ, in at most three
-  // passes of at most 11 bits (2048 counters); then the entries gathered in that order into the
-  // set's columns.
-  const std::vector<FastScratch::Candidate>& ball = s.ball;
-  std::vector<std::uint64_t>& keys = s.keys;
-  std::vector<std::uint64_t>& spare = s.keys_spare;
-  keys.resize(ball.size());
+std::size_t gather_in_index_order(FastScratch& s, double above) {
+  // Each leaf's entries are in the index's order already, and leaves hold disjoint ranges of it:
+  // ordering the runs by their leaves' first positions orders the set.
+  std::sort(s.ball_runs.begin(), s.ball_runs.end(),
+            [](const FastScratch::BallRun& a, const FastScratch::BallRun& b) {
+              return a.leaf_begin < b.leaf_begin;
+            });
+  const std::size_t size = s.ball.size();
+  s.set_dx.resize(size);
+  s.set_dy.resize(size);
+  s.set_dz.resize(size);
+  s.set_alpha.resize(size);
   std::size_t n = 0;
-  std::uint32_t differ = 0;
-  for (std::size_t k = 0; k < ball.size(); ++k) {  // no branch: a dropped key is overwritten
-    keys[n] = std::uint64_t{ball[k].index} << 32 | k;
-    differ |= ball[k].index ^ ball[0].index;
-    n += ball[k].alpha > above;
-  }
-  keys.resize(n);
-  spare.resize(n);
-  const int bits = differ == 0 ? 0 : std::bit_width(differ);
-  const int passes = (bits + 10) / 11, width = passes == 0 ? 0 : (bits + passes - 1) / passes;
-  const std::uint64_t mask = (std::uint64_t{1} << width) - 1;
-  auto& count = s.radix_counts;
-  for (int pass = 0; pass < passes && n > 1; ++pass) {
-    const int shift = 32 + pass * width;
-    count.assign(std::size_t{1} << width, 0);
-    for (const std::uint64_t key : keys) ++count[(key >> shift) & mask];
-    std::uint32_t total = 0;
-    for (auto& c : count) total += std::exchange(c, total);
-    for (const std::uint64_t key : keys) spare[count[(key >> shift) & mask]++] = key;
-    keys.swap(spare);
+  for (const FastScratch::BallRun& run : s.ball_runs) {
+    const FastScratch::Candidate* c = s.ball.data() + run.first;
+    for (std::uint32_t k = 0; k < run.count; ++k) {  // no branch: a dropped entry is overwritten
+      s.set_dx[n] = c[k].dx;
+      s.set_dy[n] = c[k].dy;
+      s.set_dz[n] = c[k].dz;
+      s.set_alpha[n] = c[k].alpha;
+      n += c[k].alpha > above;
+    }
   }
   s.set_dx.resize(n);
   s.set_dy.resize(n);
   s.set_dz.resize(n);
   s.set_alpha.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto& c = ball[keys[k] & 0xffffffffu];
-    s.set_dx[k] = c.dx;
-    s.set_dy[k] = c.dy;
-    s.set_dz[k] = c.dz;
-    s.set_alpha[k] = c.alpha;
-  }
   return n;
 }
 
@@ -120,15 +104,16 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
       },
       [&] { return heap.size() < m ? -1.0 : heap.front(); });
   const double mth = heap.front();
-  s.ball.clear();
+  s.clear_ball();
   const std::size_t limit = index.size() / 4;
   descend(
       [&](const IndexNode& nd, std::size_t count) {
-        const std::uint32_t* order = index.order().data() + nd.begin;
+        const std::size_t first = s.ball.size();
         for (std::size_t k = 0; k < count; ++k)
           if (s.alpha[k] >= mth)
             s.ball.push_back({s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
-                              pts.z[nd.begin + k] - q[2], order[k]});
+                              pts.z[nd.begin + k] - q[2]});
+        s.end_run(nd.begin, first);
       },
       [&] { return s.ball.size() > limit ? std::numeric_limits<double>::infinity() : mth; });
   return s.ball.size() <= limit;

@@ -19,13 +19,14 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
 
 namespace detail {
 
-// The ball's entries heavier than `above`, sorted by original index (a radix sort) into the set's
-// columns; returns how many. The order every later step keeps is a function of the set alone, so
-// neither the walk that gathered it (a block plan, a refinement) nor the thread count nor the
-// memory budget changes a bit of the result.
-std::size_t sort_by_index(FastScratch& s, double above);
-// The first n entries of the set's columns. The fit reads them in this order, the cloud's: the
-// direct evaluation hands the fit its set in that order too, so both give the same bits.
+// The ball's entries heavier than `above`, in the index's order (that of its reordered points), into
+// the set's columns; returns how many. The order every later step keeps is a function of the set
+// alone (the tree is a function of the points), so neither the walk that gathered it (a block plan,
+// a refinement) nor the thread count nor the memory budget changes a bit of the result.
+std::size_t gather_in_index_order(FastScratch& s, double above);
+// The first n entries of the set's columns. The fit reads them in this order, the index's: the
+// direct evaluation runs on the index's points and hands the fit its set in that order too, so
+// both give the same bits.
 FitSet set_of(const FastScratch& s, std::size_t n);
 // Moments of the first n entries of the set, relative to q.
 kernels::Moments set_moments(const FastScratch& s, std::size_t n);

@@ -96,8 +96,12 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   const std::size_t n = queries.size();
   if (n == 0) return;
   if (cloud.size() == 0) throw std::invalid_argument("cannot project onto an empty cloud");
+  // The direct evaluation too runs on the index's points: its sets are then in the order the fast
+  // path gathers them in, so both give the same bits (engine/s2_ball.hpp).
   std::optional<SpatialIndex> own_index;
-  if (!options.exact && !index) index = &own_index.emplace(build_index(cloud, options));
+  if (!index) index = &own_index.emplace(build_index(cloud, options));
+  const CloudView points = index->points();
+  const bool fast = !options.exact;
   std::optional<Vec3> unit;
   if (direction) {
     const double len = direction->norm();
@@ -118,7 +122,7 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   // With eps > 0 pass 1 needs the far field tightly, and nearby queries share its partition:
   // groups of kGroup Morton-consecutive queries get one plan (results do not depend on it).
   constexpr std::size_t kGroup = 32;
-  const bool plans = index && params.eps > 0.0;
+  const bool plans = fast && params.eps > 0.0;
   tbb::enumerable_thread_specific<Scratch> scratch;
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
@@ -138,10 +142,10 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
         }
         build_block_plan(*index, lo, hi, params.h, s.plan);
       }
-      if (!index || !project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, s.result, s.counters,
-                                  plans ? &s.plan : nullptr))
-        s.result = unit ? project_dp_direct(cloud, q, *unit, params, s.direct)
-                        : project_lsp_direct(cloud, q, params, s.direct);
+      if (!fast || !project_fast(*index, q, unit ? &*unit : nullptr, params, s.fast, s.result, s.counters,
+                                 plans ? &s.plan : nullptr))
+        s.result = unit ? project_dp_direct(points, q, *unit, params, s.direct)
+                        : project_lsp_direct(points, q, params, s.direct);
       take(i, s.result);
     }
     const std::size_t now_done = done.fetch_add(range.size()) + range.size();

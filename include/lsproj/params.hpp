@@ -74,7 +74,7 @@ std::string validate(const Params& params);
 struct RunOptions {
   int threads = 0;               // 0: all hardware threads
   std::size_t block_size = 256;  // queries per task
-  bool exact = false;            // the direct evaluation for every query (no index, no bounds)
+  bool exact = false;            // the direct evaluation for every query (on the index's points, no bounds)
   // Called about twice a second with (queries done, total), never concurrently, and once at the end.
   std::function<void(std::size_t, std::size_t)> progress;
 };

@@ -1,5 +1,6 @@
 // The certified fast path against the direct evaluation (the oracle): equal passes, support and
 // stop reason for every query, coordinates within 1e-12 of the bounding-box diagonal.
+#include "engine/auto_params.hpp"
 #include "engine/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/params.hpp"
@@ -505,6 +506,38 @@ TEST_CASE("fast path and direct: the same bits on every instruction set this CPU
     }
   }
   REQUIRE(kernels::use_kernel_isa(before));
+}
+
+TEST_CASE("fast path and direct: the same bits where both end on a later pass's set") {
+  // Both evaluations hand every set on in the index's order: pass 2 on, their sums, the fit and the
+  // per-point scale's choices are the same operations on the same numbers.
+  const Cloud c = noisy_wave(6000, 0.1, 0.004, 47);
+  const Cloud q = every_kth(c, 3);
+  const SpatialIndex index(c.view());
+  const ResolvedParams automatic = resolve(Params{}, c.view(), index, RunOptions{});
+  REQUIRE(automatic.fit_scales > 1);
+  ResolvedParams mean = automatic;
+  mean.fit = Fit::mean;
+  for (const auto& prm : {automatic, mean}) {
+    for (const auto& dir : {std::optional<Vec3>{}, std::optional<Vec3>{Vec3(0.3, -0.2, 1.0)}}) {
+      RunOptions exact;
+      exact.exact = true;
+      const auto a = project_queries(c.view(), q.view(), prm, dir, exact, &index);
+      FastCounters counters;
+      const auto b = project_queries(c.view(), q.view(), prm, dir, RunOptions{}, &index, &counters);
+      std::size_t later = 0, same = 0;
+      for (std::size_t i = 0; i < q.size(); ++i) {
+        if (a[i].iterations < 2) continue;
+        ++later;
+        same += a[i].point == b[i].point && a[i].direction == b[i].direction && a[i].t == b[i].t &&
+                a[i].iterations == b[i].iterations && a[i].support == b[i].support &&
+                a[i].surface == b[i].surface;
+      }
+      CHECK(later == q.size());
+      CHECK(same == later);
+      CHECK(counters.fallbacks + counters.direct_by_cost < q.size() / 10);  // the fast path answered
+    }
+  }
 }
 
 TEST_CASE("block expansions hold the exact sums of their nodes for every query of the block") {

@@ -1,3 +1,4 @@
+#include "engine/index.hpp"
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -269,11 +270,13 @@ TEST_CASE("thinning reads the original cloud and moves points towards the surfac
   CHECK(stats.count() == c.size());
   double before = 0, after = 0;
   DirectScratch s;
+  // The direct evaluation runs on the index's points (their order is the sets' order).
+  const SpatialIndex index(original.view());
   for (std::size_t i = 0; i < c.size(); ++i) {
     before += distance_to_sphere(original.point(i), 1.0);
     after += distance_to_sphere(c.point(i), 1.0);
     if (i % 101 == 0) {  // each projection is of the unmodified cloud
-      const auto r = project_lsp_direct(original.view(), original.point(i), prm, s);
+      const auto r = project_lsp_direct(index.points(), original.point(i), prm, s);
       CHECK((r.point - c.point(i)).norm() == 0.0);
     }
   }
