@@ -123,10 +123,26 @@ FrameMoments frame_moments(const FitSet& set, const Frame& f) {
   return m;
 }
 
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+// Whether the normal matrix is well enough conditioned: Eigen's estimate of its reciprocal 1-norm
+// condition number above kMinRcond. That estimate takes about ten triangular solves; it is at least
+// 1 / (|A|_1 |L^-T|_1 |L^-1|_1) with A = L L^T (the estimator's norm of A^-1 is a lower bound of the
+// true one, which that product bounds from above), a bound that one inversion of the 6 x 6 factor
+// gives: where the bound clears kMinRcond, the estimate does too, and is not needed.
+bool well_conditioned(const Mat6& normal, const Eigen::LLT<Mat6>& llt) {
+  const double norm_a = normal.cwiseAbs().colwise().sum().maxCoeff();
+  const Mat6 inv_l = llt.matrixL().solve(Mat6::Identity());
+  const double norm_inv_l = inv_l.cwiseAbs().colwise().sum().maxCoeff();   // |L^-1|_1
+  const double norm_inv_lt = inv_l.cwiseAbs().rowwise().sum().maxCoeff();  // |L^-T|_1 = |L^-1|_inf
+  const double lower = 1.0 / (norm_a * norm_inv_l * norm_inv_lt);
+  if (lower > kMinRcond * (1 + 1e-6)) return true;  // the pad covers the bound's own rounding
+  return llt.rcond() > kMinRcond;
+}
+
 // Solves the quadric's normal equations; false where they are ill-conditioned.
 bool fit_quadric(const FrameMoments& m, Quadric& out) {
-  using Mat6 = Eigen::Matrix<double, 6, 6>;
-  using Vec6 = Eigen::Matrix<double, 6, 1>;
   // Entry (i, j) is the moment of phi_i phi_j, phi = (1, x, y, xx, xy, yy): an index into s.
   static constexpr int kEntry[6][6] = {{0, 1, 2, 3, 4, 5},    {1, 3, 4, 6, 7, 8},    {2, 4, 5, 7, 8, 9},
                                        {3, 6, 7, 10, 11, 12}, {4, 7, 8, 11, 12, 13}, {5, 8, 9, 12, 13, 14}};
@@ -135,7 +151,7 @@ bool fit_quadric(const FrameMoments& m, Quadric& out) {
     for (int j = 0; j < 6; ++j) normal(i, j) = m.sums.s[kEntry[i][j]];
   const Vec6 rhs = Eigen::Map<const Vec6>(m.sums.t);
   const Eigen::LLT<Mat6> llt(normal);
-  if (llt.info() != Eigen::Success || !(llt.rcond() > kMinRcond)) return false;
+  if (llt.info() != Eigen::Success || !well_conditioned(normal, llt)) return false;
   const Vec6 k = llt.solve(rhs);
   if (!k.allFinite()) return false;
   for (int i = 0; i < 6; ++i) out.k[i] = k[i];

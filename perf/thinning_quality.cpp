@@ -21,9 +21,10 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
 #include <tbb/info.h>
-#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_for.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -48,6 +49,10 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+struct Error {
+  double mean = 0.0, median = 0.0, top1_share = 0.0;
+};
+
 // Exact distances to the true surface.
 class Scorer {
  public:
@@ -62,19 +67,33 @@ class Scorer {
     tree_.insert(triangles_.begin(), triangles_.end());
     tree_.accelerate_distance_queries();
   }
-  // Mean distance of the points to the mesh over its diagonal.
-  double error(const std::vector<Vec3>& pts) const {
-    const double sum = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, pts.size()), 0.0,
-        [&](const tbb::blocked_range<std::size_t>& r, double acc) {
+  // Distances of the points to the mesh over its diagonal: their mean (the score), median, and the
+  // share of the total that the farthest 1 % of the points hold (where the error comes from).
+  Error error(const std::vector<Vec3>& pts) const {
+    std::vector<double> d(pts.size());
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, pts.size()), [&](const tbb::blocked_range<std::size_t>& r) {
           for (std::size_t i = r.begin(); i < r.end(); ++i)
-            acc += std::sqrt(tree_.squared_distance(K::Point_3(pts[i].x(), pts[i].y(), pts[i].z())));
-          return acc;
-        },
-        std::plus<>());
-    return sum / static_cast<double>(pts.size()) / diagonal_;
+            d[i] =
+                std::sqrt(tree_.squared_distance(K::Point_3(pts[i].x(), pts[i].y(), pts[i].z()))) / diagonal_;
+        });
+    Error e;
+    if (d.empty()) return e;
+    double sum = 0.0;
+    for (const double v : d) sum += v;  // in order: the same bits for any thread count
+    e.mean = sum / static_cast<double>(d.size());
+    const auto top =
+        d.begin() + static_cast<std::ptrdiff_t>(d.size() - std::max<std::size_t>(1, d.size() / 100));
+    std::nth_element(d.begin(), top, d.end());
+    double top_sum = 0.0;
+    for (auto it = top; it != d.end(); ++it) top_sum += *it;
+    e.top1_share = sum > 0.0 ? top_sum / sum : 0.0;
+    const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+    std::nth_element(d.begin(), mid, top);
+    e.median = *mid;
+    return e;
   }
-  double error(const Cloud& c) const {
+  Error error(const Cloud& c) const {
     std::vector<Vec3> pts(c.size());
     for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c.point(i);
     return error(pts);
@@ -90,7 +109,8 @@ class Scorer {
 
 struct Result {
   std::string method, setting;
-  double seconds = 0, error = 0;
+  double seconds = 0;
+  Error error;
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();
 };
 
@@ -195,8 +215,8 @@ int main(int argc, char** argv) {
     doc["rows"] = rows;
     std::ofstream(opt["json"]) << doc.dump(1) << "\n";
   };
-  std::printf("%-12s %5s %-32s %-22s %9s %11s %10s\n", "shape", "noise", "method", "setting", "seconds",
-              "points/s", "error");
+  std::printf("%-12s %5s %-32s %-22s %9s %11s %10s %10s %6s\n", "shape", "noise", "method", "setting",
+              "seconds", "points/s", "error", "median", "top1%");
   for (const auto& shape : split(opt["shapes"], ',')) {
     const perf::Mesh mesh =
         perf::read_off(opt["shapes"].empty() ? "" : std::string(argv[1]) + "/" + shape + ".off");
@@ -215,15 +235,18 @@ int main(int argc, char** argv) {
 #endif
       for (const auto& r : results) {
         const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
-        std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e\n", shape.c_str(), level.c_str(),
-                    r.method.c_str(), r.setting.c_str(), r.seconds, pps, r.error);
+        std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e %10.3e %6.3f\n", shape.c_str(), level.c_str(),
+                    r.method.c_str(), r.setting.c_str(), r.seconds, pps, r.error.mean, r.error.median,
+                    r.error.top1_share);
         rows.push_back({{"shape", shape},
                         {"noise_spacings", k},
                         {"method", r.method},
                         {"setting", r.setting},
                         {"seconds", r.seconds},
                         {"points_per_second", pps},
-                        {"error", r.error},
+                        {"error", r.error.mean},
+                        {"error_median", r.error.median},
+                        {"error_top1_share", r.error.top1_share},
                         {"extra", r.extra}});
       }
       std::fflush(stdout);
