@@ -125,9 +125,10 @@ class FastQuery {
     if (weight(r2_, scale_) >= lim_lo) return Verdict::undecided;  // cannot happen: r2 holds the largest S2
     std::size_t kept_at_most = 0;
     kept_ = 0;
-    for (const auto& c : s_.ball) {
-      kept_ += c.alpha > lim_hi;
-      kept_at_most += c.alpha >= lim_lo;
+    const double* alpha = s_.ball.alpha.data();
+    for (std::size_t k = 0; k < s_.ball.size; ++k) {
+      kept_ += alpha[k] > lim_hi;
+      kept_at_most += alpha[k] >= lim_lo;
     }
     const bool ambiguous = kept_at_most > kept_;  // some weight within [lim_lo, lim_hi]
     const bool heaviest = kept_at_most < prm_.min_support;
@@ -138,7 +139,7 @@ class FastQuery {
       ++counters_.heaviest;
       if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
         return leave_to_direct(), Verdict::direct;
-      kept_ = s_.ball.size();
+      kept_ = s_.ball.size;
     }
     counters_.certified_decisions += 2;
     gather_in_index_order(s_, heaviest ? -1.0 : lim_hi);  // S2: without the ball's edge beyond it

@@ -5,6 +5,7 @@
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -44,24 +45,46 @@ struct FastCounters {
 
 // Reusable per-thread buffers (no allocation once they are large enough).
 struct FastScratch {
-  struct Candidate {
-    double alpha, dx, dy, dz;  // weight and p_i - q
+  // The gathered ball, leaf by leaf: weights and offsets p_i - q in columns (the counts over the
+  // weights vectorise). The columns only grow; the first `size` entries are the ball.
+  struct Ball {
+    std::vector<double> alpha, dx, dy, dz;
+    std::size_t size = 0;
+    // Room for n more entries past `size`; returns the first of them.
+    std::size_t reserve_more(std::size_t n) {
+      if (alpha.size() < size + n) {
+        const std::size_t grown = std::max(2 * alpha.size(), size + n);
+        alpha.resize(grown);
+        dx.resize(grown);
+        dy.resize(grown);
+        dz.resize(grown);
+      }
+      return size;
+    }
+    void push_back(double a, double x, double y, double z) {
+      reserve_more(1);
+      alpha[size] = a;
+      dx[size] = x;
+      dy[size] = y;
+      dz[size] = z;
+      ++size;
+    }
   };
   // The entries one leaf added to the ball, in the leaf's (the index's) order.
   struct BallRun {
     std::uint32_t leaf_begin;    // the leaf's first position in the index: the runs' sort key
     std::uint32_t first, count;  // where its entries lie in `ball`
   };
-  std::vector<Candidate> ball;     // the gathered ball, leaf by leaf
+  Ball ball;
   std::vector<BallRun> ball_runs;  // one per leaf that added entries
   // Records the entries added to the ball since `first` as the run of the leaf starting at `begin`.
   void end_run(std::size_t leaf_begin, std::size_t first) {
-    if (ball.size() > first)
+    if (ball.size > first)
       ball_runs.push_back({static_cast<std::uint32_t>(leaf_begin), static_cast<std::uint32_t>(first),
-                           static_cast<std::uint32_t>(ball.size() - first)});
+                           static_cast<std::uint32_t>(ball.size - first)});
   }
   void clear_ball() {
-    ball.clear();
+    ball.size = 0;
     ball_runs.clear();
   }
   // The far nodes bounded for the current query, one row each, in the columns the bound kernel

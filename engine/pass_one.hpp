@@ -96,7 +96,7 @@ class PassOneBounds {
 
   // Exact once nothing is bounded and no leaf is held in single precision.
   bool exact() const { return s_.far.empty() && single_.leaves().empty(); }
-  bool overflowed() const { return s_.ball.size() > ball_limit_; }
+  bool overflowed() const { return s_.ball.size > ball_limit_; }
 
   // Opens up to `count` of the widest far nodes; false when nothing is left to open. With no far
   // node left, the leaves held in single precision are weighed again in double.
@@ -358,16 +358,19 @@ class PassOneBounds {
     // locals, so that the writes do not make every iteration reload them.
     const double* alpha = s_.alpha.data();
     const double edge = edge_alpha_, qx = q_[0], qy = q_[1], qz = q_[2];
-    std::vector<FastScratch::Candidate>& ball = s_.ball;
-    const std::size_t first = ball.size();
-    ball.resize(first + count);
-    FastScratch::Candidate* out = ball.data() + first;
+    FastScratch::Ball& ball = s_.ball;
+    const std::size_t first = ball.reserve_more(count);
+    double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
+           *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
     std::size_t kept = 0;
     for (std::size_t k = 0; k < count; ++k) {
-      out[kept] = {alpha[k], x[k] - qx, y[k] - qy, z[k] - qz};
+      out_alpha[kept] = alpha[k];
+      out_x[kept] = x[k] - qx;
+      out_y[kept] = y[k] - qy;
+      out_z[kept] = z[k] - qz;
       kept += alpha[k] >= edge;
     }
-    ball.resize(first + kept);
+    ball.size = first + kept;
     s_.end_run(nd.begin, first);
   }
 

@@ -16,20 +16,20 @@ std::size_t gather_in_index_order(FastScratch& s, double above) {
             [](const FastScratch::BallRun& a, const FastScratch::BallRun& b) {
               return a.leaf_begin < b.leaf_begin;
             });
-  const std::size_t size = s.ball.size();
-  s.set_dx.resize(size);
-  s.set_dy.resize(size);
-  s.set_dz.resize(size);
-  s.set_alpha.resize(size);
+  const FastScratch::Ball& b = s.ball;
+  s.set_dx.resize(b.size);
+  s.set_dy.resize(b.size);
+  s.set_dz.resize(b.size);
+  s.set_alpha.resize(b.size);
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
-    const FastScratch::Candidate* c = s.ball.data() + run.first;
-    for (std::uint32_t k = 0; k < run.count; ++k) {  // no branch: a dropped entry is overwritten
-      s.set_dx[n] = c[k].dx;
-      s.set_dy[n] = c[k].dy;
-      s.set_dz[n] = c[k].dz;
-      s.set_alpha[n] = c[k].alpha;
-      n += c[k].alpha > above;
+    // No branch: a dropped entry is overwritten by the next.
+    for (std::size_t k = run.first; k < run.first + run.count; ++k) {
+      s.set_dx[n] = b.dx[k];
+      s.set_dy[n] = b.dy[k];
+      s.set_dz[n] = b.dz[k];
+      s.set_alpha[n] = b.alpha[k];
+      n += b.alpha[k] > above;
     }
   }
   s.set_dx.resize(n);
@@ -108,15 +108,15 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
   const std::size_t limit = index.size() / 4;
   descend(
       [&](const IndexNode& nd, std::size_t count) {
-        const std::size_t first = s.ball.size();
+        const std::size_t first = s.ball.size;
         for (std::size_t k = 0; k < count; ++k)
           if (s.alpha[k] >= mth)
-            s.ball.push_back({s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
-                              pts.z[nd.begin + k] - q[2]});
+            s.ball.push_back(s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
+                             pts.z[nd.begin + k] - q[2]);
         s.end_run(nd.begin, first);
       },
-      [&] { return s.ball.size() > limit ? std::numeric_limits<double>::infinity() : mth; });
-  return s.ball.size() <= limit;
+      [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : mth; });
+  return s.ball.size <= limit;
 }
 
 }  // namespace detail
@@ -129,7 +129,9 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
   const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
   if (!gather_heaviest(index, q, scale, m, s)) return 0.0;
   double d2 = 0.0;
-  for (const auto& c : s.ball) d2 = std::max(d2, c.dx * c.dx + c.dy * c.dy + c.dz * c.dz);
+  const FastScratch::Ball& b = s.ball;
+  for (std::size_t k = 0; k < b.size; ++k)
+    d2 = std::max(d2, b.dx[k] * b.dx[k] + b.dy[k] * b.dy[k] + b.dz[k] * b.dz[k]);
   return std::sqrt(d2);
 }
 
