@@ -123,13 +123,9 @@ class FastQuery {
     const double lim_lo = alpha_limit(1, p1.c0.lo / n, alpha_max_) * (1 - 8 * kUnit);
     const double lim_hi = alpha_limit(1, p1.c0.hi / n, alpha_max_) * (1 + 8 * kUnit);
     if (weight(r2_, scale_) >= lim_lo) return Verdict::undecided;  // cannot happen: r2 holds the largest S2
-    std::size_t kept_at_most = 0;
-    kept_ = 0;
-    const double* alpha = s_.ball.alpha.data();
-    for (std::size_t k = 0; k < s_.ball.size; ++k) {
-      kept_ += alpha[k] > lim_hi;
-      kept_at_most += alpha[k] >= lim_lo;
-    }
+    const auto counts = kernels::count_weights({s_.ball.alpha.data(), s_.ball.size}, lim_lo, lim_hi);
+    kept_ = counts.above;
+    const std::size_t kept_at_most = counts.at_least;
     const bool ambiguous = kept_at_most > kept_;  // some weight within [lim_lo, lim_hi]
     const bool heaviest = kept_at_most < prm_.min_support;
     if (ambiguous && !heaviest) return Verdict::tighten;

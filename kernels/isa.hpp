@@ -30,6 +30,7 @@ struct KernelTable {
                                  std::span<std::uint32_t>, std::span<std::uint32_t>);
   NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>,
                                      const FarQuery&, double, const NodeBoundColumns&);
+  WeightCounts (*count_weights)(std::span<const double>, double, double);
   FitSumsTable fit;
 };
 

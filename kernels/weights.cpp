@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 
 namespace lsproj::kernels {
 
@@ -165,8 +166,11 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
 }
 
 std::size_t count_at_least(std::span<const double> alpha, double limit) {
-  return static_cast<std::size_t>(
-      std::count_if(alpha.begin(), alpha.end(), [limit](double a) { return a >= limit; }));
+  return table().count_weights(alpha, limit, std::numeric_limits<double>::infinity()).at_least;
+}
+
+WeightCounts count_weights(std::span<const double> alpha, double at_least, double above) {
+  return table().count_weights(alpha, at_least, above);
 }
 
 }  // namespace lsproj::kernels

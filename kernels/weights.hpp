@@ -130,4 +130,10 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
 // Number of entries with alpha >= limit.
 std::size_t count_at_least(std::span<const double> alpha, double limit);
 
+// Numbers of entries with alpha >= at_least and with alpha > above, in one pass.
+struct WeightCounts {
+  std::size_t at_least = 0, above = 0;
+};
+WeightCounts count_weights(std::span<const double> alpha, double at_least, double above);
+
 }  // namespace lsproj::kernels

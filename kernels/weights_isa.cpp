@@ -62,6 +62,35 @@ double min_squared_distance(std::span<const double> x, std::span<const double> y
   return best;
 }
 
+// Counts are sums of ones in doubles: exact below 2^53 entries.
+WeightCounts count_weights(std::span<const double> alpha, double at_least, double above) {
+  std::size_t i = 0;
+  WeightCounts c;
+#if LSPROJ_SIMD
+  if (alpha.size() >= W) {
+    const B lo(at_least), hi(above), one(1.0), zero(0.0);
+    B n_lo(0.0), n_hi(0.0);
+    for (; i + W <= alpha.size(); i += W) {
+      const B a = B::load_unaligned(alpha.data() + i);
+      n_lo += xsimd::select(a >= lo, one, zero);
+      n_hi += xsimd::select(a > hi, one, zero);
+    }
+    alignas(64) double lanes_lo[W], lanes_hi[W];
+    n_lo.store_aligned(lanes_lo);
+    n_hi.store_aligned(lanes_hi);
+    for (std::size_t k = 0; k < W; ++k) {
+      c.at_least += static_cast<std::size_t>(lanes_lo[k]);
+      c.above += static_cast<std::size_t>(lanes_hi[k]);
+    }
+  }
+#endif
+  for (; i < alpha.size(); ++i) {
+    c.at_least += alpha[i] >= at_least;
+    c.above += alpha[i] > above;
+  }
+  return c;
+}
+
 void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                              const double* q, WeightScale scale, std::span<double> alpha) {
   std::size_t i = 0;
@@ -288,6 +317,7 @@ KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
           &this_isa::weighted_moments_at,
           &this_isa::single_moments,
           &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME),
+          &this_isa::count_weights,
           LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)()};
 }
 

@@ -4,7 +4,9 @@
 
 #include <cstdio>
 
+#include <algorithm>
 #include <cmath>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -105,6 +107,38 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
   REQUIRE(keep_at_least(bx, bx, bx, ba, 0.35, ox, oy, oz, oa) == 3);
   CHECK(ox == std::vector<double>{8, 6, 4});
   CHECK(oa == std::vector<double>{0.9, 0.9, 0.4});
+}
+
+TEST_CASE("count_weights counts ties at its lower limit and not at its upper one, on every instruction set") {
+  // 37 entries: whole batches of every width and a tail; ties at both limits.
+  std::vector<double> a;
+  for (int i = 0; i < 37; ++i) a.push_back(i % 5 == 0 ? 0.25 : i % 7 == 0 ? 0.5 : 0.03 * i);
+  std::size_t lo = 0, hi = 0;
+  for (const double v : a) {
+    lo += v >= 0.25;
+    hi += v > 0.5;
+  }
+  REQUIRE(lo > 0);
+  REQUIRE(hi > 0);
+  const std::string before = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    CAPTURE(isa);
+    REQUIRE(use_kernel_isa(isa));
+    for (std::size_t n : {std::size_t{0}, std::size_t{3}, a.size()}) {
+      const std::span<const double> part(a.data(), n);
+      std::size_t want_lo = 0, want_hi = 0;
+      for (const double v : part) {
+        want_lo += v >= 0.25;
+        want_hi += v > 0.5;
+      }
+      const WeightCounts c = count_weights(part, 0.25, 0.5);
+      CHECK(c.at_least == want_lo);
+      CHECK(c.above == want_hi);
+      CHECK(count_at_least(part, 0.5) == static_cast<std::size_t>(std::count_if(
+                                             part.begin(), part.end(), [](double v) { return v >= 0.5; })));
+    }
+  }
+  REQUIRE(use_kernel_isa(before));
 }
 
 namespace {
