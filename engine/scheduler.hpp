@@ -23,8 +23,10 @@ int thread_count(const RunOptions& options);
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
 
 // Projects every query (LSP, or DP along *direction) onto the cloud; results in query order.
-// Unless options.exact, queries take the certified fast path over `index` (built here when null),
-// falling back to the direct evaluation per query; `counters` (if given) receives its statistics.
+// `index` is the cloud's (built here when null). Unless options.exact, queries take the certified
+// fast path over it, falling back to the direct evaluation per query; the direct evaluation runs on
+// the index's points, whose order the fast path's sets keep. `counters` (if given) receives the
+// fast path's statistics.
 // Queries are processed in spatial (Morton) order; the results do not depend on it.
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
                                         const ResolvedParams& params, const std::optional<Vec3>& direction,
