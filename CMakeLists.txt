@@ -68,6 +68,7 @@ add_library(lsproj
   engine/fit.cpp
   engine/lsp.cpp
   engine/index.cpp
+  engine/point_normals.cpp
   engine/temp_storage.cpp
   engine/out_of_core_index.cpp
   engine/input_order.cpp

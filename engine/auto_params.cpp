@@ -22,6 +22,11 @@ constexpr int kRounds = 3;                  // noise estimates, each followed by
 // Past the largest support, h = kRadiusToScale x the radius x (1 + kWidening (x - kWidenFrom)) for
 // an estimate of x spacings, at most kMaxWidening.
 constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
+// The normal weights: normals within kNormalRadius spacings, the bandwidth
+// max(kMinNormalBandwidth, kNormalBandwidthPerSpacing x) degrees for x spacings of noise, up to
+// kNormalWeightsUpTo spacings (docs/fit.md, "Normal weights").
+constexpr double kNormalRadius = 3.5, kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0;
+constexpr double kNormalWeightsUpTo = 0.75;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -135,9 +140,14 @@ namespace {
 // The support and h from the noise (docs/fit.md): each round estimates the noise with the support
 // the previous one chose; the last choice is applied without a further estimate.
 // `auto_support` and `auto_scale`: whether the user left m, and h, to the rule.
-void choose_support(const Params& params, bool auto_support, bool auto_scale, const CloudView& cloud,
-                    const SpatialIndex& index, const Cloud& sample, double spacing, const RunOptions& run,
-                    const PageRelease& release, ResolvedParams& r) {
+// Returns the last noise estimate in spacings, and the spacing (0 where the support was given).
+struct NoiseInSpacings {
+  double noise = 0.0, spacing = 0.0;
+};
+NoiseInSpacings choose_support(const Params& params, bool auto_support, bool auto_scale,
+                               const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                               double spacing, const RunOptions& run, const PageRelease& release,
+                               ResolvedParams& r) {
   const auto choose = [&](std::size_t support, double radius) {
     r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
@@ -146,12 +156,13 @@ void choose_support(const Params& params, bool auto_support, bool auto_scale, co
   std::size_t m = params.min_support.value_or(kFirstSupport);
   double radius = support_radius(index, sample, m, spacing, release);
   double noise_spacings = 0.0;  // the last estimate, in the spacings of the support it used
+  double area_spacing = 0.0;
   for (int round = 0; radius > 0.0; ++round) {
     choose(m, radius);
     if (!auto_support || round == kRounds) break;
     r.noise = noise_estimate(cloud, index, sample, r, run, release);
     // The mean spacing (sqrt(area / N)) from the m-ball: pi r^2 holds m points.
-    const double area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
+    area_spacing = radius * std::sqrt(std::acos(-1.0) / static_cast<double>(m));
     noise_spacings = r.noise / area_spacing;
     const std::size_t next = support_for_noise(noise_spacings);
     if (next == m) break;
@@ -164,6 +175,16 @@ void choose_support(const Params& params, bool auto_support, bool auto_scale, co
     r.h *= scale_widening_for_noise(noise_spacings);
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   }
+  return {noise_spacings, area_spacing};
+}
+
+// The normal weights for a noise of x spacings (docs/fit.md): normals within kNormalRadius
+// spacings, a bandwidth growing with their error, none past kNormalWeightsUpTo spacings, where the
+// normals no longer tell creases from the noise.
+void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
+  if (!(n.spacing > 0.0) || !(n.noise <= kNormalWeightsUpTo)) return;
+  r.normal_radius = kNormalRadius * n.spacing;
+  r.normal_bandwidth = std::max(kMinNormalBandwidth, kNormalBandwidthPerSpacing * n.noise);
 }
 
 }  // namespace
@@ -180,8 +201,11 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   const int scales = params.fit_scales.value_or(kAutoFitScales);
   if (!by_noise && scales <= 1) return r;  // nothing to measure on a sample
   const Cloud sample = strided_sample(cloud, release);
-  if (by_noise)
-    choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
+  if (by_noise) {
+    const NoiseInSpacings noise =
+        choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
+    if (params.normal_weights && auto_support) choose_normal_weights(noise, r);
+  }
   if (scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
   r.fit_scales = r.fit_residual > 0.0 ? scales : 1;

@@ -163,7 +163,7 @@ class FastQuery {
     out.iterations = 2;
     out.support = kept_;
     out.stop = StopReason::converged;
-    if (prm_.fit != Fit::mean) fit_result(prm_, set_of(s_, kept_), q_, dir_, s_.fit_weights, out);
+    if (prm_.fit != Fit::mean) fit_result(prm_, set_of(s_, kept_), q_, dir_, s_.normals, s_.fit_weights, out);
     return true;
   }
 
@@ -180,7 +180,8 @@ class FastQuery {
         out.iterations = K;
         out.support = size;
         out.stop = why;
-        if (prm_.fit != Fit::mean) fit_result(prm_, set_of(s_, size), q_, dir_, s_.fit_weights, out);
+        if (prm_.fit != Fit::mean)
+          fit_result(prm_, set_of(s_, size), q_, dir_, s_.normals, s_.fit_weights, out);
         return true;
       };
       if (K > 2 && std::abs(t - t_k) < prm_.eps) return finish(StopReason::converged);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "engine/far_field.hpp"
+#include "engine/point_normals.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 
@@ -49,6 +50,7 @@ struct FastScratch {
   // weights vectorise). The columns only grow; the first `size` entries are the ball.
   struct Ball {
     std::vector<double> alpha, dx, dy, dz;
+    std::vector<std::uint32_t> at;  // positions in the index
     std::size_t size = 0;
     // Room for n more entries past `size`; returns the first of them.
     std::size_t reserve_more(std::size_t n) {
@@ -58,15 +60,17 @@ struct FastScratch {
         dx.resize(grown);
         dy.resize(grown);
         dz.resize(grown);
+        at.resize(grown);
       }
       return size;
     }
-    void push_back(double a, double x, double y, double z) {
+    void push_back(double a, double x, double y, double z, std::uint32_t position) {
       reserve_more(1);
       alpha[size] = a;
       dx[size] = x;
       dy[size] = y;
       dz[size] = z;
+      at[size] = position;
       ++size;
     }
   };
@@ -111,6 +115,8 @@ struct FastScratch {
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
   std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, in the index's order: offsets and weights
+  std::vector<std::uint32_t> set_at;                      // and positions in the index
+  PointNormals normals;             // the index's points' normals, where the fit weighs by them
   std::vector<double> heaviest;     // the m largest weights (a min-heap) of the min-support set
   std::vector<double> fit_weights;  // the fit's weights at its smaller scales
   std::vector<std::uint32_t> stack;

@@ -325,25 +325,61 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
   return with_residual(dp_on(q, *dir, t * f.s, FittedSurface::quadric));
 }
 
+namespace {
+
+// The normal weights' factors of the set's points into `factors`; false (none) where the set has no
+// positions, the cloud no normals, or the set no normal of its own near q.
+bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double> factors) {
+  if (!(scales.bandwidth_degrees > 0.0) || scales.normals.empty() || set.at.size() != set.dx.size())
+    return false;
+  const Vec3 nq = normal_within(set.dx, set.dy, set.dz, scales.normals.radius);
+  if (nq.squaredNorm() == 0.0) return false;
+  const double width = 1.0 - std::cos(scales.bandwidth_degrees * std::acos(-1.0) / 180.0);
+  const PointNormals& n = scales.normals;
+  for (std::size_t i = 0; i < set.at.size(); ++i) {
+    const std::uint32_t k = set.at[i];
+    const Vec3 ni(n.x[k], n.y[k], n.z[k]);
+    // exp(-u) for u = turn^2, by its series to the third order in the divisor: close to it where it
+    // matters (u < 1) and a division instead of exp (decaying as 6 / u^3).
+    const double turn = (1.0 - std::abs(ni.dot(nq))) / width, u = turn * turn;
+    const double factor = 1.0 / (1.0 + u * (1.0 + u * (0.5 + u / 6.0)));
+    factors[i] = ni.squaredNorm() == 0.0 ? 1.0 : factor;  // no normal: no say
+  }
+  return true;
+}
+
+}  // namespace
+
 SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* dir,
                                           const Vec3& mean_point, const FitScales& scales,
                                           std::vector<double>& weights) {
   const auto fits_well = [&](const SurfaceProjection& f) {
     return f.residual <= scales.reference * (1.0 + kResidualTolerance * std::sqrt(2.0 / f.n_eff));
   };
-  const SurfaceProjection top = project_onto_quadric(set, q, dir, mean_point);
+  // weights: the normal factors (where used), then the fit's weights at the current scale.
+  const std::size_t n = set.alpha.size();
+  weights.resize(2 * n);
+  const std::span<double> factors(weights.data(), n), scaled(weights.data() + n, n);
+  const bool by_normals = normal_factors(set, scales, factors);
+  FitSet fitted = set;
+  if (by_normals) {
+    for (std::size_t i = 0; i < n; ++i) scaled[i] = set.alpha[i] * factors[i];
+    fitted.alpha = scaled;
+  }
+  const SurfaceProjection top = project_onto_quadric(fitted, q, dir, mean_point);
   if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_well(top)) return top;
-  weights.resize(set.alpha.size());
   const double origin[3] = {0.0, 0.0, 0.0};
   const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
+  fitted.alpha = scaled;
   SurfaceProjection chosen = top;
   double h = scales.h;
   for (int j = 1; j < scales.count; ++j) {
     h *= std::sqrt(0.5);
     kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
-                                     weights);
-    const SurfaceProjection smaller =
-        project_onto_quadric({set.dx, set.dy, set.dz, weights}, q, dir, mean_point);
+                                     scaled);
+    if (by_normals)
+      for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
+    const SurfaceProjection smaller = project_onto_quadric(fitted, q, dir, mean_point);
     if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
     chosen = smaller;
     if (fits_well(smaller)) break;

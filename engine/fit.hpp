@@ -8,6 +8,7 @@
 #include <lsproj/params.hpp>
 #include <lsproj/projection.hpp>
 
+#include "engine/point_normals.hpp"
 #include "kernels/fit_sums.hpp"
 
 #include <cstdint>
@@ -41,11 +42,17 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
 // The per-point choice of scale: the quadric fit of `set` with its weights (scale h), and, where its
 // residual variance exceeds the cloud's (the surface is not a quadric over the set: an edge, a
 // tight bend), the fit with the weights of h / sqrt(2), h / 2, ... on the same set, the largest one
-// whose residuals the noise explains (docs/fit.md). A function of the set alone, like the fit.
+// whose residuals the noise explains (docs/fit.md). A function of the set (and its points' normals)
+// alone, like the fit.
 struct FitScales {
   int count = 1;           // scales to choose from (1: the fit of the set's own weights)
   double h = 1.0;          // the scale of the set's weights
   double reference = 0.0;  // the cloud's median residual variance at h
+  // The normal weights (none where `normals` is empty or the set has no positions): each point's
+  // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2), n_i its normal, n_q the
+  // normal of the set within the normals' radius of q.
+  PointNormals normals{};
+  double bandwidth_degrees = 0.0;
 };
 SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* direction,
                                           const Vec3& mean_point, const FitScales& scales,

@@ -209,6 +209,30 @@ std::span<T> SpatialIndex::allocate(std::size_t n) {
   return m->as<T>(n);
 }
 
+PointNormals SpatialIndex::point_normals(double radius) const {
+  NormalsCache& c = *normals_;
+  const std::lock_guard lock(c.mutex);
+  if (c.radius != radius || c.x.size() != size()) {
+    const std::size_t n = size();
+    std::span<float> all;
+    if (temp_dir_.empty()) {
+      auto v = std::make_shared<std::vector<float>>(3 * n);
+      all = {v->data(), v->size()};
+      c.storage = v;
+    } else {
+      auto m = std::make_shared<MappedBuffer>(temp_dir_, std::max<std::size_t>(1, 3 * n) * sizeof(float));
+      all = m->as<float>(3 * n);
+      c.storage = m;
+    }
+    c.x = all.subspan(0, n);
+    c.y = all.subspan(n, n);
+    c.z = all.subspan(2 * n, n);
+    compute_point_normals(*this, radius, c.x, c.y, c.z);
+    c.radius = radius;
+  }
+  return {c.x, c.y, c.z, c.radius};
+}
+
 void SpatialIndex::release_pages() const {
   for (const auto& m : mapped_) m->release();
 }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <lsproj/cloud.hpp>
+#include "engine/point_normals.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"
 
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <string>
 #include <vector>
@@ -81,6 +83,9 @@ class SpatialIndex {
   // (0 in memory): what projecting that range's queries read of the rest, since the last release.
   std::size_t resident_pages_outside(std::uint32_t begin, std::uint32_t end) const;
 
+  // The points' normals within `radius` (engine/point_normals.hpp), computed on the first call for
+  // that radius and kept; in mapped files where the index's columns are. Safe to call concurrently.
+  PointNormals point_normals(double radius) const;
   // Squared distance from q to the nearest point, computed exactly as the kernels compute it.
   double nearest_squared_distance(const double q[3]) const;
   // The same over points at a non-zero distance (duplicates of q skipped); +inf if there are none.
@@ -101,6 +106,13 @@ class SpatialIndex {
   std::string temp_dir_;                               // empty: every column in memory
   std::vector<std::shared_ptr<void>> owners_;          // the columns' storage
   std::vector<std::shared_ptr<MappedBuffer>> mapped_;  // those of them that are mapped files
+  struct NormalsCache {
+    std::mutex mutex;
+    double radius = 0.0;
+    std::shared_ptr<void> storage;
+    std::span<float> x, y, z;
+  };
+  std::shared_ptr<NormalsCache> normals_ = std::make_shared<NormalsCache>();
   std::span<double> x_, y_, z_;
   std::span<std::uint32_t> order_;
   std::vector<IndexNode> nodes_;

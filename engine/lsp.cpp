@@ -61,9 +61,13 @@ void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Pr
 }
 
 void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
-                std::vector<double>& weights, Projection& out) {
+                const PointNormals& normals, std::vector<double>& weights, Projection& out) {
   if (prm.fit == Fit::mean) return;
-  const FitScales scales{prm.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.fit_residual};
+  FitScales scales{prm.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.fit_residual};
+  if (prm.normal_bandwidth > 0.0 && normals.radius == prm.normal_radius) {
+    scales.normals = normals;
+    scales.bandwidth_degrees = prm.normal_bandwidth;
+  }
   const SurfaceProjection sp = project_per_point_scale(set, q, dir, out.point, scales, weights);
   if (sp.surface == FittedSurface::mean) return;  // the pass's own p*, n and t stand
   out.point = sp.point;
@@ -79,8 +83,12 @@ namespace {
 // direct evaluation on the index's points, whose order the fast path's sets keep, so both
 // evaluations fit the same numbers in the same order and give the same bits.
 FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-                    std::span<const double> alpha, const Vec3& q, DirectScratch& s) {
+                    std::span<const double> alpha, const Vec3& q, bool whole_cloud, DirectScratch& s) {
   const std::size_t n = x.size();
+  if (whole_cloud) {  // pass 1's set: every point, at its own position
+    s.at.resize(n);
+    for (std::size_t i = 0; i < n; ++i) s.at[i] = static_cast<std::uint32_t>(i);
+  }
   s.dx.resize(n);
   s.dy.resize(n);
   s.dz.resize(n);
@@ -89,7 +97,19 @@ FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::s
     s.dy[i] = y[i] - q.y();
     s.dz[i] = z[i] - q.z();
   }
-  return {std::span<const double>(s.dx), std::span<const double>(s.dy), std::span<const double>(s.dz), alpha};
+  return {std::span<const double>(s.dx), std::span<const double>(s.dy), std::span<const double>(s.dz), alpha,
+          std::span<const std::uint32_t>(s.at.data(), n)};
+}
+
+// The positions of the entries with alpha >= limit, in order, into the front of `at` (before
+// keep_at_least, which overwrites the weights); `whole_cloud`: entry i is the cloud's point i.
+void keep_positions(std::span<const double> alpha, double limit, bool whole_cloud, std::size_t kept,
+                    std::vector<std::uint32_t>& at) {
+  if (whole_cloud) at.resize(kept);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < alpha.size() && k < kept; ++i)
+    if (alpha[i] >= limit) at[k++] = whole_cloud ? static_cast<std::uint32_t>(i) : at[i];
+  at.resize(k);
 }
 
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
@@ -109,7 +129,9 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
   Projection out;
   auto finish = [&](StopReason why) {  // the returned pass: its set S is the one fitted
     out.stop = why;
-    if (prm.fit != Fit::mean) fit_result(prm, offsets_from(sx, sy, sz, sa, q, s), q, dir, s.fit_weights, out);
+    if (prm.fit != Fit::mean)
+      fit_result(prm, offsets_from(sx, sy, sz, sa, q, sx.data() == cloud.x.data(), s), q, dir, s.normals,
+                 s.fit_weights, out);
     return out;
   };
   double t = 0.0;
@@ -138,11 +160,13 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
       }
     }
     if (K >= static_cast<std::uint32_t>(prm.max_iters)) return finish(StopReason::max_iters);
-    if (sx.data() == cloud.x.data()) {  // first shrink: gather S_2 out of the cloud
+    const bool whole_cloud = sx.data() == cloud.x.data();
+    if (whole_cloud) {  // first shrink: gather S_2 out of the cloud
       s.x.resize(kept);
       s.y.resize(kept);
       s.z.resize(kept);
     }
+    keep_positions(sa, limit, whole_cloud, kept, s.at);
     kernels::keep_at_least(sx, sy, sz, sa, limit, s.x, s.y, s.z, s.alpha);
     sx = std::span<const double>(s.x.data(), kept);
     sy = std::span<const double>(s.y.data(), kept);

@@ -27,6 +27,8 @@ struct PassTrace {
 struct DirectScratch {
   std::vector<double> x, y, z, alpha;
   std::vector<double> dx, dy, dz;           // the returned set's offsets from q, for the fit
+  std::vector<std::uint32_t> at;            // the set's positions in the cloud (the fit's normals)
+  PointNormals normals;                     // the cloud's, where the fit weighs by them
   std::vector<double> fit_weights;          // the fit's weights at its smaller scales
   std::vector<double> heaviest;             // pass 1's weights, where min-support picks the m heaviest
   std::vector<PassTrace>* trace = nullptr;  // when set, every pass is appended to it
@@ -41,9 +43,10 @@ double alpha_limit(std::uint32_t K, double alpha_mean, double alpha_max);
 void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir, Projection& out);
 // Replaces the pass's mean result in `out` by the projection onto the surface prm.fit makes of the
 // returned set S_K, at the scale chosen for the point (engine/fit.hpp; nothing for Fit::mean), with
-// `weights` as scratch. Shared by both evaluations.
+// `weights` as scratch and the cloud's `normals` for the normal weights where prm asks for them
+// (the set's positions index them). Shared by both evaluations.
 void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
-                std::vector<double>& weights, Projection& out);
+                const PointNormals& normals, std::vector<double>& weights, Projection& out);
 // The t that pass_result stores (the same bits), without the point and direction: the passes
 // before the returned one only need it.
 double pass_t(const kernels::Moments& moments, const Vec3* dir);

@@ -362,12 +362,14 @@ class PassOneBounds {
     const std::size_t first = ball.reserve_more(count);
     double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
            *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
+    std::uint32_t* out_at = ball.at.data() + first;
     std::size_t kept = 0;
     for (std::size_t k = 0; k < count; ++k) {
       out_alpha[kept] = alpha[k];
       out_x[kept] = x[k] - qx;
       out_y[kept] = y[k] - qy;
       out_z[kept] = z[k] - qz;
+      out_at[kept] = static_cast<std::uint32_t>(nd.begin + k);
       kept += alpha[k] >= edge;
     }
     ball.size = first + kept;

@@ -21,6 +21,7 @@ std::size_t gather_in_index_order(FastScratch& s, double above) {
   s.set_dy.resize(b.size);
   s.set_dz.resize(b.size);
   s.set_alpha.resize(b.size);
+  s.set_at.resize(b.size);
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
     // No branch: a dropped entry is overwritten by the next.
@@ -29,6 +30,7 @@ std::size_t gather_in_index_order(FastScratch& s, double above) {
       s.set_dy[n] = b.dy[k];
       s.set_dz[n] = b.dz[k];
       s.set_alpha[n] = b.alpha[k];
+      s.set_at[n] = b.at[k];
       n += b.alpha[k] > above;
     }
   }
@@ -36,12 +38,14 @@ std::size_t gather_in_index_order(FastScratch& s, double above) {
   s.set_dy.resize(n);
   s.set_dz.resize(n);
   s.set_alpha.resize(n);
+  s.set_at.resize(n);
   return n;
 }
 
 FitSet set_of(const FastScratch& s, std::size_t n) {
   return {std::span<const double>(s.set_dx.data(), n), std::span<const double>(s.set_dy.data(), n),
-          std::span<const double>(s.set_dz.data(), n), std::span<const double>(s.set_alpha.data(), n)};
+          std::span<const double>(s.set_dz.data(), n), std::span<const double>(s.set_alpha.data(), n),
+          std::span<const std::uint32_t>(s.set_at.data(), n)};
 }
 
 kernels::Moments set_moments(const FastScratch& s, std::size_t n) {
@@ -52,6 +56,12 @@ kernels::Moments set_moments(const FastScratch& s, std::size_t n) {
 
 std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
   const FitSet set = set_of(s, n);
+  // The positions first: the kernel overwrites the weights they are kept by.
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    s.set_at[k] = set.at[i];
+    k += set.alpha[i] >= limit;
+  }
   return kernels::keep_at_least(set.dx, set.dy, set.dz, set.alpha, limit, s.set_dx, s.set_dy, s.set_dz,
                                 s.set_alpha);
 }
@@ -112,7 +122,7 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
         for (std::size_t k = 0; k < count; ++k)
           if (s.alpha[k] >= mth)
             s.ball.push_back(s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
-                             pts.z[nd.begin + k] - q[2]);
+                             pts.z[nd.begin + k] - q[2], static_cast<std::uint32_t>(nd.begin + k));
         s.end_run(nd.begin, first);
       },
       [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : mth; });

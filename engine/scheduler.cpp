@@ -111,6 +111,10 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   }
   tbb::task_arena arena(thread_count(options));
   const auto order = arena.execute([&] { return spatial_order(queries); });
+  // The points' normals, once, where the fit weighs by them.
+  const PointNormals normals = params.fit != Fit::mean && params.normal_bandwidth > 0.0
+                                   ? arena.execute([&] { return index->point_normals(params.normal_radius); })
+                                   : PointNormals{};
 
   struct Scratch {
     DirectScratch direct;
@@ -131,6 +135,8 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
 
   auto body = [&](const tbb::blocked_range<std::size_t>& range) {
     auto& s = scratch.local();
+    s.fast.normals = normals;
+    s.direct.normals = normals;
     for (std::size_t k = range.begin(); k < range.end(); ++k) {
       const std::size_t i = order[k];
       const Vec3 q = queries.point(i);

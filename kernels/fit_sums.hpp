@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 
 namespace lsproj::kernels {
@@ -13,6 +14,7 @@ namespace lsproj::kernels {
 // The set's offsets d_i and weights a_i, all of one length.
 struct FitPoints {
   std::span<const double> dx, dy, dz, alpha;
+  std::span<const std::uint32_t> at = {};  // the points' positions in the index (the fit's normals)
 };
 
 // sum a, sum a^2, sum a d, and the largest |coordinate| of any d.

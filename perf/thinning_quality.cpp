@@ -5,7 +5,7 @@
 //
 // Usage: thinning_quality MESH_DIR [key=value...]
 //   shapes=camel,cow,...  noise=0.25,0.5,1,2,4  points=1000000  json=thinning_quality.json
-//   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf/hx/sc keys)
+//   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf/hx/sc/nw keys)
 //   jet=24,48,96,192  mls=3,4.5,6,9  (empty: skip)  seed=1
 #include "engine/auto_params.hpp"
 #include "engine/params.hpp"
@@ -115,7 +115,8 @@ struct Result {
 };
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
-// as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales).
+// as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
+// nw=0 (no normal weights).
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
   double h_times = 1.0;
@@ -133,6 +134,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       p.fit_scales = std::stoi(value);
     else if (key == "hx")
       h_times = std::stod(value);
+    else if (key == "nw")
+      p.normal_weights = value != "0";
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -152,6 +155,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       {"noise_estimate", prm.noise},
       {"fit_scales", prm.fit_scales},
       {"fit_residual", prm.fit_residual},
+      {"normal_radius", prm.normal_radius},
+      {"normal_bandwidth", prm.normal_bandwidth},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
       {"fallbacks", counters.fallbacks + counters.direct_by_cost},
       {"leaves_weighed_per_query",

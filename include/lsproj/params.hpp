@@ -39,6 +39,9 @@ struct Params {
   // residuals the cloud's noise explains). Unset means automatic: kAutoFitScales where the cloud is
   // seen, 1 where it is not (the reference residual is measured on the cloud).
   std::optional<int> fit_scales;
+  // Whether the quadric may weigh S_K's points by their normals where the noise is low
+  // (docs/fit.md, "Normal weights"); they are used only where the support follows the noise.
+  bool normal_weights = true;
 
   // h = 1, eps = 1e-4, 100 passes, no min-support, the mean: the paper exactly (spec §4).
   static Params paper();
@@ -66,6 +69,11 @@ struct ResolvedParams {
   int fit_scales = 1;
   double fit_residual = 0.0;
   bool auto_scale = false;
+  // The quadric's normal weights (engine/fit.hpp): each point of S_K weighs as much less as its
+  // normal, within normal_radius, turns from the query's, on the scale normal_bandwidth (degrees).
+  // 0: not used (set where the noise is low enough for the normals to tell facets apart).
+  double normal_radius = 0.0;
+  double normal_bandwidth = 0.0;
 };
 
 // Checks a user-given parameter set; returns an empty string or what is wrong.

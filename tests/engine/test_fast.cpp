@@ -725,7 +725,7 @@ TEST_CASE(
     "fast path = direct for every fit: the quadric on the same S_K at any scale, LSP and DP, adversarial "
     "clouds") {
   const auto clouds = adversarial_clouds(3000, 31, 400, 9);
-  std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0;
+  std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0, reweighted = 0, weighted_total = 0;
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     Cloud q = every_kth(*c, 11);
     q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
@@ -760,12 +760,25 @@ TEST_CASE(
           }
           const auto s = project_queries(c->view(), q.view(), scaled, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) rescaled += s[i].point != r[i].point;
+          // The normal weights: the points' normals within 3 spacings, a 10-degree bandwidth.
+          ResolvedParams weighted = scaled;
+          weighted.normal_radius = 3.0 * prm.spacing;
+          weighted.normal_bandwidth = 10.0;
+          for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
+            const auto cmp = compare(*c, q, weighted, dir);
+            weighted_total += cmp.queries;
+            mismatches += cmp.mismatches;
+          }
+          const auto w = project_queries(c->view(), q.view(), weighted, std::nullopt, RunOptions{});
+          for (std::size_t i = 0; i < r.size(); ++i) reweighted += w[i].point != s[i].point;
         }
       }
   }
-  MESSAGE(total << " queries compared, " << quadric << " LSP results on a quadric, " << rescaled
-                << " on a smaller scale");
+  MESSAGE(total << " queries compared, " << weighted_total << " with normal weights, " << quadric
+                << " LSP results on a quadric, " << rescaled << " on a smaller scale, " << reweighted
+                << " moved by normal weights");
   CHECK(quadric > total / 8);
   CHECK(rescaled > quadric / 8);
+  CHECK(reweighted > quadric / 8);
   CHECK(mismatches == 0);
 }

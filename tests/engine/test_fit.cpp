@@ -319,3 +319,33 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(r.min_support == 20);
   CHECK(r.h == 0.05);
 }
+
+TEST_CASE("point normals: a tilted plane's points get its normal, a lone point and a line none") {
+  const Vec3 n = Vec3(0.3, -0.4, 1.0).normalized();
+  const Vec3 u = n.unitOrthogonal(), v = n.cross(u);
+  Cloud c;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) {
+      const Vec3 p = Vec3(5, -2, 7) + 0.01 * ((i + 0.3 * (j % 3)) * u + (j + 0.2 * (i % 5)) * v);
+      c.push_point(p.x(), p.y(), p.z());
+    }
+  c.push_point(50, 50, 50);                                             // alone
+  for (int k = 0; k < 10; ++k) c.push_point(-50 + 0.01 * k, -50, -50);  // a line
+  const SpatialIndex index(c.view(), 32);
+  const PointNormals normals = index.point_normals(0.035);
+  REQUIRE(normals.x.size() == c.size());
+  std::size_t plane = 0, none = 0;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const Vec3 m(normals.x[k], normals.y[k], normals.z[k]);
+    const Vec3 p = index.points().point(k);
+    if (p.x() > 40 || p.x() < -40) {
+      none += m.squaredNorm() == 0.0;
+      continue;
+    }
+    plane += std::abs(std::abs(m.dot(n)) - 1.0) < 1e-6;
+  }
+  CHECK(plane == 1600);
+  CHECK(none == 11);
+  // A second call with the same radius returns the kept normals.
+  CHECK(index.point_normals(0.035).x.data() == normals.x.data());
+}

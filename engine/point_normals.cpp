@@ -1,0 +1,166 @@
+#include "engine/point_normals.hpp"
+
+#include "engine/index.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <utility>
+#include <vector>
+
+namespace lsproj {
+namespace {
+
+// Middle over largest eigenvalue below which the points lie on a line: no normal (the closed-form
+// eigenvalues of a line's scatter are zero only within about 1e-10 of the largest).
+constexpr double kLine = 1e-6;
+
+struct Scatter {
+  double w = 0.0, n = 0.0, s[3] = {0, 0, 0}, ss[6] = {0, 0, 0, 0, 0, 0};
+  // No branch (the candidates' loop vectorises): a point beyond the radius adds zeros.
+  void add(double dx, double dy, double dz, double r2) {
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    const double inside = d2 < r2 ? 1.0 : 0.0;
+    const double u = inside * (1.0 - d2 / r2), a = u * u;
+    w += a;
+    n += inside;
+    s[0] += a * dx;
+    s[1] += a * dy;
+    s[2] += a * dz;
+    ss[0] += a * dx * dx;
+    ss[1] += a * dx * dy;
+    ss[2] += a * dx * dz;
+    ss[3] += a * dy * dy;
+    ss[4] += a * dy * dz;
+    ss[5] += a * dz * dz;
+  }
+  Vec3 normal() const {
+    if (n < static_cast<double>(kMinNormalPoints) || !(w > 0.0)) return Vec3::Zero();
+    const Vec3 m = Vec3(s[0], s[1], s[2]) / w;
+    Eigen::Matrix3d c;
+    c << ss[0], ss[1], ss[2], ss[1], ss[3], ss[4], ss[2], ss[4], ss[5];
+    c = c / w - m * m.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(c);  // closed form: a weight's normal needs no more
+    const Vec3 lambda = eig.eigenvalues();
+    if (!(lambda[2] > 0.0) || !(lambda[1] > kLine * lambda[2])) return Vec3::Zero();
+    const Vec3 v = eig.eigenvectors().col(0);
+    return v.allFinite() ? v : Vec3::Zero();
+  }
+};
+
+double box_gap_squared(const IndexNode& a, const IndexNode& b) {
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double gap = std::max({0.0, a.lo[k] - b.hi[k], b.lo[k] - a.hi[k]});
+    d2 += gap * gap;
+  }
+  return d2;
+}
+
+// The leaves whose boxes come within `radius` of leaf `leaf`'s box, in the index's order.
+void leaves_near(const SpatialIndex& index, std::size_t leaf, double r2, std::vector<std::uint32_t>& stack,
+                 std::vector<std::uint32_t>& out) {
+  const auto& nodes = index.nodes();
+  out.clear();
+  stack.assign(1, 0);
+  while (!stack.empty()) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const IndexNode& nd = nodes[i];
+    if (nd.end == nd.begin || box_gap_squared(nd, nodes[leaf]) > r2) continue;
+    if (index.is_leaf(i)) {
+      out.push_back(i);
+      continue;
+    }
+    stack.push_back(2 * i + 2);  // the left child first: its range precedes
+    stack.push_back(2 * i + 1);
+  }
+}
+
+// The points within r of a leaf's box, sorted along the box's longest axis (ties by position, so
+// the order is a function of the points), so that each point of the leaf reads only the slab
+// within r of it along that axis.
+struct Candidates {
+  int axis = 0;
+  std::vector<std::pair<double, std::uint32_t>> keyed;
+  std::vector<double> key, a, b;  // the axis' coordinate, and the other two
+  void gather(const SpatialIndex& index, const IndexNode& leaf, const std::vector<std::uint32_t>& near,
+              double r2) {
+    const CloudView p = index.points();
+    const std::span<const double> col[3] = {p.x, p.y, p.z};
+    axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (leaf.hi[k] - leaf.lo[k] > leaf.hi[axis] - leaf.lo[axis]) axis = k;
+    keyed.clear();
+    for (const std::uint32_t j : near)
+      for (std::uint32_t k = index.nodes()[j].begin; k < index.nodes()[j].end; ++k) {
+        const double q[3] = {p.x[k], p.y[k], p.z[k]};
+        if (box_min_squared_distance(leaf, q) <= r2) keyed.emplace_back(q[axis], k);
+      }
+    std::sort(keyed.begin(), keyed.end());
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    key.resize(keyed.size());
+    a.resize(keyed.size());
+    b.resize(keyed.size());
+    for (std::size_t k = 0; k < keyed.size(); ++k) {
+      key[k] = keyed[k].first;
+      a[k] = col[u][keyed[k].second];
+      b[k] = col[v][keyed[k].second];
+    }
+  }
+  Vec3 normal_at(const double pi[3], double r) const {
+    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+    const std::size_t lo = static_cast<std::size_t>(std::lower_bound(key.begin(), key.end(), pi[axis] - r) - key.begin());
+    const std::size_t hi = static_cast<std::size_t>(std::upper_bound(key.begin(), key.end(), pi[axis] + r) - key.begin());
+    Scatter sc;
+    const double r2 = r * r;
+    double d[3];
+    for (std::size_t k = lo; k < hi; ++k) {
+      d[axis] = key[k] - pi[axis];
+      d[u] = a[k] - pi[u];
+      d[v] = b[k] - pi[v];
+      sc.add(d[0], d[1], d[2], r2);
+    }
+    return sc.normal();
+  }
+};
+
+}  // namespace
+
+Vec3 normal_within(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
+                   double radius) {
+  Scatter sc;
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < dx.size(); ++i) sc.add(dx[i], dy[i], dz[i], r2);
+  return sc.normal();
+}
+
+void compute_point_normals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,
+                           std::span<float> z) {
+  const CloudView p = index.points();
+  const auto& nodes = index.nodes();
+  const double r2 = radius * radius;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(index.first_leaf(), nodes.size()),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      std::vector<std::uint32_t> stack, near;
+                      Candidates c;
+                      for (std::size_t leaf = range.begin(); leaf < range.end(); ++leaf) {
+                        const IndexNode& nl = nodes[leaf];
+                        if (nl.end == nl.begin) continue;
+                        leaves_near(index, leaf, r2, stack, near);
+                        c.gather(index, nl, near, r2);
+                        for (std::uint32_t i = nl.begin; i < nl.end; ++i) {
+                          const double pi[3] = {p.x[i], p.y[i], p.z[i]};
+                          const Vec3 n = c.normal_at(pi, radius);
+                          x[i] = static_cast<float>(n.x());
+                          y[i] = static_cast<float>(n.y());
+                          z[i] = static_cast<float>(n.z());
+                        }
+                      }
+                    });
+}
+
+}  // namespace lsproj
