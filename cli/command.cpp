@@ -68,6 +68,10 @@ Params params_from(const Args& a) {
   if (a.has("--scale-factor")) p.scale_factor = number(a, "--scale-factor", 1.0);
   if (a.has("--fit-scales"))
     p.fit_scales = static_cast<int>(std::min<std::size_t>(count(a, "--fit-scales", 1), 1000));
+  if (auto w = value(a, "--normal-weights")) {
+    if (*w != "on" && *w != "off") throw UsageError("--normal-weights expects on or off, not '" + *w + "'");
+    p.normal_weights = *w == "on";
+  }
   if (auto fit = value(a, "--fit")) {
     const auto f = parse_fit(*fit);
     if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
@@ -122,6 +126,9 @@ void add_projection_options(Command& c) {
       "--fit-scales", "N",
       "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's residuals "
       "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)");
+  option("--normal-weights", "on|off",
+         "weigh the working set's points by their normals where the noise is low (default on: below 0.75 "
+         "spacings of estimated noise, with the automatic min-support)");
   option("--scale", "H|auto",
          "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
          "min-support, widened for heavy noise past M = 512)");

@@ -69,7 +69,9 @@ void RunReport::set_prepared(const Common& c, const Prepared& p) {
                     {"fit", name_of(r.fit)},
                     {"noise", r.noise},
                     {"fit_scales", r.fit_scales},
-                    {"fit_residual", r.fit_residual}};
+                    {"fit_residual", r.fit_residual},
+                    {"normal_radius", r.normal_radius},
+                    {"normal_bandwidth", r.normal_bandwidth}};
   doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
 }
 

@@ -1,10 +1,11 @@
 #include "engine/point_normals.hpp"
 
 #include "engine/index.hpp"
+#include "kernels/fit_sums.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <utility>
@@ -17,39 +18,20 @@ namespace {
 // eigenvalues of a line's scatter are zero only within about 1e-10 of the largest).
 constexpr double kLine = 1e-6;
 
-struct Scatter {
-  double w = 0.0, n = 0.0, s[3] = {0, 0, 0}, ss[6] = {0, 0, 0, 0, 0, 0};
-  // No branch (the candidates' loop vectorises): a point beyond the radius adds zeros.
-  void add(double dx, double dy, double dz, double r2) {
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    const double inside = d2 < r2 ? 1.0 : 0.0;
-    const double u = inside * (1.0 - d2 / r2), a = u * u;
-    w += a;
-    n += inside;
-    s[0] += a * dx;
-    s[1] += a * dy;
-    s[2] += a * dz;
-    ss[0] += a * dx * dx;
-    ss[1] += a * dx * dy;
-    ss[2] += a * dx * dz;
-    ss[3] += a * dy * dy;
-    ss[4] += a * dy * dz;
-    ss[5] += a * dz * dz;
-  }
-  Vec3 normal() const {
-    if (n < static_cast<double>(kMinNormalPoints) || !(w > 0.0)) return Vec3::Zero();
-    const Vec3 m = Vec3(s[0], s[1], s[2]) / w;
-    Eigen::Matrix3d c;
-    c << ss[0], ss[1], ss[2], ss[1], ss[3], ss[4], ss[2], ss[4], ss[5];
-    c = c / w - m * m.transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-    eig.computeDirect(c);  // closed form: a weight's normal needs no more
-    const Vec3 lambda = eig.eigenvalues();
-    if (!(lambda[2] > 0.0) || !(lambda[1] > kLine * lambda[2])) return Vec3::Zero();
-    const Vec3 v = eig.eigenvectors().col(0);
-    return v.allFinite() ? v : Vec3::Zero();
-  }
-};
+// The smallest principal axis of the weighted points the sums hold; zero where undetermined.
+Vec3 normal_of(const kernels::BallScatter& b) {
+  if (b.count < static_cast<double>(kMinNormalPoints) || !(b.w > 0.0)) return Vec3::Zero();
+  const Vec3 m = Vec3(b.s[0], b.s[1], b.s[2]) / b.w;
+  Eigen::Matrix3d c;
+  c << b.ss[0], b.ss[1], b.ss[2], b.ss[1], b.ss[3], b.ss[4], b.ss[2], b.ss[4], b.ss[5];
+  c = c / b.w - m * m.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(c);  // closed form: a weight's normal needs no more
+  const Vec3 lambda = eig.eigenvalues();
+  if (!(lambda[2] > 0.0) || !(lambda[1] > kLine * lambda[2])) return Vec3::Zero();
+  const Vec3 v = eig.eigenvectors().col(0);
+  return v.allFinite() ? v : Vec3::Zero();
+}
 
 double box_gap_squared(const IndexNode& a, const IndexNode& b) {
   double d2 = 0.0;
@@ -86,11 +68,10 @@ void leaves_near(const SpatialIndex& index, std::size_t leaf, double r2, std::ve
 struct Candidates {
   int axis = 0;
   std::vector<std::pair<double, std::uint32_t>> keyed;
-  std::vector<double> key, a, b;  // the axis' coordinate, and the other two
+  std::vector<double> x, y, z;
   void gather(const SpatialIndex& index, const IndexNode& leaf, const std::vector<std::uint32_t>& near,
               double r2) {
     const CloudView p = index.points();
-    const std::span<const double> col[3] = {p.x, p.y, p.z};
     axis = 0;
     for (int k = 1; k < 3; ++k)
       if (leaf.hi[k] - leaf.lo[k] > leaf.hi[axis] - leaf.lo[axis]) axis = k;
@@ -101,30 +82,23 @@ struct Candidates {
         if (box_min_squared_distance(leaf, q) <= r2) keyed.emplace_back(q[axis], k);
       }
     std::sort(keyed.begin(), keyed.end());
-    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-    key.resize(keyed.size());
-    a.resize(keyed.size());
-    b.resize(keyed.size());
+    x.resize(keyed.size());
+    y.resize(keyed.size());
+    z.resize(keyed.size());
     for (std::size_t k = 0; k < keyed.size(); ++k) {
-      key[k] = keyed[k].first;
-      a[k] = col[u][keyed[k].second];
-      b[k] = col[v][keyed[k].second];
+      x[k] = p.x[keyed[k].second];
+      y[k] = p.y[keyed[k].second];
+      z[k] = p.z[keyed[k].second];
     }
   }
   Vec3 normal_at(const double pi[3], double r) const {
-    const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-    const std::size_t lo = static_cast<std::size_t>(std::lower_bound(key.begin(), key.end(), pi[axis] - r) - key.begin());
-    const std::size_t hi = static_cast<std::size_t>(std::upper_bound(key.begin(), key.end(), pi[axis] + r) - key.begin());
-    Scatter sc;
-    const double r2 = r * r;
-    double d[3];
-    for (std::size_t k = lo; k < hi; ++k) {
-      d[axis] = key[k] - pi[axis];
-      d[u] = a[k] - pi[u];
-      d[v] = b[k] - pi[v];
-      sc.add(d[0], d[1], d[2], r2);
-    }
-    return sc.normal();
+    const std::vector<double>& key = axis == 0 ? x : axis == 1 ? y : z;
+    const auto lo = std::lower_bound(key.begin(), key.end(), pi[axis] - r) - key.begin();
+    const auto hi = std::upper_bound(key.begin(), key.end(), pi[axis] + r) - key.begin();
+    const auto slab = [&](const std::vector<double>& c) {
+      return std::span<const double>(c.data() + lo, static_cast<std::size_t>(hi - lo));
+    };
+    return normal_of(kernels::ball_scatter(slab(x), slab(y), slab(z), pi, r));
   }
 };
 
@@ -132,10 +106,8 @@ struct Candidates {
 
 Vec3 normal_within(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
                    double radius) {
-  Scatter sc;
-  const double r2 = radius * radius;
-  for (std::size_t i = 0; i < dx.size(); ++i) sc.add(dx[i], dy[i], dz[i], r2);
-  return sc.normal();
+  static constexpr double kOrigin[3] = {0.0, 0.0, 0.0};
+  return normal_of(kernels::ball_scatter(dx, dy, dz, kOrigin, radius));
 }
 
 void compute_point_normals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,

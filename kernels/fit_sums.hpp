@@ -40,4 +40,13 @@ struct HeightSums {
 };
 HeightSums height_sums(const FitPoints& p, const double centre[3], double scale, const double axes[9]);
 
+// Over the points d of (dx, dy, dz) within r of `centre` (|e| < r for e = d - centre), with the
+// weights a = (1 - |e|^2 / r^2)^2: their count, sum a, sum a e and sum a e e^T (xx, xy, xz, yy, yz,
+// zz). The PCA of the points' normals (engine/point_normals.hpp).
+struct BallScatter {
+  double count = 0.0, w = 0.0, s[3] = {}, ss[6] = {};
+};
+BallScatter ball_scatter(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
+                         const double centre[3], double r);
+
 }  // namespace lsproj::kernels

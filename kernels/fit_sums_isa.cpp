@@ -24,6 +24,9 @@ double larger(double a, double b) {
 double magnitude(double a) {
   return std::abs(a);
 }
+double one_below(double d2, double r2) {
+  return d2 < r2 ? 1.0 : 0.0;
+}
 #if LSPROJ_SIMD
 using B = xsimd::batch<double>;
 constexpr std::size_t W = B::size;
@@ -34,6 +37,9 @@ B larger(const B& a, const B& b) {
 }
 B magnitude(const B& a) {
   return xsimd::abs(a);
+}
+B one_below(const B& d2, const B& r2) {
+  return xsimd::select(d2 < r2, B(1.0), B(0.0));
 }
 #endif
 
@@ -152,11 +158,42 @@ HeightSums height_sums(const FitPoints& p, const double centre[3], double scale,
   return out;
 }
 
+BallScatter ball_scatter(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
+                         const double centre[3], double r) {
+  const double r2 = r * r, inv_r2 = 1.0 / r2;
+  // The weights' column is not read: lane_sums walks dz in its place.
+  const auto v = lane_sums<11, 0>({dx, dy, dz, dz}, [&](auto& acc, auto x, auto y, auto z, auto) {
+    using T = decltype(x);
+    const auto [ex, ey, ez] = centred(x, y, z, centre, 1.0);
+    const T d2 = ex * ex + ey * ey + ez * ez;
+    const T inside = one_below(d2, T(r2));
+    const T u = inside * (T(1.0) - d2 * T(inv_r2)), a = u * u;
+    const T ax = a * ex, ay = a * ey;
+    acc[0] += inside;
+    acc[1] += a;
+    acc[2] += ax;
+    acc[3] += ay;
+    acc[4] += a * ez;
+    acc[5] += ax * ex;
+    acc[6] += ax * ey;
+    acc[7] += ax * ez;
+    acc[8] += ay * ey;
+    acc[9] += ay * ez;
+    acc[10] += a * ez * ez;
+  });
+  BallScatter out;
+  out.count = v[0];
+  out.w = v[1];
+  for (int j = 0; j < 3; ++j) out.s[j] = v[2 + j];
+  for (int j = 0; j < 6; ++j) out.ss[j] = v[5 + j];
+  return out;
+}
+
 }  // namespace
 }  // namespace this_isa
 
 FitSumsTable LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)() {
-  return {&this_isa::set_sums, &this_isa::spread_sums, &this_isa::height_sums};
+  return {&this_isa::set_sums, &this_isa::spread_sums, &this_isa::height_sums, &this_isa::ball_scatter};
 }
 
 }  // namespace lsproj::kernels

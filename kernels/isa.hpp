@@ -13,6 +13,8 @@ struct FitSumsTable {
   SetSums (*set_sums)(const FitPoints&);
   SpreadSums (*spread_sums)(const FitPoints&, const double*, double);
   HeightSums (*height_sums)(const FitPoints&, const double*, double, const double*);
+  BallScatter (*ball_scatter)(std::span<const double>, std::span<const double>, std::span<const double>,
+                              const double*, double);
 };
 
 struct KernelTable {

@@ -135,6 +135,11 @@ SetSums set_sums(const FitPoints& p) {
   return table().fit.set_sums(p);
 }
 
+BallScatter ball_scatter(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
+                         const double centre[3], double r) {
+  return table().fit.ball_scatter(dx, dy, dz, centre, r);
+}
+
 SpreadSums spread_sums(const FitPoints& p, const double centre[3], double scale) {
   return table().fit.spread_sums(p, centre, scale);
 }

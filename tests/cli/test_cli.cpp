@@ -183,6 +183,14 @@ TEST_CASE(
     CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit-scales", bad, "--quiet"}) == 2);
     CHECK(!exists(dir + "/x.ply"));
   }
+  // The normal weights: on at this noise (under 0.75 spacings), off with --normal-weights off.
+  CHECK(r["params"]["normal_bandwidth"].get<double>() > 0.0);
+  REQUIRE(run_cli({"thin", in, "-o", dir + "/nw.ply", "--normal-weights", "off", "--report", dir + "/nw.json",
+                   "--quiet"}) == 0);
+  CHECK(read_json(dir + "/nw.json")["params"]["normal_bandwidth"].get<double>() == 0.0);
+  CHECK(read_bytes(dir + "/nw.ply") != read_bytes(dir + "/a.ply"));
+  CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--normal-weights", "maybe", "--quiet"}) == 2);
+  CHECK(!exists(dir + "/x.ply"));
 }
 
 TEST_CASE("--preset paper is h = 1, eps = 1e-4, 100 passes, no min-support") {

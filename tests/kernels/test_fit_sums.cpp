@@ -122,6 +122,10 @@ TEST_CASE("fit sums: every instruction set this CPU runs gives the baseline's bi
     v.insert(v.end(), h.s, h.s + 15);
     v.insert(v.end(), h.t, h.t + 6);
     v.push_back(h.r2);
+    const BallScatter b = ball_scatter(p.first(n).dx, p.first(n).dy, p.first(n).dz, centre, 3.0);
+    v.insert(v.end(), {b.count, b.w});
+    v.insert(v.end(), b.s, b.s + 3);
+    v.insert(v.end(), b.ss, b.ss + 6);
     return v;
   };
   for (std::size_t n = 0; n <= p.alpha.size(); ++n) {
@@ -135,4 +139,28 @@ TEST_CASE("fit sums: every instruction set this CPU runs gives the baseline's bi
     }
   }
   REQUIRE(use_kernel_isa(before));
+}
+
+TEST_CASE("ball scatter: the points within the radius, with their weights, as written out plainly") {
+  const Points p = some_points(203);
+  const double centre[3] = {0.5, -0.25, 0.1}, r = 2.5;
+  const BallScatter b = ball_scatter(p.dx, p.dy, p.dz, centre, r);
+  long double count = 0, w = 0, s[3] = {}, ss[6] = {};
+  for (std::size_t i = 0; i < p.dx.size(); ++i) {
+    const long double e[3] = {p.dx[i] - centre[0], p.dy[i] - centre[1], p.dz[i] - centre[2]};
+    const long double d2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    if (!(d2 < r * r)) continue;
+    const long double u = 1 - d2 / (r * r), a = u * u;
+    count += 1;
+    w += a;
+    for (int k = 0; k < 3; ++k) s[k] += a * e[k];
+    const int pairs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+    for (int k = 0; k < 6; ++k) ss[k] += a * e[pairs[k][0]] * e[pairs[k][1]];
+  }
+  REQUIRE(count > 20);
+  REQUIRE(count < 203);
+  CHECK(b.count == static_cast<double>(count));
+  CHECK(b.w == doctest::Approx(static_cast<double>(w)).epsilon(1e-12));
+  for (int k = 0; k < 3; ++k) CHECK(b.s[k] == doctest::Approx(static_cast<double>(s[k])).epsilon(1e-12));
+  for (int k = 0; k < 6; ++k) CHECK(b.ss[k] == doctest::Approx(static_cast<double>(ss[k])).epsilon(1e-12));
 }
