@@ -116,10 +116,11 @@ struct Result {
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
-// nw=0 (no normal weights).
+// nw=0 (no normal weights), nrx= (their radius times this), nb= (their bandwidth in degrees; both
+// set after the reference residual was measured with the defaults: for exploring).
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
-  double h_times = 1.0;
+  double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -136,6 +137,10 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       h_times = std::stod(value);
     else if (key == "nw")
       p.normal_weights = value != "0";
+    else if (key == "nrx")
+      normal_radius_times = std::stod(value);
+    else if (key == "nb")
+      normal_bandwidth = std::stod(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -145,6 +150,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   const SpatialIndex index = build_index(c.view(), options);
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
+  prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
+  if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
   const RunStats stats = thin_in_place(c, prm, options, &index, &counters);
   Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
