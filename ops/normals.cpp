@@ -156,7 +156,12 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
                                    const SpatialIndex* index, NormalStats* stats, FastCounters* counters) {
   const std::size_t n = cloud.size();
   if (n == 0) return {};
-  const auto projections = project_queries(cloud, cloud, params, std::nullopt, run, index, counters);
+  // Without the normal weights: where the normal turns with the curvature they shrink the set, and
+  // the fitted normal's error grew with them (torus at 0.5 spacings: 1.82 degrees against 0.59,
+  // docs/fit.md).
+  ResolvedParams unweighted = params;
+  unweighted.normal_bandwidth = 0.0;
+  const auto projections = project_queries(cloud, cloud, unweighted, std::nullopt, run, index, counters);
   const CloudTree t(cloud);  // one tree for the neighbourhood graph and the working sets
   const Neighbours graph = nearest_neighbours(cloud, t.tree, options.neighbours, run);
   std::vector<Vec3> normals(n, Vec3::Zero());
