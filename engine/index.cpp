@@ -196,17 +196,34 @@ void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::siz
 
 using namespace detail;
 
+namespace {
+
+// A column of n values: in memory, or a mapped file in temp_dir where it is set (`mapped` then
+// holds it too).
+template <class T>
+struct Column {
+  std::shared_ptr<void> owner;
+  std::shared_ptr<MappedBuffer> mapped;
+  std::span<T> values;
+};
+template <class T>
+Column<T> make_column(const std::string& temp_dir, std::size_t n) {
+  if (temp_dir.empty()) {
+    auto v = std::make_shared<std::vector<T>>(n);
+    return {v, nullptr, {v->data(), n}};
+  }
+  auto m = std::make_shared<MappedBuffer>(temp_dir, std::max<std::size_t>(1, n) * sizeof(T));
+  return {m, m, m->as<T>(n)};
+}
+
+}  // namespace
+
 template <class T>
 std::span<T> SpatialIndex::allocate(std::size_t n) {
-  if (temp_dir_.empty()) {
-    auto v = std::make_shared<std::vector<T>>(n);
-    owners_.push_back(v);
-    return {v->data(), n};
-  }
-  auto m = std::make_shared<MappedBuffer>(temp_dir_, std::max<std::size_t>(1, n) * sizeof(T));
-  owners_.push_back(m);
-  mapped_.push_back(m);
-  return m->as<T>(n);
+  Column<T> c = make_column<T>(temp_dir_, n);
+  owners_.push_back(c.owner);
+  if (c.mapped) mapped_.push_back(c.mapped);
+  return c.values;
 }
 
 PointNormals SpatialIndex::point_normals(double radius) const {
@@ -214,16 +231,9 @@ PointNormals SpatialIndex::point_normals(double radius) const {
   const std::lock_guard lock(c.mutex);
   if (c.radius != radius || c.x.size() != size()) {
     const std::size_t n = size();
-    std::span<float> all;
-    if (temp_dir_.empty()) {
-      auto v = std::make_shared<std::vector<float>>(3 * n);
-      all = {v->data(), v->size()};
-      c.storage = v;
-    } else {
-      auto m = std::make_shared<MappedBuffer>(temp_dir_, std::max<std::size_t>(1, 3 * n) * sizeof(float));
-      all = m->as<float>(3 * n);
-      c.storage = m;
-    }
+    Column<float> column = make_column<float>(temp_dir_, 3 * n);
+    c.storage = column.owner;
+    const std::span<float> all = column.values;
     c.x = all.subspan(0, n);
     c.y = all.subspan(n, n);
     c.z = all.subspan(2 * n, n);

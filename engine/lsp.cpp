@@ -101,17 +101,6 @@ FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::s
           std::span<const std::uint32_t>(s.at.data(), n)};
 }
 
-// The positions of the entries with alpha >= limit, in order, into the front of `at` (before
-// keep_at_least, which overwrites the weights); `whole_cloud`: entry i is the cloud's point i.
-void keep_positions(std::span<const double> alpha, double limit, bool whole_cloud, std::size_t kept,
-                    std::vector<std::uint32_t>& at) {
-  if (whole_cloud) at.resize(kept);
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < alpha.size() && k < kept; ++i)
-    if (alpha[i] >= limit) at[k++] = whole_cloud ? static_cast<std::uint32_t>(i) : at[i];
-  at.resize(k);
-}
-
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
 // working set S is then gathered into the scratch columns with its weights and shrinks in place.
 Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
@@ -166,7 +155,10 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
       s.y.resize(kept);
       s.z.resize(kept);
     }
-    keep_positions(sa, limit, whole_cloud, kept, s.at);
+    // The positions first (the cloud's own for S_2): keep_at_least overwrites the weights.
+    if (whole_cloud) s.at.resize(kept);
+    kernels::keep_positions_at_least(sa, limit, whole_cloud ? std::span<const std::uint32_t>() : s.at, s.at);
+    s.at.resize(kept);
     kernels::keep_at_least(sx, sy, sz, sa, limit, s.x, s.y, s.z, s.alpha);
     sx = std::span<const double>(s.x.data(), kept);
     sy = std::span<const double>(s.y.data(), kept);

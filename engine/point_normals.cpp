@@ -33,26 +33,19 @@ Vec3 normal_of(const kernels::BallScatter& b) {
   return v.allFinite() ? v : Vec3::Zero();
 }
 
-double box_gap_squared(const IndexNode& a, const IndexNode& b) {
-  double d2 = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    const double gap = std::max({0.0, a.lo[k] - b.hi[k], b.lo[k] - a.hi[k]});
-    d2 += gap * gap;
-  }
-  return d2;
-}
-
 // The leaves whose boxes come within `radius` of leaf `leaf`'s box, in the index's order.
 void leaves_near(const SpatialIndex& index, std::size_t leaf, double r2, std::vector<std::uint32_t>& stack,
                  std::vector<std::uint32_t>& out) {
   const auto& nodes = index.nodes();
+  const Vec3 lo(nodes[leaf].lo[0], nodes[leaf].lo[1], nodes[leaf].lo[2]);
+  const Vec3 hi(nodes[leaf].hi[0], nodes[leaf].hi[1], nodes[leaf].hi[2]);
   out.clear();
   stack.assign(1, 0);
   while (!stack.empty()) {
     const std::uint32_t i = stack.back();
     stack.pop_back();
     const IndexNode& nd = nodes[i];
-    if (nd.end == nd.begin || box_gap_squared(nd, nodes[leaf]) > r2) continue;
+    if (nd.end == nd.begin || box_to_box_squared_distance(nd, lo, hi) > r2) continue;
     if (index.is_leaf(i)) {
       out.push_back(i);
       continue;

@@ -57,11 +57,7 @@ kernels::Moments set_moments(const FastScratch& s, std::size_t n) {
 std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
   const FitSet set = set_of(s, n);
   // The positions first: the kernel overwrites the weights they are kept by.
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    s.set_at[k] = set.at[i];
-    k += set.alpha[i] >= limit;
-  }
+  kernels::keep_positions_at_least(set.alpha, limit, set.at, s.set_at);
   return kernels::keep_at_least(set.dx, set.dy, set.dz, set.alpha, limit, s.set_dx, s.set_dy, s.set_dz,
                                 s.set_alpha);
 }

@@ -170,6 +170,17 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
   return k;
 }
 
+std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
+                                    std::span<const std::uint32_t> at, std::span<std::uint32_t> out) {
+  // As keep_at_least: every entry written, only the kept advance.
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < alpha.size() && k < out.size(); ++i) {
+    out[k] = at.empty() ? static_cast<std::uint32_t>(i) : at[i];
+    k += alpha[i] >= limit;
+  }
+  return k;
+}
+
 std::size_t count_at_least(std::span<const double> alpha, double limit) {
   return table().count_weights(alpha, limit, std::numeric_limits<double>::infinity()).at_least;
 }

@@ -127,6 +127,12 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
                           std::span<const double> alpha, double limit, std::span<double> ox,
                           std::span<double> oy, std::span<double> oz, std::span<double> oalpha);
 
+// The positions of the entries keep_at_least keeps: at[i] (i itself where `at` is empty) for each
+// alpha[i] >= limit, in order, to the front of `out`, which may alias `at` and must hold every kept
+// entry. Called before keep_at_least, which may overwrite the weights. Returns how many were kept.
+std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
+                                    std::span<const std::uint32_t> at, std::span<std::uint32_t> out);
+
 // Number of entries with alpha >= limit.
 std::size_t count_at_least(std::span<const double> alpha, double limit);
 

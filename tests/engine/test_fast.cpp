@@ -735,11 +735,15 @@ TEST_CASE(
         p.fit = fit;
         p.min_support = m;
         const auto prm = resolve(p, estimate_spacing(c->view()));
-        for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
-          const auto cmp = compare(*c, q, prm, dir);
-          total += cmp.queries;
-          mismatches += cmp.mismatches;
-        }
+        // LSP and DP: both evaluations, counted into `compared`.
+        const auto compare_both = [&](const ResolvedParams& params, std::size_t& compared) {
+          for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
+            const auto cmp = compare(*c, q, params, dir);
+            compared += cmp.queries;
+            mismatches += cmp.mismatches;
+          }
+        };
+        compare_both(prm, total);
         if (fit == Fit::quadric) {
           const auto r = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
           quadric += summarize(r).surfaces[static_cast<int>(FittedSurface::quadric)];
@@ -753,22 +757,14 @@ TEST_CASE(
           ResolvedParams scaled = prm;
           scaled.fit_scales = 3;
           scaled.fit_residual = 0.5 * residuals[residuals.size() / 2];
-          for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
-            const auto cmp = compare(*c, q, scaled, dir);
-            total += cmp.queries;
-            mismatches += cmp.mismatches;
-          }
+          compare_both(scaled, total);
           const auto s = project_queries(c->view(), q.view(), scaled, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) rescaled += s[i].point != r[i].point;
           // The normal weights: the points' normals within 3 spacings, a 10-degree bandwidth.
           ResolvedParams weighted = scaled;
           weighted.normal_radius = 3.0 * prm.spacing;
           weighted.normal_bandwidth = 10.0;
-          for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
-            const auto cmp = compare(*c, q, weighted, dir);
-            weighted_total += cmp.queries;
-            mismatches += cmp.mismatches;
-          }
+          compare_both(weighted, weighted_total);
           const auto w = project_queries(c->view(), q.view(), weighted, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) reweighted += w[i].point != s[i].point;
         }
