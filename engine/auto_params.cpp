@@ -169,11 +169,11 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     m = next;
     radius = support_radius(index, sample, m, spacing, release);
   }
-  // Past the largest support the weights widen instead, once, after the estimates (each made with
-  // an unwidened h, so the widening does not feed back into them).
+  // Past the largest support the fit's weights widen instead, once, after the estimates (each made
+  // with an unwidened h, so the widening does not feed back into them).
   if (auto_support && auto_scale && m == kMaxSupport) {
-    r.h *= scale_widening_for_noise(noise_spacings);
-    r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
+    const double widening = scale_widening_for_noise(noise_spacings);
+    if (widening > 1.0) r.fit_h = r.h * widening;
   }
   return {noise_spacings, area_spacing};
 }

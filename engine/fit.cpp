@@ -361,24 +361,31 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   weights.resize(2 * n);
   const std::span<double> factors(weights.data(), n), scaled(weights.data() + n, n);
   const bool by_normals = normal_factors(set, scales, factors);
+  const double origin[3] = {0.0, 0.0, 0.0};
+  const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
+  // The fit's weights at scale h into `scaled`, times the normal factors.
+  const auto weigh_at = [&](double h) {
+    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
+                                     scaled);
+    if (by_normals)
+      for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
+  };
   FitSet fitted = set;
-  if (by_normals) {
+  if (scales.reweigh) {
+    weigh_at(scales.h);
+    fitted.alpha = scaled;
+  } else if (by_normals) {
     for (std::size_t i = 0; i < n; ++i) scaled[i] = set.alpha[i] * factors[i];
     fitted.alpha = scaled;
   }
   const SurfaceProjection top = project_onto_quadric(fitted, q, dir, mean_point);
   if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_well(top)) return top;
-  const double origin[3] = {0.0, 0.0, 0.0};
-  const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
   fitted.alpha = scaled;
   SurfaceProjection chosen = top;
   double h = scales.h;
   for (int j = 1; j < scales.count; ++j) {
     h *= std::sqrt(0.5);
-    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
-                                     scaled);
-    if (by_normals)
-      for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
+    weigh_at(h);
     const SurfaceProjection smaller = project_onto_quadric(fitted, q, dir, mean_point);
     if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
     chosen = smaller;

@@ -46,8 +46,9 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
 // alone, like the fit.
 struct FitScales {
   int count = 1;           // scales to choose from (1: the fit of the set's own weights)
-  double h = 1.0;          // the scale of the set's weights
+  double h = 1.0;          // the scale of the fit's weights
   double reference = 0.0;  // the cloud's median residual variance at h
+  bool reweigh = false;    // the top fit weighs the set at h too, not by the set's own weights
   // The normal weights (none where `normals` is empty or the set has no positions): each point's
   // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2), n_i its normal, n_q the
   // normal of the set within the normals' radius of q.

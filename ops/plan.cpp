@@ -76,6 +76,7 @@ nlohmann::ordered_json params_json(const ResolvedParams& p) {
           {"noise", p.noise},
           {"fit_scales", p.fit_scales},
           {"fit_residual", p.fit_residual},
+          {"fit_h", p.fit_h},
           {"auto_scale", p.auto_scale},
           {"normal_radius", p.normal_radius},
           {"normal_bandwidth", p.normal_bandwidth}};
@@ -92,6 +93,7 @@ ResolvedParams params_from(const nlohmann::json& j) {
   p.noise = j.at("noise").get<double>();
   p.fit_scales = j.at("fit_scales").get<int>();
   p.fit_residual = j.at("fit_residual").get<double>();
+  p.fit_h = j.at("fit_h").get<double>();
   p.auto_scale = j.at("auto_scale").get<bool>();
   p.normal_radius = j.at("normal_radius").get<double>();
   p.normal_bandwidth = j.at("normal_bandwidth").get<double>();

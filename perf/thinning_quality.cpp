@@ -30,6 +30,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <utility>
 
 using namespace lsproj;
 using Clock = std::chrono::steady_clock;
@@ -116,11 +117,14 @@ struct Result {
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
-// nw=0 (no normal weights), nrx= (their radius times this), nb= (their bandwidth in degrees; both
-// set after the reference residual was measured with the defaults: for exploring).
+// fw= (the fit's h as h times this), wl=1 (the LSP's h widened to the fit's, eps with it), nw=0 (no normal
+// weights), nrx= (their radius times this), nb= (their bandwidth in degrees; both set after the reference
+// residual was measured with the defaults: for exploring).
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
+  bool widen_lsp = false;
+  double fit_widening = 0.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -141,6 +145,10 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       normal_radius_times = std::stod(value);
     else if (key == "nb")
       normal_bandwidth = std::stod(value);
+    else if (key == "fw")
+      fit_widening = std::stod(value);
+    else if (key == "wl")
+      widen_lsp = value != "0";
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -150,6 +158,11 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   const SpatialIndex index = build_index(c.view(), options);
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
+  if (fit_widening > 0.0) prm.fit_h = fit_widening * prm.h;
+  if (widen_lsp && prm.fit_h > 0.0) {  // the LSP's own h widened, as the fit's is
+    prm.eps *= prm.fit_h / prm.h;
+    prm.h = std::exchange(prm.fit_h, 0.0);
+  }
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
@@ -162,6 +175,7 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       {"noise_estimate", prm.noise},
       {"fit_scales", prm.fit_scales},
       {"fit_residual", prm.fit_residual},
+      {"fit_h", prm.fit_h},
       {"normal_radius", prm.normal_radius},
       {"normal_bandwidth", prm.normal_bandwidth},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},

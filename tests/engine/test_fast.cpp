@@ -725,7 +725,8 @@ TEST_CASE(
     "fast path = direct for every fit: the quadric on the same S_K at any scale, LSP and DP, adversarial "
     "clouds") {
   const auto clouds = adversarial_clouds(3000, 31, 400, 9);
-  std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0, reweighted = 0, weighted_total = 0;
+  std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0, reweighted = 0, weighted_total = 0,
+              widened_total = 0, widened_moved = 0;
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     Cloud q = every_kth(*c, 11);
     q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
@@ -767,14 +768,22 @@ TEST_CASE(
           compare_both(weighted, weighted_total);
           const auto w = project_queries(c->view(), q.view(), weighted, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) reweighted += w[i].point != s[i].point;
+          // The fit's own h, 1.6 x the LSP's, at every scale and with the normal weights.
+          ResolvedParams widened = weighted;
+          widened.fit_h = 1.6 * prm.h;
+          compare_both(widened, widened_total);
+          const auto f = project_queries(c->view(), q.view(), widened, std::nullopt, RunOptions{});
+          for (std::size_t i = 0; i < r.size(); ++i) widened_moved += f[i].point != w[i].point;
         }
       }
   }
   MESSAGE(total << " queries compared, " << weighted_total << " with normal weights, " << quadric
                 << " LSP results on a quadric, " << rescaled << " on a smaller scale, " << reweighted
-                << " moved by normal weights");
+                << " moved by normal weights, " << widened_total << " with the fit's h widened, "
+                << widened_moved << " moved by it");
   CHECK(quadric > total / 8);
   CHECK(rescaled > quadric / 8);
   CHECK(reweighted > quadric / 8);
+  CHECK(widened_moved > quadric / 8);
   CHECK(mismatches == 0);
 }

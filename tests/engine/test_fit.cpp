@@ -279,7 +279,8 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(support_for_noise(1e9) == 512);
   CHECK(support_for_noise(std::nan("")) == 32);
   for (double x = 0; x < 8; x += 0.25) CHECK(support_for_noise(x + 0.25) >= support_for_noise(x));
-  // Past the largest support h widens: not at all below 2.1 spacings, then steadily, at most twice.
+  // Past the largest support the fit's h widens: not at all below 2.1 spacings, then steadily, at
+  // most twice.
   CHECK(scale_widening_for_noise(0.0) == 1.0);
   CHECK(scale_widening_for_noise(2.1) == 1.0);
   CHECK(scale_widening_for_noise(std::nan("")) == 1.0);
@@ -297,6 +298,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.min_support >= previous);
     CHECK(r.noise > 0.4 * sigma);
     CHECK(r.noise < 2.5 * sigma + 0.003);
+    CHECK(r.fit_h == 0.0);  // below 2.1 spacings the fit weighs with h
     previous = r.min_support;
     // The same scan in other units resolves to the same support and h in those units.
     Cloud scaled = c;
@@ -310,6 +312,16 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
   }
   CHECK(previous > 32);
+  // At 4 spacings of noise the largest support, and the fit's h widened past the LSP's (whose eps
+  // stays its own).
+  {
+    const Cloud c = noisy_sphere(30000, 1.0, 0.08, 3);
+    const auto r = resolve(Params{}, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
+    MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.fit_h);
+    CHECK(r.min_support == 512);
+    CHECK(r.fit_h > 1.2 * r.h);
+    CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
+  }
   // Explicit choices win.
   const Cloud c = noisy_sphere(30000, 1.0, 0.008, 3);
   Params given;
