@@ -131,7 +131,7 @@ void add_projection_options(Command& c) {
          "spacings of estimated noise, with the automatic min-support)");
   option("--scale", "H|auto",
          "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
-         "min-support, widened for heavy noise past M = 512)");
+         "min-support; past M = 512 the quadric's weights widen with heavy noise)");
   option("--scale-factor", "F", "h = F x the median point spacing instead");
   option("--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)");
   option("--max-iters", "K", "pass limit (default 100)");
