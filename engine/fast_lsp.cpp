@@ -39,6 +39,14 @@ class FastQuery {
     // A ball holding much of the cloud (a far query, or h large against the cloud) makes pass 2 as
     // costly as the direct evaluation: leave such queries to it.
     if (box_max_squared_distance(index_.nodes()[0], qa_) <= r2_) return leave_to_direct();
+    switch (heaviest_first()) {
+      case Verdict::more_passes:
+        return later_passes(out);
+      case Verdict::direct:
+        return false;
+      default:
+        break;
+    }
     const std::size_t ball_limit = index_.size() / 4;
     PassOneBounds pass_one =
         plan && prm_.eps > 0.0
@@ -135,10 +143,37 @@ class FastQuery {
       ++counters_.heaviest;
       if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
         return leave_to_direct(), Verdict::direct;
-      kept_ = s_.ball.size;
     }
     counters_.certified_decisions += 2;
-    gather_in_index_order(s_, heaviest ? -1.0 : lim_hi);  // S2: without the ball's edge beyond it
+    // S2: without the ball's edge beyond it, or the heaviest set's lighter neighbours.
+    const std::size_t gathered = gather_in_index_order(s_, heaviest ? just_below(s_.heaviest_bar) : lim_hi);
+    if (heaviest) kept_ = gathered;
+    gathered_ = true;
+    pass_result(set_moments(s_, kept_), q_, dir_, second_);
+    return Verdict::more_passes;
+  }
+
+  // With eps = 0 no decision reads t_1, and alpha_lim of pass 1 is at least alpha_max / 11
+  // (alpha_mean >= 0): where the m-th heaviest point weighs less than that, S2 is the m heaviest
+  // points whatever the far field holds. `more_passes` with S2 gathered and pass 2 computed on it;
+  // `tighten` where pass 1's bounds must decide (or the shortcut was not tried).
+  Verdict heaviest_first() {
+    const std::size_t m = prm_.min_support;
+    if (prm_.eps != 0.0 || prm_.max_iters < 2 || m == 0 || index_.size() < m) return Verdict::tighten;
+    if (s_.heaviest_skip > 0) {
+      --s_.heaviest_skip;
+      return Verdict::tighten;
+    }
+    if (!gather_heaviest(index_, qa_, scale_, m, s_)) return leave_to_direct(), Verdict::direct;
+    const double least_limit = alpha_limit(1, 0.0, alpha_max_) * (1 - 8 * kUnit);
+    if (!(s_.heaviest_bar < least_limit)) {
+      s_.heaviest_skip = 31;
+      return Verdict::tighten;
+    }
+    ++counters_.heaviest;
+    ++counters_.heaviest_first;
+    counters_.certified_decisions += 2;
+    kept_ = gather_in_index_order(s_, just_below(s_.heaviest_bar));
     gathered_ = true;
     pass_result(set_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;

@@ -27,11 +27,13 @@ struct FastCounters {
   std::size_t refinement_rounds = 0;
   std::size_t expansions = 0;  // queries that took a block's far field from its local expansion
   std::size_t heaviest = 0;    // queries whose S2 is the m heaviest points (min-support at pass 1, spec §4)
+  std::size_t heaviest_first = 0;  // of those, the ones certain before any far-field bound
   std::size_t pass_one_returned =
       0;  // of `tightened`, those returning pass 1 (eps at K = 1, max-iters 1, cloud below m)
   void add(const FastCounters& o) {
     pass_one_returned += o.pass_one_returned;
     heaviest += o.heaviest;
+    heaviest_first += o.heaviest_first;
     expansions += o.expansions;
     leaves_weighed += o.leaves_weighed;
     nodes_bounded += o.nodes_bounded;
@@ -116,8 +118,13 @@ struct FastScratch {
   std::vector<double> alpha;                 // leaf weights
   std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, in the index's order: offsets and weights
   std::vector<std::uint32_t> set_at;                      // and positions in the index
-  PointNormals normals;             // the index's points' normals, where the fit weighs by them
-  std::vector<double> heaviest;     // the m largest weights (a min-heap) of the min-support set
+  PointNormals normals;          // the index's points' normals, where the fit weighs by them
+  std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
+  double heaviest_bar = 0.0;     // the m-th weight of the last min-support set
+  double heaviest_d2 = 0.0;      // its squared distance from its query (0: none yet)
+  // Queries until the next try of the m heaviest before pass 1's bounds (FastQuery::heaviest_first):
+  // after a try that pass 1 was needed for, the next 31 go to the bounds directly.
+  std::uint32_t heaviest_skip = 0;
   std::vector<double> fit_weights;  // the fit's weights at its smaller scales
   std::vector<std::uint32_t> stack;
 };

@@ -5,6 +5,7 @@
 #include "engine/block_plan.hpp"
 #include "engine/bound_math.hpp"
 #include "engine/fast_scratch.hpp"
+#include "engine/s2_ball.hpp"
 #include "engine/single_leaves.hpp"
 
 #include <utility>
@@ -354,26 +355,7 @@ class PassOneBounds {
     add_near(kernels::weighted_moments_at(x, y, z, q_, scale_, s_.alpha), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
-    // Every point is written and only the kept advance (no branch to mispredict at the edge);
-    // locals, so that the writes do not make every iteration reload them.
-    const double* alpha = s_.alpha.data();
-    const double edge = edge_alpha_, qx = q_[0], qy = q_[1], qz = q_[2];
-    FastScratch::Ball& ball = s_.ball;
-    const std::size_t first = ball.reserve_more(count);
-    double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
-           *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
-    std::uint32_t* out_at = ball.at.data() + first;
-    std::size_t kept = 0;
-    for (std::size_t k = 0; k < count; ++k) {
-      out_alpha[kept] = alpha[k];
-      out_x[kept] = x[k] - qx;
-      out_y[kept] = y[k] - qy;
-      out_z[kept] = z[k] - qz;
-      out_at[kept] = static_cast<std::uint32_t>(nd.begin + k);
-      kept += alpha[k] >= edge;
-    }
-    ball.size = first + kept;
-    s_.end_run(nd.begin, first);
+    append_at_least(s_, nd, pts, q_, edge_alpha_);
   }
 
   // A block plan's near leaves: those beyond the ball in single precision where it is available.

@@ -3,7 +3,9 @@
 #include "engine/bound_math.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
+#include <limits>
 #include <utility>
 
 namespace lsproj {
@@ -62,42 +64,139 @@ std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
                                 s.set_alpha);
 }
 
-// Spec §4's pass-1 min-support set: the m heaviest points of the cloud for q, every point as heavy
-// as the m-th kept (ties), into s.ball. A depth-first k-nearest descent (nearer child first) finds
-// the m-th weight, a second collects every point at least that heavy. The weights are the kernels'
-// (the direct evaluation's bits); a box is skipped only when the weight at its nearest point is
-// below the bar, which its points' weights cannot then reach (the rounding is monotone). False when
-// the set holds over a quarter of the cloud (weights equal far out): the direct evaluation is cheaper.
-bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
-                     std::size_t m, FastScratch& s) {
+void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, const double q[3],
+                     double edge) {
+  // Every point is written and only the kept advance (no branch to mispredict at the edge); locals,
+  // so that the writes do not make every iteration reload them.
+  const std::size_t count = nd.end - nd.begin;
+  const double *alpha = s.alpha.data(), *x = pts.x.data() + nd.begin, *y = pts.y.data() + nd.begin,
+               *z = pts.z.data() + nd.begin;
+  const double qx = q[0], qy = q[1], qz = q[2];
+  FastScratch::Ball& ball = s.ball;
+  const std::size_t first = ball.reserve_more(count);
+  double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
+         *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
+  std::uint32_t* out_at = ball.at.data() + first;
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    out_alpha[kept] = alpha[k];
+    out_x[kept] = x[k] - qx;
+    out_y[kept] = y[k] - qy;
+    out_z[kept] = z[k] - qz;
+    out_at[kept] = static_cast<std::uint32_t>(nd.begin + k);
+    kept += alpha[k] >= edge;
+  }
+  ball.size = first + kept;
+  s.end_run(nd.begin, first);
+}
+
+namespace {
+
+constexpr double kHintMargin = 1.25;  // the guessed ball's squared radius over the last m-th distance's
+
+// Depth-first over the nodes whose nearest point weighs at least bar() (nearer child first), each
+// leaf's weights into s.alpha for visit_leaf. A box is skipped only when the weight at its nearest
+// point is below the bar, which its points' weights cannot then reach (the rounding is monotone).
+template <typename VisitLeaf, typename Bar>
+void heaviest_first_descent(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                            FastScratch& s, VisitLeaf&& visit_leaf, Bar&& bar) {
   const auto& nodes = index.nodes();
   const CloudView pts = index.points();
-  auto& heap = s.heaviest;  // the m largest weights so far, a min-heap
-  const auto descend = [&](auto&& visit_leaf, auto&& bar) {
-    s.stack.assign(1, 0);
-    while (!s.stack.empty()) {
-      const std::uint32_t i = s.stack.back();
-      s.stack.pop_back();
-      const IndexNode& nd = nodes[i];
-      if (nd.end == nd.begin || weight(box_min_squared_distance(nd, q), scale) < bar()) continue;
-      if (!index.is_leaf(i)) {
-        const std::uint32_t a = 2 * i + 1, b = 2 * i + 2;
-        const bool a_nearer = box_min_squared_distance(nodes[a], q) <= box_min_squared_distance(nodes[b], q);
-        s.stack.push_back(a_nearer ? b : a);
-        s.stack.push_back(a_nearer ? a : b);
-        continue;
-      }
-      const std::size_t count = nd.end - nd.begin;
-      s.alpha.resize(count);
-      kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
-                                       pts.z.subspan(nd.begin, count), q, scale, s.alpha);
-      visit_leaf(nd, count);
+  s.stack.assign(1, 0);
+  while (!s.stack.empty()) {
+    const std::uint32_t i = s.stack.back();
+    s.stack.pop_back();
+    const IndexNode& nd = nodes[i];
+    if (nd.end == nd.begin || weight(box_min_squared_distance(nd, q), scale) < bar()) continue;
+    if (!index.is_leaf(i)) {
+      const std::uint32_t a = 2 * i + 1, b = 2 * i + 2;
+      const bool a_nearer = box_min_squared_distance(nodes[a], q) <= box_min_squared_distance(nodes[b], q);
+      s.stack.push_back(a_nearer ? b : a);
+      s.stack.push_back(a_nearer ? a : b);
+      continue;
     }
-  };
+    const std::size_t count = nd.end - nd.begin;
+    s.alpha.resize(count);
+    kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
+                                     pts.z.subspan(nd.begin, count), q, scale, s.alpha);
+    visit_leaf(nd);
+  }
+}
+
+// The squared distance at which the weight is alpha (> 0).
+double squared_distance_of(double alpha, const kernels::WeightScale& scale) {
+  return std::sqrt(std::max(0.0, 1.0 / alpha - scale.bias)) / scale.inv_r2;
+}
+
+// The m-th largest of alpha (1 <= m <= its size, every entry at least lo and below hi): bisection on
+// the value, with the vectorised counts, narrows it to a bracket of a few entries, whose selection
+// finishes it (a selection over the whole ball was most of the query's time).
+double mth_largest(std::span<const double> alpha, std::size_t m, double lo, double hi,
+                   std::vector<double>& bracket) {
+  constexpr std::size_t kBracket = 48;
+  std::size_t at_least_lo = alpha.size(), at_least_hi = 0;  // at_least_lo >= m > at_least_hi
+  for (int i = 0; i < 64 && at_least_lo - at_least_hi > kBracket; ++i) {
+    const double mid = lo > 0.0 ? std::sqrt(lo) * std::sqrt(hi) : 0.5 * (lo + hi);
+    if (!(mid > lo && mid < hi)) break;
+    const std::size_t c = kernels::count_weights(alpha, mid, hi).at_least;
+    (c >= m ? lo : hi) = mid;
+    (c >= m ? at_least_lo : at_least_hi) = c;
+  }
+  bracket.resize(alpha.size());
+  std::size_t n = 0;
+  for (const double a : alpha) {  // no branch: an entry outside is overwritten by the next
+    bracket[n] = a;
+    n += (a >= lo) & (a < hi);
+  }
+  bracket.resize(n);
+  const auto mth = bracket.begin() + static_cast<std::ptrdiff_t>(m - at_least_hi - 1);
+  std::nth_element(bracket.begin(), mth, bracket.end(), std::greater<>());
+  return *mth;
+}
+
+// The min-support set from a guessed ball: every point at least as heavy as the weight at squared
+// distance r2 gathered, the m-th weight among them selected, the rest dropped. Valid where the ball
+// holds m points and the m-th weighs more than the ball's edge (points beyond it weigh at most
+// that); the ball doubles otherwise, a few times. False when that did not succeed.
+bool heaviest_in_guessed_ball(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                              std::size_t m, double r2, FastScratch& s) {
+  const CloudView pts = index.points();
+  const std::size_t limit = index.size() / 4;
+  for (int attempt = 0; attempt < 3; ++attempt, r2 *= 2.0) {
+    const double edge = weight(r2, scale);
+    s.clear_ball();
+    heaviest_first_descent(
+        index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, edge); },
+        [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : edge; });
+    if (s.ball.size > limit) return false;
+    if (s.ball.size < m) continue;
+    // Weights are at most 1 (kernels/weights.hpp): 2 bounds them above.
+    const double mth = mth_largest({s.ball.alpha.data(), s.ball.size}, m, edge, 2.0, s.heaviest);
+    if (!(mth > edge)) continue;  // points as heavy as the m-th may lie beyond the ball
+    s.heaviest_bar = mth;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+// From the last set's m-th distance where there was one; otherwise a k-nearest descent (a min-heap
+// of the m largest weights) finds the m-th weight, and a second collects every point at least that
+// heavy. The weights are the kernels' (the direct evaluation's bits).
+bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                     std::size_t m, FastScratch& s) {
+  if (s.heaviest_d2 > 0.0 && heaviest_in_guessed_ball(index, q, scale, m, kHintMargin * s.heaviest_d2, s)) {
+    s.heaviest_d2 = squared_distance_of(s.heaviest_bar, scale);
+    return true;
+  }
+  const CloudView pts = index.points();
+  auto& heap = s.heaviest;  // the m largest weights so far, a min-heap
   heap.clear();
-  descend(
-      [&](const IndexNode&, std::size_t count) {
-        for (std::size_t k = 0; k < count; ++k) {
+  heaviest_first_descent(
+      index, q, scale, s,
+      [&](const IndexNode& nd) {
+        for (std::size_t k = 0; k < nd.end - nd.begin; ++k) {
           if (heap.size() < m) {
             heap.push_back(s.alpha[k]);
             std::push_heap(heap.begin(), heap.end(), std::greater<>());
@@ -112,16 +211,11 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
   const double mth = heap.front();
   s.clear_ball();
   const std::size_t limit = index.size() / 4;
-  descend(
-      [&](const IndexNode& nd, std::size_t count) {
-        const std::size_t first = s.ball.size;
-        for (std::size_t k = 0; k < count; ++k)
-          if (s.alpha[k] >= mth)
-            s.ball.push_back(s.alpha[k], pts.x[nd.begin + k] - q[0], pts.y[nd.begin + k] - q[1],
-                             pts.z[nd.begin + k] - q[2], static_cast<std::uint32_t>(nd.begin + k));
-        s.end_run(nd.begin, first);
-      },
+  heaviest_first_descent(
+      index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, mth); },
       [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : mth; });
+  s.heaviest_bar = mth;
+  s.heaviest_d2 = squared_distance_of(mth, scale);
   return s.ball.size <= limit;
 }
 
@@ -137,7 +231,8 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
   double d2 = 0.0;
   const FastScratch::Ball& b = s.ball;
   for (std::size_t k = 0; k < b.size; ++k)
-    d2 = std::max(d2, b.dx[k] * b.dx[k] + b.dy[k] * b.dy[k] + b.dz[k] * b.dz[k]);
+    if (b.alpha[k] >= s.heaviest_bar)
+      d2 = std::max(d2, b.dx[k] * b.dx[k] + b.dy[k] * b.dy[k] + b.dz[k] * b.dz[k]);
   return std::sqrt(d2);
 }
 

@@ -30,7 +30,6 @@
 #include <fstream>
 #include <map>
 #include <sstream>
-#include <utility>
 
 using namespace lsproj;
 using Clock = std::chrono::steady_clock;
@@ -117,14 +116,13 @@ struct Result {
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
-// fw= (the fit's h as h times this), wl=1 (the LSP's h widened to the fit's, eps with it), nw=0 (no normal
-// weights), nrx= (their radius times this), nb= (their bandwidth in degrees; both set after the reference
-// residual was measured with the defaults: for exploring).
+// nw=0 (no normal weights); fw= (the fit's h times this), nrx= (the normal weights' radius times
+// this), nb= (their bandwidth in degrees): these three set after the reference residual was
+// measured with the defaults, for exploring.
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
-  bool widen_lsp = false;
-  double fit_widening = 0.0;
+  double fit_h_times = 1.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -146,9 +144,7 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
     else if (key == "nb")
       normal_bandwidth = std::stod(value);
     else if (key == "fw")
-      fit_widening = std::stod(value);
-    else if (key == "wl")
-      widen_lsp = value != "0";
+      fit_h_times = std::stod(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -158,11 +154,7 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   const SpatialIndex index = build_index(c.view(), options);
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
-  if (fit_widening > 0.0) prm.fit_h = fit_widening * prm.h;
-  if (widen_lsp && prm.fit_h > 0.0) {  // the LSP's own h widened, as the fit's is
-    prm.eps *= prm.fit_h / prm.h;
-    prm.h = std::exchange(prm.fit_h, 0.0);
-  }
+  prm.fit_h *= fit_h_times;
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;

@@ -643,10 +643,12 @@ TEST_CASE(
       const auto prm = resolve(p, spacing);
       const auto cmp = compare(*c, q, prm);
       MESSAGE(c->size() << " points, m = " << m << ": " << cmp.counters.heaviest << " of " << cmp.queries
-                        << " queries took the m heaviest, " << cmp.counters.tightened << " exact pass 1, "
-                        << cmp.counters.fallbacks << " fallbacks");
+                        << " queries took the m heaviest, " << cmp.counters.heaviest_first
+                        << " of them before any far-field bound, " << cmp.counters.tightened
+                        << " exact pass 1, " << cmp.counters.fallbacks << " fallbacks");
       CHECK(cmp.mismatches == 0);
       CHECK(cmp.counters.heaviest > (m >= 64 ? cmp.queries / 2 : 0));
+      CHECK(cmp.counters.heaviest_first > (m >= 64 ? cmp.queries / 2 : 0));
       CHECK(cmp.counters.tightened == 0);
       // Every returned p* comes from a local set of at least m points.
       const auto results = project_queries(c->view(), q.view(), prm, std::nullopt, RunOptions{});
@@ -654,6 +656,38 @@ TEST_CASE(
                         [&](const Projection& r) { return r.support >= m && r.iterations >= 2; }));
     }
   }
+}
+
+TEST_CASE(
+    "min-support at pass 1: fast = direct on the adversarial clouds where the m heaviest are certain before "
+    "the far field, LSP and DP, the mean and the quadric at its own h") {
+  // The defaults' shape (auto_params.cpp): an LSP h whose pass-1 ball holds fewer than m points,
+  // the fit weighing S_K with a larger h. Duplicates, ties, far queries, tiny and huge coordinates.
+  const auto clouds = adversarial_clouds(3000, 31, 400, 9);
+  std::size_t total = 0, first = 0, mismatches = 0;
+  for (const Cloud& c : clouds) {
+    Cloud q = every_kth(c, 11);
+    q.push_point(c.x[0], c.y[0], c.z[0] + 0.05);  // off the cloud
+    const double spacing = estimate_spacing(c.view());
+    for (const Fit fit : {Fit::mean, Fit::quadric})
+      for (const std::size_t m : {32, 128}) {
+        Params p;
+        p.fit = fit;
+        p.scale = 0.6 * spacing;
+        p.min_support = m;
+        ResolvedParams prm = resolve(p, spacing);
+        prm.fit_h = 2.5 * prm.h;
+        for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
+          const auto cmp = compare(c, q, prm, dir);
+          total += cmp.queries;
+          first += cmp.counters.heaviest_first;
+          mismatches += cmp.mismatches;
+        }
+      }
+  }
+  MESSAGE(total << " queries compared, " << first << " certain before the far field");
+  CHECK(first > total / 2);
+  CHECK(mismatches == 0);
 }
 
 TEST_CASE(

@@ -298,7 +298,10 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.min_support >= previous);
     CHECK(r.noise > 0.4 * sigma);
     CHECK(r.noise < 2.5 * sigma + 0.003);
-    CHECK(r.fit_h == 0.0);  // below 2.1 spacings the fit weighs with h
+    // S_K the 1.3 m nearest for the rule's m, which the LSP's h keeps; the fit weighs with the
+    // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings).
+    CHECK(r.fit_h == doctest::Approx(2.5 * r.h));
+    CHECK(r.min_support % 16 == 0);
     previous = r.min_support;
     // The same scan in other units resolves to the same support and h in those units.
     Cloud scaled = c;
@@ -312,14 +315,14 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
   }
   CHECK(previous > 32);
-  // At 4 spacings of noise the largest support, and the fit's h widened past the LSP's (whose eps
-  // stays its own).
+  // At 4 spacings of noise the largest support, and the fit's h widened (the LSP's eps stays its
+  // own).
   {
     const Cloud c = noisy_sphere(30000, 1.0, 0.08, 3);
     const auto r = resolve(Params{}, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
     MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.fit_h);
-    CHECK(r.min_support == 512);
-    CHECK(r.fit_h > 1.2 * r.h);
+    CHECK(r.min_support == 672);  // 1.3 x 512, rounded to 16
+    CHECK(r.fit_h > 1.2 * 2.5 * r.h);
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
   // Explicit choices win.
