@@ -130,14 +130,14 @@ void add_projection_options(Command& c) {
          "weigh the working set's points by their normals where the noise is low (default on: below 0.75 "
          "spacings of estimated noise, with the automatic min-support)");
   option("--scale", "H|auto",
-         "weight scale h in cloud units (default auto: 0.7 x the distance to the M-th nearest point, M the "
-         "min-support; past M = 512 the quadric's weights widen with heavy noise)");
+         "weight scale h in cloud units (default auto: the working set is the min-support nearest points, "
+         "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)");
   option("--scale-factor", "F", "h = F x the median point spacing instead");
   option("--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)");
   option("--max-iters", "K", "pass limit (default 100)");
   option("--min-support", "M",
-         "stop before the working set drops below M points (0: never; default auto: from the cloud's "
-         "estimated noise, 32 for a clean scan up to 512)");
+         "stop before the working set drops below M points (0: never; default auto: 1.3 x the support "
+         "for the cloud's estimated noise, 32 for a clean scan up to 512)");
   option("--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)");
 }
 

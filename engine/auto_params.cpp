@@ -28,9 +28,10 @@ constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 constexpr double kNormalRadius = 3.5, kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0;
 constexpr double kNormalWeightsUpTo = 0.75;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
-// rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit weighs
-// them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m nearest").
-constexpr double kHeaviestSet = 1.3, kLspScale = 0.4;
+// rule's m (kLargestHeaviestSet x m at the largest m), which the LSP's h keeps at pass 1 (its ball of
+// alpha_max / 11 holds fewer): the fit weighs them with the h the rule chose, and pass 1 needs no
+// far field (docs/fit.md, "The m nearest").
+constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kLspScale = 0.4;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -182,7 +183,8 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   if (auto_support && auto_scale) {
     if (r.fit_h == 0.0) r.fit_h = r.h;
     r.h *= kLspScale;
-    r.min_support = static_cast<std::size_t>(16.0 * std::round(kHeaviestSet * static_cast<double>(m) / 16.0));
+    const double set = (m == kMaxSupport ? kLargestHeaviestSet : kHeaviestSet) * static_cast<double>(m);
+    r.min_support = static_cast<std::size_t>(16.0 * std::round(set / 16.0));
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   }
   return {noise_spacings, area_spacing};
