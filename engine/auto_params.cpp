@@ -174,14 +174,10 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     m = next;
     radius = support_radius(index, sample, m, spacing, release);
   }
-  // Past the largest support the fit's weights widen instead, once, after the estimates (each made
-  // with an unwidened h, so the widening does not feed back into them).
-  if (auto_support && auto_scale && m == kMaxSupport) {
-    const double widening = scale_widening_for_noise(noise_spacings);
-    if (widening > 1.0) r.fit_h = r.h * widening;
-  }
+  // The fit weighs with the chosen h, and past the largest support with a wider one, once, after
+  // the estimates (each made with an unwidened h, so the widening does not feed back into them).
   if (auto_support && auto_scale) {
-    if (r.fit_h == 0.0) r.fit_h = r.h;
+    r.fit_h = r.h * (m == kMaxSupport ? scale_widening_for_noise(noise_spacings) : 1.0);
     r.h *= kLspScale;
     const double set = (m == kMaxSupport ? kLargestHeaviestSet : kHeaviestSet) * static_cast<double>(m);
     r.min_support = static_cast<std::size_t>(16.0 * std::round(set / 16.0));

@@ -132,9 +132,8 @@ class FastQuery {
     const double lim_hi = alpha_limit(1, p1.c0.hi / n, alpha_max_) * (1 + 8 * kUnit);
     if (weight(r2_, scale_) >= lim_lo) return Verdict::undecided;  // cannot happen: r2 holds the largest S2
     const auto counts = kernels::count_weights({s_.ball.alpha.data(), s_.ball.size}, lim_lo, lim_hi);
-    kept_ = counts.above;
     const std::size_t kept_at_most = counts.at_least;
-    const bool ambiguous = kept_at_most > kept_;  // some weight within [lim_lo, lim_hi]
+    const bool ambiguous = kept_at_most > counts.above;  // some weight within [lim_lo, lim_hi]
     const bool heaviest = kept_at_most < prm_.min_support;
     if (ambiguous && !heaviest) return Verdict::tighten;
     if (heaviest && p1.n < prm_.min_support) return return_pass_one(p1, StopReason::min_support, out);
@@ -144,10 +143,15 @@ class FastQuery {
       if (!gather_heaviest(index_, qa_, scale_, prm_.min_support, s_))
         return leave_to_direct(), Verdict::direct;
     }
-    counters_.certified_decisions += 2;
     // S2: without the ball's edge beyond it, or the heaviest set's lighter neighbours.
-    const std::size_t gathered = gather_in_index_order(s_, heaviest ? just_below(s_.heaviest_bar) : lim_hi);
-    if (heaviest) kept_ = gathered;
+    return take_s2(heaviest ? just_below(s_.heaviest_bar) : lim_hi);
+  }
+
+  // S2, certain, as the ball's entries heavier than `above` in the index's order, with pass 2
+  // computed on it.
+  Verdict take_s2(double above) {
+    counters_.certified_decisions += 2;
+    kept_ = gather_in_index_order(s_, above);
     gathered_ = true;
     pass_result(set_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;
@@ -172,11 +176,7 @@ class FastQuery {
     }
     ++counters_.heaviest;
     ++counters_.heaviest_first;
-    counters_.certified_decisions += 2;
-    kept_ = gather_in_index_order(s_, just_below(s_.heaviest_bar));
-    gathered_ = true;
-    pass_result(set_moments(s_, kept_), q_, dir_, second_);
-    return Verdict::more_passes;
+    return take_s2(just_below(s_.heaviest_bar));
   }
 
   // Pass 1 as the returned pass, from its exact sums over the whole cloud.

@@ -123,6 +123,19 @@ void heaviest_first_descent(const SpatialIndex& index, const double q[3], const 
   }
 }
 
+// Every point at least as heavy as `bar` into the ball (cleared first), leaf by leaf; false, with
+// the ball incomplete, once it holds over a quarter of the cloud.
+bool gather_at_least(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                     double bar, FastScratch& s) {
+  const CloudView pts = index.points();
+  const std::size_t limit = index.size() / 4;
+  s.clear_ball();
+  heaviest_first_descent(
+      index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, bar); },
+      [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : bar; });
+  return s.ball.size <= limit;
+}
+
 // The squared distance at which the weight is alpha (> 0).
 double squared_distance_of(double alpha, const kernels::WeightScale& scale) {
   return std::sqrt(std::max(0.0, 1.0 / alpha - scale.bias)) / scale.inv_r2;
@@ -160,15 +173,9 @@ double mth_largest(std::span<const double> alpha, std::size_t m, double lo, doub
 // that); the ball doubles otherwise, a few times. False when that did not succeed.
 bool heaviest_in_guessed_ball(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
                               std::size_t m, double r2, FastScratch& s) {
-  const CloudView pts = index.points();
-  const std::size_t limit = index.size() / 4;
   for (int attempt = 0; attempt < 3; ++attempt, r2 *= 2.0) {
     const double edge = weight(r2, scale);
-    s.clear_ball();
-    heaviest_first_descent(
-        index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, edge); },
-        [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : edge; });
-    if (s.ball.size > limit) return false;
+    if (!gather_at_least(index, q, scale, edge, s)) return false;
     if (s.ball.size < m) continue;
     // Weights are at most 1 (kernels/weights.hpp): 2 bounds them above.
     const double mth = mth_largest({s.ball.alpha.data(), s.ball.size}, m, edge, 2.0, s.heaviest);
@@ -190,7 +197,6 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
     s.heaviest_d2 = squared_distance_of(s.heaviest_bar, scale);
     return true;
   }
-  const CloudView pts = index.points();
   auto& heap = s.heaviest;  // the m largest weights so far, a min-heap
   heap.clear();
   heaviest_first_descent(
@@ -208,15 +214,9 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
         }
       },
       [&] { return heap.size() < m ? -1.0 : heap.front(); });
-  const double mth = heap.front();
-  s.clear_ball();
-  const std::size_t limit = index.size() / 4;
-  heaviest_first_descent(
-      index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, mth); },
-      [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : mth; });
-  s.heaviest_bar = mth;
-  s.heaviest_d2 = squared_distance_of(mth, scale);
-  return s.ball.size <= limit;
+  s.heaviest_bar = heap.front();
+  s.heaviest_d2 = squared_distance_of(s.heaviest_bar, scale);
+  return gather_at_least(index, q, scale, s.heaviest_bar, s);
 }
 
 }  // namespace detail

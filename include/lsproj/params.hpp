@@ -68,9 +68,10 @@ struct ResolvedParams {
   // variance at h that each point's fit is held to (0: not measured, one scale).
   int fit_scales = 1;
   double fit_residual = 0.0;
-  // The h of the quadric's weights on S_K where it is not h (0: S_K's own weights). Past the
-  // largest support the fit's weights widen, flatter over the same S_K, and the LSP's stay: a wider
-  // LSP h would grow the ball pass 1 weighs with its square (docs/fit.md, "The widening").
+  // The h of the quadric's weights on S_K where it is not h (0: S_K's own weights). The automatic
+  // defaults set it: the LSP's h keeps the min-support nearest points at pass 1 and the fit weighs
+  // them with this one, widened past the largest support (docs/fit.md, "Only the fit widens" and
+  // "The m nearest").
   double fit_h = 0.0;
   bool auto_scale = false;
   // The quadric's normal weights (engine/fit.hpp): each point of S_K weighs as much less as its
