@@ -66,25 +66,33 @@ std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
 
 void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, const double q[3],
                      double edge) {
-  // Every point is written and only the kept advance (no branch to mispredict at the edge); locals,
-  // so that the writes do not make every iteration reload them.
+  // The kept positions first, one store per point and no branch to mispredict at the edge; then
+  // only their columns, most of a leaf lying beyond the edge. Locals, so that the writes do not make
+  // every iteration reload them.
   const std::size_t count = nd.end - nd.begin;
-  const double *alpha = s.alpha.data(), *x = pts.x.data() + nd.begin, *y = pts.y.data() + nd.begin,
-               *z = pts.z.data() + nd.begin;
-  const double qx = q[0], qy = q[1], qz = q[2];
+  const double* alpha = s.alpha.data();
+  s.leaf_kept.resize(count);
+  std::uint32_t* kept_at = s.leaf_kept.data();
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    kept_at[kept] = static_cast<std::uint32_t>(k);
+    kept += alpha[k] >= edge;
+  }
   FastScratch::Ball& ball = s.ball;
-  const std::size_t first = ball.reserve_more(count);
+  const std::size_t first = ball.reserve_more(kept);
+  const double *x = pts.x.data() + nd.begin, *y = pts.y.data() + nd.begin, *z = pts.z.data() + nd.begin;
+  const double qx = q[0], qy = q[1], qz = q[2];
+  const auto begin = static_cast<std::uint32_t>(nd.begin);
   double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
          *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
   std::uint32_t* out_at = ball.at.data() + first;
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < count; ++k) {
-    out_alpha[kept] = alpha[k];
-    out_x[kept] = x[k] - qx;
-    out_y[kept] = y[k] - qy;
-    out_z[kept] = z[k] - qz;
-    out_at[kept] = static_cast<std::uint32_t>(nd.begin + k);
-    kept += alpha[k] >= edge;
+  for (std::size_t j = 0; j < kept; ++j) {
+    const std::uint32_t k = kept_at[j];
+    out_alpha[j] = alpha[k];
+    out_x[j] = x[k] - qx;
+    out_y[j] = y[k] - qy;
+    out_z[j] = z[k] - qz;
+    out_at[j] = begin + k;
   }
   ball.size = first + kept;
   s.end_run(nd.begin, first);
