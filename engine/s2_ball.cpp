@@ -131,22 +131,55 @@ void heaviest_first_descent(const SpatialIndex& index, const double q[3], const 
   }
 }
 
-// Every point at least as heavy as `bar` into the ball (cleared first), leaf by leaf; false, with
-// the ball incomplete, once it holds over a quarter of the cloud.
-bool gather_at_least(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
-                     double bar, FastScratch& s) {
-  const CloudView pts = index.points();
-  const std::size_t limit = index.size() / 4;
-  s.clear_ball();
-  heaviest_first_descent(
-      index, q, scale, s, [&](const IndexNode& nd) { append_at_least(s, nd, pts, q, bar); },
-      [&] { return s.ball.size > limit ? std::numeric_limits<double>::infinity() : bar; });
-  return s.ball.size <= limit;
-}
-
 // The squared distance at which the weight is alpha (> 0).
 double squared_distance_of(double alpha, const kernels::WeightScale& scale) {
   return std::sqrt(std::max(0.0, 1.0 / alpha - scale.bias)) / scale.inv_r2;
+}
+
+// Squared distances around the one at which the weight crosses `bar`: a box nearer than `inside`
+// may hold a point that heavy and one farther than `outside` cannot (each checked with the weight
+// itself, which is monotone), so only boxes between them need the weight (a division).
+struct BarDistances {
+  double inside = -1.0, outside = std::numeric_limits<double>::infinity();
+  BarDistances(double bar, const kernels::WeightScale& scale) {
+    const double d2 = squared_distance_of(bar, scale);
+    if (const double in = d2 * (1.0 - 1e-9); weight(in, scale) >= bar) inside = in;
+    if (const double out = d2 * (1.0 + 1e-9) + std::numeric_limits<double>::min(); weight(out, scale) < bar)
+      outside = out;
+  }
+  bool may_reach(double box_d2, const kernels::WeightScale& scale, double bar) const {
+    return box_d2 <= inside || (box_d2 <= outside && weight(box_d2, scale) >= bar);
+  }
+};
+
+// Every point at least as heavy as `bar` into the ball (cleared first), leaf by leaf in the index's
+// order (the lower child first: the bar is fixed, so nearness would only cost distances); false,
+// with the ball incomplete, once it holds over a quarter of the cloud.
+bool gather_at_least(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
+                     double bar, FastScratch& s) {
+  const auto& nodes = index.nodes();
+  const CloudView pts = index.points();
+  const std::size_t limit = index.size() / 4;
+  const BarDistances reach(bar, scale);
+  s.clear_ball();
+  s.stack.assign(1, 0);
+  while (!s.stack.empty() && s.ball.size <= limit) {
+    const std::uint32_t i = s.stack.back();
+    s.stack.pop_back();
+    const IndexNode& nd = nodes[i];
+    if (nd.end == nd.begin || !reach.may_reach(box_min_squared_distance(nd, q), scale, bar)) continue;
+    if (!index.is_leaf(i)) {
+      s.stack.push_back(2 * i + 2);
+      s.stack.push_back(2 * i + 1);
+      continue;
+    }
+    const std::size_t count = nd.end - nd.begin;
+    s.alpha.resize(count);
+    kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
+                                     pts.z.subspan(nd.begin, count), q, scale, s.alpha);
+    append_at_least(s, nd, pts, q, bar);
+  }
+  return s.ball.size <= limit;
 }
 
 // The m-th largest of alpha (1 <= m <= its size, every entry at least lo and below hi): bisection on
