@@ -100,7 +100,7 @@ void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, 
 
 namespace {
 
-constexpr double kHintMargin = 1.25;  // the guessed ball's squared radius over the last m-th distance's
+constexpr double kHintMargin = 1.1;  // the guessed ball's squared radius over the last m-th distance's
 
 // Depth-first over the nodes whose nearest point weighs at least bar() (nearer child first), each
 // leaf's weights into s.alpha for visit_leaf. A box is skipped only when the weight at its nearest
