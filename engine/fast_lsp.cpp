@@ -151,7 +151,7 @@ class FastQuery {
   // computed on it.
   Verdict take_s2(double above) {
     counters_.certified_decisions += 2;
-    kept_ = gather_in_index_order(s_, above);
+    kept_ = gather_in_index_order(s_, index_.points(), qa_, above);
     gathered_ = true;
     pass_result(set_moments(s_, kept_), q_, dir_, second_);
     return Verdict::more_passes;

@@ -48,32 +48,21 @@ struct FastCounters {
 
 // Reusable per-thread buffers (no allocation once they are large enough).
 struct FastScratch {
-  // The gathered ball, leaf by leaf: weights and offsets p_i - q in columns (the counts over the
-  // weights vectorise). The columns only grow; the first `size` entries are the ball.
+  // The gathered ball, leaf by leaf: weights and positions in the index in columns (the counts over
+  // the weights vectorise; the offsets are computed for the set only). The columns only grow; the
+  // first `size` entries are the ball.
   struct Ball {
-    std::vector<double> alpha, dx, dy, dz;
-    std::vector<std::uint32_t> at;  // positions in the index
+    std::vector<double> alpha;
+    std::vector<std::uint32_t> at;
     std::size_t size = 0;
     // Room for n more entries past `size`; returns the first of them.
     std::size_t reserve_more(std::size_t n) {
       if (alpha.size() < size + n) {
         const std::size_t grown = std::max(2 * alpha.size(), size + n);
         alpha.resize(grown);
-        dx.resize(grown);
-        dy.resize(grown);
-        dz.resize(grown);
         at.resize(grown);
       }
       return size;
-    }
-    void push_back(double a, double x, double y, double z, std::uint32_t position) {
-      reserve_more(1);
-      alpha[size] = a;
-      dx[size] = x;
-      dy[size] = y;
-      dz[size] = z;
-      at[size] = position;
-      ++size;
     }
   };
   // The entries one leaf added to the ball, in the leaf's (the index's) order.

@@ -355,7 +355,7 @@ class PassOneBounds {
     add_near(kernels::weighted_moments_at(x, y, z, q_, scale_, s_.alpha), reach(nd));
     // The ball's points by their weights (the weight's rounding is monotone in the distance): this
     // keeps the ball and at most some points on its edge, whose weight alpha(r2) is below any S2's.
-    append_at_least(s_, nd, pts, q_, edge_alpha_);
+    append_at_least(s_, nd, edge_alpha_);
   }
 
   // A block plan's near leaves: those beyond the ball in single precision where it is available.

@@ -11,7 +11,7 @@
 namespace lsproj {
 namespace detail {
 
-std::size_t gather_in_index_order(FastScratch& s, double above) {
+std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const double q[3], double above) {
   // Each leaf's entries are in the index's order already, and leaves hold disjoint ranges of it:
   // ordering the runs by their leaves' first positions orders the set.
   std::sort(s.ball_runs.begin(), s.ball_runs.end(),
@@ -24,15 +24,18 @@ std::size_t gather_in_index_order(FastScratch& s, double above) {
   s.set_dz.resize(b.size);
   s.set_alpha.resize(b.size);
   s.set_at.resize(b.size);
+  const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
+  const double qx = q[0], qy = q[1], qz = q[2];
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
     // No branch: a dropped entry is overwritten by the next.
     for (std::size_t k = run.first; k < run.first + run.count; ++k) {
-      s.set_dx[n] = b.dx[k];
-      s.set_dy[n] = b.dy[k];
-      s.set_dz[n] = b.dz[k];
+      const std::uint32_t at = b.at[k];
+      s.set_dx[n] = x[at] - qx;
+      s.set_dy[n] = y[at] - qy;
+      s.set_dz[n] = z[at] - qz;
       s.set_alpha[n] = b.alpha[k];
-      s.set_at[n] = b.at[k];
+      s.set_at[n] = at;
       n += b.alpha[k] > above;
     }
   }
@@ -64,8 +67,7 @@ std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
                                 s.set_alpha);
 }
 
-void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, const double q[3],
-                     double edge) {
+void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {
   // The kept positions first, one store per point and no branch to mispredict at the edge; then
   // only their columns, most of a leaf lying beyond the edge. Locals, so that the writes do not make
   // every iteration reload them.
@@ -80,19 +82,12 @@ void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, 
   }
   FastScratch::Ball& ball = s.ball;
   const std::size_t first = ball.reserve_more(kept);
-  const double *x = pts.x.data() + nd.begin, *y = pts.y.data() + nd.begin, *z = pts.z.data() + nd.begin;
-  const double qx = q[0], qy = q[1], qz = q[2];
   const auto begin = static_cast<std::uint32_t>(nd.begin);
-  double *out_alpha = ball.alpha.data() + first, *out_x = ball.dx.data() + first,
-         *out_y = ball.dy.data() + first, *out_z = ball.dz.data() + first;
+  double* out_alpha = ball.alpha.data() + first;
   std::uint32_t* out_at = ball.at.data() + first;
   for (std::size_t j = 0; j < kept; ++j) {
-    const std::uint32_t k = kept_at[j];
-    out_alpha[j] = alpha[k];
-    out_x[j] = x[k] - qx;
-    out_y[j] = y[k] - qy;
-    out_z[j] = z[k] - qz;
-    out_at[j] = begin + k;
+    out_alpha[j] = alpha[kept_at[j]];
+    out_at[j] = begin + kept_at[j];
   }
   ball.size = first + kept;
   s.end_run(nd.begin, first);
@@ -177,7 +172,7 @@ bool gather_at_least(const SpatialIndex& index, const double q[3], const kernels
     s.alpha.resize(count);
     kernels::inverse_quartic_weights(pts.x.subspan(nd.begin, count), pts.y.subspan(nd.begin, count),
                                      pts.z.subspan(nd.begin, count), q, scale, s.alpha);
-    append_at_least(s, nd, pts, q, bar);
+    append_at_least(s, nd, bar);
   }
   return s.ball.size <= limit;
 }
@@ -269,11 +264,14 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
   if (m == 0 || m > index.size() / 4) return 0.0;
   const auto scale = kernels::weight_scale(index.nearest_squared_distance(q), h);
   if (!gather_heaviest(index, q, scale, m, s)) return 0.0;
+  const CloudView pts = index.points();
   double d2 = 0.0;
   const FastScratch::Ball& b = s.ball;
   for (std::size_t k = 0; k < b.size; ++k)
-    if (b.alpha[k] >= s.heaviest_bar)
-      d2 = std::max(d2, b.dx[k] * b.dx[k] + b.dy[k] * b.dy[k] + b.dz[k] * b.dz[k]);
+    if (b.alpha[k] >= s.heaviest_bar) {
+      const double dx = pts.x[b.at[k]] - q[0], dy = pts.y[b.at[k]] - q[1], dz = pts.z[b.at[k]] - q[2];
+      d2 = std::max(d2, dx * dx + dy * dy + dz * dz);
+    }
   return std::sqrt(d2);
 }
 

@@ -22,10 +22,11 @@ double mth_nearest_distance(const SpatialIndex& index, const double q[3], std::s
 namespace detail {
 
 // The ball's entries heavier than `above`, in the index's order (that of its reordered points), into
-// the set's columns; returns how many. The order every later step keeps is a function of the set
-// alone (the tree is a function of the points), so neither the walk that gathered it (a block plan,
-// a refinement) nor the thread count nor the memory budget changes a bit of the result.
-std::size_t gather_in_index_order(FastScratch& s, double above);
+// the set's columns with their offsets from q (pts: the index's points); returns how many. The order every
+// later step keeps is a function of the set alone (the tree is a function of the points), so neither the walk
+// that gathered it (a block plan, a refinement) nor the thread count nor the memory budget changes a bit of
+// the result.
+std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const double q[3], double above);
 // The largest double below x: entries heavier than it are those at least x.
 inline double just_below(double x) {
   return std::nextafter(x, -std::numeric_limits<double>::infinity());
@@ -41,7 +42,7 @@ kernels::Moments set_moments(const FastScratch& s, std::size_t n);
 std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit);
 // Spec §4's pass-1 min-support set (the m heaviest points for q, ties included) into s.ball with
 // some lighter entries, the m-th weight into s.heaviest_bar: the set is the entries at least that
-// heavy, gather_in_index_order(s, just_below(s.heaviest_bar)). False when it holds over a quarter
+// heavy, gather_in_index_order(s, pts, q, just_below(s.heaviest_bar)). False when it holds over a quarter
 // of the cloud (the direct evaluation is cheaper then). The last call's m-th distance
 // (s.heaviest_d2) guesses a ball that holds the set, as nearby queries' sets mostly do: the same
 // set, only sooner.
@@ -49,8 +50,7 @@ bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels
                      std::size_t m, FastScratch& s);
 // Appends the points of leaf `nd` whose weights (s.alpha, the kernel's, in the leaf's order) are at
 // least `edge` to the ball, as the leaf's run.
-void append_at_least(FastScratch& s, const IndexNode& nd, const CloudView& pts, const double q[3],
-                     double edge);
+void append_at_least(FastScratch& s, const IndexNode& nd, double edge);
 
 }  // namespace detail
 }  // namespace lsproj
