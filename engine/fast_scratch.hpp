@@ -105,7 +105,6 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;    // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
-  std::vector<std::uint32_t> leaf_kept;      // positions in the leaf of those the ball keeps
   std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, in the index's order: offsets and weights
   std::vector<std::uint32_t> set_at;                      // and positions in the index
   PointNormals normals;          // the index's points' normals, where the fit weighs by them

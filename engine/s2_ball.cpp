@@ -68,26 +68,20 @@ std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
 }
 
 void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {
-  // The kept positions first, one store per point and no branch to mispredict at the edge; then
-  // only their columns, most of a leaf lying beyond the edge. Locals, so that the writes do not make
-  // every iteration reload them.
+  // Every point is written and only the kept advance (no branch to mispredict at the edge); locals,
+  // so that the writes do not make every iteration reload them.
   const std::size_t count = nd.end - nd.begin;
   const double* alpha = s.alpha.data();
-  s.leaf_kept.resize(count);
-  std::uint32_t* kept_at = s.leaf_kept.data();
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < count; ++k) {
-    kept_at[kept] = static_cast<std::uint32_t>(k);
-    kept += alpha[k] >= edge;
-  }
   FastScratch::Ball& ball = s.ball;
-  const std::size_t first = ball.reserve_more(kept);
+  const std::size_t first = ball.reserve_more(count);
   const auto begin = static_cast<std::uint32_t>(nd.begin);
   double* out_alpha = ball.alpha.data() + first;
   std::uint32_t* out_at = ball.at.data() + first;
-  for (std::size_t j = 0; j < kept; ++j) {
-    out_alpha[j] = alpha[kept_at[j]];
-    out_at[j] = begin + kept_at[j];
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    out_alpha[kept] = alpha[k];
+    out_at[kept] = begin + static_cast<std::uint32_t>(k);
+    kept += alpha[k] >= edge;
   }
   ball.size = first + kept;
   s.end_run(nd.begin, first);
