@@ -105,8 +105,10 @@ struct FastScratch {
   std::vector<std::uint32_t> single_held;    // the leaves held in single precision for the current query
   std::vector<std::uint32_t> single_others;  // leaves the single-precision kernel left to double
   std::vector<double> alpha;                 // leaf weights
-  std::vector<double> set_dx, set_dy, set_dz, set_alpha;  // S2 on, in the index's order: offsets and weights
-  std::vector<std::uint32_t> set_at;                      // and positions in the index
+  // S2 on, in the index's order: offsets, weights and positions in the index; the columns only
+  // grow, the set is their front (detail::set_of)
+  std::vector<double> set_dx, set_dy, set_dz, set_alpha;
+  std::vector<std::uint32_t> set_at;
   PointNormals normals;          // the index's points' normals, where the fit weighs by them
   std::vector<double> heaviest;  // the m largest weights (a min-heap) of the min-support set
   double heaviest_bar = 0.0;     // the m-th weight of the last min-support set

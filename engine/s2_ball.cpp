@@ -19,11 +19,13 @@ std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const do
               return a.leaf_begin < b.leaf_begin;
             });
   const FastScratch::Ball& b = s.ball;
-  s.set_dx.resize(b.size);
-  s.set_dy.resize(b.size);
-  s.set_dz.resize(b.size);
-  s.set_alpha.resize(b.size);
-  s.set_at.resize(b.size);
+  if (s.set_at.size() < b.size) {  // the columns only grow: set_of reads the first n
+    s.set_dx.resize(b.size);
+    s.set_dy.resize(b.size);
+    s.set_dz.resize(b.size);
+    s.set_alpha.resize(b.size);
+    s.set_at.resize(b.size);
+  }
   const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
   const double qx = q[0], qy = q[1], qz = q[2];
   std::size_t n = 0;
@@ -39,11 +41,6 @@ std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const do
       n += b.alpha[k] > above;
     }
   }
-  s.set_dx.resize(n);
-  s.set_dy.resize(n);
-  s.set_dz.resize(n);
-  s.set_alpha.resize(n);
-  s.set_at.resize(n);
   return n;
 }
 
