@@ -116,13 +116,13 @@ struct Result {
 
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
-// nw=0 (no normal weights); fw= (the fit's h times this), nrx= (the normal weights' radius times
-// this), nb= (their bandwidth in degrees): these three set after the reference residual was
-// measured with the defaults, for exploring.
+// nw=0 (no normal weights); fw= (the fit's h times this), msx= (the min-support times this, to a
+// multiple of 16), nrx= (the normal weights' radius times this), nb= (their bandwidth in degrees):
+// these four set after the reference residual was measured with the defaults, for exploring.
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
-  double fit_h_times = 1.0;
+  double fit_h_times = 1.0, min_support_times = 1.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -145,6 +145,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       normal_bandwidth = std::stod(value);
     else if (key == "fw")
       fit_h_times = std::stod(value);
+    else if (key == "msx")
+      min_support_times = std::stod(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -155,6 +157,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
   prm.fit_h *= fit_h_times;
+  prm.min_support = static_cast<std::size_t>(
+      16.0 * std::round(static_cast<double>(prm.min_support) * min_support_times / 16.0));
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
