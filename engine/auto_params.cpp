@@ -28,10 +28,11 @@ constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 constexpr double kNormalRadius = 3.5, kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0;
 constexpr double kNormalWeightsUpTo = 0.75;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
-// rule's m (kLargestHeaviestSet x m at the largest m), which the LSP's h keeps at pass 1 (its ball of
-// alpha_max / 11 holds fewer): the fit weighs them with the h the rule chose, and pass 1 needs no
-// far field (docs/fit.md, "The m nearest").
-constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kLspScale = 0.4;
+// rule's m (kLargestHeaviestSet x m at the largest m, times the fit's widening to the power
+// kSetPerWidening), which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the
+// fit weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
+// nearest").
+constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kSetPerWidening = 0.75, kLspScale = 0.4;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -145,9 +146,11 @@ namespace {
 // The support and h from the noise (docs/fit.md): each round estimates the noise with the support
 // the previous one chose; the last choice is applied without a further estimate.
 // `auto_support` and `auto_scale`: whether the user left m, and h, to the rule.
-// Returns the last noise estimate in spacings, and the spacing (0 where the support was given).
+// Returns the last noise estimate in spacings, the spacing (0 where the support was given), and
+// the min-support the residual reference is measured with (0: the chosen one).
 struct NoiseInSpacings {
   double noise = 0.0, spacing = 0.0;
+  std::size_t reference_support = 0;
 };
 NoiseInSpacings choose_support(const Params& params, bool auto_support, bool auto_scale,
                                const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
@@ -177,11 +180,16 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   // The fit weighs with the chosen h, and past the largest support with a wider one, once, after
   // the estimates (each made with an unwidened h, so the widening does not feed back into them).
   if (auto_support && auto_scale) {
-    r.fit_h = r.h * (m == kMaxSupport ? scale_widening_for_noise(noise_spacings) : 1.0);
+    const double widening = m == kMaxSupport ? scale_widening_for_noise(noise_spacings) : 1.0;
+    r.fit_h = r.h * widening;
     r.h *= kLspScale;
+    const auto to_16 = [](double set) { return static_cast<std::size_t>(16.0 * std::round(set / 16.0)); };
     const double set = (m == kMaxSupport ? kLargestHeaviestSet : kHeaviestSet) * static_cast<double>(m);
-    r.min_support = static_cast<std::size_t>(16.0 * std::round(set / 16.0));
+    // The wider fit takes a larger set; its reference residual stays that of the set before it
+    // grew: the noise's level, without the wider set's bias, which the per-point scale is to catch.
+    r.min_support = to_16(set * std::pow(widening, kSetPerWidening));
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
+    return {noise_spacings, area_spacing, to_16(set)};
   }
   return {noise_spacings, area_spacing};
 }
@@ -209,12 +217,16 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   const int scales = params.fit_scales.value_or(kAutoFitScales);
   if (!by_noise && scales <= 1) return r;  // nothing to measure on a sample
   const Cloud sample = strided_sample(cloud, release);
+  NoiseInSpacings noise;
   if (by_noise) {
-    const NoiseInSpacings noise =
-        choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
+    noise = choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
     if (params.normal_weights && auto_support) choose_normal_weights(noise, r);
   }
-  if (scales > 1) r.fit_residual = residual_reference(cloud, index, sample, r, run, release);
+  if (scales > 1) {
+    ResolvedParams at = r;
+    if (noise.reference_support > 0) at.min_support = noise.reference_support;
+    r.fit_residual = residual_reference(cloud, index, sample, at, run, release);
+  }
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
   r.fit_scales = r.fit_residual > 0.0 ? scales : 1;
   return r;
