@@ -32,7 +32,7 @@ constexpr double kNormalWeightsUpTo = 0.75;
 // kSetPerWidening), which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the
 // fit weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
 // nearest").
-constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kSetPerWidening = 0.75, kLspScale = 0.4;
+constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kSetPerWidening = 0.6, kLspScale = 0.4;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;

@@ -322,10 +322,10 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const auto r = resolve(Params{}, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
     MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.fit_h);
     CHECK(r.fit_h > 1.2 * 2.5 * r.h);
-    // S_K grows with the fit's widening: 1.3 x 512 x widening^0.75, rounded to 16.
+    // S_K grows with the fit's widening: 1.3 x 512 x widening^0.6, rounded to 16.
     const double widening = r.fit_h / (2.5 * r.h);
     CHECK(r.min_support ==
-          static_cast<std::size_t>(16.0 * std::round(1.3 * 512.0 * std::pow(widening, 0.75) / 16.0)));
+          static_cast<std::size_t>(16.0 * std::round(1.3 * 512.0 * std::pow(widening, 0.6) / 16.0)));
     CHECK(r.min_support > 672);
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
