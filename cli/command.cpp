@@ -138,7 +138,7 @@ void add_projection_options(Command& c) {
   option("--min-support", "M",
          "stop before the working set drops below M points (0: never; default auto: 1.55 x the support "
          "for the cloud's estimated noise, 32 for a clean scan up to 512; at 512 1.3 x, growing with the "
-         "fit's widening to 960 at 4 spacings of noise)");
+         "fit's widening to 896 at 4 spacings of noise)");
   option("--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)");
 }
 
