@@ -28,11 +28,11 @@ constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 constexpr double kNormalRadius = 3.5, kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0;
 constexpr double kNormalWeightsUpTo = 0.75;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
-// rule's m (kLargestHeaviestSet x m at the largest m, times the fit's widening to the power
-// kSetPerWidening), which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the
-// fit weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
-// nearest").
-constexpr double kHeaviestSet = 1.55, kLargestHeaviestSet = 1.3, kSetPerWidening = 0.6, kLspScale = 0.4;
+// rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit
+// weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
+// nearest"). At the largest m, S_K is kLargestSet x m times the fit's widening, and the per-point
+// scale's reference is measured on the kLargestReferenceSet x m nearest.
+constexpr double kHeaviestSet = 1.55, kLargestSet = 1.1, kLargestReferenceSet = 1.3, kLspScale = 0.4;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -184,12 +184,15 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     r.fit_h = r.h * widening;
     r.h *= kLspScale;
     const auto to_16 = [](double set) { return static_cast<std::size_t>(16.0 * std::round(set / 16.0)); };
-    const double set = (m == kMaxSupport ? kLargestHeaviestSet : kHeaviestSet) * static_cast<double>(m);
-    // The wider fit takes a larger set; its reference residual stays that of the set before it
-    // grew: the noise's level, without the wider set's bias, which the per-point scale is to catch.
-    r.min_support = to_16(set * std::pow(widening, kSetPerWidening));
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
-    return {noise_spacings, area_spacing, to_16(set)};
+    if (m < kMaxSupport) {
+      r.min_support = to_16(kHeaviestSet * static_cast<double>(m));
+      return {noise_spacings, area_spacing};
+    }
+    // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level
+    // without the wider set's bias, which the per-point scale is to catch.
+    r.min_support = to_16(kLargestSet * static_cast<double>(m) * widening);
+    return {noise_spacings, area_spacing, to_16(kLargestReferenceSet * static_cast<double>(m))};
   }
   return {noise_spacings, area_spacing};
 }

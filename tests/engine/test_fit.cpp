@@ -298,7 +298,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.min_support >= previous);
     CHECK(r.noise > 0.4 * sigma);
     CHECK(r.noise < 2.5 * sigma + 0.003);
-    // S_K the 1.3 m nearest for the rule's m, which the LSP's h keeps; the fit weighs with the
+    // S_K the 1.55 m nearest for the rule's m, which the LSP's h keeps; the fit weighs with the
     // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings).
     CHECK(r.fit_h == doctest::Approx(2.5 * r.h));
     CHECK(r.min_support % 16 == 0);
@@ -322,10 +322,9 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const auto r = resolve(Params{}, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
     MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.fit_h);
     CHECK(r.fit_h > 1.2 * 2.5 * r.h);
-    // S_K grows with the fit's widening: 1.3 x 512 x widening^0.6, rounded to 16.
+    // S_K grows with the fit's widening: 1.1 x 512 x widening, rounded to 16.
     const double widening = r.fit_h / (2.5 * r.h);
-    CHECK(r.min_support ==
-          static_cast<std::size_t>(16.0 * std::round(1.3 * 512.0 * std::pow(widening, 0.6) / 16.0)));
+    CHECK(r.min_support == static_cast<std::size_t>(16.0 * std::round(1.1 * 512.0 * widening / 16.0)));
     CHECK(r.min_support > 672);
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
