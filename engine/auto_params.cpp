@@ -33,6 +33,9 @@ constexpr double kNormalWeightsUpTo = 0.75;
 // nearest"). At the largest m, S_K is kLargestSet x m times the fit's widening, and the per-point
 // scale's reference is measured on the kLargestReferenceSet x m nearest.
 constexpr double kHeaviestSet = 1.55, kLargestSet = 1.1, kLargestReferenceSet = 1.3, kLspScale = 0.4;
+// Below the largest m, S_K is 1 + kLowNoiseSet times larger at kLowNoisePeak spacings of noise (the
+// factor falling to 1 at none and at twice that), with the reference on the kHeaviestSet x m nearest.
+constexpr double kLowNoiseSet = 0.5, kLowNoisePeak = 0.25;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -186,8 +189,12 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     const auto to_16 = [](double set) { return static_cast<std::size_t>(16.0 * std::round(set / 16.0)); };
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
     if (m < kMaxSupport) {
-      r.min_support = to_16(kHeaviestSet * static_cast<double>(m));
-      return {noise_spacings, area_spacing};
+      // About 0.25 spacings of noise a larger set than the reference's did better on every shape.
+      const double x = std::isfinite(noise_spacings) ? noise_spacings : 0.0;
+      const double low_noise = std::max(0.0, 1.0 - std::abs(x - kLowNoisePeak) / kLowNoisePeak);
+      const double set = kHeaviestSet * static_cast<double>(m);
+      r.min_support = to_16(set * (1.0 + kLowNoiseSet * low_noise));
+      return {noise_spacings, area_spacing, to_16(set)};
     }
     // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level
     // without the wider set's bias, which the per-point scale is to catch.
