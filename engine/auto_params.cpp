@@ -40,6 +40,11 @@ constexpr double kLowNoiseSet = 0.5, kLowNoisePeak = 0.25;
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
 
+// The rule's supports and set sizes, rounded to a multiple of 16.
+std::size_t round_to_16(double n) {
+  return static_cast<std::size_t>(16.0 * std::round(n / 16.0));
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
@@ -132,8 +137,7 @@ std::size_t support_for_noise(double noise_spacings) {
   // shapes, hence the second term, which is gone by 1 spacing and 0 for a clean scan.
   const double low_noise = x < 1.0 ? kLowNoiseSupport * x * (1.0 - x) * (1.0 - x) : 0.0;
   const double m = kSupportScale * (1.0 + x) * (1.0 + x) * (1.0 + x) + low_noise;
-  const double rounded = 16.0 * std::round(std::min(m, static_cast<double>(kMaxSupport)) / 16.0);
-  return std::clamp(static_cast<std::size_t>(rounded), kMinSupport, kMaxSupport);
+  return std::clamp(round_to_16(std::min(m, static_cast<double>(kMaxSupport))), kMinSupport, kMaxSupport);
 }
 
 double scale_widening_for_noise(double noise_spacings) {
@@ -186,20 +190,19 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     const double widening = m == kMaxSupport ? scale_widening_for_noise(noise_spacings) : 1.0;
     r.fit_h = r.h * widening;
     r.h *= kLspScale;
-    const auto to_16 = [](double set) { return static_cast<std::size_t>(16.0 * std::round(set / 16.0)); };
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
     if (m < kMaxSupport) {
       // About 0.25 spacings of noise a larger set than the reference's did better on every shape.
       const double x = std::isfinite(noise_spacings) ? noise_spacings : 0.0;
       const double low_noise = std::max(0.0, 1.0 - std::abs(x - kLowNoisePeak) / kLowNoisePeak);
       const double set = kHeaviestSet * static_cast<double>(m);
-      r.min_support = to_16(set * (1.0 + kLowNoiseSet * low_noise));
-      return {noise_spacings, area_spacing, to_16(set)};
+      r.min_support = round_to_16(set * (1.0 + kLowNoiseSet * low_noise));
+      return {noise_spacings, area_spacing, round_to_16(set)};
     }
     // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level
     // without the wider set's bias, which the per-point scale is to catch.
-    r.min_support = to_16(kLargestSet * static_cast<double>(m) * widening);
-    return {noise_spacings, area_spacing, to_16(kLargestReferenceSet * static_cast<double>(m))};
+    r.min_support = round_to_16(kLargestSet * static_cast<double>(m) * widening);
+    return {noise_spacings, area_spacing, round_to_16(kLargestReferenceSet * static_cast<double>(m))};
   }
   return {noise_spacings, area_spacing};
 }
