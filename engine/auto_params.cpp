@@ -148,6 +148,13 @@ double scale_widening_for_noise(double noise_spacings) {
   return std::clamp(1.0 + kWidening * (x - kWidenFrom), 1.0, kMaxWidening);
 }
 
+double set_growth_for_noise(double noise_spacings) {
+  // About 0.25 spacings a set 1.5 x the reference's did better on all six benchmark meshes; a clean
+  // scan wants small sets, and at 0.5 and 1 spacing the meshes disagree (docs/fit.md).
+  const double x = std::isfinite(noise_spacings) ? noise_spacings : 0.0;
+  return 1.0 + kLowNoiseSet * std::max(0.0, 1.0 - std::abs(x - kLowNoisePeak) / kLowNoisePeak);
+}
+
 namespace {
 
 // The support and h from the noise (docs/fit.md): each round estimates the noise with the support
@@ -192,11 +199,8 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     r.h *= kLspScale;
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
     if (m < kMaxSupport) {
-      // About 0.25 spacings of noise a larger set than the reference's did better on every shape.
-      const double x = std::isfinite(noise_spacings) ? noise_spacings : 0.0;
-      const double low_noise = std::max(0.0, 1.0 - std::abs(x - kLowNoisePeak) / kLowNoisePeak);
       const double set = kHeaviestSet * static_cast<double>(m);
-      r.min_support = round_to_16(set * (1.0 + kLowNoiseSet * low_noise));
+      r.min_support = round_to_16(set * set_growth_for_noise(noise_spacings));
       return {noise_spacings, area_spacing, round_to_16(set)};
     }
     // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level

@@ -22,6 +22,10 @@ std::size_t support_for_noise(double noise_spacings);
 // Gaussian weighs more of the points, which the heaviest noise needs).
 double scale_widening_for_noise(double noise_spacings);
 
+// The factor on the working set the rule gives below the largest support, for a noise estimate of
+// `noise_spacings`: 1.5 at 0.25 spacings, falling linearly to 1 at none and from 0.5 on.
+double set_growth_for_noise(double noise_spacings);
+
 // Resolves `params` against the cloud (index built over it): spacing, and, where the support is
 // left automatic, the noise estimate and the support and h it calls for. Deterministic: the
 // sample is strided in the cloud's order and projected by the scheduler.

@@ -288,6 +288,13 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(scale_widening_for_noise(1e9) == 2.0);
   for (double x = 0; x < 8; x += 0.25)
     CHECK(scale_widening_for_noise(x + 0.25) >= scale_widening_for_noise(x));
+  // The low-noise set: 1.5 x at 0.25 spacings, 1 at none, from 0.5 on and for a failed estimate.
+  CHECK(set_growth_for_noise(0.0) == 1.0);
+  CHECK(set_growth_for_noise(0.25) == doctest::Approx(1.5));
+  CHECK(set_growth_for_noise(0.125) == doctest::Approx(1.25));
+  CHECK(set_growth_for_noise(0.5) == 1.0);
+  CHECK(set_growth_for_noise(3.0) == 1.0);
+  CHECK(set_growth_for_noise(std::nan("")) == 1.0);
   std::size_t previous = 0;
   for (const double sigma : {0.0005, 0.002, 0.008}) {
     const Cloud c = noisy_sphere(30000, 1.0, sigma, 3);
