@@ -36,6 +36,10 @@ constexpr double kHeaviestSet = 1.55, kLargestSet = 1.1, kLargestReferenceSet = 
 // Below the largest m, S_K is 1 + kLowNoiseSet times larger at kLowNoisePeak spacings of noise (the
 // factor falling to 1 at none and at twice that), with the reference on the kHeaviestSet x m nearest.
 constexpr double kLowNoiseSet = 0.5, kLowNoisePeak = 0.25;
+// Below the largest m, S_K is kGrownSet x that set, and the per-point scale falls back to its
+// kCoreSet x nearest where the fit of all of S_K has residuals the noise does not explain
+// (docs/fit.md, "A grown set and its core").
+constexpr double kGrownSet = 1.5, kCoreSet = 0.8;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
@@ -199,8 +203,10 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     r.h *= kLspScale;
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
     if (m < kMaxSupport) {
-      const double set = kHeaviestSet * static_cast<double>(m);
-      r.min_support = round_to_16(set * set_growth_for_noise(noise_spacings));
+      const double set = kHeaviestSet * static_cast<double>(m),
+                   grown = set * set_growth_for_noise(noise_spacings);
+      r.min_support = round_to_16(kGrownSet * grown);
+      r.fit_core = round_to_16(kCoreSet * grown);
       return {noise_spacings, area_spacing, round_to_16(set)};
     }
     // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level
@@ -242,6 +248,7 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   if (scales > 1) {
     ResolvedParams at = r;
     if (noise.reference_support > 0) at.min_support = noise.reference_support;
+    at.fit_core = 0;  // the noise's level on one set
     r.fit_residual = residual_reference(cloud, index, sample, at, run, release);
   }
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.

@@ -52,6 +52,9 @@ constexpr double kMinRcond = 1e-10;
 // 1 + kResidualTolerance x sqrt(2 / n_eff): that many standard deviations of a chi-square mean
 // square over n_eff points (docs/fit.md, "Per-point scale").
 constexpr double kResidualTolerance = 3.0;
+// A set grown past its core is kept where its residual variance is within that many standard
+// deviations of the reference: tighter than the scales' test, since the core is the safe choice.
+constexpr double kGrownSetTolerance = 1.0;
 constexpr int kNewtonSteps = 32;
 constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // The fit is trusted where it has data: the projection must lie within the set's radius in the
@@ -350,46 +353,93 @@ bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double
 
 }  // namespace
 
+namespace {
+
+// The quadric fit of `set` weighed at scale h (0: with the set's own weights), times `factors`
+// (none where empty); the weights go into `scaled`.
+SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const double> factors,
+                              std::span<double> scaled, const Vec3& q, const Vec3* dir,
+                              const Vec3& mean_point) {
+  FitSet fitted = set;
+  const std::size_t n = set.alpha.size();
+  if (h > 0.0) {
+    const double origin[3] = {0.0, 0.0, 0.0};
+    const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
+    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
+                                     scaled.first(n));
+    if (!factors.empty())
+      for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
+    fitted.alpha = scaled.first(n);
+  } else if (!factors.empty()) {
+    for (std::size_t i = 0; i < n; ++i) scaled[i] = set.alpha[i] * factors[i];
+    fitted.alpha = scaled.first(n);
+  }
+  return project_onto_quadric(fitted, q, dir, mean_point);
+}
+
+// The set's `core` nearest points to q (all within the core-th smallest distance, so that ties go
+// in together) in the set's order: their columns into `columns` (4 n doubles after n for the
+// distances) and their factors, where there are any, moved to the front of `factors`.
+FitSet nearest_points(const FitSet& set, std::size_t core, std::span<double> factors,
+                      std::span<double> columns) {
+  const std::size_t n = set.alpha.size();
+  const std::span<double> d2 = columns.first(n);
+  for (std::size_t i = 0; i < n; ++i)
+    d2[i] = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
+  const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
+                          z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
+  std::copy(d2.begin(), d2.end(), a.begin());  // a scratch copy to select in
+  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(core - 1), a.end());
+  const double bar = a[core - 1];
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (d2[i] > bar) continue;
+    x[k] = set.dx[i];
+    y[k] = set.dy[i];
+    z[k] = set.dz[i];
+    a[k] = set.alpha[i];
+    if (!factors.empty()) factors[k] = factors[i];
+    ++k;
+  }
+  return {x.first(k), y.first(k), z.first(k), a.first(k)};
+}
+
+}  // namespace
+
 SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* dir,
                                           const Vec3& mean_point, const FitScales& scales,
                                           std::vector<double>& weights) {
-  const auto fits_well = [&](const SurfaceProjection& f) {
-    return f.residual <= scales.reference * (1.0 + kResidualTolerance * std::sqrt(2.0 / f.n_eff));
+  const auto fits_within = [&](const SurfaceProjection& f, double tolerance) {
+    return f.surface == FittedSurface::quadric &&
+           f.residual <= scales.reference * (1.0 + tolerance * std::sqrt(2.0 / f.n_eff));
   };
-  // weights: the normal factors (where used), then the fit's weights at the current scale.
   const std::size_t n = set.alpha.size();
-  weights.resize(2 * n);
+  const bool grown = scales.core > 0 && scales.core < n;
+  weights.resize((grown ? 7 : 2) * n);
   const std::span<double> factors(weights.data(), n), scaled(weights.data() + n, n);
-  const bool by_normals = normal_factors(set, scales, factors);
-  const double origin[3] = {0.0, 0.0, 0.0};
-  const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
-  // The fit's weights at scale h into `scaled`, times the normal factors.
-  const auto weigh_at = [&](double h) {
-    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
-                                     scaled);
-    if (by_normals)
-      for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
-  };
-  FitSet fitted = set;
-  if (scales.reweigh) {
-    weigh_at(scales.h);
-    fitted.alpha = scaled;
-  } else if (by_normals) {
-    for (std::size_t i = 0; i < n; ++i) scaled[i] = set.alpha[i] * factors[i];
-    fitted.alpha = scaled;
+  const std::span<const double> by_normals =
+      normal_factors(set, scales, factors) ? std::span<const double>(factors) : std::span<const double>();
+  const double top_h = scales.reweigh ? scales.h : 0.0;
+  SurfaceProjection top = fit_weighed(set, top_h, by_normals, scaled, q, dir, mean_point);
+  FitSet chosen_set = set;
+  std::span<const double> chosen_factors = by_normals;
+  if (grown) {
+    // The set beyond its core is kept only where the surface is a quadric over all of it.
+    if (fits_within(top, kGrownSetTolerance)) return top;
+    chosen_set = nearest_points(set, scales.core, factors, std::span<double>(weights.data() + 2 * n, 5 * n));
+    if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
+    top = fit_weighed(chosen_set, top_h, chosen_factors, scaled, q, dir, mean_point);
   }
-  const SurfaceProjection top = project_onto_quadric(fitted, q, dir, mean_point);
-  if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_well(top)) return top;
-  fitted.alpha = scaled;
+  if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_within(top, kResidualTolerance))
+    return top;
   SurfaceProjection chosen = top;
   double h = scales.h;
   for (int j = 1; j < scales.count; ++j) {
     h *= std::sqrt(0.5);
-    weigh_at(h);
-    const SurfaceProjection smaller = project_onto_quadric(fitted, q, dir, mean_point);
+    const SurfaceProjection smaller = fit_weighed(chosen_set, h, chosen_factors, scaled, q, dir, mean_point);
     if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
     chosen = smaller;
-    if (fits_well(smaller)) break;
+    if (fits_within(smaller, kResidualTolerance)) break;
   }
   return chosen;
 }

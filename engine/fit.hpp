@@ -49,6 +49,10 @@ struct FitScales {
   double h = 1.0;          // the scale of the fit's weights
   double reference = 0.0;  // the cloud's median residual variance at h
   bool reweigh = false;    // the top fit weighs the set at h too, not by the set's own weights
+  // Where 0 < core < the set's size, the fit of the whole set is kept only where its residuals are
+  // close to the reference's (a standard deviation); elsewhere the choice is made on the set's core
+  // nearest points.
+  std::size_t core = 0;
   // The normal weights (none where `normals` is empty or the set has no positions): each point's
   // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2), n_i its normal, n_q the
   // normal of the set within the normals' radius of q.

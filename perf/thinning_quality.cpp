@@ -117,12 +117,13 @@ struct Result {
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
 // nw=0 (no normal weights); fw= (the fit's h times this), msx= (the min-support times this, to a
-// multiple of 16), nrx= (the normal weights' radius times this), nb= (their bandwidth in degrees):
-// these four set after the reference residual was measured with the defaults, for exploring.
+// multiple of 16), core= (the set's core times this, likewise; 0: none), nrx= (the normal weights'
+// radius times this), nb= (their bandwidth in degrees): these six set after the reference residual
+// was measured with the defaults, for exploring.
 Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
-  double fit_h_times = 1.0, min_support_times = 1.0;
+  double fit_h_times = 1.0, min_support_times = 1.0, core_times = 1.0;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -147,6 +148,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       fit_h_times = std::stod(value);
     else if (key == "msx")
       min_support_times = std::stod(value);
+    else if (key == "core")
+      core_times = std::stod(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -159,6 +162,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   prm.fit_h *= fit_h_times;
   prm.min_support = static_cast<std::size_t>(
       16.0 * std::round(static_cast<double>(prm.min_support) * min_support_times / 16.0));
+  prm.fit_core =
+      static_cast<std::size_t>(16.0 * std::round(static_cast<double>(prm.fit_core) * core_times / 16.0));
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
@@ -172,6 +177,7 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       {"fit_scales", prm.fit_scales},
       {"fit_residual", prm.fit_residual},
       {"fit_h", prm.fit_h},
+      {"fit_core", prm.fit_core},
       {"normal_radius", prm.normal_radius},
       {"normal_bandwidth", prm.normal_bandwidth},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},

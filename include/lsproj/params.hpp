@@ -73,6 +73,10 @@ struct ResolvedParams {
   // them with this one, widened past the largest support (docs/fit.md, "Only the fit widens" and
   // "The m nearest").
   double fit_h = 0.0;
+  // Where not 0: how many of S_K's nearest points the per-point choice of scale falls back to where
+  // the fit of all of S_K has residuals the noise does not explain (docs/fit.md, "A grown set and
+  // its core"). The automatic defaults set it below the largest support.
+  std::size_t fit_core = 0;
   bool auto_scale = false;
   // The quadric's normal weights (engine/fit.hpp): each point of S_K weighs as much less as its
   // normal, within normal_radius, turns from the query's, on the scale normal_bandwidth (degrees).

@@ -760,7 +760,7 @@ TEST_CASE(
     "clouds") {
   const auto clouds = adversarial_clouds(3000, 31, 400, 9);
   std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0, reweighted = 0, weighted_total = 0,
-              widened_total = 0, widened_moved = 0;
+              widened_total = 0, widened_moved = 0, grown_total = 0, grown_moved = 0;
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     Cloud q = every_kth(*c, 11);
     q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
@@ -808,16 +808,26 @@ TEST_CASE(
           compare_both(widened, widened_total);
           const auto f = project_queries(c->view(), q.view(), widened, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) widened_moved += f[i].point != w[i].point;
+          // S_K 1.5 x larger, kept where its fit passes at 1 standard deviation, its m nearest
+          // elsewhere.
+          ResolvedParams grown = widened;
+          grown.fit_core = m;
+          grown.min_support = m + m / 2;
+          compare_both(grown, grown_total);
+          const auto g = project_queries(c->view(), q.view(), grown, std::nullopt, RunOptions{});
+          for (std::size_t i = 0; i < r.size(); ++i) grown_moved += g[i].point != f[i].point;
         }
       }
   }
   MESSAGE(total << " queries compared, " << weighted_total << " with normal weights, " << quadric
                 << " LSP results on a quadric, " << rescaled << " on a smaller scale, " << reweighted
                 << " moved by normal weights, " << widened_total << " with the fit's h widened, "
-                << widened_moved << " moved by it");
+                << widened_moved << " moved by it, " << grown_total << " with a grown set, " << grown_moved
+                << " moved by it");
   CHECK(quadric > total / 8);
   CHECK(rescaled > quadric / 8);
   CHECK(reweighted > quadric / 8);
   CHECK(widened_moved > quadric / 8);
+  CHECK(grown_moved > quadric / 8);
   CHECK(mismatches == 0);
 }
