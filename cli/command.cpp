@@ -136,10 +136,10 @@ void add_projection_options(Command& c) {
   option("--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)");
   option("--max-iters", "K", "pass limit (default 100)");
   option("--min-support", "M",
-         "stop before the working set drops below M points (0: never; default auto: 1.55 x the support "
-         "for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about 0.25 "
-         "spacings of noise; at 512 1.1 x, growing with the "
-         "fit's widening to 912 at 4 spacings of noise)");
+         "stop before the working set drops below M points (0: never; default auto: 1.5 x 1.55 x the "
+         "support for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about "
+         "0.25 spacings of noise, the fit falling back to its 0.8 x 1.55 x nearest where the whole set "
+         "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)");
   option("--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)");
 }
 

@@ -77,6 +77,7 @@ nlohmann::ordered_json params_json(const ResolvedParams& p) {
           {"fit_scales", p.fit_scales},
           {"fit_residual", p.fit_residual},
           {"fit_h", p.fit_h},
+          {"fit_core", p.fit_core},
           {"auto_scale", p.auto_scale},
           {"normal_radius", p.normal_radius},
           {"normal_bandwidth", p.normal_bandwidth}};
@@ -94,6 +95,7 @@ ResolvedParams params_from(const nlohmann::json& j) {
   p.fit_scales = j.at("fit_scales").get<int>();
   p.fit_residual = j.at("fit_residual").get<double>();
   p.fit_h = j.at("fit_h").get<double>();
+  p.fit_core = j.at("fit_core").get<std::size_t>();
   p.auto_scale = j.at("auto_scale").get<bool>();
   p.normal_radius = j.at("normal_radius").get<double>();
   p.normal_bandwidth = j.at("normal_bandwidth").get<double>();

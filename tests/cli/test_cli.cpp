@@ -169,12 +169,16 @@ TEST_CASE(
                    dir + "/e.json", "--quiet"}) == 0);
   const auto e = read_json(dir + "/e.json");
   CHECK(e["params"]["min_support"] == 40);
+  CHECK(e["params"]["fit_core"] == 0);  // a given support is S_K's own: no grown set
   CHECK(e["params"]["h"].get<double>() == doctest::Approx(3.0 * e["params"]["spacing"].get<double>()));
   CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit", "cubic", "--quiet"}) == 2);
   CHECK(!exists(dir + "/x.ply"));
   // The per-point scale: 3 by default with its measured reference; --fit-scales 1 is the one fit.
   CHECK(r["params"]["fit_scales"] == 3);
   CHECK(r["params"]["fit_residual"].get<double>() > 0.0);
+  // The automatic support grows S_K past the core the per-point scale falls back to.
+  CHECK(r["params"]["fit_core"].get<std::size_t>() > 0);
+  CHECK(r["params"]["fit_core"].get<std::size_t>() < r["params"]["min_support"].get<std::size_t>());
   REQUIRE(run_cli({"thin", in, "-o", dir + "/one.ply", "--fit-scales", "1", "--report", dir + "/one.json",
                    "--quiet"}) == 0);
   CHECK(read_json(dir + "/one.json")["params"]["fit_scales"] == 1);

@@ -309,6 +309,13 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings).
     CHECK(r.fit_h == doctest::Approx(2.5 * r.h));
     CHECK(r.min_support % 16 == 0);
+    // Below the largest support S_K is grown: 1.5 x the set, its core 0.8 x it (each rounded to 16,
+    // 80 and 32 for the smallest set of 49.6).
+    CHECK(r.fit_core % 16 == 0);
+    CHECK(r.fit_core >= 32);
+    const double grown_over_core = static_cast<double>(r.min_support) / static_cast<double>(r.fit_core);
+    CHECK(grown_over_core >= 1.5);
+    CHECK(grown_over_core <= 2.5);
     previous = r.min_support;
     // The same scan in other units resolves to the same support and h in those units.
     Cloud scaled = c;
@@ -319,6 +326,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     }
     const auto s = resolve(Params{}, scaled.view(), build_index(scaled.view(), RunOptions{}), RunOptions{});
     CHECK(s.min_support == r.min_support);
+    CHECK(s.fit_core == r.fit_core);
     CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
   }
   CHECK(previous > 32);
@@ -333,6 +341,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const double widening = r.fit_h / (2.5 * r.h);
     CHECK(r.min_support == static_cast<std::size_t>(16.0 * std::round(1.1 * 512.0 * widening / 16.0)));
     CHECK(r.min_support > 672);
+    CHECK(r.fit_core == 0);  // the grown set is below the largest support only
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
   // Explicit choices win.
@@ -342,6 +351,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   given.scale = 0.05;
   const auto r = resolve(given, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
   CHECK(r.min_support == 20);
+  CHECK(r.fit_core == 0);
   CHECK(r.h == 0.05);
 }
 
