@@ -377,6 +377,33 @@ SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const doubl
   return project_onto_quadric(fitted, q, dir, mean_point);
 }
 
+// The k-th smallest of `d2` (1 <= k <= its size), selected among the entries of a bracket around a
+// guess: on a surface the count within a distance grows about as its square, so the k-th of n lies
+// near k / n of the largest; a count on either side checks the bracket (a selection over all
+// entries where it misses). `scratch` holds as many entries as d2.
+double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double> scratch) {
+  const std::size_t n = d2.size();
+  const double largest = *std::max_element(d2.begin(), d2.end());
+  const double guess = largest * static_cast<double>(k) / static_cast<double>(n);
+  const double spread = std::min(0.5, 20.0 / static_cast<double>(k));
+  const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
+  std::size_t below = 0, in = 0;
+  for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry outside is overwritten by the next
+    scratch[in] = d2[i];
+    below += d2[i] < lo;
+    in += (d2[i] >= lo) & (d2[i] <= hi);
+  }
+  if (below < k && below + in >= k) {
+    const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
+    std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
+    return *kth;
+  }
+  std::copy(d2.begin(), d2.end(), scratch.begin());
+  const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - 1);
+  std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(n));
+  return *kth;
+}
+
 // The set's `core` nearest points to q (all within the core-th smallest distance, so that ties go
 // in together) in the set's order: their columns into `columns` (4 n doubles after n for the
 // distances) and their factors, where there are any, moved to the front of `factors`.
@@ -388,19 +415,20 @@ FitSet nearest_points(const FitSet& set, std::size_t core, std::span<double> fac
     d2[i] = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
   const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
                           z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
-  std::copy(d2.begin(), d2.end(), a.begin());  // a scratch copy to select in
-  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(core - 1), a.end());
-  const double bar = a[core - 1];
+  const double bar = kth_smallest(d2, core, a);
   std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (d2[i] > bar) continue;
+  for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry beyond the bar is overwritten
     x[k] = set.dx[i];
     y[k] = set.dy[i];
     z[k] = set.dz[i];
     a[k] = set.alpha[i];
-    if (!factors.empty()) factors[k] = factors[i];
-    ++k;
+    k += d2[i] <= bar;
   }
+  if (!factors.empty())
+    for (std::size_t i = 0, j = 0; i < n; ++i) {
+      factors[j] = factors[i];
+      j += d2[i] <= bar;
+    }
   return {x.first(k), y.first(k), z.first(k), a.first(k)};
 }
 
