@@ -89,8 +89,11 @@ def header(rows, docs):
            "`jet_smooth_point_set` k = 24, 48, 96, 192 and PCL `MovingLeastSquares` order 2, r = 3, 4.5, 6, 9",
            "spacings); the ratios are lsproj's default over that setting, error (lower is better) and points/s",
            "(higher is better), both from the same run. A later record replaces the rows of the settings it ran",
-           "again (`scripts/cgal-meshes.sh` fetches the meshes; `scripts/peers.sh` installs CGAL and PCL).", "",
-           "| record | commit | date | command | cells it supplies rows to |", "| --- | --- | --- | --- | --- |"]
+           "again (`scripts/cgal-meshes.sh` fetches the meshes; `scripts/peers.sh` installs CGAL and PCL).",
+           "Records made on different machines (the kernels column: the widest instruction set lsproj's kernels",
+           "had there) give points/s that compare only within a record.", "",
+           "| record | commit | date | kernels | command | cells it supplies rows to |",
+           "| --- | --- | --- | --- | --- | --- |"]
     for doc in docs:
         name = os.path.basename(doc["path"])
         if name not in used:
@@ -98,7 +101,8 @@ def header(rows, docs):
         cells = sorted(used[name])
         shapes = sorted({c[0] for c in cells})
         levels = sorted({c[1] for c in cells})
-        out.append(f"| `{name}` | {doc.get('commit', '')} | {doc.get('date', '')[:10]} | `{doc.get('command', '')}` | "
+        out.append(f"| `{name}` | {doc.get('commit', '')} | {doc.get('date', '')[:10]} | {doc.get('kernels', '')} | "
+                   f"`{doc.get('command', '')}` | "
                    f"{len(cells)} ({', '.join(shapes)} at {', '.join(f'{l:g}' for l in levels)}) |")
     return "\n".join(out) + "\n"
 
