@@ -351,10 +351,6 @@ bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double
   return true;
 }
 
-}  // namespace
-
-namespace {
-
 // The quadric fit of `set` weighed at scale h (0: with the set's own weights), times `factors`
 // (none where empty); the weights go into `scaled`.
 SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const double> factors,

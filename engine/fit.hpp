@@ -42,8 +42,9 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
 // The per-point choice of scale: the quadric fit of `set` with its weights (scale h), and, where its
 // residual variance exceeds the cloud's (the surface is not a quadric over the set: an edge, a
 // tight bend), the fit with the weights of h / sqrt(2), h / 2, ... on the same set, the largest one
-// whose residuals the noise explains (docs/fit.md). A function of the set (and its points' normals)
-// alone, like the fit.
+// whose residuals the noise explains (docs/fit.md). Where the set is grown past a core, the fit of
+// all of it is tried first, and the choice goes on among the core's fits where that one's residuals
+// are not the noise's. A function of the set (and its points' normals) alone, like the fit.
 struct FitScales {
   int count = 1;           // scales to choose from (1: the fit of the set's own weights)
   double h = 1.0;          // the scale of the fit's weights
