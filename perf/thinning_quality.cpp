@@ -160,10 +160,11 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   ResolvedParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
   prm.fit_h *= fit_h_times;
-  prm.min_support = static_cast<std::size_t>(
-      16.0 * std::round(static_cast<double>(prm.min_support) * min_support_times / 16.0));
-  prm.fit_core =
-      static_cast<std::size_t>(16.0 * std::round(static_cast<double>(prm.fit_core) * core_times / 16.0));
+  const auto times_to_16 = [](std::size_t n, double times) {
+    return static_cast<std::size_t>(16.0 * std::round(static_cast<double>(n) * times / 16.0));
+  };
+  prm.min_support = times_to_16(prm.min_support, min_support_times);
+  prm.fit_core = times_to_16(prm.fit_core, core_times);
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
