@@ -43,6 +43,8 @@ constexpr double kGrownSet = 1.5, kCoreSet = 0.8;
 // Sample queries between dropped pages of an out-of-core index: each query reads the pages of the
 // leaves around it, which would otherwise stay resident for the whole sample.
 constexpr std::size_t kReleaseEvery = 64;
+// The sample's queries per task where it runs in parallel (a few tasks per thread).
+constexpr std::size_t kSampleBlock = 16;
 
 // The rule's supports and set sizes, rounded to a multiple of 16.
 std::size_t round_to_16(double n) {
@@ -64,6 +66,8 @@ struct PageRelease {
     index.release_pages();
     if (cloud) cloud();
   }
+  // Whether nothing is mapped: the sample's queries can then run in parallel, all at once.
+  bool in_memory() const { return !index.out_of_core() && !cloud; }
 };
 
 // Every (n / kSample)-th point of the cloud, in its order.
@@ -79,14 +83,24 @@ Cloud strided_sample(const CloudView& cloud, const PageRelease& release) {
 
 // Median over the sample of the distance to the m-th nearest point (0 where m is too large).
 double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_t m, double spacing,
-                      const PageRelease& release) {
-  FastScratch scratch;
-  std::vector<double> r;
-  r.reserve(sample.size());
-  for (std::size_t i = 0; i < sample.size(); ++i) {
-    const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
-    r.push_back(mth_nearest_distance(index, q, m, spacing, scratch));
-    if ((i + 1) % kReleaseEvery == 0) release();
+                      const RunOptions& run, const PageRelease& release) {
+  std::vector<double> r(sample.size());
+  const auto measure = [&](std::size_t begin, std::size_t end) {
+    FastScratch scratch;
+    for (std::size_t i = begin; i < end; ++i) {
+      const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
+      r[i] = mth_nearest_distance(index, q, m, spacing, scratch);
+    }
+  };
+  if (release.in_memory()) {
+    RunOptions blocks = run;
+    blocks.block_size = kSampleBlock;
+    for_each_block(sample.size(), blocks, measure);
+  } else {
+    for (std::size_t first = 0; first < sample.size(); first += kReleaseEvery) {
+      measure(first, std::min(sample.size(), first + kReleaseEvery));
+      release();
+    }
   }
   return median(std::move(r));
 }
@@ -98,10 +112,12 @@ std::vector<Projection> project_sample(const CloudView& cloud, const SpatialInde
   RunOptions quiet = run;
   quiet.progress = nullptr;
   quiet.exact = false;
+  quiet.block_size = kSampleBlock;
+  const std::size_t part = release.in_memory() ? sample.size() : kReleaseEvery;
   std::vector<Projection> out;
   out.reserve(sample.size());
-  for (std::size_t first = 0; first < sample.size(); first += kReleaseEvery) {
-    const std::size_t n = std::min(kReleaseEvery, sample.size() - first);
+  for (std::size_t first = 0; first < sample.size(); first += part) {
+    const std::size_t n = std::min(part, sample.size() - first);
     const CloudView part{sample.view().x.subspan(first, n), sample.view().y.subspan(first, n),
                          sample.view().z.subspan(first, n)};
     const auto r = project_queries(cloud, part, prm, std::nullopt, quiet, &index);
@@ -180,7 +196,7 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
   };
   std::size_t m = params.min_support.value_or(kFirstSupport);
-  double radius = support_radius(index, sample, m, spacing, release);
+  double radius = support_radius(index, sample, m, spacing, run, release);
   double noise_spacings = 0.0;  // the last estimate, in the spacings of the support it used
   double area_spacing = 0.0;
   for (int round = 0; radius > 0.0; ++round) {
@@ -193,7 +209,7 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
     const std::size_t next = support_for_noise(noise_spacings);
     if (next == m) break;
     m = next;
-    radius = support_radius(index, sample, m, spacing, release);
+    radius = support_radius(index, sample, m, spacing, run, release);
   }
   // The fit weighs with the chosen h, and past the largest support with a wider one, once, after
   // the estimates (each made with an unwidened h, so the widening does not feed back into them).

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace lsproj {
@@ -330,24 +331,31 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
 
 namespace {
 
-// The normal weights' factors of the set's points into `factors`; false (none) where the set has no
-// positions, the cloud no normals, or the set no normal of its own near q.
-bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double> factors) {
-  if (!(scales.bandwidth_degrees > 0.0) || scales.normals.empty() || set.at.size() != set.dx.size())
-    return false;
-  const Vec3 nq = normal_within(set.dx, set.dy, set.dz, scales.normals.radius);
-  if (nq.squaredNorm() == 0.0) return false;
-  const double width = 1.0 - std::cos(scales.bandwidth_degrees * std::acos(-1.0) / 180.0);
-  const PointNormals& n = scales.normals;
-  for (std::size_t i = 0; i < set.at.size(); ++i) {
-    const std::uint32_t k = set.at[i];
-    const Vec3 ni(n.x[k], n.y[k], n.z[k]);
-    // exp(-u) for u = turn^2, by its series to the third order in the divisor: close to it where it
-    // matters (u < 1) and a division instead of exp (decaying as 6 / u^3).
-    const double turn = (1.0 - std::abs(ni.dot(nq))) / width, u = turn * turn;
-    const double factor = 1.0 / (1.0 + u * (1.0 + u * (0.5 + u / 6.0)));
-    factors[i] = ni.squaredNorm() == 0.0 ? 1.0 : factor;  // no normal: no say
+// The position in the index of the set's point nearest to q (the first of equals, in the set's order).
+std::uint32_t nearest_position(const FitSet& set) {
+  std::size_t best = 0;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < set.dx.size(); ++i) {
+    const double d2 = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
+    if (d2 < best_d2) best_d2 = d2, best = i;
   }
+  return set.at[best];
+}
+
+// The normal weights' factors of the set's points into `factors`: the turn of each point's normal
+// from q's, the normal of the set's point nearest to q (q's own where q is a cloud point, as in
+// thinning). False (none) where the set is empty or has no positions, the cloud no normals, or that
+// point no normal.
+bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double> factors) {
+  if (!(scales.bandwidth_degrees > 0.0) || scales.normals.empty() || set.dx.empty() ||
+      set.at.size() != set.dx.size())
+    return false;
+  const PointNormals& n = scales.normals;
+  const std::uint32_t k = nearest_position(set);
+  const double nq[3] = {n.x[k], n.y[k], n.z[k]};
+  if (nq[0] == 0.0 && nq[1] == 0.0 && nq[2] == 0.0) return false;
+  const double inv_width = 1.0 / (1.0 - std::cos(scales.bandwidth_degrees * std::acos(-1.0) / 180.0));
+  kernels::normal_factors(n.x, n.y, n.z, set.at, nq, inv_width, factors.first(set.at.size()));
   return true;
 }
 

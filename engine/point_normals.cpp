@@ -97,12 +97,6 @@ struct Candidates {
 
 }  // namespace
 
-Vec3 normal_within(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
-                   double radius) {
-  static constexpr double kOrigin[3] = {0.0, 0.0, 0.0};
-  return normal_of(kernels::ball_scatter(dx, dy, dz, kOrigin, radius));
-}
-
 void compute_point_normals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,
                            std::span<float> z) {
   const CloudView p = index.points();

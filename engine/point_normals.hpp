@@ -24,11 +24,6 @@ struct PointNormals {
 
 inline constexpr std::size_t kMinNormalPoints = 6;
 
-// The normal of the offsets d (points minus a centre) within `radius` of the centre, by the
-// weighted PCA above; zero where undetermined. One function for the cloud's points and the query.
-Vec3 normal_within(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
-                   double radius);
-
 // Fills the columns (the index's size each) with the normal of every point of `index`.
 void compute_point_normals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,
                            std::span<float> z);

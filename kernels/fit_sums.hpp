@@ -49,4 +49,13 @@ struct BallScatter {
 BallScatter ball_scatter(std::span<const double> dx, std::span<const double> dy, std::span<const double> dz,
                          const double centre[3], double r);
 
+// The normal weights' factors of a set (engine/fit.cpp): for point i's normal n = the float columns
+// at at[i] and the query's unit normal nq, with u = ((1 - |n . nq|) inv_width)^2, the factor
+// 1 / (1 + u (1 + u (1/2 + u / 6))), exp(-u) to the third order in the divisor (close to it where
+// it matters, u < 1, for one division instead of exp); 1 where n is zero (no normal: no say).
+// `at` and `factors` have one length.
+void normal_factors(std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
+                    std::span<const std::uint32_t> at, const double nq[3], double inv_width,
+                    std::span<double> factors);
+
 }  // namespace lsproj::kernels

@@ -189,11 +189,47 @@ BallScatter ball_scatter(std::span<const double> dx, std::span<const double> dy,
   return out;
 }
 
+// The factor for the dot product of a point's normal with the query's (one or a batch of them).
+template <class T>
+T normal_factor(const T& dot, double inv_width) {
+  const T turn = (T(1.0) - magnitude(dot)) * T(inv_width), u = turn * turn;
+  return T(1.0) / (T(1.0) + u * (T(1.0) + u * (T(0.5) + u * T(1.0 / 6.0))));
+}
+
+void normal_factors(std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
+                    std::span<const std::uint32_t> at, const double nq[3], double inv_width,
+                    std::span<double> factors) {
+  const std::size_t n = at.size();
+  std::size_t i = 0;
+#if LSPROJ_SIMD
+  for (; i + W <= n; i += W) {  // the normals gathered one by one: AVX2's gathers are no faster
+    alignas(64) double gx[W], gy[W], gz[W];
+    for (std::size_t l = 0; l < W; ++l) {
+      const std::uint32_t k = at[i + l];
+      gx[l] = nx[k];
+      gy[l] = ny[k];
+      gz[l] = nz[k];
+    }
+    const B x = B::load_aligned(gx), y = B::load_aligned(gy), z = B::load_aligned(gz);
+    const B dot = x * B(nq[0]) + y * B(nq[1]) + z * B(nq[2]);
+    const auto none = (x == B(0.0)) & (y == B(0.0)) & (z == B(0.0));
+    xsimd::select(none, B(1.0), normal_factor(dot, inv_width)).store_unaligned(factors.data() + i);
+  }
+#endif
+  for (; i < n; ++i) {
+    const std::uint32_t k = at[i];
+    const double x = nx[k], y = ny[k], z = nz[k];
+    const bool none = x == 0.0 && y == 0.0 && z == 0.0;
+    factors[i] = none ? 1.0 : normal_factor(x * nq[0] + y * nq[1] + z * nq[2], inv_width);
+  }
+}
+
 }  // namespace
 }  // namespace this_isa
 
 FitSumsTable LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)() {
-  return {&this_isa::set_sums, &this_isa::spread_sums, &this_isa::height_sums, &this_isa::ball_scatter};
+  return {&this_isa::set_sums, &this_isa::spread_sums, &this_isa::height_sums, &this_isa::ball_scatter,
+          &this_isa::normal_factors};
 }
 
 }  // namespace lsproj::kernels

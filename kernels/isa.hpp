@@ -15,6 +15,8 @@ struct FitSumsTable {
   HeightSums (*height_sums)(const FitPoints&, const double*, double, const double*);
   BallScatter (*ball_scatter)(std::span<const double>, std::span<const double>, std::span<const double>,
                               const double*, double);
+  void (*normal_factors)(std::span<const float>, std::span<const float>, std::span<const float>,
+                         std::span<const std::uint32_t>, const double*, double, std::span<double>);
 };
 
 struct KernelTable {

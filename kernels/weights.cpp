@@ -148,6 +148,12 @@ HeightSums height_sums(const FitPoints& p, const double centre[3], double scale,
   return table().fit.height_sums(p, centre, scale, axes);
 }
 
+void normal_factors(std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
+                    std::span<const std::uint32_t> at, const double nq[3], double inv_width,
+                    std::span<double> factors) {
+  table().fit.normal_factors(nx, ny, nz, at, nq, inv_width, factors);
+}
+
 NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<const std::uint32_t> nodes,
                                 const FarQuery& query, double r2, const NodeBoundColumns& out) {
   return table().far_node_bounds(records, nodes, query, r2, out);

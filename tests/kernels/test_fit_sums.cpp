@@ -32,6 +32,25 @@ Points some_points(std::size_t n) {
   return p;
 }
 
+// Float normals (every seventh zero: none) and positions into them, out of order as a set's are.
+struct Normals {
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> at;
+};
+Normals some_normals(std::size_t n) {
+  Normals c;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i), a = std::sin(t * 0.9) * 0.8, b = std::cos(t * 1.7) * 2.0;
+    const bool none = i % 7 == 3;
+    c.x.push_back(none ? 0.0f : static_cast<float>(std::sin(a) * std::cos(b)));
+    c.y.push_back(none ? 0.0f : static_cast<float>(std::sin(a) * std::sin(b)));
+    c.z.push_back(none ? 0.0f : static_cast<float>(std::cos(a)));
+    c.at.push_back(static_cast<std::uint32_t>((i * 37 + 11) % n));
+  }
+  return c;
+}
+constexpr double kNormal[3] = {0.0, 0.6, 0.8};
+
 // The sums written out plainly, in long double: the kernels' lanes reassociate them.
 struct Reference {
   long double set[6] = {}, spread[6] = {}, s[15] = {}, t[6] = {}, extent = 0, r2 = 0;
@@ -126,6 +145,10 @@ TEST_CASE("fit sums: every instruction set this CPU runs gives the baseline's bi
     v.insert(v.end(), {b.count, b.w});
     v.insert(v.end(), b.s, b.s + 3);
     v.insert(v.end(), b.ss, b.ss + 6);
+    const Normals normals = some_normals(p.alpha.size());
+    std::vector<double> factors(n);
+    normal_factors(normals.x, normals.y, normals.z, {normals.at.data(), n}, kNormal, 3.0, factors);
+    v.insert(v.end(), factors.begin(), factors.end());
     return v;
   };
   for (std::size_t n = 0; n <= p.alpha.size(); ++n) {
@@ -163,4 +186,32 @@ TEST_CASE("ball scatter: the points within the radius, with their weights, as wr
   CHECK(b.w == doctest::Approx(static_cast<double>(w)).epsilon(1e-12));
   for (int k = 0; k < 3; ++k) CHECK(b.s[k] == doctest::Approx(static_cast<double>(s[k])).epsilon(1e-12));
   for (int k = 0; k < 6; ++k) CHECK(b.ss[k] == doctest::Approx(static_cast<double>(ss[k])).epsilon(1e-12));
+}
+
+TEST_CASE("normal factors: 1 / (1 + u + u^2 / 2 + u^3 / 6) of the normal's turn, 1 without one") {
+  for (const std::size_t n : {0, 1, 5, 8, 13, 64, 203}) {
+    CAPTURE(n);
+    const Normals c = some_normals(std::max<std::size_t>(n, 1));
+    const double inv_width = 1.0 / (1.0 - std::cos(20.0 * std::acos(-1.0) / 180.0));
+    std::vector<double> factors(n, -1.0);
+    normal_factors(c.x, c.y, c.z, {c.at.data(), n}, kNormal, inv_width, factors);
+    std::size_t none = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t k = c.at[i];
+      const long double dot = static_cast<long double>(c.x[k]) * kNormal[0] +
+                              static_cast<long double>(c.y[k]) * kNormal[1] +
+                              static_cast<long double>(c.z[k]) * kNormal[2];
+      if (c.x[k] == 0.0f && c.y[k] == 0.0f && c.z[k] == 0.0f) {
+        ++none;
+        CHECK(factors[i] == 1.0);
+        continue;
+      }
+      const long double turn = (1 - std::fabs(dot)) * inv_width, u = turn * turn;
+      const long double expected = 1 / (1 + u + u * u / 2 + u * u * u / 6);
+      CHECK(factors[i] == doctest::Approx(static_cast<double>(expected)).epsilon(1e-14));
+      CHECK(factors[i] > 0.0);
+      CHECK(factors[i] <= 1.0);
+    }
+    if (n >= 64) CHECK(none > 0);
+  }
 }
