@@ -383,24 +383,31 @@ SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const doubl
 
 // The k-th smallest of `d2` (1 <= k <= its size), selected among the entries of a bracket around a
 // guess: on a surface the count within a distance grows about as its square, so the k-th of n lies
-// near k / n of the largest; a count on either side checks the bracket (a selection over all
-// entries where it misses). `scratch` holds as many entries as d2.
+// near k / n of the largest; a count on either side checks the bracket, and where it misses, the
+// count at its near end rescales the guess (a few times, then a selection over all entries).
+// `scratch` holds as many entries as d2.
 double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double> scratch) {
+  constexpr int kGuesses = 4;
   const std::size_t n = d2.size();
   const double largest = *std::max_element(d2.begin(), d2.end());
-  const double guess = largest * static_cast<double>(k) / static_cast<double>(n);
+  double guess = largest * static_cast<double>(k) / static_cast<double>(n);
   const double spread = std::min(0.5, 20.0 / static_cast<double>(k));
-  const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
-  std::size_t below = 0, in = 0;
-  for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry outside is overwritten by the next
-    scratch[in] = d2[i];
-    below += d2[i] < lo;
-    in += (d2[i] >= lo) & (d2[i] <= hi);
-  }
-  if (below < k && below + in >= k) {
-    const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
-    std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
-    return *kth;
+  for (int attempt = 0; attempt < kGuesses && guess > 0.0; ++attempt) {
+    const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
+    std::size_t below = 0, in = 0;
+    for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry outside is overwritten by the next
+      scratch[in] = d2[i];
+      below += d2[i] < lo;
+      in += (d2[i] >= lo) & (d2[i] <= hi);
+    }
+    if (below < k && below + in >= k) {
+      const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
+      std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
+      return *kth;
+    }
+    // Too far out (k or more below lo) or too near (fewer than k up to hi): scaled by the count there.
+    const std::size_t at_end = below >= k ? below : std::max<std::size_t>(1, below + in);
+    guess = (below >= k ? lo : hi) * static_cast<double>(k) / static_cast<double>(at_end);
   }
   std::copy(d2.begin(), d2.end(), scratch.begin());
   const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - 1);

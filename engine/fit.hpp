@@ -55,8 +55,8 @@ struct FitScales {
   // nearest points.
   std::size_t core = 0;
   // The normal weights (none where `normals` is empty or the set has no positions): each point's
-  // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2), n_i its normal, n_q the
-  // normal of the set within the normals' radius of q.
+  // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2) (kernels::normal_factors),
+  // n_i its normal, n_q the normal of the set's point nearest to q.
   PointNormals normals{};
   double bandwidth_degrees = 0.0;
 };

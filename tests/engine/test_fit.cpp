@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -251,6 +252,68 @@ TEST_CASE(
   const SurfaceProjection r = per_point(few, q, FitScales{8, 0.3, 1e-12});
   CHECK(r.point.allFinite());
   CHECK(r.normal.allFinite());
+}
+
+// The set's entries within the core-th smallest squared distance from q, in the set's order.
+Set nearest_of(const Set& s, std::size_t core) {
+  std::vector<double> d2;
+  for (std::size_t i = 0; i < s.alpha.size(); ++i)
+    d2.push_back(s.dx[i] * s.dx[i] + s.dy[i] * s.dy[i] + s.dz[i] * s.dz[i]);
+  std::vector<double> sorted = d2;
+  std::sort(sorted.begin(), sorted.end());
+  Set out;
+  for (std::size_t i = 0; i < d2.size(); ++i)
+    if (d2[i] <= sorted[core - 1]) {
+      out.dx.push_back(s.dx[i]);
+      out.dy.push_back(s.dy[i]);
+      out.dz.push_back(s.dz[i]);
+      out.alpha.push_back(s.alpha[i]);
+    }
+  return out;
+}
+
+TEST_CASE("per-point scale: a grown set that fails falls back to its core nearest points, ties included") {
+  const double h = 0.5;
+  const auto weighed = [&](Set s) {
+    for (std::size_t i = 0; i < s.alpha.size(); ++i) {
+      const double d = std::sqrt(s.dx[i] * s.dx[i] + s.dy[i] * s.dy[i] + s.dz[i] * s.dz[i]) / h;
+      s.alpha[i] = 1.0 / (1.0 + d * d * d * d);
+    }
+    return s;
+  };
+  // A crease on a grid, q on its axis: distances come in equal fours. A noisy crease. A shell of
+  // points at nearly one distance around q, where the k-th distance is far from a surface's guess.
+  const Vec3 q(0.0, 0.0, 0.05);
+  Set grid, shell;
+  for (int i = -12; i <= 12; ++i)
+    for (int j = -12; j <= 12; ++j) grid.add(Vec3(0.1 * i, 0.1 * j, 0.05 * std::abs(i)), q, 1.0);
+  Random rng(11);
+  for (int i = 0; i < 500; ++i) {
+    const Vec3 u = Vec3(rng.normal(), rng.normal(), rng.normal()).normalized();
+    shell.add(q + (i % 50 == 0 ? 0.3 : 1.0 + 1e-3 * rng.uniform(0, 1)) * u, q, 1.0);
+  }
+  const auto crease = [](double x, double) { return 0.5 * std::abs(x); };
+  const Set noisy = noisy_patch(crease, q, h, 0.01, 5);
+  for (const Set& set : {weighed(grid), weighed(shell), noisy})
+    for (const std::size_t core : {std::size_t{40}, std::size_t{150}, std::size_t{301}}) {
+      CAPTURE(set.alpha.size());
+      CAPTURE(core);
+      FitScales scales{3, h, 1e-12};  // a reference no fit of these sets meets: the grown set fails
+      scales.reweigh = true;
+      scales.core = core;
+      const Set nearest = nearest_of(set, core);
+      CHECK(nearest.alpha.size() >= core);
+      const SurfaceProjection fallback = per_point(set, q, scales);
+      scales.core = 0;
+      const SurfaceProjection on_core = per_point(nearest, q, scales);
+      CHECK(fallback.surface == on_core.surface);
+      CHECK(fallback.point == on_core.point);
+      CHECK(fallback.normal == on_core.normal);
+      CHECK(fallback.t == on_core.t);
+      CHECK(fallback.point.allFinite());
+      if (&set == &noisy)
+        CHECK(!(fallback.point == per_point(set, q, scales).point));  // the core's, not the set's
+    }
 }
 
 TEST_CASE("quadric thinning denoises a curved scan better than the mean on the same sets") {
