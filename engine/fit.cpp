@@ -416,10 +416,11 @@ double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double>
 }
 
 // The set's `core` nearest points to q (all within the core-th smallest distance, so that ties go
-// in together) in the set's order: their columns into `columns` (4 n doubles after n for the
+// in together) in the set's order, with their entries of `fitted` (the weights the whole set was
+// fitted with) as their weights: their columns into `columns` (4 n doubles after n for the
 // distances) and their factors, where there are any, moved to the front of `factors`.
-FitSet nearest_points(const FitSet& set, std::size_t core, std::span<double> factors,
-                      std::span<double> columns) {
+FitSet nearest_points(const FitSet& set, std::size_t core, std::span<const double> fitted,
+                      std::span<double> factors, std::span<double> columns) {
   const std::size_t n = set.alpha.size();
   const std::span<double> d2 = columns.first(n);
   for (std::size_t i = 0; i < n; ++i)
@@ -432,7 +433,7 @@ FitSet nearest_points(const FitSet& set, std::size_t core, std::span<double> fac
     x[k] = set.dx[i];
     y[k] = set.dy[i];
     z[k] = set.dz[i];
-    a[k] = set.alpha[i];
+    a[k] = fitted[i];
     k += d2[i] <= bar;
   }
   if (!factors.empty())
@@ -465,9 +466,14 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   if (grown) {
     // The set beyond its core is kept only where the surface is a quadric over all of it.
     if (fits_within(top, kGrownSetTolerance)) return top;
-    chosen_set = nearest_points(set, scales.core, factors, std::span<double>(weights.data() + 2 * n, 5 * n));
+    // The core's fit has the whole set's weights: those at h are scaled by the distance to the
+    // nearest point, which is in the core, and the factors are the points' own. The smaller scales
+    // weigh the core afresh (its weights are not read then).
+    const bool weighed = top_h > 0.0 || !by_normals.empty();
+    chosen_set = nearest_points(set, scales.core, weighed ? std::span<const double>(scaled) : set.alpha, factors,
+                                std::span<double>(weights.data() + 2 * n, 5 * n));
     if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
-    top = fit_weighed(chosen_set, top_h, chosen_factors, scaled, q, dir, mean_point);
+    top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
   if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_within(top, kResidualTolerance))
     return top;
