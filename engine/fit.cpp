@@ -470,8 +470,8 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
     // nearest point, which is in the core, and the factors are the points' own. The smaller scales
     // weigh the core afresh (its weights are not read then).
     const bool weighed = top_h > 0.0 || !by_normals.empty();
-    chosen_set = nearest_points(set, scales.core, weighed ? std::span<const double>(scaled) : set.alpha, factors,
-                                std::span<double>(weights.data() + 2 * n, 5 * n));
+    chosen_set = nearest_points(set, scales.core, weighed ? std::span<const double>(scaled) : set.alpha,
+                                factors, std::span<double>(weights.data() + 2 * n, 5 * n));
     if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
     top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
