@@ -418,6 +418,33 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(r.h == 0.05);
 }
 
+TEST_CASE("noise-adaptive defaults: the same parameters for any thread count and block size") {
+  // The sample's queries run in parallel: what they choose must not depend on the schedule.
+  for (const double sigma : {0.002, 0.02}) {  // normal weights on (low noise) and off
+    CAPTURE(sigma);
+    const Cloud c = noisy_sphere(30000, 1.0, sigma, 7);
+    const SpatialIndex index = build_index(c.view(), RunOptions{});
+    RunOptions one, two;
+    one.threads = 1;
+    two.threads = 2;
+    two.block_size = 3;
+    const ResolvedParams a = resolve(Params{}, c.view(), index, one),
+                         b = resolve(Params{}, c.view(), index, two);
+    REQUIRE(a.noise > 0.0);
+    CHECK(a.noise == b.noise);
+    CHECK(a.h == b.h);
+    CHECK(a.fit_h == b.fit_h);
+    CHECK(a.eps == b.eps);
+    CHECK(a.min_support == b.min_support);
+    CHECK(a.fit_core == b.fit_core);
+    CHECK(a.fit_scales == b.fit_scales);
+    CHECK(a.fit_residual == b.fit_residual);
+    CHECK(a.normal_radius == b.normal_radius);
+    CHECK(a.normal_bandwidth == b.normal_bandwidth);
+    if (sigma < 0.01) CHECK(a.normal_bandwidth > 0.0);
+  }
+}
+
 TEST_CASE("point normals: a tilted plane's points get its normal, a lone point and a line none") {
   const Vec3 n = Vec3(0.3, -0.4, 1.0).normalized();
   const Vec3 u = n.unitOrthogonal(), v = n.cross(u);
