@@ -66,7 +66,7 @@ struct PageRelease {
     index.release_pages();
     if (cloud) cloud();
   }
-  // Whether nothing is mapped: the sample's queries can then run in parallel, all at once.
+  // Whether nothing is mapped (releasing is then a no-op).
   bool in_memory() const { return !index.out_of_core() && !cloud; }
 };
 
@@ -81,26 +81,28 @@ Cloud strided_sample(const CloudView& cloud, const PageRelease& release) {
   return s;
 }
 
+// The sample's queries are run in parts, each in parallel, the pages dropped after each: all of
+// them at once where nothing is mapped.
+std::size_t sample_part(const Cloud& sample, const PageRelease& release) {
+  return release.in_memory() ? std::max<std::size_t>(1, sample.size()) : kReleaseEvery;
+}
+
 // Median over the sample of the distance to the m-th nearest point (0 where m is too large).
 double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_t m, double spacing,
                       const RunOptions& run, const PageRelease& release) {
+  RunOptions blocks = run;
+  blocks.block_size = kSampleBlock;
   std::vector<double> r(sample.size());
-  const auto measure = [&](std::size_t begin, std::size_t end) {
-    FastScratch scratch;
-    for (std::size_t i = begin; i < end; ++i) {
-      const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
-      r[i] = mth_nearest_distance(index, q, m, spacing, scratch);
-    }
-  };
-  if (release.in_memory()) {
-    RunOptions blocks = run;
-    blocks.block_size = kSampleBlock;
-    for_each_block(sample.size(), blocks, measure);
-  } else {
-    for (std::size_t first = 0; first < sample.size(); first += kReleaseEvery) {
-      measure(first, std::min(sample.size(), first + kReleaseEvery));
-      release();
-    }
+  const std::size_t part = sample_part(sample, release);
+  for (std::size_t first = 0; first < sample.size(); first += part) {
+    for_each_block(std::min(part, sample.size() - first), blocks, [&](std::size_t begin, std::size_t end) {
+      FastScratch scratch;
+      for (std::size_t i = first + begin; i < first + end; ++i) {
+        const double q[3] = {sample.x[i], sample.y[i], sample.z[i]};
+        r[i] = mth_nearest_distance(index, q, m, spacing, scratch);
+      }
+    });
+    release();  // once the part's queries are done
   }
   return median(std::move(r));
 }
@@ -113,7 +115,7 @@ std::vector<Projection> project_sample(const CloudView& cloud, const SpatialInde
   quiet.progress = nullptr;
   quiet.exact = false;
   quiet.block_size = kSampleBlock;
-  const std::size_t part = release.in_memory() ? sample.size() : kReleaseEvery;
+  const std::size_t part = sample_part(sample, release);
   std::vector<Projection> out;
   out.reserve(sample.size());
   for (std::size_t first = 0; first < sample.size(); first += part) {

@@ -359,11 +359,9 @@ bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double
   return true;
 }
 
-// The quadric fit of `set` weighed at scale h (0: with the set's own weights), times `factors`
-// (none where empty); the weights go into `scaled`.
-SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const double> factors,
-                              std::span<double> scaled, const Vec3& q, const Vec3* dir,
-                              const Vec3& mean_point) {
+// `set` weighed at scale h (0: with the set's own weights), times `factors` (none where empty):
+// the weights go into `scaled` where they are not the set's own.
+FitSet weighed(const FitSet& set, double h, std::span<const double> factors, std::span<double> scaled) {
   FitSet fitted = set;
   const std::size_t n = set.alpha.size();
   if (h > 0.0) {
@@ -378,7 +376,14 @@ SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const doubl
     for (std::size_t i = 0; i < n; ++i) scaled[i] = set.alpha[i] * factors[i];
     fitted.alpha = scaled.first(n);
   }
-  return project_onto_quadric(fitted, q, dir, mean_point);
+  return fitted;
+}
+
+// The quadric fit of `set` weighed as `weighed` weighs it.
+SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const double> factors,
+                              std::span<double> scaled, const Vec3& q, const Vec3* dir,
+                              const Vec3& mean_point) {
+  return project_onto_quadric(weighed(set, h, factors, scaled), q, dir, mean_point);
 }
 
 // The k-th smallest of `d2` (1 <= k <= its size), selected among the entries of a bracket around a
@@ -460,7 +465,8 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   const std::span<const double> by_normals =
       normal_factors(set, scales, factors) ? std::span<const double>(factors) : std::span<const double>();
   const double top_h = scales.reweigh ? scales.h : 0.0;
-  SurfaceProjection top = fit_weighed(set, top_h, by_normals, scaled, q, dir, mean_point);
+  const FitSet top_set = weighed(set, top_h, by_normals, scaled);
+  SurfaceProjection top = project_onto_quadric(top_set, q, dir, mean_point);
   FitSet chosen_set = set;
   std::span<const double> chosen_factors = by_normals;
   if (grown) {
@@ -469,9 +475,8 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
     // The core's fit has the whole set's weights: those at h are scaled by the distance to the
     // nearest point, which is in the core, and the factors are the points' own. The smaller scales
     // weigh the core afresh (its weights are not read then).
-    const bool weighed = top_h > 0.0 || !by_normals.empty();
-    chosen_set = nearest_points(set, scales.core, weighed ? std::span<const double>(scaled) : set.alpha,
-                                factors, std::span<double>(weights.data() + 2 * n, 5 * n));
+    chosen_set = nearest_points(set, scales.core, top_set.alpha, factors,
+                                std::span<double>(weights.data() + 2 * n, 5 * n));
     if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
     top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
