@@ -418,8 +418,9 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(r.h == 0.05);
 }
 
-TEST_CASE("noise-adaptive defaults: the same parameters for any thread count and block size") {
-  // The sample's queries run in parallel: what they choose must not depend on the schedule.
+TEST_CASE("noise-adaptive defaults: the same parameters for any thread count") {
+  // The sample's queries run in parallel: what they choose must not depend on the schedule. (Its
+  // blocks have a fixed size, whatever RunOptions::block_size says.)
   for (const double sigma : {0.002, 0.02}) {  // normal weights on (low noise) and off
     CAPTURE(sigma);
     const Cloud c = noisy_sphere(30000, 1.0, sigma, 7);
@@ -427,7 +428,6 @@ TEST_CASE("noise-adaptive defaults: the same parameters for any thread count and
     RunOptions one, two;
     one.threads = 1;
     two.threads = 2;
-    two.block_size = 3;
     const ResolvedParams a = resolve(Params{}, c.view(), index, one),
                          b = resolve(Params{}, c.view(), index, two);
     REQUIRE(a.noise > 0.0);
