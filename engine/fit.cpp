@@ -379,13 +379,6 @@ FitSet weighed(const FitSet& set, double h, std::span<const double> factors, std
   return fitted;
 }
 
-// The quadric fit of `set` weighed as `weighed` weighs it.
-SurfaceProjection fit_weighed(const FitSet& set, double h, std::span<const double> factors,
-                              std::span<double> scaled, const Vec3& q, const Vec3* dir,
-                              const Vec3& mean_point) {
-  return project_onto_quadric(weighed(set, h, factors, scaled), q, dir, mean_point);
-}
-
 // The k-th smallest of `d2` (1 <= k <= its size), selected among the entries of a bracket around a
 // guess: on a surface the count within a distance grows about as its square, so the k-th of n lies
 // near k / n of the largest; a count on either side checks the bracket, and where it misses, the
@@ -486,7 +479,8 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   double h = scales.h;
   for (int j = 1; j < scales.count; ++j) {
     h *= std::sqrt(0.5);
-    const SurfaceProjection smaller = fit_weighed(chosen_set, h, chosen_factors, scaled, q, dir, mean_point);
+    const SurfaceProjection smaller =
+        project_onto_quadric(weighed(chosen_set, h, chosen_factors, scaled), q, dir, mean_point);
     if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
     chosen = smaller;
     if (fits_within(smaller, kResidualTolerance)) break;
