@@ -46,7 +46,9 @@ std::vector<std::uint32_t> spatial_order(const CloudView& queries) {
     lo = lo.cwiseMin(queries.point(i));
     hi = hi.cwiseMax(queries.point(i));
   }
-  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  // One scale for the three axes (cubic cells): on a flat scan its thin axis, scaled to its own
+  // extent, would take as many bits of the code as the wide ones and scatter neighbours along the curve.
+  const Vec3 extent = Vec3::Constant(std::max((hi - lo).maxCoeff(), 1e-300));
   std::vector<std::uint64_t> code(n);
   // In parallel (in the caller's arena): with many threads a serial sort would cap the scaling.
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {

@@ -484,6 +484,21 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
   }
 }
 
+TEST_CASE("spatial order: consecutive queries are neighbours on a flat scan") {
+  // A 200 x 200 lattice of unit spacing with heights 1000 x thinner: cells scaled to each axis's
+  // own extent would give the heights as many bits as x and y, and split the curve by them first.
+  Cloud flat;
+  Random rng(7);
+  for (int i = 0; i < 200; ++i)
+    for (int j = 0; j < 200; ++j) flat.push_point(i, j, 0.2 * rng.uniform(0, 1));
+  const auto order = spatial_order(flat.view());
+  std::vector<double> steps;
+  for (std::size_t k = 1; k < order.size(); ++k)
+    steps.push_back((flat.view().point(order[k]) - flat.view().point(order[k - 1])).norm());
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  CHECK(steps[steps.size() / 2] < 1.1);
+}
+
 TEST_CASE("fast path and direct: the same bits on every instruction set this CPU runs") {
   const Cloud c = noisy_wave(5000, 0.1, 0.004, 43);
   const Cloud q = every_kth(c, 3);
