@@ -63,6 +63,7 @@ constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // off moves its foot across the patch, where the plane leaves the surface (on a noisy wave, queries
 // 4 h above 20-point patches landed 10 noise deviations off): such queries keep the mean.
 constexpr double kReach = 1.0;
+constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
 // The set's weighted PCA frame: centre mu (relative to q), axes u, v (tangent, decreasing spread)
 // and w (normal), and the spread s = sqrt of the largest eigenvalue.
@@ -392,12 +393,8 @@ double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double>
   const double spread = std::min(0.5, 20.0 / static_cast<double>(k));
   for (int attempt = 0; attempt < kGuesses && guess > 0.0; ++attempt) {
     const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
-    std::size_t below = 0, in = 0;
-    for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry outside is overwritten by the next
-      scratch[in] = d2[i];
-      below += d2[i] < lo;
-      in += (d2[i] >= lo) & (d2[i] <= hi);
-    }
+    const std::size_t below = n - kernels::count_at_least(d2, lo);
+    const std::size_t in = kernels::keep_in_range(d2, lo, std::nextafter(hi, kUnbounded), d2, scratch);
     if (below < k && below + in >= k) {
       const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
       std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
@@ -425,20 +422,15 @@ FitSet nearest_points(const FitSet& set, std::size_t core, std::span<const doubl
     d2[i] = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
   const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
                           z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
-  const double bar = kth_smallest(d2, core, a);
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i) {  // no branch: an entry beyond the bar is overwritten
-    x[k] = set.dx[i];
-    y[k] = set.dy[i];
-    z[k] = set.dz[i];
-    a[k] = fitted[i];
-    k += d2[i] <= bar;
-  }
-  if (!factors.empty())
-    for (std::size_t i = 0, j = 0; i < n; ++i) {
-      factors[j] = factors[i];
-      j += d2[i] <= bar;
-    }
+  const double beyond = std::nextafter(kth_smallest(d2, core, a), kUnbounded);  // d2 <= bar: d2 < beyond
+  const auto keep = [&](std::span<const double> column, std::span<double> out) {
+    return kernels::keep_in_range(d2, -kUnbounded, beyond, column, out);
+  };
+  keep(set.dx, x);
+  keep(set.dy, y);
+  keep(set.dz, z);
+  const std::size_t k = keep(fitted.first(n), a);
+  if (!factors.empty()) keep(factors.first(n), factors);
   return {x.first(k), y.first(k), z.first(k), a.first(k)};
 }
 

@@ -11,6 +11,10 @@
 namespace lsproj {
 namespace detail {
 
+namespace {
+constexpr double kUnbounded = std::numeric_limits<double>::infinity();  // above every weight
+}  // namespace
+
 std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const double q[3], double above) {
   // Each leaf's entries are in the index's order already, and leaves hold disjoint ranges of it:
   // ordering the runs by their leaves' first positions orders the set.
@@ -26,20 +30,21 @@ std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const do
     s.set_alpha.resize(b.size);
     s.set_at.resize(b.size);
   }
-  const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
-  const double qx = q[0], qy = q[1], qz = q[2];
+  // The weights and positions first, run by run, then the offsets of the kept entries alone.
+  const double from = std::nextafter(above, kUnbounded);  // alpha > above: alpha >= from
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
-    // No branch: a dropped entry is overwritten by the next.
-    for (std::size_t k = run.first; k < run.first + run.count; ++k) {
-      const std::uint32_t at = b.at[k];
-      s.set_dx[n] = x[at] - qx;
-      s.set_dy[n] = y[at] - qy;
-      s.set_dz[n] = z[at] - qz;
-      s.set_alpha[n] = b.alpha[k];
-      s.set_at[n] = at;
-      n += b.alpha[k] > above;
-    }
+    n += kernels::keep_entries_in_range(
+        {b.alpha.data() + run.first, run.count}, from, kUnbounded, {b.at.data() + run.first, run.count}, 0,
+        {s.set_alpha.data() + n, run.count}, {s.set_at.data() + n, run.count});
+  }
+  const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
+  const double qx = q[0], qy = q[1], qz = q[2];
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t at = s.set_at[k];
+    s.set_dx[k] = x[at] - qx;
+    s.set_dy[k] = y[at] - qy;
+    s.set_dz[k] = z[at] - qz;
   }
   return n;
 }
@@ -65,22 +70,12 @@ std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
 }
 
 void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {
-  // Every point is written and only the kept advance (no branch to mispredict at the edge); locals,
-  // so that the writes do not make every iteration reload them.
   const std::size_t count = nd.end - nd.begin;
-  const double* alpha = s.alpha.data();
   FastScratch::Ball& ball = s.ball;
   const std::size_t first = ball.reserve_more(count);
-  const auto begin = static_cast<std::uint32_t>(nd.begin);
-  double* out_alpha = ball.alpha.data() + first;
-  std::uint32_t* out_at = ball.at.data() + first;
-  std::size_t kept = 0;
-  for (std::size_t k = 0; k < count; ++k) {
-    out_alpha[kept] = alpha[k];
-    out_at[kept] = begin + static_cast<std::uint32_t>(k);
-    kept += alpha[k] >= edge;
-  }
-  ball.size = first + kept;
+  ball.size = first + kernels::keep_entries_in_range({s.alpha.data(), count}, edge, kUnbounded, {}, nd.begin,
+                                                     {ball.alpha.data() + first, count},
+                                                     {ball.at.data() + first, count});
   s.end_run(nd.begin, first);
 }
 
@@ -189,12 +184,7 @@ double mth_largest(std::span<const double> alpha, std::size_t m, WeightBracket b
     (c >= m ? b.at_least_lo : b.at_least_hi) = c;
   }
   bracket.resize(alpha.size());
-  std::size_t n = 0;
-  for (const double a : alpha) {  // no branch: an entry outside is overwritten by the next
-    bracket[n] = a;
-    n += (a >= b.lo) & (a < b.hi);
-  }
-  bracket.resize(n);
+  bracket.resize(kernels::keep_in_range(alpha, b.lo, b.hi, alpha, bracket));
   const auto mth = bracket.begin() + static_cast<std::ptrdiff_t>(m - b.at_least_hi - 1);
   std::nth_element(bracket.begin(), mth, bracket.end(), std::greater<>());
   return *mth;

@@ -187,6 +187,17 @@ std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
   return k;
 }
 
+std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
+                          std::span<double> out) {
+  return table().keep_in_range(key, lo, hi, values, out);
+}
+
+std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
+                                  std::span<const std::uint32_t> at, std::uint32_t first,
+                                  std::span<double> out_key, std::span<std::uint32_t> out_at) {
+  return table().keep_entries_in_range(key, lo, hi, at, first, out_key, out_at);
+}
+
 std::size_t count_at_least(std::span<const double> alpha, double limit) {
   return table().count_weights(alpha, limit, std::numeric_limits<double>::infinity()).at_least;
 }

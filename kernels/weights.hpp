@@ -133,6 +133,17 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
 std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
                                     std::span<const std::uint32_t> at, std::span<std::uint32_t> out);
 
+// Compaction: the entries i with lo <= key[i] < hi, in order, to the front of the outputs: of
+// `values` (keep_in_range), or the keys themselves with their positions at[i], first + i where `at`
+// is empty (keep_entries_in_range). Each output holds key.size() entries, any of which may be
+// written; `out` may be `values` itself. Returns how many were kept. Vectorised on avx2 (permutes)
+// and avx512 (compresses); a selection, so every instruction set keeps the same entries.
+std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
+                          std::span<double> out);
+std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
+                                  std::span<const std::uint32_t> at, std::uint32_t first,
+                                  std::span<double> out_key, std::span<std::uint32_t> out_at);
+
 // Number of entries with alpha >= limit.
 std::size_t count_at_least(std::span<const double> alpha, double limit);
 

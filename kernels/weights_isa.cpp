@@ -7,10 +7,14 @@
 #include "kernels/isa_unit.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #if LSPROJ_SIMD
 #include <xsimd/xsimd.hpp>
+#endif
+#if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
+#include <immintrin.h>  // compress and permute, which xsimd 8 does not wrap
 #endif
 
 namespace lsproj::kernels {
@@ -306,6 +310,117 @@ SingleResult single_moments(std::span<const float> x, std::span<const float> y, 
   return r;
 }
 
+// Compaction in batches (kernels/weights.hpp): each batch's kept entries are moved to its front and
+// stored whole at the output's front; n <= i, so the store stays within the entries read so far.
+#if LSPROJ_SIMD && defined(__AVX512F__)
+constexpr std::size_t kKeepBatch = 8;
+
+__mmask8 in_range(const double* key, double lo, double hi) {
+  const __m512d k = _mm512_loadu_pd(key);
+  return _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(k, _mm512_set1_pd(lo), _CMP_GE_OQ), k, _mm512_set1_pd(hi),
+                                 _CMP_LT_OQ);
+}
+
+std::size_t keep_batch(const double* key, double lo, double hi, const double* values, double* out) {
+  const __mmask8 in = in_range(key, lo, hi);
+  _mm512_storeu_pd(out, _mm512_maskz_compress_pd(in, _mm512_loadu_pd(values)));
+  return static_cast<std::size_t>(__builtin_popcount(in));
+}
+
+// Positions at[i], or first + i where at is null.
+std::size_t keep_positions_batch(const double* key, double lo, double hi, const std::uint32_t* at,
+                                 std::uint32_t first, std::uint32_t* out) {
+  const __mmask8 in = in_range(key, lo, hi);
+  const __m256i p = at ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at))
+                       : _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(first)),
+                                          _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  const __m512i kept = _mm512_maskz_compress_epi32(in, _mm512_castsi256_si512(p));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm512_castsi512_si256(kept));
+  return static_cast<std::size_t>(__builtin_popcount(in));
+}
+#elif LSPROJ_SIMD && defined(__AVX2__)
+constexpr std::size_t kKeepBatch = 4;
+
+// For each mask of 4 entries, the 32-bit lanes that move its kept entries to the front: two lanes a
+// double, one a position.
+struct KeepLanes {
+  std::int32_t doubles[16][8], positions[16][8];
+};
+constexpr KeepLanes keep_lanes() {
+  KeepLanes t{};
+  for (int m = 0; m < 16; ++m)
+    for (int b = 0, n = 0; b < 4; ++b)
+      if (m >> b & 1) {
+        t.doubles[m][2 * n] = 2 * b;
+        t.doubles[m][2 * n + 1] = 2 * b + 1;
+        t.positions[m][n++] = b;
+      }
+  return t;
+}
+constexpr KeepLanes kKeepLanes = keep_lanes();
+
+int in_range(const double* key, double lo, double hi) {
+  const __m256d k = _mm256_loadu_pd(key);
+  return _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(k, _mm256_set1_pd(lo), _CMP_GE_OQ),
+                                          _mm256_cmp_pd(k, _mm256_set1_pd(hi), _CMP_LT_OQ)));
+}
+
+std::size_t keep_batch(const double* key, double lo, double hi, const double* values, double* out) {
+  const int in = in_range(key, lo, hi);
+  const __m256i lanes = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kKeepLanes.doubles[in]));
+  _mm256_storeu_pd(
+      out, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(_mm256_loadu_pd(values)), lanes)));
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
+}
+
+std::size_t keep_positions_batch(const double* key, double lo, double hi, const std::uint32_t* at,
+                                 std::uint32_t first, std::uint32_t* out) {
+  const int in = in_range(key, lo, hi);
+  const __m128i p = at ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(at))
+                       : _mm_add_epi32(_mm_set1_epi32(static_cast<int>(first)), _mm_setr_epi32(0, 1, 2, 3));
+  const __m256i lanes = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kKeepLanes.positions[in]));
+  const __m256i kept = _mm256_permutevar8x32_epi32(_mm256_castsi128_si256(p), lanes);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(kept));
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
+}
+#else
+constexpr std::size_t kKeepBatch = 0;  // the scalar loops alone
+#endif
+
+std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
+                          std::span<double> out) {
+  std::size_t i = 0, n = 0;
+#if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
+  for (; i + kKeepBatch <= key.size(); i += kKeepBatch)
+    n += keep_batch(key.data() + i, lo, hi, values.data() + i, out.data() + n);
+#endif
+  for (; i < key.size(); ++i) {  // no branch: an entry outside is overwritten by the next
+    out[n] = values[i];
+    n += (key[i] >= lo) & (key[i] < hi);
+  }
+  return n;
+}
+
+std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
+                                  std::span<const std::uint32_t> at, std::uint32_t first,
+                                  std::span<double> out_key, std::span<std::uint32_t> out_at) {
+  std::size_t i = 0, n = 0;
+  const std::uint32_t* positions = at.empty() ? nullptr : at.data();
+#if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
+  for (; i + kKeepBatch <= key.size(); i += kKeepBatch) {
+    keep_positions_batch(key.data() + i, lo, hi, positions ? positions + i : nullptr,
+                         first + static_cast<std::uint32_t>(i), out_at.data() + n);
+    n += keep_batch(key.data() + i, lo, hi, key.data() + i, out_key.data() + n);
+  }
+#endif
+  for (; i < key.size(); ++i) {  // no branch: an entry outside is overwritten by the next
+    out_key[n] = key[i];
+    out_at[n] = positions ? positions[i] : first + static_cast<std::uint32_t>(i);
+    n += (key[i] >= lo) & (key[i] < hi);
+  }
+  return n;
+}
+
 }  // namespace
 }  // namespace this_isa
 
@@ -318,6 +433,8 @@ KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
           &this_isa::single_moments,
           &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME),
           &this_isa::count_weights,
+          &this_isa::keep_in_range,
+          &this_isa::keep_entries_in_range,
           LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)()};
 }
 

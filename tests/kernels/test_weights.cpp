@@ -6,8 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 using namespace lsproj::kernels;
@@ -107,6 +110,60 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
   REQUIRE(keep_at_least(bx, bx, bx, ba, 0.35, ox, oy, oz, oa) == 3);
   CHECK(ox == std::vector<double>{8, 6, 4});
   CHECK(oa == std::vector<double>{0.9, 0.9, 0.4});
+}
+
+TEST_CASE(
+    "keep_in_range keeps lo <= key < hi in order, ties at lo, with positions, in place, on every instruction "
+    "set") {
+  // 45 entries: whole batches of 8 and a tail; ties at both limits, infinite limits.
+  std::vector<double> key, values;
+  std::vector<std::uint32_t> at;
+  for (int i = 0; i < 45; ++i) {
+    key.push_back(i % 5 == 0 ? 0.25 : i % 7 == 0 ? 0.5 : 0.013 * i);
+    values.push_back(100.0 + i);
+    at.push_back(static_cast<std::uint32_t>(1000 + 3 * i));
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::string before = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    CAPTURE(isa);
+    REQUIRE(use_kernel_isa(isa));
+    for (const auto& [lo, hi] : {std::pair{0.25, 0.5}, std::pair{-inf, 0.3}, std::pair{0.25, inf}}) {
+      for (std::size_t n : {std::size_t{0}, std::size_t{5}, std::size_t{8}, key.size()}) {
+        CAPTURE(n);
+        const std::span<const double> k(key.data(), n);
+        std::vector<double> want_values;
+        std::vector<std::uint32_t> want_at, want_counted;
+        for (std::size_t i = 0; i < n; ++i)
+          if (key[i] >= lo && key[i] < hi) {
+            want_values.push_back(values[i]);
+            want_at.push_back(at[i]);
+            want_counted.push_back(static_cast<std::uint32_t>(7 + i));
+          }
+        std::vector<double> out(n);
+        out.resize(keep_in_range(k, lo, hi, std::span<const double>(values.data(), n), out));
+        CHECK(out == want_values);
+        std::vector<double> keys(n), want_keys;
+        for (std::size_t i = 0; i < n; ++i)
+          if (key[i] >= lo && key[i] < hi) want_keys.push_back(key[i]);
+        std::vector<std::uint32_t> positions(n);
+        const std::size_t kept = keep_entries_in_range(
+            k, lo, hi, std::span<const std::uint32_t>(at.data(), n), 0, keys, positions);
+        positions.resize(kept);
+        keys.resize(kept);
+        CHECK(positions == want_at);
+        CHECK(keys == want_keys);
+        positions.assign(n, 0);
+        keys.assign(n, 0.0);
+        positions.resize(keep_entries_in_range(k, lo, hi, {}, 7, keys, positions));
+        CHECK(positions == want_counted);
+        std::vector<double> in_place(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n));
+        in_place.resize(keep_in_range(k, lo, hi, in_place, in_place));
+        CHECK(in_place == want_values);
+      }
+    }
+  }
+  REQUIRE(use_kernel_isa(before));
 }
 
 TEST_CASE("count_weights counts ties at its lower limit and not at its upper one, on every instruction set") {
