@@ -383,9 +383,7 @@ std::size_t keep_positions_batch(const double* key, double lo, double hi, const 
   _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(kept));
   return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
 }
-#else
-constexpr std::size_t kKeepBatch = 0;  // the scalar loops alone
-#endif
+#endif  // otherwise the scalar loops alone
 
 std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
                           std::span<double> out) {

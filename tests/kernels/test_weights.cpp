@@ -132,20 +132,19 @@ TEST_CASE(
       for (std::size_t n : {std::size_t{0}, std::size_t{5}, std::size_t{8}, key.size()}) {
         CAPTURE(n);
         const std::span<const double> k(key.data(), n);
-        std::vector<double> want_values;
+        std::vector<double> want_values, want_keys;
         std::vector<std::uint32_t> want_at, want_counted;
         for (std::size_t i = 0; i < n; ++i)
           if (key[i] >= lo && key[i] < hi) {
             want_values.push_back(values[i]);
+            want_keys.push_back(key[i]);
             want_at.push_back(at[i]);
             want_counted.push_back(static_cast<std::uint32_t>(7 + i));
           }
         std::vector<double> out(n);
         out.resize(keep_in_range(k, lo, hi, std::span<const double>(values.data(), n), out));
         CHECK(out == want_values);
-        std::vector<double> keys(n), want_keys;
-        for (std::size_t i = 0; i < n; ++i)
-          if (key[i] >= lo && key[i] < hi) want_keys.push_back(key[i]);
+        std::vector<double> keys(n);
         std::vector<std::uint32_t> positions(n);
         const std::size_t kept = keep_entries_in_range(
             k, lo, hi, std::span<const std::uint32_t>(at.data(), n), 0, keys, positions);
