@@ -160,11 +160,10 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
       s.y.resize(kept);
       s.z.resize(kept);
     }
-    // The positions first (the cloud's own for S_2): keep_at_least overwrites the weights.
-    if (whole_cloud) s.at.resize(kept);
-    kernels::keep_positions_at_least(sa, limit, whole_cloud ? std::span<const std::uint32_t>() : s.at, s.at);
+    if (whole_cloud) s.at.resize(kept);  // S_2's positions are the cloud's own
+    kernels::keep_at_least(sx, sy, sz, sa, whole_cloud ? std::span<const std::uint32_t>() : s.at, limit, s.x,
+                           s.y, s.z, s.alpha, s.at);
     s.at.resize(kept);
-    kernels::keep_at_least(sx, sy, sz, sa, limit, s.x, s.y, s.z, s.alpha);
     sx = std::span<const double>(s.x.data(), kept);
     sy = std::span<const double>(s.y.data(), kept);
     sz = std::span<const double>(s.z.data(), kept);

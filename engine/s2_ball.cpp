@@ -63,10 +63,8 @@ kernels::Moments set_moments(const FastScratch& s, std::size_t n) {
 
 std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit) {
   const FitSet set = set_of(s, n);
-  // The positions first: the kernel overwrites the weights they are kept by.
-  kernels::keep_positions_at_least(set.alpha, limit, set.at, s.set_at);
-  return kernels::keep_at_least(set.dx, set.dy, set.dz, set.alpha, limit, s.set_dx, s.set_dy, s.set_dz,
-                                s.set_alpha);
+  return kernels::keep_at_least(set.dx, set.dy, set.dz, set.alpha, set.at, limit, s.set_dx, s.set_dy,
+                                s.set_dz, s.set_alpha, s.set_at);
 }
 
 void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {

@@ -159,34 +159,6 @@ NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<c
   return table().far_node_bounds(records, nodes, query, r2, out);
 }
 
-std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-                          std::span<const double> alpha, double limit, std::span<double> ox,
-                          std::span<double> oy, std::span<double> oz, std::span<double> oalpha) {
-  // Every entry is written and only the kept advance (no branch to mispredict); slot k <= i is
-  // free even in place, and the writes stop where the output is full.
-  const std::size_t room = std::min({ox.size(), oy.size(), oz.size(), oalpha.size()});
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < x.size() && k < room; ++i) {
-    ox[k] = x[i];
-    oy[k] = y[i];
-    oz[k] = z[i];
-    oalpha[k] = alpha[i];
-    k += alpha[i] >= limit;
-  }
-  return k;
-}
-
-std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
-                                    std::span<const std::uint32_t> at, std::span<std::uint32_t> out) {
-  // As keep_at_least: every entry written, only the kept advance.
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < alpha.size() && k < out.size(); ++i) {
-    out[k] = at.empty() ? static_cast<std::uint32_t>(i) : at[i];
-    k += alpha[i] >= limit;
-  }
-  return k;
-}
-
 std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
                           std::span<double> out) {
   return table().keep_in_range(key, lo, hi, values, out);
@@ -196,6 +168,18 @@ std::size_t keep_entries_in_range(std::span<const double> key, double lo, double
                                   std::span<const std::uint32_t> at, std::uint32_t first,
                                   std::span<double> out_key, std::span<std::uint32_t> out_at) {
   return table().keep_entries_in_range(key, lo, hi, at, first, out_key, out_at);
+}
+
+std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                          std::span<const double> alpha, std::span<const std::uint32_t> at, double limit,
+                          std::span<double> ox, std::span<double> oy, std::span<double> oz,
+                          std::span<double> oalpha, std::span<std::uint32_t> oat) {
+  constexpr double kAboveAll = std::numeric_limits<double>::infinity();  // weights are finite
+  keep_in_range(alpha, limit, kAboveAll, x, ox);
+  keep_in_range(alpha, limit, kAboveAll, y, oy);
+  keep_in_range(alpha, limit, kAboveAll, z, oz);
+  // The weights last: they are the key, and may be overwritten.
+  return keep_entries_in_range(alpha, limit, kAboveAll, at, 0, oalpha, oat);
 }
 
 std::size_t count_at_least(std::span<const double> alpha, double limit) {

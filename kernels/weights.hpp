@@ -120,29 +120,26 @@ std::vector<std::string> kernel_isas();        // the sets this CPU runs, widest
 const char* kernel_isa();                      // the set in use
 bool use_kernel_isa(const std::string& name);  // false (and no change) when this CPU lacks it
 
-// Keeps, in order, the entries of (x, y, z, alpha) with alpha >= limit (ties kept), writing them
-// to the front of the output spans, which may alias the inputs and must hold every kept entry;
-// what follows the kept entries in them is overwritten. Returns how many were kept.
-std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-                          std::span<const double> alpha, double limit, std::span<double> ox,
-                          std::span<double> oy, std::span<double> oz, std::span<double> oalpha);
-
-// The positions of the entries keep_at_least keeps: at[i] (i itself where `at` is empty) for each
-// alpha[i] >= limit, in order, to the front of `out`, which may alias `at` and must hold every kept
-// entry. Called before keep_at_least, which may overwrite the weights. Returns how many were kept.
-std::size_t keep_positions_at_least(std::span<const double> alpha, double limit,
-                                    std::span<const std::uint32_t> at, std::span<std::uint32_t> out);
-
 // Compaction: the entries i with lo <= key[i] < hi, in order, to the front of the outputs: of
 // `values` (keep_in_range), or the keys themselves with their positions at[i], first + i where `at`
-// is empty (keep_entries_in_range). Each output holds key.size() entries, any of which may be
-// written; `out` may be `values` itself. Returns how many were kept. Vectorised on avx2 (permutes)
-// and avx512 (compresses); a selection, so every instruction set keeps the same entries.
+// is empty (keep_entries_in_range). Each output must hold every kept entry (key.size() entries
+// always do); the entries after them, up to its size, may be written. `out` may be `values` itself,
+// and `out_key` `key` (the keys last, where other columns are kept by them). Returns how many were
+// kept. Vectorised on avx2 (permutes) and avx512 (compresses); a selection, so every instruction set
+// keeps the same entries.
 std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
                           std::span<double> out);
 std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
                                   std::span<const std::uint32_t> at, std::uint32_t first,
                                   std::span<double> out_key, std::span<std::uint32_t> out_at);
+
+// A set's entries with alpha >= limit (ties kept): its columns (x, y, z) and weights with their
+// positions at[i] (i where `at` is empty), in order, to the front of the outputs, which may be the
+// inputs themselves and must hold every kept entry. Returns how many were kept.
+std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                          std::span<const double> alpha, std::span<const std::uint32_t> at, double limit,
+                          std::span<double> ox, std::span<double> oy, std::span<double> oz,
+                          std::span<double> oalpha, std::span<std::uint32_t> oat);
 
 // Number of entries with alpha >= limit.
 std::size_t count_at_least(std::span<const double> alpha, double limit);

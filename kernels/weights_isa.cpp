@@ -312,6 +312,8 @@ SingleResult single_moments(std::span<const float> x, std::span<const float> y, 
 
 // Compaction in batches (kernels/weights.hpp): each batch's kept entries are moved to its front and
 // stored whole at the output's front; n <= i, so the store stays within the entries read so far.
+// Batches run while the output has room for a whole one; the scalar loop ends the rest, and stops
+// where the output is full (it holds every kept entry, so none is left).
 #if LSPROJ_SIMD && defined(__AVX512F__)
 constexpr std::size_t kKeepBatch = 8;
 
@@ -388,11 +390,12 @@ std::size_t keep_positions_batch(const double* key, double lo, double hi, const 
 std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
                           std::span<double> out) {
   std::size_t i = 0, n = 0;
+  const std::size_t room = out.size();
 #if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
-  for (; i + kKeepBatch <= key.size(); i += kKeepBatch)
+  for (; i + kKeepBatch <= key.size() && n + kKeepBatch <= room; i += kKeepBatch)
     n += keep_batch(key.data() + i, lo, hi, values.data() + i, out.data() + n);
 #endif
-  for (; i < key.size(); ++i) {  // no branch: an entry outside is overwritten by the next
+  for (; i < key.size() && n < room; ++i) {  // no branch: an entry outside is overwritten by the next
     out[n] = values[i];
     n += (key[i] >= lo) & (key[i] < hi);
   }
@@ -403,15 +406,16 @@ std::size_t keep_entries_in_range(std::span<const double> key, double lo, double
                                   std::span<const std::uint32_t> at, std::uint32_t first,
                                   std::span<double> out_key, std::span<std::uint32_t> out_at) {
   std::size_t i = 0, n = 0;
+  const std::size_t room = std::min(out_key.size(), out_at.size());
   const std::uint32_t* positions = at.empty() ? nullptr : at.data();
 #if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
-  for (; i + kKeepBatch <= key.size(); i += kKeepBatch) {
+  for (; i + kKeepBatch <= key.size() && n + kKeepBatch <= room; i += kKeepBatch) {
     keep_positions_batch(key.data() + i, lo, hi, positions ? positions + i : nullptr,
                          first + static_cast<std::uint32_t>(i), out_at.data() + n);
     n += keep_batch(key.data() + i, lo, hi, key.data() + i, out_key.data() + n);
   }
 #endif
-  for (; i < key.size(); ++i) {  // no branch: an entry outside is overwritten by the next
+  for (; i < key.size() && n < room; ++i) {  // no branch: an entry outside is overwritten by the next
     out_key[n] = key[i];
     out_at[n] = positions ? positions[i] : first + static_cast<std::uint32_t>(i);
     n += (key[i] >= lo) & (key[i] < hi);

@@ -93,23 +93,41 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place") {
-  std::vector<double> x = {0, 1, 2, 3, 4}, y = {0, 0, 0, 0, 0}, z = {5, 6, 7, 8, 9};
-  std::vector<double> a = {0.5, 0.2, 0.5, 0.7, 0.1};
-  CHECK(count_at_least(a, 0.5) == 3);
-  const auto k = keep_at_least(x, y, z, a, 0.5, x, y, z, a);
-  REQUIRE(k == 3);
-  CHECK(x[0] == 0);
-  CHECK(x[1] == 2);
-  CHECK(x[2] == 3);
-  CHECK(z[2] == 8);
-  CHECK(a[2] == 0.7);
-  // Into outputs that hold exactly the kept entries (the direct evaluation's first shrink).
-  const std::vector<double> bx = {9, 8, 7, 6, 5, 4, 3}, ba = {0.1, 0.9, 0.2, 0.9, 0.3, 0.4, 0.1};
-  std::vector<double> ox(3), oy(3), oz(3), oa(3);
-  REQUIRE(keep_at_least(bx, bx, bx, ba, 0.35, ox, oy, oz, oa) == 3);
-  CHECK(ox == std::vector<double>{8, 6, 4});
-  CHECK(oa == std::vector<double>{0.9, 0.9, 0.4});
+TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place, on every instruction set") {
+  const std::string before = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    CAPTURE(isa);
+    REQUIRE(use_kernel_isa(isa));
+    std::vector<double> x = {0, 1, 2, 3, 4}, y = {0, 0, 0, 0, 0}, z = {5, 6, 7, 8, 9};
+    std::vector<double> a = {0.5, 0.2, 0.5, 0.7, 0.1};
+    std::vector<std::uint32_t> at = {40, 41, 42, 43, 44};
+    CHECK(count_at_least(a, 0.5) == 3);
+    REQUIRE(keep_at_least(x, y, z, a, at, 0.5, x, y, z, a, at) == 3);
+    CHECK(x[0] == 0);
+    CHECK(x[1] == 2);
+    CHECK(x[2] == 3);
+    CHECK(z[2] == 8);
+    CHECK(a[2] == 0.7);
+    CHECK(at[1] == 42);
+    // Into outputs that hold exactly the kept entries (the direct evaluation's first shrink), from
+    // 21 entries: whole batches on every instruction set, the last kept entry in the tail.
+    std::vector<double> bx, ba;
+    std::vector<double> want_x;
+    std::vector<std::uint32_t> want_at;
+    for (std::uint32_t i = 0; i < 21; ++i) {
+      bx.push_back(100.0 + i);
+      ba.push_back(i % 3 == 0 || i == 17 ? 0.9 : 0.1);
+      if (ba.back() >= 0.35) want_x.push_back(bx.back()), want_at.push_back(i);
+    }
+    std::vector<double> ox(want_x.size()), oy(want_x.size()), oz(want_x.size()), oa(want_x.size());
+    std::vector<std::uint32_t> oat(want_x.size());
+    REQUIRE(keep_at_least(bx, bx, bx, ba, {}, 0.35, ox, oy, oz, oa, oat) == want_x.size());
+    CHECK(ox == want_x);
+    CHECK(oz == want_x);
+    CHECK(oat == want_at);
+    CHECK(oa == std::vector<double>(want_x.size(), 0.9));
+  }
+  REQUIRE(use_kernel_isa(before));
 }
 
 TEST_CASE(
