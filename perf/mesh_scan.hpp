@@ -72,8 +72,9 @@ inline double mean_spacing(const Mesh& m, std::size_t n) {
   return std::sqrt(m.area() / static_cast<double>(n));
 }
 
-// n points uniform by area, each moved by N(0, sigma) along its triangle's normal.
-inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64_t seed) {
+// n points uniform by area, each moved by N(0, sigma) along its triangle's normal. With moved = false
+// the same points stay on the mesh (the same draws, the noise not applied).
+inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64_t seed, bool moved = true) {
   std::vector<double> cumulative(m.triangles.size());
   double total = 0;
   for (std::size_t i = 0; i < m.triangles.size(); ++i)
@@ -98,7 +99,8 @@ inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64
     Vec3 normal = (p1 - p0).cross(p2 - p0);
     const double len = normal.norm();
     normal = len > 0 ? Vec3(normal / len) : Vec3::Zero();
-    const Vec3 p = p0 + a * (p1 - p0) + b * (p2 - p0) + noise(rng) * normal;
+    const double along = noise(rng);
+    const Vec3 p = p0 + a * (p1 - p0) + b * (p2 - p0) + (moved ? along : 0.0) * normal;
     c.push_point(p.x(), p.y(), p.z());
   }
   return c;

@@ -7,6 +7,7 @@
 //   shapes=camel,cow,...  noise=0.25,0.5,1,2,4  points=1000000  json=thinning_quality.json
 //   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf/hx/sc/nw keys)
 //   jet=24,48,96,192  mls=3,4.5,6,9  (empty: skip)  seed=1
+//   dump=DIR  (each result's points and their errors, for perf/error_by_curvature.py)
 #include "engine/auto_params.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
@@ -67,9 +68,8 @@ class Scorer {
     tree_.insert(triangles_.begin(), triangles_.end());
     tree_.accelerate_distance_queries();
   }
-  // Distances of the points to the mesh over its diagonal: their mean (the score), median, and the
-  // share of the total that the farthest 1 % of the points hold (where the error comes from).
-  Error error(const std::vector<Vec3>& pts) const {
+  // Distances of the points to the mesh over its diagonal, in the points' order.
+  std::vector<double> distances(const std::vector<Vec3>& pts) const {
     std::vector<double> d(pts.size());
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, pts.size()), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -77,26 +77,7 @@ class Scorer {
             d[i] =
                 std::sqrt(tree_.squared_distance(K::Point_3(pts[i].x(), pts[i].y(), pts[i].z()))) / diagonal_;
         });
-    Error e;
-    if (d.empty()) return e;
-    double sum = 0.0;
-    for (const double v : d) sum += v;  // in order: the same bits for any thread count
-    e.mean = sum / static_cast<double>(d.size());
-    const auto top =
-        d.begin() + static_cast<std::ptrdiff_t>(d.size() - std::max<std::size_t>(1, d.size() / 100));
-    std::nth_element(d.begin(), top, d.end());
-    double top_sum = 0.0;
-    for (auto it = top; it != d.end(); ++it) top_sum += *it;
-    e.top1_share = sum > 0.0 ? top_sum / sum : 0.0;
-    const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-    std::nth_element(d.begin(), mid, top);
-    e.median = *mid;
-    return e;
-  }
-  Error error(const Cloud& c) const {
-    std::vector<Vec3> pts(c.size());
-    for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c.point(i);
-    return error(pts);
+    return d;
   }
 
  private:
@@ -107,9 +88,44 @@ class Scorer {
   Tree tree_;
 };
 
+// The distances' mean (the score), median, and the share of the total that the farthest 1 % of the
+// points hold (where the error comes from).
+Error error_of(std::vector<double> d) {
+  Error e;
+  if (d.empty()) return e;
+  double sum = 0.0;
+  for (const double v : d) sum += v;  // in order: the same bits for any thread count
+  e.mean = sum / static_cast<double>(d.size());
+  const auto top =
+      d.begin() + static_cast<std::ptrdiff_t>(d.size() - std::max<std::size_t>(1, d.size() / 100));
+  std::nth_element(d.begin(), top, d.end());
+  double top_sum = 0.0;
+  for (auto it = top; it != d.end(); ++it) top_sum += *it;
+  e.top1_share = sum > 0.0 ? top_sum / sum : 0.0;
+  const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, top);
+  e.median = *mid;
+  return e;
+}
+
+// The points and their distances as raw little-endian doubles: n distances, then n x, y, z.
+void dump_points(const std::string& path, const std::vector<Vec3>& pts, const std::vector<double>& d) {
+  std::ofstream f(path, std::ios::binary);
+  f.write(reinterpret_cast<const char*>(d.data()), static_cast<std::streamsize>(d.size() * sizeof(double)));
+  for (const Vec3& p : pts) f.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(double));
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+std::vector<Vec3> points_of(const Cloud& c) {
+  std::vector<Vec3> pts(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c.point(i);
+  return pts;
+}
+
 struct Result {
   std::string method, setting;
   double seconds = 0;
+  std::vector<Vec3> points;  // the smoothed cloud, scored after
   Error error;
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();
 };
@@ -119,11 +135,13 @@ struct Result {
 // nw=0 (no normal weights); fw= (the fit's h times this), msx= (the min-support times this, to a
 // multiple of 16), core= (the set's core times this, likewise; 0: none), nrx= (the normal weights'
 // radius times this), nb= (their bandwidth in degrees): these six set after the reference residual
-// was measured with the defaults, for exploring.
-Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& scorer) {
+// was measured with the defaults, for exploring. bias=1 thins `clean` (the same points without
+// their noise) with the parameters resolved on the noisy cloud: the error the fit's bias alone leaves.
+Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::string& setting) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
   double fit_h_times = 1.0, min_support_times = 1.0, core_times = 1.0;
+  bool bias_only = false;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -150,6 +168,8 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
       min_support_times = std::stod(value);
     else if (key == "core")
       core_times = std::stod(value);
+    else if (key == "bias")
+      bias_only = value != "0";
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -168,8 +188,13 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
   FastCounters counters;
-  const RunStats stats = thin_in_place(c, prm, options, &index, &counters);
-  Result r{"lsproj", setting, seconds_since(t0), scorer.error(c)};
+  const RunStats stats = [&] {
+    if (!bias_only) return thin_in_place(c, prm, options, &index, &counters);
+    c = clean;
+    const SpatialIndex clean_index = build_index(c.view(), options);
+    return thin_in_place(c, prm, options, &clean_index, &counters);
+  }();
+  Result r{"lsproj", setting, seconds_since(t0), points_of(c)};
   r.extra = {
       {"h", prm.h},
       {"min_support", prm.min_support},
@@ -193,18 +218,19 @@ Result run_lsproj(const Cloud& noisy, const std::string& setting, const Scorer& 
   return r;
 }
 
-Result run_jet(const Cloud& noisy, unsigned k, const Scorer& scorer) {
-  const perf::Smoothed s = perf::cgal_jet_smooth(noisy, k);
-  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s.seconds, scorer.error(s.points)};
+Result run_jet(const Cloud& noisy, unsigned k) {
+  perf::Smoothed s = perf::cgal_jet_smooth(noisy, k);
+  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s.seconds, std::move(s.points)};
 }
 
 #if LSPROJ_HAVE_PCL
-Result run_mls(const Cloud& noisy, double radius_spacings, double spacing, const Scorer& scorer) {
-  const perf::Smoothed s = perf::pcl_mls_smooth(noisy, radius_spacings * spacing);
+Result run_mls(const Cloud& noisy, double radius_spacings, double spacing) {
+  perf::Smoothed s = perf::pcl_mls_smooth(noisy, radius_spacings * spacing);
   char name[32];
   std::snprintf(name, sizeof name, "r=%g", radius_spacings);
-  Result r{"PCL MovingLeastSquares order 2", name, s.seconds, scorer.error(s.points)};
-  r.extra = {{"points_out", s.points.size()}};
+  const std::size_t points_out = s.points.size();
+  Result r{"PCL MovingLeastSquares order 2", name, s.seconds, std::move(s.points)};
+  r.extra = {{"points_out", points_out}};
   return r;
 }
 #endif
@@ -215,7 +241,7 @@ int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
                  "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] "
-                 "[jet=...] [mls=...] [json=...]\n");
+                 "[jet=...] [mls=...] [json=...] [dump=DIR]\n");
     return 2;
   }
   std::map<std::string, std::string> opt{
@@ -226,7 +252,8 @@ int main(int argc, char** argv) {
       {"jet", "24,48,96,192"},
       {"mls", "3,4.5,6,9"},
       {"json", "thinning_quality.json"},
-      {"seed", "1"}};
+      {"seed", "1"},
+      {"dump", ""}};
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');
@@ -254,13 +281,26 @@ int main(int argc, char** argv) {
     for (const auto& level : split(opt["noise"], ',')) {
       const double k = std::stod(level);
       const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]));
-      std::vector<Result> results{{"input", "", 0.0, scorer.error(noisy)}};
-      for (const auto& s : split(opt["lsproj"], ';')) results.push_back(run_lsproj(noisy, s, scorer));
-      for (const auto& s : split(opt["jet"], ','))
-        results.push_back(run_jet(noisy, static_cast<unsigned>(std::stoul(s)), scorer));
+      const Cloud clean = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]), false);
+      std::vector<Result> results;
+      // Scored as they come, so that only one smoothed cloud is held at a time.
+      const auto add = [&](Result r) {
+        const std::vector<double> d = scorer.distances(r.points);
+        r.error = error_of(d);
+        if (!opt["dump"].empty()) {
+          const std::string path =
+              opt["dump"] + "/" + shape + "-noise" + level + "-" + std::to_string(results.size()) + ".bin";
+          dump_points(path, r.points, d);
+          r.extra["dump"] = path;
+        }
+        r.points = {};
+        results.push_back(std::move(r));
+      };
+      add({"input", "", 0.0, points_of(noisy)});
+      for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, s));
+      for (const auto& s : split(opt["jet"], ',')) add(run_jet(noisy, static_cast<unsigned>(std::stoul(s))));
 #if LSPROJ_HAVE_PCL
-      for (const auto& s : split(opt["mls"], ','))
-        results.push_back(run_mls(noisy, std::stod(s), spacing, scorer));
+      for (const auto& s : split(opt["mls"], ',')) add(run_mls(noisy, std::stod(s), spacing));
 #endif
       for (const auto& r : results) {
         const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
