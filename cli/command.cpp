@@ -127,7 +127,7 @@ void add_projection_options(Command& c) {
       "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's residuals "
       "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)");
   option("--normal-weights", "on|off",
-         "weigh the working set's points by their normals where the noise is low (default on: below 0.75 "
+         "weigh the working set's points by their normals where the noise is low (default on: up to 1.25 "
          "spacings of estimated noise, with the automatic min-support)");
   option("--scale", "H|auto",
          "weight scale h in cloud units (default auto: the working set is the min-support nearest points, "

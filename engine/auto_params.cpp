@@ -22,11 +22,12 @@ constexpr int kRounds = 3;                  // noise estimates, each followed by
 // Past the largest support, h = kRadiusToScale x the radius x (1 + kWidening (x - kWidenFrom)) for
 // an estimate of x spacings, at most kMaxWidening.
 constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
-// The normal weights: normals within kNormalRadius spacings, the bandwidth
-// max(kMinNormalBandwidth, kNormalBandwidthPerSpacing x) degrees for x spacings of noise, up to
-// kNormalWeightsUpTo spacings (docs/fit.md, "Normal weights").
-constexpr double kNormalRadius = 3.5, kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0;
-constexpr double kNormalWeightsUpTo = 0.75;
+// The normal weights, for x spacings of noise up to kNormalWeightsUpTo: normals within
+// kNormalRadius + kNormalRadiusPerSpacing x spacings, the bandwidth
+// max(kMinNormalBandwidth, kNormalBandwidthPerSpacing x) degrees (docs/fit.md, "Normal weights").
+constexpr double kNormalRadius = 3.0, kNormalRadiusPerSpacing = 3.0;
+constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 30.0;
+constexpr double kNormalWeightsUpTo = 1.25;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
 // rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit
 // weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
@@ -177,6 +178,17 @@ double set_growth_for_noise(double noise_spacings) {
   return 1.0 + kLowNoiseSet * std::max(0.0, 1.0 - std::abs(x - kLowNoisePeak) / kLowNoisePeak);
 }
 
+NormalWeightsRule normal_weights_for_noise(double noise_spacings) {
+  // From the thinning benchmark (docs/fit.md, "Normal weights"): 3.5 spacings and 10° at 0.25 and
+  // 20° at 0.5 first; a radius that grows with the noise averages the normals' noise down (at 1
+  // spacing 6 spacings did better than 5 to 8 and 30° than 15° to 25° on the creased meshes); at
+  // 2 spacings the weights cost every mesh tried.
+  const double x = noise_spacings;
+  if (!(x >= 0.0 && x <= kNormalWeightsUpTo)) return {};
+  return {kNormalRadius + kNormalRadiusPerSpacing * x,
+          std::max(kMinNormalBandwidth, kNormalBandwidthPerSpacing * x)};
+}
+
 namespace {
 
 // The support and h from the noise (docs/fit.md): each round estimates the noise with the support
@@ -235,13 +247,11 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   return {noise_spacings, area_spacing};
 }
 
-// The normal weights for a noise of x spacings (docs/fit.md): normals within kNormalRadius
-// spacings, a bandwidth growing with their error, none past kNormalWeightsUpTo spacings, where the
-// normals no longer tell creases from the noise.
 void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
-  if (!(n.spacing > 0.0) || !(n.noise <= kNormalWeightsUpTo)) return;
-  r.normal_radius = kNormalRadius * n.spacing;
-  r.normal_bandwidth = std::max(kMinNormalBandwidth, kNormalBandwidthPerSpacing * n.noise);
+  const NormalWeightsRule rule = normal_weights_for_noise(n.noise);
+  if (!(n.spacing > 0.0) || !(rule.bandwidth_degrees > 0.0)) return;
+  r.normal_radius = rule.radius_spacings * n.spacing;
+  r.normal_bandwidth = rule.bandwidth_degrees;
 }
 
 }  // namespace

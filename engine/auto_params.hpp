@@ -26,6 +26,14 @@ double scale_widening_for_noise(double noise_spacings);
 // `noise_spacings`: 1.5 at 0.25 spacings, falling linearly to 1 at none and from 0.5 on.
 double set_growth_for_noise(double noise_spacings);
 
+// The normal weights the rule gives for a noise estimate of `noise_spacings`: the radius of the
+// points' normals in spacings and the bandwidth in degrees, 3 + 3x and max(10, 30 x) up to 1.25
+// spacings; none (zeros) above, and for a failed estimate.
+struct NormalWeightsRule {
+  double radius_spacings = 0.0, bandwidth_degrees = 0.0;
+};
+NormalWeightsRule normal_weights_for_noise(double noise_spacings);
+
 // Resolves `params` against the cloud (index built over it): spacing, and, where the support is
 // left automatic, the noise estimate and the support and h it calls for. Deterministic: the
 // sample is strided in the cloud's order and projected by the scheduler.

@@ -187,7 +187,7 @@ TEST_CASE(
     CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--fit-scales", bad, "--quiet"}) == 2);
     CHECK(!exists(dir + "/x.ply"));
   }
-  // The normal weights: on at this noise (under 0.75 spacings), off with --normal-weights off.
+  // The normal weights: on at this noise (under 1.25 spacings), off with --normal-weights off.
   CHECK(r["params"]["normal_bandwidth"].get<double>() > 0.0);
   REQUIRE(run_cli({"thin", in, "-o", dir + "/nw.ply", "--normal-weights", "off", "--report", dir + "/nw.json",
                    "--quiet"}) == 0);
