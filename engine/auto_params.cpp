@@ -23,10 +23,10 @@ constexpr int kRounds = 3;                  // noise estimates, each followed by
 // an estimate of x spacings, at most kMaxWidening.
 constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 // The normal weights, for x spacings of noise up to kNormalWeightsUpTo: normals within
-// kNormalRadius + kNormalRadiusPerSpacing x spacings, the bandwidth
-// max(kMinNormalBandwidth, kNormalBandwidthPerSpacing x) degrees (docs/fit.md, "Normal weights").
+// kNormalRadius + kNormalRadiusPerSpacing x spacings, the bandwidth kNormalBandwidthPerSpacing x
+// degrees between kMinNormalBandwidth and kMaxNormalBandwidth (docs/fit.md, "Normal weights").
 constexpr double kNormalRadius = 3.0, kNormalRadiusPerSpacing = 3.0;
-constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 30.0;
+constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0, kMaxNormalBandwidth = 30.0;
 constexpr double kNormalWeightsUpTo = 1.25;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
 // rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit
@@ -180,13 +180,14 @@ double set_growth_for_noise(double noise_spacings) {
 
 NormalWeightsRule normal_weights_for_noise(double noise_spacings) {
   // From the thinning benchmark (docs/fit.md, "Normal weights"): 3.5 spacings and 10° at 0.25 and
-  // 20° at 0.5 first; a radius that grows with the noise averages the normals' noise down (at 1
-  // spacing 6 spacings did better than 5 to 8 and 30° than 15° to 25° on the creased meshes); at
-  // 2 spacings the weights cost every mesh tried.
+  // 20° at 0.5 first; a radius that grows with the noise averages the normals' noise down, so the
+  // bandwidth need not keep growing (at 1 spacing 6 spacings and 30° kept both the creased bull and
+  // the smooth homer within 0.9 of their best peers, narrower bandwidths only bull); at 2 spacings
+  // the weights cost every mesh tried.
   const double x = noise_spacings;
   if (!(x >= 0.0 && x <= kNormalWeightsUpTo)) return {};
   return {kNormalRadius + kNormalRadiusPerSpacing * x,
-          std::max(kMinNormalBandwidth, kNormalBandwidthPerSpacing * x)};
+          std::clamp(kNormalBandwidthPerSpacing * x, kMinNormalBandwidth, kMaxNormalBandwidth)};
 }
 
 namespace {

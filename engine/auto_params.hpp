@@ -27,8 +27,8 @@ double scale_widening_for_noise(double noise_spacings);
 double set_growth_for_noise(double noise_spacings);
 
 // The normal weights the rule gives for a noise estimate of `noise_spacings`: the radius of the
-// points' normals in spacings and the bandwidth in degrees, 3 + 3x and max(10, 30 x) up to 1.25
-// spacings; none (zeros) above, and for a failed estimate.
+// points' normals in spacings and the bandwidth in degrees, 3 + 3x and 40 x within [10, 30], up to
+// 1.25 spacings; none (zeros) above, and for a failed estimate.
 struct NormalWeightsRule {
   double radius_spacings = 0.0, bandwidth_degrees = 0.0;
 };

@@ -361,9 +361,10 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   // The normal weights: radius and bandwidth grow with the noise, none past 1.25 spacings.
   CHECK(normal_weights_for_noise(0.25).radius_spacings == doctest::Approx(3.75));
   CHECK(normal_weights_for_noise(0.25).bandwidth_degrees == 10.0);
-  CHECK(normal_weights_for_noise(0.5).bandwidth_degrees == doctest::Approx(15.0));
+  CHECK(normal_weights_for_noise(0.5).bandwidth_degrees == doctest::Approx(20.0));
+  CHECK(normal_weights_for_noise(0.75).bandwidth_degrees == doctest::Approx(30.0));
   CHECK(normal_weights_for_noise(1.0).radius_spacings == doctest::Approx(6.0));
-  CHECK(normal_weights_for_noise(1.0).bandwidth_degrees == doctest::Approx(30.0));
+  CHECK(normal_weights_for_noise(1.0).bandwidth_degrees == 30.0);
   CHECK(normal_weights_for_noise(1.25).bandwidth_degrees > 0.0);
   CHECK(normal_weights_for_noise(1.3).bandwidth_degrees == 0.0);
   CHECK(normal_weights_for_noise(1.3).radius_spacings == 0.0);
