@@ -432,7 +432,8 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
 TEST_CASE("noise-adaptive defaults: the same parameters for any thread count") {
   // The sample's queries run in parallel: what they choose must not depend on the schedule. (Its
   // blocks have a fixed size, whatever RunOptions::block_size says.)
-  for (const double sigma : {0.002, 0.02}) {  // normal weights on (low noise) and off
+  // Normal weights on at about 0.1 and 1 spacing of noise, off at about 2.4 (spacing 0.0205).
+  for (const double sigma : {0.002, 0.02, 0.05}) {
     CAPTURE(sigma);
     const Cloud c = noisy_sphere(30000, 1.0, sigma, 7);
     const SpatialIndex index = build_index(c.view(), RunOptions{});
@@ -452,7 +453,7 @@ TEST_CASE("noise-adaptive defaults: the same parameters for any thread count") {
     CHECK(a.fit_residual == b.fit_residual);
     CHECK(a.normal_radius == b.normal_radius);
     CHECK(a.normal_bandwidth == b.normal_bandwidth);
-    if (sigma < 0.01) CHECK(a.normal_bandwidth > 0.0);
+    CHECK((a.normal_bandwidth > 0.0) == (sigma < 0.03));
   }
 }
 
