@@ -264,6 +264,7 @@ int main(int argc, char** argv) {
     opt[a.substr(0, eq)] = a.substr(eq + 1);
   }
   const std::size_t n = std::stoul(opt["points"]);
+  const bool bias_wanted = opt["lsproj"].find("bias=") != std::string::npos;
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   nlohmann::ordered_json doc = perf::record_head("thinning_quality", argc, argv);
   doc["points"] = n;
@@ -281,7 +282,8 @@ int main(int argc, char** argv) {
     for (const auto& level : split(opt["noise"], ',')) {
       const double k = std::stod(level);
       const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]));
-      const Cloud clean = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]), false);
+      const Cloud clean =  // only where a setting thins the points without their noise
+          bias_wanted ? perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]), false) : Cloud{};
       std::vector<Result> results;
       // Scored as they come, so that only one smoothed cloud is held at a time.
       const auto add = [&](Result r) {
