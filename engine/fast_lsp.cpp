@@ -144,7 +144,7 @@ class FastQuery {
         return leave_to_direct(), Verdict::direct;
     }
     // S2: without the ball's edge beyond it, or the heaviest set's lighter neighbours.
-    return take_s2(heaviest ? just_below(s_.heaviest_bar) : lim_hi);
+    return take_s2(heaviest ? kernels::just_below(s_.heaviest_bar) : lim_hi);
   }
 
   // S2, certain, as the ball's entries heavier than `above` in the index's order, with pass 2
@@ -176,7 +176,7 @@ class FastQuery {
     }
     ++counters_.heaviest;
     ++counters_.heaviest_first;
-    return take_s2(just_below(s_.heaviest_bar));
+    return take_s2(kernels::just_below(s_.heaviest_bar));
   }
 
   // Pass 1 as the returned pass, from its exact sums over the whole cloud.

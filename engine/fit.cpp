@@ -63,7 +63,7 @@ constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // off moves its foot across the patch, where the plane leaves the surface (on a noisy wave, queries
 // 4 h above 20-point patches landed 10 noise deviations off): such queries keep the mean.
 constexpr double kReach = 1.0;
-constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+constexpr double kOrigin[3] = {0.0, 0.0, 0.0};  // q, in a set's columns (offsets from q)
 
 // The set's weighted PCA frame: centre mu (relative to q), axes u, v (tangent, decreasing spread)
 // and w (normal), and the spread s = sqrt of the largest eigenvalue.
@@ -332,27 +332,17 @@ SurfaceProjection project_onto_quadric(const FitSet& set, const Vec3& q, const V
 
 namespace {
 
-// The position in the index of the set's point nearest to q (the first of equals, in the set's order).
-std::uint32_t nearest_position(const FitSet& set) {
-  std::size_t best = 0;
-  double best_d2 = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < set.dx.size(); ++i) {
-    const double d2 = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
-    if (d2 < best_d2) best_d2 = d2, best = i;
-  }
-  return set.at[best];
-}
-
 // The normal weights' factors of the set's points into `factors`: the turn of each point's normal
-// from q's, the normal of the set's point nearest to q (q's own where q is a cloud point, as in
-// thinning). False (none) where the set is empty or has no positions, the cloud no normals, or that
-// point no normal.
-bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double> factors) {
+// from q's, the normal of the set's point nearest to q (`nearest`, its index in the set; q's own
+// where q is a cloud point, as in thinning). False (none) where the set is empty or has no
+// positions, the cloud no normals, or that point no normal.
+bool normal_factors(const FitSet& set, const kernels::Nearest& nearest, const FitScales& scales,
+                    std::span<double> factors) {
   if (!(scales.bandwidth_degrees > 0.0) || scales.normals.empty() || set.dx.empty() ||
       set.at.size() != set.dx.size())
     return false;
   const PointNormals& n = scales.normals;
-  const std::uint32_t k = nearest_position(set);
+  const std::uint32_t k = set.at[nearest.index];
   const double nq[3] = {n.x[k], n.y[k], n.z[k]};
   if (nq[0] == 0.0 && nq[1] == 0.0 && nq[2] == 0.0) return false;
   const double inv_width = 1.0 / (1.0 - std::cos(scales.bandwidth_degrees * std::acos(-1.0) / 180.0));
@@ -361,14 +351,14 @@ bool normal_factors(const FitSet& set, const FitScales& scales, std::span<double
 }
 
 // `set` weighed at scale h (0: with the set's own weights), times `factors` (none where empty):
-// the weights go into `scaled` where they are not the set's own.
-FitSet weighed(const FitSet& set, double h, std::span<const double> factors, std::span<double> scaled) {
+// the weights go into `scaled` where they are not the set's own. d2_min is the set's least squared
+// distance from q.
+FitSet weighed(const FitSet& set, double h, double d2_min, std::span<const double> factors,
+               std::span<double> scaled) {
   FitSet fitted = set;
   const std::size_t n = set.alpha.size();
   if (h > 0.0) {
-    const double origin[3] = {0.0, 0.0, 0.0};
-    const double d2_min = kernels::min_squared_distance(set.dx, set.dy, set.dz, origin);
-    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, origin, kernels::weight_scale(d2_min, h),
+    kernels::inverse_quartic_weights(set.dx, set.dy, set.dz, kOrigin, kernels::weight_scale(d2_min, h),
                                      scaled.first(n));
     if (!factors.empty())
       for (std::size_t i = 0; i < n; ++i) scaled[i] *= factors[i];
@@ -394,7 +384,7 @@ double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double>
   for (int attempt = 0; attempt < kGuesses && guess > 0.0; ++attempt) {
     const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
     const std::size_t below = n - kernels::count_at_least(d2, lo);
-    const std::size_t in = kernels::keep_in_range(d2, lo, std::nextafter(hi, kUnbounded), d2, scratch);
+    const std::size_t in = kernels::keep_in_range(d2, lo, kernels::just_above(hi), d2, scratch);
     if (below < k && below + in >= k) {
       const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
       std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
@@ -422,9 +412,9 @@ FitSet nearest_points(const FitSet& set, std::size_t core, std::span<const doubl
     d2[i] = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
   const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
                           z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
-  const double beyond = std::nextafter(kth_smallest(d2, core, a), kUnbounded);  // d2 <= bar: d2 < beyond
+  const double beyond = kernels::just_above(kth_smallest(d2, core, a));  // d2 <= bar: d2 < beyond
   const auto keep = [&](std::span<const double> column, std::span<double> out) {
-    return kernels::keep_in_range(d2, -kUnbounded, beyond, column, out);
+    return kernels::keep_in_range(d2, -kernels::kUnbounded, beyond, column, out);
   };
   keep(set.dx, x);
   keep(set.dy, y);
@@ -447,10 +437,13 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   const bool grown = scales.core > 0 && scales.core < n;
   weights.resize((grown ? 7 : 2) * n);
   const std::span<double> factors(weights.data(), n), scaled(weights.data() + n, n);
-  const std::span<const double> by_normals =
-      normal_factors(set, scales, factors) ? std::span<const double>(factors) : std::span<const double>();
+  // The nearest point is in the core too: its distance scales the weights at every h.
+  const kernels::Nearest nearest = kernels::nearest_entry(set.dx, set.dy, set.dz, kOrigin);
+  const std::span<const double> by_normals = normal_factors(set, nearest, scales, factors)
+                                                 ? std::span<const double>(factors)
+                                                 : std::span<const double>();
   const double top_h = scales.reweigh ? scales.h : 0.0;
-  const FitSet top_set = weighed(set, top_h, by_normals, scaled);
+  const FitSet top_set = weighed(set, top_h, nearest.d2, by_normals, scaled);
   SurfaceProjection top = project_onto_quadric(top_set, q, dir, mean_point);
   FitSet chosen_set = set;
   std::span<const double> chosen_factors = by_normals;
@@ -472,7 +465,7 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   for (int j = 1; j < scales.count; ++j) {
     h *= std::sqrt(0.5);
     const SurfaceProjection smaller =
-        project_onto_quadric(weighed(chosen_set, h, chosen_factors, scaled), q, dir, mean_point);
+        project_onto_quadric(weighed(chosen_set, h, nearest.d2, chosen_factors, scaled), q, dir, mean_point);
     if (smaller.surface != FittedSurface::quadric) break;  // too few points left for a quadric
     chosen = smaller;
     if (fits_within(smaller, kResidualTolerance)) break;

@@ -11,10 +11,6 @@
 namespace lsproj {
 namespace detail {
 
-namespace {
-constexpr double kUnbounded = std::numeric_limits<double>::infinity();  // above every weight
-}  // namespace
-
 std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const double q[3], double above) {
   // Each leaf's entries are in the index's order already, and leaves hold disjoint ranges of it:
   // ordering the runs by their leaves' first positions orders the set.
@@ -31,12 +27,13 @@ std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const do
     s.set_at.resize(b.size);
   }
   // The weights and positions first, run by run, then the offsets of the kept entries alone.
-  const double from = std::nextafter(above, kUnbounded);  // alpha > above: alpha >= from
+  const double from = kernels::just_above(above);  // alpha > above: alpha >= from
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
-    n += kernels::keep_entries_in_range(
-        {b.alpha.data() + run.first, run.count}, from, kUnbounded, {b.at.data() + run.first, run.count}, 0,
-        {s.set_alpha.data() + n, run.count}, {s.set_at.data() + n, run.count});
+    n +=
+        kernels::keep_entries_in_range({b.alpha.data() + run.first, run.count}, from, kernels::kUnbounded,
+                                       {b.at.data() + run.first, run.count}, 0,
+                                       {s.set_alpha.data() + n, run.count}, {s.set_at.data() + n, run.count});
   }
   const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
   const double qx = q[0], qy = q[1], qz = q[2];
@@ -71,8 +68,8 @@ void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {
   const std::size_t count = nd.end - nd.begin;
   FastScratch::Ball& ball = s.ball;
   const std::size_t first = ball.reserve_more(count);
-  ball.size = first + kernels::keep_entries_in_range({s.alpha.data(), count}, edge, kUnbounded, {}, nd.begin,
-                                                     {ball.alpha.data() + first, count},
+  ball.size = first + kernels::keep_entries_in_range({s.alpha.data(), count}, edge, kernels::kUnbounded, {},
+                                                     nd.begin, {ball.alpha.data() + first, count},
                                                      {ball.at.data() + first, count});
   s.end_run(nd.begin, first);
 }
@@ -198,7 +195,7 @@ WeightBracket guessed_bracket(std::span<const double> alpha, std::size_t m, doub
   const double spread = std::min(0.5, 20.0 / static_cast<double>(m));
   const double light = weight(d2 * (1.0 + spread), scale), heavy = weight(d2 * (1.0 - spread), scale);
   const kernels::WeightCounts c = kernels::count_weights(alpha, light, heavy);
-  const double above_heavy = std::nextafter(heavy, std::numeric_limits<double>::infinity());
+  const double above_heavy = kernels::just_above(heavy);
   if (c.at_least >= m) {
     if (light > b.lo) b.lo = light, b.at_least_lo = c.at_least;
   } else if (light < b.hi) {

@@ -27,10 +27,6 @@ namespace detail {
 // that gathered it (a block plan, a refinement) nor the thread count nor the memory budget changes a bit of
 // the result.
 std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const double q[3], double above);
-// The largest double below x: entries heavier than it are those at least x.
-inline double just_below(double x) {
-  return std::nextafter(x, -std::numeric_limits<double>::infinity());
-}
 // The first n entries of the set's columns. The fit reads them in this order, the index's: the
 // direct evaluation runs on the index's points and hands the fit its set in that order too, so
 // both give the same bits.
@@ -42,10 +38,9 @@ kernels::Moments set_moments(const FastScratch& s, std::size_t n);
 std::size_t keep_at_least(FastScratch& s, std::size_t n, double limit);
 // Spec §4's pass-1 min-support set (the m heaviest points for q, ties included) into s.ball with
 // some lighter entries, the m-th weight into s.heaviest_bar: the set is the entries at least that
-// heavy, gather_in_index_order(s, pts, q, just_below(s.heaviest_bar)). False when it holds over a quarter
-// of the cloud (the direct evaluation is cheaper then). The last call's m-th distance
-// (s.heaviest_d2) guesses a ball that holds the set, as nearby queries' sets mostly do: the same
-// set, only sooner.
+// heavy, gather_in_index_order(s, pts, q, kernels::just_below(s.heaviest_bar)). False when it holds over a
+// quarter of the cloud (the direct evaluation is cheaper then). The last call's m-th distance (s.heaviest_d2)
+// guesses a ball that holds the set, as nearby queries' sets mostly do: the same set, only sooner.
 bool gather_heaviest(const SpatialIndex& index, const double q[3], const kernels::WeightScale& scale,
                      std::size_t m, FastScratch& s);
 // Appends the points of leaf `nd` whose weights (s.alpha, the kernel's, in the leaf's order) are at

@@ -21,8 +21,8 @@ struct FitSumsTable {
 
 struct KernelTable {
   const char* name;
-  double (*min_squared_distance)(std::span<const double>, std::span<const double>, std::span<const double>,
-                                 const double*);
+  Nearest (*nearest_entry)(std::span<const double>, std::span<const double>, std::span<const double>,
+                           const double*);
   void (*inverse_quartic_weights)(std::span<const double>, std::span<const double>, std::span<const double>,
                                   const double*, WeightScale, std::span<double>);
   Moments (*weighted_moments)(std::span<const double>, std::span<const double>, std::span<const double>,

@@ -75,9 +75,14 @@ bool use_kernel_isa(const std::string& name) {
   return false;
 }
 
+Nearest nearest_entry(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                      const double q[3]) {
+  return table().nearest_entry(x, y, z, q);
+}
+
 double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                             const double q[3]) {
-  return table().min_squared_distance(x, y, z, q);
+  return nearest_entry(x, y, z, q).d2;
 }
 
 void inverse_quartic_weights(std::span<const double> x, std::span<const double> y, std::span<const double> z,
@@ -174,16 +179,15 @@ std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, 
                           std::span<const double> alpha, std::span<const std::uint32_t> at, double limit,
                           std::span<double> ox, std::span<double> oy, std::span<double> oz,
                           std::span<double> oalpha, std::span<std::uint32_t> oat) {
-  constexpr double kAboveAll = std::numeric_limits<double>::infinity();  // weights are finite
-  keep_in_range(alpha, limit, kAboveAll, x, ox);
-  keep_in_range(alpha, limit, kAboveAll, y, oy);
-  keep_in_range(alpha, limit, kAboveAll, z, oz);
+  keep_in_range(alpha, limit, kUnbounded, x, ox);  // weights are finite: all those from limit
+  keep_in_range(alpha, limit, kUnbounded, y, oy);
+  keep_in_range(alpha, limit, kUnbounded, z, oz);
   // The weights last: they are the key, and may be overwritten.
-  return keep_entries_in_range(alpha, limit, kAboveAll, at, 0, oalpha, oat);
+  return keep_entries_in_range(alpha, limit, kUnbounded, at, 0, oalpha, oat);
 }
 
 std::size_t count_at_least(std::span<const double> alpha, double limit) {
-  return table().count_weights(alpha, limit, std::numeric_limits<double>::infinity()).at_least;
+  return table().count_weights(alpha, limit, kUnbounded).at_least;
 }
 
 WeightCounts count_weights(std::span<const double> alpha, double at_least, double above) {

@@ -2,8 +2,10 @@
 // structure-of-arrays coordinates. No I/O, no threads, no allocation; the scheduler owns parallelism.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -42,7 +44,15 @@ struct Moments {
   double alpha_max = 0.0;
 };
 
-// Smallest squared distance from q to the points (x, y, z); +inf for an empty span.
+// The point of (x, y, z) nearest to q: its squared distance (+inf for an empty span) and its index,
+// the first of equals (0 where no distance is below +inf; the size for an empty span).
+struct Nearest {
+  double d2;
+  std::size_t index;
+};
+Nearest nearest_entry(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                      const double q[3]);
+// The smallest squared distance from q to the points: nearest_entry's.
 double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                             const double q[3]);
 
@@ -119,6 +129,17 @@ SingleBound single_moments_bound(std::size_t length, std::size_t count, double r
 std::vector<std::string> kernel_isas();        // the sets this CPU runs, widest first
 const char* kernel_isa();                      // the set in use
 bool use_kernel_isa(const std::string& name);  // false (and no change) when this CPU lacks it
+
+// The open end of a key range (lo = -kUnbounded keeps every key below hi, hi = kUnbounded every key
+// from lo), and the bounds of strict comparisons: key > x is key >= just_above(x), and key >= x is
+// key > just_below(x).
+inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+inline double just_above(double x) {
+  return std::nextafter(x, kUnbounded);
+}
+inline double just_below(double x) {
+  return std::nextafter(x, -kUnbounded);
+}
 
 // Compaction: the entries i with lo <= key[i] < hi, in order, to the front of the outputs: of
 // `values` (keep_in_range), or the keys themselves with their positions at[i], first + i where `at`

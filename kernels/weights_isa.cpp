@@ -32,37 +32,50 @@ constexpr std::size_t K = kLanes / W;  // batches per 8 logical lanes
 double max_of(double a, double b) {
   return a < b ? b : a;
 }
-double min_of(double a, double b) {
-  return b < a ? b : a;
-}
 
 double weight_of(double dx, double dy, double dz, WeightScale s) {
   const double u = (dx * dx + dy * dy + dz * dz) * s.inv_r2;
   return 1.0 / (s.bias + u * u);
 }
 
-double min_squared_distance(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-                            const double* q) {
-  double best = std::numeric_limits<double>::infinity();  // a minimum: any order gives the same bits
+// The strict comparisons keep each lane's first entry of its least distance, and the lanes' minimum
+// the least index among those equal to the least distance: the first of equals in any width.
+Nearest nearest_entry(std::span<const double> x, std::span<const double> y, std::span<const double> z,
+                      const double* q) {
+  Nearest best{std::numeric_limits<double>::infinity(), x.size()};
   std::size_t i = 0;
 #if LSPROJ_SIMD
   if (x.size() >= W) {
-    B vbest(best);
-    const B qx(q[0]), qy(q[1]), qz(q[2]);
-    for (; i + W <= x.size(); i += W) {
+    alignas(64) double lanes[W], at[W];
+    for (std::size_t k = 0; k < W; ++k) at[k] = static_cast<double>(k);
+    B vbest(best.d2), vat(std::numeric_limits<double>::infinity()), index = B::load_aligned(at);
+    const B qx(q[0]), qy(q[1]), qz(q[2]), step(static_cast<double>(W));
+    for (; i + W <= x.size(); i += W, index += step) {
       const B dx = B::load_unaligned(x.data() + i) - qx, dy = B::load_unaligned(y.data() + i) - qy,
               dz = B::load_unaligned(z.data() + i) - qz;
-      vbest = xsimd::min(vbest, dx * dx + dy * dy + dz * dz);
+      const B d2 = dx * dx + dy * dy + dz * dz;
+      const auto closer = d2 < vbest;
+      vbest = xsimd::select(closer, d2, vbest);
+      vat = xsimd::select(closer, index, vat);
     }
-    alignas(64) double lanes[W];
     vbest.store_aligned(lanes);
-    for (double v : lanes) best = min_of(best, v);
+    vat.store_aligned(at);
+    double first = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < W; ++k) {
+      if (lanes[k] < best.d2)
+        best.d2 = lanes[k], first = at[k];
+      else if (lanes[k] == best.d2 && at[k] < first)
+        first = at[k];
+    }
+    if (first < static_cast<double>(x.size())) best.index = static_cast<std::size_t>(first);
   }
 #endif
   for (; i < x.size(); ++i) {
     const double dx = x[i] - q[0], dy = y[i] - q[1], dz = z[i] - q[2];
-    best = min_of(best, dx * dx + dy * dy + dz * dz);
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 < best.d2) best.d2 = d2, best.index = i;
   }
+  if (best.index == x.size() && !x.empty()) best.index = 0;  // no finite distance: the first entry
   return best;
 }
 
@@ -428,7 +441,7 @@ std::size_t keep_entries_in_range(std::span<const double> key, double lo, double
 
 KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
   return {LSPROJ_STRING(LSPROJ_ISA_NAME),
-          &this_isa::min_squared_distance,
+          &this_isa::nearest_entry,
           &this_isa::inverse_quartic_weights,
           &this_isa::weighted_moments,
           &this_isa::weighted_moments_at,

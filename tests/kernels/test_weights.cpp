@@ -183,6 +183,48 @@ TEST_CASE(
   REQUIRE(use_kernel_isa(before));
 }
 
+TEST_CASE("nearest_entry finds the first of equal nearest points, on every instruction set") {
+  // 37 points: whole batches of every width and a tail. The nearest distance occurs three times, in
+  // different lanes of every width (indices 13, 22, 30) and never in lane 0 of the first batch.
+  std::vector<double> x, y, z;
+  for (int i = 0; i < 37; ++i) {
+    const double r = 1.0 + 0.1 * ((i * 7) % 11);
+    x.push_back(i == 13 ? 0.5 : i == 22 ? -0.5 : i == 30 ? 0.0 : r * std::cos(0.3 * i));
+    y.push_back(i == 13 || i == 22 ? 0.0 : i == 30 ? 0.5 : r * std::sin(0.3 * i));
+    z.push_back(0.0);
+  }
+  const double q[3] = {0.0, 0.0, 0.0};
+  const auto scalar = [&](std::size_t n) {
+    Nearest want{std::numeric_limits<double>::infinity(), n};
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d2 = x[i] * x[i] + y[i] * y[i] + z[i] * z[i];
+      if (d2 < want.d2) want = {d2, i};
+    }
+    return want;
+  };
+  const std::string before = kernel_isa();
+  for (const auto& isa : kernel_isas()) {
+    CAPTURE(isa);
+    REQUIRE(use_kernel_isa(isa));
+    for (std::size_t n : {std::size_t{1}, std::size_t{7}, std::size_t{16}, std::size_t{25}, x.size()}) {
+      CAPTURE(n);
+      const Nearest got = nearest_entry({x.data(), n}, {y.data(), n}, {z.data(), n}, q);
+      const Nearest want = scalar(n);
+      CHECK(got.index == want.index);
+      CHECK(got.d2 == want.d2);
+      CHECK(min_squared_distance({x.data(), n}, {y.data(), n}, {z.data(), n}, q) == want.d2);
+    }
+    CHECK(nearest_entry(x, y, z, q).index == 13);
+    const Nearest none = nearest_entry({}, {}, {}, q);
+    CHECK(none.index == 0);
+    CHECK(std::isinf(none.d2));
+    // Distances that overflow to +inf: the first entry.
+    const std::vector<double> huge(20, 1e300);
+    CHECK(nearest_entry(huge, huge, huge, q).index == 0);
+  }
+  REQUIRE(use_kernel_isa(before));
+}
+
 TEST_CASE("count_weights counts ties at its lower limit and not at its upper one, on every instruction set") {
   // 37 entries: whole batches of every width and a tail; ties at both limits.
   std::vector<double> a;
