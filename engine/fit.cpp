@@ -413,14 +413,10 @@ FitSet nearest_points(const FitSet& set, std::size_t core, std::span<const doubl
   const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
                           z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
   const double beyond = kernels::just_above(kth_smallest(d2, core, a));  // d2 <= bar: d2 < beyond
-  const auto keep = [&](std::span<const double> column, std::span<double> out) {
-    return kernels::keep_in_range(d2, -kernels::kUnbounded, beyond, column, out);
-  };
-  keep(set.dx, x);
-  keep(set.dy, y);
-  keep(set.dz, z);
-  const std::size_t k = keep(fitted.first(n), a);
-  if (!factors.empty()) keep(factors.first(n), factors);
+  const kernels::KeptColumn with_factors[] = {
+      {set.dx, x}, {set.dy, y}, {set.dz, z}, {fitted.first(n), a}, {factors.first(n), factors}};
+  const std::span<const kernels::KeptColumn> kept(with_factors, factors.empty() ? 4 : 5);
+  const std::size_t k = kernels::keep_rows_in_range(d2, -kernels::kUnbounded, beyond, kept);
   return {x.first(k), y.first(k), z.first(k), a.first(k)};
 }
 

@@ -30,10 +30,11 @@ std::size_t gather_in_index_order(FastScratch& s, const CloudView& pts, const do
   const double from = kernels::just_above(above);  // alpha > above: alpha >= from
   std::size_t n = 0;
   for (const FastScratch::BallRun& run : s.ball_runs) {
-    n +=
-        kernels::keep_entries_in_range({b.alpha.data() + run.first, run.count}, from, kernels::kUnbounded,
-                                       {b.at.data() + run.first, run.count}, 0,
-                                       {s.set_alpha.data() + n, run.count}, {s.set_at.data() + n, run.count});
+    const std::span<const double> alpha(b.alpha.data() + run.first, run.count);
+    const kernels::KeptColumn weights[] = {{alpha, {s.set_alpha.data() + n, run.count}}};
+    n += kernels::keep_rows_in_range(
+        alpha, from, kernels::kUnbounded, weights,
+        {{b.at.data() + run.first, run.count}, 0, {s.set_at.data() + n, run.count}});
   }
   const double *x = pts.x.data(), *y = pts.y.data(), *z = pts.z.data();
   const double qx = q[0], qy = q[1], qz = q[2];
@@ -68,9 +69,10 @@ void append_at_least(FastScratch& s, const IndexNode& nd, double edge) {
   const std::size_t count = nd.end - nd.begin;
   FastScratch::Ball& ball = s.ball;
   const std::size_t first = ball.reserve_more(count);
-  ball.size = first + kernels::keep_entries_in_range({s.alpha.data(), count}, edge, kernels::kUnbounded, {},
-                                                     nd.begin, {ball.alpha.data() + first, count},
-                                                     {ball.at.data() + first, count});
+  const std::span<const double> alpha(s.alpha.data(), count);
+  const kernels::KeptColumn weights[] = {{alpha, {ball.alpha.data() + first, count}}};
+  ball.size = first + kernels::keep_rows_in_range(alpha, edge, kernels::kUnbounded, weights,
+                                                  {{}, nd.begin, {ball.at.data() + first, count}});
   s.end_run(nd.begin, first);
 }
 

@@ -35,11 +35,8 @@ struct KernelTable {
   NodeBoundTotals (*far_node_bounds)(std::span<const NodeRecord>, std::span<const std::uint32_t>,
                                      const FarQuery&, double, const NodeBoundColumns&);
   WeightCounts (*count_weights)(std::span<const double>, double, double);
-  std::size_t (*keep_in_range)(std::span<const double>, double, double, std::span<const double>,
-                               std::span<double>);
-  std::size_t (*keep_entries_in_range)(std::span<const double>, double, double,
-                                       std::span<const std::uint32_t>, std::uint32_t, std::span<double>,
-                                       std::span<std::uint32_t>);
+  std::size_t (*keep_rows_in_range)(std::span<const double>, double, double, std::span<const KeptColumn>,
+                                    const KeptPositions&);
   FitSumsTable fit;
 };
 

@@ -164,26 +164,23 @@ NodeBoundTotals far_node_bounds(std::span<const NodeRecord> records, std::span<c
   return table().far_node_bounds(records, nodes, query, r2, out);
 }
 
-std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
-                          std::span<double> out) {
-  return table().keep_in_range(key, lo, hi, values, out);
+std::size_t keep_rows_in_range(std::span<const double> key, double lo, double hi,
+                               std::span<const KeptColumn> columns, const KeptPositions& positions) {
+  return table().keep_rows_in_range(key, lo, hi, columns, positions);
 }
 
-std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
-                                  std::span<const std::uint32_t> at, std::uint32_t first,
-                                  std::span<double> out_key, std::span<std::uint32_t> out_at) {
-  return table().keep_entries_in_range(key, lo, hi, at, first, out_key, out_at);
+std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
+                          std::span<double> out) {
+  const KeptColumn column[] = {{values, out}};
+  return keep_rows_in_range(key, lo, hi, column);
 }
 
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                           std::span<const double> alpha, std::span<const std::uint32_t> at, double limit,
                           std::span<double> ox, std::span<double> oy, std::span<double> oz,
                           std::span<double> oalpha, std::span<std::uint32_t> oat) {
-  keep_in_range(alpha, limit, kUnbounded, x, ox);  // weights are finite: all those from limit
-  keep_in_range(alpha, limit, kUnbounded, y, oy);
-  keep_in_range(alpha, limit, kUnbounded, z, oz);
-  // The weights last: they are the key, and may be overwritten.
-  return keep_entries_in_range(alpha, limit, kUnbounded, at, 0, oalpha, oat);
+  const KeptColumn columns[] = {{x, ox}, {y, oy}, {z, oz}, {alpha, oalpha}};
+  return keep_rows_in_range(alpha, limit, kUnbounded, columns, {at, 0, oat});  // weights are finite
 }
 
 std::size_t count_at_least(std::span<const double> alpha, double limit) {

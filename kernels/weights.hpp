@@ -141,22 +141,31 @@ inline double just_below(double x) {
   return std::nextafter(x, -kUnbounded);
 }
 
-// Compaction: the entries i with lo <= key[i] < hi, in order, to the front of the outputs: of
-// `values` (keep_in_range), or the keys themselves with their positions at[i], first + i where `at`
-// is empty (keep_entries_in_range). Each output must hold every kept entry (key.size() entries
-// always do); the entries after them, up to its size, may be written. `out` may be `values` itself,
-// and `out_key` `key` (the keys last, where other columns are kept by them). Returns how many were
-// kept. Vectorised on avx2 (permutes) and avx512 (compresses); a selection, so every instruction set
-// keeps the same entries.
+// Compaction: the rows i with lo <= key[i] < hi, in order, to the front of the outputs, in one
+// pass: each column's entries, and where `positions.out` is given, the rows' positions
+// (positions.at[i], or positions.first + i where `at` is empty). Each output must hold every kept
+// entry (key.size() entries always do); the entries after them, up to its size, may be written. An
+// output may be its column's input itself, and the key one of the columns. Returns how many were
+// kept. Vectorised on avx2 (permutes) and avx512 (compresses), the mask taken once a batch for
+// every column; a selection, so every instruction set keeps the same entries.
+struct KeptColumn {
+  std::span<const double> in;
+  std::span<double> out;
+};
+struct KeptPositions {
+  std::span<const std::uint32_t> at;
+  std::uint32_t first = 0;
+  std::span<std::uint32_t> out;
+};
+std::size_t keep_rows_in_range(std::span<const double> key, double lo, double hi,
+                               std::span<const KeptColumn> columns, const KeptPositions& positions = {});
+// One column's rows in range: keep_rows_in_range of {values, out}.
 std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
                           std::span<double> out);
-std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
-                                  std::span<const std::uint32_t> at, std::uint32_t first,
-                                  std::span<double> out_key, std::span<std::uint32_t> out_at);
 
 // A set's entries with alpha >= limit (ties kept): its columns (x, y, z) and weights with their
 // positions at[i] (i where `at` is empty), in order, to the front of the outputs, which may be the
-// inputs themselves and must hold every kept entry. Returns how many were kept.
+// inputs themselves and must hold every kept entry (keep_rows_in_range). Returns how many were kept.
 std::size_t keep_at_least(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                           std::span<const double> alpha, std::span<const std::uint32_t> at, double limit,
                           std::span<double> ox, std::span<double> oy, std::span<double> oz,

@@ -6,6 +6,7 @@
 #include "kernels/isa.hpp"
 #include "kernels/isa_unit.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -323,38 +324,36 @@ SingleResult single_moments(std::span<const float> x, std::span<const float> y, 
   return r;
 }
 
-// Compaction in batches (kernels/weights.hpp): each batch's kept entries are moved to its front and
-// stored whole at the output's front; n <= i, so the store stays within the entries read so far.
-// Batches run while the output has room for a whole one; the scalar loop ends the rest, and stops
-// where the output is full (it holds every kept entry, so none is left).
+// Compaction in batches (kernels/weights.hpp): each batch's mask is taken from the key once, and
+// every column's kept entries are moved to the batch's front and stored whole at the output's
+// front; n <= i, so the stores stay within the entries read so far (the key's too). Batches run
+// while every output has room for a whole one; the scalar loop ends the rest, and stops where the
+// outputs are full (they hold every kept entry, so none is left).
 #if LSPROJ_SIMD && defined(__AVX512F__)
 constexpr std::size_t kKeepBatch = 8;
+using KeepMask = __mmask8;
 
-__mmask8 in_range(const double* key, double lo, double hi) {
+KeepMask in_range(const double* key, double lo, double hi) {
   const __m512d k = _mm512_loadu_pd(key);
   return _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(k, _mm512_set1_pd(lo), _CMP_GE_OQ), k, _mm512_set1_pd(hi),
                                  _CMP_LT_OQ);
 }
 
-std::size_t keep_batch(const double* key, double lo, double hi, const double* values, double* out) {
-  const __mmask8 in = in_range(key, lo, hi);
+void keep_batch(KeepMask in, const double* values, double* out) {
   _mm512_storeu_pd(out, _mm512_maskz_compress_pd(in, _mm512_loadu_pd(values)));
-  return static_cast<std::size_t>(__builtin_popcount(in));
 }
 
 // Positions at[i], or first + i where at is null.
-std::size_t keep_positions_batch(const double* key, double lo, double hi, const std::uint32_t* at,
-                                 std::uint32_t first, std::uint32_t* out) {
-  const __mmask8 in = in_range(key, lo, hi);
+void keep_positions_batch(KeepMask in, const std::uint32_t* at, std::uint32_t first, std::uint32_t* out) {
   const __m256i p = at ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at))
                        : _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(first)),
                                           _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   const __m512i kept = _mm512_maskz_compress_epi32(in, _mm512_castsi256_si512(p));
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm512_castsi512_si256(kept));
-  return static_cast<std::size_t>(__builtin_popcount(in));
 }
 #elif LSPROJ_SIMD && defined(__AVX2__)
 constexpr std::size_t kKeepBatch = 4;
+using KeepMask = int;
 
 // For each mask of 4 entries, the 32-bit lanes that move its kept entries to the front: two lanes a
 // double, one a position.
@@ -374,66 +373,69 @@ constexpr KeepLanes keep_lanes() {
 }
 constexpr KeepLanes kKeepLanes = keep_lanes();
 
-int in_range(const double* key, double lo, double hi) {
+KeepMask in_range(const double* key, double lo, double hi) {
   const __m256d k = _mm256_loadu_pd(key);
   return _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(k, _mm256_set1_pd(lo), _CMP_GE_OQ),
                                           _mm256_cmp_pd(k, _mm256_set1_pd(hi), _CMP_LT_OQ)));
 }
 
-std::size_t keep_batch(const double* key, double lo, double hi, const double* values, double* out) {
-  const int in = in_range(key, lo, hi);
+void keep_batch(KeepMask in, const double* values, double* out) {
   const __m256i lanes = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kKeepLanes.doubles[in]));
   _mm256_storeu_pd(
       out, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(_mm256_loadu_pd(values)), lanes)));
-  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
 }
 
-std::size_t keep_positions_batch(const double* key, double lo, double hi, const std::uint32_t* at,
-                                 std::uint32_t first, std::uint32_t* out) {
-  const int in = in_range(key, lo, hi);
+void keep_positions_batch(KeepMask in, const std::uint32_t* at, std::uint32_t first, std::uint32_t* out) {
   const __m128i p = at ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(at))
                        : _mm_add_epi32(_mm_set1_epi32(static_cast<int>(first)), _mm_setr_epi32(0, 1, 2, 3));
   const __m256i lanes = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kKeepLanes.positions[in]));
   const __m256i kept = _mm256_permutevar8x32_epi32(_mm256_castsi128_si256(p), lanes);
   _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm256_castsi256_si128(kept));
-  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
 }
 #endif  // otherwise the scalar loops alone
 
-std::size_t keep_in_range(std::span<const double> key, double lo, double hi, std::span<const double> values,
-                          std::span<double> out) {
-  std::size_t i = 0, n = 0;
-  const std::size_t room = out.size();
+// The compaction of kColumns columns (a count known when compiled, so the columns' loops unroll),
+// or of `columns.size()` where kColumns is 0.
+template <std::size_t kColumns>
+std::size_t keep_rows(std::span<const double> key, double lo, double hi, std::span<const KeptColumn> columns,
+                      const KeptPositions& positions) {
+  const std::size_t count = kColumns ? kColumns : columns.size();
+  const KeptColumn* c = columns.data();
+  std::size_t i = 0, n = 0, room = positions.out.empty() ? key.size() : positions.out.size();
+  for (std::size_t j = 0; j < count; ++j) room = std::min(room, c[j].out.size());
+  const std::uint32_t* at = positions.at.empty() ? nullptr : positions.at.data();
+  const bool with_positions = !positions.out.empty();
 #if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
-  for (; i + kKeepBatch <= key.size() && n + kKeepBatch <= room; i += kKeepBatch)
-    n += keep_batch(key.data() + i, lo, hi, values.data() + i, out.data() + n);
+  for (; i + kKeepBatch <= key.size() && n + kKeepBatch <= room; i += kKeepBatch) {
+    const KeepMask in = in_range(key.data() + i, lo, hi);
+    for (std::size_t j = 0; j < count; ++j) keep_batch(in, c[j].in.data() + i, c[j].out.data() + n);
+    if (with_positions)
+      keep_positions_batch(in, at ? at + i : nullptr, positions.first + static_cast<std::uint32_t>(i),
+                           positions.out.data() + n);
+    n += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(in)));
+  }
 #endif
   for (; i < key.size() && n < room; ++i) {  // no branch: an entry outside is overwritten by the next
-    out[n] = values[i];
-    n += (key[i] >= lo) & (key[i] < hi);
+    const bool kept = (key[i] >= lo) & (key[i] < hi);  // before the key itself may be overwritten
+    for (std::size_t j = 0; j < count; ++j) c[j].out[n] = c[j].in[i];
+    if (with_positions) positions.out[n] = at ? at[i] : positions.first + static_cast<std::uint32_t>(i);
+    n += kept;
   }
   return n;
 }
 
-std::size_t keep_entries_in_range(std::span<const double> key, double lo, double hi,
-                                  std::span<const std::uint32_t> at, std::uint32_t first,
-                                  std::span<double> out_key, std::span<std::uint32_t> out_at) {
-  std::size_t i = 0, n = 0;
-  const std::size_t room = std::min(out_key.size(), out_at.size());
-  const std::uint32_t* positions = at.empty() ? nullptr : at.data();
-#if LSPROJ_SIMD && (defined(__AVX512F__) || defined(__AVX2__))
-  for (; i + kKeepBatch <= key.size() && n + kKeepBatch <= room; i += kKeepBatch) {
-    keep_positions_batch(key.data() + i, lo, hi, positions ? positions + i : nullptr,
-                         first + static_cast<std::uint32_t>(i), out_at.data() + n);
-    n += keep_batch(key.data() + i, lo, hi, key.data() + i, out_key.data() + n);
+std::size_t keep_rows_in_range(std::span<const double> key, double lo, double hi,
+                               std::span<const KeptColumn> columns, const KeptPositions& positions) {
+  switch (columns.size()) {  // the engine's counts: a column, a set's four, and its factors
+    case 1:
+      return keep_rows<1>(key, lo, hi, columns, positions);
+    case 4:
+      return keep_rows<4>(key, lo, hi, columns, positions);
+    case 5:
+      return keep_rows<5>(key, lo, hi, columns, positions);
+    default:
+      return keep_rows<0>(key, lo, hi, columns, positions);
   }
-#endif
-  for (; i < key.size() && n < room; ++i) {  // no branch: an entry outside is overwritten by the next
-    out_key[n] = key[i];
-    out_at[n] = positions ? positions[i] : first + static_cast<std::uint32_t>(i);
-    n += (key[i] >= lo) & (key[i] < hi);
-  }
-  return n;
 }
 
 }  // namespace
@@ -448,8 +450,7 @@ KernelTable LSPROJ_CONCAT(kernel_table_, LSPROJ_ISA_NAME)() {
           &this_isa::single_moments,
           &LSPROJ_CONCAT(far_node_bounds_, LSPROJ_ISA_NAME),
           &this_isa::count_weights,
-          &this_isa::keep_in_range,
-          &this_isa::keep_entries_in_range,
+          &this_isa::keep_rows_in_range,
           LSPROJ_CONCAT(fit_sums_table_, LSPROJ_ISA_NAME)()};
 }
 

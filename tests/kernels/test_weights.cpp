@@ -131,8 +131,8 @@ TEST_CASE("keep_at_least keeps ties, keeps order, and may write in place, on eve
 }
 
 TEST_CASE(
-    "keep_in_range keeps lo <= key < hi in order, ties at lo, with positions, in place, on every instruction "
-    "set") {
+    "keep_rows_in_range keeps lo <= key < hi in order, ties at lo, with positions, in place, on every "
+    "instruction set") {
   // 45 entries: whole batches of 8 and a tail; ties at both limits, infinite limits.
   std::vector<double> key, values;
   std::vector<std::uint32_t> at;
@@ -162,18 +162,31 @@ TEST_CASE(
         std::vector<double> out(n);
         out.resize(keep_in_range(k, lo, hi, std::span<const double>(values.data(), n), out));
         CHECK(out == want_values);
-        std::vector<double> keys(n);
+        std::vector<double> keys(n), more(n);
         std::vector<std::uint32_t> positions(n);
-        const std::size_t kept = keep_entries_in_range(
-            k, lo, hi, std::span<const std::uint32_t>(at.data(), n), 0, keys, positions);
+        const KeptColumn two[] = {{k, keys}, {std::span<const double>(values.data(), n), more}};
+        const std::size_t kept =
+            keep_rows_in_range(k, lo, hi, two, {std::span<const std::uint32_t>(at.data(), n), 0, positions});
         positions.resize(kept);
         keys.resize(kept);
+        more.resize(kept);
         CHECK(positions == want_at);
         CHECK(keys == want_keys);
+        CHECK(more == want_values);
         positions.assign(n, 0);
         keys.assign(n, 0.0);
-        positions.resize(keep_entries_in_range(k, lo, hi, {}, 7, keys, positions));
+        const KeptColumn one[] = {{k, keys}};
+        positions.resize(keep_rows_in_range(k, lo, hi, one, {{}, 7, positions}));
         CHECK(positions == want_counted);
+        // The key among the columns, kept in place with another column, the key not first.
+        std::vector<double> key_in_place(key.begin(), key.begin() + static_cast<std::ptrdiff_t>(n));
+        std::vector<double> values_in_place(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n));
+        const KeptColumn both[] = {{values_in_place, values_in_place}, {key_in_place, key_in_place}};
+        const std::size_t kept_in_place = keep_rows_in_range(key_in_place, lo, hi, both);
+        key_in_place.resize(kept_in_place);
+        values_in_place.resize(kept_in_place);
+        CHECK(key_in_place == want_keys);
+        CHECK(values_in_place == want_values);
         std::vector<double> in_place(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n));
         in_place.resize(keep_in_range(k, lo, hi, in_place, in_place));
         CHECK(in_place == want_values);
