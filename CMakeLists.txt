@@ -78,6 +78,7 @@ add_library(lsproj
   engine/single_leaves.cpp
   engine/block_plan.cpp
   engine/s2_ball.cpp
+  engine/select.cpp
   engine/far_field.cpp
   engine/spacing.cpp
   engine/auto_params.cpp

@@ -1,5 +1,6 @@
 #include "engine/fit.hpp"
 
+#include "engine/select.hpp"
 #include "kernels/weights.hpp"
 
 #include <Eigen/Cholesky>
@@ -370,34 +371,17 @@ FitSet weighed(const FitSet& set, double h, double d2_min, std::span<const doubl
   return fitted;
 }
 
-// The k-th smallest of `d2` (1 <= k <= its size), selected among the entries of a bracket around a
-// guess: on a surface the count within a distance grows about as its square, so the k-th of n lies
-// near k / n of the largest; a count on either side checks the bracket, and where it misses, the
-// count at its near end rescales the guess (a few times, then a selection over all entries).
-// `scratch` holds as many entries as d2.
+// The k-th smallest of `d2` (1 <= k <= its size), the (n - k + 1)-th largest (engine/select.hpp),
+// from a bracket around a guess: on a surface the count within a distance grows about as its
+// square, so the k-th of n lies near k / n of the largest. `scratch` holds as many entries as d2.
 double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double> scratch) {
-  constexpr int kGuesses = 4;
-  const std::size_t n = d2.size();
+  const std::size_t n = d2.size(), rank = n - k + 1;
   const double largest = *std::max_element(d2.begin(), d2.end());
-  double guess = largest * static_cast<double>(k) / static_cast<double>(n);
+  const KeyBracket all{0.0, kernels::just_above(largest), n, 0};
+  const double guess = largest * static_cast<double>(k) / static_cast<double>(n);
   const double spread = std::min(0.5, 20.0 / static_cast<double>(k));
-  for (int attempt = 0; attempt < kGuesses && guess > 0.0; ++attempt) {
-    const double lo = guess * (1.0 - spread), hi = guess * (1.0 + spread);
-    const std::size_t below = n - kernels::count_at_least(d2, lo);
-    const std::size_t in = kernels::keep_in_range(d2, lo, kernels::just_above(hi), d2, scratch);
-    if (below < k && below + in >= k) {
-      const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - below - 1);
-      std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(in));
-      return *kth;
-    }
-    // Too far out (k or more below lo) or too near (fewer than k up to hi): scaled by the count there.
-    const std::size_t at_end = below >= k ? below : std::max<std::size_t>(1, below + in);
-    guess = (below >= k ? lo : hi) * static_cast<double>(k) / static_cast<double>(at_end);
-  }
-  std::copy(d2.begin(), d2.end(), scratch.begin());
-  const auto kth = scratch.begin() + static_cast<std::ptrdiff_t>(k - 1);
-  std::nth_element(scratch.begin(), kth, scratch.begin() + static_cast<std::ptrdiff_t>(n));
-  return *kth;
+  return kth_largest(d2, rank, narrowed(d2, rank, all, guess * (1.0 - spread), guess * (1.0 + spread)),
+                     scratch);
 }
 
 // The set's `core` nearest points to q (all within the core-th smallest distance, so that ties go

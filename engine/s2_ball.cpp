@@ -1,6 +1,7 @@
 #include "engine/s2_ball.hpp"
 
 #include "engine/bound_math.hpp"
+#include "engine/select.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -160,55 +161,15 @@ bool gather_at_least(const SpatialIndex& index, const double q[3], const kernels
   return s.ball.size <= limit;
 }
 
-// Weights lo < hi around the m-th largest of some entries: at_least_lo >= m of them weigh at least
-// lo, at_least_hi < m at least hi.
-struct WeightBracket {
-  double lo, hi;
-  std::size_t at_least_lo, at_least_hi;
-};
-
-// The m-th largest of alpha (1 <= m <= its size) within bracket b: bisection on the value, with the
-// vectorised counts, narrows it to a few entries, whose selection finishes it (a selection over the
-// whole ball was most of the query's time).
-double mth_largest(std::span<const double> alpha, std::size_t m, WeightBracket b,
-                   std::vector<double>& bracket) {
-  constexpr std::size_t kBracket = 48;
-  for (int i = 0; i < 64 && b.at_least_lo - b.at_least_hi > kBracket; ++i) {
-    const double mid = b.lo > 0.0 ? std::sqrt(b.lo) * std::sqrt(b.hi) : 0.5 * (b.lo + b.hi);
-    if (!(mid > b.lo && mid < b.hi)) break;
-    const std::size_t c = kernels::count_weights(alpha, mid, b.hi).at_least;
-    (c >= m ? b.lo : b.hi) = mid;
-    (c >= m ? b.at_least_lo : b.at_least_hi) = c;
-  }
-  bracket.resize(alpha.size());
-  bracket.resize(kernels::keep_in_range(alpha, b.lo, b.hi, alpha, bracket));
-  const auto mth = bracket.begin() + static_cast<std::ptrdiff_t>(m - b.at_least_hi - 1);
-  std::nth_element(bracket.begin(), mth, bracket.end(), std::greater<>());
-  return *mth;
-}
-
 // A bracket of the m-th largest weight of a ball (every entry at least `edge`, the weight at squared
 // distance r2) from one count: on a surface the count within a distance grows about as its square,
 // which guesses the m-th's, and the weights a few entries either side of it are counted.
-WeightBracket guessed_bracket(std::span<const double> alpha, std::size_t m, double edge, double r2,
-                              const kernels::WeightScale& scale) {
-  WeightBracket b{edge, 2.0, alpha.size(), 0};  // weights are at most 1 (kernels/weights.hpp)
+KeyBracket guessed_bracket(std::span<const double> alpha, std::size_t m, double edge, double r2,
+                           const kernels::WeightScale& scale) {
+  const KeyBracket all{edge, 2.0, alpha.size(), 0};  // weights are at most 1 (kernels/weights.hpp)
   const double d2 = r2 * static_cast<double>(m) / static_cast<double>(alpha.size());
   const double spread = std::min(0.5, 20.0 / static_cast<double>(m));
-  const double light = weight(d2 * (1.0 + spread), scale), heavy = weight(d2 * (1.0 - spread), scale);
-  const kernels::WeightCounts c = kernels::count_weights(alpha, light, heavy);
-  const double above_heavy = kernels::just_above(heavy);
-  if (c.at_least >= m) {
-    if (light > b.lo) b.lo = light, b.at_least_lo = c.at_least;
-  } else if (light < b.hi) {
-    b.hi = light, b.at_least_hi = c.at_least;
-  }
-  if (c.above < m) {
-    if (above_heavy < b.hi) b.hi = above_heavy, b.at_least_hi = c.above;
-  } else if (above_heavy > b.lo) {
-    b.lo = above_heavy, b.at_least_lo = c.above;
-  }
-  return b;
+  return narrowed(alpha, m, all, weight(d2 * (1.0 + spread), scale), weight(d2 * (1.0 - spread), scale));
 }
 
 // The min-support set from a guessed ball: every point at least as heavy as the weight at squared
@@ -222,7 +183,8 @@ bool heaviest_in_guessed_ball(const SpatialIndex& index, const double q[3], cons
     if (!gather_at_least(index, q, scale, edge, s)) return false;
     if (s.ball.size < m) continue;
     const std::span<const double> alpha(s.ball.alpha.data(), s.ball.size);
-    const double mth = mth_largest(alpha, m, guessed_bracket(alpha, m, edge, r2, scale), s.heaviest);
+    s.heaviest.resize(alpha.size());
+    const double mth = kth_largest(alpha, m, guessed_bracket(alpha, m, edge, r2, scale), s.heaviest);
     if (!(mth > edge)) continue;  // points as heavy as the m-th may lie beyond the ball
     s.heaviest_bar = mth;
     return true;
