@@ -74,7 +74,10 @@ inline double mean_spacing(const Mesh& m, std::size_t n) {
 
 // n points uniform by area, each moved by N(0, sigma) along its triangle's normal. With moved = false
 // the same points stay on the mesh (the same draws, the noise not applied).
-inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64_t seed, bool moved = true) {
+// Where `normals` is given, it receives each point's true normal (its triangle's).
+inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64_t seed, bool moved = true,
+                         std::vector<Vec3>* normals = nullptr) {
+  if (normals) normals->clear();
   std::vector<double> cumulative(m.triangles.size());
   double total = 0;
   for (std::size_t i = 0; i < m.triangles.size(); ++i)
@@ -102,6 +105,7 @@ inline Cloud sample_mesh(const Mesh& m, std::size_t n, double sigma, std::uint64
     const double along = noise(rng);
     const Vec3 p = p0 + a * (p1 - p0) + b * (p2 - p0) + (moved ? along : 0.0) * normal;
     c.push_point(p.x(), p.y(), p.z());
+    if (normals) normals->push_back(normal);
   }
   return c;
 }

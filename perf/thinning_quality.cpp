@@ -130,6 +130,18 @@ struct Result {
   nlohmann::ordered_json extra = nlohmann::ordered_json::object();
 };
 
+// The index's normals at `radius` replaced by the points' true ones (`normals`, in the cloud's
+// order): the normal weights with perfect normals, a bound for any estimate of them. The index
+// keeps the normals it computed in storage of its own, which the probe overwrites in place.
+void use_true_normals(const SpatialIndex& index, double radius, const std::vector<Vec3>& normals) {
+  const PointNormals cached = index.point_normals(radius);
+  float* columns[3] = {const_cast<float*>(cached.x.data()), const_cast<float*>(cached.y.data()),
+                       const_cast<float*>(cached.z.data())};
+  const std::span<const std::uint32_t> order = index.order();
+  for (std::size_t k = 0; k < order.size(); ++k)
+    for (int a = 0; a < 3; ++a) columns[a][k] = static_cast<float>(normals[order[k]][a]);
+}
+
 // One lsproj setting: "default" (the library's defaults) or keys fit=, m= (min-support), sf= (h
 // as a multiple of the spacing estimate), hx= (the automatic h times this), sc= (the fit's scales),
 // nw=0 (no normal weights); fw= (the fit's h times this), msx= (the min-support times this, to a
@@ -137,11 +149,14 @@ struct Result {
 // radius times this), nb= (their bandwidth in degrees): these six set after the reference residual
 // was measured with the defaults, for exploring. bias=1 thins `clean` (the same points without
 // their noise) with the parameters resolved on the noisy cloud: the error the fit's bias alone leaves.
-Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::string& setting) {
+// tn=1 weighs by the points' true normals (`mesh_normals`) where the normal weights are on (the noisy
+// cloud's index: not with bias=1).
+Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3>& mesh_normals,
+                  const std::string& setting) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
   double fit_h_times = 1.0, min_support_times = 1.0, core_times = 1.0;
-  bool bias_only = false;
+  bool bias_only = false, true_normals = false;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -170,6 +185,8 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::string& set
       core_times = std::stod(value);
     else if (key == "bias")
       bias_only = value != "0";
+    else if (key == "tn")
+      true_normals = value != "0";
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -187,6 +204,7 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::string& set
   prm.fit_core = times_to_16(prm.fit_core, core_times);
   prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
+  if (true_normals && prm.normal_bandwidth > 0.0) use_true_normals(index, prm.normal_radius, mesh_normals);
   FastCounters counters;
   const RunStats stats = [&] {
     if (!bias_only) return thin_in_place(c, prm, options, &index, &counters);
@@ -265,6 +283,7 @@ int main(int argc, char** argv) {
   }
   const std::size_t n = std::stoul(opt["points"]);
   const bool bias_wanted = opt["lsproj"].find("bias=") != std::string::npos;
+  const bool true_normals_wanted = opt["lsproj"].find("tn=") != std::string::npos;
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   nlohmann::ordered_json doc = perf::record_head("thinning_quality", argc, argv);
   doc["points"] = n;
@@ -281,7 +300,9 @@ int main(int argc, char** argv) {
     const double spacing = perf::mean_spacing(mesh, n);
     for (const auto& level : split(opt["noise"], ',')) {
       const double k = std::stod(level);
-      const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]));
+      std::vector<Vec3> true_normals;  // only where a setting weighs by them
+      const Cloud noisy = perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]), true,
+                                            true_normals_wanted ? &true_normals : nullptr);
       const Cloud clean =  // only where a setting thins the points without their noise
           bias_wanted ? perf::sample_mesh(mesh, n, k * spacing, std::stoull(opt["seed"]), false) : Cloud{};
       std::vector<Result> results;
@@ -299,7 +320,7 @@ int main(int argc, char** argv) {
         results.push_back(std::move(r));
       };
       add({"input", "", 0.0, points_of(noisy)});
-      for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, s));
+      for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, true_normals, s));
       for (const auto& s : split(opt["jet"], ',')) add(run_jet(noisy, static_cast<unsigned>(std::stoul(s))));
 #if LSPROJ_HAVE_PCL
       for (const auto& s : split(opt["mls"], ',')) add(run_mls(noisy, std::stod(s), spacing));
