@@ -24,9 +24,12 @@ constexpr int kRounds = 3;                  // noise estimates, each followed by
 constexpr double kWidenFrom = 2.1, kWidening = 0.68, kMaxWidening = 2.0;
 // The normal weights, for x spacings of noise up to kNormalWeightsUpTo: normals within
 // kNormalRadius + kNormalRadiusPerSpacing x spacings, the bandwidth kNormalBandwidthPerSpacing x
-// degrees between kMinNormalBandwidth and kMaxNormalBandwidth (docs/fit.md, "Normal weights").
+// degrees between kMinNormalBandwidth and kMaxNormalBandwidth, and the fit's h widened by up to
+// kNormalFitWidening, from kWidenFitFrom to kWidenFitFrom + kWidenFitOver spacings (docs/fit.md,
+// "Normal weights").
 constexpr double kNormalRadius = 3.0, kNormalRadiusPerSpacing = 3.0;
-constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 40.0, kMaxNormalBandwidth = 30.0;
+constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 30.0, kMaxNormalBandwidth = 22.5;
+constexpr double kNormalFitWidening = 0.25, kWidenFitFrom = 0.25, kWidenFitOver = 0.25;
 constexpr double kNormalWeightsUpTo = 1.25;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
 // rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit
@@ -179,15 +182,17 @@ double set_growth_for_noise(double noise_spacings) {
 }
 
 NormalWeightsRule normal_weights_for_noise(double noise_spacings) {
-  // From the thinning benchmark (docs/fit.md, "Normal weights"): 3.5 spacings and 10° at 0.25 and
-  // 20° at 0.5 first; a radius that grows with the noise averages the normals' noise down, so the
-  // bandwidth need not keep growing (at 1 spacing 6 spacings and 30° kept both the creased bull and
-  // the smooth homer within 0.9 of their best peers, narrower bandwidths only bull); at 2 spacings
-  // the weights cost every mesh tried.
+  // From the thinning benchmark (docs/fit.md, "Normal weights" and "Where the linear fits stop"):
+  // a radius that grows with the noise averages the normals' noise down; a narrow bandwidth keeps
+  // a crease's other side out of the fit, which lets a flatter kernel average more of the set's own
+  // side (at 0.375 to 1 spacing all six benchmark meshes gained; at 0.25, where the bandwidth is
+  // already at its floor, the wider kernel helped three and cost three). At 2 spacings the weights
+  // cost every mesh tried.
   const double x = noise_spacings;
   if (!(x >= 0.0 && x <= kNormalWeightsUpTo)) return {};
   return {kNormalRadius + kNormalRadiusPerSpacing * x,
-          std::clamp(kNormalBandwidthPerSpacing * x, kMinNormalBandwidth, kMaxNormalBandwidth)};
+          std::clamp(kNormalBandwidthPerSpacing * x, kMinNormalBandwidth, kMaxNormalBandwidth),
+          1.0 + kNormalFitWidening * std::clamp((x - kWidenFitFrom) / kWidenFitOver, 0.0, 1.0)};
 }
 
 namespace {
@@ -248,11 +253,13 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   return {noise_spacings, area_spacing};
 }
 
-void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
+// `auto_scale`: whether h is the rule's, and with it the fit's h.
+void choose_normal_weights(const NoiseInSpacings& n, bool auto_scale, ResolvedParams& r) {
   const NormalWeightsRule rule = normal_weights_for_noise(n.noise);
   if (!(n.spacing > 0.0) || !(rule.bandwidth_degrees > 0.0)) return;
   r.normal_radius = rule.radius_spacings * n.spacing;
   r.normal_bandwidth = rule.bandwidth_degrees;
+  if (auto_scale && r.fit_h > 0.0) r.fit_h *= rule.fit_widening;
 }
 
 }  // namespace
@@ -272,7 +279,7 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   NoiseInSpacings noise;
   if (by_noise) {
     noise = choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
-    if (params.normal_weights && auto_support) choose_normal_weights(noise, r);
+    if (params.normal_weights && auto_support) choose_normal_weights(noise, auto_scale, r);
   }
   if (scales > 1) {
     ResolvedParams at = r;

@@ -27,10 +27,11 @@ double scale_widening_for_noise(double noise_spacings);
 double set_growth_for_noise(double noise_spacings);
 
 // The normal weights the rule gives for a noise estimate of `noise_spacings`: the radius of the
-// points' normals in spacings and the bandwidth in degrees, 3 + 3x and 40 x within [10, 30], up to
+// points' normals in spacings (3 + 3x), the bandwidth in degrees (30 x within [10, 22.5]) and the
+// factor on the fit's h that goes with it (1 up to 0.25 spacings, rising to 1.25 at 0.5), up to
 // 1.25 spacings; none (zeros) above, and for a failed estimate.
 struct NormalWeightsRule {
-  double radius_spacings = 0.0, bandwidth_degrees = 0.0;
+  double radius_spacings = 0.0, bandwidth_degrees = 0.0, fit_widening = 1.0;
 };
 NormalWeightsRule normal_weights_for_noise(double noise_spacings);
 

@@ -358,16 +358,23 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(set_growth_for_noise(0.5) == 1.0);
   CHECK(set_growth_for_noise(3.0) == 1.0);
   CHECK(set_growth_for_noise(std::nan("")) == 1.0);
-  // The normal weights: radius and bandwidth grow with the noise, none past 1.25 spacings.
+  // The normal weights: radius and bandwidth grow with the noise, and the fit's h with them from
+  // 0.25 spacings; none past 1.25 spacings.
   CHECK(normal_weights_for_noise(0.25).radius_spacings == doctest::Approx(3.75));
   CHECK(normal_weights_for_noise(0.25).bandwidth_degrees == 10.0);
-  CHECK(normal_weights_for_noise(0.5).bandwidth_degrees == doctest::Approx(20.0));
-  CHECK(normal_weights_for_noise(0.75).bandwidth_degrees == doctest::Approx(30.0));
+  CHECK(normal_weights_for_noise(0.25).fit_widening == 1.0);
+  CHECK(normal_weights_for_noise(0.375).bandwidth_degrees == doctest::Approx(11.25));
+  CHECK(normal_weights_for_noise(0.375).fit_widening == doctest::Approx(1.125));
+  CHECK(normal_weights_for_noise(0.5).bandwidth_degrees == doctest::Approx(15.0));
+  CHECK(normal_weights_for_noise(0.5).fit_widening == doctest::Approx(1.25));
+  CHECK(normal_weights_for_noise(0.75).bandwidth_degrees == doctest::Approx(22.5));
   CHECK(normal_weights_for_noise(1.0).radius_spacings == doctest::Approx(6.0));
-  CHECK(normal_weights_for_noise(1.0).bandwidth_degrees == 30.0);
+  CHECK(normal_weights_for_noise(1.0).bandwidth_degrees == 22.5);
+  CHECK(normal_weights_for_noise(1.0).fit_widening == doctest::Approx(1.25));
   CHECK(normal_weights_for_noise(1.25).bandwidth_degrees > 0.0);
   CHECK(normal_weights_for_noise(1.3).bandwidth_degrees == 0.0);
   CHECK(normal_weights_for_noise(1.3).radius_spacings == 0.0);
+  CHECK(normal_weights_for_noise(1.3).fit_widening == 1.0);
   CHECK(normal_weights_for_noise(std::nan("")).bandwidth_degrees == 0.0);
   std::size_t previous = 0;
   for (const double sigma : {0.0005, 0.002, 0.008}) {
@@ -380,8 +387,13 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.noise > 0.4 * sigma);
     CHECK(r.noise < 2.5 * sigma + 0.003);
     // S_K the 1.55 m nearest for the rule's m, which the LSP's h keeps; the fit weighs with the
-    // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings).
-    CHECK(r.fit_h == doctest::Approx(2.5 * r.h));
+    // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings), and with the normal weights up to
+    // 1.25 x wider from 0.25 spacings of noise (about 0.39 at sigma = 0.008; below 0.1 the others).
+    const double widening = r.fit_h / (2.5 * r.h);
+    CHECK(widening >= 1.0 - 1e-12);
+    CHECK(widening <= 1.25 + 1e-12);
+    if (sigma < 0.005) CHECK(widening == doctest::Approx(1.0));
+    if (sigma > 0.005) CHECK(widening > 1.05);
     CHECK(r.min_support % 16 == 0);
     // Below the largest support S_K is grown: 1.5 x the set, its core 0.8 x it (each rounded to 16,
     // 80 and 32 for the smallest set of 49.6).
