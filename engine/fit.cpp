@@ -433,8 +433,9 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
     // The core's fit has the whole set's weights: those at h are scaled by the distance to the
     // nearest point, which is in the core, and the factors are the points' own. The smaller scales
     // weigh the core afresh (its weights are not read then).
-    chosen_set = nearest_points(set, scales.core, top_set.alpha, factors,
-                                std::span<double>(weights.data() + 2 * n, 5 * n));
+    chosen_set =
+        nearest_points(set, scales.core, top_set.alpha, by_normals.empty() ? std::span<double>() : factors,
+                       std::span<double>(weights.data() + 2 * n, 5 * n));
     if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
     top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
