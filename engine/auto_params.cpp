@@ -253,13 +253,13 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   return {noise_spacings, area_spacing};
 }
 
-// `auto_scale`: whether h is the rule's, and with it the fit's h.
-void choose_normal_weights(const NoiseInSpacings& n, bool auto_scale, ResolvedParams& r) {
+// The fit's h widens with them where it is the rule's (choose_support sets it only then).
+void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
   const NormalWeightsRule rule = normal_weights_for_noise(n.noise);
   if (!(n.spacing > 0.0) || !(rule.bandwidth_degrees > 0.0)) return;
   r.normal_radius = rule.radius_spacings * n.spacing;
   r.normal_bandwidth = rule.bandwidth_degrees;
-  if (auto_scale && r.fit_h > 0.0) r.fit_h *= rule.fit_widening;
+  if (r.fit_h > 0.0) r.fit_h *= rule.fit_widening;
 }
 
 }  // namespace
@@ -279,7 +279,7 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
   NoiseInSpacings noise;
   if (by_noise) {
     noise = choose_support(params, auto_support, auto_scale, cloud, index, sample, spacing, run, release, r);
-    if (params.normal_weights && auto_support) choose_normal_weights(noise, auto_scale, r);
+    if (params.normal_weights && auto_support) choose_normal_weights(noise, r);
   }
   if (scales > 1) {
     ResolvedParams at = r;
