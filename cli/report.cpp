@@ -72,6 +72,7 @@ void RunReport::set_prepared(const Common& c, const Prepared& p) {
                     {"fit_residual", r.fit_residual},
                     {"fit_h", r.fit_h},
                     {"fit_core", r.fit_core},
+                    {"fit_whole_where_flat", r.fit_whole_where_flat},
                     {"normal_radius", r.normal_radius},
                     {"normal_bandwidth", r.normal_bandwidth}};
   doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};

@@ -31,6 +31,10 @@ constexpr double kNormalRadius = 3.0, kNormalRadiusPerSpacing = 3.0;
 constexpr double kMinNormalBandwidth = 10.0, kNormalBandwidthPerSpacing = 30.0, kMaxNormalBandwidth = 22.5;
 constexpr double kNormalFitWidening = 0.25, kWidenFitFrom = 0.25, kWidenFitOver = 0.25;
 constexpr double kNormalWeightsUpTo = 1.25;
+// With them, a grown S_K and its core are kFlatSet x larger within kFlatSetFull spacings of
+// kFlatSetPeak (the factor falling to 1 at kFlatSetNone from it), S_K fitted whole only where the
+// core's normals agree with q's (docs/fit.md, "A larger set where the normals agree").
+constexpr double kFlatSet = 1.5, kFlatSetPeak = 0.5, kFlatSetFull = 0.1, kFlatSetNone = 0.2;
 // With the automatic support and h, S_K is the kHeaviestSet x m heaviest (nearest) points for the
 // rule's m, which the LSP's h keeps at pass 1 (its ball of alpha_max / 11 holds fewer): the fit
 // weighs them with the h the rule chose, and pass 1 needs no far field (docs/fit.md, "The m
@@ -192,7 +196,10 @@ NormalWeightsRule normal_weights_for_noise(double noise_spacings) {
   if (!(x >= 0.0 && x <= kNormalWeightsUpTo)) return {};
   return {kNormalRadius + kNormalRadiusPerSpacing * x,
           std::clamp(kNormalBandwidthPerSpacing * x, kMinNormalBandwidth, kMaxNormalBandwidth),
-          1.0 + kNormalFitWidening * std::clamp((x - kWidenFitFrom) / kWidenFitOver, 0.0, 1.0)};
+          1.0 + kNormalFitWidening * std::clamp((x - kWidenFitFrom) / kWidenFitOver, 0.0, 1.0),
+          1.0 + (kFlatSet - 1.0) *
+                    std::clamp((kFlatSetNone - std::abs(x - kFlatSetPeak)) / (kFlatSetNone - kFlatSetFull),
+                               0.0, 1.0)};
 }
 
 namespace {
@@ -253,13 +260,19 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   return {noise_spacings, area_spacing};
 }
 
-// The fit's h widens with them where it is the rule's (choose_support sets it only then).
+// The fit's h widens with them where it is the rule's (choose_support sets it only then), and a grown
+// S_K grows again where they can tell a flat neighbourhood from a turning one.
 void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
   const NormalWeightsRule rule = normal_weights_for_noise(n.noise);
   if (!(n.spacing > 0.0) || !(rule.bandwidth_degrees > 0.0)) return;
   r.normal_radius = rule.radius_spacings * n.spacing;
   r.normal_bandwidth = rule.bandwidth_degrees;
   if (r.fit_h > 0.0) r.fit_h *= rule.fit_widening;
+  if (r.fit_core > 0 && rule.flat_set > 1.0) {
+    r.fit_whole_where_flat = true;
+    r.min_support = round_to_16(rule.flat_set * static_cast<double>(r.min_support));
+    r.fit_core = round_to_16(rule.flat_set * static_cast<double>(r.fit_core));
+  }
 }
 
 }  // namespace
@@ -285,6 +298,7 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
     ResolvedParams at = r;
     if (noise.reference_support > 0) at.min_support = noise.reference_support;
     at.fit_core = 0;  // the noise's level on one set
+    at.fit_whole_where_flat = false;
     r.fit_residual = residual_reference(cloud, index, sample, at, run, release);
   }
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.

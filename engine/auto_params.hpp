@@ -29,9 +29,11 @@ double set_growth_for_noise(double noise_spacings);
 // The normal weights the rule gives for a noise estimate of `noise_spacings`: the radius of the
 // points' normals in spacings (3 + 3x), the bandwidth in degrees (30 x within [10, 22.5]) and the
 // factor on the fit's h that goes with it (1 up to 0.25 spacings, rising to 1.25 at 0.5), up to
-// 1.25 spacings; none (zeros) above, and for a failed estimate.
+// 1.25 spacings; none (zeros) above, and for a failed estimate. `flat_set`: the factor on a grown
+// S_K and its core, whose whole is fitted first only where the normals agree (1.5 from 0.4 to 0.6
+// spacings, falling to 1 at 0.3 and 0.7).
 struct NormalWeightsRule {
-  double radius_spacings = 0.0, bandwidth_degrees = 0.0, fit_widening = 1.0;
+  double radius_spacings = 0.0, bandwidth_degrees = 0.0, fit_widening = 1.0, flat_set = 1.0;
 };
 NormalWeightsRule normal_weights_for_noise(double noise_spacings);
 

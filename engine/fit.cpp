@@ -57,6 +57,9 @@ constexpr double kResidualTolerance = 3.0;
 // A set grown past its core is kept where its residual variance is within that many standard
 // deviations of the reference: tighter than the scales' test, since the core is the safe choice.
 constexpr double kGrownSetTolerance = 1.0;
+// The mean normal factor of the core's points at or above which the surface counts as flat about
+// q, where alone the whole of a grown set is fitted first (FitScales::whole_where_flat).
+constexpr double kFlatCore = 0.9;
 constexpr int kNewtonSteps = 32;
 constexpr double kNewtonTolerance = 1e-14;  // in units of the set's spread
 // The fit is trusted where it has data: the projection must lie within the set's radius in the
@@ -384,24 +387,58 @@ double kth_smallest(std::span<const double> d2, std::size_t k, std::span<double>
                      scratch);
 }
 
-// The set's `core` nearest points to q (all within the core-th smallest distance, so that ties go
-// in together) in the set's order, with their entries of `fitted` (the weights the whole set was
-// fitted with) as their weights: their columns into `columns` (4 n doubles after n for the
-// distances) and their factors, where there are any, moved to the front of `factors`.
-FitSet nearest_points(const FitSet& set, std::size_t core, std::span<const double> fitted,
-                      std::span<double> factors, std::span<double> columns) {
-  const std::size_t n = set.alpha.size();
-  const std::span<double> d2 = columns.first(n);
-  for (std::size_t i = 0; i < n; ++i)
+// The squared distances of the set's points from q.
+void squared_distances(const FitSet& set, std::span<double> d2) {
+  for (std::size_t i = 0; i < set.alpha.size(); ++i)
     d2[i] = set.dx[i] * set.dx[i] + set.dy[i] * set.dy[i] + set.dz[i] * set.dz[i];
-  const std::span<double> x = columns.subspan(n, n), y = columns.subspan(2 * n, n),
-                          z = columns.subspan(3 * n, n), a = columns.subspan(4 * n, n);
-  const double beyond = kernels::just_above(kth_smallest(d2, core, a));  // d2 <= bar: d2 < beyond
+}
+
+// The bound below which the k nearest of the squared distances d2 lie, ties included (d2 <= the
+// k-th smallest: d2 < the bound). `scratch` holds as many entries as d2.
+double nearest_bound(std::span<const double> d2, std::size_t k, std::span<double> scratch) {
+  return kernels::just_above(kth_smallest(d2, k, scratch));
+}
+
+// The set's points with squared distances d2 below `beyond` (nearest_bound), in the set's order,
+// with their entries of `fitted` (the weights the whole set was fitted with) as their weights:
+// their columns into `columns` (4 n doubles) and their factors, where there are any, moved to the
+// front of `factors`.
+FitSet nearest_points(const FitSet& set, std::span<const double> d2, double beyond,
+                      std::span<const double> fitted, std::span<double> factors, std::span<double> columns) {
+  const std::size_t n = set.alpha.size();
+  const std::span<double> x = columns.first(n), y = columns.subspan(n, n), z = columns.subspan(2 * n, n),
+                          a = columns.subspan(3 * n, n);
   const kernels::KeptColumn with_factors[] = {
       {set.dx, x}, {set.dy, y}, {set.dz, z}, {fitted.first(n), a}, {factors.first(n), factors}};
   const std::span<const kernels::KeptColumn> kept(with_factors, factors.empty() ? 4 : 5);
-  const std::size_t k = kernels::keep_rows_in_range(d2, -kernels::kUnbounded, beyond, kept);
+  const std::size_t k = kernels::keep_rows_in_range(d2.first(n), -kernels::kUnbounded, beyond, kept);
   return {x.first(k), y.first(k), z.first(k), a.first(k)};
+}
+
+// The mean of the factors of the points with squared distances d2 below `beyond`: sums in 8 lanes
+// without branches, which the compiler vectorises (a branch on the distance mispredicts half the
+// time, and one running sum waits on each add).
+double mean_factor_within(std::span<const double> d2, double beyond, std::span<const double> factors) {
+  constexpr std::size_t kLanes = 8;
+  double sum[kLanes] = {}, count[kLanes] = {};
+  const std::size_t n = d2.size(), whole = n - n % kLanes;
+  for (std::size_t i = 0; i < whole; i += kLanes)
+    for (std::size_t j = 0; j < kLanes; ++j) {
+      const double inside = d2[i + j] < beyond ? 1.0 : 0.0;
+      sum[j] += inside * factors[i + j];
+      count[j] += inside;
+    }
+  for (std::size_t i = whole; i < n; ++i) {
+    const double inside = d2[i] < beyond ? 1.0 : 0.0;
+    sum[0] += inside * factors[i];
+    count[0] += inside;
+  }
+  double total = 0.0, inside = 0.0;
+  for (std::size_t j = 0; j < kLanes; ++j) {
+    total += sum[j];
+    inside += count[j];
+  }
+  return inside > 0.0 ? total / inside : 0.0;
 }
 
 }  // namespace
@@ -415,7 +452,7 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   };
   const std::size_t n = set.alpha.size();
   const bool grown = scales.core > 0 && scales.core < n;
-  weights.resize((grown ? 7 : 2) * n);
+  weights.resize((grown ? 7 : 2) * n);  // factors, weights, then the core's distances and columns
   const std::span<double> factors(weights.data(), n), scaled(weights.data() + n, n);
   // The nearest point is in the core too: its distance scales the weights at every h.
   const kernels::Nearest nearest = kernels::nearest_entry(set.dx, set.dy, set.dz, kOrigin);
@@ -424,19 +461,41 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
                                                  : std::span<const double>();
   const double top_h = scales.reweigh ? scales.h : 0.0;
   const FitSet top_set = weighed(set, top_h, nearest.d2, by_normals, scaled);
-  SurfaceProjection top = project_onto_quadric(top_set, q, dir, mean_point);
   FitSet chosen_set = set;
   std::span<const double> chosen_factors = by_normals;
-  if (grown) {
+  SurfaceProjection top;
+  if (!grown) {
+    top = project_onto_quadric(top_set, q, dir, mean_point);
+  } else if (!scales.whole_where_flat || by_normals.empty()) {
     // The set beyond its core is kept only where the surface is a quadric over all of it.
+    top = project_onto_quadric(top_set, q, dir, mean_point);
     if (fits_within(top, kGrownSetTolerance)) return top;
     // The core's fit has the whole set's weights: those at h are scaled by the distance to the
     // nearest point, which is in the core, and the factors are the points' own. The smaller scales
     // weigh the core afresh (its weights are not read then).
-    chosen_set =
-        nearest_points(set, scales.core, top_set.alpha, by_normals.empty() ? std::span<double>() : factors,
-                       std::span<double>(weights.data() + 2 * n, 5 * n));
+    const std::span<double> d2(weights.data() + 2 * n, n), columns(weights.data() + 3 * n, 4 * n);
+    squared_distances(set, d2);
+    chosen_set = nearest_points(set, d2, nearest_bound(d2, scales.core, columns.first(n)), top_set.alpha,
+                                by_normals.empty() ? std::span<double>() : factors, columns);
     if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
+    top = project_onto_quadric(chosen_set, q, dir, mean_point);
+  } else {
+    // Only where the core's points keep most of their weight under the normal weights (the surface
+    // is flat about q) is the whole set fitted first, and kept where the surface is a quadric over
+    // it; elsewhere the choice starts at the core.
+    const std::span<double> d2(weights.data() + 2 * n, n), columns(weights.data() + 3 * n, 4 * n);
+    squared_distances(set, d2);
+    // The core's extent as a surface's count of points gives it (a function of the set), which
+    // spares a selection where the whole set's fit is kept.
+    const double largest = *std::max_element(d2.begin(), d2.end());
+    const double core_extent = largest * static_cast<double>(scales.core) / static_cast<double>(n);
+    if (mean_factor_within(d2, core_extent, factors) >= kFlatCore) {
+      top = project_onto_quadric(top_set, q, dir, mean_point);
+      if (fits_within(top, kGrownSetTolerance)) return top;
+    }
+    chosen_set = nearest_points(set, d2, nearest_bound(d2, scales.core, columns.first(n)), top_set.alpha,
+                                factors, columns);
+    chosen_factors = factors.first(chosen_set.alpha.size());
     top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
   if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_within(top, kResidualTolerance))

@@ -54,6 +54,10 @@ struct FitScales {
   // close to the reference's (a standard deviation); elsewhere the choice is made on the set's core
   // nearest points.
   std::size_t core = 0;
+  // With a core and the normal weights: the whole set is fitted first only where the core's points
+  // keep, on average, most of their weight under the normal weights (the surface is flat about q);
+  // elsewhere the choice starts at the core (docs/fit.md, "A larger set where the normals agree").
+  bool whole_where_flat = false;
   // The normal weights (none where `normals` is empty or the set has no positions): each point's
   // weight times exp(-((1 - |n_i . n_q|) / (1 - cos bandwidth))^2) (kernels::normal_factors),
   // n_i its normal, n_q the normal of the set's point nearest to q.

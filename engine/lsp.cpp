@@ -65,6 +65,7 @@ void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, con
   if (prm.fit == Fit::mean) return;
   FitScales scales{prm.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.fit_residual};
   scales.core = prm.fit_core;
+  scales.whole_where_flat = prm.fit_whole_where_flat;
   if (prm.fit_h > 0.0 && prm.fit_h != prm.h) {
     scales.h = prm.fit_h;
     scales.reweigh = true;

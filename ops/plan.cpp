@@ -78,6 +78,7 @@ nlohmann::ordered_json params_json(const ResolvedParams& p) {
           {"fit_residual", p.fit_residual},
           {"fit_h", p.fit_h},
           {"fit_core", p.fit_core},
+          {"fit_whole_where_flat", p.fit_whole_where_flat},
           {"auto_scale", p.auto_scale},
           {"normal_radius", p.normal_radius},
           {"normal_bandwidth", p.normal_bandwidth}};
@@ -96,6 +97,7 @@ ResolvedParams params_from(const nlohmann::json& j) {
   p.fit_residual = j.at("fit_residual").get<double>();
   p.fit_h = j.at("fit_h").get<double>();
   p.fit_core = j.at("fit_core").get<std::size_t>();
+  p.fit_whole_where_flat = j.at("fit_whole_where_flat").get<bool>();
   p.auto_scale = j.at("auto_scale").get<bool>();
   p.normal_radius = j.at("normal_radius").get<double>();
   p.normal_bandwidth = j.at("normal_bandwidth").get<double>();

@@ -77,6 +77,10 @@ struct ResolvedParams {
   // the fit of all of S_K has residuals the noise does not explain (docs/fit.md, "A grown set and
   // its core"). The automatic defaults set it below the largest support.
   std::size_t fit_core = 0;
+  // With a core and the normal weights: all of S_K is fitted first only where the core's normals
+  // agree with the query's, the core elsewhere (docs/fit.md, "A larger set where the normals
+  // agree"). The automatic defaults set it about 0.5 spacings of noise, with S_K and its core larger.
+  bool fit_whole_where_flat = false;
   bool auto_scale = false;
   // The quadric's normal weights (engine/fit.hpp): each point of S_K weighs as much less as its
   // normal, within normal_radius, turns from the query's, on the scale normal_bandwidth (degrees).

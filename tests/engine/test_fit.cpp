@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -22,13 +23,14 @@ namespace {
 // A working set as the evaluations hand it over: offsets from q and weights.
 struct Set {
   std::vector<double> dx, dy, dz, alpha;
+  std::vector<std::uint32_t> at;  // the points' positions among the normals, where there are any
   void add(const Vec3& p, const Vec3& q, double a) {
     dx.push_back(p.x() - q.x());
     dy.push_back(p.y() - q.y());
     dz.push_back(p.z() - q.z());
     alpha.push_back(a);
   }
-  FitSet view() const { return {dx, dy, dz, alpha}; }
+  FitSet view() const { return {dx, dy, dz, alpha, at}; }
 };
 
 // z = 0.3 x^2 - 0.2 x y + 0.5 y^2 + 0.02 in a frame `pose` maps to the world. Sampled on a grid
@@ -268,6 +270,7 @@ Set nearest_of(const Set& s, std::size_t core) {
       out.dy.push_back(s.dy[i]);
       out.dz.push_back(s.dz[i]);
       out.alpha.push_back(s.alpha[i]);
+      if (!s.at.empty()) out.at.push_back(s.at[i]);
     }
   return out;
 }
@@ -313,6 +316,52 @@ TEST_CASE("per-point scale: a grown set that fails falls back to its core neares
       CHECK(fallback.point.allFinite());
       if (&set == &noisy)
         CHECK(!(fallback.point == per_point(set, q, scales).point));  // the core's, not the set's
+    }
+}
+
+TEST_CASE("per-point scale: the whole grown set first only where the core's normals agree with q's") {
+  // A noisy plane whose points' normals are the plane's (flat), or turned by 40 degrees where
+  // x > 0.2 (a crease near q, as the normals see it).
+  const double h = 0.5;
+  const Vec3 q(0.0, 0.0, 0.01);
+  Set set = noisy_patch([](double, double) { return 0.0; }, q, h, 0.01, 7);
+  const std::size_t n = set.alpha.size();
+  for (std::size_t i = 0; i < n; ++i) set.at.push_back(static_cast<std::uint32_t>(i));
+  const auto normals_of = [&](double turn_degrees) {
+    std::vector<float> x(n), y(n), z(n);
+    const double a = turn_degrees * std::acos(-1.0) / 180.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool turned = set.dx[i] + q.x() > 0.2;
+      x[i] = static_cast<float>(turned ? std::sin(a) : 0.0);
+      z[i] = static_cast<float>(turned ? std::cos(a) : 1.0);
+    }
+    return std::array<std::vector<float>, 3>{x, y, z};
+  };
+  for (const double reference : {1e-12, 1.0})  // every fit fails, or passes, the residual tests
+    for (const double turn : {0.0, 40.0}) {
+      CAPTURE(reference);
+      CAPTURE(turn);
+      const auto columns = normals_of(turn);
+      FitScales scales{3, h, reference};
+      scales.reweigh = true;
+      scales.core = 200;
+      scales.normals = {columns[0], columns[1], columns[2], 0.1};
+      scales.bandwidth_degrees = 15.0;
+      const SurfaceProjection whole_first = per_point(set, q, scales);
+      scales.whole_where_flat = true;
+      const SurfaceProjection where_flat = per_point(set, q, scales);
+      // The core's choice, as the core alone would make it.
+      scales.whole_where_flat = false;
+      scales.core = 0;
+      const SurfaceProjection fallback = per_point(nearest_of(set, 200), q, scales);
+      // Flat, or a fit that fails anyway: as without the test. Turning: the core's choice, where
+      // the whole set's fit would have passed.
+      const SurfaceProjection& expected = turn == 0.0 || reference < 1.0 ? whole_first : fallback;
+      CHECK(where_flat.surface == FittedSurface::quadric);
+      CHECK(where_flat.point == expected.point);
+      CHECK(where_flat.normal == expected.normal);
+      CHECK(where_flat.t == expected.t);
+      if (turn > 0.0 && reference == 1.0) CHECK(!(where_flat.point == whole_first.point));
     }
 }
 
@@ -375,6 +424,16 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(normal_weights_for_noise(1.3).bandwidth_degrees == 0.0);
   CHECK(normal_weights_for_noise(1.3).radius_spacings == 0.0);
   CHECK(normal_weights_for_noise(1.3).fit_widening == 1.0);
+  // The flat set: 1.5 x from 0.4 to 0.6 spacings, falling to 1 at 0.3 and 0.7.
+  CHECK(normal_weights_for_noise(0.25).flat_set == 1.0);
+  CHECK(normal_weights_for_noise(0.3).flat_set == doctest::Approx(1.0));
+  CHECK(normal_weights_for_noise(0.35).flat_set == doctest::Approx(1.25));
+  CHECK(normal_weights_for_noise(0.4).flat_set == doctest::Approx(1.5));
+  CHECK(normal_weights_for_noise(0.5).flat_set == 1.5);
+  CHECK(normal_weights_for_noise(0.65).flat_set == doctest::Approx(1.25));
+  CHECK(normal_weights_for_noise(0.7).flat_set == doctest::Approx(1.0));
+  CHECK(normal_weights_for_noise(1.0).flat_set == 1.0);
+  CHECK(normal_weights_for_noise(1.3).flat_set == 1.0);
   CHECK(normal_weights_for_noise(std::nan("")).bandwidth_degrees == 0.0);
   std::size_t previous = 0;
   for (const double sigma : {0.0005, 0.002, 0.008}) {
@@ -402,6 +461,9 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const double grown_over_core = static_cast<double>(r.min_support) / static_cast<double>(r.fit_core);
     CHECK(grown_over_core >= 1.5);
     CHECK(grown_over_core <= 2.5);
+    // About 0.5 spacings (here at 0.39) S_K and its core are larger, S_K fitted whole only where
+    // flat.
+    CHECK(r.fit_whole_where_flat == (sigma > 0.005));
     previous = r.min_support;
     // The same scan in other units resolves to the same support and h in those units.
     Cloud scaled = c;
@@ -413,6 +475,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     const auto s = resolve(Params{}, scaled.view(), build_index(scaled.view(), RunOptions{}), RunOptions{});
     CHECK(s.min_support == r.min_support);
     CHECK(s.fit_core == r.fit_core);
+    CHECK(s.fit_whole_where_flat == r.fit_whole_where_flat);
     CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
   }
   CHECK(previous > 32);
@@ -428,6 +491,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.min_support == static_cast<std::size_t>(16.0 * std::round(1.1 * 512.0 * widening / 16.0)));
     CHECK(r.min_support > 672);
     CHECK(r.fit_core == 0);  // the grown set is below the largest support only
+    CHECK(!r.fit_whole_where_flat);
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
   // Explicit choices win.
@@ -438,6 +502,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   const auto r = resolve(given, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
   CHECK(r.min_support == 20);
   CHECK(r.fit_core == 0);
+  CHECK(!r.fit_whole_where_flat);
   CHECK(r.h == 0.05);
 }
 
