@@ -441,6 +441,15 @@ double mean_factor_within(std::span<const double> d2, double beyond, std::span<c
   return inside > 0.0 ? total / inside : 0.0;
 }
 
+// Whether the core's points keep, on average, kFlatCore of their weight under the normal weights
+// (`factors`). The core's extent is the one a surface's count of points gives it, a function of
+// the set that spares a selection where the whole set's fit is kept.
+bool flat_core(std::span<const double> d2, std::size_t core, std::span<const double> factors) {
+  const double largest = *std::max_element(d2.begin(), d2.end());
+  const double extent = largest * static_cast<double>(core) / static_cast<double>(d2.size());
+  return mean_factor_within(d2, extent, factors) >= kFlatCore;
+}
+
 }  // namespace
 
 SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, const Vec3* dir,
@@ -466,36 +475,22 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
   SurfaceProjection top;
   if (!grown) {
     top = project_onto_quadric(top_set, q, dir, mean_point);
-  } else if (!scales.whole_where_flat || by_normals.empty()) {
-    // The set beyond its core is kept only where the surface is a quadric over all of it.
-    top = project_onto_quadric(top_set, q, dir, mean_point);
-    if (fits_within(top, kGrownSetTolerance)) return top;
-    // The core's fit has the whole set's weights: those at h are scaled by the distance to the
-    // nearest point, which is in the core, and the factors are the points' own. The smaller scales
-    // weigh the core afresh (its weights are not read then).
-    const std::span<double> d2(weights.data() + 2 * n, n), columns(weights.data() + 3 * n, 4 * n);
-    squared_distances(set, d2);
-    chosen_set = nearest_points(set, d2, nearest_bound(d2, scales.core, columns.first(n)), top_set.alpha,
-                                by_normals.empty() ? std::span<double>() : factors, columns);
-    if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
-    top = project_onto_quadric(chosen_set, q, dir, mean_point);
   } else {
-    // Only where the core's points keep most of their weight under the normal weights (the surface
-    // is flat about q) is the whole set fitted first, and kept where the surface is a quadric over
-    // it; elsewhere the choice starts at the core.
+    // The set beyond its core is kept only where the surface is a quadric over all of it, and with
+    // `whole_where_flat` tried only where the core's points keep most of their weight under the
+    // normal weights (the surface is flat about q); elsewhere the choice starts at the core.
     const std::span<double> d2(weights.data() + 2 * n, n), columns(weights.data() + 3 * n, 4 * n);
     squared_distances(set, d2);
-    // The core's extent as a surface's count of points gives it (a function of the set), which
-    // spares a selection where the whole set's fit is kept.
-    const double largest = *std::max_element(d2.begin(), d2.end());
-    const double core_extent = largest * static_cast<double>(scales.core) / static_cast<double>(n);
-    if (mean_factor_within(d2, core_extent, factors) >= kFlatCore) {
+    if (!scales.whole_where_flat || by_normals.empty() || flat_core(d2, scales.core, factors)) {
       top = project_onto_quadric(top_set, q, dir, mean_point);
       if (fits_within(top, kGrownSetTolerance)) return top;
     }
+    // The core's fit has the whole set's weights: those at h are scaled by the distance to the
+    // nearest point, which is in the core, and the factors are the points' own. The smaller scales
+    // weigh the core afresh (its weights are not read then).
     chosen_set = nearest_points(set, d2, nearest_bound(d2, scales.core, columns.first(n)), top_set.alpha,
-                                factors, columns);
-    chosen_factors = factors.first(chosen_set.alpha.size());
+                                by_normals.empty() ? std::span<double>() : factors, columns);
+    if (!by_normals.empty()) chosen_factors = factors.first(chosen_set.alpha.size());
     top = project_onto_quadric(chosen_set, q, dir, mean_point);
   }
   if (scales.count <= 1 || top.surface != FittedSurface::quadric || fits_within(top, kResidualTolerance))

@@ -775,8 +775,8 @@ TEST_CASE(
     "clouds") {
   const auto clouds = adversarial_clouds(3000, 31, 400, 9);
   std::size_t total = 0, mismatches = 0, quadric = 0, rescaled = 0, reweighted = 0, weighted_total = 0,
-              widened_total = 0, widened_moved = 0, grown_total = 0, grown_moved = 0, turning_total = 0,
-              turning_moved = 0;
+              widened_total = 0, widened_moved = 0, grown_total = 0, grown_moved = 0, flat_total = 0,
+              flat_moved = 0;
   for (const Cloud* c : {&clouds[0], &clouds[1], &clouds[2], &clouds[3]}) {
     Cloud q = every_kth(*c, 11);
     q.push_point(c->x[0], c->y[0], c->z[0] + 0.05);  // off the cloud
@@ -833,11 +833,11 @@ TEST_CASE(
           const auto g = project_queries(c->view(), q.view(), grown, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) grown_moved += g[i].point != f[i].point;
           // The grown set fitted whole first only where its core's normals agree with q's.
-          ResolvedParams turning = grown;
-          turning.fit_whole_where_flat = true;
-          compare_both(turning, turning_total);
-          const auto t = project_queries(c->view(), q.view(), turning, std::nullopt, RunOptions{});
-          for (std::size_t i = 0; i < r.size(); ++i) turning_moved += t[i].point != g[i].point;
+          ResolvedParams flat_first = grown;
+          flat_first.fit_whole_where_flat = true;
+          compare_both(flat_first, flat_total);
+          const auto t = project_queries(c->view(), q.view(), flat_first, std::nullopt, RunOptions{});
+          for (std::size_t i = 0; i < r.size(); ++i) flat_moved += t[i].point != g[i].point;
         }
       }
   }
@@ -845,13 +845,13 @@ TEST_CASE(
                 << " LSP results on a quadric, " << rescaled << " on a smaller scale, " << reweighted
                 << " moved by normal weights, " << widened_total << " with the fit's h widened, "
                 << widened_moved << " moved by it, " << grown_total << " with a grown set, " << grown_moved
-                << " moved by it, " << turning_total << " with the whole set only where flat, "
-                << turning_moved << " moved by it");
+                << " moved by it, " << flat_total << " with the whole set only where flat, " << flat_moved
+                << " moved by it");
   CHECK(quadric > total / 8);
   CHECK(rescaled > quadric / 8);
   CHECK(reweighted > quadric / 8);
   CHECK(widened_moved > quadric / 8);
   CHECK(grown_moved > quadric / 8);
-  CHECK(turning_moved > quadric / 20);  // to the core where the whole set's fit passed
+  CHECK(flat_moved > quadric / 20);  // to the core where the whole set's fit passed
   CHECK(mismatches == 0);
 }
