@@ -480,11 +480,13 @@ SurfaceProjection project_per_point_scale(const FitSet& set, const Vec3& q, cons
     // `whole_where_flat` tried only where the core's points keep most of their weight under the
     // normal weights (the surface is flat about q); elsewhere the choice starts at the core.
     const std::span<double> d2(weights.data() + 2 * n, n), columns(weights.data() + 3 * n, 4 * n);
-    squared_distances(set, d2);
-    if (!scales.whole_where_flat || by_normals.empty() || flat_core(d2, scales.core, factors)) {
+    const bool test_flat = scales.whole_where_flat && !by_normals.empty();
+    if (test_flat) squared_distances(set, d2);
+    if (!test_flat || flat_core(d2, scales.core, factors)) {
       top = project_onto_quadric(top_set, q, dir, mean_point);
       if (fits_within(top, kGrownSetTolerance)) return top;
     }
+    if (!test_flat) squared_distances(set, d2);  // only where the whole set's fit did not pass
     // The core's fit has the whole set's weights: those at h are scaled by the distance to the
     // nearest point, which is in the core, and the factors are the points' own. The smaller scales
     // weigh the core afresh (its weights are not read then).
