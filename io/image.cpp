@@ -20,6 +20,9 @@ constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 26;  // 8192 x 8192
 constexpr std::uint64_t kMaxSide = std::uint64_t{1} << 20;
 constexpr std::uint64_t kMaxPgmHeader = 1 << 16;  // bytes before the pixels, comments included
 constexpr std::uint64_t kMaxPngBytes = std::uint64_t{256} << 20;
+// What libpng may allocate for one chunk it keeps: the palette and transparency take 768 and 256
+// bytes; every larger chunk the reader keeps is image data, which libpng streams.
+constexpr png_alloc_size_t kMaxPngChunkBytes = 1 << 20;
 // Deflate cannot expand a byte into more than 1032 (its longest match, 258 bytes, coded in 2 bits);
 // an image that claims more raw bytes than that of the file's size is a lie told before any
 // pixel arrives.
@@ -187,6 +190,13 @@ GreyImage read_png(const std::string& path) {
     s->pos += n;
   });
   png_set_user_limits(png, 1 << 20, 1 << 20);
+  // Ancillary chunks (text, ICC profiles, ...) are not used: skipped unread, and whatever libpng
+  // still allocates for one chunk bounded, so a chunk that claims gigabytes costs none.
+  png_set_keep_unknown_chunks(png, PNG_HANDLE_CHUNK_NEVER, nullptr, 0);
+  static constexpr png_byte kSkipped[] = "tEXt\0zTXt\0iTXt\0iCCP\0sPLT\0eXIf";
+  png_set_keep_unknown_chunks(png, PNG_HANDLE_CHUNK_NEVER, kSkipped, 6);
+  png_set_chunk_cache_max(png, 64);
+  png_set_chunk_malloc_max(png, kMaxPngChunkBytes);
   png_read_info(png, info);
   const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
   if (w == 0 || h == 0 || w > kMaxSide || h > kMaxSide || std::uint64_t{w} * h > kMaxPixels) {

@@ -4,6 +4,7 @@
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
 #include "io/laz.hpp"
+#include "io/laz_codec.hpp"
 
 #include <algorithm>
 #include <array>
@@ -112,6 +113,14 @@ void put(std::vector<std::uint8_t>& b, std::size_t at, T v) {
 
 std::string byte_pos(std::uint64_t at) {
   return "byte " + std::to_string(at);
+}
+
+// Where the VLRs of a header (checked by the reader, or made by las_layout) end.
+std::size_t end_of_vlrs(const std::vector<std::uint8_t>& h) {
+  std::size_t at = get<std::uint16_t>(h, kHeaderSize);
+  for (std::uint32_t i = 0, n = get<std::uint32_t>(h, kVlrCount); i < n; ++i)
+    at += kVlrHeader + get<std::uint16_t>(h, at + 20);
+  return at;
 }
 
 // Points a LAZ chunk may claim per byte of its data: real scans take some bytes a point, only
@@ -355,6 +364,8 @@ class LasSource final : public ChunkSource {
     std::size_t decoded_at = 0;       // bytes of `decoded` handed out
     std::uint64_t left_in_chunk = 0;  // of the chunk `reader` decodes
     std::optional<laz::ChunkReader> reader;
+    std::size_t reader_chunk = 0;         // the chunk `reader` decodes
+    std::vector<std::uint64_t> chunk_at;  // each chunk's offset in the file
   };
   static constexpr std::size_t kLazBatchBytes = std::size_t{64} << 20;
 
@@ -404,6 +415,7 @@ class LasSource final : public ChunkSource {
         throw InputError(file, byte_pos(point_offset),
                          "LAZ chunk " + std::to_string(c) + " claims " + std::to_string(ch.points) +
                              " points in " + std::to_string(ch.bytes) + " bytes");
+      z.chunk_at.push_back(point_offset + 8 + bytes);
       points += ch.points;
       bytes += ch.bytes;
     }
@@ -455,7 +467,12 @@ class LasSource final : public ChunkSource {
                            std::to_string(table - data_start) + " bytes");
     std::vector<std::uint8_t> coded(static_cast<std::size_t>(tail_at - table - 8));
     file_at.read(table + 8, coded.data(), coded.size(), "the LAZ chunk table");
-    auto chunks = laz::decode_chunk_table(coded.data(), coded.size(), count, variable);
+    std::vector<laz::Chunk> chunks;
+    try {
+      chunks = laz::decode_chunk_table(coded.data(), coded.size(), count, variable);
+    } catch (const laz::CorruptStream& e) {
+      throw InputError(file, byte_pos(table + 8), std::string("the LAZ chunk table is damaged: ") + e.what());
+    }
     std::uint64_t bytes = 0;
     for (const auto& c : chunks) bytes += c.bytes;
     if (bytes > table - data_start)
@@ -477,7 +494,7 @@ class LasSource final : public ChunkSource {
         z.decoded_at += take * rec;
       } else if (z.left_in_chunk > 0) {
         take = static_cast<std::size_t>(std::min<std::uint64_t>(n, z.left_in_chunk));
-        z.reader->read(take, out);
+        decoding_chunk(z.reader_chunk, [&] { z.reader->read(take, out); });
         z.left_in_chunk -= take;
       } else {
         decode_laz_chunks();
@@ -497,7 +514,7 @@ class LasSource final : public ChunkSource {
       throw InputError(in_.path(), "", "the LAZ chunks end before the header's point count");
     const laz::Chunk& first = z.chunks[z.next_chunk];
     if (first.points * rec > kLazBatchBytes) {
-      ++z.next_chunk;
+      z.reader_chunk = z.next_chunk++;
       z.reader.emplace(z.vlr, read_chunk_bytes(first));
       z.left_in_chunk = first.points;
       return;
@@ -516,8 +533,22 @@ class LasSource final : public ChunkSource {
     const std::size_t first_chunk = z.next_chunk - bytes.size();
     tbb::parallel_for(std::size_t{0}, bytes.size(), [&](std::size_t i) {
       const auto points = static_cast<std::size_t>(z.chunks[first_chunk + i].points);
-      laz::ChunkReader(z.vlr, std::move(bytes[i])).read(points, z.decoded.data() + starts[i]);
+      decoding_chunk(first_chunk + i, [&] {
+        laz::ChunkReader(z.vlr, std::move(bytes[i])).read(points, z.decoded.data() + starts[i]);
+      });
     });
+  }
+
+  // Runs `decode` on chunk c, a damaged chunk refused with the file, the chunk and its offset.
+  template <class F>
+  void decoding_chunk(std::size_t c, F&& decode) const {
+    try {
+      decode();
+    } catch (const laz::CorruptStream& e) {
+      throw InputError(in_.path(), byte_pos(laz_->chunk_at[c]),
+                       "LAZ chunk " + std::to_string(c) + " of " + std::to_string(laz_->chunks.size()) +
+                           " is damaged: " + e.what());
+    }
   }
 
   std::vector<std::uint8_t> read_chunk_bytes(const laz::Chunk& c) {
@@ -711,7 +742,8 @@ class LasSink final : public ChunkSink {
     vlr.insert(vlr.end(), payload.begin(), payload.end());
     auto& h = layout_.head;
     const std::uint64_t old_end = point_end_of_template_();
-    h.insert(h.end(), vlr.begin(), vlr.end());
+    // After the last VLR: bytes a writer left between the VLRs and the points stay after it.
+    h.insert(h.begin() + static_cast<std::ptrdiff_t>(end_of_vlrs(h)), vlr.begin(), vlr.end());
     put<std::uint32_t>(h, kVlrCount, get<std::uint32_t>(h, kVlrCount) + 1);
     put<std::uint32_t>(h, kPointOffset, static_cast<std::uint32_t>(h.size()));
     h[kFormat] = static_cast<std::uint8_t>(format | 0x80);

@@ -297,6 +297,11 @@ constexpr KnownItem kKnownItems[] = {{kPoint10, 20, 2, kPointwise},    {kGpsTime
 
 }  // namespace
 
+std::string too_short(std::size_t bytes, std::size_t needed) {
+  return "its " + std::to_string(bytes) + " bytes are fewer than the " + std::to_string(needed) +
+         " its head takes (the first record, raw, and in layered chunks the point and layer counts)";
+}
+
 std::size_t record_bytes_of(const Vlr& vlr) {
   std::size_t n = 0;
   for (const Item& it : vlr.items) n += it.size;
@@ -390,8 +395,8 @@ class PointwiseDecoding final : public ChunkDecoding {
   void read(std::size_t count, std::uint8_t* records) override {
     if (count == 0) return;
     if (!decoder_) {
-      std::memset(records, 0, record_bytes_);
-      const std::size_t raw = std::min(record_bytes_, bytes_.size());
+      if (bytes_.size() < record_bytes_) throw CorruptStream(too_short(bytes_.size(), record_bytes_));
+      const std::size_t raw = record_bytes_;
       std::memcpy(records, bytes_.data(), raw);
       std::size_t at = 0;
       for (const Item& it : vlr_->items) {

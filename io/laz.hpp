@@ -44,6 +44,9 @@ struct Vlr {
 // The bytes of a record its items hold.
 std::size_t record_bytes_of(const Vlr& vlr);
 
+// The reason a chunk of `bytes` bytes is refused where its head alone takes `needed`.
+std::string too_short(std::size_t bytes, std::size_t needed);
+
 // The VLR LASzip writes for LAS point format `format` (0-10) with `extra` bytes after its fields,
 // in chunks of `chunk_size` points.
 Vlr vlr_for(std::uint8_t format, std::size_t extra, std::uint32_t chunk_size);
@@ -63,6 +66,8 @@ class ChunkDecoding;
 class ChunkEncoding;
 
 // One chunk's records decoded in order, a few at a time (the records' bytes: the items in order).
+// A chunk shorter than its head, layer byte counts past its end or damaged coded data throw
+// CorruptStream (laz_codec.hpp).
 class ChunkReader {
  public:
   // The chunk's bytes (kept: they are read as decoding goes on).

@@ -69,6 +69,8 @@ void SymbolModel::update() {
 
 Decoder::Decoder(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {
   for (int i = 0; i < 4; ++i) value_ = (value_ << 8) | next_byte();
+  // An encoder's code value lies below base + length = 2^32 - 1: the one state it cannot write.
+  if (value_ >= length_) throw CorruptStream("the coder's initial state is impossible");
 }
 
 void Decoder::renormalize() {
@@ -97,6 +99,9 @@ std::uint32_t Decoder::symbol(SymbolModel& m) {
   if (!m.table.empty()) {  // the table narrows the search, a bisection finishes it
     const std::uint32_t dv = value_ / (length_ >>= kSymbolShift);
     const std::uint32_t t = dv >> m.table_shift;
+    // value < length makes dv < 2^15 + 2^15 / (length >> 15) and so t + 1 < the table's size; the
+    // check costs a compare and keeps a broken invariant from reading out of bounds.
+    if (t + 1 >= m.table.size()) throw CorruptStream("the coder's state lies outside its model");
     sym = m.table[t];
     std::uint32_t n = m.table[t + 1] + 1;
     while (n > sym + 1) {
@@ -137,6 +142,7 @@ std::uint32_t Decoder::raw_bits(std::uint32_t bits) {
     return (raw_bits(bits - 16) << 16) | low;
   }
   const std::uint32_t sym = value_ / (length_ >>= bits);
+  if (sym >> bits) throw CorruptStream("a raw value lies outside its bits");  // never encoded
   value_ -= length_ * sym;
   if (length_ < kMinLength) renormalize();
   return sym;
@@ -233,6 +239,8 @@ void Encoder::bit(BitModel& m, std::uint32_t bit) {
 }
 
 void Encoder::symbol(SymbolModel& m, std::uint32_t sym) {
+  if (sym > m.last)
+    throw std::logic_error("LAZ encoder: symbol " + std::to_string(sym) + " outside its model");
   if (sym == m.last) {
     const std::uint32_t x = m.distribution[sym] * (length_ >> kSymbolShift);
     add(x);

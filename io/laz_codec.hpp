@@ -1,16 +1,28 @@
 // LASzip's entropy coding: the adaptive arithmetic (range) coder, its bit and symbol models, and
 // the integer "corrector" coding the point items are built on, both ways. Written from the
 // LAZ format's description (an adaptive multi-symbol range coder after Said's FastAC, 32-bit
-// state, model tables rebuilt at growing intervals). A decoder reads from a byte range and never
-// past it (bytes past the end read as zero), so a truncated or hostile chunk decodes to garbage
-// values at worst, never out of bounds.
+// state, model tables rebuilt at growing intervals).
+//
+// A decoder stays in bounds by construction: it holds value < length, which a valid stream always
+// does and which every step keeps (each symbol's interval [x, y) holds value, renormalising shifts
+// both alike), so it checks that once, where the state is loaded, and every index it derives from
+// the state then lies inside its model. A stream that breaks it, or that asks for more than a few
+// bytes past its end (an encoder writes what its decoder reads), throws CorruptStream.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace lsproj::io::laz {
+
+// Damaged coded data; the reader adds the file and the chunk.
+class CorruptStream : public std::runtime_error {
+ public:
+  explicit CorruptStream(const std::string& what) : std::runtime_error(what) {}
+};
 
 // A binary model: the probability of a 0, re-estimated from the counts at growing intervals.
 struct BitModel {
@@ -42,7 +54,13 @@ class Decoder {
   std::size_t position() const { return at_; }
 
  private:
-  std::uint8_t next_byte() { return at_ < size_ ? data_[at_++] : (++at_, std::uint8_t{0}); }
+  // Past the end, zeros, as many as the initial load takes (a layer with no bytes is read so).
+  static constexpr std::size_t kPastEnd = 4;
+  std::uint8_t next_byte() {
+    if (at_ < size_) return data_[at_++];
+    if (++at_ > size_ + kPastEnd) throw CorruptStream("the coded data runs past its end");
+    return 0;
+  }
   void renormalize();
   const std::uint8_t* data_;
   std::size_t size_, at_ = 0;

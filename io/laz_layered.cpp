@@ -531,34 +531,32 @@ class LayeredDecoding final : public ChunkDecoding {
   }
 
  private:
-  // The raw first record, the point count, every layer's byte count, then the layers. Counts that
-  // run past the chunk leave the layers past its end empty (decoding them gives zeros).
+  // The raw first record, the point count, every layer's byte count, then the layers; a chunk too
+  // short for its head, or whose layers run past its end, is damaged.
   void start(std::uint8_t* first) {
-    std::memset(first, 0, record_bytes_);
-    const std::size_t raw = std::min(record_bytes_, bytes_.size());
-    std::memcpy(first, bytes_.data(), raw);
+    std::size_t layers = 0;
+    for (const auto& item : items_) layers += item->layers();
+    const std::size_t head = record_bytes_ + 4 + 4 * layers;
+    if (bytes_.size() < head) throw CorruptStream(too_short(bytes_.size(), head));
+    std::memcpy(first, bytes_.data(), record_bytes_);
     std::size_t at = 0;
     for (std::size_t i = 0; i < items_.size(); ++i) {
       items_[i]->begin(first + at, context_);
       at += vlr_->items[i].size;
     }
-    std::size_t pos = raw + 4;  // the point count: the chunk table's is used
-    std::vector<std::vector<std::uint64_t>> sizes(items_.size());
-    for (std::size_t i = 0; i < items_.size(); ++i) {
-      for (std::size_t l = 0; l < items_[i]->layers(); ++l, pos += 4)
-        sizes[i].push_back(pos + 4 <= bytes_.size() ? load_le<std::uint32_t>(bytes_.data() + pos) : 0);
-    }
-    std::uint64_t data = pos;
+    std::size_t pos = record_bytes_ + 4;  // the point count: the chunk table's is used
+    std::uint64_t data = head;
     for (std::size_t i = 0; i < items_.size(); ++i) {
       in_[i].resize(items_[i]->layers());
-      for (std::size_t l = 0; l < sizes[i].size(); ++l) {
-        const std::uint64_t n = sizes[i][l];
+      for (std::size_t l = 0; l < in_[i].size(); ++l, pos += 4) {
+        const std::uint64_t n = load_le<std::uint32_t>(bytes_.data() + pos);
+        if (n > bytes_.size() - data)
+          throw CorruptStream("layer " + std::to_string(l) + " of item " + std::to_string(i) + "'s " +
+                              std::to_string(n) + " bytes run past the chunk's " +
+                              std::to_string(bytes_.size()) + " bytes");
         // POINT14's x y layer is decoded always; the others only where they hold bytes.
-        if (n > 0 || (i == 0 && l == kXY)) {
-          const std::size_t from = static_cast<std::size_t>(std::min<std::uint64_t>(data, bytes_.size()));
-          const std::size_t to = static_cast<std::size_t>(std::min<std::uint64_t>(data + n, bytes_.size()));
-          in_[i][l].d.emplace(bytes_.data() + from, to - from);
-        }
+        if (n > 0 || (i == 0 && l == kXY))
+          in_[i][l].d.emplace(bytes_.data() + data, static_cast<std::size_t>(n));
         data += n;
       }
     }

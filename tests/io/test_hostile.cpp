@@ -7,6 +7,7 @@
 #include "io/bspline.hpp"
 #include "io/format.hpp"
 #include "io/image.hpp"
+#include "io/las.hpp"
 #include "io/transform.hpp"
 #include "support.hpp"
 
@@ -259,6 +260,72 @@ TEST_CASE("hostile LAS: VLRs past the point data, absurd counts") {
   const std::uint32_t count = 0xffffffffu;
   std::memcpy(points.data() + 107, &count, 4);
   check_file(dir + "/points.las", points, "claims");
+}
+
+namespace {
+
+// A small LAS 1.4 point format 6 cloud written as LAZ (one layered chunk): its bytes, and where
+// its chunk starts.
+std::pair<std::string, std::size_t> layered_laz(const std::string& dir) {
+  Cloud c;
+  for (const auto& [name, type] : io::las_fields(6)) c.add_attribute(name, type);
+  c.resize(200);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    c.x[i] = 0.01 * static_cast<double>(i);
+    c.y[i] = 0.02 * static_cast<double>(i % 17);
+    c.z[i] = 0.5 + 0.001 * static_cast<double>(i % 5);
+    c.find("intensity")->set(i, static_cast<double>(i % 300));
+  }
+  const double scale[3] = {0.001, 0.001, 0.001}, offset[3] = {0, 0, 0};
+  io::write_cloud(dir + "/layered.laz", c, io::Layout{io::las_layout(4, 6, 0, scale, offset)});
+  const std::string laz = test::read_bytes(dir + "/layered.laz");
+  std::uint32_t point_offset;
+  std::memcpy(&point_offset, laz.data() + 96, 4);
+  return {laz, point_offset + 8};
+}
+
+}  // namespace
+
+TEST_CASE("hostile LAZ: each layer byte count that runs past its chunk, and every reproducer, refused") {
+  const auto dir = test::temp_dir("hostile_laz");
+  const auto [laz, chunk] = layered_laz(dir);
+  check_file(dir + "/good.laz", laz);
+  // POINT14's 9 layers' byte counts follow its 30-byte first record and the point count.
+  for (std::size_t layer = 0; layer < 9; ++layer) {
+    CAPTURE(layer);
+    for (const std::uint32_t count : {0xFFFFFFFFu, 0x00100000u}) {
+      std::string bad = laz;
+      std::memcpy(bad.data() + chunk + 34 + 4 * layer, &count, 4);
+      check_file(dir + "/layer.laz", bad, "run past the chunk");
+    }
+  }
+  // The reproducers the fuzzing campaigns found, from the repository and from ../shared.
+  std::vector<std::filesystem::path> files;
+  for (const auto& root : {std::filesystem::path(LSPROJ_SOURCE_DIR) / "tests/fuzz/regressions/laz",
+                           std::filesystem::path(LSPROJ_SOURCE_DIR) / "../shared/data/hostile"})
+    if (std::filesystem::is_directory(root))
+      for (const auto& entry : std::filesystem::directory_iterator(root))
+        if (entry.path().extension() == ".laz") files.push_back(entry.path());
+  CHECK(files.size() >= 2);
+  for (const auto& f : files) {
+    const Outcome o = run_reader(f.string());
+    INFO(f.string() << ": " << o.message);
+    CHECK(o.status == 3);
+    CHECK(o.message.find("is damaged") != std::string::npos);
+  }
+}
+
+TEST_CASE("hostile PNG: an ancillary chunk that claims 1.3 GB costs no memory") {
+  const auto dir = test::temp_dir("hostile_png_chunk");
+  const std::string ihdr = std::string("\0\0\0\1\0\0\0\1\x08\0\0\0\0", 13);
+  for (const char* type : {"zTXt", "iCCP", "tEXt", "iTXt", "sPLT", "prVt"}) {
+    CAPTURE(std::string(type));
+    std::string chunk = png_chunk(type, "k\0\0x");
+    const std::uint32_t claimed = 1300000000u;  // big-endian length
+    for (int b = 0; b < 4; ++b) chunk[b] = static_cast<char>(claimed >> (24 - 8 * b));
+    const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) + chunk;
+    check_file(dir + "/claims.png", png, "truncated");
+  }
 }
 
 TEST_CASE("unbounded devices and FIFOs: /dev/zero under every extension, lying headers through a FIFO") {

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <optional>
 #include <random>
 
@@ -305,6 +306,41 @@ TEST_CASE("LAZ writing: LAS to LAZ to LAS gives the LAS back byte for byte, with
   REQUIRE(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/t.las", "--quiet"}) == 0);
   REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
   CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
+}
+
+TEST_CASE("LAZ writing: every reference LAS and LAZ file thinned or translated to LAZ reads back whole") {
+  if (!corpus_here()) return;
+  const auto dir = temp_dir("laz_write_corpus");
+  // The two files lsproj refuses to read at all: LASzip's version 1 items, and a header that claims
+  // 1065 points with none behind it.
+  const std::vector<std::string> unreadable = {"simple-laszip-compressor-version-1.2r0.laz",
+                                               "1.2-no-points.las"};
+  std::size_t written = 0;
+  for (const auto& sub : {std::string(), std::string("/permutations")}) {
+    for (const auto& entry : std::filesystem::directory_iterator(kPdal + sub)) {
+      const std::string name = entry.path().filename().string(), ext = entry.path().extension().string();
+      if (ext != ".las" && ext != ".laz") continue;
+      CAPTURE(name);
+      const std::string in = entry.path().string();
+      if (std::find(unreadable.begin(), unreadable.end(), name) != unreadable.end()) {
+        CHECK(run_cli({"info", in}) == 3);
+        continue;
+      }
+      const auto source = read_cloud(in);
+      // translate: the LAZ holds the records of the LAS written with the same options.
+      REQUIRE(run_cli({"translate", in, "-o", dir + "/t.laz", "--quiet"}) == 0);
+      REQUIRE(run_cli({"translate", in, "-o", dir + "/t.las", "--quiet"}) == 0);
+      const auto back = read_cloud(dir + "/t.laz");
+      CHECK(back.cloud.size() == source.cloud.size());
+      REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
+      CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
+      // thin: every point back.
+      REQUIRE(run_cli({"thin", in, "-o", dir + "/thin.laz", "--quiet"}) == 0);
+      CHECK(read_cloud(dir + "/thin.laz").cloud.size() == source.cloud.size());
+      ++written;
+    }
+  }
+  CHECK(written == 19);  // every file of the corpus but the two unreadable ones
 }
 
 TEST_CASE(
