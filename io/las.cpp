@@ -355,7 +355,9 @@ class LasSource final : public ChunkSource {
   }
 
   // LAZ: the chunks in order. Runs of them are decoded in parallel into `decoded` (at most
-  // kLazBatchBytes of records); a chunk too large for that is decoded as its records are asked for.
+  // batch_bytes of records, doubling from 1 MiB to kLazBatchBytes, so that a file whose chunks lie
+  // about their points is refused before it sizes a large batch); a chunk too large for the batch
+  // is decoded as its records are asked for.
   struct LazPoints {
     laz::Vlr vlr;
     std::vector<laz::Chunk> chunks;
@@ -366,6 +368,7 @@ class LasSource final : public ChunkSource {
     std::optional<laz::ChunkReader> reader;
     std::size_t reader_chunk = 0;         // the chunk `reader` decodes
     std::vector<std::uint64_t> chunk_at;  // each chunk's offset in the file
+    std::size_t batch_bytes = std::size_t{1} << 20;
   };
   static constexpr std::size_t kLazBatchBytes = std::size_t{64} << 20;
 
@@ -513,7 +516,9 @@ class LasSource final : public ChunkSource {
     if (z.next_chunk >= z.chunks.size())
       throw InputError(in_.path(), "", "the LAZ chunks end before the header's point count");
     const laz::Chunk& first = z.chunks[z.next_chunk];
-    if (first.points * rec > kLazBatchBytes) {
+    const std::size_t batch = z.batch_bytes;
+    z.batch_bytes = std::min(2 * batch, kLazBatchBytes);
+    if (first.points * rec > batch) {
       z.reader_chunk = z.next_chunk++;
       z.reader.emplace(z.vlr, read_chunk_bytes(first));
       z.left_in_chunk = first.points;
@@ -522,7 +527,7 @@ class LasSource final : public ChunkSource {
     std::vector<std::vector<std::uint8_t>> bytes;
     std::vector<std::size_t> starts;  // of each chunk's records in `decoded`
     std::size_t total = 0;
-    while (z.next_chunk < z.chunks.size() && total + z.chunks[z.next_chunk].points * rec <= kLazBatchBytes) {
+    while (z.next_chunk < z.chunks.size() && total + z.chunks[z.next_chunk].points * rec <= batch) {
       const laz::Chunk& c = z.chunks[z.next_chunk++];
       starts.push_back(total);
       total += static_cast<std::size_t>(c.points) * rec;
