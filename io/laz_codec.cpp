@@ -169,7 +169,7 @@ IntegerDecoder::IntegerDecoder(std::uint32_t bits, std::uint32_t contexts, std::
     corr_min_ = INT32_MIN;
     corr_max_ = INT32_MAX;
   }
-  k_models_.assign(contexts, SymbolModel(corr_bits_ + 1));
+  k_models_.assign(contexts, LazySymbolModel(corr_bits_ + 1));
   for (std::uint32_t i = 1; i <= corr_bits_; ++i)
     high_models_.emplace_back(i <= bits_high_ ? 1u << i : 1u << bits_high_);
 }
@@ -181,14 +181,14 @@ void IntegerDecoder::reset() {
 }
 
 std::int32_t IntegerDecoder::corrector(Decoder& d, std::uint32_t context) {
-  k_ = d.symbol(k_models_[context]);
+  k_ = d.symbol(k_models_[context].get());
   if (k_ == 0) return static_cast<std::int32_t>(d.bit(zero_or_one_));  // 0 or 1
   std::int64_t c;
   if (k_ <= bits_high_) {
-    c = d.symbol(high_models_[k_ - 1]);
+    c = d.symbol(high_models_[k_ - 1].get());
   } else {  // the high bits modelled, the low ones raw
     const std::uint32_t low_bits = k_ - bits_high_;
-    c = (static_cast<std::int64_t>(d.symbol(high_models_[k_ - 1])) << low_bits) | d.raw_bits(low_bits);
+    c = (static_cast<std::int64_t>(d.symbol(high_models_[k_ - 1].get())) << low_bits) | d.raw_bits(low_bits);
   }
   // [0, 2^(k-1)) holds the negatives -(2^k - 1) .. -2^(k-1); the rest 2^(k-1) + 1 .. 2^k.
   if (c >= (std::int64_t{1} << (k_ - 1)))
@@ -302,17 +302,17 @@ void IntegerDecoder::encode(Encoder& e, std::int32_t pred, std::int32_t real, st
     magnitude >>= 1;
     ++k_;
   }
-  e.symbol(k_models_[context], k_);
+  e.symbol(k_models_[context].get(), k_);
   if (k_ == 0) {
     e.bit(zero_or_one_, static_cast<std::uint32_t>(c));
     return;
   }
   const std::uint64_t v = static_cast<std::uint64_t>(c < 0 ? c + ((std::int64_t{1} << k_) - 1) : c - 1);
   if (k_ <= bits_high_) {
-    e.symbol(high_models_[k_ - 1], static_cast<std::uint32_t>(v));
+    e.symbol(high_models_[k_ - 1].get(), static_cast<std::uint32_t>(v));
   } else {
     const std::uint32_t low_bits = k_ - bits_high_;
-    e.symbol(high_models_[k_ - 1], static_cast<std::uint32_t>(v >> low_bits));
+    e.symbol(high_models_[k_ - 1].get(), static_cast<std::uint32_t>(v >> low_bits));
     e.raw_bits(low_bits, static_cast<std::uint32_t>(v & ((std::uint64_t{1} << low_bits) - 1)));
   }
 }

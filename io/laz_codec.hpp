@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -85,6 +86,24 @@ class Encoder {
   std::uint32_t base_ = 0, length_ = 0xFFFFFFFFu;
 };
 
+// A symbol model made on first use: most of an integer coder's contexts and bit lengths never
+// occur in a chunk, and a fresh model is a reset one, so coders cannot tell the difference.
+class LazySymbolModel {
+ public:
+  explicit LazySymbolModel(std::uint32_t symbols) : symbols_(symbols) {}
+  SymbolModel& get() {
+    if (!model_) model_.emplace(symbols_);
+    return *model_;
+  }
+  void reset() {
+    if (model_) model_->reset();
+  }
+
+ private:
+  std::uint32_t symbols_;
+  std::optional<SymbolModel> model_;
+};
+
 // A signed difference from a prediction, coded as its bit length k (one symbol model per context)
 // then its value within [-(2^k - 1), 2^k] (a symbol model per k for the high bits, raw low bits).
 class IntegerDecoder {  // (and encoder: the models are the same)
@@ -104,9 +123,9 @@ class IntegerDecoder {  // (and encoder: the models are the same)
   std::int32_t corrector(Decoder& d, std::uint32_t context);
   std::uint32_t bits_high_, corr_bits_ = 32, corr_range_ = 0, k_ = 0;
   std::int32_t corr_min_ = 0, corr_max_ = 0;
-  std::vector<SymbolModel> k_models_;
+  std::vector<LazySymbolModel> k_models_;
   BitModel zero_or_one_;
-  std::vector<SymbolModel> high_models_;  // index k - 1 for k = 1 .. corr_bits
+  std::vector<LazySymbolModel> high_models_;  // index k - 1 for k = 1 .. corr_bits
 };
 
 }  // namespace lsproj::io::laz

@@ -32,6 +32,8 @@ std::string unquote(std::string_view s) {
 }
 
 class XyzSource final : public ChunkSource {
+  static constexpr std::size_t kFirstRows = 256;
+
  public:
   XyzSource(const std::string& path, char delimiter) : in_(path) {
     layout_.delimiter = delimiter;
@@ -92,7 +94,8 @@ class XyzSource final : public ChunkSource {
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
     if (chunk.attributes.size() != schema_.attributes.size()) chunk = schema_.empty_like();
     max_points = chunk_rows(schema_, max_points);
-    chunk.resize(max_points);
+    // Rows grow as lines arrive: a small file costs its own rows, not a whole chunk's.
+    chunk.resize(std::min<std::size_t>(max_points, kFirstRows));
     std::size_t r = 0;
     std::string line;
     while (r < max_points && !at_end_) {
@@ -105,6 +108,7 @@ class XyzSource final : public ChunkSource {
         break;
       }
       if (skippable(line)) continue;
+      if (r == chunk.size()) chunk.resize(std::min(max_points, 2 * r));
       parse_row(line, chunk, r++);
       ++rows_;
     }

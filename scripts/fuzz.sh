@@ -2,7 +2,7 @@
 # Coverage-guided fuzzing of every reader: builds tests/fuzz/ with clang's libFuzzer, ASan and
 # UBSan in build-fuzz/, then runs each harness for SECONDS (default 60) on a copy of its seed
 # corpus (tests/fuzz/corpus/<target>, plus ../shared/data/pdal-las for LAS where present).
-# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ply xyz csv las pgm png json txt)
+# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ply xyz csv las laz pgm png json txt)
 # A finding (crash, sanitizer report, non-InputError exception, allocation over 64 MB, input
 # taking over 2 s) fails the run; its input is kept in build-fuzz/artifacts/<target>/ and belongs,
 # once fixed, in tests/fuzz/regressions/<target>/, which the normal suite replays.
@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 shift || true
 targets=("$@")
-((${#targets[@]})) || targets=(ply xyz csv las pgm png json txt)
+((${#targets[@]})) || targets=(ply xyz csv las laz pgm png json txt)
 
 packages=(clang-14 libclang-rt-14-dev)
 scripts/install-packages.sh "${packages[@]}"
@@ -20,7 +20,7 @@ scripts/setup.sh >/dev/null  # the library's own dependencies
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 -DLSPROJ_FUZZ=ON >/dev/null
 cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/null
 
-declare -A dict=([ply]=ply [las]=las [xyz]=text [csv]=text [pgm]=text [json]=text [txt]=text)
+declare -A dict=([ply]=ply [las]=las [laz]=las [xyz]=text [csv]=text [pgm]=text [json]=text [txt]=text)
 tmp=$(mktemp -d -p /dev/shm 2>/dev/null || mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 status=0
@@ -28,9 +28,9 @@ printf '%-6s %10s %8s %8s %s\n' target execs cov ft result
 for t in "${targets[@]}"; do
   work=build-fuzz/corpus/$t
   mkdir -p "$work" "build-fuzz/artifacts/$t"
-  cp -n tests/fuzz/corpus/"$t"/* "$work"/
+  find tests/fuzz/corpus/"$t" -type f ! -name README.md -exec cp -n {} "$work"/ \;
   seeds=("$work")
-  if [ "$t" = las ] && [ -d ../shared/data/pdal-las ]; then seeds+=(../shared/data/pdal-las ../shared/data/pdal-las/permutations); fi
+  if { [ "$t" = las ] || [ "$t" = laz ]; } && [ -d ../shared/data/pdal-las ]; then seeds+=(../shared/data/pdal-las ../shared/data/pdal-las/permutations); fi
   args=(-max_total_time="$seconds" -timeout=2 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=65536
         -artifact_prefix="build-fuzz/artifacts/$t/" -print_final_stats=1)
   [ -n "${dict[$t]:-}" ] && args+=(-dict="tests/fuzz/${dict[$t]}.dict")
