@@ -3,6 +3,9 @@
 # UBSan in build-fuzz/, then runs each harness for SECONDS (default 60) on a copy of its seed
 # corpus (tests/fuzz/corpus/<target>, plus ../shared/data/pdal-las for LAS where present).
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ply xyz csv las laz pgm png json txt)
+# With LSPROJ_FUZZ_RUNS=N each target runs N executions instead (a campaign: SECONDS is then a cap),
+# on the committed seeds alone with inputs up to 4 KiB (the shared 18-66 KB LAS/LAZ files cost a
+# campaign most of its rate; the short runs keep them).
 # A finding (crash, sanitizer report, non-InputError exception, allocation over 64 MB, input
 # taking over 2 s) fails the run; its input is kept in build-fuzz/artifacts/<target>/ and belongs,
 # once fixed, in tests/fuzz/regressions/<target>/, which the normal suite replays.
@@ -23,6 +26,8 @@ cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/nul
 declare -A dict=([ply]=ply [las]=las [laz]=las [xyz]=text [csv]=text [pgm]=text [json]=text [txt]=text)
 tmp=$(mktemp -d -p /dev/shm 2>/dev/null || mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+max_len=65536
+[ -n "${LSPROJ_FUZZ_RUNS:-}" ] && max_len=4096
 status=0
 printf '%-6s %10s %8s %8s %s\n' target execs cov ft result
 for t in "${targets[@]}"; do
@@ -30,8 +35,8 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "build-fuzz/artifacts/$t"
   find tests/fuzz/corpus/"$t" -type f ! -name README.md -exec cp -n {} "$work"/ \;
   seeds=("$work")
-  if { [ "$t" = las ] || [ "$t" = laz ]; } && [ -d ../shared/data/pdal-las ]; then seeds+=(../shared/data/pdal-las ../shared/data/pdal-las/permutations); fi
-  args=(-max_total_time="$seconds" -timeout=2 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=65536
+  if [ "$t" = las ] && [ -z "${LSPROJ_FUZZ_RUNS:-}" ] && [ -d ../shared/data/pdal-las ]; then seeds+=(../shared/data/pdal-las ../shared/data/pdal-las/permutations); fi
+  args=(-max_total_time="$seconds" ${LSPROJ_FUZZ_RUNS:+-runs=$LSPROJ_FUZZ_RUNS} -timeout=2 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len="$max_len"
         -artifact_prefix="build-fuzz/artifacts/$t/" -print_final_stats=1)
   [ -n "${dict[$t]:-}" ] && args+=(-dict="tests/fuzz/${dict[$t]}.dict")
   log=build-fuzz/fuzz_$t.log

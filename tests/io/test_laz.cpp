@@ -334,6 +334,7 @@ TEST_CASE("LAZ writing: every reference LAS and LAZ file thinned or translated t
       CHECK(back.cloud.size() == source.cloud.size());
       REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
       CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
+      if (const auto r = laz_perf_records(dir + "/t.laz")) CHECK(*r == records_of(read_bytes(dir + "/t.las")));
       // thin: every point back.
       REQUIRE(run_cli({"thin", in, "-o", dir + "/thin.laz", "--quiet"}) == 0);
       CHECK(read_cloud(dir + "/thin.laz").cloud.size() == source.cloud.size());
