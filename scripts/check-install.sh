@@ -37,7 +37,11 @@ cmake --build "$work/consumer/build" >/dev/null
 "$work/prefix/bin/lsproj" thin "$work/demo/scan.ply" -o "$work/cli.ply" --quiet
 cmp "$work/consumer.ply" "$work/cli.ply"
 # Only the public headers are installed.
-test -f "$work/prefix/include/lsproj/lsproj.hpp" && test -f "$work/prefix/include/lsproj/version.hpp"
-! find "$work/prefix/include" -path '*engine*' -o -path '*kernels*' | grep -q .
-test -x "$work/prefix/bin/lsproj"
+# (each test on its own line: set -e ignores the left side of && and a negated pipeline)
+fail() { echo "install-check: FAIL: $*" >&2; exit 1; }
+[ -f "$work/prefix/include/lsproj/lsproj.hpp" ] || fail "lsproj/lsproj.hpp is not installed"
+[ -f "$work/prefix/include/lsproj/version.hpp" ] || fail "lsproj/version.hpp is not installed"
+internal=$(find "$work/prefix/include" -path '*engine*' -o -path '*kernels*')
+[ -z "$internal" ] || fail "internal headers installed: $internal"
+[ -x "$work/prefix/bin/lsproj" ] || fail "bin/lsproj is not installed"
 echo "install-check: 1 passed, 0 failed"

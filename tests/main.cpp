@@ -1,2 +1,55 @@
-#define DOCTEST_CONFIG_IMPLEMENT_WITH_MAIN
+// The suites' main: doctest's, with one exit code more. A case that cannot run here (a tool or a
+// data set missing) says so through test::available() before its first check; when every case
+// that ran passed and one was skipped, the process exits 77, which ctest reports as skipped
+// (tests/CMakeLists.txt). A failed check always exits 1, skip or not.
+#define DOCTEST_CONFIG_IMPLEMENT
 #include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <string>
+
+namespace {
+
+bool skipped = false;
+
+bool skip_unless(bool present, bool required, const std::string& what) {
+  if (present) return true;
+  if (required) {
+    FAIL_CHECK("required under CI=true, and missing: " << what);
+    return false;
+  }
+  if (doctest::detail::g_cs->numAssertsCurrentTest_atomic > 0) {
+    FAIL_CHECK("a case may skip only before its first check (a skip would hide them): " << what);
+    return false;
+  }
+  MESSAGE("SKIPPED: " << what);
+  skipped = true;
+  return false;
+}
+
+}  // namespace
+
+// Declared in support.hpp (not included: this file is built without the library's headers).
+namespace lsproj::test {
+
+bool under_ci() {
+  const char* ci = std::getenv("CI");
+  return ci && std::string(ci) == "true";
+}
+
+bool available(bool present, const std::string& what) {
+  return skip_unless(present, under_ci(), what);
+}
+
+bool runs_here(bool possible, const std::string& what) {
+  return skip_unless(possible, false, what);
+}
+
+}  // namespace lsproj::test
+
+int main(int argc, char** argv) {
+  doctest::Context context(argc, argv);
+  const int result = context.run();
+  if (context.shouldExit() || result != 0) return result;
+  return skipped ? 77 : 0;
+}

@@ -48,6 +48,16 @@ double outside_box(const double c[3], const double mid[3], const double half[3])
 // PDAL's reference LAS/LAZ files (../shared/data/pdal-las beside the checkout).
 std::string pdal_dir();
 
+// CI=true: what the suite needs to be complete must be there.
+bool under_ci();
+// Whether a case can go on: true where `present`. Otherwise the case is skipped for `what`
+// (the suite then exits 77, ctest's "skipped", if nothing failed), only as its first act: after
+// a check, or under CI=true, it is a failure instead. Call it first and return when it is false.
+bool available(bool present, const std::string& what);
+// The same for what this machine cannot do (one instruction set, no tmpfs to fill): a skip under CI
+// too, with the same rule that it comes before any check.
+bool runs_here(bool possible, const std::string& what);
+
 // Runs the CLI in-process, capturing nothing; returns the exit code.
 int run_cli(const std::vector<std::string>& args);
 

@@ -12,7 +12,11 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <pty.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 
 #include <cstdlib>
 #include <filesystem>
@@ -187,36 +191,45 @@ TEST_CASE(
   CHECK(read_bytes(mem) == read_bytes(ooc));
 }
 
+namespace {
+
+// lsproj thin scan.ply out of core with its temporaries in `temp`, run by the shell after `prefix`:
+// its exit status, its stderr in err.txt.
+int thin_within(const std::string& dir, const std::string& prefix, const std::string& temp) {
+  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+  const std::string cmd = prefix + lsproj + " thin " + dir + "/scan.ply -o " + dir +
+                          "/out.ply --threads 2 --memory " + budget_for(0) + " --temp " + temp +
+                          " --quiet 2>" + dir + "/err.txt";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
 TEST_CASE("out of core: temporary space running out is exit 4 with a message, and nothing is left") {
   const auto dir = temp_dir("cli_ooc_full");
   write_scans(dir);
-  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
-  const std::string in = dir + "/scan.ply", out = dir + "/out.ply", err = dir + "/err.txt";
-  const auto thin_within = [&](const std::string& prefix, const std::string& temp) {
-    const std::string cmd = prefix + lsproj + " thin " + in + " -o " + out + " --threads 2 --memory " +
-                            budget_for(0) + " --temp " + temp + " --quiet 2>" + err;
-    const int status = std::system(cmd.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  };
   // A file-size limit (32 MiB) below the temporaries' first reservation: every write past it fails
   // (EFBIG) as on a full disk, in any environment.
   const std::string temp = dir + "/tmp";
   std::filesystem::create_directories(temp);
-  CHECK(thin_within("ulimit -f 65536; exec ", temp) == 4);
-  CHECK(read_bytes(err).find("temporary space") != std::string::npos);
-  CHECK_FALSE(exists(out));
+  CHECK(thin_within(dir, "ulimit -f 65536; exec ", temp) == 4);
+  CHECK(read_bytes(dir + "/err.txt").find("temporary space") != std::string::npos);
+  CHECK_FALSE(exists(dir + "/out.ply"));
   CHECK(list_dir(temp).empty());
-  // A file system that is full (a 2 MiB tmpfs), where this process may mount one.
+}
+
+TEST_CASE("out of core: a full file system (a 2 MiB tmpfs) is exit 4 with a message, and nothing is left") {
+  const auto dir = temp_dir("cli_ooc_tmpfs");
   const std::string small = dir + "/small";
   std::filesystem::create_directories(small);
-  if (std::system(("mount -t tmpfs -o size=2m tmpfs " + small + " 2>/dev/null").c_str()) != 0) {
-    MESSAGE(
-        "no tmpfs could be mounted here: the full file system case is covered by the file-size limit only");
-    return;
-  }
-  CHECK(thin_within("exec ", small) == 4);
-  CHECK(read_bytes(err).find("No space left") != std::string::npos);
-  CHECK_FALSE(exists(out));
+  const bool mounted =
+      std::system(("mount -t tmpfs -o size=2m tmpfs " + small + " 2>/dev/null").c_str()) == 0;
+  if (!test::available(mounted, "a tmpfs this process may mount (root, or CAP_SYS_ADMIN)")) return;
+  write_scans(dir);
+  CHECK(thin_within(dir, "exec ", small) == 4);
+  CHECK(read_bytes(dir + "/err.txt").find("No space left") != std::string::npos);
+  CHECK_FALSE(exists(dir + "/out.ply"));
   CHECK(list_dir(small).empty());
   CHECK(std::system(("umount " + small).c_str()) == 0);
 }
@@ -225,17 +238,34 @@ TEST_CASE("thin out of core: SIGTERM or SIGKILL mid-run leaves no output and no 
   const auto dir = temp_dir("cli_ooc_signal"), temp = dir + "/tmp";
   std::filesystem::create_directories(temp);
   constexpr std::size_t n = 200000;
-  io::write_cloud(dir + "/scan.ply", noisy_wave(n, 0.1, 0.01, 4), io::Layout{});  // noisy: a long job
+  io::write_cloud(dir + "/scan.ply", noisy_wave(n, 0.1, 0.01, 4), io::Layout{});
   const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
   const std::string budget = std::to_string(smallest_out_of_core_budget(n, 2) + 4000 * 192);
-  for (const char* sig : {"TERM", "KILL"}) {
+  for (const int sig : {SIGTERM, SIGKILL}) {
     CAPTURE(sig);
-    const std::string cmd = "timeout -s " + std::string(sig) + " 2 " + lsproj + " thin " + dir +
-                            "/scan.ply -o " + dir + "/out.ply --threads 2 --memory " + budget + " --temp " +
-                            temp + " --quiet";
-    const int status = std::system(cmd.c_str());
-    REQUIRE(WIFEXITED(status));
-    CHECK(WEXITSTATUS(status) != 0);  // timeout reports the killed run (124, or 128 + 9)
+    // The signal comes when the job has reached its projecting stage, as its progress line says
+    // (printed on a terminal: the job runs on a pseudo-terminal); no sleep, however fast the machine.
+    const std::string in = dir + "/scan.ply", out = dir + "/out.ply";  // made before fork: none after
+    int terminal = -1;
+    const pid_t pid = ::forkpty(&terminal, nullptr, nullptr, nullptr);
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+      ::execl(lsproj.c_str(), "lsproj", "thin", in.c_str(), "-o", out.c_str(), "--threads", "2", "--memory",
+              budget.c_str(), "--temp", temp.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    std::string said;
+    char buf[256];
+    for (ssize_t got;
+         said.find("projecting") == std::string::npos && (got = ::read(terminal, buf, sizeof buf)) > 0;)
+      said.append(buf, static_cast<std::size_t>(got));
+    INFO(said);
+    CHECK(said.find("projecting") != std::string::npos);
+    REQUIRE(::kill(pid, sig) == 0);
+    int status = 0;
+    REQUIRE(::waitpid(pid, &status, 0) == pid);
+    ::close(terminal);
+    CHECK(WIFSIGNALED(status));  // it was still running, and the signal ended it
     CHECK(list_dir(temp).empty());
     CHECK(list_dir(dir).size() == 2);  // scan.ply and tmp/ only
   }

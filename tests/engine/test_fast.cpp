@@ -500,6 +500,9 @@ TEST_CASE("spatial order: consecutive queries are neighbours on a flat scan") {
 }
 
 TEST_CASE("fast path and direct: the same bits on every instruction set this CPU runs") {
+  if (!test::runs_here(kernels::kernel_isas().size() >= 2,
+                       "only the baseline instruction set runs on this CPU"))
+    return;
   const Cloud c = noisy_wave(5000, 0.1, 0.004, 43);
   const Cloud q = every_kth(c, 3);
   const std::string before = kernels::kernel_isa();

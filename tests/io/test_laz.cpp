@@ -48,22 +48,83 @@ std::string records_of(const std::string& las) {
   return las.substr(offset, static_cast<std::size_t>(count) * length);
 }
 
-// laz-perf's decoding of a LAZ file (tests/laz-perf/decode.cjs): its records, or nullopt where
-// laz-perf is not installed (scripts/laz-perf.sh).
-std::optional<std::string> laz_perf_records(const std::string& laz) {
-  const std::string modules = std::string(LSPROJ_TEST_TMP) + "/../../laz-perf/node_modules";
-  if (!test::exists(modules + "/laz-perf/package.json")) return std::nullopt;
+// laz-perf (scripts/laz-perf.sh), the independent LAZ decoder the "laz-perf" case compares with.
+const std::string kLazPerfModules = std::string(LSPROJ_TEST_TMP) + "/../../laz-perf/node_modules";
+bool laz_perf_installed() {
+  return test::exists(kLazPerfModules + "/laz-perf/package.json");
+}
+// laz-perf's decoding of a LAZ file (tests/laz-perf/decode.cjs): its records.
+std::string laz_perf_records(const std::string& laz) {
   const std::string out = laz + ".laz-perf";
-  const std::string cmd = "NODE_PATH=" + modules + " node " + std::string(LSPROJ_SOURCE_DIR) +
+  const std::string cmd = "NODE_PATH=" + kLazPerfModules + " node " + std::string(LSPROJ_SOURCE_DIR) +
                           "/tests/laz-perf/decode.cjs " + laz + " " + out + " > /dev/null";
-  if (std::system(cmd.c_str()) != 0) return std::string("laz-perf failed");
+  if (std::system(cmd.c_str()) != 0) return "laz-perf failed";
   return read_bytes(out);
 }
 
 bool corpus_here() {
-  if (test::exists(kPdal + "/simple.laz")) return true;
-  MESSAGE("SKIPPED: PDAL corpus not found at " << kPdal);
-  return false;
+  return test::available(test::exists(kPdal + "/simple.laz"), "the PDAL corpus at " + kPdal);
+}
+
+// The corpus's LAS and LAZ files lsproj reads (all but two: LASzip's version 1 items, and a header
+// that claims 1065 points with none behind it, which are refused).
+const std::vector<std::string> kUnreadable = {"simple-laszip-compressor-version-1.2r0.laz",
+                                              "1.2-no-points.las"};
+std::vector<std::filesystem::path> corpus_files(bool readable) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& sub : {std::string(), std::string("/permutations")})
+    for (const auto& entry : std::filesystem::directory_iterator(kPdal + sub)) {
+      const auto ext = entry.path().extension();
+      const bool listed =
+          std::find(kUnreadable.begin(), kUnreadable.end(), entry.path().filename()) != kUnreadable.end();
+      if ((ext == ".las" || ext == ".laz") && listed != readable) files.push_back(entry.path());
+    }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// A cloud of point format `format` with `extra` extra bytes, n points in runs and jumps every
+// field's coder has a case for, written as LAS (and as LAZ by translate, in chunks of 7,777
+// points): the two paths.
+std::pair<std::string, std::string> format_files(const std::string& dir, std::uint8_t format,
+                                                 std::uint16_t extra, std::size_t n) {
+  Cloud c;
+  for (const auto& [name, type] : las_fields(format)) c.add_attribute(name, type);
+  for (std::uint16_t b = 0; b < extra; ++b)
+    c.add_attribute("extra_byte_" + std::to_string(b), ScalarType::u8);
+  c.resize(n);
+  std::mt19937 rng(format * 10 + extra);
+  for (std::size_t i = 0; i < n; ++i) {
+    c.x[i] = 100.0 + 0.01 * static_cast<double>(i % 997) + 0.001 * static_cast<double>(rng() % 50);
+    c.y[i] = 200.0 + 0.02 * static_cast<double>(i / 997);
+    c.z[i] = 10.0 + 0.001 * static_cast<double>(rng() % 3000);
+    for (auto& a : c.attributes) {
+      const std::string& name = a.name();
+      if (name == "gps_time")  // steady, with jumps past 32 bits and back
+        a.set(i, 1.0e5 + 1e-4 * static_cast<double>(i) + (i % 5000 < 10 ? 1.0e9 : 0.0));
+      else if (name == "return_number" || name == "number_of_returns")
+        a.set(i, static_cast<double>(1 + (i + rng() % 2) % (format >= 6 ? 15 : 5)));
+      else if (name == "red" || name == "green" || name == "blue" || name == "nir")
+        a.set(i, static_cast<double>((i * 37 + (name == "red" ? 0 : rng() % 300)) % 65536));
+      else if (name == "scanner_channel")  // runs on one channel, some switching at every point
+        a.set(i, static_cast<double>(i % 20000 < 500 ? rng() % 4 : (i / 7000) % 4));
+      else if (name == "wave_byte_offset")  // mostly the packet after the last, some far
+        a.set(i, static_cast<double>(i % 900 == 0 ? (std::uint64_t{1} << 40) + i : 4096 * i));
+      else if (name == "wave_packet_size")
+        a.set(i, i % 300 == 0 ? 2048.0 : 4096.0);
+      else if (name == "scan_angle" && format >= 6)
+        a.set(i, static_cast<double>(static_cast<int>(rng() % 60000) - 30000));
+      else if (rng() % 4 == 0)
+        a.set(i, static_cast<double>(rng() % 256));
+    }
+  }
+  const double scale[3] = {0.001, 0.001, 0.001}, offset[3] = {100, 200, 0};
+  const std::string stem = dir + "/p" + std::to_string(format) + "-" + std::to_string(extra);
+  const std::string las = stem + ".las", laz = stem + ".laz";
+  const std::uint8_t minor = format >= 6 ? 4 : format >= 4 ? 3 : 2;
+  write_cloud(las, c, Layout{las_layout(minor, format, extra, scale, offset)});
+  REQUIRE(run_cli({"translate", las, "-o", laz, "--quiet", "--chunk-size", "7777"}) == 0);
+  return {las, laz};
 }
 
 }  // namespace
@@ -106,33 +167,40 @@ TEST_CASE("LAZ: thin in.laz writes the records thin in.las writes") {
   REQUIRE(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.las", "--quiet"}) == 0);
   REQUIRE(run_cli({"translate", dir + "/c.laz", "-o", dir + "/c2.las", "--quiet"}) == 0);
   CHECK(read_bytes(dir + "/c2.las") == read_bytes(dir + "/c.las"));
-  if (const auto r = laz_perf_records(dir + "/c.laz")) CHECK(*r == records_of(read_bytes(dir + "/c.las")));
   CHECK(run_cli({"info", kPdal + "/simple-laszip-compressor-version-1.2r0.laz"}) == 3);  // version 1 items
 }
 
 TEST_CASE("LAZ: truncated, cut and corrupted files are InputError, never a crash") {
   if (!corpus_here()) return;
   const auto dir = temp_dir("laz_bad");
-  for (const char* name : {"simple.laz", "1.2-with-color.copc.laz"}) {  // pointwise and layered chunks
+  // Per file, the flipped bytes that are refused: in simple.laz's one pointwise chunk each flip
+  // throws the coder off its stream, which then runs past its end; the COPC file's 65 layered
+  // chunks of about 16 points end before most flips show (those decode to other values, in full).
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"simple.laz",
+       " 600 1597 2594 3591 4588 5585 6582 7579 8576 9573 10570 11567 12564 13561 14558 15555 16552 17549"},
+      {"1.2-with-color.copc.laz", " 600 3591 4588 8576 13561 16552 18546 22534 28516 30510 31507"}};
+  for (const auto& [name, refused_at] : cases) {
     CAPTURE(name);
     const std::string good = read_bytes(kPdal + "/" + name);
+    const std::size_t points = read_cloud(kPdal + "/" + name).cloud.size();
+    REQUIRE(points == 1065);
     const std::string path = dir + "/bad.laz";
-    std::size_t refused = 0, read = 0;
-    const auto attempt = [&](const std::string& bytes) {
+    // 0: read with every point, 1: refused naming the file; anything else fails the case.
+    const auto outcome = [&](const std::string& bytes) {
       write_bytes(path, bytes);
       try {
-        read_cloud(path);
-        ++read;
-      } catch (const InputError&) {
-        ++refused;
+        const auto c = read_cloud(path);
+        CHECK(c.cloud.size() == points);
+        return 0;
+      } catch (const InputError& e) {
+        CHECK(std::string(e.what()).rfind(path, 0) == 0);
+        return 1;
       }
     };
-    for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000})
-      attempt(good.substr(0, std::min(cut, good.size() - 1)));
-    for (std::size_t at = 600; at < good.size(); at += 997) {  // a byte flipped: garbage values at worst
-      std::string b = good;
-      b[at] = static_cast<char>(b[at] ^ 0x5A);
-      attempt(b);
+    for (std::size_t cut : {100, 400, 800, 1000, 5000, 12000, 18000}) {
+      CAPTURE(cut);
+      CHECK(outcome(good.substr(0, std::min(cut, good.size() - 1))) == 1);
     }
     std::string lying = good;  // the chunk table said to lie past the end
     const std::uint32_t offset = [&] {
@@ -142,9 +210,14 @@ TEST_CASE("LAZ: truncated, cut and corrupted files are InputError, never a crash
     }();
     const std::int64_t far = 1 << 30;
     std::memcpy(lying.data() + offset, &far, 8);
-    attempt(lying);
-    CHECK(refused >= 8);  // every cut file and the lying offset
-    CHECK(refused + read > 8);
+    CHECK(outcome(lying) == 1);
+    std::string refused;
+    for (std::size_t at = 600; at < good.size(); at += 997) {  // a byte flipped
+      std::string b = good;
+      b[at] = static_cast<char>(b[at] ^ 0x5A);
+      if (outcome(b) == 1) refused += " " + std::to_string(at);
+    }
+    CHECK(refused == refused_at);
   }
 }
 
@@ -299,8 +372,6 @@ TEST_CASE("LAZ writing: LAS to LAZ to LAS gives the LAS back byte for byte, with
   };
   CHECK(chunk(ours) == chunk(theirs));
   CHECK(ours.size() == theirs.size());
-  if (const auto r = laz_perf_records(dir + "/a.laz"))
-    CHECK(*r == records_of(read_bytes(kPdal + "/simple.las")));
   // thin in.laz -o out.laz: the records thin writes as LAS.
   REQUIRE(run_cli({"thin", dir + "/a.laz", "-o", dir + "/t.laz", "--quiet"}) == 0);
   REQUIRE(run_cli({"thin", kPdal + "/simple.las", "-o", dir + "/t.las", "--quiet"}) == 0);
@@ -311,101 +382,72 @@ TEST_CASE("LAZ writing: LAS to LAZ to LAS gives the LAS back byte for byte, with
 TEST_CASE("LAZ writing: every reference LAS and LAZ file thinned or translated to LAZ reads back whole") {
   if (!corpus_here()) return;
   const auto dir = temp_dir("laz_write_corpus");
-  // The two files lsproj refuses to read at all: LASzip's version 1 items, and a header that claims
-  // 1065 points with none behind it.
-  const std::vector<std::string> unreadable = {"simple-laszip-compressor-version-1.2r0.laz",
-                                               "1.2-no-points.las"};
-  std::size_t written = 0;
-  for (const auto& sub : {std::string(), std::string("/permutations")}) {
-    for (const auto& entry : std::filesystem::directory_iterator(kPdal + sub)) {
-      const std::string name = entry.path().filename().string(), ext = entry.path().extension().string();
-      if (ext != ".las" && ext != ".laz") continue;
-      CAPTURE(name);
-      const std::string in = entry.path().string();
-      if (std::find(unreadable.begin(), unreadable.end(), name) != unreadable.end()) {
-        CHECK(run_cli({"info", in}) == 3);
-        continue;
-      }
-      const auto source = read_cloud(in);
-      // translate: the LAZ holds the records of the LAS written with the same options.
-      REQUIRE(run_cli({"translate", in, "-o", dir + "/t.laz", "--quiet"}) == 0);
-      REQUIRE(run_cli({"translate", in, "-o", dir + "/t.las", "--quiet"}) == 0);
-      const auto back = read_cloud(dir + "/t.laz");
-      CHECK(back.cloud.size() == source.cloud.size());
-      REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
-      CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
-      if (const auto r = laz_perf_records(dir + "/t.laz")) CHECK(*r == records_of(read_bytes(dir + "/t.las")));
-      // thin: every point back.
-      REQUIRE(run_cli({"thin", in, "-o", dir + "/thin.laz", "--quiet"}) == 0);
-      CHECK(read_cloud(dir + "/thin.laz").cloud.size() == source.cloud.size());
-      ++written;
-    }
+  for (const auto& path : corpus_files(false)) CHECK(run_cli({"info", path.string()}) == 3);
+  const auto files = corpus_files(true);
+  CHECK(files.size() == 19);
+  for (const auto& path : files) {
+    const std::string in = path.string();
+    CAPTURE(in);
+    const auto source = read_cloud(in);
+    // translate: the LAZ holds the records of the LAS written with the same options.
+    REQUIRE(run_cli({"translate", in, "-o", dir + "/t.laz", "--quiet"}) == 0);
+    REQUIRE(run_cli({"translate", in, "-o", dir + "/t.las", "--quiet"}) == 0);
+    CHECK(read_cloud(dir + "/t.laz").cloud.size() == source.cloud.size());
+    REQUIRE(run_cli({"translate", dir + "/t.laz", "-o", dir + "/t2.las", "--quiet"}) == 0);
+    CHECK(records_of(read_bytes(dir + "/t2.las")) == records_of(read_bytes(dir + "/t.las")));
+    // thin: every point back.
+    REQUIRE(run_cli({"thin", in, "-o", dir + "/thin.laz", "--quiet"}) == 0);
+    CHECK(read_cloud(dir + "/thin.laz").cloud.size() == source.cloud.size());
   }
-  CHECK(written == 19);  // every file of the corpus but the two unreadable ones
 }
 
 TEST_CASE(
     "LAZ writing: formats 0-10 with and without extra bytes, several chunks and scanner channels: lsproj "
-    "and laz-perf read back the records") {
+    "reads back the records") {
   const auto dir = temp_dir("laz_write_formats");
-  constexpr std::size_t n = 120000;  // three chunks of 50,000
-  bool laz_perf = true;
   for (std::uint8_t format = 0; format <= 10; ++format) {
     for (std::uint16_t extra : {std::uint16_t{0}, std::uint16_t{3}}) {
       CAPTURE(int{format});
       CAPTURE(extra);
-      Cloud c;
-      for (const auto& [name, type] : las_fields(format)) c.add_attribute(name, type);
-      for (std::uint16_t b = 0; b < extra; ++b)
-        c.add_attribute("extra_byte_" + std::to_string(b), ScalarType::u8);
-      c.resize(n);
-      std::mt19937 rng(format * 10 + extra);
-      for (std::size_t i = 0; i < n; ++i) {
-        c.x[i] = 100.0 + 0.01 * static_cast<double>(i % 997) + 0.001 * static_cast<double>(rng() % 50);
-        c.y[i] = 200.0 + 0.02 * static_cast<double>(i / 997);
-        c.z[i] = 10.0 + 0.001 * static_cast<double>(rng() % 3000);
-        for (auto& a : c.attributes) {
-          const std::string& name = a.name();
-          if (name == "gps_time")  // steady, with jumps past 32 bits and back
-            a.set(i, 1.0e5 + 1e-4 * static_cast<double>(i) + (i % 5000 < 10 ? 1.0e9 : 0.0));
-          else if (name == "return_number" || name == "number_of_returns")
-            a.set(i, static_cast<double>(1 + (i + rng() % 2) % (format >= 6 ? 15 : 5)));
-          else if (name == "red" || name == "green" || name == "blue" || name == "nir")
-            a.set(i, static_cast<double>((i * 37 + (name == "red" ? 0 : rng() % 300)) % 65536));
-          else if (name == "scanner_channel")  // runs on one channel, some switching at every point
-            a.set(i, static_cast<double>(i % 20000 < 500 ? rng() % 4 : (i / 7000) % 4));
-          else if (name == "wave_byte_offset")  // mostly the packet after the last, some far
-            a.set(i, static_cast<double>(i % 900 == 0 ? (std::uint64_t{1} << 40) + i : 4096 * i));
-          else if (name == "wave_packet_size")
-            a.set(i, i % 300 == 0 ? 2048.0 : 4096.0);
-          else if (name == "scan_angle" && format >= 6)
-            a.set(i, static_cast<double>(static_cast<int>(rng() % 60000) - 30000));
-          else if (rng() % 4 == 0)
-            a.set(i, static_cast<double>(rng() % 256));
-        }
-      }
-      const double scale[3] = {0.001, 0.001, 0.001}, offset[3] = {100, 200, 0};
-      const std::string stem = dir + "/p" + std::to_string(format) + "-" + std::to_string(extra);
-      const std::string las = stem + ".las", laz = stem + ".laz";
-      const std::uint8_t minor = format >= 6 ? 4 : format >= 4 ? 3 : 2;
-      write_cloud(las, c, Layout{las_layout(minor, format, extra, scale, offset)});
-      REQUIRE(run_cli({"translate", las, "-o", laz, "--quiet", "--chunk-size", "7777"}) == 0);
-      const std::string want = records_of(read_bytes(las));
+      const auto [las, laz] = format_files(dir, format, extra, 120000);  // three chunks of 50,000
       REQUIRE(run_cli({"translate", laz, "-o", dir + "/back.las", "--quiet"}) == 0);
       CHECK(read_bytes(dir + "/back.las") == read_bytes(las));
       MESSAGE("format " << int{format} << " + " << extra << " bytes: LAZ " << read_bytes(laz).size()
                         << " bytes, LAS " << read_bytes(las).size());
       CHECK(read_bytes(laz).size() < read_bytes(las).size());
-      // laz-perf decodes formats 0-3 and 6-8 (it has no wave packets).
-      const bool wave = format == 4 || format == 5 || format == 9 || format == 10;
-      if (wave) continue;
-      if (const auto r = laz_perf_records(laz))
-        CHECK(*r == want);
-      else
-        laz_perf = false;
     }
   }
-  if (!laz_perf) MESSAGE("SKIPPED: laz-perf is not installed (scripts/laz-perf.sh): checked by lsproj alone");
+}
+
+TEST_CASE(
+    "laz-perf decodes what lsproj writes to the records lsproj wrote: the reference files translated "
+    "and thinned, formats 0-3 and 6-8") {
+  if (!test::available(laz_perf_installed(), "laz-perf, the independent LAZ decoder (scripts/laz-perf.sh)"))
+    return;
+  if (!corpus_here()) return;
+  const auto dir = temp_dir("laz_perf");
+  std::size_t compared = 0;
+  for (const auto& path : corpus_files(true)) {
+    CAPTURE(path.string());
+    REQUIRE(run_cli({"translate", path.string(), "-o", dir + "/t.laz", "--quiet"}) == 0);
+    REQUIRE(run_cli({"translate", path.string(), "-o", dir + "/t.las", "--quiet"}) == 0);
+    CHECK(laz_perf_records(dir + "/t.laz") == records_of(read_bytes(dir + "/t.las")));
+    ++compared;
+  }
+  REQUIRE(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.laz", "--quiet"}) == 0);  // layered
+  REQUIRE(run_cli({"thin", kPdal + "/test1_4.las", "-o", dir + "/c.las", "--quiet"}) == 0);
+  CHECK(laz_perf_records(dir + "/c.laz") == records_of(read_bytes(dir + "/c.las")));
+  // laz-perf decodes formats 0-3 and 6-8 (it has no wave packets).
+  for (const std::uint8_t format : {0, 1, 2, 3, 6, 7, 8}) {
+    for (std::uint16_t extra : {std::uint16_t{0}, std::uint16_t{3}}) {
+      CAPTURE(int{format});
+      CAPTURE(extra);
+      const auto [las, laz] = format_files(dir, format, extra, 120000);
+      CHECK(laz_perf_records(laz) == records_of(read_bytes(las)));
+      ++compared;
+    }
+  }
+  CHECK(compared == 19 + 14);
 }
 
 TEST_CASE(

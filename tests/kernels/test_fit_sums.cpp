@@ -1,5 +1,6 @@
 #include "kernels/fit_sums.hpp"
 #include "kernels/weights.hpp"
+#include "support.hpp"
 
 #include <doctest/doctest.h>
 
@@ -123,10 +124,8 @@ TEST_CASE("fit sums: the plain sums, for every length around the lanes") {
 
 TEST_CASE("fit sums: every instruction set this CPU runs gives the baseline's bits") {
   const auto isas = kernel_isas();
-  if (isas.size() < 2) {  // nothing to compare: ctest reports the case skipped (tests/CMakeLists.txt)
-    std::printf("SKIPPED: only the baseline instruction set runs on this CPU\n");
+  if (!lsproj::test::runs_here(isas.size() >= 2, "only the baseline instruction set runs on this CPU"))
     return;
-  }
   const std::string before = kernel_isa();
   const Points p = some_points(75);
   const double centre[3] = {1e-3, 2.5, -0.75}, scale = 7.0;

@@ -1,4 +1,5 @@
 #include "kernels/weights.hpp"
+#include "support.hpp"
 
 #include <doctest/doctest.h>
 
@@ -449,12 +450,9 @@ TEST_CASE(
 
 TEST_CASE("every instruction set this CPU runs gives the baseline's bits") {
   const auto isas = kernel_isas();
-  REQUIRE(!isas.empty());
-  CHECK(isas.back() == "baseline");
-  if (isas.size() < 2) {  // nothing to compare: ctest reports the case skipped (tests/CMakeLists.txt)
-    std::printf("SKIPPED: only the baseline instruction set runs on this CPU\n");
+  if (!lsproj::test::runs_here(isas.size() >= 2, "only the baseline instruction set runs on this CPU"))
     return;
-  }
+  CHECK(isas.back() == "baseline");
   const std::string before = kernel_isa();
   std::vector<double> x, y, z;
   for (int i = 0; i < 75; ++i) {

@@ -49,7 +49,10 @@ TEST_CASE("register: both pairings recover a 6 degree rotation and a shift of a 
     CHECK(rot < 0.5);
     CHECK(shift < 0.01);
     CHECK(r.rms_history.front() > r.rms);
-    CHECK(r.transform.row(3) == Eigen::RowVector4d(0, 0, 0, 1));
+    // A rigid motion: the rotation block orthonormal with determinant 1 (no scale, no reflection).
+    const Eigen::Matrix3d rotation = r.transform.topLeftCorner<3, 3>();
+    CHECK((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+    CHECK(rotation.determinant() == doctest::Approx(1.0).epsilon(1e-12));
   }
 }
 

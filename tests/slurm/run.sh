@@ -37,14 +37,15 @@ for _ in $(seq 600); do
 done
 while squeue -h -j "$jid" 2>/dev/null | grep -q .; do sleep 0.5; done
 echo "part 3 killed mid-run: $killed"
-if [ "$killed" = yes ] && [ ! -f plan/part-0003.json ]; then
-  if "$lsproj" merge plan -o early.ply --quiet 2>merge-early.err; then
-    echo "FAIL: merge went ahead without part 3" >&2
-    exit 1
-  fi
-  grep -q "part 3 missing" merge-early.err || { echo "FAIL: merge did not name part 3:" >&2; cat merge-early.err >&2; exit 1; }
-  [ ! -e early.ply ] || { echo "FAIL: a failed merge left early.ply" >&2; exit 1; }
+# The merge's check of a missing part is what this case is for: a kill that missed fails it.
+[ "$killed" = yes ] || { echo "FAIL: part 3 ended before it could be killed" >&2; exit 1; }
+[ ! -f plan/part-0003.json ] || { echo "FAIL: the killed part 3 left its result" >&2; exit 1; }
+if "$lsproj" merge plan -o early.ply --quiet 2>merge-early.err; then
+  echo "FAIL: merge went ahead without part 3" >&2
+  exit 1
 fi
+grep -q "part 3 missing" merge-early.err || { echo "FAIL: merge did not name part 3:" >&2; cat merge-early.err >&2; exit 1; }
+[ ! -e early.ply ] || { echo "FAIL: a failed merge left early.ply" >&2; exit 1; }
 
 # Resubmit the killed part, then the merge after it.
 jid2=$(sbatch --parsable "${one_cpu[@]}" --array=3 "$parts" "$work/plan")
