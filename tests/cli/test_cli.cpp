@@ -1,3 +1,4 @@
+#include "cli/command.hpp"
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"
 #include "engine/spacing.hpp"
@@ -13,6 +14,7 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 
@@ -25,6 +27,21 @@ using lsproj::test::run_cli;
 using lsproj::test::temp_dir;
 
 namespace {
+
+std::string lsproj_binary() {
+  return std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+}
+
+// What a shell command prints on stdout (it must exit 0).
+std::string command_output(const std::string& cmd) {
+  std::FILE* pipe = ::popen(cmd.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string out;
+  char buf[4096];
+  for (std::size_t got; (got = std::fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, got);
+  CHECK(::pclose(pipe) == 0);
+  return out;
+}
 
 // A small noisy scan with attributes, as PLY (binary), CSV and LAS.
 void write_scans(const std::string& dir) {
@@ -246,12 +263,23 @@ TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves
   CHECK(run_cli({"--help"}) == 0);
 }
 
-TEST_CASE("the demo job thins a generated scan and reports the error before and after") {
+TEST_CASE(
+    "the demo job (the README's main job, its defaults) thins the sphere at least 6x closer, as it prints") {
   const auto dir = temp_dir("cli_demo");
-  REQUIRE(run_cli({"demo", "--points", "3000", "--out", dir, "--quiet"}) == 0);
+  const std::string said = command_output(lsproj_binary() + " demo --out " + dir);
   const auto r = read_json(dir + "/report.json");
-  CHECK(r["demo"]["mean_distance_after"].get<double>() < r["demo"]["mean_distance_before"].get<double>());
-  CHECK(exists(dir + "/thinned.ply"));
+  const double before = r["demo"]["mean_distance_before"].get<double>(),
+               after = r["demo"]["mean_distance_after"].get<double>();
+  MESSAGE(said);
+  // Measured 6.34x (README): the floor leaves room for the last digits of other instruction sets.
+  CHECK(before / after > 6.0);
+  const auto at = said.find("x closer)");
+  REQUIRE(at != std::string::npos);
+  const double printed = std::stod(said.substr(said.rfind('(', at) + 1));
+  CHECK(printed == doctest::Approx(before / after).epsilon(0.005));
+  CHECK(said.find("20000 points") != std::string::npos);
+  for (const char* file : {"/scan.ply", "/thinned.ply", "/report.json"}) CHECK(exists(dir + file));
+  CHECK(io::read_cloud(dir + "/thinned.ply").cloud.size() == 20000);
 }
 
 TEST_CASE(
@@ -359,6 +387,30 @@ TEST_CASE(
                  dir + "/cut.json", "--quiet"}) == 2);
   CHECK(!exists(dir + "/cut.json"));
   CHECK(!exists(dir + "/cut.png"));
+}
+
+TEST_CASE("each command's --help and its page in docs/commands/ name every option its parser has") {
+  CLI::App app;
+  const std::vector<cli::Command> commands = {
+      cli::add_info(app),     cli::add_project(app), cli::add_thin(app),     cli::add_normals(app),
+      cli::add_register(app), cli::add_curve(app),   cli::add_contour(app),  cli::add_demo(app),
+      cli::add_plan(app),     cli::add_merge(app),   cli::add_translate(app)};
+  std::size_t options = 0;
+  for (const cli::Command& c : commands) {
+    const std::string name = c.app->get_name();
+    CAPTURE(name);
+    const std::string help = command_output(lsproj_binary() + " " + name + " --help");
+    const std::string page = read_bytes(std::string(LSPROJ_SOURCE_DIR) + "/docs/commands/" + name + ".md");
+    for (const CLI::Option* o : c.app->get_options()) {
+      for (const std::string& long_name : o->get_lnames()) {
+        CAPTURE(long_name);
+        CHECK(help.find("--" + long_name) != std::string::npos);
+        if (long_name != "help") CHECK(page.find("--" + long_name) != std::string::npos);
+        ++options;
+      }
+    }
+  }
+  CHECK(options > 100);
 }
 
 TEST_CASE("every command has --help (exit 0); --version; options of other commands are refused") {

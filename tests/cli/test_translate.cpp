@@ -34,6 +34,7 @@ std::string recomputed_fields_zeroed(std::string las) {
 }  // namespace
 
 TEST_CASE("translate: LAS to LAS keeps PDAL's reference files: records, VLRs, EVLRs and header") {
+  if (!test::available(exists(kPdal + "/simple.las"), "the PDAL corpus at " + kPdal)) return;
   const auto dir = temp_dir("cli_translate_las");
   std::vector<std::string> files = {kPdal + "/simple.las", kPdal + "/test1_4.las", kPdal + "/extrabytes.las",
                                     kPdal + "/1.2-with-color.las", kPdal + "/100-points.las"};

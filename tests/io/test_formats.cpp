@@ -507,12 +507,11 @@ TEST_CASE("LAS 1.0 and 1.1: read like 1.2 and written back in their own version"
   write_bytes(dir + "/bad.las", bad);
   CHECK_THROWS_WITH_AS(read_cloud(dir + "/bad.las"), doctest::Contains("does not exist in LAS 1.1"),
                        InputError);
-  // PDAL's permutations of one file in every version read to the same points, when the corpus is here.
+}
+
+TEST_CASE("LAS 1.0 and 1.1: PDAL's permutations of one file in every version read to the same points") {
   const std::string pdal = test::pdal_dir() + "/permutations";
-  if (!test::exists(pdal + "/1.2_0.las")) {
-    MESSAGE("PDAL corpus not found at " << pdal << ": only the generated files were checked");
-    return;
-  }
+  if (!test::available(test::exists(pdal + "/1.2_0.las"), "the PDAL corpus at " + pdal)) return;
   for (const char* format : {"0", "1"}) {
     const auto ref = read_cloud(pdal + "/1.2_" + format + ".las").cloud;
     for (const char* version : {"1.0_", "1.1_"}) {

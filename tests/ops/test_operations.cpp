@@ -11,6 +11,10 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 using namespace lsproj;
 
 namespace {
@@ -70,9 +74,18 @@ TEST_CASE("normals, curve, contour and register run through one call each") {
   NormalStats stats;
   const auto n = normals(scan, {}, {}, {}, nullptr, &stats);
   REQUIRE(n.size() == scan.size());
-  std::size_t outward = 0;
-  for (std::size_t i = 0; i < n.size(); ++i) outward += n[i].dot(scan.point(i)) > 0.9;
-  CHECK(outward > scan.size() * 99 / 100);
+  // Against the sphere's own normals, oriented outward: the angles the method reaches.
+  std::vector<double> degrees(n.size());
+  for (std::size_t i = 0; i < n.size(); ++i)
+    degrees[i] = std::acos(std::clamp(n[i].dot(scan.point(i).normalized()), -1.0, 1.0)) * 180 / M_PI;
+  std::sort(degrees.begin(), degrees.end());
+  const double median = degrees[n.size() / 2], p99 = degrees[n.size() * 99 / 100], worst = degrees.back();
+  MESSAGE("default normals on the sphere: median " << median << " deg, 99 % " << p99 << " deg, max "
+                                                   << worst);
+  // Measured: 0.240, 0.604 and 1.23 degrees (noise of 0.09 spacings); every normal outward.
+  CHECK(median < 0.5);
+  CHECK(p99 < 1.0);
+  CHECK(worst < 2.0);
 
   const CurveResult c =
       curve_onto(scan, std::vector<Vec3>{{-1.2, 0, 0.1}, {1.2, 0, 0.1}}, {}, {.samples = 50});
