@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -138,6 +139,8 @@ double outside_box(const double c[3], const double mid[3], const double half[3])
 }
 
 std::string pdal_dir() {
+  if (const char* dir = std::getenv("LSPROJ_PDAL_DIR"))
+    return dir;  // elsewhere, or (a test of the gates) none
   return std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las";
 }
 

@@ -45,7 +45,7 @@ void add_direct_sums(const CloudView& pts, std::uint32_t begin, std::uint32_t en
 // plus a ball: this distance must not exceed the ball's radius.
 double outside_box(const double c[3], const double mid[3], const double half[3]);
 
-// PDAL's reference LAS/LAZ files (../shared/data/pdal-las beside the checkout).
+// PDAL's reference LAS/LAZ files (../shared/data/pdal-las beside the checkout, or $LSPROJ_PDAL_DIR).
 std::string pdal_dir();
 
 // CI=true: what the suite needs to be complete must be there.
