@@ -48,7 +48,7 @@ int run_demo(const Args& a) {
   const double sigma = number(a, "--noise", 0.01);
   const DemoSurface surface = demo_surface(value(a, "--surface").value_or("sphere"));
   if (n < 2) throw UsageError("--points must be at least 2");
-  const std::string dir = value(a, "--out").value_or("lsproj-demo");
+  const std::string dir = value(a, "-o").value_or("lsproj-demo");
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
@@ -90,7 +90,7 @@ Command add_demo(CLI::App& app) {
   value_option(c, "--points", "N", "points of the scan (default 20000)");
   value_option(c, "--noise", "SIGMA", "Gaussian noise along the normals, in surface units (default 0.01)");
   value_option(c, "--seed", "S", "seed of the generated scan (default 1)");
-  value_option(c, "--out", "DIR", "where scan.ply, thinned.ply and report.json go (default lsproj-demo)");
+  value_option(c, "-o,--output", "DIR", "where scan.ply, thinned.ply and report.json go (default lsproj-demo)");
   add_projection_options(c);
   add_run_options(c);
   c.run = run_demo;

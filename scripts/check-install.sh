@@ -20,7 +20,13 @@ CMAKE
 cat > "$work/consumer/main.cpp" <<'CPP'
 #include <lsproj/lsproj.hpp>
 #include <cstdio>
+#include <string>
+// The version macros are numbers and the string is theirs.
+static_assert(LSPROJ_VERSION_MAJOR >= 0 && LSPROJ_VERSION_MINOR >= 0 && LSPROJ_VERSION_PATCH >= 0);
 int main(int argc, char** argv) {
+  const std::string parts = std::to_string(LSPROJ_VERSION_MAJOR) + "." + std::to_string(LSPROJ_VERSION_MINOR) +
+                            "." + std::to_string(LSPROJ_VERSION_PATCH);
+  if (parts != LSPROJ_VERSION_STRING) return 3;
   if (argc != 3) return 2;
   lsproj::PointFile scan = lsproj::read(argv[1]);
   const lsproj::Report r = lsproj::thin(scan.cloud);  // the library's defaults, on the fast path
@@ -32,7 +38,7 @@ CPP
 cmake -S "$work/consumer" -B "$work/consumer/build" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
 cmake --build "$work/consumer/build" >/dev/null
 # The consumer must give the CLI's bytes: the same defaults, the same path.
-"$build_dir/lsproj" demo --points 5000 --out "$work/demo" --quiet >/dev/null
+"$build_dir/lsproj" demo --points 5000 -o "$work/demo" --quiet >/dev/null
 "$work/consumer/build/consumer" "$work/demo/scan.ply" "$work/consumer.ply" >/dev/null
 "$work/prefix/bin/lsproj" thin "$work/demo/scan.ply" -o "$work/cli.ply" --quiet
 cmp "$work/consumer.ply" "$work/cli.ply"

@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-packages.sh clang-format >/dev/null
-mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.hpp.in' | grep -v '^tests/fuzz/corpus/\|^tests/fuzz/regressions/')
+# Configured files (*.in) are not C++ until CMake fills them in: clang-format would split @VAR@.
+mapfile -t files < <(git ls-files '*.cpp' '*.hpp' | grep -v '^tests/fuzz/corpus/\|^tests/fuzz/regressions/')
 if [ "${1:-}" = "--check" ]; then
   bad=0
   for f in "${files[@]}"; do

@@ -266,7 +266,7 @@ TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves
 TEST_CASE(
     "the demo job (the README's main job, its defaults) thins the sphere at least 6x closer, as it prints") {
   const auto dir = temp_dir("cli_demo");
-  const std::string said = command_output(lsproj_binary() + " demo --out " + dir);
+  const std::string said = command_output(lsproj_binary() + " demo -o " + dir);
   const auto r = read_json(dir + "/report.json");
   const double before = r["demo"]["mean_distance_before"].get<double>(),
                after = r["demo"]["mean_distance_after"].get<double>();
@@ -428,7 +428,7 @@ TEST_CASE("every command has --help (exit 0); --version; options of other comman
   CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--orient", "none"}) == 2);
   CHECK(run_cli({"thin", in, "-o", dir + "/x.ply", "--samples", "10"}) == 2);
   CHECK(run_cli({"thin", in, "--output", dir + "/x.ply", "--seed", "3"}) == 2);
-  CHECK(run_cli({"demo", "--points", "100", "--out", dir + "/d", "--seed", "3", "--quiet"}) == 0);
+  CHECK(run_cli({"demo", "--points", "100", "-o", dir + "/d", "--seed", "3", "--quiet"}) == 0);
 }
 
 TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then SLURM_CPUS_PER_TASK") {

@@ -15,7 +15,7 @@ cleanup() { "$root/scripts/slurm-local.sh" stop >/dev/null || true; rm -rf "$wor
 trap cleanup EXIT
 cd "$work"
 
-"$lsproj" demo --surface wave --points 100000 --noise 0.004 --out demo --quiet
+"$lsproj" demo --surface wave --points 100000 --noise 0.004 -o demo --quiet
 "$lsproj" thin demo/scan.ply -o single.ply --min-support 256 --quiet
 "$lsproj" plan demo/scan.ply --parts 8 -o plan --min-support 256 --quiet
 
@@ -54,7 +54,7 @@ cmp single.ply merged.ply
 echo "slurm: merged output of 8 parts (part 3 resubmitted) equals one process's, byte for byte"
 
 # A projection job through the same scripts: the bytes of one lsproj project.
-"$lsproj" demo --surface wave --points 20000 --noise 0.02 --seed 2 --out probes --quiet
+"$lsproj" demo --surface wave --points 20000 --noise 0.02 --seed 2 -o probes --quiet
 "$lsproj" project --cloud demo/scan.ply --queries probes/scan.ply -o projected.ply --min-support 256 --quiet
 "$lsproj" plan demo/scan.ply --queries probes/scan.ply --parts 4 -o qplan --min-support 256 --quiet
 jid4=$(sbatch --parsable "${one_cpu[@]}" --array=0-3 "$parts" "$work/qplan")
