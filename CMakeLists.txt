@@ -63,7 +63,10 @@ endif()
 add_library(lsproj
   kernels/weights.cpp
   ${LSPROJ_KERNEL_OBJECTS}
-  engine/cloud.cpp
+  core/cloud.cpp
+  core/params.cpp
+  core/errors.cpp
+  core/bspline.cpp
   engine/params.cpp
   engine/fit.cpp
   engine/lsp.cpp
@@ -84,7 +87,6 @@ add_library(lsproj
   engine/auto_params.cpp
   engine/memory.cpp
   engine/scheduler.cpp
-  engine/bspline.cpp
   ops/thin.cpp
   ops/thin_out_of_core.cpp
   ops/project_out_of_core.cpp
@@ -95,7 +97,6 @@ add_library(lsproj
   ops/contour.cpp
   ops/synthetic.cpp
   ops/operations.cpp
-  io/errors.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
   io/text.cpp

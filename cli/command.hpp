@@ -10,6 +10,7 @@
 #include "ops/thin_out_of_core.hpp"
 
 #include <lsproj/cloud.hpp>
+#include <lsproj/errors.hpp>
 #include <lsproj/params.hpp>
 
 #include <CLI/CLI.hpp>
@@ -24,9 +25,7 @@
 
 namespace lsproj::cli {
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using UsageError = lsproj::UsageError;
 
 // The options of one command line as given, by their long name ("-o" for the output).
 struct Args {

@@ -11,9 +11,9 @@ std::string join(const std::string& file, const std::string& position, const std
 }  // namespace
 
 InputError::InputError(const std::string& file, const std::string& position, const std::string& problem)
-    : std::runtime_error(join(file, position, problem)) {}
+    : Error(join(file, position, problem)) {}
 
 OutputError::OutputError(const std::string& file, const std::string& problem)
-    : std::runtime_error(join(file, "", problem)) {}
+    : Error(join(file, "", problem)) {}
 
 }  // namespace lsproj
