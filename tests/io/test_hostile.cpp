@@ -14,6 +14,7 @@
 #include <doctest/doctest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -67,6 +68,7 @@ Outcome run_reader(const std::string& path, const std::function<void()>& feed = 
   int pipefd[2];
   REQUIRE(::pipe(pipefd) == 0);
   const auto start = std::chrono::steady_clock::now();
+  std::fflush(nullptr);  // the child must not print what the parent had buffered
   const pid_t pid = ::fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
