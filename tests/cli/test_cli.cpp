@@ -389,7 +389,7 @@ TEST_CASE(
   CHECK(!exists(dir + "/cut.png"));
 }
 
-TEST_CASE("each command's --help and its page in docs/commands/ name every option its parser has") {
+TEST_CASE("each command's --help names every option its parser has, and its page in docs/commands/ holds that help") {
   CLI::App app;
   const std::vector<cli::Command> commands = {
       cli::add_info(app),     cli::add_project(app), cli::add_thin(app),     cli::add_normals(app),
@@ -400,15 +400,22 @@ TEST_CASE("each command's --help and its page in docs/commands/ name every optio
     const std::string name = c.app->get_name();
     CAPTURE(name);
     const std::string help = command_output(lsproj_binary() + " " + name + " --help");
-    const std::string page = read_bytes(std::string(LSPROJ_SOURCE_DIR) + "/docs/commands/" + name + ".md");
     for (const CLI::Option* o : c.app->get_options()) {
       for (const std::string& long_name : o->get_lnames()) {
         CAPTURE(long_name);
         CHECK(help.find("--" + long_name) != std::string::npos);
-        if (long_name != "help") CHECK(page.find("--" + long_name) != std::string::npos);
         ++options;
       }
     }
+    // The page's generated block (scripts/docs.py) is today's --help, whole: not a stale one.
+    const std::string page = read_bytes(std::string(LSPROJ_SOURCE_DIR) + "/docs/commands/" + name + ".md");
+    const std::string open = "<!-- help:" + name + " -->\n```\n";
+    const auto from = page.find(open), to = page.find("\n```\n<!-- end -->", from);
+    REQUIRE(from != std::string::npos);
+    REQUIRE(to != std::string::npos);
+    std::string expected = help;
+    while (!expected.empty() && (expected.back() == '\n' || expected.back() == ' ')) expected.pop_back();
+    CHECK(page.substr(from + open.size(), to - from - open.size()) == expected);
   }
   CHECK(options > 100);
 }
