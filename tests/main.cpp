@@ -18,6 +18,8 @@ bool skip_unless(bool present, bool required, const std::string& what) {
     FAIL_CHECK("required under CI=true, and missing: " << what);
     return false;
   }
+  // doctest's own count of the current case's assertions (its run state, visible in this file,
+  // which holds doctest's implementation; Debian 12's doctest 2.4.9).
   if (doctest::detail::g_cs->numAssertsCurrentTest_atomic > 0) {
     FAIL_CHECK("a case may skip only before its first check (a skip would hide them): " << what);
     return false;

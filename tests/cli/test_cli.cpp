@@ -389,7 +389,9 @@ TEST_CASE(
   CHECK(!exists(dir + "/cut.png"));
 }
 
-TEST_CASE("each command's --help names every option its parser has, and its page in docs/commands/ holds that help") {
+TEST_CASE(
+    "each command's --help names every option its parser has, and its page in docs/commands/ holds that "
+    "help") {
   CLI::App app;
   const std::vector<cli::Command> commands = {
       cli::add_info(app),     cli::add_project(app), cli::add_thin(app),     cli::add_normals(app),
