@@ -35,7 +35,8 @@ for _ in $(seq 600); do
   fi
   sleep 0.02
 done
-while squeue -h -j "$jid" 2>/dev/null | grep -q .; do sleep 0.5; done
+# The array's end, waited for without polling: a trivial job that depends on all of it, with --wait.
+sbatch --wait --dependency=afterany:"$jid" --cpus-per-task=1 --mem=100M --output=/dev/null --wrap=true >/dev/null
 echo "part 3 killed mid-run: $killed"
 # The merge's check of a missing part is what this case is for: a kill that missed fails it.
 [ "$killed" = yes ] || { echo "FAIL: part 3 ended before it could be killed" >&2; exit 1; }
