@@ -90,7 +90,7 @@ Command add_demo(CLI::App& app) {
   value_option(c, "--points", "N", "points of the scan (default 20000)");
   value_option(c, "--noise", "SIGMA", "Gaussian noise along the normals, in surface units (default 0.01)");
   value_option(c, "--seed", "S", "seed of the generated scan (default 1)");
-  value_option(c, "-o,--output", "DIR",
+  value_option(c, "-o,--output,--out", "DIR",
                "where scan.ply, thinned.ply and report.json go (default lsproj-demo)");
   add_projection_options(c);
   add_run_options(c);
