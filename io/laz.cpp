@@ -396,15 +396,14 @@ class PointwiseDecoding final : public ChunkDecoding {
     if (count == 0) return;
     if (!decoder_) {
       if (bytes_.size() < record_bytes_) throw CorruptStream(too_short(bytes_.size(), record_bytes_));
-      const std::size_t raw = record_bytes_;
-      std::memcpy(records, bytes_.data(), raw);
+      std::memcpy(records, bytes_.data(), record_bytes_);
       std::size_t at = 0;
       for (const Item& it : vlr_->items) {
         items_.push_back(item_decoder(it));
         items_.back()->start(records + at);
         at += it.size;
       }
-      decoder_ = std::make_unique<Decoder>(bytes_.data() + raw, bytes_.size() - raw);
+      decoder_ = std::make_unique<Decoder>(bytes_.data() + record_bytes_, bytes_.size() - record_bytes_);
       records += record_bytes_;
       --count;
     }

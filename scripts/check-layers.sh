@@ -33,11 +33,8 @@ while IFS= read -r line; do
   checked=$((checked + 1))
   folder=${file%%/*}
   if [ "$folder" = include ]; then
-    case $(basename "$file") in
-      lsproj.hpp) continue ;;
-      io.hpp | operations.hpp) rule="^$ground" ;;
-      *) rule="^$ground" ;;
-    esac
+    [ "$(basename "$file")" = lsproj.hpp ] && continue  # the umbrella includes every public header
+    rule="^$ground"
   else
     rule=${allowed[$folder]}
   fi

@@ -114,6 +114,10 @@ LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, c
   return r;
 }
 
+std::string lsproj_binary() {
+  return std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+}
+
 int run_cli(const std::vector<std::string>& args) {
   return cli::run(args);
 }

@@ -58,6 +58,9 @@ bool available(bool present, const std::string& what);
 // too, with the same rule that it comes before any check.
 bool runs_here(bool possible, const std::string& what);
 
+// The lsproj binary of this build, for cases that run it as its own process.
+std::string lsproj_binary();
+
 // Runs the CLI in-process, capturing nothing; returns the exit code.
 int run_cli(const std::vector<std::string>& args);
 

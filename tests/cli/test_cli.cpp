@@ -28,10 +28,6 @@ using lsproj::test::temp_dir;
 
 namespace {
 
-std::string lsproj_binary() {
-  return std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
-}
-
 // What a shell command prints on stdout (it must exit 0).
 std::string command_output(const std::string& cmd) {
   std::FILE* pipe = ::popen(cmd.c_str(), "r");
@@ -266,7 +262,7 @@ TEST_CASE("exit codes: 2 usage, 3 bad input, 4 cannot write, a failed run leaves
 TEST_CASE(
     "the demo job (the README's main job, its defaults) thins the sphere at least 6x closer, as it prints") {
   const auto dir = temp_dir("cli_demo");
-  const std::string said = command_output(lsproj_binary() + " demo -o " + dir);
+  const std::string said = command_output(test::lsproj_binary() + " demo -o " + dir);
   const auto r = read_json(dir + "/report.json");
   const double before = r["demo"]["mean_distance_before"].get<double>(),
                after = r["demo"]["mean_distance_after"].get<double>();
@@ -401,7 +397,7 @@ TEST_CASE(
   for (const cli::Command& c : commands) {
     const std::string name = c.app->get_name();
     CAPTURE(name);
-    const std::string help = command_output(lsproj_binary() + " " + name + " --help");
+    const std::string help = command_output(test::lsproj_binary() + " " + name + " --help");
     for (const CLI::Option* o : c.app->get_options()) {
       for (const std::string& long_name : o->get_lnames()) {
         CAPTURE(long_name);

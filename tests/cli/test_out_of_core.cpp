@@ -196,7 +196,7 @@ namespace {
 // lsproj thin scan.ply out of core with its temporaries in `temp`, run by the shell after `prefix`:
 // its exit status, its stderr in err.txt.
 int thin_within(const std::string& dir, const std::string& prefix, const std::string& temp) {
-  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+  const std::string lsproj = test::lsproj_binary();
   const std::string cmd = prefix + lsproj + " thin " + dir + "/scan.ply -o " + dir +
                           "/out.ply --threads 2 --memory " + budget_for(0) + " --temp " + temp +
                           " --quiet 2>" + dir + "/err.txt";
@@ -239,7 +239,7 @@ TEST_CASE("thin out of core: SIGTERM or SIGKILL mid-run leaves no output and no 
   std::filesystem::create_directories(temp);
   constexpr std::size_t n = 200000;
   io::write_cloud(dir + "/scan.ply", noisy_wave(n, 0.1, 0.01, 4), io::Layout{});
-  const std::string lsproj = std::string(LSPROJ_TEST_TMP) + "/../../lsproj";
+  const std::string lsproj = test::lsproj_binary();
   const std::string budget = std::to_string(smallest_out_of_core_budget(n, 2) + 4000 * 192);
   for (const int sig : {SIGTERM, SIGKILL}) {
     CAPTURE(sig);
