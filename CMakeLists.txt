@@ -97,6 +97,16 @@ add_library(lsproj
   ops/contour.cpp
   ops/synthetic.cpp
   ops/operations.cpp
+  ops/params_json.cpp
+  ops/info.cpp
+  ops/jobs/context.cpp
+  ops/jobs/report.cpp
+  ops/jobs/stages.cpp
+  ops/jobs/thin_file.cpp
+  ops/jobs/project_file.cpp
+  ops/jobs/normals_file.cpp
+  ops/jobs/translate_file.cpp
+  ops/jobs/cluster.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
   io/text.cpp

@@ -1,9 +1,9 @@
 #include "cli/app.hpp"
 
 #include "cli/command.hpp"
-#include "io/atomic_file.hpp"
 
 #include <lsproj/errors.hpp>
+#include <lsproj/io.hpp>
 #include <lsproj/version.hpp>
 
 #include <algorithm>
@@ -21,7 +21,7 @@ Run 'lsproj COMMAND --help' for a command's options; docs/ has a page per comman
 
 // An interrupted run removes its temporaries, then dies of the signal as it would have.
 extern "C" void on_fatal_signal(int sig) {
-  io::remove_open_temporaries();
+  remove_partial_outputs();
   std::signal(sig, SIG_DFL);
   std::raise(sig);
 }

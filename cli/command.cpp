@@ -1,15 +1,7 @@
 #include "cli/command.hpp"
 
-#include "cli/report.hpp"
-#include "engine/auto_params.hpp"
-#include "engine/memory.hpp"
-#include "engine/scheduler.hpp"
-
 #include <lsproj/errors.hpp>
 
-#include <tbb/global_control.h>
-#include <tbb/info.h>
-#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -23,16 +15,6 @@
 namespace lsproj::cli {
 
 namespace {
-
-// The command's threads for all of TBB: the scheduler's arenas, and the readers' parallel decoding
-// (LAZ chunks), which run in no arena of their own. 0: every hardware thread.
-void limit_parallelism(int threads) {
-  static std::unique_ptr<tbb::global_control> limit;
-  limit.reset();
-  if (threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                  static_cast<std::size_t>(threads));
-}
 
 // The key of an option: its first long name ("--scale"), or "-o" for the output.
 std::string key_of(const std::string& names) {
@@ -79,15 +61,6 @@ Params params_from(const Args& a) {
   }
   if (auto err = validate(p); !err.empty()) throw UsageError(err);
   return p;
-}
-
-// A positive integer from the environment variable, or 0.
-int positive_env(const char* name) {
-  const char* v = std::getenv(name);
-  if (!v || !*v) return 0;
-  char* end = nullptr;
-  const long n = std::strtol(v, &end, 10);
-  return (*end == '\0' && n > 0 && n <= 1 << 16) ? static_cast<int>(n) : 0;
 }
 
 }  // namespace
@@ -226,132 +199,68 @@ std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& 
   return v;
 }
 
-Common common_from(const Args& a) {
-  Common c;
-  c.params = params_from(a);
-  if (a.has("--threads")) {
-    c.run.threads = static_cast<int>(count(a, "--threads", 0));
-    c.threads_from = "--threads";
-  } else if (const int omp = positive_env("OMP_NUM_THREADS")) {
-    c.run.threads = omp;
-    c.threads_from = "OMP_NUM_THREADS";
-  } else if (const int slurm = positive_env("SLURM_CPUS_PER_TASK")) {
-    c.run.threads = slurm;
-    c.threads_from = "SLURM_CPUS_PER_TASK";
-  } else {
-    c.threads_from = "hardware";
-  }
-  limit_parallelism(c.run.threads);
-  c.run.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
-  c.chunk = std::max<std::size_t>(1, count(a, "--chunk-size", c.chunk));
-  if (auto m = value(a, "--memory")) {
-    c.memory_budget = parse_size(m->c_str());
-    if (c.memory_budget == 0)
-      throw UsageError("--memory expects a size such as 4G or 512M, got '" + *m + "'");
-  } else {
-    c.memory_budget =
-        static_cast<std::size_t>(kDefaultMemoryShare * static_cast<double>(physical_memory_bytes()));
-  }
-  if (auto t = value(a, "--temp")) c.temp_dir = *t;
-  c.report = value(a, "--report");
-  c.quiet = a.flag("--quiet");
-  c.exact = a.flag("--exact");
-  c.run.exact = c.exact;
-  c.run.progress = progress_line(c, "projecting");
-  return c;
-}
+namespace {
 
-std::function<void(std::size_t, std::size_t)> progress_line(const Common& c, const char* stage) {
-  if (c.quiet || !::isatty(2)) return {};
-  return [stage, start = std::chrono::steady_clock::now()](std::size_t done, std::size_t total) {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+// The progress of the job's stages on one line of stderr ("indexing 3 / 16 (19%), 4.1 s, 18 s
+// left"), each stage timed from its first report.
+std::function<void(const std::string&, std::size_t, std::size_t)> progress_printer() {
+  struct Line {
+    std::string stage;
+    std::chrono::steady_clock::time_point start;
+  };
+  auto line = std::make_shared<Line>();
+  return [line](const std::string& stage, std::size_t done, std::size_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (stage != line->stage) *line = {stage, now};
+    const double s = std::chrono::duration<double>(now - line->start).count();
     if (total == 0) {  // a stage whose total is not known yet (reading a text file)
-      std::fprintf(stderr, "\r%s %zu points, %.1f s", stage, done, s);
+      std::fprintf(stderr, "\r%s %zu points, %.1f s", stage.c_str(), done, s);
       return;
     }
     const double eta = done > 0 ? s * static_cast<double>(total - done) / static_cast<double>(done) : 0.0;
-    std::fprintf(stderr, "\r%s %zu / %zu (%.0f%%), %.1f s, %.0f s left   ", stage, done, total,
+    std::fprintf(stderr, "\r%s %zu / %zu (%.0f%%), %.1f s, %.0f s left   ", stage.c_str(), done, total,
                  100.0 * static_cast<double>(done) / static_cast<double>(total), s, eta);
     if (done == total) std::fputc('\n', stderr);
   };
 }
 
-std::string gigabytes(std::size_t bytes) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.2f GiB", static_cast<double>(bytes) / (1u << 30));
-  return buf;
-}
+}  // namespace
 
-std::size_t attribute_bytes_of(const Cloud& cloud) {
-  std::size_t bytes = 0;
-  for (const auto& a : cloud.attributes) bytes += size_of(a.type());
-  return bytes;
-}
-
-Prepared prepare(const Cloud& cloud, const Common& c, StageTimer& timer, std::size_t queries) {
-  Prepared p;
-  p.estimated_bytes = estimated_job_bytes(cloud.size(), attribute_bytes_of(cloud), queries);
-  if (c.memory_budget > 0 && p.estimated_bytes > c.memory_budget)
-    throw UsageError(
-        "the job needs about " + gigabytes(p.estimated_bytes) + " in memory for " +
-        std::to_string(cloud.size()) + " points, above the memory budget of " + gigabytes(c.memory_budget) +
-        " (--memory; default 90 % of physical memory); only the fast path of thin and project runs out " +
-        "of core: the smallest budget that works here is --memory " +
-        std::to_string(p.estimated_bytes / (1 << 20) + 1) + "M");
-  // --exact needs the index too: the defaults' estimates read it, and the direct evaluation runs on
-  // its points (in its order, which the fast path's sets keep).
-  timer.time("index", [&] { p.index.emplace(build_index(cloud.view(), c.run)); });
-  timer.time("spacing", [&] { p.params = resolve(c.params, cloud.view(), *p.index, c.run); });
-  return p;
-}
-
-ReadInput read_within_budget(const std::string& input, const Common& c, const std::string& temp_dir,
-                             const std::function<bool(std::size_t, std::size_t)>& fits) {
-  auto source = io::open_source(input);
-  ReadInput r;
-  r.loaded.cloud = source->schema();
-  const std::size_t attribute_bytes = attribute_bytes_of(r.loaded.cloud);
-  Cloud chunk = source->schema();
-  const auto progress = progress_line(c, "reading");
-  while (source->read(chunk, c.chunk) > 0) {
-    if (r.spill) {
-      r.spill->add(chunk.view());
-      if (progress) progress(r.spill->size(), 0);
-      continue;
-    }
-    r.loaded.cloud.append(chunk);
-    if (progress) progress(r.loaded.cloud.size(), 0);
-    if (may_go_out_of_core(c) && !fits(r.loaded.cloud.size(), attribute_bytes)) r.spill_loaded(temp_dir);
+Common common_from(const Args& a) {
+  Common c;
+  c.params = params_from(a);
+  if (a.has("--threads")) c.job.threads = static_cast<int>(count(a, "--threads", 0));
+  c.job.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
+  c.job.chunk_points = std::max<std::size_t>(1, count(a, "--chunk-size", c.job.chunk_points));
+  if (auto m = value(a, "--memory")) {
+    c.job.memory_budget = parse_memory_size(*m);
+    if (c.job.memory_budget == 0)
+      throw UsageError("--memory expects a size such as 4G or 512M, got '" + *m + "'");
   }
-  r.loaded.layout = source->layout();
-  if (r.spill) r.spill->finish();
-  if (progress && r.size() > 0) progress(r.size(), r.size());
-  if (r.size() == 0) throw InputError(input, "", "the cloud has no points");
-  return r;
+  if (auto t = value(a, "--temp")) c.job.temp_dir = *t;
+  c.job.report = value(a, "--report").value_or("");
+  c.quiet = a.flag("--quiet");
+  c.job.exact = a.flag("--exact");
+  if (!c.quiet && ::isatty(2)) c.job.progress = progress_printer();
+  return c;
 }
 
-void ReadInput::spill_loaded(const std::string& temp_dir) {
-  spill = std::make_unique<PointSpill>(temp_dir);
-  spill->add(loaded.cloud.view());
-  loaded.cloud = loaded.cloud.empty_like();
+nlohmann::ordered_json report_of(const JobReport& r) {
+  return nlohmann::ordered_json::parse(r.json);
 }
 
-SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Common& c, StageTimer& timer) {
-  tbb::task_arena arena(thread_count(c.run));
-  OutOfCoreBuildStats build;
-  SpatialIndex index = timer.time("index", [&] {
-    OutOfCoreBuild how;
-    how.subtree_points = subtree_points;
-    how.progress = progress_line(c, "indexing (subtrees)");
-    return arena.execute([&] { return build_out_of_core_index(spill, how, &build); });
-  });
-  const ResolvedParams params = timer.time("spacing", [&] {
-    const ResolvedParams p = resolve(c.params, spill.columns(), index, c.run, [&] { spill.release_pages(); });
-    spill.release_pages();
-    index.release_pages();
-    return p;
-  });
-  return {std::move(index), params, build};
+void print_summary(const Common& c, const nlohmann::ordered_json& r) {
+  if (c.quiet) return;
+  const auto& p = r["projection"];
+  std::fprintf(
+      stderr,
+      "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads, %s path, %zu fallbacks (converged %zu, "
+      "max-iters %zu, min-support %zu)\n",
+      r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(),
+      r["params"]["h"].get<double>(), p["queries_per_second"].get<double>(), r["threads"].get<int>(),
+      p["evaluation"].get<std::string>().c_str(), p["fast_path"]["fallbacks"].get<std::size_t>(),
+      p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
+      p["stop_reasons"]["min_support"].get<std::size_t>());
 }
 
 std::optional<Vec3> direction_from(const Args& a) {
@@ -360,28 +269,6 @@ std::optional<Vec3> direction_from(const Args& a) {
   const Vec3 n((*v)[0], (*v)[1], (*v)[2]);
   if (!(n.norm() > 0)) throw UsageError("--direction must be non-zero");
   return n;
-}
-
-FileSummary summarize_file(const std::string& path, std::size_t chunk_points) {
-  auto source = io::open_source(path);
-  FileSummary s;
-  s.schema = source->schema();
-  Cloud chunk = source->schema();
-  while (source->read(chunk, chunk_points) > 0) {
-    const Bounds b = chunk.bounds();
-    s.bounds.min = s.points == 0 ? b.min : s.bounds.min.cwiseMin(b.min);
-    s.bounds.max = s.points == 0 ? b.max : s.bounds.max.cwiseMax(b.max);
-    s.bounds.empty = false;
-    s.points += chunk.size();
-  }
-  s.layout = source->layout();
-  return s;
-}
-
-io::LoadedCloud load_nonempty(const std::string& path, std::size_t chunk) {
-  auto loaded = io::read_cloud(path, chunk);
-  if (loaded.cloud.empty()) throw InputError(path, "", "the cloud has no points");
-  return loaded;
 }
 
 std::string with_extension(const std::string& path, const std::string& ext) {

@@ -3,9 +3,11 @@
 // and the contour drawn over the image.
 #include "ops/contour.hpp"
 #include "cli/command.hpp"
-#include "cli/report.hpp"
 #include "io/bspline.hpp"
 #include "io/image.hpp"
+#include "ops/jobs/context.hpp"
+#include "ops/jobs/report.hpp"
+#include "ops/jobs/stages.hpp"
 
 #include <lsproj/errors.hpp>
 
@@ -48,7 +50,8 @@ int run_contour(const Args& a) {
   const ContourOptions o = contour_options_from(a);
   const auto circle = numbers_of(a, "--circle", 3, "CX,CY,R");
   if (circle && !((*circle)[2] > 0)) throw UsageError("--circle radius must be > 0");
-  RunReport report("contour", c.report);
+  const JobContext job(c.job);
+  JobRecord report("contour", c.job.report);
   io::AtomicFile out(output), picture_file(png);  // both fail before the work when unwritable
   StageTimer timer;
   const auto [image, pixels] = timer.time("read", [&] {
@@ -58,13 +61,13 @@ int run_contour(const Args& a) {
       throw InputError(image_path, "", "no pixel is at or above the threshold " + std::to_string(threshold));
     return std::pair(std::move(img), std::move(px));
   });
-  const Prepared prep = prepare(pixels, c, timer);
+  const Prepared prep = prepare(pixels, c.params, job, timer);
   // Default start: the circle about the cloud's bounding box centre through its corners' reach.
   const Bounds b = pixels.bounds();
   const Vec3 centre = circle ? Vec3((*circle)[0], (*circle)[1], 0.0) : Vec3((b.min + b.max) / 2);
   const double radius = circle ? (*circle)[2] : std::max(0.5, 0.5 * (b.max - b.min).head<2>().maxCoeff());
   const ContourResult r = timer.time("project", [&] {
-    return fit_contour(pixels.view(), circle_points(centre, radius, o.samples), prep.params, o, c.run,
+    return fit_contour(pixels.view(), circle_points(centre, radius, o.samples), prep.params, o, job.run(),
                        prep.index_or_null());
   });
   timer.time("write", [&] {
@@ -88,7 +91,7 @@ int run_contour(const Args& a) {
   report["pixels"] = pixels.size();
   report["output"] = output;
   report["picture"] = png;
-  report.set_prepared(c, prep);
+  report.set_prepared(job, prep.params, prep.estimated_bytes);
   report["rounds"] = r.rounds;
   report["converged"] = r.converged;
   report["changes"] = r.changes;

@@ -2,8 +2,10 @@
 // LSP-projected, smoothed and interpolated by a B-spline; the B-spline densely sampled beside it.
 #include "ops/curve.hpp"
 #include "cli/command.hpp"
-#include "cli/report.hpp"
 #include "io/bspline.hpp"
+#include "ops/jobs/context.hpp"
+#include "ops/jobs/report.hpp"
+#include "ops/jobs/stages.hpp"
 
 #include <lsproj/errors.hpp>
 
@@ -49,19 +51,20 @@ int run_curve(const Args& a) {
   const std::string xyz = value(a, "--xyz").value_or(with_extension(output, ".xyz"));
   const std::size_t samples = samples_of(a, 200);
   const double lambda = smoothing_of(a);
-  RunReport report("curve", c.report);
+  const JobContext job(c.job);
+  JobRecord report("curve", c.job.report);
   io::AtomicFile out(output);
   StageTimer timer;
   std::string curve_kind;
   const auto [cloud, sampled] = timer.time("read", [&] {
-    auto cl = load_nonempty(cloud_path, c.chunk);
-    auto s = curve_samples(curve_path, samples, c.chunk, curve_kind);
+    auto cl = load_nonempty(cloud_path, job);
+    auto s = curve_samples(curve_path, samples, job.chunk(), curve_kind);
     return std::pair(std::move(cl), std::move(s));
   });
   auto sink = io::open_sink(xyz, Cloud{}, samples * 10, io::Layout{}, {});
-  const Prepared prep = prepare(cloud.cloud, c, timer);
+  const Prepared prep = prepare(cloud.cloud, c.params, job, timer);
   const CurveResult r = timer.time("project", [&] {
-    return curve_through(cloud.cloud.view(), sampled, prep.params, lambda, c.run, prep.index_or_null());
+    return curve_through(cloud.cloud.view(), sampled, prep.params, lambda, job.run(), prep.index_or_null());
   });
   timer.time("write", [&] {
     json doc;
@@ -80,7 +83,7 @@ int run_curve(const Args& a) {
   report["curve_kind"] = curve_kind;
   report["output"] = output;
   report["sampled_output"] = xyz;
-  report.set_prepared(c, prep);
+  report.set_prepared(job, prep.params, prep.estimated_bytes);
   report["samples"] = samples;
   report["smoothing"] = lambda;
   report["points"] = cloud.cloud.size();

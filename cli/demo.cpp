@@ -1,11 +1,11 @@
 // lsproj demo: the main job on a generated default: a noisy scan of a sphere (or a wave), thinned
 // through the same file path as `lsproj thin`, with the error to the true surface before and after.
 #include "cli/command.hpp"
-#include "cli/report.hpp"
-#include "engine/scheduler.hpp"
+#include "ops/jobs/jobs.hpp"
 #include "ops/synthetic.hpp"
 
 #include <lsproj/errors.hpp>
+#include <lsproj/io.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -53,28 +53,30 @@ int run_demo(const Args& a) {
   std::filesystem::create_directories(dir, ec);
   if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
   const std::string scan = dir + "/scan.ply", thinned = dir + "/thinned.ply";
-  const std::string report_path = c.report ? *c.report : dir + "/report.json";
-  RunReport report("demo", report_path);
+  const std::string report_path = c.job.report.empty() ? dir + "/report.json" : c.job.report;
+  const JobContext job(c.job);
+  JobRecord report("demo", report_path);
   StageTimer timer;
 
   const Cloud generated = surface.scan(n, sigma, count(a, "--seed", 1));
-  io::write_cloud(scan, generated, io::Layout{}, c.chunk);
-  thin_file(scan, thinned, c, report, timer);
-  const Cloud result = io::read_cloud(thinned, c.chunk).cloud;
+  lsproj::write(scan, generated);
+  thin_job(scan, thinned, c.params, job, report, timer);
+  const Cloud result = lsproj::read(thinned).cloud;
   const double before = mean_distance(generated, surface), after = mean_distance(result, surface);
   report["demo"] = {{"surface", surface.name},
                     {"noise_sigma", sigma},
                     {"mean_distance_before", before},
                     {"mean_distance_after", after}};
   report.finish(timer);
-  const auto& p = report["projection"];
+  const auto& p = report.doc()["projection"];
   std::printf("demo: %s, %zu points, Gaussian noise sigma %g along the normals\n",
               surface.description.c_str(), n, sigma);
   std::printf("mean distance to the true surface: before %.6g, after %.6g (%.2fx closer)\n", before, after,
               after > 0 ? before / after : 0.0);
   std::printf("thinned %zu points in %.3f s: %.0f points/s on %d threads (h = %.4g, min-support %zu)\n", n,
-              timer["project"], p["queries_per_second"].get<double>(), thread_count(c.run),
-              report["params"]["h"].get<double>(), report["params"]["min_support"].get<std::size_t>());
+              timer["project"], p["queries_per_second"].get<double>(), job.threads(),
+              report.doc()["params"]["h"].get<double>(),
+              report.doc()["params"]["min_support"].get<std::size_t>());
   std::printf("files: %s, %s, %s\n", scan.c_str(), thinned.c_str(), report_path.c_str());
   return 0;
 }

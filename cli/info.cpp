@@ -1,7 +1,6 @@
 // lsproj info FILE: format, point count, bounds, attributes and spacing of a point file.
+#include "ops/info.hpp"
 #include "cli/command.hpp"
-#include "engine/spacing.hpp"
-#include "io/text.hpp"
 
 #include <iostream>
 
@@ -10,27 +9,7 @@ namespace lsproj::cli {
 namespace {
 
 int run_info(const Args& a) {
-  const std::string path = a.positional.at(0);
-  const auto loaded = io::read_cloud(path, std::max<std::size_t>(1, count(a, "--chunk-size", 1 << 16)));
-  const Cloud& c = loaded.cloud;
-  const auto b = c.bounds();
-  std::cout << "file: " << path << "\n";
-  std::cout << "format: " << io::describe(loaded.layout) << "\n";
-  std::cout << "points: " << c.size() << "\n";
-  if (!b.empty) {
-    std::string line = "bounds: min";
-    for (int k = 0; k < 3; ++k) io::append_double(line += ' ', b.min[k]);
-    line += "  max";
-    for (int k = 0; k < 3; ++k) io::append_double(line += ' ', b.max[k]);
-    std::cout << line << "\n";
-    std::cout << "diagonal: " << b.diagonal() << "\n";
-  }
-  std::cout << "attributes:";
-  if (c.attributes.empty()) std::cout << " (none)";
-  for (const auto& at : c.attributes) std::cout << " " << at.name() << ":" << name_of(at.type());
-  std::cout << "\n";
-  std::cout << "spacing: " << estimate_spacing(c.view())
-            << " (median distance to the nearest distinct neighbour, sampled)\n";
+  std::cout << describe_file(a.positional.at(0), std::max<std::size_t>(1, count(a, "--chunk-size", 1 << 16)));
   return 0;
 }
 

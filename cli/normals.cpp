@@ -1,8 +1,8 @@
-// lsproj normals INPUT -o OUTPUT: oriented normals (spec §5.2); every input attribute kept, nx ny nz
-// added (float32) or overwritten where the input has them.
-#include "ops/normals.hpp"
+// lsproj normals INPUT -o OUTPUT: lsproj::normals_file (<lsproj/jobs.hpp>), oriented normals (spec
+// §5.2) added to every point.
 #include "cli/command.hpp"
-#include "cli/report.hpp"
+
+#include <cstdio>
 
 namespace lsproj::cli {
 
@@ -28,64 +28,21 @@ NormalOptions normal_options_from(const Args& a) {
   return o;
 }
 
-const char* name_of(NormalMethod m) {
-  return m == NormalMethod::fit ? "fit" : m == NormalMethod::pca ? "pca" : "projection";
-}
-
-// The columns nx, ny, nz of the cloud, added as float32 where it has none.
-std::array<std::size_t, 3> normal_columns(Cloud& cloud) {
-  std::array<std::size_t, 3> column{};
-  for (int k = 0; k < 3; ++k) {
-    const std::string name = std::string("n") + "xyz"[k];
-    column[k] = cloud.find(name) ? static_cast<std::size_t>(cloud.find(name) - cloud.attributes.data())
-                                 : cloud.add_attribute(name, ScalarType::f32);
-  }
-  return column;
-}
-
 int run_normals(const Args& a) {
   const Common c = common_from(a);
   const NormalOptions options = normal_options_from(a);
-  const std::string input = a.positional.at(0), output = required(a, "-o");
-  if (io::format_of(output) == io::Format::las)
-    throw UsageError("LAS point records have no normal fields: write .ply, .xyz or .csv");
-  RunReport report("normals", c.report);
-  StageTimer timer;
-  auto loaded = timer.time("read", [&] { return load_nonempty(input, c.chunk); });
-  Cloud& cloud = loaded.cloud;
-  const auto column = normal_columns(cloud);
-  auto sink = io::open_sink(output, cloud, cloud.size(), loaded.layout, cloud.bounds());
-  Prepared prep = prepare(cloud, c, timer);
-  FastCounters fast;
-  NormalStats stats;
-  const auto normals = timer.time("project", [&] {
-    return estimate_normals(cloud.view(), prep.params, options, c.run, prep.index_or_null(), &stats, &fast);
-  });
-  prep.index.reset();
-  for (std::size_t i = 0; i < cloud.size(); ++i)
-    for (int k = 0; k < 3; ++k) cloud.attributes[column[k]].set(i, normals[i][k]);
-  timer.time("write", [&] { io::write_chunks(*sink, cloud, c.chunk); });
-
-  const double seconds = timer["project"];
-  report["input"] = input;
-  report["output"] = output;
-  report.set_prepared(c, prep);
-  report["method"] = name_of(options.method);
-  report["orient"] = options.orient == Orientation::mst ? "mst" : "none";
-  report["neighbours"] = options.neighbours;
-  report["points"] = cloud.size();
-  report["normals"] = {
-      {"from_fit", stats.from_fit},     {"from_projection", stats.from_projection},
-      {"from_pca", stats.from_pca},     {"flipped", stats.flipped},
-      {"components", stats.components}, {"points_per_second", seconds > 0 ? cloud.size() / seconds : 0.0}};
-  report.finish(timer);
-  if (!c.quiet)
+  const auto r = report_of(normals_file(a.positional.at(0), required(a, "-o"), c.params, options, c.job));
+  if (!c.quiet) {
+    const auto& n = r["normals"];
     std::fprintf(
         stderr,
-        "normals: %zu points, h = %.6g, %zu from the fitted surface, %zu from the projection, %zu by PCA, "
-        "%zu flipped, %zu components, %.0f points/s\n",
-        cloud.size(), prep.params.h, stats.from_fit, stats.from_projection, stats.from_pca, stats.flipped,
-        stats.components, report["normals"]["points_per_second"].get<double>());
+        "normals: %zu points, h = %.6g, %zu from the fitted surface, %zu from the projection, %zu by "
+        "PCA, %zu flipped, %zu components, %.0f points/s\n",
+        r["points"].get<std::size_t>(), r["params"]["h"].get<double>(), n["from_fit"].get<std::size_t>(),
+        n["from_projection"].get<std::size_t>(), n["from_pca"].get<std::size_t>(),
+        n["flipped"].get<std::size_t>(), n["components"].get<std::size_t>(),
+        n["points_per_second"].get<double>());
+  }
   return 0;
 }
 

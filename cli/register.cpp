@@ -2,8 +2,10 @@
 // closest-point) pairs (spec §5.5); writes the 4 x 4 transform.
 #include "ops/register.hpp"
 #include "cli/command.hpp"
-#include "cli/report.hpp"
 #include "io/transform.hpp"
+#include "ops/jobs/context.hpp"
+#include "ops/jobs/report.hpp"
+#include "ops/jobs/stages.hpp"
 
 #include <cstdio>
 
@@ -30,17 +32,18 @@ int run_register(const Args& a) {
   const std::string source_path = required(a, "--source"), target_path = required(a, "--target"),
                     output = required(a, "-o");
   const IcpOptions o = icp_options_from(a);
-  RunReport report("register", c.report);
+  const JobContext job(c.job);
+  JobRecord report("register", c.job.report);
   io::AtomicFile out(output);  // fails before the work when the output cannot be written
   StageTimer timer;
   const auto [source, target] = timer.time("read", [&] {
-    auto s = load_nonempty(source_path, c.chunk);
-    auto t = load_nonempty(target_path, c.chunk);
+    auto s = load_nonempty(source_path, job);
+    auto t = load_nonempty(target_path, job);
     return std::pair(std::move(s), std::move(t));
   });
-  const Prepared prep = prepare(target.cloud, c, timer);
+  const Prepared prep = prepare(target.cloud, c.params, job, timer);
   const IcpResult r = timer.time("project", [&] {
-    return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, c.run,
+    return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, job.run(),
                         prep.index_or_null());
   });
   out.write(io::format_transform(r.transform));
@@ -53,7 +56,7 @@ int run_register(const Args& a) {
   report["target"] = target_path;
   report["output"] = output;
   report["pairing"] = o.pairing == Correspondence::lsp ? "lsp" : "closest";
-  report.set_prepared(c, prep);
+  report.set_prepared(job, prep.params, prep.estimated_bytes);
   report["points"] = {{"source", source.cloud.size()}, {"target", target.cloud.size()}};
   json rows = json::array();
   for (int i = 0; i < 4; ++i)

@@ -13,6 +13,8 @@ std::string join(const std::string& file, const std::string& position, const std
 InputError::InputError(const std::string& file, const std::string& position, const std::string& problem)
     : Error(join(file, position, problem)) {}
 
+Cancelled::Cancelled() : Error("cancelled") {}
+
 OutputError::OutputError(const std::string& file, const std::string& problem)
     : Error(join(file, "", problem)) {}
 

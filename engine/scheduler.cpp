@@ -1,5 +1,7 @@
 #include "engine/scheduler.hpp"
 
+#include <lsproj/errors.hpp>
+
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/info.h>
@@ -72,9 +74,12 @@ void for_each_block(std::size_t n, const RunOptions& options,
   arena.execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, n, std::max<std::size_t>(1, options.block_size)),
-        [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); },
+        [&](const tbb::blocked_range<std::size_t>& r) {
+          if (!options.cancelled()) body(r.begin(), r.end());
+        },
         tbb::simple_partitioner());
   });
+  if (options.cancelled()) throw Cancelled();
 }
 
 SpatialIndex build_index(const CloudView& cloud, const RunOptions& options) {
@@ -136,6 +141,7 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   const std::size_t block = std::max<std::size_t>(1, options.block_size);
 
   auto body = [&](const tbb::blocked_range<std::size_t>& range) {
+    if (options.cancelled()) return;  // the blocks left are skipped; the caller throws
     auto& s = scratch.local();
     s.fast.normals = normals;
     s.direct.normals = normals;
@@ -170,6 +176,7 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, block), body, tbb::simple_partitioner());
   });
+  if (options.cancelled()) throw Cancelled();
   if (options.progress) options.progress(n, n);
   if (counters)
     for (const auto& s : scratch) counters->add(s.counters);

@@ -1,6 +1,7 @@
 // The public one-call reading and writing of point files (<lsproj/io.hpp>) over the chunk stages.
 #include <lsproj/io.hpp>
 
+#include "io/atomic_file.hpp"
 #include "io/format.hpp"
 
 namespace lsproj {
@@ -20,6 +21,10 @@ void write(const std::string& path, const Cloud& cloud) {
 
 void write(const std::string& path, const PointFile& file) {
   io::write_cloud(path, file.cloud, file.layout ? file.layout->layout : io::Layout{});
+}
+
+void remove_partial_outputs() noexcept {
+  io::remove_open_temporaries();
 }
 
 }  // namespace lsproj

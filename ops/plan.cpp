@@ -2,6 +2,7 @@
 
 #include "engine/fit.hpp"
 #include "engine/temp_storage.hpp"
+#include "ops/params_json.hpp"
 #include "ops/thin_out_of_core.hpp"
 
 #include <lsproj/errors.hpp>
@@ -64,44 +65,6 @@ std::string new_plan_id() {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%08x%08x", rd(), rd());
   return buf;
-}
-
-nlohmann::ordered_json params_json(const ResolvedParams& p) {
-  return {{"h", p.h},
-          {"eps", p.eps},
-          {"max_iters", p.max_iters},
-          {"min_support", p.min_support},
-          {"fit", name_of(p.fit)},
-          {"spacing", p.spacing},
-          {"noise", p.noise},
-          {"fit_scales", p.fit_scales},
-          {"fit_residual", p.fit_residual},
-          {"fit_h", p.fit_h},
-          {"fit_core", p.fit_core},
-          {"fit_whole_where_flat", p.fit_whole_where_flat},
-          {"auto_scale", p.auto_scale},
-          {"normal_radius", p.normal_radius},
-          {"normal_bandwidth", p.normal_bandwidth}};
-}
-
-ResolvedParams params_from(const nlohmann::json& j) {
-  ResolvedParams p;
-  p.h = j.at("h").get<double>();
-  p.eps = j.at("eps").get<double>();
-  p.max_iters = j.at("max_iters").get<int>();
-  p.min_support = j.at("min_support").get<std::size_t>();
-  p.fit = parse_fit(j.at("fit").get<std::string>()).value_or(Fit::quadric);
-  p.spacing = j.at("spacing").get<double>();
-  p.noise = j.at("noise").get<double>();
-  p.fit_scales = j.at("fit_scales").get<int>();
-  p.fit_residual = j.at("fit_residual").get<double>();
-  p.fit_h = j.at("fit_h").get<double>();
-  p.fit_core = j.at("fit_core").get<std::size_t>();
-  p.fit_whole_where_flat = j.at("fit_whole_where_flat").get<bool>();
-  p.auto_scale = j.at("auto_scale").get<bool>();
-  p.normal_radius = j.at("normal_radius").get<double>();
-  p.normal_bandwidth = j.at("normal_bandwidth").get<double>();
-  return p;
 }
 
 // A file of the plan mapped read-only, which must hold `bytes` (`what`: the count it is sized by).
@@ -229,7 +192,7 @@ void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& i
                                      {"input", plan.input},
                                      {"input_bytes", plan.input_bytes},
                                      {"points", plan.points},
-                                     {"params", params_json(plan.params)}};
+                                     {"params", to_json(plan.params)}};
   if (plan.projects()) {
     manifest["queries"] = {{"input", plan.queries_input}, {"count", plan.queries}};
     manifest["direction"] =
@@ -251,7 +214,7 @@ Plan read_plan(const std::string& dir) {
     p.input = j.at("input").get<std::string>();
     p.input_bytes = j.at("input_bytes").get<std::uint64_t>();
     p.points = j.at("points").get<std::size_t>();
-    p.params = params_from(j.at("params"));
+    p.params = resolved_params_from(j.at("params"));
     if (j.at("job").get<std::string>() == "project") {
       p.queries_input = j.at("queries").at("input").get<std::string>();
       p.queries = j.at("queries").at("count").get<std::size_t>();

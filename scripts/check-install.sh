@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Installs the build into a scratch prefix, builds a 15-line consumer project that finds it with
-# find_package(lsproj) and thins a PLY through <lsproj/lsproj.hpp>, and compares its output with the
-# CLI's.
+# Installs the build into a scratch prefix, builds a small consumer project that finds it with
+# find_package(lsproj) and thins a PLY through <lsproj/lsproj.hpp>, in memory (lsproj::thin) and as
+# a file job out of core (lsproj::thin_file within 64 MiB), and compares both outputs with the CLI's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${1:-build}
@@ -23,25 +23,33 @@ cat > "$work/consumer/main.cpp" <<'CPP'
 #include <string>
 // The version macros are numbers and the string is theirs.
 static_assert(LSPROJ_VERSION_MAJOR >= 0 && LSPROJ_VERSION_MINOR >= 0 && LSPROJ_VERSION_PATCH >= 0);
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   const std::string parts = std::to_string(LSPROJ_VERSION_MAJOR) + "." + std::to_string(LSPROJ_VERSION_MINOR) +
                             "." + std::to_string(LSPROJ_VERSION_PATCH);
   if (parts != LSPROJ_VERSION_STRING) return 3;
-  if (argc != 3) return 2;
+  if (argc != 4) return 2;
   lsproj::PointFile scan = lsproj::read(argv[1]);
   const lsproj::Report r = lsproj::thin(scan.cloud);  // the library's defaults, on the fast path
   lsproj::write(argv[2], scan);
-  std::printf("lsproj %s: h = %g, min-support %zu\n", lsproj::kVersion, r.params.h, r.params.min_support);
-  return 0;
+  lsproj::JobOptions job;
+  job.memory_budget = 64u << 20;  // 64 MiB: the file job runs out of core
+  const lsproj::JobReport j = lsproj::thin_file(argv[1], argv[3], {}, job);
+  std::printf("lsproj %s: h = %g, min-support %zu, out of core %d\n", lsproj::kVersion, r.params.h,
+              r.params.min_support, j.out_of_core);
+  return j.out_of_core ? 0 : 4;
+} catch (const lsproj::Error& e) {
+  std::fprintf(stderr, "consumer: %s\n", e.what());
+  return 1;
 }
 CPP
 cmake -S "$work/consumer" -B "$work/consumer/build" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
 cmake --build "$work/consumer/build" >/dev/null
-# The consumer must give the CLI's bytes: the same defaults, the same path.
-"$build_dir/lsproj" demo --points 5000 -o "$work/demo" --quiet >/dev/null
-"$work/consumer/build/consumer" "$work/demo/scan.ply" "$work/consumer.ply" >/dev/null
+# The consumer must give the CLI's bytes: the same defaults, the same path, in memory and out of core.
+"$build_dir/lsproj" demo --points 300000 -o "$work/demo" --quiet >/dev/null
+"$work/consumer/build/consumer" "$work/demo/scan.ply" "$work/consumer.ply" "$work/consumer-ooc.ply" >/dev/null
 "$work/prefix/bin/lsproj" thin "$work/demo/scan.ply" -o "$work/cli.ply" --quiet
 cmp "$work/consumer.ply" "$work/cli.ply"
+cmp "$work/consumer-ooc.ply" "$work/cli.ply"
 # Only the public headers are installed.
 # (each test on its own line: set -e ignores the left side of && and a negated pipeline)
 fail() { echo "install-check: FAIL: $*" >&2; exit 1; }

@@ -9,9 +9,11 @@
 #   io/               io/, core/, the ground floor's headers, <lsproj/io.hpp>  } neither the other
 #   ops/              ops/, engine/, io/, kernels/, core/, every public header
 #   cli/              cli/, ops/, every public header
-#   include/lsproj/   the ground floor's headers; io.hpp and operations.hpp those; lsproj.hpp all
-# The CLI's own jobs (out of core, cluster plans, reports) still call the engine and io directly;
-# they are listed in scripts/layer-exceptions.txt, which may only shrink: a new such include fails.
+#   include/lsproj/   the ground floor's headers; io.hpp and operations.hpp those; jobs.hpp those
+#                     and operations.hpp; lsproj.hpp all
+# The commands whose file work is not yet a library job (curve, contour, register) still call io/
+# directly; they are listed in scripts/layer-exceptions.txt, which may only shrink: a new such
+# include fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ground='lsproj/(cloud|params|errors|bspline|projection|version)\.hpp'
@@ -35,6 +37,7 @@ while IFS= read -r line; do
   if [ "$folder" = include ]; then
     [ "$(basename "$file")" = lsproj.hpp ] && continue  # the umbrella includes every public header
     rule="^$ground"
+    [ "$(basename "$file")" = jobs.hpp ] && rule="^($ground|lsproj/operations\.hpp)"
   else
     rule=${allowed[$folder]}
   fi

@@ -33,4 +33,11 @@ class UsageError : public Error {
   using Error::Error;
 };
 
+// A run stopped because its cancel flag was set (RunOptions::cancel, JobOptions::cancel): a job
+// leaves no output behind, as for any other error.
+class Cancelled : public Error {
+ public:
+  Cancelled();
+};
+
 }  // namespace lsproj

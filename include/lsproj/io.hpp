@@ -25,4 +25,9 @@ void write(const std::string& path, const Cloud& cloud);
 // The same, keeping `file`'s encoding where `path` names its format.
 void write(const std::string& path, const PointFile& file);
 
+// Removes the temporary file of every output still being written (each is renamed into place only
+// once complete). Async-signal-safe: a program's SIGINT/SIGTERM handler calls it so that an
+// interrupted run leaves nothing behind.
+void remove_partial_outputs() noexcept;
+
 }  // namespace lsproj

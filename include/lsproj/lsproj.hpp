@@ -9,6 +9,7 @@
 #include <lsproj/cloud.hpp>
 #include <lsproj/errors.hpp>
 #include <lsproj/io.hpp>
+#include <lsproj/jobs.hpp>
 #include <lsproj/operations.hpp>
 #include <lsproj/params.hpp>
 #include <lsproj/projection.hpp>

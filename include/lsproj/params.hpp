@@ -3,6 +3,7 @@
 // (ResolvedParams), and how a call runs (RunOptions: threads, the exact path, progress).
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -98,6 +99,9 @@ struct RunOptions {
   bool exact = false;            // the direct evaluation for every query (on the index's points, no bounds)
   // Called about twice a second with (queries done, total), never concurrently, and once at the end.
   std::function<void(std::size_t, std::size_t)> progress;
+  // Where set, read between blocks of queries: once true, the run stops and throws Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+  bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
 };
 
 }  // namespace lsproj

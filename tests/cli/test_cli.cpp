@@ -452,7 +452,7 @@ TEST_CASE("without --threads the thread count comes from OMP_NUM_THREADS, then S
   CHECK(threads({}) == std::pair(3, std::string("SLURM_CPUS_PER_TASK")));
   ::setenv("OMP_NUM_THREADS", "1", 1);
   CHECK(threads({}) == std::pair(1, std::string("OMP_NUM_THREADS")));
-  CHECK(threads({"--threads", "2"}) == std::pair(2, std::string("--threads")));
+  CHECK(threads({"--threads", "2"}) == std::pair(2, std::string("threads")));
   ::setenv("OMP_NUM_THREADS", "zero", 1);
   CHECK(threads({}).second == "SLURM_CPUS_PER_TASK");
   ::unsetenv("OMP_NUM_THREADS");

@@ -77,11 +77,13 @@ TEST_CASE("thin, project and normals with explicit parameters write the bytes th
         "--min-support", "32"},
        "ply",
        "68bbec52f73ade25"},
-      {{"project", "--cloud", las, "--queries", queries, "--direction", "0,0,1", "--preset", "paper", "--scale",
-        "0.05"},
+      {{"project", "--cloud", las, "--queries", queries, "--direction", "0,0,1", "--preset", "paper",
+        "--scale", "0.05"},
        "csv",
        "9cadf58af09e7783"},
-      {{"normals", ply, "--fit", "quadric", "--scale", "0.03", "--min-support", "24"}, "ply", "a0b68493fc7a22a8"},
+      {{"normals", ply, "--fit", "quadric", "--scale", "0.03", "--min-support", "24"},
+       "ply",
+       "a0b68493fc7a22a8"},
   };
   int k = 0;
   for (const Pinned& run : runs) {

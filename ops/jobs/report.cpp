@@ -1,14 +1,11 @@
-#include "cli/report.hpp"
+#include "ops/jobs/report.hpp"
 
 #include "engine/memory.hpp"
-#include "engine/scheduler.hpp"
 #include "engine/temp_storage.hpp"
 #include "kernels/weights.hpp"
+#include "ops/jobs/context.hpp"
 
-#include <cstdio>
-#include <cstdlib>
-
-namespace lsproj::cli {
+namespace lsproj {
 
 void StageTimer::add(const std::string& stage, double seconds) {
   for (auto& [name, s] : seconds_)
@@ -36,12 +33,12 @@ json StageTimer::to_json() const {
   return j;
 }
 
-RunReport::RunReport(const std::string& command, const std::optional<std::string>& path) {
+JobRecord::JobRecord(const std::string& command, const std::string& path) {
   doc_["command"] = command;
-  if (path) file_.emplace(*path);
+  if (!path.empty()) file_.emplace(path);
 }
 
-void RunReport::set_out_of_core(const OutOfCoreBuildStats& build, const OutOfCorePlan& plan,
+void JobRecord::set_out_of_core(const OutOfCoreBuildStats& build, const OutOfCorePlan& plan,
                                 const std::string& temp_dir, const FarReads& far) {
   const TempTraffic traffic = temp_traffic();
   doc_["out_of_core"] = {{"subtrees", build.subtrees},
@@ -56,29 +53,20 @@ void RunReport::set_out_of_core(const OutOfCoreBuildStats& build, const OutOfCor
                          {"page_faults_major", major_page_faults()}};
 }
 
-void RunReport::set_prepared(const Common& c, const Prepared& p) {
-  doc_["threads"] = thread_count(c.run);
-  doc_["threads_from"] = c.threads_from;
-  const ResolvedParams& r = p.params;
-  doc_["params"] = {{"h", r.h},
-                    {"auto_scale", r.auto_scale},
-                    {"spacing", r.spacing},
-                    {"eps", r.eps},
-                    {"max_iters", r.max_iters},
-                    {"min_support", r.min_support},
-                    {"fit", name_of(r.fit)},
-                    {"noise", r.noise},
-                    {"fit_scales", r.fit_scales},
-                    {"fit_residual", r.fit_residual},
-                    {"fit_h", r.fit_h},
-                    {"fit_core", r.fit_core},
-                    {"fit_whole_where_flat", r.fit_whole_where_flat},
-                    {"normal_radius", r.normal_radius},
-                    {"normal_bandwidth", r.normal_bandwidth}};
-  doc_["memory"] = {{"budget_bytes", c.memory_budget}, {"estimated_bytes", p.estimated_bytes}};
+void JobRecord::set_threads(const JobContext& job) {
+  doc_["threads"] = job.threads();
+  doc_["threads_from"] = job.threads_from();
 }
 
-void RunReport::set_projection(const RunStats& s, double seconds, bool exact, const FastCounters& fast) {
+void JobRecord::set_prepared(const JobContext& job, const ResolvedParams& params, std::size_t estimated_bytes) {
+  set_threads(job);
+  params_ = params;
+  doc_["params"] = to_json(params);
+  doc_["memory"] = {{"budget_bytes", job.memory_budget()}, {"estimated_bytes", estimated_bytes}};
+}
+
+void JobRecord::set_projection(const RunStats& s, double seconds, bool exact, const FastCounters& fast) {
+  stats_ = s;
   const double n = static_cast<double>(s.count());
   const auto per_query = [n](double total) { return n > 0 ? total / n : 0.0; };
   doc_["projection"] = {
@@ -104,7 +92,7 @@ void RunReport::set_projection(const RunStats& s, double seconds, bool exact, co
       {"mean_support", per_query(static_cast<double>(s.support_total))}};
 }
 
-void RunReport::finish(const StageTimer& timer) {
+void JobRecord::finish(const StageTimer& timer) {
   doc_["seconds"] = timer.to_json();
   doc_["memory"]["peak_resident_bytes"] = peak_resident_bytes();
   if (!file_) return;
@@ -112,18 +100,14 @@ void RunReport::finish(const StageTimer& timer) {
   file_->commit();
 }
 
-void print_summary(const Common& c, const json& r) {
-  if (c.quiet) return;
-  const auto& p = r["projection"];
-  std::fprintf(
-      stderr,
-      "%s: %zu queries, h = %.6g, %.0f queries/s on %d threads, %s path, %zu fallbacks (converged %zu, "
-      "max-iters %zu, min-support %zu)\n",
-      r["command"].get<std::string>().c_str(), p["queries"].get<std::size_t>(),
-      r["params"]["h"].get<double>(), p["queries_per_second"].get<double>(), r["threads"].get<int>(),
-      p["evaluation"].get<std::string>().c_str(), p["fast_path"]["fallbacks"].get<std::size_t>(),
-      p["stop_reasons"]["converged"].get<std::size_t>(), p["stop_reasons"]["max_iters"].get<std::size_t>(),
-      p["stop_reasons"]["min_support"].get<std::size_t>());
+JobReport JobRecord::result() const {
+  JobReport r;
+  r.params = params_;
+  r.stats = stats_;
+  r.points = doc_.contains("points") ? doc_["points"].get<std::size_t>() : 0;
+  r.out_of_core = doc_.contains("out_of_core");
+  r.json = doc_.dump(2);
+  return r;
 }
 
-}  // namespace lsproj::cli
+}  // namespace lsproj

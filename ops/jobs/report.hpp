@@ -1,15 +1,17 @@
-// The one report builder and stage timer of every command: the JSON report (command, inputs,
-// parameters, counts, seconds per stage) opened before the work so that an unwritable path fails
-// fast, and the one-line summary on stderr.
+// The report of a job or command: the JSON document (command, inputs, parameters, counts, seconds
+// per stage, peak memory) opened before the work so that an unwritable path fails fast, and the
+// timer of its stages.
 #pragma once
 
-#include "cli/command.hpp"
 #include "engine/fast_lsp.hpp"
+#include "engine/out_of_core_index.hpp"
 #include "io/atomic_file.hpp"
+#include "ops/params_json.hpp"
+#include "ops/thin_out_of_core.hpp"
 
+#include <lsproj/jobs.hpp>
+#include <lsproj/params.hpp>
 #include <lsproj/projection.hpp>
-
-#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <optional>
@@ -17,9 +19,9 @@
 #include <utility>
 #include <vector>
 
-namespace lsproj::cli {
+namespace lsproj {
 
-using json = nlohmann::ordered_json;
+class JobContext;
 
 // Seconds per named stage, in the order the stages first ran.
 class StageTimer {
@@ -45,15 +47,16 @@ class StageTimer {
   std::vector<std::pair<std::string, double>> seconds_;
 };
 
-class RunReport {
+class JobRecord {
  public:
-  // `path`: the --report file, if any. Sets "command" first.
-  RunReport(const std::string& command, const std::optional<std::string>& path);
+  // `path`: the report file, if any (empty: none). Sets "command" first.
+  JobRecord(const std::string& command, const std::string& path);
   json& operator[](const char* key) { return doc_[key]; }
   const json& doc() const { return doc_; }
   // "threads" (and where their count came from), "params" as resolved and "memory" (the budget and
   // the job's estimated peak; finish adds the measured one).
-  void set_prepared(const Common& c, const Prepared& p);
+  void set_prepared(const JobContext& job, const ResolvedParams& params, std::size_t estimated_bytes);
+  void set_threads(const JobContext& job);
   // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
   void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
   // "out_of_core": how an out-of-core job went (its tree, plan, temporary traffic and far reads).
@@ -61,13 +64,14 @@ class RunReport {
                        const std::string& temp_dir, const FarReads& far);
   // Adds "seconds" and the peak resident memory, and writes the file (when one was asked for).
   void finish(const StageTimer& timer);
+  // The job's report once finished: params, stats and points as set, and the document.
+  JobReport result() const;
 
  private:
   json doc_;
   std::optional<io::AtomicFile> file_;
+  ResolvedParams params_;
+  RunStats stats_;
 };
 
-// "thin: 20000 queries, h = ..., ... (converged ..., max-iters ..., min-support ...)" on stderr.
-void print_summary(const Common& c, const json& report);
-
-}  // namespace lsproj::cli
+}  // namespace lsproj
