@@ -107,6 +107,9 @@ add_library(lsproj
   ops/jobs/normals_file.cpp
   ops/jobs/translate_file.cpp
   ops/jobs/cluster.cpp
+  ops/jobs/curve_file.cpp
+  ops/jobs/contour_file.cpp
+  ops/jobs/register_file.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
   io/text.cpp

@@ -28,7 +28,8 @@ std::string describe_file(const std::string& path, std::size_t chunk_points) {
   if (c.attributes.empty()) out << " (none)";
   for (const auto& at : c.attributes) out << " " << at.name() << ":" << name_of(at.type());
   out << "\n";
-  out << "spacing: " << estimate_spacing(c.view()) << " (median distance to the nearest distinct neighbour, sampled)\n";
+  out << "spacing: " << estimate_spacing(c.view())
+      << " (median distance to the nearest distinct neighbour, sampled)\n";
   return out.str();
 }
 

@@ -11,9 +11,6 @@
 #   cli/              cli/, ops/, every public header
 #   include/lsproj/   the ground floor's headers; io.hpp and operations.hpp those; jobs.hpp those
 #                     and operations.hpp; lsproj.hpp all
-# The commands whose file work is not yet a library job (curve, contour, register) still call io/
-# directly; they are listed in scripts/layer-exceptions.txt, which may only shrink: a new such
-# include fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ground='lsproj/(cloud|params|errors|bspline|projection|version)\.hpp'
@@ -42,15 +39,8 @@ while IFS= read -r line; do
     rule=${allowed[$folder]}
   fi
   [[ $target =~ $rule ]] && continue
-  grep -qxF "$file $target" scripts/layer-exceptions.txt && continue
   echo "layers: $file includes $target, which runs up or across" >&2
   bad=1
 done < <(grep -rnE '^#include ["<](kernels|core|engine|io|ops|cli|lsproj)/' kernels core engine io ops cli include)
-# An exception that no longer happens is removed from the list.
-while IFS=' ' read -r file target; do
-  [[ -z $file || $file == \#* ]] && continue
-  grep -qE "^#include [\"<]$target[\">]" "$file" ||
-    { echo "layers: $file no longer includes $target: remove it from scripts/layer-exceptions.txt" >&2; bad=1; }
-done < scripts/layer-exceptions.txt
 [ "$bad" -eq 0 ] || exit 1
-echo "layers: $checked includes checked, $(grep -cv '^#' scripts/layer-exceptions.txt) known exceptions in cli/"
+echo "layers: $checked includes checked, none runs up or across"

@@ -13,6 +13,7 @@
 #include <lsproj/params.hpp>
 #include <lsproj/projection.hpp>
 
+#include <array>
 #include <atomic>
 #include <cstddef>
 #include <functional>
@@ -78,6 +79,42 @@ JobReport normals_file(const std::string& input, const std::string& output, cons
 // (the report's attributes_dropped names the others); between files of one format the header, its
 // records and the encoding stay.
 JobReport translate_file(const std::string& input, const std::string& output, const JobOptions& job = {});
+
+// A curve onto a cloud (spec §5.3) from files: `curve` a polyline (any point format, sampled by arc
+// length) or a B-spline (.json: degree, knots, control_points); `output` (JSON) holds the samples,
+// their projections, the smoothed points and the interpolating B-spline, sampled_output that
+// B-spline at 10 x samples points.
+struct CurveFileOptions {
+  std::size_t samples = 200;   // points along the curve, in [4, 10^7]
+  double smoothing = 1.0;      // lambda of the fairing of the projected points
+  std::string sampled_output;  // empty: `output` with .xyz
+};
+JobReport curve_file(const std::string& cloud, const std::string& curve, const std::string& output,
+                     const Params& params = {}, const CurveFileOptions& options = {},
+                     const JobOptions& job = {});
+
+// The contour of an image (spec §5.4; PGM or PNG): the pixels at or above the threshold as a 2-D
+// cloud, a circle projected onto it round after round; `output` (JSON) holds the start and final
+// curves, the rounds and the closed B-spline, `picture` (PNG) the contour drawn over the image.
+struct ContourFileOptions {
+  double threshold = 128;                       // 0-255
+  bool boundary = false;                        // only the thresholded region's boundary pixels
+  std::optional<std::array<double, 3>> circle;  // cx, cy, r in pixels; unset: about the cloud's box
+  std::string picture;                          // empty: `output` with .png
+  ContourOptions contour;
+};
+JobReport contour_file(const std::string& image, const std::string& output, const ContourFileOptions& options,
+                       const Params& params = {}, const JobOptions& job = {});
+
+// Rigid registration (spec §5.5) of the source cloud onto the target: `output` holds the 4 x 4
+// transform (text, one row a line), the report its RMS and iterations.
+struct RegisterFileOptions {
+  IcpOptions icp;
+  std::string initial_transform;  // a 4 x 4 transform file to start from; empty: icp.initial
+};
+JobReport register_files(const std::string& source, const std::string& target, const std::string& output,
+                         const Params& params = {}, const RegisterFileOptions& options = {},
+                         const JobOptions& job = {});
 
 // A job split for a cluster (docs/cluster.md): plan_job writes the shared part into plan_dir (the
 // input's coordinates, the index, the resolved parameters, `parts` balanced parts; with `queries`, a

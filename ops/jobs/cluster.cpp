@@ -33,8 +33,9 @@ void spill_file(const std::string& path, PointSpill& spill, const JobContext& jo
 }
 
 // A projection plan: its queries read, sorted by subtree into the plan and balanced into parts.
-void plan_projection(Plan& plan, const std::string& queries, const PointSpill& spill, const SpatialIndex& index,
-                     std::size_t subtree_points, std::size_t parts, const JobContext& job, StageTimer& timer) {
+void plan_projection(Plan& plan, const std::string& queries, const PointSpill& spill,
+                     const SpatialIndex& index, std::size_t subtree_points, std::size_t parts,
+                     const JobContext& job, StageTimer& timer) {
   plan.queries_input = std::filesystem::absolute(queries).string();
   QuerySpill query_spill(plan.dir);
   timer.time("read", [&] {
@@ -54,7 +55,8 @@ void plan_projection(Plan& plan, const std::string& queries, const PointSpill& s
     plan.parts = balance_parts(
         spill.columns(), index, sorted.blocks,
         [&](std::uint64_t k) { return Vec3(records[k].p[0], records[k].p[1], records[k].p[2]); }, plan.params,
-        plan.direction, job.run(), parts, [&] {
+        plan.direction, job.run(), parts,
+        [&] {
           spill.release_pages();
           sorted.records.release();
         });
@@ -72,7 +74,8 @@ void merge_thinned(const Plan& plan, const std::string& output, const JobContext
   // The output's header and layout come from the input read to its end (a LAS file's EVLRs follow
   // its points), as thin has them.
   const FileSummary head = timer.time("read", [&] { return summarize_file(plan.input, job); });
-  if (head.points != plan.points) throw InputError(plan.input, "", "the input no longer holds the plan's points");
+  if (head.points != plan.points)
+    throw InputError(plan.input, "", "the input no longer holds the plan's points");
   timer.time("write", [&] {
     const SpatialIndex index = SpatialIndex::open(plan.dir);
     const OutOfCorePlan budget = plan_out_of_core(plan.points, job.memory_budget(), job.threads());
@@ -83,12 +86,13 @@ void merge_thinned(const Plan& plan, const std::string& output, const JobContext
 }
 
 // A projection plan's output: every part's results put back into query order.
-void merge_projections(const Plan& plan, const std::string& output, const JobContext& job, StageTimer& timer) {
+void merge_projections(const Plan& plan, const std::string& output, const JobContext& job,
+                       StageTimer& timer) {
   const OutOfCorePlan budget =
       plan_out_of_core(plan.points, job.memory_budget(), job.threads(), kEmitProjectionBytes);
   auto sink = io::open_sink(output, projection_cloud({}), plan.queries, io::Layout{}, {});
-  InputOrder results(plan.queries, sizeof(ProjectionRecord), budget.emit_points ? budget.emit_points : 1 << 20,
-                     plan.dir);
+  InputOrder results(plan.queries, sizeof(ProjectionRecord),
+                     budget.emit_points ? budget.emit_points : 1 << 20, plan.dir);
   timer.time("gather", [&] { gather_projections(plan, results); });
   timer.time("write", [&] { write_projections(*sink, results, job); });
 }
@@ -96,14 +100,16 @@ void merge_projections(const Plan& plan, const std::string& output, const JobCon
 json part_rows(const Plan& plan) {
   json rows = json::array();
   for (const PlanPart& p : plan.parts)
-    rows.push_back({{"part", p.part}, {"points", p.points}, {"subtrees", p.subtrees.size()}, {"cost", p.cost}});
+    rows.push_back(
+        {{"part", p.part}, {"points", p.points}, {"subtrees", p.subtrees.size()}, {"cost", p.cost}});
   return rows;
 }
 
 }  // namespace
 
 JobReport plan_job(const std::string& input, const std::string& dir, std::size_t parts, const Params& params,
-                   const JobOptions& options, const std::string& queries, const std::optional<Vec3>& direction) {
+                   const JobOptions& options, const std::string& queries,
+                   const std::optional<Vec3>& direction) {
   if (auto err = validate(params); !err.empty()) throw UsageError(err);
   if (parts == 0) throw UsageError("--parts must be at least 1");
   if (direction && queries.empty()) throw UsageError("--direction is for a projection plan (with --queries)");
@@ -120,7 +126,8 @@ JobReport plan_job(const std::string& input, const std::string& dir, std::size_t
   if (n == 0) throw InputError(input, "", "the cloud has no points");
   const OutOfCorePlan budget = out_of_core_plan(n, job);
   // Subtrees small enough that the parts can be balanced: at least 8 a part.
-  const std::size_t subtree_points = std::max<std::size_t>(1, std::min(budget.subtree_points, n / (8 * parts)));
+  const std::size_t subtree_points =
+      std::max<std::size_t>(1, std::min(budget.subtree_points, n / (8 * parts)));
   const SpilledIndex built = index_spill(spill, subtree_points, params, job, timer);
   const SpatialIndex& index = built.index;
   Plan plan;
@@ -170,8 +177,9 @@ void part_job(const std::string& dir, std::size_t part, std::optional<bool> proj
               JobRecord& record, StageTimer& timer) {
   const Plan plan = timer.time("read", [&] { return read_plan(dir); });
   if (projects && plan.projects() != *projects)
-    throw UsageError(plan.dir + " plans a " + (plan.projects() ? "projection" : "thinning") + " job: run lsproj " +
-                     (plan.projects() ? "project" : "thin") + " --plan " + plan.dir + " --part I");
+    throw UsageError(plan.dir + " plans a " + (plan.projects() ? "projection" : "thinning") +
+                     " job: run lsproj " + (plan.projects() ? "project" : "thin") + " --plan " + plan.dir +
+                     " --part I");
   record["command"] = plan.projects() ? "project" : "thin";
   FastCounters fast;
   FarReads far;

@@ -45,9 +45,10 @@ JobContext::JobContext(const JobOptions& options) : options_(options) {
   run_.exact = options.exact;
   run_.cancel = options.cancel;
   run_.progress = progress("projecting");
-  memory_budget_ = options.memory_budget > 0 ? options.memory_budget
-                                             : static_cast<std::size_t>(kDefaultMemoryShare *
-                                                                        static_cast<double>(physical_memory_bytes()));
+  memory_budget_ =
+      options.memory_budget > 0
+          ? options.memory_budget
+          : static_cast<std::size_t>(kDefaultMemoryShare * static_cast<double>(physical_memory_bytes()));
 }
 
 JobContext::~JobContext() = default;
@@ -58,13 +59,17 @@ std::string JobContext::temp_dir_for(const std::string& output) const {
 
 std::function<void(std::size_t, std::size_t)> JobContext::progress(const std::string& stage) const {
   if (!options_.progress) return {};
-  return [report = options_.progress, stage](std::size_t done, std::size_t total) { report(stage, done, total); };
+  return [report = options_.progress, stage](std::size_t done, std::size_t total) {
+    report(stage, done, total);
+  };
 }
 
 void JobContext::check_cancel() const {
   if (run_.cancelled()) throw Cancelled();
 }
 
-std::size_t parse_memory_size(const std::string& text) { return parse_size(text.c_str()); }
+std::size_t parse_memory_size(const std::string& text) {
+  return parse_size(text.c_str());
+}
 
 }  // namespace lsproj

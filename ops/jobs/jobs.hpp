@@ -12,8 +12,8 @@
 
 namespace lsproj {
 
-void thin_job(const std::string& input, const std::string& output, const Params& params, const JobContext& job,
-              JobRecord& record, StageTimer& timer);
+void thin_job(const std::string& input, const std::string& output, const Params& params,
+              const JobContext& job, JobRecord& record, StageTimer& timer);
 
 // Part `part` of the plan in plan_dir; `projects`, where set, is the kind of plan the caller runs
 // (UsageError for the other kind, naming the command that runs it).

@@ -47,7 +47,8 @@ JobReport normals_file(const std::string& input, const std::string& output, cons
   FastCounters fast;
   NormalStats stats;
   const auto normals = timer.time("project", [&] {
-    return estimate_normals(cloud.view(), prep.params, options, job.run(), prep.index_or_null(), &stats, &fast);
+    return estimate_normals(cloud.view(), prep.params, options, job.run(), prep.index_or_null(), &stats,
+                            &fast);
   });
   prep.index.reset();
   job.check_cancel();

@@ -58,7 +58,8 @@ void JobRecord::set_threads(const JobContext& job) {
   doc_["threads_from"] = job.threads_from();
 }
 
-void JobRecord::set_prepared(const JobContext& job, const ResolvedParams& params, std::size_t estimated_bytes) {
+void JobRecord::set_prepared(const JobContext& job, const ResolvedParams& params,
+                             std::size_t estimated_bytes) {
   set_threads(job);
   params_ = params;
   doc_["params"] = to_json(params);
@@ -104,7 +105,7 @@ JobReport JobRecord::result() const {
   JobReport r;
   r.params = params_;
   r.stats = stats_;
-  r.points = doc_.contains("points") ? doc_["points"].get<std::size_t>() : 0;
+  r.points = doc_.contains("points") && doc_["points"].is_number() ? doc_["points"].get<std::size_t>() : 0;
   r.out_of_core = doc_.contains("out_of_core");
   r.json = doc_.dump(2);
   return r;

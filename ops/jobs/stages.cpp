@@ -88,7 +88,8 @@ SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Pa
   });
   job.check_cancel();
   const ResolvedParams resolved = timer.time("spacing", [&] {
-    const ResolvedParams p = resolve(params, spill.columns(), index, job.run(), [&] { spill.release_pages(); });
+    const ResolvedParams p =
+        resolve(params, spill.columns(), index, job.run(), [&] { spill.release_pages(); });
     spill.release_pages();
     index.release_pages();
     return p;
@@ -99,10 +100,10 @@ SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Pa
 OutOfCorePlan out_of_core_plan(std::size_t points, const JobContext& job, std::size_t emit_point_bytes) {
   const OutOfCorePlan plan = plan_out_of_core(points, job.memory_budget(), job.threads(), emit_point_bytes);
   if (plan.subtree_points == 0)
-    throw UsageError("the memory budget of " + gigabytes(job.memory_budget()) + " is too small for " +
-                     std::to_string(points) +
-                     " points even out of core: the smallest budget that works is --memory " +
-                     std::to_string(smallest_out_of_core_budget(points, job.threads()) / (1 << 20) + 1) + "M");
+    throw UsageError(
+        "the memory budget of " + gigabytes(job.memory_budget()) + " is too small for " +
+        std::to_string(points) + " points even out of core: the smallest budget that works is --memory " +
+        std::to_string(smallest_out_of_core_budget(points, job.threads()) / (1 << 20) + 1) + "M");
   return plan;
 }
 

@@ -34,8 +34,9 @@ void thin_in_memory(io::LoadedCloud& loaded, const std::string& output, const Pa
 
 // The out-of-core job: the index built from the spill, each subtree projected in turn, and the
 // output written in input order from a second read of the input (its attributes and records).
-void thin_out_of_core(const std::string& input, ReadInput& in, const std::string& output, const Params& params,
-                      const JobContext& job, const std::string& temp_dir, JobRecord& record, StageTimer& timer) {
+void thin_out_of_core(const std::string& input, ReadInput& in, const std::string& output,
+                      const Params& params, const JobContext& job, const std::string& temp_dir,
+                      JobRecord& record, StageTimer& timer) {
   PointSpill& spill = *in.spill;
   const std::size_t n = spill.size();
   const OutOfCorePlan plan = out_of_core_plan(n, job);
@@ -48,8 +49,9 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
   MappedBuffer moved(temp_dir, std::uint64_t{n} * 3 * sizeof(double));
   FastCounters fast;
   FarReads far;
-  const RunStats stats = timer.time(
-      "project", [&] { return thin_spilled(spill, index, plan, built.params, job.run(), moved, &fast, &far); });
+  const RunStats stats = timer.time("project", [&] {
+    return thin_spilled(spill, index, plan, built.params, job.run(), moved, &fast, &far);
+  });
   job.check_cancel();
   timer.time("write", [&] {
     MovedInInputOrder points(index, moved, plan, temp_dir);
@@ -63,8 +65,8 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
 
 }  // namespace
 
-void thin_job(const std::string& input, const std::string& output, const Params& params, const JobContext& job,
-              JobRecord& record, StageTimer& timer) {
+void thin_job(const std::string& input, const std::string& output, const Params& params,
+              const JobContext& job, JobRecord& record, StageTimer& timer) {
   const std::string temp_dir = job.temp_dir_for(output);
   ReadInput in = timer.time("read", [&] {
     return read_within_budget(input, job, temp_dir, [&](std::size_t points, std::size_t attribute_bytes) {

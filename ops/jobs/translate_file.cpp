@@ -66,7 +66,8 @@ JobReport translate_file(const std::string& input, const std::string& output, co
   });
   json kept = json::array(), lost = json::array();
   for (const auto& at : s.schema.attributes)
-    (std::find(dropped.begin(), dropped.end(), at.name()) == dropped.end() ? kept : lost).push_back(at.name());
+    (std::find(dropped.begin(), dropped.end(), at.name()) == dropped.end() ? kept : lost)
+        .push_back(at.name());
   record["input"] = input;
   record["output"] = output;
   record["points"] = s.points;

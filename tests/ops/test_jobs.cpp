@@ -39,13 +39,16 @@ std::string write_scan(const std::string& dir) {
 }
 
 // A budget the in-memory job does not fit, with room for a few subtrees out of core on 2 threads.
-std::size_t out_of_core_budget() { return smallest_out_of_core_budget(kPoints, 2) + 2000 * 192; }
+std::size_t out_of_core_budget() {
+  return smallest_out_of_core_budget(kPoints, 2) + 2000 * 192;
+}
 
 }  // namespace
 
 TEST_CASE("thin_file writes the CLI's bytes, in memory and out of core") {
   const auto dir = temp_dir("jobs_thin");
-  const std::string in = write_scan(dir), cli = dir + "/cli.ply", mem = dir + "/mem.ply", ooc = dir + "/ooc.ply";
+  const std::string in = write_scan(dir), cli = dir + "/cli.ply", mem = dir + "/mem.ply",
+                    ooc = dir + "/ooc.ply";
   REQUIRE(run_cli({"thin", in, "-o", cli, "--threads", "2", "--quiet"}) == 0);
   JobOptions job;
   job.threads = 2;
