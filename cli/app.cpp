@@ -33,7 +33,7 @@ bool is_success(const CLI::ParseError& e) {
 
 int run_parsed(const std::vector<Command>& commands) {
   for (const Command& c : commands)
-    if (c.app->parsed()) return c.run(*c.args);
+    if (c.app->parsed()) return c.run();
   throw UsageError("no command given");
 }
 

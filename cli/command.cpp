@@ -7,8 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
 #include <memory>
 #include <sstream>
 
@@ -16,45 +14,81 @@ namespace lsproj::cli {
 
 namespace {
 
-// The key of an option: its first long name ("--scale"), or "-o" for the output.
-std::string key_of(const std::string& names) {
-  std::stringstream ss(names);
-  std::string name, first;
-  while (std::getline(ss, name, ',')) {
-    if (first.empty()) first = name;
-    if (name == "-o") return name;
-    if (name.rfind("--", 0) == 0) return name;
-  }
-  return first;
+// The number a whole string spells, or nullopt.
+std::optional<double> parse_number(const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used == text.size()) return v;
+  } catch (const std::exception&) {}
+  return std::nullopt;
 }
 
-Params params_from(const Args& a) {
+CLI::Validator integer_at_least(double least, const std::string& what) {
+  return CLI::Validator(
+      [least, what](std::string& text) -> std::string {
+        const auto v = parse_number(text);
+        if (!v || *v < least || *v != std::floor(*v) || *v > 1e15)
+          return "expects " + what + ", got '" + text + "'";
+        return {};
+      },
+      "", what);
+}
+
+}  // namespace
+
+const CLI::Validator kFinite(
+    [](std::string& text) -> std::string {
+      const auto v = parse_number(text);
+      return v && std::isfinite(*v) ? std::string() : "expects a number, got '" + text + "'";
+    },
+    "", "finite");
+const CLI::Validator kCount = integer_at_least(0, "a non-negative integer");
+const CLI::Validator kPositive = integer_at_least(1, "an integer >= 1");
+
+std::vector<std::string> ProjectionArgs::given() const {
+  std::vector<std::string> names;
+  const auto note = [&](bool set, const char* name) {
+    if (set) names.push_back(name);
+  };
+  note(fit.has_value(), "--fit");
+  note(fit_scales.has_value(), "--fit-scales");
+  note(normal_weights.has_value(), "--normal-weights");
+  note(scale.has_value(), "--scale");
+  note(scale_factor.has_value(), "--scale-factor");
+  note(eps.has_value(), "--eps");
+  note(max_iters.has_value(), "--max-iters");
+  note(min_support.has_value(), "--min-support");
+  note(preset.has_value(), "--preset");
+  return names;
+}
+
+Params ProjectionArgs::params() const {
   Params p;
-  if (auto preset = value(a, "--preset")) {
+  if (preset) {
     if (*preset != "paper") throw UsageError("unknown preset '" + *preset + "' (known: paper)");
     p = Params::paper();
   }
-  if (auto s = value(a, "--scale")) {
-    if (*s == "auto")
+  if (scale) {
+    const auto h = parse_number(*scale);
+    if (*scale == "auto")
       p.scale.reset();
+    else if (h && std::isfinite(*h))
+      p.scale = *h;
     else
-      p.scale = number(a, "--scale", 1.0);
+      throw UsageError("--scale expects a number or auto, got '" + *scale + "'");
   }
-  if (a.has("--eps")) p.eps = number(a, "--eps", 0.0);
-  if (a.has("--max-iters")) {
-    const double k = number(a, "--max-iters", 100);
-    if (k < 1 || k != std::floor(k) || k > 1e9) throw UsageError("--max-iters expects an integer >= 1");
-    p.max_iters = static_cast<int>(k);
+  if (eps) p.eps = *eps;
+  if (max_iters) p.max_iters = *max_iters;
+  if (min_support) p.min_support = *min_support;
+  if (scale_factor) p.scale_factor = *scale_factor;
+  if (fit_scales) p.fit_scales = std::min(*fit_scales, 1000);
+  if (normal_weights) {
+    if (*normal_weights != "on" && *normal_weights != "off")
+      throw UsageError("--normal-weights expects on or off, not '" + *normal_weights + "'");
+    p.normal_weights = *normal_weights == "on";
   }
-  if (a.has("--min-support")) p.min_support = count(a, "--min-support", 0);
-  if (a.has("--scale-factor")) p.scale_factor = number(a, "--scale-factor", 1.0);
-  if (a.has("--fit-scales"))
-    p.fit_scales = static_cast<int>(std::min<std::size_t>(count(a, "--fit-scales", 1), 1000));
-  if (auto w = value(a, "--normal-weights")) {
-    if (*w != "on" && *w != "off") throw UsageError("--normal-weights expects on or off, not '" + *w + "'");
-    p.normal_weights = *w == "on";
-  }
-  if (auto fit = value(a, "--fit")) {
+  if (fit) {
     const auto f = parse_fit(*fit);
     if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
     p.fit = *f;
@@ -63,140 +97,106 @@ Params params_from(const Args& a) {
   return p;
 }
 
-}  // namespace
-
-CLI::Option* value_option(Command& c, const std::string& names, const std::string& type,
-                          const std::string& help) {
-  const std::string key = key_of(names);
-  return c.app
-      ->add_option_function<std::string>(
-          names, [args = c.args, key](const std::string& v) { args->values[key] = v; }, help)
-      ->type_name(type);
-}
-
-CLI::Option* flag_option(Command& c, const std::string& names, const std::string& help) {
-  const std::string key = key_of(names);
-  return c.app->add_flag_callback(
-      names, [args = c.args, key] { args->flags[key] = true; }, help);
-}
-
-CLI::Option* positional(Command& c, const std::string& name, const std::string& help) {
-  return c.app
-      ->add_option_function<std::string>(
-          name, [args = c.args](const std::string& v) { args->positional.push_back(v); }, help)
-      ->required();
-}
-
-void add_projection_options(Command& c) {
-  const auto option = [&](const std::string& names, const std::string& type, const std::string& help) {
-    value_option(c, names, type, help)->group("Projection");
-    c.args->projection_keys.push_back(key_of(names));
-  };
-  option("--fit", "quadric|mean",
+void add_projection_options(CLI::App& app, ProjectionArgs& p) {
+  const std::string group = "Projection";
+  app.add_option(
+         "--fit", p.fit,
          "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
-         "(default), or the paper's weighted mean p*");
-  option(
-      "--fit-scales", "N",
-      "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's residuals "
-      "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)");
-  option("--normal-weights", "on|off",
+         "(default), or the paper's weighted mean p*")
+      ->type_name("quadric|mean")
+      ->group(group);
+  app.add_option("--fit-scales", p.fit_scales,
+                 "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's "
+                 "residuals "
+                 "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)")
+      ->type_name("N")
+      ->check(kCount)
+      ->group(group);
+  app.add_option(
+         "--normal-weights", p.normal_weights,
          "weigh the working set's points by their normals where the noise is low (default on: up to 1.25 "
-         "spacings of estimated noise, with the automatic min-support)");
-  option("--scale", "H|auto",
+         "spacings of estimated noise, with the automatic min-support)")
+      ->type_name("on|off")
+      ->group(group);
+  app.add_option(
+         "--scale", p.scale,
          "weight scale h in cloud units (default auto: the working set is the min-support nearest points, "
-         "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)");
-  option("--scale-factor", "F", "h = F x the median point spacing instead");
-  option("--eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)");
-  option("--max-iters", "K", "pass limit (default 100)");
-  option("--min-support", "M",
+         "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)")
+      ->type_name("H|auto")
+      ->group(group);
+  app.add_option("--scale-factor", p.scale_factor, "h = F x the median point spacing instead")
+      ->type_name("F")
+      ->check(kFinite)
+      ->group(group);
+  app.add_option("--eps", p.eps, "convergence tolerance on t in cloud units (default 0: stop by min-support)")
+      ->type_name("E")
+      ->check(kFinite)
+      ->group(group);
+  app.add_option("--max-iters", p.max_iters, "pass limit (default 100)")
+      ->type_name("K")
+      ->check(kPositive)
+      ->group(group);
+  app.add_option(
+         "--min-support", p.min_support,
          "stop before the working set drops below M points (0: never; default auto: 1.5 x 1.55 x the "
          "support for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about "
          "0.25 spacings of noise, the fit falling back to its 0.8 x 1.55 x nearest where the whole set "
-         "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)");
-  option("--preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)");
+         "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)")
+      ->type_name("M")
+      ->check(kCount)
+      ->group(group);
+  app.add_option("--preset", p.preset,
+                 "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
+      ->type_name("paper")
+      ->group(group);
 }
 
-void add_run_options(Command& c) {
+void add_run_options(CLI::App& app, RunArgs& r) {
   const std::string group = "Run";
-  value_option(
-      c, "--threads", "T",
-      "worker threads (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, else every hardware thread)")
+  app.add_option(
+         "--threads", r.threads,
+         "worker threads (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, else every hardware thread)")
+      ->type_name("T")
+      ->check(kCount)
       ->group(group);
-  flag_option(c, "--exact", "the direct evaluation of spec section 4 for every query (no fast path)")
+  app.add_flag("--exact", r.exact, "the direct evaluation of spec section 4 for every query (no fast path)")
       ->group(group);
-  value_option(c, "--block-size", "N",
-               "queries per scheduler task (default 256; results do not depend on it)")
+  app.add_option("--block-size", r.block_size,
+                 "queries per scheduler task (default 256; results do not depend on it)")
+      ->type_name("N")
+      ->check(kPositive)
       ->group(group);
-  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group(group);
-  value_option(
-      c, "--memory", "SIZE",
-      "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): thin "
-      "and project run out of core past it, with the same output; other jobs over it are refused before "
-      "the index is built")
+  app.add_option("--chunk-size", r.chunk_size, "points per I/O chunk (default 65536)")
+      ->type_name("N")
+      ->check(kPositive)
       ->group(group);
-  value_option(c, "--report", "FILE.json",
-               "parameters, counts, seconds per stage, queries per second, stop reasons")
+  app.add_option(
+         "--memory", r.memory,
+         "memory budget (e.g. 4G; K, M, G, T are powers of 1024; default 90 % of physical memory): thin "
+         "and project run out of core past it, with the same output; other jobs over it are refused before "
+         "the index is built")
+      ->type_name("SIZE")
       ->group(group);
-  flag_option(c, "--quiet", "no progress line and no summary")->group(group);
+  app.add_option("--report", r.report,
+                 "parameters, counts, seconds per stage, queries per second, stop reasons")
+      ->type_name("FILE.json")
+      ->group(group);
+  app.add_flag("--quiet", r.quiet, "no progress line and no summary")->group(group);
 }
 
-void add_out_of_core_options(Command& c, const std::string& planned) {
-  value_option(c, "--temp", "DIR",
-               "where an out-of-core job keeps its temporary files (default: the output's directory); "
-               "they are unlinked as soon as created, so nothing is left behind")
+void add_out_of_core_options(CLI::App& app, RunArgs& r, PartArgs& part, const std::string& planned) {
+  app.add_option("--temp", r.temp,
+                 "where an out-of-core job keeps its temporary files (default: the output's directory); "
+                 "they are unlinked as soon as created, so nothing is left behind")
+      ->type_name("DIR")
       ->group("Run");
-  value_option(c, "--plan", "DIR", "run one part of a job planned by " + planned)->group("Cluster");
-  value_option(c, "--part", "I", "the part to run (default: SLURM_ARRAY_TASK_ID)")->group("Cluster");
-}
-
-double number(const Args& a, const std::string& key, double fallback) {
-  const auto it = a.values.find(key);
-  if (it == a.values.end()) return fallback;
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(it->second, &used);
-    if (used != it->second.size() || !std::isfinite(v)) throw std::invalid_argument("");
-    return v;
-  } catch (const std::exception&) {
-    throw UsageError(key + " expects a number, got '" + it->second + "'");
-  }
-}
-
-std::size_t count(const Args& a, const std::string& key, std::size_t fallback) {
-  const double v = number(a, key, static_cast<double>(fallback));
-  if (v < 0 || v != std::floor(v) || v > 1e15) throw UsageError(key + " expects a non-negative integer");
-  return static_cast<std::size_t>(v);
-}
-
-std::optional<std::string> value(const Args& a, const std::string& key) {
-  const auto it = a.values.find(key);
-  return it == a.values.end() ? std::nullopt : std::optional(it->second);
-}
-
-std::string required(const Args& a, const std::string& key) {
-  auto v = value(a, key);
-  if (!v || v->empty()) throw UsageError("missing " + key);
-  return *v;
-}
-
-std::optional<std::vector<double>> numbers_of(const Args& a, const std::string& key, std::size_t n,
-                                              const char* form) {
-  auto d = value(a, key);
-  if (!d) return std::nullopt;
-  std::stringstream ss(*d);
-  std::string part;
-  std::vector<double> v;
-  while (std::getline(ss, part, ',')) {
-    try {
-      std::size_t used = 0;
-      v.push_back(std::stod(part, &used));
-      if (used != part.size() || !std::isfinite(v.back())) throw std::invalid_argument("");
-    } catch (const std::exception&) {
-      throw UsageError(key + " expects " + form);
-    }
-  }
-  if (v.size() != n) throw UsageError(key + " expects " + form);
-  return v;
+  app.add_option("--plan", part.plan, "run one part of a job planned by " + planned)
+      ->type_name("DIR")
+      ->group("Cluster");
+  app.add_option("--part", part.part, "the part to run (default: SLURM_ARRAY_TASK_ID)")
+      ->type_name("I")
+      ->check(kCount)
+      ->group("Cluster");
 }
 
 namespace {
@@ -226,23 +226,25 @@ std::function<void(const std::string&, std::size_t, std::size_t)> progress_print
 
 }  // namespace
 
-Common common_from(const Args& a) {
-  Common c;
-  c.params = params_from(a);
-  if (a.has("--threads")) c.job.threads = static_cast<int>(count(a, "--threads", 0));
-  c.job.block_size = std::max<std::size_t>(1, count(a, "--block-size", 256));
-  c.job.chunk_points = std::max<std::size_t>(1, count(a, "--chunk-size", c.job.chunk_points));
-  if (auto m = value(a, "--memory")) {
-    c.job.memory_budget = parse_memory_size(*m);
-    if (c.job.memory_budget == 0)
-      throw UsageError("--memory expects a size such as 4G or 512M, got '" + *m + "'");
+JobOptions RunArgs::job() const {
+  JobOptions job;
+  job.threads = threads;
+  job.block_size = block_size;
+  job.chunk_points = chunk_size;
+  if (memory) {
+    job.memory_budget = parse_memory_size(*memory);
+    if (job.memory_budget == 0)
+      throw UsageError("--memory expects a size such as 4G or 512M, got '" + *memory + "'");
   }
-  if (auto t = value(a, "--temp")) c.job.temp_dir = *t;
-  c.job.report = value(a, "--report").value_or("");
-  c.quiet = a.flag("--quiet");
-  c.job.exact = a.flag("--exact");
-  if (!c.quiet && ::isatty(2)) c.job.progress = progress_printer();
-  return c;
+  job.temp_dir = temp.value_or("");
+  job.report = report.value_or("");
+  job.exact = exact;
+  if (!quiet && ::isatty(2)) job.progress = progress_printer();
+  return job;
+}
+
+Common common_from(const ProjectionArgs& p, const RunArgs& r) {
+  return {p.params(), r.job(), r.quiet};
 }
 
 nlohmann::ordered_json report_of(const JobReport& r) {
@@ -263,16 +265,27 @@ void print_summary(const Common& c, const nlohmann::ordered_json& r) {
       p["stop_reasons"]["min_support"].get<std::size_t>());
 }
 
-std::optional<Vec3> direction_from(const Args& a) {
-  const auto v = numbers_of(a, "--direction", 3, "X,Y,Z");
+std::optional<std::vector<double>> numbers_of(const std::optional<std::string>& text,
+                                              const std::string& option, std::size_t n, const char* form) {
+  if (!text) return std::nullopt;
+  std::stringstream ss(*text);
+  std::string part;
+  std::vector<double> v;
+  while (std::getline(ss, part, ',')) {
+    const auto x = parse_number(part);
+    if (!x || !std::isfinite(*x)) throw UsageError(option + " expects " + form);
+    v.push_back(*x);
+  }
+  if (v.size() != n) throw UsageError(option + " expects " + form);
+  return v;
+}
+
+std::optional<Vec3> direction_from(const std::optional<std::string>& text) {
+  const auto v = numbers_of(text, "--direction", 3, "X,Y,Z");
   if (!v) return std::nullopt;
   const Vec3 n((*v)[0], (*v)[1], (*v)[2]);
   if (!(n.norm() > 0)) throw UsageError("--direction must be non-zero");
   return n;
-}
-
-std::string with_extension(const std::string& path, const std::string& ext) {
-  return std::filesystem::path(path).replace_extension(ext).string();
 }
 
 }  // namespace lsproj::cli

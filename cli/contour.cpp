@@ -1,36 +1,30 @@
-// lsproj contour --image IMAGE --threshold T -o OUT.json: the contour of an image (spec §5.4): its
-// thresholded pixels as a 2-D cloud, a circle projected onto it round after round, a closed B-spline,
-// and the contour drawn over the image.
+// lsproj contour --image IMAGE --threshold T -o OUT.json: lsproj::contour_file (<lsproj/jobs.hpp>),
+// the contour of an image (spec §5.4) as a closed B-spline, drawn over the image.
 #include "cli/command.hpp"
 
 #include <cstdio>
+#include <memory>
 
 namespace lsproj::cli {
 
 namespace {
 
-ContourOptions contour_options_from(const Args& a) {
-  ContourOptions o;
-  o.samples = samples_of(a, o.samples);
-  o.smoothing = smoothing_of(a);
-  o.tolerance = number(a, "--tolerance", o.tolerance);
-  const std::size_t rounds = count(a, "--rounds", static_cast<std::size_t>(o.max_rounds));
-  if (rounds < 1 || rounds > 100000) throw UsageError("--rounds expects an integer in [1, 100000]");
-  o.max_rounds = static_cast<int>(rounds);
-  return o;
-}
+struct ContourArgs {
+  std::string image, output;
+  std::optional<std::string> circle;
+  int rounds = ContourOptions{}.max_rounds;
+  ContourFileOptions options;
+  ProjectionArgs projection;
+  RunArgs run;
+};
 
-int run_contour(const Args& a) {
-  const Common c = common_from(a);
-  ContourFileOptions o;
-  o.contour = contour_options_from(a);
-  if (!value(a, "--threshold")) throw UsageError("missing --threshold");
-  o.threshold = number(a, "--threshold", 0.0);
-  o.boundary = a.flag("--boundary");
-  if (const auto circle = numbers_of(a, "--circle", 3, "CX,CY,R"))
+int run_contour(const ContourArgs& a) {
+  const Common c = common_from(a.projection, a.run);
+  ContourFileOptions o = a.options;
+  o.contour.max_rounds = a.rounds;
+  if (const auto circle = numbers_of(a.circle, "--circle", 3, "CX,CY,R"))
     o.circle = {(*circle)[0], (*circle)[1], (*circle)[2]};
-  o.picture = value(a, "--png").value_or("");
-  const auto r = report_of(contour_file(required(a, "--image"), required(a, "-o"), o, c.params, c.job));
+  const auto r = report_of(contour_file(a.image, a.output, o, c.params, c.job));
   if (!c.quiet) {
     const auto& changes = r["changes"];
     std::fprintf(stderr, "contour: %zu pixels, %d rounds (%s), last change %.3g\n",
@@ -44,24 +38,44 @@ int run_contour(const Args& a) {
 }  // namespace
 
 Command add_contour(CLI::App& app) {
+  auto a = std::make_shared<ContourArgs>();
+  ContourFileOptions& o = a->options;
   Command c;
   c.app = app.add_subcommand("contour", "The contour of a greyscale image as a closed B-spline");
-  value_option(c, "--image", "IMAGE.pgm|png", "the image (PGM or PNG, greyscale or colour read as grey)")
+  c.app->add_option("--image", a->image, "the image (PGM or PNG, greyscale or colour read as grey)")
+      ->type_name("IMAGE.pgm|png")
       ->required();
-  value_option(c, "--threshold", "T", "pixels at or above T (0-255) form the 2-D cloud")->required();
-  value_option(c, "-o,--output", "OUT.json", "the start and final curves, the rounds and the B-spline")
+  c.app->add_option("--threshold", o.threshold, "pixels at or above T (0-255) form the 2-D cloud")
+      ->type_name("T")
+      ->check(kFinite)
       ->required();
-  value_option(c, "--circle", "CX,CY,R",
-               "the starting circle in pixels (default: about the cloud's bounding box)");
-  flag_option(c, "--boundary", "only the pixels on the thresholded region's boundary");
-  value_option(c, "--png", "OUT.png", "the contour drawn over the image (default: OUT with .png)");
-  value_option(c, "--samples", "N", "points along the curve (default 128)");
-  value_option(c, "--smooth", "L", "lambda of the fairing of the projected points, each round (default 1)");
-  value_option(c, "--tolerance", "D", "stop when no sample moves farther than D pixels (default 0.01)");
-  value_option(c, "--rounds", "K", "round limit (default 200)");
-  add_projection_options(c);
-  add_run_options(c);
-  c.run = run_contour;
+  c.app->add_option("-o,--output", a->output, "the start and final curves, the rounds and the B-spline")
+      ->type_name("OUT.json")
+      ->required();
+  c.app
+      ->add_option("--circle", a->circle,
+                   "the starting circle in pixels (default: about the cloud's bounding box)")
+      ->type_name("CX,CY,R");
+  c.app->add_flag("--boundary", o.boundary, "only the pixels on the thresholded region's boundary");
+  c.app->add_option("--png", o.picture, "the contour drawn over the image (default: OUT with .png)")
+      ->type_name("OUT.png");
+  c.app->add_option("--samples", o.contour.samples, "points along the curve (default 128)")
+      ->type_name("N")
+      ->check(kCount);
+  c.app
+      ->add_option("--smooth", o.contour.smoothing,
+                   "lambda of the fairing of the projected points, each round (default 1)")
+      ->type_name("L")
+      ->check(kFinite);
+  c.app
+      ->add_option("--tolerance", o.contour.tolerance,
+                   "stop when no sample moves farther than D pixels (default 0.01)")
+      ->type_name("D")
+      ->check(kFinite);
+  c.app->add_option("--rounds", a->rounds, "round limit (default 200)")->type_name("K")->check(kCount);
+  add_projection_options(*c.app, a->projection);
+  add_run_options(*c.app, a->run);
+  c.run = [a] { return run_contour(*a); };
   return c;
 }
 

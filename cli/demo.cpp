@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <memory>
 
 namespace lsproj::cli {
 
@@ -42,13 +43,22 @@ double mean_distance(const Cloud& c, const DemoSurface& surface) {
   return c.empty() ? 0.0 : sum / static_cast<double>(c.size());
 }
 
-int run_demo(const Args& a) {
-  const Common c = common_from(a);
-  const std::size_t n = count(a, "--points", 20000);
-  const double sigma = number(a, "--noise", 0.01);
-  const DemoSurface surface = demo_surface(value(a, "--surface").value_or("sphere"));
+struct DemoArgs {
+  std::string surface = "sphere", output = "lsproj-demo";
+  std::size_t points = 20000;
+  double noise = 0.01;
+  std::uint64_t seed = 1;
+  ProjectionArgs projection;
+  RunArgs run;
+};
+
+int run_demo(const DemoArgs& a) {
+  const Common c = common_from(a.projection, a.run);
+  const std::size_t n = a.points;
+  const double sigma = a.noise;
+  const DemoSurface surface = demo_surface(a.surface);
   if (n < 2) throw UsageError("--points must be at least 2");
-  const std::string dir = value(a, "-o").value_or("lsproj-demo");
+  const std::string& dir = a.output;
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw OutputError(dir, "cannot create directory: " + ec.message());
@@ -58,7 +68,7 @@ int run_demo(const Args& a) {
   JobRecord report("demo", report_path);
   StageTimer timer;
 
-  const Cloud generated = surface.scan(n, sigma, count(a, "--seed", 1));
+  const Cloud generated = surface.scan(n, sigma, a.seed);
   lsproj::write(scan, generated);
   thin_job(scan, thinned, c.params, job, report, timer);
   const Cloud result = lsproj::read(thinned).cloud;
@@ -84,19 +94,30 @@ int run_demo(const Args& a) {
 }  // namespace
 
 Command add_demo(CLI::App& app) {
+  auto a = std::make_shared<DemoArgs>();
   Command c;
   c.app =
       app.add_subcommand("demo", "Generate a noisy scan of a known surface, thin it, and print the error");
-  value_option(c, "--surface", "sphere|wave",
-               "sphere: radius 1 (default); wave: z = 0.1 sin 2pi x sin 2pi y on the unit square");
-  value_option(c, "--points", "N", "points of the scan (default 20000)");
-  value_option(c, "--noise", "SIGMA", "Gaussian noise along the normals, in surface units (default 0.01)");
-  value_option(c, "--seed", "S", "seed of the generated scan (default 1)");
-  value_option(c, "-o,--output,--out", "DIR",
-               "where scan.ply, thinned.ply and report.json go (default lsproj-demo)");
-  add_projection_options(c);
-  add_run_options(c);
-  c.run = run_demo;
+  c.app
+      ->add_option("--surface", a->surface,
+                   "sphere: radius 1 (default); wave: z = 0.1 sin 2pi x sin 2pi y on the unit square")
+      ->type_name("sphere|wave");
+  c.app->add_option("--points", a->points, "points of the scan (default 20000)")
+      ->type_name("N")
+      ->check(kCount);
+  c.app->add_option("--noise", a->noise, "Gaussian noise along the normals, in surface units (default 0.01)")
+      ->type_name("SIGMA")
+      ->check(kFinite);
+  c.app->add_option("--seed", a->seed, "seed of the generated scan (default 1)")
+      ->type_name("S")
+      ->check(kCount);
+  c.app
+      ->add_option("-o,--output,--out", a->output,
+                   "where scan.ply, thinned.ply and report.json go (default lsproj-demo)")
+      ->type_name("DIR");
+  add_projection_options(*c.app, a->projection);
+  add_run_options(*c.app, a->run);
+  c.run = [a] { return run_demo(*a); };
   return c;
 }
 

@@ -3,24 +3,31 @@
 #include "cli/command.hpp"
 
 #include <iostream>
+#include <memory>
 
 namespace lsproj::cli {
 
 namespace {
 
-int run_info(const Args& a) {
-  std::cout << describe_file(a.positional.at(0), std::max<std::size_t>(1, count(a, "--chunk-size", 1 << 16)));
-  return 0;
-}
+struct InfoArgs {
+  std::string file;
+  std::size_t chunk_size = 1 << 16;
+};
 
 }  // namespace
 
 Command add_info(CLI::App& app) {
+  auto a = std::make_shared<InfoArgs>();
   Command c;
   c.app = app.add_subcommand("info", "Format, point count, bounds, attributes and spacing of a point file");
-  positional(c, "FILE", "the point file (.ply .xyz .txt .pts .csv .las .laz)");
-  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)");
-  c.run = run_info;
+  c.app->add_option("FILE", a->file, "the point file (.ply .xyz .txt .pts .csv .las .laz)")->required();
+  c.app->add_option("--chunk-size", a->chunk_size, "points per I/O chunk (default 65536)")
+      ->type_name("N")
+      ->check(kPositive);
+  c.run = [a] {
+    std::cout << describe_file(a->file, a->chunk_size);
+    return 0;
+  };
   return c;
 }
 

@@ -3,35 +3,38 @@
 #include "cli/command.hpp"
 
 #include <cstdio>
+#include <memory>
 
 namespace lsproj::cli {
 
 namespace {
 
-NormalOptions normal_options_from(const Args& a) {
-  NormalOptions o;
-  const std::string orient = value(a, "--orient").value_or("mst"),
-                    method = value(a, "--method").value_or("fit");
-  if (orient == "none")
-    o.orient = Orientation::none;
-  else if (orient != "mst")
-    throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
-  if (method == "projection")
-    o.method = NormalMethod::projection;
-  else if (method == "pca")
-    o.method = NormalMethod::pca;
-  else if (method != "fit")
-    throw UsageError("unknown --method '" + method + "' (known: fit, pca, projection)");
-  o.neighbours = count(a, "--neighbours", o.neighbours);
-  if (o.neighbours < 2 || o.neighbours > 1000)
-    throw UsageError("--neighbours expects an integer in [2, 1000]");
-  return o;
-}
+struct NormalsArgs {
+  std::string input, output;
+  std::string method = "fit", orient = "mst";
+  std::size_t neighbours = NormalOptions{}.neighbours;
+  ProjectionArgs projection;
+  RunArgs run;
+  NormalOptions options() const {
+    NormalOptions o;
+    if (orient == "none")
+      o.orient = Orientation::none;
+    else if (orient != "mst")
+      throw UsageError("unknown --orient '" + orient + "' (known: none, mst)");
+    if (method == "projection")
+      o.method = NormalMethod::projection;
+    else if (method == "pca")
+      o.method = NormalMethod::pca;
+    else if (method != "fit")
+      throw UsageError("unknown --method '" + method + "' (known: fit, pca, projection)");
+    o.neighbours = neighbours;
+    return o;
+  }
+};
 
-int run_normals(const Args& a) {
-  const Common c = common_from(a);
-  const NormalOptions options = normal_options_from(a);
-  const auto r = report_of(normals_file(a.positional.at(0), required(a, "-o"), c.params, options, c.job));
+int run_normals(const NormalsArgs& a) {
+  const Common c = common_from(a.projection, a.run);
+  const auto r = report_of(normals_file(a.input, a.output, c.params, a.options(), c.job));
   if (!c.quiet) {
     const auto& n = r["normals"];
     std::fprintf(
@@ -49,23 +52,34 @@ int run_normals(const Args& a) {
 }  // namespace
 
 Command add_normals(CLI::App& app) {
+  auto a = std::make_shared<NormalsArgs>();
   Command c;
   c.app = app.add_subcommand("normals", "Oriented normals of a scan (nx ny nz added to every point)");
-  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las .laz)");
-  value_option(c, "-o,--output", "OUTPUT",
-               "the scan with nx ny nz (.ply .xyz .csv: LAS has no normal fields)")
+  c.app->add_option("INPUT", a->input, "the scan (.ply .xyz .txt .pts .csv .las .laz)")->required();
+  c.app
+      ->add_option("-o,--output", a->output,
+                   "the scan with nx ny nz (.ply .xyz .csv: LAS has no normal fields)")
+      ->type_name("OUTPUT")
       ->required();
-  value_option(
-      c, "--method", "fit|pca|projection",
-      "fit: the normal of the surface fitted to each point's final LSP working set, at p* (default; PCA "
-      "where the fit kept the mean); pca: PCA of that working set; projection: the paper's direction "
-      "p* - p, PCA only where p* = p");
-  value_option(c, "--orient", "mst|none",
-               "propagate a consistent sign over the k-neighbour graph's MST (default mst)");
-  value_option(c, "--neighbours", "K", "k of that graph, and the fewest points a PCA uses (default 10)");
-  add_projection_options(c);
-  add_run_options(c);
-  c.run = run_normals;
+  c.app
+      ->add_option(
+          "--method", a->method,
+          "fit: the normal of the surface fitted to each point's final LSP working set, at p* (default; "
+          "PCA where the fit kept the mean); pca: PCA of that working set; projection: the paper's "
+          "direction p* - p, PCA only where p* = p")
+      ->type_name("fit|pca|projection");
+  c.app
+      ->add_option("--orient", a->orient,
+                   "propagate a consistent sign over the k-neighbour graph's MST (default mst)")
+      ->type_name("mst|none");
+  c.app
+      ->add_option("--neighbours", a->neighbours,
+                   "k of that graph, and the fewest points a PCA uses (default 10)")
+      ->type_name("K")
+      ->check(kCount);
+  add_projection_options(*c.app, a->projection);
+  add_run_options(*c.app, a->run);
+  c.run = [a] { return run_normals(*a); };
   return c;
 }
 

@@ -4,106 +4,126 @@
 #include "ops/jobs/jobs.hpp"
 
 #include <cstdio>
+#include <memory>
 
 namespace lsproj::cli {
 
 namespace {
 
-int run_plan(const Args& a) {
-  const Common c = common_from(a);
-  const std::string input = a.positional.at(0), dir = required(a, "-o");
-  const std::size_t parts = count(a, "--parts", 0);
-  const auto r = report_of(
-      plan_job(input, dir, parts, c.params, c.job, value(a, "--queries").value_or(""), direction_from(a)));
+struct PlanArgs {
+  std::string input, output;
+  std::size_t parts = 0;
+  std::optional<std::string> queries, direction;
+  ProjectionArgs projection;
+  RunArgs run;
+};
+
+int run_plan(const PlanArgs& a) {
+  const Common c = common_from(a.projection, a.run);
+  const auto r = report_of(plan_job(a.input, a.output, a.parts, c.params, c.job, a.queries.value_or(""),
+                                    direction_from(a.direction)));
   if (!c.quiet) {
     const bool projects = r["job"] == "project";
     const std::size_t n = r["parts"].size();
     std::printf(
         "planned %zu points into %zu parts in %s (h = %.4g, min-support %zu): run 'lsproj %s --plan %s "
         "--part I' for I in 0..%zu, then 'lsproj merge %s -o OUTPUT'\n",
-        r["points"].get<std::size_t>(), n, dir.c_str(), r["params"]["h"].get<double>(),
-        r["params"]["min_support"].get<std::size_t>(), projects ? "project" : "thin", dir.c_str(), n - 1,
-        dir.c_str());
+        r["points"].get<std::size_t>(), n, a.output.c_str(), r["params"]["h"].get<double>(),
+        r["params"]["min_support"].get<std::size_t>(), projects ? "project" : "thin", a.output.c_str(), n - 1,
+        a.output.c_str());
   }
   return 0;
 }
 
-int run_merge(const Args& a) {
-  const Common c = common_from(a);
-  const std::string output = required(a, "-o");
-  const auto r = report_of(merge_plan(a.positional.at(0), output, c.job));
+struct MergeArgs {
+  std::string plan, output;
+  RunArgs run;
+};
+
+int run_merge(const MergeArgs& a) {
+  const Common c = common_from(ProjectionArgs{}, a.run);
+  const auto r = report_of(merge_plan(a.plan, a.output, c.job));
   if (!c.quiet) {
     const bool projects = r.contains("queries");
     std::printf("merged %zu parts (%zu %s) into %s\n", r["parts"].size(),
                 r[projects ? "queries" : "points"].get<std::size_t>(), projects ? "projections" : "points",
-                output.c_str());
+                a.output.c_str());
   }
   return 0;
 }
 
 }  // namespace
 
-int run_planned_part(const Args& a, const Common& c, const std::string& command) {
-  const bool projects = command == "project";
-  const std::vector<std::string> inputs =
-      projects ? std::vector<std::string>{"--cloud", "--queries", "--direction", "-o"}
-               : std::vector<std::string>{"-o"};
-  for (const std::string& key : inputs)
-    if (a.has(key))
-      throw UsageError(command + " --plan runs one part of a planned job: " + key +
-                       " is the plan's (give it to lsproj plan; lsproj merge writes the output)");
-  if (!a.positional.empty())
-    throw UsageError(command + " --plan runs one part of a planned job: it takes no INPUT (the plan's)");
-  for (const std::string& key : a.projection_keys)
-    if (a.has(key)) throw UsageError(key + " is fixed by the plan: give it to lsproj plan");
+int run_planned_part(const PartArgs& part, const Common& c, const std::string& command,
+                     const std::vector<std::string>& given) {
+  for (const std::string& key : given)
+    throw UsageError(key + " is fixed by the plan: give it to lsproj plan");
   const JobContext job(c.job);
   JobRecord record(command, c.job.report);
   StageTimer timer;
-  std::size_t part = 0;
-  if (a.has("--part")) {
-    part = count(a, "--part", 0);
+  std::size_t index = 0;
+  if (part.part) {
+    index = *part.part;
   } else {
-    part = part_from_environment(command);
+    index = part_from_environment(command);
     record["part_from"] = "SLURM_ARRAY_TASK_ID";
   }
-  part_job(required(a, "--plan"), part, projects, job, record, timer);
+  part_job(*part.plan, index, command == "project", job, record, timer);
   record.finish(timer);
   print_summary(c, record.doc());
   return 0;
 }
 
 Command add_plan(CLI::App& app) {
+  auto a = std::make_shared<PlanArgs>();
   Command c;
   c.app = app.add_subcommand(
       "plan", "Split a thinning (or projection) job into parts for a cluster: index, parameters and parts");
-  positional(c, "INPUT", "the scan (.ply .xyz .txt .pts .csv .las .laz)");
-  value_option(c, "--parts", "N", "how many parts (a Slurm array of N tasks)")->required();
-  value_option(c, "--queries", "QUERIES",
-               "plan a projection of these points onto the cloud (lsproj project) instead of thinning it");
-  value_option(c, "--direction", "X,Y,Z",
-               "with --queries: directed projection along this vector (default: PointLSP)");
-  value_option(c, "-o,--output", "PLAN_DIR", "the plan's directory, on a file system every node sees")
+  c.app->add_option("INPUT", a->input, "the scan (.ply .xyz .txt .pts .csv .las .laz)")->required();
+  c.app->add_option("--parts", a->parts, "how many parts (a Slurm array of N tasks)")
+      ->type_name("N")
+      ->check(kCount)
       ->required();
-  add_projection_options(c);
-  add_run_options(c);
-  c.run = run_plan;
+  c.app
+      ->add_option("--queries", a->queries,
+                   "plan a projection of these points onto the cloud (lsproj project) instead of thinning it")
+      ->type_name("QUERIES");
+  c.app
+      ->add_option("--direction", a->direction,
+                   "with --queries: directed projection along this vector (default: PointLSP)")
+      ->type_name("X,Y,Z");
+  c.app->add_option("-o,--output", a->output, "the plan's directory, on a file system every node sees")
+      ->type_name("PLAN_DIR")
+      ->required();
+  add_projection_options(*c.app, a->projection);
+  add_run_options(*c.app, a->run);
+  c.run = [a] { return run_plan(*a); };
   return c;
 }
 
 Command add_merge(CLI::App& app) {
+  auto a = std::make_shared<MergeArgs>();
   Command c;
   c.app = app.add_subcommand("merge", "Write the output of a planned job once every part has run");
-  positional(c, "PLAN_DIR", "the plan's directory (lsproj plan)");
-  value_option(c, "-o,--output", "OUTPUT",
-               "the thinned scan, as 'lsproj thin INPUT -o OUTPUT' writes it (a projection plan: the "
-               "projections, as 'lsproj project' writes them)")
+  c.app->add_option("PLAN_DIR", a->plan, "the plan's directory (lsproj plan)")->required();
+  c.app
+      ->add_option("-o,--output", a->output,
+                   "the thinned scan, as 'lsproj thin INPUT -o OUTPUT' writes it (a projection plan: the "
+                   "projections, as 'lsproj project' writes them)")
+      ->type_name("OUTPUT")
       ->required();
-  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group("Run");
-  value_option(c, "--memory", "SIZE", "memory budget (default 90 % of physical memory)")->group("Run");
-  value_option(c, "--report", "FILE.json", "times, and each part's points and seconds (load balance)")
+  c.app->add_option("--chunk-size", a->run.chunk_size, "points per I/O chunk (default 65536)")
+      ->type_name("N")
+      ->check(kPositive)
       ->group("Run");
-  flag_option(c, "--quiet", "no summary")->group("Run");
-  c.run = run_merge;
+  c.app->add_option("--memory", a->run.memory, "memory budget (default 90 % of physical memory)")
+      ->type_name("SIZE")
+      ->group("Run");
+  c.app->add_option("--report", a->run.report, "times, and each part's points and seconds (load balance)")
+      ->type_name("FILE.json")
+      ->group("Run");
+  c.app->add_flag("--quiet", a->run.quiet, "no summary")->group("Run");
+  c.run = [a] { return run_merge(*a); };
   return c;
 }
 

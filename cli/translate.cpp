@@ -3,14 +3,20 @@
 #include "cli/command.hpp"
 
 #include <cstdio>
+#include <memory>
 
 namespace lsproj::cli {
 
 namespace {
 
-int run_translate(const Args& a) {
-  const Common c = common_from(a);
-  const std::string input = a.positional.at(0), output = required(a, "-o");
+struct TranslateArgs {
+  std::string input, output;
+  RunArgs run;
+};
+
+int run_translate(const TranslateArgs& a) {
+  const Common c = common_from(ProjectionArgs{}, a.run);
+  const std::string &input = a.input, &output = a.output;
   const auto r = report_of(translate_file(input, output, c.job));
   const auto& dropped = r["attributes_dropped"];
   if (!dropped.empty()) {  // lost data is said even with --quiet
@@ -29,23 +35,35 @@ int run_translate(const Args& a) {
 }  // namespace
 
 Command add_translate(CLI::App& app) {
+  auto a = std::make_shared<TranslateArgs>();
   Command c;
   c.app = app.add_subcommand(
       "translate", "Convert a point file to another format, keeping every attribute the target holds");
-  positional(c, "INPUT", "the point file (.ply .xyz .txt .pts .csv .las .laz)");
-  value_option(c, "-o,--output", "OUTPUT",
-               "the converted file, in the format its extension names (the same format keeps the input's "
-               "header and encoding)")
+  c.app->add_option("INPUT", a->input, "the point file (.ply .xyz .txt .pts .csv .las .laz)")->required();
+  c.app
+      ->add_option("-o,--output", a->output,
+                   "the converted file, in the format its extension names (the same format keeps the input's "
+                   "header and encoding)")
+      ->type_name("OUTPUT")
       ->required();
-  value_option(c, "--chunk-size", "N", "points per I/O chunk (default 65536)")->group("Run");
-  value_option(c, "--threads", "N",
-               "threads decoding LAZ chunks and records (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, "
-               "else every hardware thread)")
+  c.app->add_option("--chunk-size", a->run.chunk_size, "points per I/O chunk (default 65536)")
+      ->type_name("N")
+      ->check(kPositive)
       ->group("Run");
-  value_option(c, "--report", "FILE.json", "points, the input's format, the attributes kept and dropped")
+  c.app
+      ->add_option(
+          "--threads", a->run.threads,
+          "threads decoding LAZ chunks and records (default: OMP_NUM_THREADS, else SLURM_CPUS_PER_TASK, "
+          "else every hardware thread)")
+      ->type_name("N")
+      ->check(kCount)
       ->group("Run");
-  flag_option(c, "--quiet", "no summary (dropped attributes are still named on stderr)")->group("Run");
-  c.run = run_translate;
+  c.app->add_option("--report", a->run.report, "points, the input's format, the attributes kept and dropped")
+      ->type_name("FILE.json")
+      ->group("Run");
+  c.app->add_flag("--quiet", a->run.quiet, "no summary (dropped attributes are still named on stderr)")
+      ->group("Run");
+  c.run = [a] { return run_translate(*a); };
   return c;
 }
 

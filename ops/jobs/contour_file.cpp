@@ -30,19 +30,21 @@ io::Picture draw_contour(const io::GreyImage& image, const ContourResult& r, std
 
 }  // namespace
 
-JobReport contour_file(const std::string& image_path, const std::string& output, const ContourFileOptions& contour,
-                       const Params& params, const JobOptions& options) {
+JobReport contour_file(const std::string& image_path, const std::string& output,
+                       const ContourFileOptions& contour, const Params& params, const JobOptions& options) {
   if (auto err = validate(params); !err.empty()) throw UsageError(err);
   const ContourOptions& o = contour.contour;
   if (o.samples < 4 || o.samples > 10000000) throw UsageError("--samples expects an integer in [4, 10^7]");
   if (!(o.smoothing >= 0)) throw UsageError("--smooth expects a number >= 0");
   if (!(o.tolerance > 0)) throw UsageError("--tolerance expects a number > 0");
-  if (o.max_rounds < 1 || o.max_rounds > 100000) throw UsageError("--rounds expects an integer in [1, 100000]");
+  if (o.max_rounds < 1 || o.max_rounds > 100000)
+    throw UsageError("--rounds expects an integer in [1, 100000]");
   const auto& circle = contour.circle;
   if (circle && !((*circle)[2] > 0)) throw UsageError("--circle radius must be > 0");
   const double threshold = contour.threshold;
-  const std::string png = contour.picture.empty() ? std::filesystem::path(output).replace_extension(".png").string()
-                                                  : contour.picture;
+  const std::string png = contour.picture.empty()
+                              ? std::filesystem::path(output).replace_extension(".png").string()
+                              : contour.picture;
   const JobContext job(options);
   JobRecord report("contour", options.report);
   io::AtomicFile out(output), picture_file(png);  // both fail before the work when unwritable

@@ -14,7 +14,8 @@ JobReport register_files(const std::string& source_path, const std::string& targ
                          const JobOptions& options) {
   if (auto err = validate(params); !err.empty()) throw UsageError(err);
   IcpOptions o = icp.icp;
-  if (o.max_iters < 1 || o.max_iters > 100000) throw UsageError("--icp-iters expects an integer in [1, 100000]");
+  if (o.max_iters < 1 || o.max_iters > 100000)
+    throw UsageError("--icp-iters expects an integer in [1, 100000]");
   if (!icp.initial_transform.empty()) o.initial = io::read_transform(icp.initial_transform);
   const JobContext job(options);
   JobRecord report("register", options.report);
