@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(lsproj VERSION 0.1.0 LANGUAGES CXX)
+project(lsproj VERSION 0.4.0 LANGUAGES CXX)
 
 # Least-squares projection of points onto point clouds: library, CLI, tests, benchmarks.
 set(CMAKE_CXX_STANDARD 20)
