@@ -117,7 +117,7 @@ double support_radius(const SpatialIndex& index, const Cloud& sample, std::size_
 
 // The sample projected with `prm` by the fast path, the pages dropped every kReleaseEvery queries.
 std::vector<Projection> project_sample(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
-                                       const ResolvedParams& prm, const RunOptions& run,
+                                       const EngineParams& prm, const RunOptions& run,
                                        const PageRelease& release) {
   RunOptions quiet = run;
   quiet.progress = nullptr;
@@ -140,7 +140,7 @@ std::vector<Projection> project_sample(const CloudView& cloud, const SpatialInde
 // The noise's standard deviation from the sample's displacements under thinning with `prm`
 // (the median absolute displacement, scaled to a Gaussian's sigma: robust to edges and outliers).
 double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
-                      const ResolvedParams& prm, const RunOptions& run, const PageRelease& release) {
+                      const EngineParams& prm, const RunOptions& run, const PageRelease& release) {
   std::vector<double> t;
   for (const auto& r : project_sample(cloud, index, sample, prm, run, release)) t.push_back(std::abs(r.t));
   return 1.4826 * median(std::move(t));
@@ -149,7 +149,7 @@ double noise_estimate(const CloudView& cloud, const SpatialIndex& index, const C
 // The median over the sample of the quadric's residual variance with `prm` at its one scale: the
 // level of a point's residuals where the surface is smooth at h, which most of a scan is.
 double residual_reference(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
-                          ResolvedParams prm, const RunOptions& run, const PageRelease& release) {
+                          EngineParams prm, const RunOptions& run, const PageRelease& release) {
   prm.fit_scales = 1;
   std::vector<double> v;
   for (const auto& r : project_sample(cloud, index, sample, prm, run, release))
@@ -216,7 +216,7 @@ struct NoiseInSpacings {
 NoiseInSpacings choose_support(const Params& params, bool auto_support, bool auto_scale,
                                const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
                                double spacing, const RunOptions& run, const PageRelease& release,
-                               ResolvedParams& r) {
+                               EngineParams& r) {
   const auto choose = [&](std::size_t support, double radius) {
     r.min_support = support;
     if (auto_scale) r.h = kRadiusToScale * radius;
@@ -242,14 +242,14 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
   // the estimates (each made with an unwidened h, so the widening does not feed back into them).
   if (auto_support && auto_scale) {
     const double widening = m == kMaxSupport ? scale_widening_for_noise(noise_spacings) : 1.0;
-    r.fit_h = r.h * widening;
+    r.tuning.fit_h = r.h * widening;
     r.h *= kLspScale;
     r.eps = params.eps ? *params.eps : params.eps_factor * r.h;
     if (m < kMaxSupport) {
       const double set = kHeaviestSet * static_cast<double>(m),
                    grown = set * set_growth_for_noise(noise_spacings);
       r.min_support = round_to_16(kGrownSet * grown);
-      r.fit_core = round_to_16(kCoreSet * grown);
+      r.tuning.fit_core = round_to_16(kCoreSet * grown);
       return {noise_spacings, area_spacing, round_to_16(set)};
     }
     // The set grows with the fit's h; the reference stays that of a fixed set, the noise's level
@@ -262,26 +262,26 @@ NoiseInSpacings choose_support(const Params& params, bool auto_support, bool aut
 
 // The fit's h widens with them where it is the rule's (choose_support sets it only then), and a grown
 // S_K grows again where they can tell a flat neighbourhood from a turning one.
-void choose_normal_weights(const NoiseInSpacings& n, ResolvedParams& r) {
+void choose_normal_weights(const NoiseInSpacings& n, EngineParams& r) {
   const NormalWeightsRule rule = normal_weights_for_noise(n.noise);
   if (!(n.spacing > 0.0) || !(rule.bandwidth_degrees > 0.0)) return;
-  r.normal_radius = rule.radius_spacings * n.spacing;
-  r.normal_bandwidth = rule.bandwidth_degrees;
-  if (r.fit_h > 0.0) r.fit_h *= rule.fit_widening;
-  if (r.fit_core > 0 && rule.flat_set > 1.0) {
-    r.fit_whole_where_flat = true;
+  r.tuning.normal_radius = rule.radius_spacings * n.spacing;
+  r.tuning.normal_bandwidth = rule.bandwidth_degrees;
+  if (r.tuning.fit_h > 0.0) r.tuning.fit_h *= rule.fit_widening;
+  if (r.tuning.fit_core > 0 && rule.flat_set > 1.0) {
+    r.tuning.fit_whole_where_flat = true;
     r.min_support = round_to_16(rule.flat_set * static_cast<double>(r.min_support));
-    r.fit_core = round_to_16(rule.flat_set * static_cast<double>(r.fit_core));
+    r.tuning.fit_core = round_to_16(rule.flat_set * static_cast<double>(r.tuning.fit_core));
   }
 }
 
 }  // namespace
 
-ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                       const RunOptions& run, const std::function<void()>& release_cloud) {
+EngineParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                     const RunOptions& run, const std::function<void()>& release_cloud) {
   const PageRelease release{index, release_cloud};
   const double spacing = params.scale ? 0.0 : estimate_spacing(cloud, index, 4096, release_cloud);
-  ResolvedParams r = resolve(params, spacing);
+  EngineParams r = resolve(params, spacing);
   if (params.fit == Fit::mean) return r;  // the fixed defaults the mean was tuned with (docs/perf-log.md)
   const bool auto_support = !params.min_support;
   const bool auto_scale = !params.scale && !params.scale_factor;
@@ -295,14 +295,14 @@ ResolvedParams resolve(const Params& params, const CloudView& cloud, const Spati
     if (params.normal_weights && auto_support) choose_normal_weights(noise, r);
   }
   if (scales > 1) {
-    ResolvedParams at = r;
+    EngineParams at = r;
     if (noise.reference_support > 0) at.min_support = noise.reference_support;
-    at.fit_core = 0;  // the noise's level on one set
-    at.fit_whole_where_flat = false;
-    r.fit_residual = residual_reference(cloud, index, sample, at, run, release);
+    at.tuning.fit_core = 0;  // the noise's level on one set
+    at.tuning.fit_whole_where_flat = false;
+    r.tuning.fit_residual = residual_reference(cloud, index, sample, at, run, release);
   }
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
-  r.fit_scales = r.fit_residual > 0.0 ? scales : 1;
+  r.fit_scales = r.tuning.fit_residual > 0.0 ? scales : 1;
   return r;
 }
 

@@ -43,7 +43,7 @@ NormalWeightsRule normal_weights_for_noise(double noise_spacings);
 // `release_cloud`, where given, drops the cloud's mapped pages (an out-of-core spill): it is called,
 // with the index's release_pages(), every few dozen sample points, so that the sample's scattered
 // reads do not gather the columns into the resident set.
-ResolvedParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
-                       const RunOptions& run, const std::function<void()>& release_cloud = {});
+EngineParams resolve(const Params& params, const CloudView& cloud, const SpatialIndex& index,
+                     const RunOptions& run, const std::function<void()>& release_cloud = {});
 
 }  // namespace lsproj

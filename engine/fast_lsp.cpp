@@ -26,7 +26,7 @@ enum class Verdict {
 // (eps at K = 1, the set S2, eps at K = 2) are certain, then every later pass on S2.
 class FastQuery {
  public:
-  FastQuery(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+  FastQuery(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const EngineParams& prm,
             FastScratch& s, FastCounters& counters)
       : index_(index), q_(q), qa_{q.x(), q.y(), q.z()}, dir_(dir), prm_(prm), s_(s), counters_(counters) {
     const double d2_min = index.nearest_squared_distance(qa_);
@@ -234,7 +234,7 @@ class FastQuery {
   const Vec3& q_;
   double qa_[3];
   const Vec3* dir_;
-  const ResolvedParams& prm_;
+  const EngineParams& prm_;
   FastScratch& s_;
   FastCounters& counters_;
   kernels::WeightScale scale_{};
@@ -246,7 +246,7 @@ class FastQuery {
 
 }  // namespace
 
-bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* dir, const EngineParams& prm,
                   FastScratch& s, Projection& out, FastCounters& counters, const BlockPlan* plan) {
   ++counters.queries;
   return FastQuery(index, q, dir, prm, s, counters).run(plan, out);

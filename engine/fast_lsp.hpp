@@ -20,8 +20,8 @@ namespace lsproj {
 // evaluation. On true, `out` equals the direct
 // evaluation's result up to floating-point re-association.
 // With a plan (built for a box holding q) pass 1 starts from it instead of walking from the root.
-bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* direction,
-                  const ResolvedParams& params, FastScratch& scratch, Projection& out, FastCounters& counters,
+bool project_fast(const SpatialIndex& index, const Vec3& q, const Vec3* direction, const EngineParams& params,
+                  FastScratch& scratch, Projection& out, FastCounters& counters,
                   const BlockPlan* plan = nullptr);
 
 }  // namespace lsproj

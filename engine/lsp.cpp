@@ -60,19 +60,19 @@ void pass_result(const kernels::Moments& mom, const Vec3& q, const Vec3* dir, Pr
   out.point = q + m;
 }
 
-void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
+void fit_result(const EngineParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
                 const PointNormals& normals, std::vector<double>& weights, Projection& out) {
   if (prm.fit == Fit::mean) return;
-  FitScales scales{prm.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.fit_residual};
-  scales.core = prm.fit_core;
-  scales.whole_where_flat = prm.fit_whole_where_flat;
-  if (prm.fit_h > 0.0 && prm.fit_h != prm.h) {
-    scales.h = prm.fit_h;
+  FitScales scales{prm.tuning.fit_residual > 0.0 ? prm.fit_scales : 1, prm.h, prm.tuning.fit_residual};
+  scales.core = prm.tuning.fit_core;
+  scales.whole_where_flat = prm.tuning.fit_whole_where_flat;
+  if (prm.tuning.fit_h > 0.0 && prm.tuning.fit_h != prm.h) {
+    scales.h = prm.tuning.fit_h;
     scales.reweigh = true;
   }
-  if (prm.normal_bandwidth > 0.0 && normals.radius == prm.normal_radius) {
+  if (prm.tuning.normal_bandwidth > 0.0 && normals.radius == prm.tuning.normal_radius) {
     scales.normals = normals;
-    scales.bandwidth_degrees = prm.normal_bandwidth;
+    scales.bandwidth_degrees = prm.tuning.normal_bandwidth;
   }
   const SurfaceProjection sp = project_per_point_scale(set, q, dir, out.point, scales, weights);
   if (sp.surface == FittedSurface::mean) return;  // the pass's own p*, n and t stand
@@ -109,7 +109,7 @@ FitSet offsets_from(std::span<const double> x, std::span<const double> y, std::s
 
 // Listing 1 of the paper as restated by spec §4. Pass 1 reads the cloud's columns directly; the
 // working set S is then gathered into the scratch columns with its weights and shrinks in place.
-Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, const ResolvedParams& prm,
+Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, const EngineParams& prm,
                      DirectScratch& s) {
   const std::size_t n = cloud.size();
   if (n == 0) throw std::invalid_argument("cannot project onto an empty cloud");
@@ -175,13 +175,13 @@ Projection point_lsp(const CloudView& cloud, const Vec3& q, const Vec3* dir, con
 
 }  // namespace
 
-Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
+Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const EngineParams& params,
                               DirectScratch& scratch) {
   return point_lsp(cloud, q, nullptr, params, scratch);
 }
 
 Projection project_dp_direct(const CloudView& cloud, const Vec3& q, const Vec3& direction,
-                             const ResolvedParams& params, DirectScratch& scratch) {
+                             const EngineParams& params, DirectScratch& scratch) {
   const double len = direction.norm();
   if (!(std::isfinite(len) && len > 0.0))
     throw std::invalid_argument("projection direction must be finite and non-zero");

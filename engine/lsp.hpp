@@ -45,20 +45,20 @@ void pass_result(const kernels::Moments& moments, const Vec3& q, const Vec3* dir
 // returned set S_K, at the scale chosen for the point (engine/fit.hpp; nothing for Fit::mean), with
 // `weights` as scratch and the cloud's `normals` for the normal weights where prm asks for them
 // (the set's positions index them). Shared by both evaluations.
-void fit_result(const ResolvedParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
+void fit_result(const EngineParams& prm, const FitSet& set, const Vec3& q, const Vec3* dir,
                 const PointNormals& normals, std::vector<double>& weights, Projection& out);
 // The t that pass_result stores (the same bits), without the point and direction: the passes
 // before the returned one only need it.
 double pass_t(const kernels::Moments& moments, const Vec3* dir);
 
 // PointLSP of query q onto the cloud, evaluated directly (pass 1 over every point).
-Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const ResolvedParams& params,
+Projection project_lsp_direct(const CloudView& cloud, const Vec3& q, const EngineParams& params,
                               DirectScratch& scratch);
 
 // Directed projection along `direction` (any non-zero vector; it is normalised, so t is a signed
 // distance): the same iteration as PointLSP with the direction held fixed, t(n) = m . n. With
 // max_iters = 1 it is spec §2's single formula over the whole cloud.
 Projection project_dp_direct(const CloudView& cloud, const Vec3& q, const Vec3& direction,
-                             const ResolvedParams& params, DirectScratch& scratch);
+                             const EngineParams& params, DirectScratch& scratch);
 
 }  // namespace lsproj

@@ -5,9 +5,9 @@
 
 namespace lsproj {
 
-ResolvedParams resolve(const Params& p, double spacing) {
+EngineParams resolve(const Params& p, double spacing) {
   if (auto err = validate(p); !err.empty()) throw std::invalid_argument(err);
-  ResolvedParams r;
+  EngineParams r;
   r.auto_scale = !p.scale.has_value();
   if (p.scale) {
     r.h = *p.scale;

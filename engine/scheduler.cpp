@@ -88,7 +88,7 @@ SpatialIndex build_index(const CloudView& cloud, const RunOptions& options) {
 }
 
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
-                                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                        const EngineParams& params, const std::optional<Vec3>& direction,
                                         const RunOptions& options, const SpatialIndex* index,
                                         FastCounters* counters) {
   std::vector<Projection> results(queries.size());
@@ -97,7 +97,7 @@ std::vector<Projection> project_queries(const CloudView& cloud, const CloudView&
   return results;
 }
 
-void project_each(const CloudView& cloud, const CloudView& queries, const ResolvedParams& params,
+void project_each(const CloudView& cloud, const CloudView& queries, const EngineParams& params,
                   const std::optional<Vec3>& direction, const RunOptions& options, const SpatialIndex* index,
                   FastCounters* counters, const std::function<void(std::size_t, const Projection&)>& take) {
   const std::size_t n = queries.size();
@@ -119,9 +119,10 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Resolv
   tbb::task_arena arena(thread_count(options));
   const auto order = arena.execute([&] { return spatial_order(queries); });
   // The points' normals, once, where the fit weighs by them.
-  const PointNormals normals = params.fit != Fit::mean && params.normal_bandwidth > 0.0
-                                   ? arena.execute([&] { return index->point_normals(params.normal_radius); })
-                                   : PointNormals{};
+  const PointNormals normals =
+      params.fit != Fit::mean && params.tuning.normal_bandwidth > 0.0
+          ? arena.execute([&] { return index->point_normals(params.tuning.normal_radius); })
+          : PointNormals{};
 
   struct Scratch {
     DirectScratch direct;

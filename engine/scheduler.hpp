@@ -29,13 +29,13 @@ SpatialIndex build_index(const CloudView& cloud, const RunOptions& options);
 // fast path's statistics.
 // Queries are processed in spatial (Morton) order; the results do not depend on it.
 std::vector<Projection> project_queries(const CloudView& cloud, const CloudView& queries,
-                                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                        const EngineParams& params, const std::optional<Vec3>& direction,
                                         const RunOptions& options, const SpatialIndex* index = nullptr,
                                         FastCounters* counters = nullptr);
 
 // The same, handing each result to take(query index, result) instead of keeping them: called from
 // the worker threads, concurrently for distinct indices, once per query.
-void project_each(const CloudView& cloud, const CloudView& queries, const ResolvedParams& params,
+void project_each(const CloudView& cloud, const CloudView& queries, const EngineParams& params,
                   const std::optional<Vec3>& direction, const RunOptions& options, const SpatialIndex* index,
                   FastCounters* counters, const std::function<void(std::size_t, const Projection&)>& take);
 

@@ -14,9 +14,8 @@ std::vector<Vec3> circle_points(const Vec3& centre, double radius, std::size_t n
   return out;
 }
 
-ContourResult fit_contour(const CloudView& cloud, const std::vector<Vec3>& start,
-                          const ResolvedParams& params, const ContourOptions& options, const RunOptions& run,
-                          const SpatialIndex* index) {
+ContourResult fit_contour(const CloudView& cloud, const std::vector<Vec3>& start, const EngineParams& params,
+                          const ContourOptions& options, const RunOptions& run, const SpatialIndex* index) {
   ContourResult r;
   r.start = sample_polyline(start, options.samples, true);
   r.points = r.start;

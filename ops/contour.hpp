@@ -9,8 +9,8 @@
 
 namespace lsproj {
 
-ContourResult fit_contour(const CloudView& cloud, const std::vector<Vec3>& start,
-                          const ResolvedParams& params, const ContourOptions& options, const RunOptions& run,
+ContourResult fit_contour(const CloudView& cloud, const std::vector<Vec3>& start, const EngineParams& params,
+                          const ContourOptions& options, const RunOptions& run,
                           const SpatialIndex* index = nullptr);
 
 }  // namespace lsproj

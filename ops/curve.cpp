@@ -39,7 +39,7 @@ std::vector<Vec3> sample_polyline(const std::vector<Vec3>& poly, std::size_t n, 
 }
 
 std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points,
-                                 const ResolvedParams& params, const RunOptions& run,
+                                 const EngineParams& params, const RunOptions& run,
                                  const SpatialIndex* index) {
   const auto r = project_queries(cloud, cloud_of(points).view(), params, std::nullopt, run, index);
   std::vector<Vec3> out;
@@ -144,7 +144,7 @@ double max_distance_to_polyline(const std::vector<Vec3>& a, const std::vector<Ve
   return worst;
 }
 
-CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const ResolvedParams& params,
+CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const EngineParams& params,
                           double smoothing, const RunOptions& run, const SpatialIndex* index) {
   CurveResult r;
   r.samples = std::move(samples);

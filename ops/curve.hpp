@@ -21,7 +21,7 @@ std::vector<Vec3> sample_polyline(const std::vector<Vec3>& polyline, std::size_t
 
 // Each point LSP-projected onto the cloud (through the fast path over `index` when given).
 std::vector<Vec3> project_points(const CloudView& cloud, const std::vector<Vec3>& points,
-                                 const ResolvedParams& params, const RunOptions& run,
+                                 const EngineParams& params, const RunOptions& run,
                                  const SpatialIndex* index = nullptr);
 
 // Smoothing of a projected polyline after Azariadis & Sapidis: the points x minimising
@@ -35,7 +35,7 @@ BSplineCurve interpolate_bspline(const std::vector<Vec3>& points, bool closed = 
 
 // The samples of a curve LSP-projected onto the cloud, smoothed by `smoothing` and interpolated
 // (the curve operation after sampling; <lsproj/operations.hpp>).
-CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const ResolvedParams& params,
+CurveResult curve_through(const CloudView& cloud, std::vector<Vec3> samples, const EngineParams& params,
                           double smoothing, const RunOptions& run, const SpatialIndex* index = nullptr);
 
 // Largest distance from a point of `a` to the polyline `b` (closed: with its last segment back).

@@ -151,7 +151,7 @@ void orient_mst(const CloudView& cloud, const Neighbours& graph, std::vector<Vec
   }
 }
 
-std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params,
+std::vector<Vec3> estimate_normals(const CloudView& cloud, const EngineParams& params,
                                    const NormalOptions& options, const RunOptions& run,
                                    const SpatialIndex* index, NormalStats* stats, FastCounters* counters) {
   const std::size_t n = cloud.size();
@@ -159,8 +159,8 @@ std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams&
   // Without the normal weights: where the normal turns with the curvature they shrink the set, and
   // the fitted normal's error grew with them (torus at 0.5 spacings: 1.82 degrees against 0.59,
   // docs/fit.md).
-  ResolvedParams unweighted = params;
-  unweighted.normal_bandwidth = 0.0;
+  EngineParams unweighted = params;
+  unweighted.tuning.normal_bandwidth = 0.0;
   const auto projections = project_queries(cloud, cloud, unweighted, std::nullopt, run, index, counters);
   const CloudTree t(cloud);  // one tree for the neighbourhood graph and the working sets
   const Neighbours graph = nearest_neighbours(cloud, t.tree, options.neighbours, run);

@@ -28,7 +28,7 @@ Neighbours nearest_neighbours(const CloudView& cloud, std::size_t k, const RunOp
 Vec3 pca_normal(const CloudView& cloud, std::span<const std::uint32_t> points);
 
 // Normals of every cloud point as spec §5.2 describes (or PCA of the working set, by options), oriented.
-std::vector<Vec3> estimate_normals(const CloudView& cloud, const ResolvedParams& params,
+std::vector<Vec3> estimate_normals(const CloudView& cloud, const EngineParams& params,
                                    const NormalOptions& options, const RunOptions& run,
                                    const SpatialIndex* index = nullptr, NormalStats* stats = nullptr,
                                    FastCounters* counters = nullptr);

@@ -29,7 +29,7 @@ struct CallSetup {
         params(resolve(user, cloud.view(), *index.get(), run)) {}
   const SpatialIndex* spatial() const { return index.get(); }
   Index index;
-  ResolvedParams params;
+  EngineParams params;
 };
 
 std::vector<Projection> project_with(const Cloud& cloud, const Cloud& queries,

@@ -1,7 +1,7 @@
 // The parameters as resolved, as every report, plan and benchmark record writes them, and back.
 #pragma once
 
-#include <lsproj/params.hpp>
+#include "engine/params.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -9,8 +9,8 @@ namespace lsproj {
 
 using json = nlohmann::ordered_json;
 
-json to_json(const ResolvedParams& params);
+json to_json(const EngineParams& params);
 // Throws nlohmann::json::exception where a member is missing or of the wrong type.
-ResolvedParams resolved_params_from(const nlohmann::json& j);
+EngineParams engine_params_from(const nlohmann::json& j);
 
 }  // namespace lsproj

@@ -101,7 +101,7 @@ QueryBlocks point_blocks(const SpatialIndex& index, std::size_t subtree_points) 
 std::vector<PlanPart> balance_parts(const CloudView& cloud, const SpatialIndex& index,
                                     const QueryBlocks& blocks,
                                     const std::function<Vec3(std::uint64_t)>& query_at,
-                                    const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                    const EngineParams& params, const std::optional<Vec3>& direction,
                                     const RunOptions& options, std::size_t parts,
                                     const std::function<void()>& release) {
   const std::vector<SubtreeRange>& subtrees = blocks.subtrees;
@@ -214,7 +214,7 @@ Plan read_plan(const std::string& dir) {
     p.input = j.at("input").get<std::string>();
     p.input_bytes = j.at("input_bytes").get<std::uint64_t>();
     p.points = j.at("points").get<std::size_t>();
-    p.params = resolved_params_from(j.at("params"));
+    p.params = engine_params_from(j.at("params"));
     if (j.at("job").get<std::string>() == "project") {
       p.queries_input = j.at("queries").at("input").get<std::string>();
       p.queries = j.at("queries").at("count").get<std::size_t>();

@@ -41,7 +41,7 @@ struct Plan {
   std::string dir, id, input;  // id: names this plan in every part's result
   std::uint64_t input_bytes = 0;
   std::size_t points = 0;
-  ResolvedParams params;
+  EngineParams params;
   std::vector<PlanPart> parts;
   // A projection job (lsproj plan --queries): its queries, sorted by subtree into the plan, and
   // the direction of DP (none: PointLSP). Empty queries_input: a thinning job.
@@ -63,7 +63,7 @@ QueryBlocks point_blocks(const SpatialIndex& index, std::size_t subtree_points);
 std::vector<PlanPart> balance_parts(const CloudView& cloud, const SpatialIndex& index,
                                     const QueryBlocks& blocks,
                                     const std::function<Vec3(std::uint64_t)>& query_at,
-                                    const ResolvedParams& params, const std::optional<Vec3>& direction,
+                                    const EngineParams& params, const std::optional<Vec3>& direction,
                                     const RunOptions& options, std::size_t parts,
                                     const std::function<void()>& release);
 

@@ -80,7 +80,7 @@ inline constexpr std::size_t kEmitProjectionBytes = 3 * sizeof(ProjectionRecord)
 // at most `piece`, calling put(input index, result) for each in sorted order on the calling thread.
 RunStats project_sorted(const CloudView& cloud, const SpatialIndex& index,
                         std::span<const QueryRecord> sorted, const QueryBlocks& blocks, std::size_t begin,
-                        std::size_t end, std::size_t piece, const ResolvedParams& params,
+                        std::size_t end, std::size_t piece, const EngineParams& params,
                         const std::optional<Vec3>& direction, const RunOptions& options,
                         FastCounters* counters, FarReads* far, const std::function<void()>& release,
                         const std::function<void(std::uint32_t, const ProjectionRecord&)>& put);

@@ -27,7 +27,7 @@ Cloud transformed(const CloudView& c, const Eigen::Matrix4d& T) {
 
 }  // namespace
 
-IcpResult register_icp(const CloudView& source, const CloudView& target, const ResolvedParams& params,
+IcpResult register_icp(const CloudView& source, const CloudView& target, const EngineParams& params,
                        const IcpOptions& options, const RunOptions& run, const SpatialIndex* target_index) {
   IcpResult r;
   r.transform = options.initial;

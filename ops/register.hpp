@@ -17,7 +17,7 @@
 namespace lsproj {
 
 // Registers source onto target. `target_index` (LSP pairing) is built when null.
-IcpResult register_icp(const CloudView& source, const CloudView& target, const ResolvedParams& params,
+IcpResult register_icp(const CloudView& source, const CloudView& target, const EngineParams& params,
                        const IcpOptions& options, const RunOptions& run,
                        const SpatialIndex* target_index = nullptr);
 

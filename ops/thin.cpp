@@ -4,7 +4,7 @@
 
 namespace lsproj {
 
-RunStats thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
+RunStats thin_in_place(Cloud& cloud, const EngineParams& params, const RunOptions& options,
                        const SpatialIndex* index, FastCounters* counters) {
   // Every projection reads the unmodified cloud (the direct evaluation reads it whole), so the moved
   // points go to new columns, which replace the old ones at the end.

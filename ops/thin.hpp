@@ -12,7 +12,7 @@ namespace lsproj {
 // Projects each point of `cloud` onto `cloud`, then moves it there. Returns the projections'
 // counts; the projections themselves are not kept (the job holds only the moved coordinates on top
 // of the cloud and its index). `index` and `counters` are as for project_queries.
-RunStats thin_in_place(Cloud& cloud, const ResolvedParams& params, const RunOptions& options,
+RunStats thin_in_place(Cloud& cloud, const EngineParams& params, const RunOptions& options,
                        const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
 
 }  // namespace lsproj

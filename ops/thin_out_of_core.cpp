@@ -44,7 +44,7 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
 }
 
 RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const QueryPieces& pieces,
-                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                        const EngineParams& params, const std::optional<Vec3>& direction,
                         const RunOptions& options, FastCounters* counters, FarReads* far,
                         const std::function<void(std::size_t, const Projection&)>& take,
                         const std::function<void(std::size_t, std::size_t)>& piece_done) {
@@ -74,7 +74,7 @@ RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const
 }
 
 RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                             std::uint32_t end, std::size_t piece, const ResolvedParams& params,
+                             std::uint32_t end, std::size_t piece, const EngineParams& params,
                              const RunOptions& options, FastCounters* counters, FarReads* far,
                              const std::function<void()>& release, double* out) {
   const CloudView points = index.points();
@@ -99,7 +99,7 @@ RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, 
 }
 
 RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
-                      const ResolvedParams& params, const RunOptions& options, const MappedBuffer& moved,
+                      const EngineParams& params, const RunOptions& options, const MappedBuffer& moved,
                       FastCounters* counters, FarReads* far) {
   return project_index_range(
       spill.columns(), index, 0, static_cast<std::uint32_t>(index.size()),

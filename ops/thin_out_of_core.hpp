@@ -36,7 +36,7 @@ struct FarReads {
 // each result to take(query, result) from the worker threads (distinct queries concurrently) and
 // calling piece_done(first, n) on the calling thread once a piece's results are all taken.
 RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const QueryPieces& pieces,
-                        const ResolvedParams& params, const std::optional<Vec3>& direction,
+                        const EngineParams& params, const std::optional<Vec3>& direction,
                         const RunOptions& options, FastCounters* counters, FarReads* far,
                         const std::function<void(std::size_t, const Projection&)>& take,
                         const std::function<void(std::size_t, std::size_t)>& piece_done = {});
@@ -45,7 +45,7 @@ RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const
 // `piece`, each moved point's x, y, z written to out[3 (k - begin) ...] (k its position in the
 // index's order).
 RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
-                             std::uint32_t end, std::size_t piece, const ResolvedParams& params,
+                             std::uint32_t end, std::size_t piece, const EngineParams& params,
                              const RunOptions& options, FastCounters* counters, FarReads* far,
                              const std::function<void()>& release, double* out);
 
@@ -72,7 +72,7 @@ std::size_t smallest_out_of_core_budget(std::size_t points, int threads);
 // projections' counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives
 // them, its pages dropped between pieces like the index's and the spill's.
 RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
-                      const ResolvedParams& params, const RunOptions& options, const MappedBuffer& moved,
+                      const EngineParams& params, const RunOptions& options, const MappedBuffer& moved,
                       FastCounters* counters, FarReads* far);
 
 // The moved points in input order, read sequentially (engine/input_order.hpp), `plan.emit_points`

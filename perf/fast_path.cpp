@@ -51,7 +51,7 @@ Cloud window(const Cloud& c, std::size_t n, double lift) {
 
 // The gather floor: for each query, the ball the fast path gathers (every point that can be in S2,
 // radius from the nearest distance as in engine/fast_lsp.cpp), collected by nanoflann, nothing else.
-double gather_floor_qps(const Cloud& cloud, const Cloud& queries, const ResolvedParams& prm, int threads,
+double gather_floor_qps(const Cloud& cloud, const Cloud& queries, const EngineParams& prm, int threads,
                         double* mean_ball) {
   const CloudTree nearest(cloud.view(), 32);
   const KdTree& tree = nearest.tree;
@@ -80,7 +80,7 @@ struct Run {
   FastCounters counters;
 };
 
-Run run(const Cloud& cloud, const Cloud& queries, const ResolvedParams& prm, bool exact, int threads,
+Run run(const Cloud& cloud, const Cloud& queries, const EngineParams& prm, bool exact, int threads,
         const SpatialIndex* index) {
   RunOptions o;
   o.threads = threads;

@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
 #if LSPROJ_HAVE_PCL
       for (const std::size_t kk : kPeerK) methods.push_back("pcl-normal-estimation k=" + std::to_string(kk));
 #endif
-      ResolvedParams prm;
+      EngineParams prm;
       for (const std::string& method : methods) {
         const auto t0 = Clock::now();
         std::vector<Vec3> normals;

@@ -194,17 +194,19 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   const auto t0 = Clock::now();
   RunOptions options;
   const SpatialIndex index = build_index(c.view(), options);
-  ResolvedParams prm = resolve(p, c.view(), index, options);
+  EngineParams prm = resolve(p, c.view(), index, options);
   prm.h *= h_times;
-  prm.fit_h *= fit_h_times;
+  prm.tuning.fit_h *= fit_h_times;
   const auto times_to_16 = [](std::size_t n, double times) {
     return static_cast<std::size_t>(16.0 * std::round(static_cast<double>(n) * times / 16.0));
   };
   prm.min_support = times_to_16(prm.min_support, min_support_times);
-  prm.fit_core = times_to_16(prm.fit_core, core_times);
-  prm.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
-  if (normal_bandwidth > 0.0 && prm.normal_bandwidth > 0.0) prm.normal_bandwidth = normal_bandwidth;
-  if (true_normals && prm.normal_bandwidth > 0.0) use_true_normals(index, prm.normal_radius, mesh_normals);
+  prm.tuning.fit_core = times_to_16(prm.tuning.fit_core, core_times);
+  prm.tuning.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
+  if (normal_bandwidth > 0.0 && prm.tuning.normal_bandwidth > 0.0)
+    prm.tuning.normal_bandwidth = normal_bandwidth;
+  if (true_normals && prm.tuning.normal_bandwidth > 0.0)
+    use_true_normals(index, prm.tuning.normal_radius, mesh_normals);
   FastCounters counters;
   const RunStats stats = [&] {
     if (!bias_only) return thin_in_place(c, prm, options, &index, &counters);
@@ -219,11 +221,11 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
       {"fit", name_of(prm.fit)},
       {"noise_estimate", prm.noise},
       {"fit_scales", prm.fit_scales},
-      {"fit_residual", prm.fit_residual},
-      {"fit_h", prm.fit_h},
-      {"fit_core", prm.fit_core},
-      {"normal_radius", prm.normal_radius},
-      {"normal_bandwidth", prm.normal_bandwidth},
+      {"fit_residual", prm.tuning.fit_residual},
+      {"fit_h", prm.tuning.fit_h},
+      {"fit_core", prm.tuning.fit_core},
+      {"normal_radius", prm.tuning.normal_radius},
+      {"normal_bandwidth", prm.tuning.normal_bandwidth},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
       {"fallbacks", counters.fallbacks + counters.direct_by_cost},
       {"leaves_weighed_per_query",

@@ -62,7 +62,7 @@ Cloud grid_plane(int n) {
   return c;
 }
 
-LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& prm) {
+LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const EngineParams& prm) {
   std::vector<Vec3> S = cloud;
   double t = 0.0;
   LiteralResult r{p, 0, 0, StopReason::converged, {}};

@@ -34,7 +34,7 @@ struct LiteralResult {
   std::vector<std::size_t> set_sizes;
 };
 // Spec §4 line by line: the plain formula 1 / (1 + (d/h)^4), sums over explicit point lists.
-LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const ResolvedParams& params);
+LiteralResult literal_point_lsp(const std::vector<Vec3>& cloud, const Vec3& p, const EngineParams& params);
 
 // c0 and c = sum alpha_i (p_i - q) over points [begin, end) of the columns, added term by term in
 // index order to `c0` and `c`: the brute force the far-field bounds are checked against.

@@ -54,8 +54,9 @@ constexpr std::size_t kFixedMinSupport = 16;
 constexpr int kAutoFitScales = 3;
 constexpr int kMaxFitScales = 8;
 
-// Parameters with every automatic choice made, as the projections use them. Its defaults are the
-// library's where they need no cloud (those of resolve(Params{}, 0): h = 1 stands for the scale).
+// Parameters with every automatic choice made, as the projections use them (how the automatic rule
+// tunes the fit besides is the engine's own, in the report's params). Its defaults are the library's
+// where they need no cloud (those of resolve(Params{}, 0): h = 1 stands for the scale).
 struct ResolvedParams {
   double h = 1.0;
   double eps = 0.0;
@@ -64,30 +65,10 @@ struct ResolvedParams {
   Fit fit = Fit::quadric;
   double spacing = 0.0;  // the spacing estimate used (0 when h was given)
   double noise = 0.0;    // the noise estimate the support was chosen for (0 when not estimated)
-  // The quadric's per-point choice of scale (engine/fit.hpp): how many scales (h, h / sqrt 2, h / 2,
-  // ...) it chooses from, 1 for the fit of S_K's own weights, and the cloud's median residual
-  // variance at h that each point's fit is held to (0: not measured, one scale).
+  // The quadric's per-point choice of scale (docs/fit.md): how many scales (h, h / sqrt 2, h / 2,
+  // ...) it chooses from; 1 for the fit of S_K's own weights.
   int fit_scales = 1;
-  double fit_residual = 0.0;
-  // The h of the quadric's weights on S_K where it is not h (0: S_K's own weights). The automatic
-  // defaults set it: the LSP's h keeps the min-support nearest points at pass 1 and the fit weighs
-  // them with this one, widened past the largest support (docs/fit.md, "Only the fit widens" and
-  // "The m nearest").
-  double fit_h = 0.0;
-  // Where not 0: how many of S_K's nearest points the per-point choice of scale falls back to where
-  // the fit of all of S_K has residuals the noise does not explain (docs/fit.md, "A grown set and
-  // its core"). The automatic defaults set it below the largest support.
-  std::size_t fit_core = 0;
-  // With a core and the normal weights: all of S_K is fitted first only where the core's normals
-  // agree with the query's, the core elsewhere (docs/fit.md, "A larger set where the normals
-  // agree"). The automatic defaults set it about 0.5 spacings of noise, with S_K and its core larger.
-  bool fit_whole_where_flat = false;
   bool auto_scale = false;
-  // The quadric's normal weights (engine/fit.hpp): each point of S_K weighs as much less as its
-  // normal, within normal_radius, turns from the query's, on the scale normal_bandwidth (degrees).
-  // 0: not used (set where the noise is low enough for the normals to tell facets apart).
-  double normal_radius = 0.0;
-  double normal_bandwidth = 0.0;
 };
 
 // Checks a user-given parameter set; returns an empty string or what is wrong.

@@ -58,8 +58,7 @@ void JobRecord::set_threads(const JobContext& job) {
   doc_["threads_from"] = job.threads_from();
 }
 
-void JobRecord::set_prepared(const JobContext& job, const ResolvedParams& params,
-                             std::size_t estimated_bytes) {
+void JobRecord::set_prepared(const JobContext& job, const EngineParams& params, std::size_t estimated_bytes) {
   set_threads(job);
   params_ = params;
   doc_["params"] = to_json(params);

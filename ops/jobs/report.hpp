@@ -55,7 +55,7 @@ class JobRecord {
   const json& doc() const { return doc_; }
   // "threads" (and where their count came from), "params" as resolved and "memory" (the budget and
   // the job's estimated peak; finish adds the measured one).
-  void set_prepared(const JobContext& job, const ResolvedParams& params, std::size_t estimated_bytes);
+  void set_prepared(const JobContext& job, const EngineParams& params, std::size_t estimated_bytes);
   void set_threads(const JobContext& job);
   // "projection": the results' counts, throughput over `seconds`, the fast path's statistics.
   void set_projection(const RunStats& stats, double seconds, bool exact, const FastCounters& fast);
@@ -70,7 +70,7 @@ class JobRecord {
  private:
   json doc_;
   std::optional<io::AtomicFile> file_;
-  ResolvedParams params_;
+  EngineParams params_;
   RunStats stats_;
 };
 

@@ -87,9 +87,8 @@ SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Pa
     return arena.execute([&] { return build_out_of_core_index(spill, how, &build); });
   });
   job.check_cancel();
-  const ResolvedParams resolved = timer.time("spacing", [&] {
-    const ResolvedParams p =
-        resolve(params, spill.columns(), index, job.run(), [&] { spill.release_pages(); });
+  const EngineParams resolved = timer.time("spacing", [&] {
+    const EngineParams p = resolve(params, spill.columns(), index, job.run(), [&] { spill.release_pages(); });
     spill.release_pages();
     index.release_pages();
     return p;

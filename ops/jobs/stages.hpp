@@ -34,7 +34,7 @@ std::size_t attribute_bytes_of(const Cloud& cloud);
 // evaluation runs on its points) and the parameters resolved against the cloud.
 struct Prepared {
   std::optional<SpatialIndex> index;
-  ResolvedParams params;
+  EngineParams params;
   std::size_t estimated_bytes = 0;  // the job's estimated peak (engine/memory.hpp)
   const SpatialIndex* index_or_null() const { return index ? &*index : nullptr; }
 };
@@ -60,7 +60,7 @@ ReadInput read_within_budget(const std::string& input, const JobContext& job, co
 // parameters resolved against it, every mapped page dropped afterwards.
 struct SpilledIndex {
   SpatialIndex index;
-  ResolvedParams params;
+  EngineParams params;
   OutOfCoreBuildStats build;
 };
 SpilledIndex index_spill(PointSpill& spill, std::size_t subtree_points, const Params& params,

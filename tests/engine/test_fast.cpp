@@ -24,7 +24,7 @@ struct Comparison {
 };
 
 // Runs both paths over the queries and counts every query whose result differs.
-Comparison compare(const Cloud& cloud, const Cloud& queries, const ResolvedParams& prm,
+Comparison compare(const Cloud& cloud, const Cloud& queries, const EngineParams& prm,
                    const std::optional<Vec3>& dir = std::nullopt) {
   RunOptions exact;
   exact.exact = true;
@@ -62,7 +62,7 @@ Cloud every_kth(const Cloud& c, std::size_t k) {
   return q;
 }
 
-ResolvedParams with_defaults(const Cloud& c) {
+EngineParams with_defaults(const Cloud& c) {
   return resolve(Params{}, estimate_spacing(c.view()));
 }
 
@@ -198,7 +198,7 @@ TEST_CASE("fast path = direct: the paper preset on a millimetre scan, where bloc
   Cloud c = noisy_wave(20000, 0.1, 0.0012, 31);
   for (auto* col : {&c.x, &c.y, &c.z})
     for (auto& v : *col) v *= 140.0;
-  const ResolvedParams prm = resolve(Params::paper(), 0.0);
+  const EngineParams prm = resolve(Params::paper(), 0.0);
   Cloud on = every_kth(c, 23), off = on, dp = on;
   for (std::size_t i = 0; i < off.size(); ++i) off.z[i] += (i % 3 + 1) * 1.5;  // beyond h: scaled weights
   const auto thin = compare(c, on, prm), lifted = compare(c, off, prm),
@@ -221,7 +221,7 @@ TEST_CASE("randomised: fast path = direct over many small clouds and parameters"
     for (int d = 0; d < 5; ++d) c.push_point(c.x[d], c.y[d], c.z[d]);
     Cloud q = every_kth(c, 7);
     for (int i = 0; i < 20; ++i) q.push_point(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2));
-    ResolvedParams p = with_defaults(c);
+    EngineParams p = with_defaults(c);
     p.h *= rng.uniform(0.3, 3.0);
     p.eps = p.h * std::pow(10.0, rng.uniform(-8, -2));
     p.min_support = static_cast<std::size_t>(rng.uniform() * 40);
@@ -461,7 +461,7 @@ TEST_CASE("fast path: the same bits for any block size and thread count, block p
   const Cloud c = noisy_wave(6000, 0.1, 0.004, 41);
   const Cloud q = every_kth(c, 2);
   // The third set stops many queries at K = 1 (min-support 400 > |S2|): pass 1 is then returned.
-  ResolvedParams pass_one_returned = with_defaults(c);
+  EngineParams pass_one_returned = with_defaults(c);
   pass_one_returned.eps = 1e-4 * pass_one_returned.h;
   pass_one_returned.min_support = 400;
   for (const auto& prm : {resolve(Params::paper(), 0.0), with_defaults(c), pass_one_returned}) {
@@ -532,9 +532,9 @@ TEST_CASE("fast path and direct: the same bits where both end on a later pass's 
   const Cloud c = noisy_wave(6000, 0.1, 0.004, 47);
   const Cloud q = every_kth(c, 3);
   const SpatialIndex index(c.view());
-  const ResolvedParams automatic = resolve(Params{}, c.view(), index, RunOptions{});
+  const EngineParams automatic = resolve(Params{}, c.view(), index, RunOptions{});
   REQUIRE(automatic.fit_scales > 1);
-  ResolvedParams mean = automatic;
+  EngineParams mean = automatic;
   mean.fit = Fit::mean;
   for (const auto& prm : {automatic, mean}) {
     for (const auto& dir : {std::optional<Vec3>{}, std::optional<Vec3>{Vec3(0.3, -0.2, 1.0)}}) {
@@ -693,8 +693,8 @@ TEST_CASE(
         p.fit = fit;
         p.scale = 0.6 * spacing;
         p.min_support = m;
-        ResolvedParams prm = resolve(p, spacing);
-        prm.fit_h = 2.5 * prm.h;
+        EngineParams prm = resolve(p, spacing);
+        prm.tuning.fit_h = 2.5 * prm.h;
         for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
           const auto cmp = compare(c, q, prm, dir);
           total += cmp.queries;
@@ -720,7 +720,7 @@ TEST_CASE(
   for (std::size_t i = 0; i < c.size(); ++i) pts.push_back(c.point(i));
   DirectScratch s;
   for (const std::size_t m : {1, 5, 40, 256}) {
-    ResolvedParams prm;
+    EngineParams prm;
     prm.h = 0.02;
     prm.eps = 0.0;
     prm.min_support = m;
@@ -738,7 +738,7 @@ TEST_CASE(
   }
   // Fewer points than m: pass 1 keeps the whole cloud and min-support stops there, in both paths.
   const Cloud small = test::make_cloud({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {5, 5, 5}});
-  ResolvedParams prm;
+  EngineParams prm;
   prm.h = 0.1;
   prm.eps = 0.0;
   prm.min_support = 16;
@@ -790,7 +790,7 @@ TEST_CASE(
         p.min_support = m;
         const auto prm = resolve(p, estimate_spacing(c->view()));
         // LSP and DP: both evaluations, counted into `compared`.
-        const auto compare_both = [&](const ResolvedParams& params, std::size_t& compared) {
+        const auto compare_both = [&](const EngineParams& params, std::size_t& compared) {
           for (const auto& dir : {std::optional<Vec3>(), std::optional<Vec3>(Vec3(0.2, -0.1, 1.0))}) {
             const auto cmp = compare(*c, q, params, dir);
             compared += cmp.queries;
@@ -808,36 +808,36 @@ TEST_CASE(
             if (p1.surface == FittedSurface::quadric) residuals.push_back(p1.residual);
           if (residuals.empty()) continue;  // too few points for a quadric at m = 24
           std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
-          ResolvedParams scaled = prm;
+          EngineParams scaled = prm;
           scaled.fit_scales = 3;
-          scaled.fit_residual = 0.5 * residuals[residuals.size() / 2];
+          scaled.tuning.fit_residual = 0.5 * residuals[residuals.size() / 2];
           compare_both(scaled, total);
           const auto s = project_queries(c->view(), q.view(), scaled, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) rescaled += s[i].point != r[i].point;
           // The normal weights: the points' normals within 3 spacings, a 10-degree bandwidth.
-          ResolvedParams weighted = scaled;
-          weighted.normal_radius = 3.0 * prm.spacing;
-          weighted.normal_bandwidth = 10.0;
+          EngineParams weighted = scaled;
+          weighted.tuning.normal_radius = 3.0 * prm.spacing;
+          weighted.tuning.normal_bandwidth = 10.0;
           compare_both(weighted, weighted_total);
           const auto w = project_queries(c->view(), q.view(), weighted, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) reweighted += w[i].point != s[i].point;
           // The fit's own h, 1.6 x the LSP's, at every scale and with the normal weights.
-          ResolvedParams widened = weighted;
-          widened.fit_h = 1.6 * prm.h;
+          EngineParams widened = weighted;
+          widened.tuning.fit_h = 1.6 * prm.h;
           compare_both(widened, widened_total);
           const auto f = project_queries(c->view(), q.view(), widened, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) widened_moved += f[i].point != w[i].point;
           // S_K 1.5 x larger, kept where its fit passes at 1 standard deviation, its m nearest
           // elsewhere.
-          ResolvedParams grown = widened;
-          grown.fit_core = m;
+          EngineParams grown = widened;
+          grown.tuning.fit_core = m;
           grown.min_support = m + m / 2;
           compare_both(grown, grown_total);
           const auto g = project_queries(c->view(), q.view(), grown, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) grown_moved += g[i].point != f[i].point;
           // The grown set fitted whole first only where its core's normals agree with q's.
-          ResolvedParams flat_first = grown;
-          flat_first.fit_whole_where_flat = true;
+          EngineParams flat_first = grown;
+          flat_first.tuning.fit_whole_where_flat = true;
           compare_both(flat_first, flat_total);
           const auto t = project_queries(c->view(), q.view(), flat_first, std::nullopt, RunOptions{});
           for (std::size_t i = 0; i < r.size(); ++i) flat_moved += t[i].point != g[i].point;

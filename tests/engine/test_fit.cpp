@@ -448,7 +448,7 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     // S_K the 1.55 m nearest for the rule's m, which the LSP's h keeps; the fit weighs with the
     // rule's h, 2.5 x the LSP's (not widened below 2.1 spacings), and with the normal weights up to
     // 1.25 x wider from 0.25 spacings of noise (about 0.39 at sigma = 0.008; below 0.1 the others).
-    const double widening = r.fit_h / (2.5 * r.h);
+    const double widening = r.tuning.fit_h / (2.5 * r.h);
     CHECK(widening >= 1.0 - 1e-12);
     CHECK(widening <= 1.25 + 1e-12);
     if (sigma < 0.005) CHECK(widening == doctest::Approx(1.0));
@@ -456,14 +456,15 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     CHECK(r.min_support % 16 == 0);
     // Below the largest support S_K is grown: 1.5 x the set, its core 0.8 x it (each rounded to 16,
     // 80 and 32 for the smallest set of 49.6).
-    CHECK(r.fit_core % 16 == 0);
-    CHECK(r.fit_core >= 32);
-    const double grown_over_core = static_cast<double>(r.min_support) / static_cast<double>(r.fit_core);
+    CHECK(r.tuning.fit_core % 16 == 0);
+    CHECK(r.tuning.fit_core >= 32);
+    const double grown_over_core =
+        static_cast<double>(r.min_support) / static_cast<double>(r.tuning.fit_core);
     CHECK(grown_over_core >= 1.5);
     CHECK(grown_over_core <= 2.5);
     // About 0.5 spacings (here at 0.39) S_K and its core are larger, S_K fitted whole only where
     // flat.
-    CHECK(r.fit_whole_where_flat == (sigma > 0.005));
+    CHECK(r.tuning.fit_whole_where_flat == (sigma > 0.005));
     previous = r.min_support;
     // The same scan in other units resolves to the same support and h in those units.
     Cloud scaled = c;
@@ -474,8 +475,8 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
     }
     const auto s = resolve(Params{}, scaled.view(), build_index(scaled.view(), RunOptions{}), RunOptions{});
     CHECK(s.min_support == r.min_support);
-    CHECK(s.fit_core == r.fit_core);
-    CHECK(s.fit_whole_where_flat == r.fit_whole_where_flat);
+    CHECK(s.tuning.fit_core == r.tuning.fit_core);
+    CHECK(s.tuning.fit_whole_where_flat == r.tuning.fit_whole_where_flat);
     CHECK(std::abs(s.h / r.h / 1000.0 - 1.0) < 1e-9);
   }
   CHECK(previous > 32);
@@ -484,14 +485,14 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   {
     const Cloud c = noisy_sphere(30000, 1.0, 0.08, 3);
     const auto r = resolve(Params{}, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
-    MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.fit_h);
-    CHECK(r.fit_h > 1.2 * 2.5 * r.h);
+    MESSAGE("sigma 0.08: noise estimate " << r.noise << ", h " << r.h << ", fit h " << r.tuning.fit_h);
+    CHECK(r.tuning.fit_h > 1.2 * 2.5 * r.h);
     // S_K grows with the fit's widening: 1.1 x 512 x widening, rounded to 16.
-    const double widening = r.fit_h / (2.5 * r.h);
+    const double widening = r.tuning.fit_h / (2.5 * r.h);
     CHECK(r.min_support == static_cast<std::size_t>(16.0 * std::round(1.1 * 512.0 * widening / 16.0)));
     CHECK(r.min_support > 672);
-    CHECK(r.fit_core == 0);  // the grown set is below the largest support only
-    CHECK(!r.fit_whole_where_flat);
+    CHECK(r.tuning.fit_core == 0);  // the grown set is below the largest support only
+    CHECK(!r.tuning.fit_whole_where_flat);
     CHECK(r.eps == doctest::Approx(Params{}.eps_factor * r.h));
   }
   // Explicit choices win.
@@ -501,8 +502,8 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   given.scale = 0.05;
   const auto r = resolve(given, c.view(), build_index(c.view(), RunOptions{}), RunOptions{});
   CHECK(r.min_support == 20);
-  CHECK(r.fit_core == 0);
-  CHECK(!r.fit_whole_where_flat);
+  CHECK(r.tuning.fit_core == 0);
+  CHECK(!r.tuning.fit_whole_where_flat);
   CHECK(r.h == 0.05);
 }
 
@@ -517,20 +518,20 @@ TEST_CASE("noise-adaptive defaults: the same parameters for any thread count") {
     RunOptions one, two;
     one.threads = 1;
     two.threads = 2;
-    const ResolvedParams a = resolve(Params{}, c.view(), index, one),
-                         b = resolve(Params{}, c.view(), index, two);
+    const EngineParams a = resolve(Params{}, c.view(), index, one),
+                       b = resolve(Params{}, c.view(), index, two);
     REQUIRE(a.noise > 0.0);
     CHECK(a.noise == b.noise);
     CHECK(a.h == b.h);
-    CHECK(a.fit_h == b.fit_h);
+    CHECK(a.tuning.fit_h == b.tuning.fit_h);
     CHECK(a.eps == b.eps);
     CHECK(a.min_support == b.min_support);
-    CHECK(a.fit_core == b.fit_core);
+    CHECK(a.tuning.fit_core == b.tuning.fit_core);
     CHECK(a.fit_scales == b.fit_scales);
-    CHECK(a.fit_residual == b.fit_residual);
-    CHECK(a.normal_radius == b.normal_radius);
-    CHECK(a.normal_bandwidth == b.normal_bandwidth);
-    CHECK((a.normal_bandwidth > 0.0) == (sigma < 0.03));
+    CHECK(a.tuning.fit_residual == b.tuning.fit_residual);
+    CHECK(a.tuning.normal_radius == b.tuning.normal_radius);
+    CHECK(a.tuning.normal_bandwidth == b.tuning.normal_bandwidth);
+    CHECK((a.tuning.normal_bandwidth > 0.0) == (sigma < 0.03));
   }
 }
 

@@ -17,8 +17,8 @@ using lsproj::test::make_cloud;
 
 namespace {
 
-ResolvedParams fixed(double h, double eps = 1e-10, int iters = 100, std::size_t m = 0) {
-  ResolvedParams r;
+EngineParams fixed(double h, double eps = 1e-10, int iters = 100, std::size_t m = 0) {
+  EngineParams r;
   r.h = h;
   r.eps = eps;
   r.max_iters = iters;
@@ -203,7 +203,7 @@ TEST_CASE("the direct evaluation matches the literal spec §4 on random clouds a
     c.push_point(c.x[0], c.y[0], c.z[0]);
     const auto pts = points_of(c);
     const Vec3 queries[] = {c.point(3), Vec3(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.5), Vec3(3, 3, 3)};
-    const ResolvedParams presets[] = {fixed(1.0, 1e-4), fixed(0.2, 1e-6, 100, 5), fixed(0.1, 1e-8, 7, 0)};
+    const EngineParams presets[] = {fixed(1.0, 1e-4), fixed(0.2, 1e-6, 100, 5), fixed(0.1, 1e-8, 7, 0)};
     DirectScratch s;
     for (const auto& q : queries)
       for (const auto& prm : presets) {

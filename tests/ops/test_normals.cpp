@@ -14,7 +14,7 @@ using namespace lsproj;
 
 namespace {
 
-ResolvedParams defaults_for(const Cloud& c) {
+EngineParams defaults_for(const Cloud& c) {
   return resolve(Params{}, estimate_spacing(c.view()));
 }
 

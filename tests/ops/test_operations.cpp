@@ -28,8 +28,8 @@ bool same_points(const std::vector<Projection>& a, const std::vector<Projection>
 
 }  // namespace
 
-TEST_CASE("ResolvedParams{} holds the library's defaults that need no cloud") {
-  const ResolvedParams d{}, r = resolve(Params{}, 0.0);
+TEST_CASE("EngineParams{} holds the library's defaults that need no cloud") {
+  const EngineParams d{}, r = resolve(Params{}, 0.0);
   CHECK(d.h == r.h);
   CHECK(d.eps == r.eps);
   CHECK(d.max_iters == r.max_iters);
@@ -42,7 +42,7 @@ TEST_CASE("thin and project resolve the defaults from the cloud as the stages do
   RunOptions run;
   run.threads = 2;
   const SpatialIndex index = build_index(scan.view(), run);
-  const ResolvedParams expected = resolve(Params{}, scan.view(), index, run);
+  const EngineParams expected = resolve(Params{}, scan.view(), index, run);
 
   Cloud staged = scan;
   const RunStats staged_stats = thin_in_place(staged, expected, run, &index);
