@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null  # dependencies (and the normal build)
 # -O1 with line tables (-g1), as the sanitizers' documentation advises: the reports keep their file
-# and line, and the build takes about half as long as at -O2 -g (docs/perf-log.md).
+# and line, and the build takes about half as long as at -O2 -g (docs/notes/2026-12-24-perf-log.md).
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSPROJ_BUILD_PERF=OFF \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
