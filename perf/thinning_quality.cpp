@@ -13,6 +13,7 @@
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
 #include "mesh_scan.hpp"
+#include "ops/params_json.hpp"
 #include "ops/thin.hpp"
 #include "peer_smoothing.hpp"
 #include "record.hpp"
@@ -216,16 +217,7 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   }();
   Result r{"lsproj", setting, seconds_since(t0), points_of(c)};
   r.extra = {
-      {"h", prm.h},
-      {"min_support", prm.min_support},
-      {"fit", name_of(prm.fit)},
-      {"noise_estimate", prm.noise},
-      {"fit_scales", prm.fit_scales},
-      {"fit_residual", prm.tuning.fit_residual},
-      {"fit_h", prm.tuning.fit_h},
-      {"fit_core", prm.tuning.fit_core},
-      {"normal_radius", prm.tuning.normal_radius},
-      {"normal_bandwidth", prm.tuning.normal_bandwidth},
+      {"params", to_json(prm)},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
       {"fallbacks", counters.fallbacks + counters.direct_by_cost},
       {"leaves_weighed_per_query",
