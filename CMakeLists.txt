@@ -72,17 +72,17 @@ add_library(lsproj
   engine/lsp.cpp
   engine/index.cpp
   engine/point_normals.cpp
-  engine/temp_storage.cpp
-  engine/out_of_core_index.cpp
-  engine/input_order.cpp
+  engine/out_of_core/temp_storage.cpp
+  engine/out_of_core/out_of_core_index.cpp
+  engine/out_of_core/input_order.cpp
   engine/index_files.cpp
-  engine/fast_lsp.cpp
-  engine/pass_one.cpp
-  engine/single_leaves.cpp
-  engine/block_plan.cpp
-  engine/s2_ball.cpp
+  engine/fast_path/fast_lsp.cpp
+  engine/fast_path/pass_one.cpp
+  engine/fast_path/single_leaves.cpp
+  engine/fast_path/block_plan.cpp
+  engine/fast_path/s2_ball.cpp
   engine/select.cpp
-  engine/far_field.cpp
+  engine/fast_path/far_field.cpp
   engine/spacing.cpp
   engine/auto_params.cpp
   engine/memory.cpp
@@ -116,10 +116,10 @@ add_library(lsproj
   io/ply.cpp
   io/xyz.cpp
   io/las.cpp
-  io/laz.cpp
-  io/laz_codec.cpp
-  io/laz_items.cpp
-  io/laz_layered.cpp
+  io/laz/laz.cpp
+  io/laz/codec.cpp
+  io/laz/items.cpp
+  io/laz/layered.cpp
   io/format.cpp
   io/transform.cpp
   io/image.cpp

@@ -1,6 +1,6 @@
 #include "engine/auto_params.hpp"
 
-#include "engine/fast_lsp.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
 #include "engine/spacing.hpp"
 
 #include <algorithm>

@@ -1,7 +1,7 @@
 #include "engine/index.hpp"
 
 #include "engine/index_build.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "kernels/multipole.hpp"
 #include "kernels/weights.hpp"
 

@@ -47,7 +47,7 @@ class SpatialIndex {
   // Builds the tree in parallel (deterministically: the shape depends only on the point count,
   // splits are medians under the total order (coordinate, original index), each leaf's points in
   // index order, so every array is a function of the points alone and the out-of-core build
-  // (engine/out_of_core_index.hpp) makes the same bytes). Leaves hold at most leaf_size points.
+  // (engine/out_of_core/out_of_core_index.hpp) makes the same bytes). Leaves hold at most leaf_size points.
   // Pass 1 weighs near leaves exactly and bounds the rest, so the leaf size trades the near field's
   // work against the far field's (docs/fast-path.md: tuning).
   explicit SpatialIndex(const CloudView& cloud, std::size_t leaf_size = kDefaultLeafSize);

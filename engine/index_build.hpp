@@ -1,5 +1,5 @@
 // The steps of building a SpatialIndex, shared by the in-memory build (engine/index.cpp) and the
-// out-of-core one (engine/out_of_core_index.cpp), so that both give the same nodes and columns.
+// out-of-core one (engine/out_of_core/out_of_core_index.cpp), so that both give the same nodes and columns.
 #pragma once
 
 #include "engine/index.hpp"

@@ -2,7 +2,7 @@
 // run on other machines (ops/plan.hpp). The columns are mapped back read-only; the node tables
 // are read into memory. A header names the layout, so files of another build are refused.
 #include "engine/index.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 
 #include <lsproj/errors.hpp>
 

@@ -104,7 +104,7 @@ void project_each(const CloudView& cloud, const CloudView& queries, const Engine
   if (n == 0) return;
   if (cloud.size() == 0) throw std::invalid_argument("cannot project onto an empty cloud");
   // The direct evaluation too runs on the index's points: its sets are then in the order the fast
-  // path gathers them in, so both give the same bits (engine/s2_ball.hpp).
+  // path gathers them in, so both give the same bits (engine/fast_path/s2_ball.hpp).
   std::optional<SpatialIndex> own_index;
   if (!index) index = &own_index.emplace(build_index(cloud, options));
   const CloudView points = index->points();

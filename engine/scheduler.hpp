@@ -3,7 +3,7 @@
 #pragma once
 
 #include <lsproj/cloud.hpp>
-#include "engine/fast_lsp.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/lsp.hpp"
 #include "engine/params.hpp"

@@ -3,8 +3,8 @@
 #include <lsproj/errors.hpp>
 #include "io/atomic_file.hpp"
 #include "io/byte_reader.hpp"
-#include "io/laz.hpp"
-#include "io/laz_codec.hpp"
+#include "io/laz/codec.hpp"
+#include "io/laz/laz.hpp"
 
 #include <algorithm>
 #include <array>

@@ -4,7 +4,7 @@
 
 #include <lsproj/cloud.hpp>
 #include <lsproj/operations.hpp>
-#include "engine/fast_lsp.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"

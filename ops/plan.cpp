@@ -1,7 +1,7 @@
 #include "ops/plan.hpp"
 
 #include "engine/fit.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "ops/params_json.hpp"
 #include "ops/thin_out_of_core.hpp"
 

@@ -1,15 +1,15 @@
 // A thinning or projection job split into parts that run independently (on the nodes of a
 // cluster) and a merge that writes what one process would have: `lsproj plan`, `lsproj thin --plan
 // DIR --part I` (or `project`), `lsproj merge`. The plan directory holds the shared part of the job,
-// built once: the input's coordinates, the out-of-core index (engine/out_of_core_index.hpp), the
+// built once: the input's coordinates, the out-of-core index (engine/out_of_core/out_of_core_index.hpp), the
 // resolved parameters (so every part uses the same h and support), a projection's queries sorted by
 // subtree, and a manifest naming the parts: contiguous runs of the index's top-level subtrees,
 // balanced by their queries' estimated work. A part writes its results into the directory
 // atomically, so a rerun replaces them; the merge checks every part is there and from this plan.
 #pragma once
 
-#include "engine/input_order.hpp"
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/input_order.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "engine/scheduler.hpp"
 #include "ops/project_out_of_core.hpp"
 

@@ -2,11 +2,11 @@
 // queries spilled as they stream in, sorted by the top-level subtree of the out-of-core index they
 // lie in, so that a subtree's pages are read for all its queries together, projected a piece at a
 // time (ops/thin_out_of_core.hpp), and their results handed back in query order
-// (engine/input_order.hpp). Each query's projection is the in-memory one, so the output is too.
+// (engine/out_of_core/input_order.hpp). Each query's projection is the in-memory one, so the output is too.
 #pragma once
 
-#include "engine/input_order.hpp"
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/input_order.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "ops/thin_out_of_core.hpp"
 
 #include <cstddef>

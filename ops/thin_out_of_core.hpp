@@ -1,11 +1,11 @@
 // Thinning a cloud larger than memory: the points spilled to temporary files as they stream in
-// (engine/out_of_core_index.hpp), the same index built out of core, each top-level subtree's points
-// projected in turn with the pages they touched dropped afterwards, and the moved points handed back
+// (engine/out_of_core/out_of_core_index.hpp), the same index built out of core, each top-level subtree's
+// points projected in turn with the pages they touched dropped afterwards, and the moved points handed back
 // in input order. The bytes equal the in-memory job's: the same tree, parameters and queries.
 #pragma once
 
-#include "engine/input_order.hpp"
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/input_order.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "engine/scheduler.hpp"
 
 #include <cstddef>
@@ -75,7 +75,7 @@ RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const 
                       const EngineParams& params, const RunOptions& options, const MappedBuffer& moved,
                       FastCounters* counters, FarReads* far);
 
-// The moved points in input order, read sequentially (engine/input_order.hpp), `plan.emit_points`
+// The moved points in input order, read sequentially (engine/out_of_core/input_order.hpp), `plan.emit_points`
 // points of them in memory at a time.
 class MovedInInputOrder {
  public:

@@ -50,7 +50,8 @@ Cloud window(const Cloud& c, std::size_t n, double lift) {
 }
 
 // The gather floor: for each query, the ball the fast path gathers (every point that can be in S2,
-// radius from the nearest distance as in engine/fast_lsp.cpp), collected by nanoflann, nothing else.
+// radius from the nearest distance as in engine/fast_path/fast_lsp.cpp), collected by nanoflann, nothing
+// else.
 double gather_floor_qps(const Cloud& cloud, const Cloud& queries, const EngineParams& prm, int threads,
                         double* mean_ball) {
   const CloudTree nearest(cloud.view(), 32);

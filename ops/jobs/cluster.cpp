@@ -1,8 +1,8 @@
 // The cluster jobs (ops/plan.hpp): plan_job builds the shared part of a job in one streaming pass
 // (the index, the parameters and the parts), run_plan_part runs one part, merge_plan writes what one
 // process would have.
+#include "engine/out_of_core/temp_storage.hpp"
 #include "engine/scheduler.hpp"
-#include "engine/temp_storage.hpp"
 #include "ops/jobs/jobs.hpp"
 #include "ops/jobs/stages.hpp"
 #include "ops/plan.hpp"

@@ -1,8 +1,8 @@
 #include "ops/jobs/context.hpp"
 
 #include "engine/memory.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "engine/scheduler.hpp"
-#include "engine/temp_storage.hpp"
 
 #include <lsproj/errors.hpp>
 

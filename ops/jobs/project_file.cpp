@@ -2,8 +2,8 @@
 // direction, t, passes, support and stop reason. Over the memory budget, the cloud and the queries
 // are spilled and the queries projected subtree by subtree (ops/project_out_of_core.hpp).
 #include "engine/memory.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "engine/scheduler.hpp"
-#include "engine/temp_storage.hpp"
 #include "ops/jobs/jobs.hpp"
 #include "ops/jobs/stages.hpp"
 #include "ops/project_out_of_core.hpp"
@@ -15,7 +15,7 @@ namespace lsproj {
 namespace {
 
 // The cloud and the queries as read: both in memory while the in-memory job fits the budget, else
-// the cloud spilled (engine/out_of_core_index.hpp) and the queries too.
+// the cloud spilled (engine/out_of_core/out_of_core_index.hpp) and the queries too.
 struct ProjectInput {
   ReadInput cloud;
   Cloud queries;  // in memory

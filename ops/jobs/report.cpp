@@ -1,7 +1,7 @@
 #include "ops/jobs/report.hpp"
 
 #include "engine/memory.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "kernels/weights.hpp"
 #include "ops/jobs/context.hpp"
 

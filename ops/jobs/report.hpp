@@ -3,8 +3,8 @@
 // timer of its stages.
 #pragma once
 
-#include "engine/fast_lsp.hpp"
-#include "engine/out_of_core_index.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "io/atomic_file.hpp"
 #include "ops/params_json.hpp"
 #include "ops/thin_out_of_core.hpp"

@@ -4,8 +4,8 @@
 #pragma once
 
 #include "engine/index.hpp"
-#include "engine/input_order.hpp"
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/input_order.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "io/format.hpp"
 #include "ops/thin_out_of_core.hpp"
 

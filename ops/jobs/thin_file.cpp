@@ -2,7 +2,7 @@
 // the file's header kept. A job over the memory budget runs out of core (ops/thin_out_of_core.hpp)
 // with the same output bytes.
 #include "engine/memory.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 #include "ops/jobs/jobs.hpp"
 #include "ops/jobs/stages.hpp"
 #include "ops/thin.hpp"

@@ -1,7 +1,7 @@
 // The certified fast path against the direct evaluation (the oracle): equal passes, support and
 // stop reason for every query, coordinates within 1e-12 of the bounding-box diagonal.
 #include "engine/auto_params.hpp"
-#include "engine/fast_lsp.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
 #include "engine/index.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"

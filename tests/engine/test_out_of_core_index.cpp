@@ -1,6 +1,6 @@
 // The out-of-core index against the in-memory one: the same nodes, records and columns, bit for
 // bit, whatever the subtree size and the selection's collect limit; clouds with ties and duplicates.
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 #include "support.hpp"
 
 #include <doctest/doctest.h>

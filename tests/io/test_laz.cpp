@@ -7,8 +7,8 @@
 // records written; the version 1 items of old LASzip are refused with a message.
 #include "io/format.hpp"
 #include "io/las.hpp"
-#include "io/laz.hpp"
-#include "io/laz_codec.hpp"
+#include "io/laz/codec.hpp"
+#include "io/laz/laz.hpp"
 #include "support.hpp"
 
 #include <lsproj/errors.hpp>

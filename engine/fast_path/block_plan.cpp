@@ -1,6 +1,6 @@
-#include "engine/block_plan.hpp"
+#include "engine/fast_path/block_plan.hpp"
 
-#include "engine/bound_math.hpp"
+#include "engine/fast_path/bound_math.hpp"
 
 namespace lsproj {
 

@@ -1,4 +1,4 @@
-#include "io/laz_codec.hpp"
+#include "io/laz/codec.hpp"
 
 #include <algorithm>
 

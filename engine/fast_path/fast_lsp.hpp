@@ -1,15 +1,16 @@
 // The certified fast path of PointLSP and DP (spec §7): pass 1 from the exact near field plus
-// interval bounds on the far field (engine/pass_one.hpp), later passes as prefixes of the sorted
-// pass-2 ball (engine/s2_ball.hpp), blocks of queries sharing one walk (engine/block_plan.hpp).
+// interval bounds on the far field (engine/fast_path/pass_one.hpp), later passes as prefixes of the sorted
+// pass-2 ball (engine/fast_path/s2_ball.hpp), blocks of queries sharing one walk
+// (engine/fast_path/block_plan.hpp).
 #pragma once
 
-#include "engine/block_plan.hpp"
-#include "engine/fast_scratch.hpp"
+#include "engine/fast_path/block_plan.hpp"
+#include "engine/fast_path/fast_scratch.hpp"
+#include "engine/fast_path/pass_one.hpp"
+#include "engine/fast_path/s2_ball.hpp"
+#include "engine/fast_path/single_leaves.hpp"
 #include "engine/index.hpp"
 #include "engine/lsp.hpp"
-#include "engine/pass_one.hpp"
-#include "engine/s2_ball.hpp"
-#include "engine/single_leaves.hpp"
 
 namespace lsproj {
 

@@ -6,7 +6,7 @@
 
 #include <lsproj/cloud.hpp>
 #include "engine/index.hpp"
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 
 #include <cstddef>
 #include <cstdint>

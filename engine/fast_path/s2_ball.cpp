@@ -1,6 +1,6 @@
-#include "engine/s2_ball.hpp"
+#include "engine/fast_path/s2_ball.hpp"
 
-#include "engine/bound_math.hpp"
+#include "engine/fast_path/bound_math.hpp"
 #include "engine/select.hpp"
 
 #include <algorithm>

@@ -3,8 +3,8 @@
 // layered ones keep one set of these states per scanner channel. Internal to io/laz*.cpp.
 #pragma once
 
-#include "io/laz.hpp"
-#include "io/laz_codec.hpp"
+#include "io/laz/codec.hpp"
+#include "io/laz/laz.hpp"
 
 #include <array>
 #include <cstdint>

@@ -1,7 +1,7 @@
-#include "io/laz.hpp"
+#include "io/laz/laz.hpp"
 
-#include "io/laz_codec.hpp"
-#include "io/laz_items.hpp"
+#include "io/laz/codec.hpp"
+#include "io/laz/items.hpp"
 
 #include <lsproj/errors.hpp>
 

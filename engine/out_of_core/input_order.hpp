@@ -3,7 +3,7 @@
 // file, each bucket's region of the file fixed (it holds exactly its indices' records).
 #pragma once
 
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 
 #include <cstddef>
 #include <cstdint>

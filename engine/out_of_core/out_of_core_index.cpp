@@ -1,4 +1,4 @@
-#include "engine/out_of_core_index.hpp"
+#include "engine/out_of_core/out_of_core_index.hpp"
 
 #include "engine/index_build.hpp"
 

@@ -2,11 +2,11 @@
 // until a decision is certain, and pass 1's exact sums where it is the returned pass.
 #pragma once
 
-#include "engine/block_plan.hpp"
-#include "engine/bound_math.hpp"
-#include "engine/fast_scratch.hpp"
-#include "engine/s2_ball.hpp"
-#include "engine/single_leaves.hpp"
+#include "engine/fast_path/block_plan.hpp"
+#include "engine/fast_path/bound_math.hpp"
+#include "engine/fast_path/fast_scratch.hpp"
+#include "engine/fast_path/s2_ball.hpp"
+#include "engine/fast_path/single_leaves.hpp"
 
 #include <utility>
 

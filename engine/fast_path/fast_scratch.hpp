@@ -1,7 +1,7 @@
 // The fast path's per-thread buffers and its counters of what it decided from bounds.
 #pragma once
 
-#include "engine/far_field.hpp"
+#include "engine/fast_path/far_field.hpp"
 #include "engine/point_normals.hpp"
 #include "kernels/far_field.hpp"
 #include "kernels/weights.hpp"

@@ -1,4 +1,4 @@
-#include "engine/far_field.hpp"
+#include "engine/fast_path/far_field.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -191,7 +191,7 @@ void BlockExpansion::add(const IndexNode& nd, std::uint32_t node, double box_d2)
     offset2 += (node_reach + box_reach) * (node_reach + box_reach);
     reach[a] = std::max(std::abs(nd.hi[a] - lo_[a]), std::abs(hi_[a] - nd.lo[a]));
   }
-  // |computed mean - mean| and the offsets' rounding, units of h (as in engine/fast_lsp.cpp).
+  // |computed mean - mean| and the offsets' rounding, units of h (as in engine/fast_path/fast_lsp.cpp).
   const double eta = 128.0 * kUnit * std::sqrt(offset2) * inv_h_;
   position_error_ = std::max(position_error_, eta);
 

@@ -4,7 +4,7 @@
 // chunk is left out (0 bytes: every record keeps the first one's values). Each of the four scanner
 // channels keeps its own models and last values, created from the channel coded before when it
 // first occurs in the chunk.
-#include "io/laz_items.hpp"
+#include "io/laz/items.hpp"
 
 #include <algorithm>
 #include <array>

@@ -1,4 +1,4 @@
-#include "engine/single_leaves.hpp"
+#include "engine/fast_path/single_leaves.hpp"
 
 #include <cmath>
 

@@ -2,7 +2,7 @@
 // min-support set of the m heaviest points.
 #pragma once
 
-#include "engine/fast_scratch.hpp"
+#include "engine/fast_path/fast_scratch.hpp"
 #include "engine/fit.hpp"
 #include "engine/index.hpp"
 #include "kernels/weights.hpp"

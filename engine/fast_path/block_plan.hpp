@@ -1,7 +1,7 @@
 // Block plans: one walk of the index shared by a block of nearby queries.
 #pragma once
 
-#include "engine/far_field.hpp"
+#include "engine/fast_path/far_field.hpp"
 #include "engine/index.hpp"
 #include "kernels/far_field.hpp"
 

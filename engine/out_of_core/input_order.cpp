@@ -1,4 +1,4 @@
-#include "engine/input_order.hpp"
+#include "engine/out_of_core/input_order.hpp"
 
 #include <algorithm>
 #include <cstring>

@@ -1,4 +1,4 @@
-#include "engine/pass_one.hpp"
+#include "engine/fast_path/pass_one.hpp"
 
 namespace lsproj {
 

@@ -1,7 +1,7 @@
-#include "engine/fast_lsp.hpp"
+#include "engine/fast_path/fast_lsp.hpp"
 
-#include "engine/pass_one.hpp"
-#include "engine/s2_ball.hpp"
+#include "engine/fast_path/pass_one.hpp"
+#include "engine/fast_path/s2_ball.hpp"
 #include "kernels/weights.hpp"
 
 #include <cmath>

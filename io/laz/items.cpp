@@ -1,4 +1,4 @@
-#include "io/laz_items.hpp"
+#include "io/laz/items.hpp"
 
 #include <algorithm>
 

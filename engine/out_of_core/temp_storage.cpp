@@ -1,4 +1,4 @@
-#include "engine/temp_storage.hpp"
+#include "engine/out_of_core/temp_storage.hpp"
 
 #include <lsproj/errors.hpp>
 
