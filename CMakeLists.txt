@@ -98,6 +98,7 @@ add_library(lsproj
   ops/synthetic.cpp
   ops/operations.cpp
   ops/params_json.cpp
+  ops/param_options.cpp
   ops/info.cpp
   ops/jobs/context.cpp
   ops/jobs/report.cpp

@@ -46,109 +46,22 @@ const CLI::Validator kFinite(
 const CLI::Validator kCount = integer_at_least(0, "a non-negative integer");
 const CLI::Validator kPositive = integer_at_least(1, "an integer >= 1");
 
-std::vector<std::string> ProjectionArgs::given() const {
-  std::vector<std::string> names;
-  const auto note = [&](bool set, const char* name) {
-    if (set) names.push_back(name);
-  };
-  note(fit.has_value(), "--fit");
-  note(fit_scales.has_value(), "--fit-scales");
-  note(normal_weights.has_value(), "--normal-weights");
-  note(scale.has_value(), "--scale");
-  note(scale_factor.has_value(), "--scale-factor");
-  note(eps.has_value(), "--eps");
-  note(max_iters.has_value(), "--max-iters");
-  note(min_support.has_value(), "--min-support");
-  note(preset.has_value(), "--preset");
-  return names;
-}
-
-Params ProjectionArgs::params() const {
-  Params p;
-  if (preset) {
-    if (*preset != "paper") throw UsageError("unknown preset '" + *preset + "' (known: paper)");
-    p = Params::paper();
-  }
-  if (scale) {
-    const auto h = parse_number(*scale);
-    if (*scale == "auto")
-      p.scale.reset();
-    else if (h && std::isfinite(*h))
-      p.scale = *h;
-    else
-      throw UsageError("--scale expects a number or auto, got '" + *scale + "'");
-  }
-  if (eps) p.eps = *eps;
-  if (max_iters) p.max_iters = *max_iters;
-  if (min_support) p.min_support = *min_support;
-  if (scale_factor) p.scale_factor = *scale_factor;
-  if (fit_scales) p.fit_scales = std::min(*fit_scales, 1000);
-  if (normal_weights) {
-    if (*normal_weights != "on" && *normal_weights != "off")
-      throw UsageError("--normal-weights expects on or off, not '" + *normal_weights + "'");
-    p.normal_weights = *normal_weights == "on";
-  }
-  if (fit) {
-    const auto f = parse_fit(*fit);
-    if (!f) throw UsageError("unknown fit '" + *fit + "' (known: quadric, mean)");
-    p.fit = *f;
-  }
-  if (auto err = validate(p); !err.empty()) throw UsageError(err);
-  return p;
-}
-
 void add_projection_options(CLI::App& app, ProjectionArgs& p) {
-  const std::string group = "Projection";
-  app.add_option(
-         "--fit", p.fit,
-         "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
-         "(default), or the paper's weighted mean p*")
-      ->type_name("quadric|mean")
-      ->group(group);
-  app.add_option("--fit-scales", p.fit_scales,
-                 "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's "
-                 "residuals "
-                 "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)")
-      ->type_name("N")
-      ->check(kCount)
-      ->group(group);
-  app.add_option(
-         "--normal-weights", p.normal_weights,
-         "weigh the working set's points by their normals where the noise is low (default on: up to 1.25 "
-         "spacings of estimated noise, with the automatic min-support)")
-      ->type_name("on|off")
-      ->group(group);
-  app.add_option(
-         "--scale", p.scale,
-         "weight scale h in cloud units (default auto: the working set is the min-support nearest points, "
-         "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)")
-      ->type_name("H|auto")
-      ->group(group);
-  app.add_option("--scale-factor", p.scale_factor, "h = F x the median point spacing instead")
-      ->type_name("F")
-      ->check(kFinite)
-      ->group(group);
-  app.add_option("--eps", p.eps, "convergence tolerance on t in cloud units (default 0: stop by min-support)")
-      ->type_name("E")
-      ->check(kFinite)
-      ->group(group);
-  app.add_option("--max-iters", p.max_iters, "pass limit (default 100)")
-      ->type_name("K")
-      ->check(kPositive)
-      ->group(group);
-  app.add_option(
-         "--min-support", p.min_support,
-         "stop before the working set drops below M points (0: never; default auto: 1.5 x 1.55 x the "
-         "support for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about "
-         "0.25 spacings of noise, the fit falling back to its 0.8 x 1.55 x nearest where the whole set "
-         "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)")
-      ->type_name("M")
-      ->check(kCount)
-      ->group(group);
-  app.add_option("--preset", p.preset,
-                 "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)")
-      ->type_name("paper")
-      ->group(group);
+  const auto option = [&](auto& member, std::string_view name) {
+    const ParamDoc& d = param_doc(name);
+    return app.add_option(d.spelled(Spelling::cli), member, std::string(d.help))
+        ->type_name(std::string(d.value))
+        ->group("Projection");
+  };
+  option(p.fit, "fit");
+  option(p.fit_scales, "fit-scales")->check(kCount);
+  option(p.normal_weights, "normal-weights");
+  option(p.scale, "scale");
+  option(p.scale_factor, "scale-factor")->check(kFinite);
+  option(p.eps, "eps")->check(kFinite);
+  option(p.max_iters, "max-iters")->check(kPositive);
+  option(p.min_support, "min-support")->check(kCount);
+  option(p.preset, "preset");
 }
 
 void add_run_options(CLI::App& app, RunArgs& r) {

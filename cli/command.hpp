@@ -7,6 +7,7 @@
 #include <lsproj/errors.hpp>
 #include <lsproj/jobs.hpp>
 #include <lsproj/params.hpp>
+#include "ops/param_options.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -33,17 +34,8 @@ extern const CLI::Validator kFinite;    // a finite number
 extern const CLI::Validator kCount;     // an integer >= 0
 extern const CLI::Validator kPositive;  // an integer >= 1
 
-// The projection parameters as given; unset: the library's automatic default.
-struct ProjectionArgs {
-  std::optional<std::string> fit, normal_weights, scale, preset;
-  std::optional<int> fit_scales, max_iters;
-  std::optional<double> scale_factor, eps;
-  std::optional<std::size_t> min_support;
-  // The options given, by name (a planned part takes none: the plan fixed them).
-  std::vector<std::string> given() const;
-  // The parameters, checked in one place (UsageError naming the option).
-  Params params() const;
-};
+// The projection parameters as given (ops/param_options.hpp).
+using ProjectionArgs = ParamOptions;
 
 // How the run goes.
 struct RunArgs {
