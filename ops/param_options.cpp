@@ -13,30 +13,26 @@ namespace {
 constexpr std::array<ParamDoc, 9> kDocs = {{
     {"fit", "quadric|mean",
      "surface fitted to the final working set: a weighted height quadric, the point projected onto it "
-         "(default), or the paper's weighted mean p*"},
+     "(default), or the paper's weighted mean p*"},
     {"fit-scales", "N",
      "scales the quadric chooses from per point: h, h/sqrt(2), h/2, ..., the largest whose fit's "
-                 "residuals "
-                 "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)"},
+     "residuals "
+     "the cloud's noise explains (default 3; 1: the fit of the final working set's own weights)"},
     {"normal-weights", "on|off",
      "weigh the working set's points by their normals where the noise is low (default on: up to 1.25 "
-         "spacings of estimated noise, with the automatic min-support)"},
+     "spacings of estimated noise, with the automatic min-support)"},
     {"scale", "H|auto",
      "weight scale h in cloud units (default auto: the working set is the min-support nearest points, "
-         "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)"},
-    {"scale-factor", "F",
-     "h = F x the median point spacing instead"},
-    {"eps", "E",
-     "convergence tolerance on t in cloud units (default 0: stop by min-support)"},
-    {"max-iters", "K",
-     "pass limit (default 100)"},
+     "the quadric weighs them with 0.7 x the distance to the m-th nearest for the noise's support m)"},
+    {"scale-factor", "F", "h = F x the median point spacing instead"},
+    {"eps", "E", "convergence tolerance on t in cloud units (default 0: stop by min-support)"},
+    {"max-iters", "K", "pass limit (default 100)"},
     {"min-support", "M",
      "stop before the working set drops below M points (0: never; default auto: 1.5 x 1.55 x the "
-         "support for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about "
-         "0.25 spacings of noise, the fit falling back to its 0.8 x 1.55 x nearest where the whole set "
-         "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)"},
-    {"preset", "paper",
-     "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)"},
+     "support for the cloud's estimated noise, 32 for a clean scan up to 512, up to 1.5 x more about "
+     "0.25 spacings of noise, the fit falling back to its 0.8 x 1.55 x nearest where the whole set "
+     "does not fit; at 512 1.1 x, growing with the fit's widening to 912 at 4 spacings of noise)"},
+    {"preset", "paper", "h = 1, eps = 1e-4, 100 passes, no min-support, the mean (the paper exactly)"},
 }};
 
 std::string spell(std::string_view name, Spelling s) {
@@ -53,16 +49,19 @@ std::optional<double> parse_number(const std::string& text) {
     std::size_t used = 0;
     const double v = std::stod(text, &used);
     if (used == text.size()) return v;
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   return std::nullopt;
 }
 
 }  // namespace
 
-std::string ParamDoc::spelled(Spelling s) const { return spell(name, s); }
+std::string ParamDoc::spelled(Spelling s) const {
+  return spell(name, s);
+}
 
-std::span<const ParamDoc> param_docs() { return kDocs; }
+std::span<const ParamDoc> param_docs() {
+  return kDocs;
+}
 
 const ParamDoc& param_doc(std::string_view name) {
   for (const ParamDoc& d : kDocs)

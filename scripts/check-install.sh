@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the build into a scratch prefix, builds a small consumer project that finds it with
 # find_package(lsproj) and thins a PLY through <lsproj/lsproj.hpp>, in memory (lsproj::thin) and as
-# a file job out of core (lsproj::thin_file within 64 MiB), and compares both outputs with the CLI's.
+# a file job out of core (lsproj::thin_file within 64 MiB), and through the installed Python package,
+# and compares every output with the CLI's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${1:-build}
@@ -50,6 +51,15 @@ cmake --build "$work/consumer/build" >/dev/null
 "$work/prefix/bin/lsproj" thin "$work/demo/scan.ply" -o "$work/cli.ply" --quiet
 cmp "$work/consumer.ply" "$work/cli.ply"
 cmp "$work/consumer-ooc.ply" "$work/cli.ply"
+# The Python package from the same prefix, with Debian's python3: the CLI's bytes too.
+site=$(find "$work/prefix" -path '*dist-packages/lsproj/__init__.py' -printf '%h\n' | head -1)
+[ -n "$site" ] || { echo "install-check: FAIL: the lsproj Python package is not installed" >&2; exit 1; }
+PYTHONPATH=$(dirname "$site") /usr/bin/python3 -c '
+import sys, lsproj
+xyz, attrs = lsproj.read(sys.argv[1])
+lsproj.write(sys.argv[2], lsproj.thin(xyz), attrs)
+' "$work/demo/scan.ply" "$work/python.ply"
+cmp "$work/python.ply" "$work/cli.ply"
 # Only the public headers are installed.
 # (each test on its own line: set -e ignores the left side of && and a negated pipeline)
 fail() { echo "install-check: FAIL: $*" >&2; exit 1; }

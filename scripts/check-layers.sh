@@ -9,6 +9,7 @@
 #   io/               io/, core/, the ground floor's headers, <lsproj/io.hpp>  } neither the other
 #   ops/              ops/, engine/, io/, kernels/, core/, every public header
 #   cli/              cli/, ops/, every public header
+#   python/           python/, ops/, every public header (the Python module, a front end like cli/)
 #   include/lsproj/   the ground floor's headers; io.hpp and operations.hpp those; jobs.hpp those
 #                     and operations.hpp; lsproj.hpp all
 set -euo pipefail
@@ -21,6 +22,7 @@ declare -A allowed=(
   [io]="^(io/|core/|$ground|lsproj/io\.hpp)"
   [ops]='^(ops/|engine/|io/|kernels/|core/|lsproj/)'
   [cli]='^(cli/|ops/|lsproj/)'
+  [python]='^(python/|ops/|lsproj/)'
 )
 bad=0
 checked=0
@@ -28,7 +30,7 @@ while IFS= read -r line; do
   file=${line%%:*}
   target=$(sed -E 's/^[^:]*:[0-9]+:#include ["<]([^">]*)[">].*/\1/' <<<"$line")
   # Standard and third-party headers (no folder of ours, no lsproj/) are not layers.
-  [[ $target =~ ^(kernels|core|engine|io|ops|cli|lsproj)/ ]] || continue
+  [[ $target =~ ^(kernels|core|engine|io|ops|cli|python|lsproj)/ ]] || continue
   checked=$((checked + 1))
   folder=${file%%/*}
   if [ "$folder" = include ]; then
@@ -41,6 +43,6 @@ while IFS= read -r line; do
   [[ $target =~ $rule ]] && continue
   echo "layers: $file includes $target, which runs up or across" >&2
   bad=1
-done < <(grep -rnE '^#include ["<](kernels|core|engine|io|ops|cli|lsproj)/' kernels core engine io ops cli include)
+done < <(grep -rnE '^#include ["<](kernels|core|engine|io|ops|cli|python|lsproj)/' kernels core engine io ops cli python include)
 [ "$bad" -eq 0 ] || exit 1
 echo "layers: $checked includes checked, none runs up or across"

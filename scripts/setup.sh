@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev libcli11-dev help2man)
+packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev libcli11-dev help2man
+  python3-dev pybind11-dev python3-numpy python3-pytest)
 scripts/install-packages.sh "${packages[@]}"
 
 build_dir=${LSPROJ_BUILD_DIR:-build}

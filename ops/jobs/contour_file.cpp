@@ -49,13 +49,16 @@ JobReport contour_file(const std::string& image_path, const std::string& output,
   JobRecord report("contour", options.report);
   io::AtomicFile out(output), picture_file(png);  // both fail before the work when unwritable
   StageTimer timer;
-  const auto [image, pixels] = timer.time("read", [&] {
+  const auto inputs = timer.time("read", [&] {
     io::GreyImage img = io::read_grey_image(image_path);
     Cloud px = io::image_cloud(img, threshold, contour.boundary);
     if (px.empty())
       throw InputError(image_path, "", "no pixel is at or above the threshold " + std::to_string(threshold));
     return std::pair(std::move(img), std::move(px));
   });
+  // Named references, not a structured binding: lambdas below capture them (clang 14).
+  const auto& image = inputs.first;
+  const auto& pixels = inputs.second;
   const Prepared prep = prepare(pixels, params, job, timer);
   // Default start: the circle about the cloud's bounding box centre through its corners' reach.
   const Bounds b = pixels.bounds();

@@ -47,11 +47,14 @@ JobReport curve_file(const std::string& cloud_path, const std::string& curve_pat
   io::AtomicFile out(output);
   StageTimer timer;
   std::string curve_kind;
-  const auto [cloud, sampled] = timer.time("read", [&] {
+  const auto inputs = timer.time("read", [&] {
     auto cl = load_nonempty(cloud_path, job);
     auto s = curve_samples(curve_path, samples, job.chunk(), curve_kind);
     return std::pair(std::move(cl), std::move(s));
   });
+  // Named references, not a structured binding: lambdas below capture them (clang 14).
+  const auto& cloud = inputs.first;
+  const auto& sampled = inputs.second;
   auto sink = io::open_sink(xyz, Cloud{}, samples * 10, io::Layout{}, {});
   const Prepared prep = prepare(cloud.cloud, params, job, timer);
   const CurveResult r = timer.time("project", [&] {

@@ -21,11 +21,14 @@ JobReport register_files(const std::string& source_path, const std::string& targ
   JobRecord report("register", options.report);
   io::AtomicFile out(output);  // fails before the work when the output cannot be written
   StageTimer timer;
-  const auto [source, target] = timer.time("read", [&] {
+  const auto inputs = timer.time("read", [&] {
     auto s = load_nonempty(source_path, job);
     auto t = load_nonempty(target_path, job);
     return std::pair(std::move(s), std::move(t));
   });
+  // Named references, not a structured binding: lambdas below capture them (clang 14).
+  const auto& source = inputs.first;
+  const auto& target = inputs.second;
   const Prepared prep = prepare(target.cloud, params, job, timer);
   const IcpResult r = timer.time("project", [&] {
     return register_icp(source.cloud.view(), target.cloud.view(), prep.params, o, job.run(),
