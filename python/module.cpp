@@ -13,9 +13,9 @@
 #include <pybind11/stl.h>
 
 #include <atomic>
-#include <cstring>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <future>
@@ -34,13 +34,16 @@ namespace {
 // An (N, 3) array of float64 or float32 as a cloud; ValueError naming `what` and the first row
 // that is not finite.
 Cloud cloud_of(const py::handle& obj, const char* what) {
-  if (!py::isinstance<py::array>(obj)) throw py::type_error(std::string(what) + " must be a numpy array of shape (N, 3)");
+  if (!py::isinstance<py::array>(obj))
+    throw py::type_error(std::string(what) + " must be a numpy array of shape (N, 3)");
   const auto a = py::reinterpret_borrow<py::array>(obj);
   if (a.ndim() != 2 || a.shape(1) != 3)
-    throw py::value_error(std::string(what) + " must have shape (N, 3), not " + std::string(py::str(obj.attr("shape"))));
+    throw py::value_error(std::string(what) + " must have shape (N, 3), not " +
+                          std::string(py::str(obj.attr("shape"))));
   const char kind = a.dtype().kind();
   if (kind != 'f' || (a.itemsize() != 8 && a.itemsize() != 4))
-    throw py::value_error(std::string(what) + " must be float64 or float32, not " + std::string(py::str(a.dtype())));
+    throw py::value_error(std::string(what) + " must be float64 or float32, not " +
+                          std::string(py::str(a.dtype())));
   // float64 in C order is read in place; anything else is converted once.
   const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
   const auto v = d.unchecked<2>();
@@ -49,8 +52,8 @@ Cloud cloud_of(const py::handle& obj, const char* what) {
   for (py::ssize_t i = 0; i < v.shape(0); ++i) {
     const double x = v(i, 0), y = v(i, 1), z = v(i, 2);
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
-      throw py::value_error(std::string(what) + " row " + std::to_string(i) + " is not finite (" + std::to_string(x) +
-                            ", " + std::to_string(y) + ", " + std::to_string(z) + ")");
+      throw py::value_error(std::string(what) + " row " + std::to_string(i) + " is not finite (" +
+                            std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) + ")");
     c.x[i] = x;
     c.y[i] = y;
     c.z[i] = z;
@@ -82,7 +85,8 @@ T cast_param(const py::handle& v, const std::string& name, const char* expected)
   try {
     return v.cast<T>();
   } catch (const py::cast_error&) {
-    throw py::type_error(name + " expects " + expected + ", not " + std::string(py::str(py::type::of(v).attr("__name__"))));
+    throw py::type_error(name + " expects " + expected + ", not " +
+                         std::string(py::str(py::type::of(v).attr("__name__"))));
   }
 }
 
@@ -99,7 +103,8 @@ Params params_of(const py::kwargs& kw, const char* function) {
       if (py::isinstance<py::str>(value))
         o.scale = value.cast<std::string>();
       else
-        o.scale = py::str(py::float_(cast_param<double>(value, name, "a number or 'auto'")).attr("__repr__")());
+        o.scale =
+            py::str(py::float_(cast_param<double>(value, name, "a number or 'auto'")).attr("__repr__")());
     } else if (name == "scale_factor") {
       o.scale_factor = cast_param<double>(value, name, "a number");
     } else if (name == "eps") {
@@ -135,7 +140,8 @@ std::optional<std::size_t> memory_of(const py::object& memory) {
   if (py::isinstance<py::str>(memory)) {
     const std::string text = memory.cast<std::string>();
     const std::size_t bytes = parse_memory_size(text);
-    if (bytes == 0) throw py::value_error("memory expects a size such as '4G' or '512M', or bytes, got '" + text + "'");
+    if (bytes == 0)
+      throw py::value_error("memory expects a size such as '4G' or '512M', or bytes, got '" + text + "'");
     return bytes;
   }
   const long long bytes = cast_param<long long>(memory, "memory", "bytes (an int) or a size such as '4G'");
@@ -144,7 +150,8 @@ std::optional<std::size_t> memory_of(const py::object& memory) {
 }
 
 JobOptions job_of(const std::optional<int>& threads) {
-  if (threads && *threads < 1) throw py::value_error("threads expects an integer >= 1 (None: OMP_NUM_THREADS, else every core)");
+  if (threads && *threads < 1)
+    throw py::value_error("threads expects an integer >= 1 (None: OMP_NUM_THREADS, else every core)");
   JobOptions job;
   job.threads = threads;
   return job;
@@ -261,8 +268,9 @@ py::array_t<double> py_thin(const py::handle& xyz, std::optional<int> threads, c
   return array_of(cloud);
 }
 
-py::object py_project(const py::handle& cloud_or_index, const py::handle& queries_array, std::optional<std::vector<double>> direction,
-                      bool info, std::optional<int> threads, const py::kwargs& kw) {
+py::object py_project(const py::handle& cloud_or_index, const py::handle& queries_array,
+                      std::optional<std::vector<double>> direction, bool info, std::optional<int> threads,
+                      const py::kwargs& kw) {
   const Params params = params_of(kw, "project");
   std::shared_ptr<PyIndex> given;
   if (py::isinstance<PyIndex>(cloud_or_index)) given = cloud_or_index.cast<std::shared_ptr<PyIndex>>();
@@ -333,7 +341,8 @@ py::array_t<double> py_normals(const py::handle& xyz, const std::string& method,
     o.orient = Orientation::none;
   else if (orient != "mst")
     throw py::value_error("unknown orient '" + orient + "' (known: mst, none)");
-  if (neighbours < 2 || neighbours > 1000) throw py::value_error("neighbours expects an integer in [2, 1000]");
+  if (neighbours < 2 || neighbours > 1000)
+    throw py::value_error("neighbours expects an integer in [2, 1000]");
   o.neighbours = neighbours;
   const Cloud cloud = cloud_of(xyz, "xyz");
   if (cloud.empty()) throw py::value_error("xyz holds no points");
@@ -354,16 +363,26 @@ struct PyLayout {
 
 py::dtype dtype_of(ScalarType t) {
   switch (t) {
-    case ScalarType::i8: return py::dtype::of<std::int8_t>();
-    case ScalarType::u8: return py::dtype::of<std::uint8_t>();
-    case ScalarType::i16: return py::dtype::of<std::int16_t>();
-    case ScalarType::u16: return py::dtype::of<std::uint16_t>();
-    case ScalarType::i32: return py::dtype::of<std::int32_t>();
-    case ScalarType::u32: return py::dtype::of<std::uint32_t>();
-    case ScalarType::i64: return py::dtype::of<std::int64_t>();
-    case ScalarType::u64: return py::dtype::of<std::uint64_t>();
-    case ScalarType::f32: return py::dtype::of<float>();
-    default: return py::dtype::of<double>();
+    case ScalarType::i8:
+      return py::dtype::of<std::int8_t>();
+    case ScalarType::u8:
+      return py::dtype::of<std::uint8_t>();
+    case ScalarType::i16:
+      return py::dtype::of<std::int16_t>();
+    case ScalarType::u16:
+      return py::dtype::of<std::uint16_t>();
+    case ScalarType::i32:
+      return py::dtype::of<std::int32_t>();
+    case ScalarType::u32:
+      return py::dtype::of<std::uint32_t>();
+    case ScalarType::i64:
+      return py::dtype::of<std::int64_t>();
+    case ScalarType::u64:
+      return py::dtype::of<std::uint64_t>();
+    case ScalarType::f32:
+      return py::dtype::of<float>();
+    default:
+      return py::dtype::of<double>();
   }
 }
 
@@ -371,8 +390,16 @@ std::optional<ScalarType> scalar_of(const py::dtype& d) {
   const char kind = d.kind();
   const auto size = d.itemsize();
   if (kind == 'b' && size == 1) return ScalarType::u8;
-  if (kind == 'i') return size == 1 ? ScalarType::i8 : size == 2 ? ScalarType::i16 : size == 4 ? ScalarType::i32 : ScalarType::i64;
-  if (kind == 'u') return size == 1 ? ScalarType::u8 : size == 2 ? ScalarType::u16 : size == 4 ? ScalarType::u32 : ScalarType::u64;
+  if (kind == 'i')
+    return size == 1   ? ScalarType::i8
+           : size == 2 ? ScalarType::i16
+           : size == 4 ? ScalarType::i32
+                       : ScalarType::i64;
+  if (kind == 'u')
+    return size == 1   ? ScalarType::u8
+           : size == 2 ? ScalarType::u16
+           : size == 4 ? ScalarType::u32
+                       : ScalarType::u64;
   if (kind == 'f' && size == 4) return ScalarType::f32;
   if (kind == 'f' && size == 8) return ScalarType::f64;
   return std::nullopt;
@@ -390,7 +417,8 @@ py::tuple py_read(const std::string& path) {
   return py::make_tuple(array_of(file.cloud), columns, PyLayout{file.layout});
 }
 
-void py_write(const std::string& path, const py::handle& xyz, const py::list& columns, std::optional<PyLayout> layout) {
+void py_write(const std::string& path, const py::handle& xyz, const py::list& columns,
+              std::optional<PyLayout> layout) {
   PointFile file;
   file.cloud = cloud_of(xyz, "xyz");
   const std::size_t n = file.cloud.size();
@@ -399,9 +427,12 @@ void py_write(const std::string& path, const py::handle& xyz, const py::list& co
     const std::string name = pair[0].cast<std::string>();
     const auto column = py::array::ensure(pair[1]);
     if (!column || column.ndim() != 1 || static_cast<std::size_t>(column.shape(0)) != n)
-      throw py::value_error("attribute '" + name + "' must be a 1-D array of " + std::to_string(n) + " values");
+      throw py::value_error("attribute '" + name + "' must be a 1-D array of " + std::to_string(n) +
+                            " values");
     const auto type = scalar_of(column.dtype());
-    if (!type) throw py::value_error("attribute '" + name + "' has a dtype lsproj does not store: " + std::string(py::str(column.dtype())));
+    if (!type)
+      throw py::value_error("attribute '" + name +
+                            "' has a dtype lsproj does not store: " + std::string(py::str(column.dtype())));
     const auto contiguous = py::array::ensure(column, py::array::c_style);
     const std::size_t k = file.cloud.add_attribute(name, *type);
     file.cloud.attributes[k].resize(n);
@@ -462,9 +493,11 @@ std::string run_job(const PyJob& a, F&& call) {
 
 // The docstring of a call taking the projection parameters: what the CLI's help says of each.
 std::string with_params(const std::string& head) {
-  std::string doc = head + "\n\nProjection parameters (keywords, as the CLI's options; None or absent: the default):\n";
+  std::string doc =
+      head + "\n\nProjection parameters (keywords, as the CLI's options; None or absent: the default):\n";
   for (const ParamDoc& d : param_docs())
-    doc += "  " + d.spelled(Spelling::python) + " (" + std::string(d.value) + "): " + std::string(d.help) + "\n";
+    doc +=
+        "  " + d.spelled(Spelling::python) + " (" + std::string(d.value) + "): " + std::string(d.help) + "\n";
   return doc;
 }
 
@@ -489,46 +522,55 @@ PYBIND11_MODULE(_lsproj, m) {
     }
   });
 
-  py::class_<PyIndex, std::shared_ptr<PyIndex>>(m, "Index",
-                                                "A cloud's spatial index, built once and reused by project() for many "
-                                                "query sets.")
+  py::class_<PyIndex, std::shared_ptr<PyIndex>>(
+      m, "Index",
+      "A cloud's spatial index, built once and reused by project() for many "
+      "query sets.")
       .def(py::init(&make_index), py::arg("xyz"), py::kw_only(), py::arg("threads") = py::none(),
            "Index(xyz, *, threads=None): xyz an (N, 3) float64 or float32 array (copied).")
       .def("__len__", [](const PyIndex& i) { return i.cloud.size(); });
 
-  py::class_<PyLayout>(m, "_Layout", "How a file was encoded (header, records, field layout), kept for writing it back.");
+  py::class_<PyLayout>(m, "_Layout",
+                       "How a file was encoded (header, records, field layout), kept for writing it back.");
 
   m.def("thin", &py_thin, py::arg("xyz"), py::kw_only(), py::arg("threads") = py::none(),
-        with_params("thin(xyz, *, threads=None, **params) -> ndarray (N, 3)\n\n"
-                    "Every point moved to its projection onto the cloud (spec 5.1), in input order; the same bits as "
-                    "'lsproj thin' on the same points. threads: worker threads (None: OMP_NUM_THREADS, else "
-                    "SLURM_CPUS_PER_TASK, else every core); the result does not depend on it.")
+        with_params(
+            "thin(xyz, *, threads=None, **params) -> ndarray (N, 3)\n\n"
+            "Every point moved to its projection onto the cloud (spec 5.1), in input order; the same bits as "
+            "'lsproj thin' on the same points. threads: worker threads (None: OMP_NUM_THREADS, else "
+            "SLURM_CPUS_PER_TASK, else every core); the result does not depend on it.")
             .c_str());
-  m.def("project", &py_project, py::arg("cloud"), py::arg("queries"), py::kw_only(), py::arg("direction") = py::none(),
-        py::arg("info") = false, py::arg("threads") = py::none(),
-        with_params("project(cloud, queries, *, direction=None, info=False, threads=None, **params)\n\n"
-                    "Each query's projection onto the cloud (an (N, 3) array or an Index): PointLSP, or DP along "
-                    "direction (x, y, z). Returns the (M, 3) points; with info=True also a dict of 'normal' (M, 3), "
-                    "'t', 'iterations', 'support' and 'stop' (0 converged, 1 max-iters, 2 min-support), as the "
-                    "columns of 'lsproj project'.")
+  m.def("project", &py_project, py::arg("cloud"), py::arg("queries"), py::kw_only(),
+        py::arg("direction") = py::none(), py::arg("info") = false, py::arg("threads") = py::none(),
+        with_params(
+            "project(cloud, queries, *, direction=None, info=False, threads=None, **params)\n\n"
+            "Each query's projection onto the cloud (an (N, 3) array or an Index): PointLSP, or DP along "
+            "direction (x, y, z). Returns the (M, 3) points; with info=True also a dict of 'normal' (M, 3), "
+            "'t', 'iterations', 'support' and 'stop' (0 converged, 1 max-iters, 2 min-support), as the "
+            "columns of 'lsproj project'.")
             .c_str());
-  m.def("normals", &py_normals, py::arg("xyz"), py::kw_only(), py::arg("method") = "fit", py::arg("orient") = "mst",
-        py::arg("neighbours") = 10, py::arg("threads") = py::none(),
-        with_params("normals(xyz, *, method='fit', orient='mst', neighbours=10, threads=None, **params) -> ndarray (N, 3)\n\n"
-                    "Oriented unit normals (spec 5.2), as 'lsproj normals' computes them (it writes them as float32). "
-                    "method: fit (the fitted surface's normal at p*), pca (of the working set) or projection (the "
-                    "paper's p* - p); orient: mst (one sign over the k-neighbour graph's MST) or none.")
-            .c_str());
+  m.def(
+      "normals", &py_normals, py::arg("xyz"), py::kw_only(), py::arg("method") = "fit",
+      py::arg("orient") = "mst", py::arg("neighbours") = 10, py::arg("threads") = py::none(),
+      with_params(
+          "normals(xyz, *, method='fit', orient='mst', neighbours=10, threads=None, **params) -> ndarray (N, "
+          "3)\n\n"
+          "Oriented unit normals (spec 5.2), as 'lsproj normals' computes them (it writes them as float32). "
+          "method: fit (the fitted surface's normal at p*), pca (of the working set) or projection (the "
+          "paper's p* - p); orient: mst (one sign over the k-neighbour graph's MST) or none.")
+          .c_str());
   m.def("_read", &py_read, py::arg("path"));
-  m.def("_write", &py_write, py::arg("path"), py::arg("xyz"), py::arg("columns"), py::arg("layout") = py::none());
+  m.def("_write", &py_write, py::arg("path"), py::arg("xyz"), py::arg("columns"),
+        py::arg("layout") = py::none());
 
   const auto job_args = [](const char* head) {
-    return with_params(std::string(head) +
-                       "\n\nJob options: memory (bytes, or '4G'; default 90 % of physical memory: thin and project "
-                       "run out of core past it with the same bytes), threads, temp (the temporaries' directory; "
-                       "default the output's), chunk_size (points per read), exact (the direct evaluation), report "
-                       "(a JSON file written as well), progress (a callable(stage, done, total), called with the "
-                       "GIL). Returns the report as a dict.");
+    return with_params(
+        std::string(head) +
+        "\n\nJob options: memory (bytes, or '4G'; default 90 % of physical memory: thin and project "
+        "run out of core past it with the same bytes), threads, temp (the temporaries' directory; "
+        "default the output's), chunk_size (points per read), exact (the direct evaluation), report "
+        "(a JSON file written as well), progress (a callable(stage, done, total), called with the "
+        "GIL). Returns the report as a dict.");
   };
   m.def(
       "_thin_file",
@@ -537,11 +579,12 @@ PYBIND11_MODULE(_lsproj, m) {
         require_file(input);
         return run_job(job, [&](const JobOptions& j) { return thin_file(input, output, params, j); });
       },
-      py::arg("input"), py::arg("output"), py::arg("job"), job_args("thin_file(input, output, **options) -> dict").c_str());
+      py::arg("input"), py::arg("output"), py::arg("job"),
+      job_args("thin_file(input, output, **options) -> dict").c_str());
   m.def(
       "_project_file",
-      [](const std::string& cloud, const std::string& queries, const std::string& output, std::optional<std::vector<double>> direction,
-         const PyJob& job, const py::kwargs& kw) {
+      [](const std::string& cloud, const std::string& queries, const std::string& output,
+         std::optional<std::vector<double>> direction, const PyJob& job, const py::kwargs& kw) {
         const Params params = params_of(kw, "project_file");
         require_file(cloud);
         require_file(queries);
@@ -550,7 +593,8 @@ PYBIND11_MODULE(_lsproj, m) {
           if (direction->size() != 3) throw py::value_error("direction expects three numbers (x, y, z)");
           d = Vec3((*direction)[0], (*direction)[1], (*direction)[2]);
         }
-        return run_job(job, [&](const JobOptions& j) { return project_file(cloud, queries, output, params, j, d); });
+        return run_job(
+            job, [&](const JobOptions& j) { return project_file(cloud, queries, output, params, j, d); });
       },
       py::arg("cloud"), py::arg("queries"), py::arg("output"), py::arg("direction"), py::arg("job"));
   m.def(
@@ -569,16 +613,18 @@ PYBIND11_MODULE(_lsproj, m) {
       },
       py::arg("input"), py::arg("output"), py::arg("job"));
 
-  py::class_<PyJob>(m, "_Job")
-      .def(py::init([](std::optional<int> threads, py::object memory, std::optional<std::string> temp,
-                       std::optional<std::string> report, std::optional<std::size_t> chunk_size, bool exact,
-                       py::object progress) {
-             if (!progress.is_none() && !PyCallable_Check(progress.ptr())) throw py::type_error("progress must be callable");
-             return PyJob{threads, std::move(memory), std::move(temp), std::move(report), chunk_size, exact, std::move(progress)};
-           }),
-           py::arg("threads") = py::none(), py::arg("memory") = py::none(), py::arg("temp") = py::none(),
-           py::arg("report") = py::none(), py::arg("chunk_size") = py::none(), py::arg("exact") = false,
-           py::arg("progress") = py::none());
+  py::class_<PyJob>(m, "_Job").def(
+      py::init([](std::optional<int> threads, py::object memory, std::optional<std::string> temp,
+                  std::optional<std::string> report, std::optional<std::size_t> chunk_size, bool exact,
+                  py::object progress) {
+        if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+          throw py::type_error("progress must be callable");
+        return PyJob{threads, std::move(memory),  std::move(temp), std::move(report), chunk_size,
+                     exact,   std::move(progress)};
+      }),
+      py::arg("threads") = py::none(), py::arg("memory") = py::none(), py::arg("temp") = py::none(),
+      py::arg("report") = py::none(), py::arg("chunk_size") = py::none(), py::arg("exact") = false,
+      py::arg("progress") = py::none());
   m.attr("_param_names") = [] {
     py::list names;
     for (const ParamDoc& d : param_docs()) names.append(d.spelled(Spelling::python));
