@@ -234,7 +234,22 @@ def table_laz(doc):
                             "read LAZ (1 thread)", "read LAZ (2 threads)", "laz-perf decode"], rows)
 
 
-TABLES = {"laz": table_laz, "figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
+def table_python_overhead(doc):
+    rows = [[f"{r['points']:,}", f"{r['cli_seconds']:.3f}", f"{r['python_script_seconds']:.3f}",
+             f"{r['script_over_cli']:.2f}", f"{r['cli_compute_seconds']:.3f}", f"{r['python_call_seconds']:.3f}",
+             f"{r['call_over_cli_compute']:.2f}", "yes" if r["same_bytes"] else "no"] for r in doc["rows"]]
+    m = doc["memory"]
+    mib = lambda b: f"{b / 2**20:,.0f} MiB"
+    return (md_table(["points", "CLI process (s)", "Python process (s)", "÷ CLI", "CLI compute (s)",
+                      "lsproj.thin call (s)", "÷ CLI compute", "same bytes"], rows) +
+            f"
+Peak resident memory of `lsproj.thin` on {m['points']:,} points: {mib(m['python_peak_bytes'])}, "
+            f"against the arrays ({mib(m['arrays_bytes'])}, input and result) + the CLI's own peak on that file "
+            f"({mib(m['cli_peak_bytes'])}) + the interpreter with numpy and lsproj ({mib(m['interpreter_bytes'])}) = "
+            f"{mib(m['bound_bytes'])}: {'within' if m['within_bound'] else 'above'} it.\n")
+
+
+TABLES = {"python_overhead": table_python_overhead, "laz": table_laz, "figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
           "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "cluster": table_cluster, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
