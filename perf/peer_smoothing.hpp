@@ -1,6 +1,7 @@
 // The peers' smoothing of a whole cloud, as a user of CGAL or PCL would call it, timed without
-// the conversions: CGAL's jet_smooth_point_set and PCL's MovingLeastSquares (order 2, every point
-// projected, no upsampling, all threads). Shared by perf/peers and perf/thinning_quality.
+// the conversions: CGAL's jet_smooth_point_set and bilateral_smooth_point_set, and PCL's
+// MovingLeastSquares (order 2, every point projected, no upsampling, all threads). Shared by
+// perf/peers and perf/thinning_quality.
 #pragma once
 
 #include <lsproj/cloud.hpp>
@@ -12,7 +13,13 @@
 
 #if LSPROJ_HAVE_CGAL
 #include <CGAL/Simple_cartesian.h>
+#include <CGAL/bilateral_smooth_point_set.h>
+#include <CGAL/jet_estimate_normals.h>
 #include <CGAL/jet_smooth_point_set.h>
+#include <CGAL/mst_orient_normals.h>
+#include <CGAL/property_map.h>
+
+#include <utility>
 #endif
 
 #if LSPROJ_HAVE_PCL
@@ -39,6 +46,29 @@ inline Smoothed cgal_jet_smooth(const Cloud& cloud, unsigned k) {
   Smoothed out{{}, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
   out.points.reserve(pts.size());
   for (const auto& p : pts) out.points.emplace_back(p.x(), p.y(), p.z());
+  return out;
+}
+
+// CGAL's bilateral smoothing as its documentation runs it: normals by jet fitting over k
+// neighbours, oriented over their MST, then `passes` passes of bilateral_smooth_point_set over k
+// neighbours with a sharpness angle of 25 degrees; the normals' estimate is timed with it.
+inline Smoothed cgal_bilateral_smooth(const Cloud& cloud, unsigned k, unsigned passes) {
+  using Kernel = CGAL::Simple_cartesian<double>;
+  using PointNormal = std::pair<Kernel::Point_3, Kernel::Vector_3>;
+  std::vector<PointNormal> pts;
+  pts.reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    pts.emplace_back(Kernel::Point_3(cloud.x[i], cloud.y[i], cloud.z[i]), Kernel::Vector_3(0, 0, 0));
+  const auto maps = CGAL::parameters::point_map(CGAL::First_of_pair_property_map<PointNormal>())
+                        .normal_map(CGAL::Second_of_pair_property_map<PointNormal>());
+  const auto t0 = std::chrono::steady_clock::now();
+  CGAL::jet_estimate_normals<CGAL::Parallel_if_available_tag>(pts, k, maps);
+  CGAL::mst_orient_normals(pts, k, maps);
+  for (unsigned p = 0; p < passes; ++p)
+    CGAL::bilateral_smooth_point_set<CGAL::Parallel_if_available_tag>(pts, k, maps.sharpness_angle(25.0));
+  Smoothed out{{}, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+  out.points.reserve(pts.size());
+  for (const auto& p : pts) out.points.emplace_back(p.first.x(), p.first.y(), p.first.z());
   return out;
 }
 #endif

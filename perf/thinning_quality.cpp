@@ -6,7 +6,7 @@
 // Usage: thinning_quality MESH_DIR [key=value...]
 //   shapes=camel,cow,...  noise=0.25,0.5,1,2,4  points=1000000  json=thinning_quality.json
 //   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf/hx/sc/nw keys)
-//   jet=24,48,96,192  mls=3,4.5,6,9  (empty: skip)  seed=1
+//   jet=24,48,96,192  mls=3,4.5,6,9  bilateral=48/1,96/3 (k/passes)  (empty: skip)  seed=1
 //   dump=DIR  (each result's points and their errors, for perf/error_by_curvature.py)
 #include "engine/auto_params.hpp"
 #include "engine/params.hpp"
@@ -235,6 +235,16 @@ Result run_jet(const Cloud& noisy, unsigned k) {
   return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s.seconds, std::move(s.points)};
 }
 
+// setting "K/P": k neighbours, P passes.
+Result run_bilateral(const Cloud& noisy, const std::string& setting) {
+  const auto slash = setting.find('/');
+  const unsigned k = static_cast<unsigned>(std::stoul(setting.substr(0, slash)));
+  const unsigned passes = slash == std::string::npos ? 1 : static_cast<unsigned>(std::stoul(setting.substr(slash + 1)));
+  perf::Smoothed s = perf::cgal_bilateral_smooth(noisy, k, passes);
+  return {"CGAL bilateral_smooth_point_set", "k=" + std::to_string(k) + "/" + std::to_string(passes), s.seconds,
+          std::move(s.points)};
+}
+
 #if LSPROJ_HAVE_PCL
 Result run_mls(const Cloud& noisy, double radius_spacings, double spacing) {
   perf::Smoothed s = perf::pcl_mls_smooth(noisy, radius_spacings * spacing);
@@ -253,7 +263,7 @@ int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
                  "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] "
-                 "[jet=...] [mls=...] [json=...] [dump=DIR]\n");
+                 "[jet=...] [mls=...] [bilateral=K/P,...] [json=...] [dump=DIR]\n");
     return 2;
   }
   std::map<std::string, std::string> opt{
@@ -263,6 +273,7 @@ int main(int argc, char** argv) {
       {"lsproj", "default;fit=mean"},
       {"jet", "24,48,96,192"},
       {"mls", "3,4.5,6,9"},
+      {"bilateral", ""},
       {"json", "thinning_quality.json"},
       {"seed", "1"},
       {"dump", ""}};
@@ -316,6 +327,7 @@ int main(int argc, char** argv) {
       add({"input", "", 0.0, points_of(noisy)});
       for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, true_normals, s));
       for (const auto& s : split(opt["jet"], ',')) add(run_jet(noisy, static_cast<unsigned>(std::stoul(s))));
+      for (const auto& s : split(opt["bilateral"], ',')) add(run_bilateral(noisy, s));
 #if LSPROJ_HAVE_PCL
       for (const auto& s : split(opt["mls"], ',')) add(run_mls(noisy, std::stod(s), spacing));
 #endif
