@@ -242,8 +242,7 @@ def table_python_overhead(doc):
     mib = lambda b: f"{b / 2**20:,.0f} MiB"
     return (md_table(["points", "CLI process (s)", "Python process (s)", "÷ CLI", "CLI compute (s)",
                       "lsproj.thin call (s)", "÷ CLI compute", "same bytes"], rows) +
-            f"
-Peak resident memory of `lsproj.thin` on {m['points']:,} points: {mib(m['python_peak_bytes'])}, "
+            f"\nPeak resident memory of `lsproj.thin` on {m['points']:,} points: {mib(m['python_peak_bytes'])}, "
             f"against the arrays ({mib(m['arrays_bytes'])}, input and result) + the CLI's own peak on that file "
             f"({mib(m['cli_peak_bytes'])}) + the interpreter with numpy and lsproj ({mib(m['interpreter_bytes'])}) = "
             f"{mib(m['bound_bytes'])}: {'within' if m['within_bound'] else 'above'} it.\n")
