@@ -239,10 +239,11 @@ Result run_jet(const Cloud& noisy, unsigned k) {
 Result run_bilateral(const Cloud& noisy, const std::string& setting) {
   const auto slash = setting.find('/');
   const unsigned k = static_cast<unsigned>(std::stoul(setting.substr(0, slash)));
-  const unsigned passes = slash == std::string::npos ? 1 : static_cast<unsigned>(std::stoul(setting.substr(slash + 1)));
+  const unsigned passes =
+      slash == std::string::npos ? 1 : static_cast<unsigned>(std::stoul(setting.substr(slash + 1)));
   perf::Smoothed s = perf::cgal_bilateral_smooth(noisy, k, passes);
-  return {"CGAL bilateral_smooth_point_set", "k=" + std::to_string(k) + "/" + std::to_string(passes), s.seconds,
-          std::move(s.points)};
+  return {"CGAL bilateral_smooth_point_set", "k=" + std::to_string(k) + "/" + std::to_string(passes),
+          s.seconds, std::move(s.points)};
 }
 
 #if LSPROJ_HAVE_PCL
