@@ -14,16 +14,6 @@ namespace lsproj::cli {
 
 namespace {
 
-// The number a whole string spells, or nullopt.
-std::optional<double> parse_number(const std::string& text) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used == text.size()) return v;
-  } catch (const std::exception&) {}
-  return std::nullopt;
-}
-
 CLI::Validator integer_at_least(double least, const std::string& what) {
   return CLI::Validator(
       [least, what](std::string& text) -> std::string {

@@ -43,7 +43,8 @@ std::string spell(std::string_view name, Spelling s) {
   return out;
 }
 
-// The number a whole string spells, or nullopt.
+}  // namespace
+
 std::optional<double> parse_number(const std::string& text) {
   try {
     std::size_t used = 0;
@@ -52,8 +53,6 @@ std::optional<double> parse_number(const std::string& text) {
   } catch (const std::exception&) {}
   return std::nullopt;
 }
-
-}  // namespace
 
 std::string ParamDoc::spelled(Spelling s) const {
   return spell(name, s);

@@ -27,6 +27,9 @@ struct ParamDoc {
 std::span<const ParamDoc> param_docs();
 const ParamDoc& param_doc(std::string_view name);
 
+// The number a whole string spells ("1e-3", "inf"), or nullopt.
+std::optional<double> parse_number(const std::string& text);
+
 // The parameters as given; unset: the library's automatic default.
 struct ParamOptions {
   std::optional<std::string> fit, normal_weights, scale, preset;

@@ -157,6 +157,15 @@ JobOptions job_of(const std::optional<int>& threads) {
   return job;
 }
 
+// DP's direction (x, y, z), finite and non-zero; nullopt: PointLSP.
+std::optional<Vec3> direction_of(const std::optional<std::vector<double>>& v) {
+  if (!v) return std::nullopt;
+  if (v->size() != 3) throw py::value_error("direction expects three numbers (x, y, z)");
+  const Vec3 d((*v)[0], (*v)[1], (*v)[2]);
+  if (!(d.norm() > 0) || !d.allFinite()) throw py::value_error("direction must be finite and non-zero");
+  return d;
+}
+
 void require_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
@@ -249,20 +258,15 @@ std::shared_ptr<PyIndex> make_index(const py::handle& xyz, std::optional<int> th
   return out;
 }
 
-RunOptions run_of(const JobContext& context, const std::atomic<bool>* cancel) {
-  RunOptions run = context.run();
-  run.cancel = cancel;
-  return run;
-}
-
 py::array_t<double> py_thin(const py::handle& xyz, std::optional<int> threads, const py::kwargs& kw) {
   const Params params = params_of(kw, "thin");
   Cloud cloud = cloud_of(xyz, "xyz");
   if (cloud.empty()) throw py::value_error("xyz holds no points");
-  const JobOptions job = job_of(threads);
+  JobOptions job = job_of(threads);
   run_released([&](const std::atomic<bool>* cancel) {
+    job.cancel = cancel;
     const JobContext context(job);
-    lsproj::thin(cloud, params, run_of(context, cancel));
+    lsproj::thin(cloud, params, context.run());
     return 0;
   });
   return array_of(cloud);
@@ -281,16 +285,12 @@ py::object py_project(const py::handle& cloud_or_index, const py::handle& querie
   }
   const Cloud& cloud = given ? given->cloud : own;
   const Cloud queries = cloud_of(queries_array, "queries");
-  std::optional<Vec3> d;
-  if (direction) {
-    if (direction->size() != 3) throw py::value_error("direction expects three numbers (x, y, z)");
-    d = Vec3((*direction)[0], (*direction)[1], (*direction)[2]);
-    if (!(d->norm() > 0) || !d->allFinite()) throw py::value_error("direction must be finite and non-zero");
-  }
-  const JobOptions job = job_of(threads);
+  const std::optional<Vec3> d = direction_of(direction);
+  JobOptions job = job_of(threads);
   const auto results = run_released([&](const std::atomic<bool>* cancel) {
+    job.cancel = cancel;
     const JobContext context(job);
-    const RunOptions run = run_of(context, cancel);
+    const RunOptions& run = context.run();
     const Index* index = given ? &given->index : nullptr;
     return d ? lsproj::project_along(cloud, queries, *d, params, run, index)
              : lsproj::project(cloud, queries, params, run, index);
@@ -346,10 +346,11 @@ py::array_t<double> py_normals(const py::handle& xyz, const std::string& method,
   o.neighbours = neighbours;
   const Cloud cloud = cloud_of(xyz, "xyz");
   if (cloud.empty()) throw py::value_error("xyz holds no points");
-  const JobOptions job = job_of(threads);
+  JobOptions job = job_of(threads);
   const auto result = run_released([&](const std::atomic<bool>* cancel) {
+    job.cancel = cancel;
     const JobContext context(job);
-    return lsproj::normals(cloud, params, o, run_of(context, cancel));
+    return lsproj::normals(cloud, params, o, context.run());
   });
   return array_of(result);
 }
@@ -588,11 +589,7 @@ PYBIND11_MODULE(_lsproj, m) {
         const Params params = params_of(kw, "project_file");
         require_file(cloud);
         require_file(queries);
-        std::optional<Vec3> d;
-        if (direction) {
-          if (direction->size() != 3) throw py::value_error("direction expects three numbers (x, y, z)");
-          d = Vec3((*direction)[0], (*direction)[1], (*direction)[2]);
-        }
+        const std::optional<Vec3> d = direction_of(direction);
         return run_job(
             job, [&](const JobOptions& j) { return project_file(cloud, queries, output, params, j, d); });
       },

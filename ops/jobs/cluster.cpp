@@ -110,7 +110,7 @@ json part_rows(const Plan& plan) {
 JobReport plan_job(const std::string& input, const std::string& dir, std::size_t parts, const Params& params,
                    const JobOptions& options, const std::string& queries,
                    const std::optional<Vec3>& direction) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   if (parts == 0) throw UsageError("--parts must be at least 1");
   if (direction && queries.empty()) throw UsageError("--direction is for a projection plan (with --queries)");
   if (direction && !(direction->norm() > 0)) throw UsageError("--direction must be non-zero");

@@ -32,7 +32,7 @@ io::Picture draw_contour(const io::GreyImage& image, const ContourResult& r, std
 
 JobReport contour_file(const std::string& image_path, const std::string& output,
                        const ContourFileOptions& contour, const Params& params, const JobOptions& options) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   const ContourOptions& o = contour.contour;
   if (o.samples < 4 || o.samples > 10000000) throw UsageError("--samples expects an integer in [4, 10^7]");
   if (!(o.smoothing >= 0)) throw UsageError("--smooth expects a number >= 0");

@@ -34,7 +34,7 @@ std::vector<Vec3> curve_samples(const std::string& path, std::size_t samples, st
 
 JobReport curve_file(const std::string& cloud_path, const std::string& curve_path, const std::string& output,
                      const Params& params, const CurveFileOptions& curve, const JobOptions& options) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   const std::size_t samples = curve.samples;
   const double lambda = curve.smoothing;
   if (samples < 4 || samples > 10000000) throw UsageError("--samples expects an integer in [4, 10^7]");

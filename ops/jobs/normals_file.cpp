@@ -31,7 +31,7 @@ std::array<std::size_t, 3> normal_columns(Cloud& cloud) {
 
 JobReport normals_file(const std::string& input, const std::string& output, const Params& params,
                        const NormalOptions& options, const JobOptions& job_options) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   if (options.neighbours < 2 || options.neighbours > 1000)
     throw UsageError("--neighbours expects an integer in [2, 1000]");
   if (io::format_of(output) == io::Format::las)

@@ -122,7 +122,7 @@ void project_out_of_core(ProjectInput& in, const std::optional<Vec3>& direction,
 JobReport project_file(const std::string& cloud_path, const std::string& query_path,
                        const std::string& output, const Params& params, const JobOptions& options,
                        const std::optional<Vec3>& direction) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   if (direction && !(direction->norm() > 0)) throw UsageError("the direction must be non-zero");
   const JobContext job(options);
   JobRecord record("project", options.report);

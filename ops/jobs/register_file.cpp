@@ -12,7 +12,7 @@ namespace lsproj {
 JobReport register_files(const std::string& source_path, const std::string& target_path,
                          const std::string& output, const Params& params, const RegisterFileOptions& icp,
                          const JobOptions& options) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   IcpOptions o = icp.icp;
   if (o.max_iters < 1 || o.max_iters > 100000)
     throw UsageError("--icp-iters expects an integer in [1, 100000]");

@@ -15,6 +15,10 @@
 
 namespace lsproj {
 
+void require_valid(const Params& params) {
+  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+}
+
 std::string gigabytes(std::size_t bytes) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f GiB", static_cast<double>(bytes) / (1u << 30));

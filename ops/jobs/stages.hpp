@@ -25,6 +25,9 @@ namespace lsproj {
 class JobContext;
 class StageTimer;
 
+// UsageError naming what is wrong with parameters a caller passed (validate).
+void require_valid(const Params& params);
+
 // "1.50 GiB"
 std::string gigabytes(std::size_t bytes);
 // Bytes of attributes a point of the cloud holds (its schema's columns).

@@ -83,7 +83,7 @@ void thin_job(const std::string& input, const std::string& output, const Params&
 
 JobReport thin_file(const std::string& input, const std::string& output, const Params& params,
                     const JobOptions& options) {
-  if (auto err = validate(params); !err.empty()) throw UsageError(err);
+  require_valid(params);
   const JobContext job(options);
   JobRecord record("thin", options.report);
   StageTimer timer;
