@@ -96,6 +96,10 @@ add_library(lsproj
   ops/register.cpp
   ops/curve.cpp
   ops/contour.cpp
+  ops/surface/boundary.cpp
+  ops/surface/closest.cpp
+  ops/surface/least_squares.cpp
+  ops/surface/fit_surface.cpp
   ops/synthetic.cpp
   ops/operations.cpp
   ops/params_json.cpp

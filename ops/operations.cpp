@@ -9,6 +9,7 @@
 #include "ops/curve.hpp"
 #include "ops/normals.hpp"
 #include "ops/register.hpp"
+#include "ops/surface/fit_surface.hpp"
 #include "ops/thin.hpp"
 
 #include <stdexcept>
@@ -87,6 +88,13 @@ CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Para
   const CallSetup setup(cloud, params, run, given);
   return curve_through(cloud.view(), sample_curve(curve, options.samples), setup.params, options.smoothing,
                        run, setup.spatial());
+}
+
+SurfaceResult fit_surface(const Cloud& cloud, const std::vector<Vec3>& boundary, const Params& params,
+                          const SurfaceOptions& options, const RunOptions& run, const Index* given) {
+  check_surface_options(options);
+  const CallSetup setup(cloud, params, run, given);
+  return fit_surface_on(cloud.view(), boundary, setup.params, options, run, setup.spatial());
 }
 
 ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const Params& params,

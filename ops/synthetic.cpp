@@ -1,5 +1,7 @@
 #include "ops/synthetic.hpp"
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <numbers>
 
@@ -101,6 +103,75 @@ Cloud fibonacci_sphere(std::size_t n, double radius) {
     c.z[i] = radius * z;
   }
   return c;
+}
+
+Vec3 patch_point(PatchShape shape, double s, double t) {
+  const double pi = std::numbers::pi;
+  switch (shape) {
+    case PatchShape::folded_cylinder: {
+      const double a = -0.2 * pi + 1.4 * pi * s;
+      return {std::cos(a), 2.0 * t, std::sin(a)};
+    }
+    case PatchShape::sphere_cap: {
+      const double lon = 1.2 * (s - 0.5), lat = 1.0 * (t - 0.5);
+      return {std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)};
+    }
+    case PatchShape::torus: {
+      const double a = 0.5 * pi * s, b = -0.75 * pi + 1.5 * pi * t;
+      const double ring = 1.0 + 0.4 * std::cos(b);
+      return {ring * std::cos(a), ring * std::sin(a), 0.4 * std::sin(b)};
+    }
+    case PatchShape::wave:
+      return {s, t, wave_at(0.15, s, t).f};
+  }
+  return Vec3::Zero();
+}
+
+double distance_to_patch(PatchShape shape, const Vec3& p) {
+  switch (shape) {
+    case PatchShape::folded_cylinder:
+      return std::abs(std::hypot(p.x(), p.z()) - 1.0);
+    case PatchShape::sphere_cap:
+      return std::abs(p.norm() - 1.0);
+    case PatchShape::torus:
+      return std::abs(std::hypot(std::hypot(p.x(), p.y()) - 1.0, p.z()) - 0.4);
+    case PatchShape::wave:
+      return distance_to_wave(p, 0.15);
+  }
+  return 0.0;
+}
+
+namespace {
+Vec3 patch_normal(PatchShape shape, double s, double t) {
+  const double e = 1e-6;
+  const Vec3 ds = patch_point(shape, s + e, t) - patch_point(shape, s - e, t);
+  const Vec3 dt = patch_point(shape, s, t + e) - patch_point(shape, s, t - e);
+  return ds.cross(dt).normalized();
+}
+}  // namespace
+
+Cloud noisy_patch(PatchShape shape, std::size_t n, double sigma, double margin, std::uint64_t seed) {
+  Random rng(seed);
+  Cloud c;
+  c.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = rng.uniform(-margin, 1 + margin), t = rng.uniform(-margin, 1 + margin);
+    const Vec3 p = patch_point(shape, s, t) + sigma * rng.normal() * patch_normal(shape, s, t);
+    c.x[i] = p.x();
+    c.y[i] = p.y();
+    c.z[i] = p.z();
+  }
+  return c;
+}
+
+std::vector<Vec3> patch_outline(PatchShape shape, std::size_t per_side) {
+  std::vector<Vec3> out;
+  const double k = static_cast<double>(per_side);
+  for (std::size_t i = 0; i < per_side; ++i) out.push_back(patch_point(shape, i / k, 0));
+  for (std::size_t i = 0; i < per_side; ++i) out.push_back(patch_point(shape, 1, i / k));
+  for (std::size_t i = 0; i < per_side; ++i) out.push_back(patch_point(shape, 1 - i / k, 1));
+  for (std::size_t i = 0; i < per_side; ++i) out.push_back(patch_point(shape, 0, 1 - i / k));
+  return out;
 }
 
 }  // namespace lsproj

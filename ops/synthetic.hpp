@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <random>
+#include <vector>
 
 namespace lsproj {
 
@@ -33,6 +34,23 @@ Cloud noisy_wave(std::size_t n, double amplitude, double sigma, std::uint64_t se
 
 // Distance from p to that height field (closest point by Newton's method from the point below p).
 double distance_to_wave(const Vec3& p, double amplitude);
+
+// Analytic patches for surface fitting (the tests and perf/surface_fit): a map of (s, t) in [0, 1]^2
+// onto a patch of a known surface, extended smoothly beyond the square for a cloud wider than the
+// boundary; the distance from any point to the whole surface.
+enum class PatchShape {
+  folded_cylinder,  // 252 degrees of a cylinder of radius 1 and length 2: folds over every plane
+  sphere_cap,       // 1.2 x 1 radians of longitude and latitude on the unit sphere
+  torus,            // a quarter turn round the axis of a torus (R = 1, r = 0.4), 3/4 round the tube
+  wave,             // the height field of noisy_wave with amplitude 0.15
+};
+Vec3 patch_point(PatchShape shape, double s, double t);
+double distance_to_patch(PatchShape shape, const Vec3& p);
+// n points at (s, t) uniform in [-margin, 1 + margin]^2, moved along the normal by N(0, sigma^2).
+Cloud noisy_patch(PatchShape shape, std::size_t n, double sigma, double margin, std::uint64_t seed);
+// The boundary of the [0, 1]^2 patch: per_side points along each side, corners at 0, per_side,
+// 2 per_side and 3 per_side, counter-clockwise in (s, t).
+std::vector<Vec3> patch_outline(PatchShape shape, std::size_t per_side);
 
 // Points evenly spread on the unit sphere (Fibonacci lattice): symmetric, with no sampling noise.
 Cloud fibonacci_sphere(std::size_t n, double radius);

@@ -1,0 +1,251 @@
+#include "ops/surface/fit_surface.hpp"
+
+#include "core/bspline_basis.hpp"
+#include "engine/scheduler.hpp"
+#include "ops/curve.hpp"
+#include "ops/surface/boundary.hpp"
+#include "ops/surface/closest.hpp"
+#include "ops/surface/least_squares.hpp"
+
+#include <lsproj/errors.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace lsproj {
+
+namespace {
+
+// The DBS: a bicubic net of 12 spans along the longer side, faired more than the final surface
+// (it only has to carry the parameterization).
+constexpr std::size_t kBaseSpans = 12;
+constexpr double kBaseSmoothing = 1e-2;
+// The nets the cross-validation tries (spans along the longer side); at least 20 points per control.
+constexpr std::size_t kTrialSpans[] = {4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128};
+constexpr std::size_t kPointsPerControl = 20;
+
+// Spans along u and v for `longer` spans along the longer side; ratio = v's length over u's.
+std::pair<std::size_t, std::size_t> spans_for(std::size_t longer, double ratio) {
+  const auto other = [&](double r) {
+    return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(static_cast<double>(longer) * r)));
+  };
+  return ratio <= 1 ? std::pair{longer, other(ratio)} : std::pair{other(1 / ratio), longer};
+}
+
+SurfaceSamples parameter_grid(std::size_t nu, std::size_t nv) {
+  SurfaceSamples g;
+  for (std::size_t i = 0; i < nu; ++i)
+    for (std::size_t j = 0; j < nv; ++j) {
+      g.u.push_back(static_cast<double>(i) / static_cast<double>(nu - 1));
+      g.v.push_back(static_cast<double>(j) / static_cast<double>(nv - 1));
+    }
+  g.x.resize(g.u.size(), Vec3::Zero());
+  return g;
+}
+
+std::vector<Vec3> evaluate(const BSplineSurface& s, const SurfaceSamples& g) {
+  std::vector<Vec3> out(g.size());
+  for (std::size_t k = 0; k < g.size(); ++k) out[k] = s.at(g.u[k], g.v[k]);
+  return out;
+}
+
+void check_near_cloud(const PatchBoundary& b, const CloudView& cloud, const EngineParams& params,
+                      const RunOptions& run, const SpatialIndex* index) {
+  const auto samples = sample_polyline(b.polyline, 64, true);
+  const auto projected = project_points(cloud, samples, params, run, index);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const double d = (projected[i] - samples[i]).norm();
+    if (!(d <= 5 * params.h))
+      throw std::invalid_argument("the boundary lies " + std::to_string(d) + " from the cloud near (" +
+                                  std::to_string(samples[i].x()) + ", " + std::to_string(samples[i].y()) + ", " +
+                                  std::to_string(samples[i].z()) + "), more than 5 h = " +
+                                  std::to_string(5 * params.h));
+  }
+}
+
+// The DBS rounds: each grid point moves along the DBS normal by the normal part of its LSP
+// displacement (the tangential part, the working set's mean drifting along the cloud and inwards
+// at its edges, would pull the patch's sides in), and a new DBS is fitted to the moved grid.
+BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& cloud, const EngineParams& params,
+                                    const SurfaceOptions& o, const RunOptions& run, const SpatialIndex* index,
+                                    double ratio, SurfaceFitReport& report) {
+  const auto [su, sv] = spans_for(kBaseSpans, ratio);
+  BSplineSurface dbs = clamped_surface(3, 3, su + 3, sv + 3);
+  SurfaceSamples grid = parameter_grid(3 * su + 1, 3 * sv + 1);
+  for (std::size_t k = 0; k < grid.size(); ++k) grid.x[k] = coons_point(b, grid.u[k], grid.v[k]);
+  fit_controls(dbs, grid, kBaseSmoothing, run);
+  const double tolerance = o.base_tolerance > 0 ? o.base_tolerance : params.h / 100;
+  std::vector<Vec3> at = evaluate(dbs, grid);
+  for (int round = 0; round < o.base_iterations; ++round) {
+    if (run.cancelled()) throw Cancelled();
+    const auto projected = project_points(cloud, at, params, run, index);
+    for (std::size_t k = 0; k < grid.size(); ++k) {
+      const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
+      const Vec3 n = j.su.cross(j.sv);
+      const Vec3 d = projected[k] - at[k];
+      grid.x[k] = n.norm() > 0 ? Vec3(at[k] + d.dot(n) / n.squaredNorm() * n) : projected[k];
+    }
+    fit_controls(dbs, grid, kBaseSmoothing, run);
+    const std::vector<Vec3> next = evaluate(dbs, grid);
+    double moved = 0;
+    for (std::size_t k = 0; k < grid.size(); ++k) moved = std::max(moved, (next[k] - at[k]).norm());
+    at = next;
+    report.base_moves.push_back(moved);
+    report.iterations = round + 1;
+    if (moved < tolerance) {
+      report.converged = true;
+      break;
+    }
+  }
+  return dbs;
+}
+
+enum class Fate : unsigned char { used, outside, far };
+
+// Every cloud point's foot on the DBS; those inside its domain and within max_distance are the data.
+SurfaceSamples parameterize(const CloudView& cloud, const BSplineSurface& dbs, double max_distance,
+                            const RunOptions& run, std::vector<std::size_t>& used, SurfaceFitReport& report) {
+  const std::size_t su = dbs.count_u - 3, sv = dbs.count_v - 3;
+  const SurfaceSeeds seeds(dbs, 8 * su + 1, 8 * sv + 1);
+  std::vector<Fate> fate(cloud.size());
+  std::vector<double> u(cloud.size()), v(cloud.size());
+  for_each_block(cloud.size(), run, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec3 x = cloud.point(i);
+      double u0, v0, d0;
+      seeds.nearest(x, u0, v0, d0);
+      if (d0 - seeds.cell_radius() > max_distance) {
+        fate[i] = Fate::far;
+        continue;
+      }
+      const SurfaceFoot f = closest_point(dbs, x, u0, v0);
+      fate[i] = !f.inside ? Fate::outside : std::abs(f.distance) > max_distance ? Fate::far : Fate::used;
+      u[i] = f.u;
+      v[i] = f.v;
+    }
+  });
+  SurfaceSamples data;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    report.points_outside += fate[i] == Fate::outside;
+    report.points_far += fate[i] == Fate::far;
+    if (fate[i] != Fate::used) continue;
+    used.push_back(i);
+    data.u.push_back(u[i]);
+    data.v.push_back(v[i]);
+    data.x.push_back(cloud.point(i));
+  }
+  return data;
+}
+
+// Each sample's parameters moved to its foot on s (Newton from where they are); returns the sum of
+// squared distances and fills the signed distances.
+double correct_parameters(const BSplineSurface& s, SurfaceSamples& data, std::vector<double>& distance,
+                          const RunOptions& run) {
+  distance.resize(data.size());
+  for_each_block(data.size(), run, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const SurfaceFoot f = closest_point(s, data.x[k], data.u[k], data.v[k]);
+      data.u[k] = f.u;
+      data.v[k] = f.v;
+      distance[k] = f.distance;
+    }
+  });
+  double rss = 0;
+  for (const double d : distance) rss += d * d;
+  return rss;
+}
+
+// The net by generalized cross-validation: GCV = N RSS / (N - m)^2 over growing nets, each fitted on
+// the DBS parameters and corrected once; stops after two nets that do not improve on the best.
+std::pair<std::size_t, std::size_t> choose_net(const SurfaceSamples& data, const SurfaceOptions& o, double ratio,
+                                               const RunOptions& run, SurfaceFitReport& report) {
+  const auto p = static_cast<std::size_t>(o.degree);
+  const double n = static_cast<double>(data.size());
+  std::pair<std::size_t, std::size_t> best{0, 0};
+  double best_gcv = std::numeric_limits<double>::infinity();
+  int worse = 0;
+  std::vector<double> distance;
+  for (const std::size_t spans : kTrialSpans) {
+    const auto [su, sv] = spans_for(spans, ratio);
+    const std::size_t cu = su + p, cv = sv + p, m = cu * cv;
+    if (m * kPointsPerControl > data.size() && best.first) break;
+    if (run.cancelled()) throw Cancelled();
+    BSplineSurface s = clamped_surface(o.degree, o.degree, cu, cv);
+    fit_controls(s, data, o.smoothing, run);
+    SurfaceSamples corrected = data;
+    const double rss = correct_parameters(s, corrected, distance, run);
+    const double gcv = n * rss / ((n - static_cast<double>(m)) * (n - static_cast<double>(m)));
+    report.trials.push_back({cu, cv, std::sqrt(rss / n), gcv});
+    if (gcv < best_gcv) {
+      best_gcv = gcv;
+      best = {cu, cv};
+      worse = 0;
+    } else if (++worse == 2) {
+      break;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+void check_surface_options(const SurfaceOptions& o) {
+  if (o.degree < 1 || o.degree > kMaxSurfaceDegree)
+    throw std::invalid_argument("the degree must be 1.." + std::to_string(kMaxSurfaceDegree));
+  const auto p = static_cast<std::size_t>(o.degree);
+  if ((o.control_u == 0) != (o.control_v == 0))
+    throw std::invalid_argument("give both control counts (U,V) or neither");
+  if (o.control_u && (o.control_u <= p || o.control_v <= p || o.control_u > 4096 || o.control_v > 4096))
+    throw std::invalid_argument("the control counts must be in [degree + 1, 4096]");
+  if (!(o.smoothing >= 0) || !std::isfinite(o.smoothing)) throw std::invalid_argument("the smoothing must be >= 0");
+  if (!(o.max_distance >= 0) || !std::isfinite(o.max_distance))
+    throw std::invalid_argument("the maximum distance must be >= 0");
+  if (o.corrections < 0 || o.corrections > 100) throw std::invalid_argument("the corrections must be 0..100");
+  if (o.base_iterations < 1 || o.base_iterations > 1000)
+    throw std::invalid_argument("the base iterations must be 1..1000");
+  if (!(o.base_tolerance >= 0) || !std::isfinite(o.base_tolerance))
+    throw std::invalid_argument("the base tolerance must be >= 0");
+}
+
+SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& boundary, const EngineParams& params,
+                             const SurfaceOptions& o, const RunOptions& run, const SpatialIndex* index) {
+  check_surface_options(o);
+  const PatchBoundary b = patch_boundary(boundary, o.corners);
+  check_near_cloud(b, cloud, params, run, index);
+  const double ratio = (b.lengths[1] + b.lengths[3]) / std::max(b.lengths[0] + b.lengths[2], 1e-300);
+  SurfaceResult r;
+  r.corners = b.corners;
+  r.base = dynamic_base_surface(b, cloud, params, o, run, index, ratio, r.report);
+  const double max_distance = o.max_distance > 0 ? o.max_distance : 3 * params.h;
+  SurfaceSamples data = parameterize(cloud, r.base, max_distance, run, r.used, r.report);
+  const auto p = static_cast<std::size_t>(o.degree);
+  const std::size_t fewest = std::max<std::size_t>(16, kPointsPerControl * (p + 2) * (p + 2));
+  if (data.size() < fewest)
+    throw std::invalid_argument("only " + std::to_string(data.size()) +
+                                " cloud points lie inside the boundary within " + std::to_string(max_distance) +
+                                " of the base surface: too few to fit a surface (at least " +
+                                std::to_string(fewest) + ")");
+  const auto net = o.control_u ? std::pair{o.control_u, o.control_v} : choose_net(data, o, ratio, run, r.report);
+  r.surface = clamped_surface(o.degree, o.degree, net.first, net.second);
+  fit_controls(r.surface, data, o.smoothing, run);
+  std::vector<double> distance;
+  for (int c = 0; c < o.corrections; ++c) {
+    if (run.cancelled()) throw Cancelled();
+    correct_parameters(r.surface, data, distance, run);
+    fit_controls(r.surface, data, o.smoothing, run);
+    r.report.corrections = c + 1;
+  }
+  const double rss = correct_parameters(r.surface, data, r.distance, run);
+  r.u = std::move(data.u);
+  r.v = std::move(data.v);
+  r.report.points_used = r.used.size();
+  r.report.rms = std::sqrt(rss / static_cast<double>(r.used.size()));
+  for (const double d : r.distance) r.report.max = std::max(r.report.max, std::abs(d));
+  r.report.fold_overs = count_fold_overs(r.surface, run);
+  return r;
+}
+
+}  // namespace lsproj
