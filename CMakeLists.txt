@@ -13,6 +13,8 @@ option(LSPROJ_BUILD_TESTS "Build the doctest suites" ON)
 option(LSPROJ_BUILD_PERF "Build the benchmarks in perf/" ON)
 option(LSPROJ_SIMD "Vectorise the weight/moment kernels with xsimd (OFF: the scalar loops)" ON)
 option(LSPROJ_PYTHON "Build the Python module in python/ (pybind11, numpy; Debian pybind11-dev python3-numpy)" ON)
+option(LSPROJ_CAD "STEP and IGES output of surface through OpenCASCADE (Debian libocct-data-exchange-dev)" ON)
+option(LSPROJ_REQUIRE_CAD "Fail the configuration when OpenCASCADE is missing (the README's commands and CI set it)" OFF)
 option(LSPROJ_FUZZ "Build the libFuzzer harnesses in tests/fuzz/ (clang; ASan and UBSan; no tests, benchmarks or CLI)" OFF)
 set(LSPROJ_ARCH "" CACHE STRING "Target instruction set passed as -march= (e.g. x86-64-v3, native); empty: the compiler's default")
 
@@ -115,6 +117,7 @@ add_library(lsproj
   ops/jobs/cluster.cpp
   ops/jobs/curve_file.cpp
   ops/jobs/contour_file.cpp
+  ops/jobs/surface_file.cpp
   ops/jobs/register_file.cpp
   io/atomic_file.cpp
   io/byte_reader.cpp
@@ -130,6 +133,8 @@ add_library(lsproj
   io/transform.cpp
   io/image.cpp
   io/bspline.cpp
+  io/cad.cpp
+  io/mesh.cpp
   io/file.cpp
 )
 add_library(lsproj::lsproj ALIAS lsproj)
@@ -145,6 +150,33 @@ target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
   PRIVATE nlohmann_json::nlohmann_json TBB::tbb nanoflann::nanoflann PNG::PNG)
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
+# STEP and IGES (io/cad.hpp): OpenCASCADE's translators where found, else calls that say how to enable them.
+set(LSPROJ_WITH_CAD OFF)
+if(LSPROJ_CAD AND NOT LSPROJ_FUZZ)
+  find_package(OpenCASCADE CONFIG QUIET)
+  if(OpenCASCADE_FOUND)
+    set(LSPROJ_WITH_CAD ON)
+  endif()
+endif()
+if(LSPROJ_REQUIRE_CAD AND NOT LSPROJ_WITH_CAD)
+  message(FATAL_ERROR "OpenCASCADE not found: apt-get install libocct-data-exchange-dev libocct-modeling-algorithms-dev")
+endif()
+if(LSPROJ_WITH_CAD)
+  # Its own object library: OpenCASCADE's headers are seen by this one file only.
+  add_library(lsproj_cad OBJECT io/cad_occt.cpp)
+  target_include_directories(lsproj_cad PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/include
+                             ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(lsproj_cad SYSTEM PRIVATE ${OpenCASCADE_INCLUDE_DIR})
+  target_link_libraries(lsproj_cad PRIVATE Eigen3::Eigen)
+  target_compile_options(lsproj_cad PRIVATE -Wall -Wextra)
+  set_target_properties(lsproj_cad PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_sources(lsproj PRIVATE $<TARGET_OBJECTS:lsproj_cad>)
+  target_link_libraries(lsproj PRIVATE TKSTEP TKIGES TKXSBase TKTopAlgo TKBRep TKGeomBase TKG3d TKMath TKernel)
+  message(STATUS "cad: STEP and IGES through OpenCASCADE ${OpenCASCADE_VERSION}")
+else()
+  target_sources(lsproj PRIVATE io/cad_none.cpp)
+  message(STATUS "cad: OpenCASCADE not used: no STEP or IGES output")
+endif()
 if(LSPROJ_SIMD)
   # Header-only; its imported target drags in xtl, which the kernels do not use.
   target_include_directories(lsproj PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)

@@ -49,9 +49,10 @@ int run(const std::vector<std::string>& argv) {
   app.set_version_flag("--version", std::string("lsproj ") + kVersion);
   app.require_subcommand(1, 1);
   app.footer(kFooter);
-  const std::vector<Command> commands = {
-      add_info(app),    add_project(app), add_thin(app), add_normals(app), add_register(app), add_curve(app),
-      add_contour(app), add_demo(app),    add_plan(app), add_merge(app),   add_translate(app)};
+  const std::vector<Command> commands = {add_info(app),    add_project(app),  add_thin(app),
+                                         add_normals(app), add_register(app), add_curve(app),
+                                         add_contour(app), add_surface(app),  add_demo(app),
+                                         add_plan(app),    add_merge(app),    add_translate(app)};
   for (const Command& c : commands) c.app->footer(kFooter);
   try {
     const bool known = std::any_of(commands.begin(), commands.end(), [&](const Command& c) {

@@ -92,6 +92,7 @@ Command add_normals(CLI::App& app);
 Command add_register(CLI::App& app);
 Command add_curve(CLI::App& app);
 Command add_contour(CLI::App& app);
+Command add_surface(CLI::App& app);
 Command add_demo(CLI::App& app);
 Command add_plan(CLI::App& app);
 Command add_merge(CLI::App& app);

@@ -156,7 +156,9 @@ SurfaceJet surface_jet(const BSplineSurface& s, double u, double v, int order) {
   return jet;
 }
 
-Vec3 BSplineSurface::at(double u, double v) const { return surface_jet(*this, u, v, 0).s; }
+Vec3 BSplineSurface::at(double u, double v) const {
+  return surface_jet(*this, u, v, 0).s;
+}
 
 std::string BSplineSurface::check() const {
   for (int d : {degree_u, degree_v})
@@ -172,8 +174,10 @@ std::string BSplineSurface::check() const {
       if (!std::isfinite(k[i]) || (i && k[i] < k[i - 1])) return false;
     return k[count] > k[static_cast<std::size_t>(degree)];
   };
-  if (!knots_ok(knots_u, count_u, degree_u)) return "the u knots must be count_u + degree_u + 1 non-decreasing numbers";
-  if (!knots_ok(knots_v, count_v, degree_v)) return "the v knots must be count_v + degree_v + 1 non-decreasing numbers";
+  if (!knots_ok(knots_u, count_u, degree_u))
+    return "the u knots must be count_u + degree_u + 1 non-decreasing numbers";
+  if (!knots_ok(knots_v, count_v, degree_v))
+    return "the v knots must be count_v + degree_v + 1 non-decreasing numbers";
   for (std::size_t i = 0; i < control.size(); ++i)
     if (!control[i].allFinite()) return "control point " + std::to_string(i) + " is not finite";
   return "";

@@ -10,11 +10,11 @@ namespace lsproj::io {
 namespace {
 
 constexpr std::uint64_t kMaxJsonBytes = std::uint64_t{16} << 20;
-constexpr int kMaxJsonDepth = 8;  // a curve nests three deep: object, control_points, point
+constexpr int kMaxJsonDepth = 8;  // a curve nests three deep (object, control_points, point), a surface four
 
 nlohmann::json parse_json(const std::string& path) {
   std::vector<std::uint8_t> text;
-  ByteReader(path).read_to_end(text, kMaxJsonBytes, "the curve file");
+  ByteReader(path).read_to_end(text, kMaxJsonBytes, "the B-spline file");
   // Each container nesting costs the parser and the destructor stack; a curve needs three.
   const auto depth_limit = [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
     if (depth > kMaxJsonDepth)
@@ -89,6 +89,45 @@ nlohmann::ordered_json bspline_json(const BSplineCurve& c) {
           {"closed", c.closed},
           {"knots", c.knots},
           {"control_points", points_json(c.control)}};
+}
+
+nlohmann::ordered_json surface_json(const BSplineSurface& s) {
+  auto rows = nlohmann::ordered_json::array();
+  for (std::size_t i = 0; i < s.count_u; ++i)
+    rows.push_back(
+        points_json(std::vector<Vec3>(s.control.begin() + static_cast<std::ptrdiff_t>(i * s.count_v),
+                                      s.control.begin() + static_cast<std::ptrdiff_t>((i + 1) * s.count_v))));
+  return {{"degree_u", s.degree_u},
+          {"degree_v", s.degree_v},
+          {"knots_u", s.knots_u},
+          {"knots_v", s.knots_v},
+          {"control_points", rows}};
+}
+
+BSplineSurface read_surface(const std::string& path) {
+  const nlohmann::json j = parse_json(path);
+  BSplineSurface s;
+  try {
+    s.degree_u = j.at("degree_u").get<int>();
+    s.degree_v = j.at("degree_v").get<int>();
+    s.knots_u = j.at("knots_u").get<std::vector<double>>();
+    s.knots_v = j.at("knots_v").get<std::vector<double>>();
+    const auto& rows = j.at("control_points");
+    s.count_u = rows.size();
+    s.count_v = s.count_u ? rows.at(0).size() : 0;
+    for (const auto& row : rows) {
+      if (row.size() != s.count_v) throw InputError(path, "", "control_points rows differ in length");
+      for (const auto& p : row) {
+        const auto c = p.get<std::vector<double>>();
+        if (c.size() != 3) throw InputError(path, "", "a control point is [x, y, z]");
+        s.control.emplace_back(c[0], c[1], c[2]);
+      }
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, "", std::string("not a B-spline surface (") + e.what() + ")");
+  }
+  if (const std::string problem = s.check(); !problem.empty()) throw InputError(path, "", problem);
+  return s;
 }
 
 }  // namespace lsproj::io

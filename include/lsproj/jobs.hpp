@@ -93,6 +93,21 @@ JobReport curve_file(const std::string& cloud, const std::string& curve, const s
                      const Params& params = {}, const CurveFileOptions& options = {},
                      const JobOptions& job = {});
 
+// A scan region to a CAD surface (docs/surface.md): the points of `cloud` inside the closed polyline
+// `boundary` (any point format, in order) fitted with a B-spline surface (fit_surface). `output`
+// (JSON) holds degree_u, degree_v, knots_u, knots_v, control_points (count_u rows of count_v
+// [x, y, z]) and the report; the optional files hold the same surface (its numbers rounded to the
+// 10 significant digits a STEP file keeps, io/cad.hpp): STEP (AP214), IGES (entity 128), a
+// triangulated evaluation (PLY) and the points used with their u, v and distance (PLY).
+struct SurfaceFileOptions {
+  SurfaceOptions surface;
+  std::string step, iges, mesh, points;  // empty: not written
+  std::size_t mesh_resolution = 0;       // quads per side of the mesh; 0: 8 per knot span, at least 64
+};
+JobReport surface_file(const std::string& cloud, const std::string& boundary, const std::string& output,
+                       const Params& params = {}, const SurfaceFileOptions& options = {},
+                       const JobOptions& job = {});
+
 // The contour of an image (spec §5.4; PGM or PNG): the pixels at or above the threshold as a 2-D
 // cloud, a circle projected onto it round after round; `output` (JSON) holds the start and final
 // curves, the rounds and the closed B-spline, `picture` (PNG) the contour drawn over the image.

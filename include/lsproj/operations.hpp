@@ -132,25 +132,25 @@ std::vector<Vec3> circle_points(const Vec3& centre, double radius, std::size_t n
 // parameterizes the points inside the boundary; a least-squares B-spline surface with thin-plate
 // fairing is fitted to them, with parameter correction.
 struct SurfaceOptions {
-  // Indices into the boundary polyline of its four corners, in its order; unset: the four vertices
-  // of sharpest turn.
-  std::optional<std::array<std::size_t, 4>> corners;
-  int degree = 3;                             // in u and in v, 1..7
+  // Indices into the boundary polyline of its four corners, in its order; empty: the four vertices
+  // of sharpest turn (each at least 30 degrees).
+  std::vector<std::size_t> corners;
+  int degree = 3;                            // in u and in v, 1..7
   std::size_t control_u = 0, control_v = 0;  // control points per direction; 0: chosen by generalized
                                              // cross-validation over nets of 4 to 128 spans
-  double smoothing = 1e-4;                    // lambda of the thin-plate fairing (relative: docs/surface.md)
-  double max_distance = 0;                    // points farther from the DBS are dropped; 0: 3 h
-  int corrections = 3;                        // parameter corrections of the final fit
-  int base_iterations = 50;                   // the most DBS rounds
-  double base_tolerance = 0;                  // stop once no DBS grid point moves farther; 0: h / 100
+  double smoothing = 1e-4;                   // lambda of the thin-plate fairing (relative: docs/surface.md)
+  double max_distance = 0;                   // points farther from the DBS are dropped; 0: 3 h
+  int corrections = 3;                       // parameter corrections of the final fit
+  int base_iterations = 50;                  // the most DBS rounds
+  double base_tolerance = 0;                 // stop once no DBS grid point moves farther; 0: h / 100
 };
 
 struct SurfaceFitReport {
   double rms = 0, max = 0;  // cloud-to-surface distances of the points used
   std::size_t points_used = 0, points_outside = 0, points_far = 0;
-  int iterations = 0;        // DBS rounds
-  bool converged = false;    // the DBS settled within base_tolerance
-  int corrections = 0;       // parameter corrections of the final surface
+  int iterations = 0;      // DBS rounds
+  bool converged = false;  // the DBS settled within base_tolerance
+  int corrections = 0;     // parameter corrections of the final surface
   std::size_t fold_overs = 0;
   std::vector<double> base_moves;  // per DBS round: the farthest a grid point moved
   // The nets tried by the cross-validation: control points per direction and the GCV score.

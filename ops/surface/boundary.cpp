@@ -12,7 +12,11 @@ namespace lsproj {
 
 namespace {
 
-std::invalid_argument boundary_error(const std::string& what) { return std::invalid_argument("the boundary " + what); }
+constexpr double kCornerTurn = 30.0 * 3.14159265358979323846 / 180.0;
+
+std::invalid_argument boundary_error(const std::string& what) {
+  return std::invalid_argument("the boundary " + what);
+}
 
 // Squared distance between the segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision
 // Detection, 5.1.9).
@@ -45,21 +49,24 @@ double segment_distance2(const Vec3& p1, const Vec3& q1, const Vec3& p2, const V
 
 std::vector<double> segment_lengths(const std::vector<Vec3>& closed) {
   std::vector<double> len(closed.size());
-  for (std::size_t i = 0; i < closed.size(); ++i) len[i] = (closed[(i + 1) % closed.size()] - closed[i]).norm();
+  for (std::size_t i = 0; i < closed.size(); ++i)
+    len[i] = (closed[(i + 1) % closed.size()] - closed[i]).norm();
   return len;
 }
 
 void check_simple(const std::vector<Vec3>& closed, const std::vector<double>& len) {
   std::vector<double> sorted = len;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
   const double tol = 0.05 * sorted[sorted.size() / 2];
   const std::size_t n = closed.size();
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = i + 2; j < n; ++j) {
       if (i == 0 && j == n - 1) continue;  // adjacent across the closing point
       if (segment_distance2(closed[i], closed[(i + 1) % n], closed[j], closed[(j + 1) % n]) <= tol * tol)
-        throw boundary_error("intersects itself: its segments " + std::to_string(i) + " and " + std::to_string(j) +
-                             " cross (points " + std::to_string(i) + " and " + std::to_string(j) + " onwards)");
+        throw boundary_error("intersects itself: its segments " + std::to_string(i) + " and " +
+                             std::to_string(j) + " cross (points " + std::to_string(i) + " and " +
+                             std::to_string(j) + " onwards)");
     }
 }
 
@@ -67,7 +74,8 @@ void check_simple(const std::vector<Vec3>& closed, const std::vector<double>& le
 Vec3 point_at(const std::vector<Vec3>& closed, const std::vector<double>& start, double perimeter, double s) {
   s = std::fmod(s, perimeter);
   if (s < 0) s += perimeter;
-  const std::size_t i = static_cast<std::size_t>(std::upper_bound(start.begin(), start.end(), s) - start.begin()) - 1;
+  const std::size_t i =
+      static_cast<std::size_t>(std::upper_bound(start.begin(), start.end(), s) - start.begin()) - 1;
   const Vec3& a = closed[i];
   const Vec3& b = closed[(i + 1) % closed.size()];
   const double len = (i + 1 < start.size() ? start[i + 1] : perimeter) - start[i];
@@ -102,7 +110,9 @@ BSplineCurve side_curve(std::vector<Vec3> points, bool reverse) {
   return interpolate_bspline(sample_polyline(points, samples));
 }
 
-Vec3 side_at(const BSplineCurve& c, double t) { return c.at(c.first() + t * (c.last() - c.first())); }
+Vec3 side_at(const BSplineCurve& c, double t) {
+  return c.at(c.first() + t * (c.last() - c.first()));
+}
 
 }  // namespace
 
@@ -120,22 +130,28 @@ std::array<std::size_t, 4> sharpest_corners(const std::vector<Vec3>& closed) {
   }
   std::vector<std::size_t> order(closed.size());
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return turn[a] > turn[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return turn[a] > turn[b]; });
   std::vector<std::size_t> picked;
   for (const std::size_t i : order) {
     const bool apart = std::all_of(picked.begin(), picked.end(), [&](std::size_t j) {
       const double d = std::abs(start[i] - start[j]);
       return std::min(d, perimeter - d) >= perimeter / 10;
     });
+    if (turn[i] < kCornerTurn) break;
     if (apart) picked.push_back(i);
     if (picked.size() == 4) break;
   }
-  if (picked.size() < 4) throw boundary_error("has fewer than 4 corners a tenth of its perimeter apart: give them");
+  if (picked.size() < 4)
+    throw boundary_error(
+        "has " + std::to_string(picked.size()) +
+        " corners (turns of 30 degrees or more, a tenth of its perimeter apart): a patch needs 4; "
+        "give them by index (--corners)");
   std::sort(picked.begin(), picked.end());
   return {picked[0], picked[1], picked[2], picked[3]};
 }
 
-PatchBoundary patch_boundary(const std::vector<Vec3>& given, const std::optional<std::array<std::size_t, 4>>& corners) {
+PatchBoundary patch_boundary(const std::vector<Vec3>& given, const std::vector<std::size_t>& corners) {
   for (std::size_t i = 0; i < given.size(); ++i)
     if (!given[i].allFinite()) throw boundary_error("point " + std::to_string(i) + " is not finite");
   // Consecutive repeats dropped (they make no segment); index_of maps a given index to the kept one.
@@ -155,19 +171,21 @@ PatchBoundary patch_boundary(const std::vector<Vec3>& given, const std::optional
   const double longest_other = *std::max_element(len.begin(), len.end() - 1);
   if (len.back() > 5 * longest_other)
     throw boundary_error("is open: its last point is " + std::to_string(len.back()) +
-                         " from its first, more than 5 times its longest segment (" + std::to_string(longest_other) +
-                         "); repeat the first point at the end to close it");
+                         " from its first, more than 5 times its longest segment (" +
+                         std::to_string(longest_other) + "); repeat the first point at the end to close it");
   check_simple(closed, len);
 
   PatchBoundary b;
   b.polyline = closed;
-  if (corners) {
+  if (!corners.empty()) {
+    if (corners.size() != 4)
+      throw boundary_error("needs 4 corners, " + std::to_string(corners.size()) + " given");
     std::array<std::size_t, 4> k{};
     for (std::size_t c = 0; c < 4; ++c) {
-      if ((*corners)[c] >= given.size())
+      if (corners[c] >= given.size())
         throw boundary_error("has " + std::to_string(given.size()) + " points: corner index " +
-                             std::to_string((*corners)[c]) + " is out of range");
-      k[c] = index_of[(*corners)[c]];
+                             std::to_string(corners[c]) + " is out of range");
+      k[c] = index_of[corners[c]];
     }
     const std::size_t n = closed.size();
     for (std::size_t c = 1; c < 4; ++c) {
@@ -183,7 +201,8 @@ PatchBoundary patch_boundary(const std::vector<Vec3>& given, const std::optional
   const auto& k = b.corners;
   const auto bottom = section(closed, k[0], k[1]), right = section(closed, k[1], k[2]),
              top = section(closed, k[2], k[3]), left = section(closed, k[3], k[0]);
-  b.sides = {side_curve(bottom, false), side_curve(right, false), side_curve(top, true), side_curve(left, true)};
+  b.sides = {side_curve(bottom, false), side_curve(right, false), side_curve(top, true),
+             side_curve(left, true)};
   b.lengths = {polyline_length(bottom), polyline_length(right), polyline_length(top), polyline_length(left)};
   return b;
 }

@@ -6,13 +6,12 @@
 #include <lsproj/bspline.hpp>
 
 #include <array>
-#include <optional>
 #include <vector>
 
 namespace lsproj {
 
 struct PatchBoundary {
-  std::vector<Vec3> polyline;         // as given, without a repeated closing point
+  std::vector<Vec3> polyline;          // as given, without a repeated closing point
   std::array<std::size_t, 4> corners;  // indices into polyline, in its order
   // Bottom (v = 0, corner 0 to 1), right (u = 1, corner 1 to 2), top (v = 1, corner 3 to 2) and left
   // (u = 0, corner 0 to 3), each parameterized by arc length over its domain.
@@ -21,12 +20,13 @@ struct PatchBoundary {
 };
 
 // Throws std::invalid_argument saying what is wrong: fewer than 4 points, open, self-intersecting,
-// corners out of range, repeated or out of the polyline's order.
-PatchBoundary patch_boundary(const std::vector<Vec3>& polyline,
-                             const std::optional<std::array<std::size_t, 4>>& corners);
+// not 4 corners, corners out of range, repeated or out of the polyline's order. `corners` empty:
+// sharpest_corners.
+PatchBoundary patch_boundary(const std::vector<Vec3>& polyline, const std::vector<std::size_t>& corners);
 
 // The four vertices of sharpest turn (each turn measured over a fiftieth of the perimeter), at
-// least a tenth of the perimeter apart, in the polyline's order.
+// least a tenth of the perimeter apart, in the polyline's order; throws where fewer than 4 turn by
+// 30 degrees or more (a smooth outline has no corners to choose).
 std::array<std::size_t, 4> sharpest_corners(const std::vector<Vec3>& closed_polyline);
 
 // The Coons patch at (u, v) in [0, 1]^2: the sides blended by the cubic Hermite functions.

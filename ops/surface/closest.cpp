@@ -57,8 +57,8 @@ SurfaceFoot closest_point(const BSplineSurface& s, const Vec3& x, double u, doub
   const double lean_u = j.su.dot(r) / std::max(j.su.norm() * r.norm(), 1e-300);
   const double lean_v = j.sv.dot(r) / std::max(j.sv.norm() * r.norm(), 1e-300);
   constexpr double kLean = 1e-6;
-  f.inside = !((u <= 0.0 && lean_u < -kLean) || (u >= 1.0 && lean_u > kLean) || (v <= 0.0 && lean_v < -kLean) ||
-               (v >= 1.0 && lean_v > kLean));
+  f.inside = !((u <= 0.0 && lean_u < -kLean) || (u >= 1.0 && lean_u > kLean) ||
+               (v <= 0.0 && lean_v < -kLean) || (v >= 1.0 && lean_v > kLean));
   return f;
 }
 
@@ -89,7 +89,9 @@ SurfaceSeeds::SurfaceSeeds(const BSplineSurface& s, std::size_t nu, std::size_t 
   tree_ = new Tree(CloudView{x_, y_, z_});
 }
 
-SurfaceSeeds::~SurfaceSeeds() { delete tree_; }
+SurfaceSeeds::~SurfaceSeeds() {
+  delete tree_;
+}
 
 void SurfaceSeeds::nearest(const Vec3& x, double& u, double& v, double& distance) const {
   std::size_t index = 0;

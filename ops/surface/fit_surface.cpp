@@ -60,18 +60,19 @@ void check_near_cloud(const PatchBoundary& b, const CloudView& cloud, const Engi
     const double d = (projected[i] - samples[i]).norm();
     if (!(d <= 5 * params.h))
       throw std::invalid_argument("the boundary lies " + std::to_string(d) + " from the cloud near (" +
-                                  std::to_string(samples[i].x()) + ", " + std::to_string(samples[i].y()) + ", " +
-                                  std::to_string(samples[i].z()) + "), more than 5 h = " +
-                                  std::to_string(5 * params.h));
+                                  std::to_string(samples[i].x()) + ", " + std::to_string(samples[i].y()) +
+                                  ", " + std::to_string(samples[i].z()) +
+                                  "), more than 5 h = " + std::to_string(5 * params.h));
   }
 }
 
 // The DBS rounds: each grid point moves along the DBS normal by the normal part of its LSP
 // displacement (the tangential part, the working set's mean drifting along the cloud and inwards
 // at its edges, would pull the patch's sides in), and a new DBS is fitted to the moved grid.
-BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& cloud, const EngineParams& params,
-                                    const SurfaceOptions& o, const RunOptions& run, const SpatialIndex* index,
-                                    double ratio, SurfaceFitReport& report) {
+BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& cloud,
+                                    const EngineParams& params, const SurfaceOptions& o,
+                                    const RunOptions& run, const SpatialIndex* index, double ratio,
+                                    SurfaceFitReport& report) {
   const auto [su, sv] = spans_for(kBaseSpans, ratio);
   BSplineSurface dbs = clamped_surface(3, 3, su + 3, sv + 3);
   SurfaceSamples grid = parameter_grid(3 * su + 1, 3 * sv + 1);
@@ -89,9 +90,16 @@ BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& clo
       grid.x[k] = n.norm() > 0 ? Vec3(at[k] + d.dot(n) / n.squaredNorm() * n) : projected[k];
     }
     fit_controls(dbs, grid, kBaseSmoothing, run);
+    // Settled once no grid point moves further across the DBS: the fairing also lets the grid slide
+    // slowly along it, which changes the parameterization, not the surface.
     const std::vector<Vec3> next = evaluate(dbs, grid);
     double moved = 0;
-    for (std::size_t k = 0; k < grid.size(); ++k) moved = std::max(moved, (next[k] - at[k]).norm());
+    for (std::size_t k = 0; k < grid.size(); ++k) {
+      const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
+      const Vec3 n = j.su.cross(j.sv);
+      const Vec3 d = next[k] - at[k];
+      moved = std::max(moved, n.norm() > 0 ? std::abs(d.dot(n)) / n.norm() : d.norm());
+    }
     at = next;
     report.base_moves.push_back(moved);
     report.iterations = round + 1;
@@ -160,8 +168,9 @@ double correct_parameters(const BSplineSurface& s, SurfaceSamples& data, std::ve
 
 // The net by generalized cross-validation: GCV = N RSS / (N - m)^2 over growing nets, each fitted on
 // the DBS parameters and corrected once; stops after two nets that do not improve on the best.
-std::pair<std::size_t, std::size_t> choose_net(const SurfaceSamples& data, const SurfaceOptions& o, double ratio,
-                                               const RunOptions& run, SurfaceFitReport& report) {
+std::pair<std::size_t, std::size_t> choose_net(const SurfaceSamples& data, const SurfaceOptions& o,
+                                               double ratio, const RunOptions& run,
+                                               SurfaceFitReport& report) {
   const auto p = static_cast<std::size_t>(o.degree);
   const double n = static_cast<double>(data.size());
   std::pair<std::size_t, std::size_t> best{0, 0};
@@ -200,7 +209,8 @@ void check_surface_options(const SurfaceOptions& o) {
     throw std::invalid_argument("give both control counts (U,V) or neither");
   if (o.control_u && (o.control_u <= p || o.control_v <= p || o.control_u > 4096 || o.control_v > 4096))
     throw std::invalid_argument("the control counts must be in [degree + 1, 4096]");
-  if (!(o.smoothing >= 0) || !std::isfinite(o.smoothing)) throw std::invalid_argument("the smoothing must be >= 0");
+  if (!(o.smoothing >= 0) || !std::isfinite(o.smoothing))
+    throw std::invalid_argument("the smoothing must be >= 0");
   if (!(o.max_distance >= 0) || !std::isfinite(o.max_distance))
     throw std::invalid_argument("the maximum distance must be >= 0");
   if (o.corrections < 0 || o.corrections > 100) throw std::invalid_argument("the corrections must be 0..100");
@@ -210,8 +220,9 @@ void check_surface_options(const SurfaceOptions& o) {
     throw std::invalid_argument("the base tolerance must be >= 0");
 }
 
-SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& boundary, const EngineParams& params,
-                             const SurfaceOptions& o, const RunOptions& run, const SpatialIndex* index) {
+SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& boundary,
+                             const EngineParams& params, const SurfaceOptions& o, const RunOptions& run,
+                             const SpatialIndex* index) {
   check_surface_options(o);
   const PatchBoundary b = patch_boundary(boundary, o.corners);
   check_near_cloud(b, cloud, params, run, index);
@@ -224,11 +235,12 @@ SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& bo
   const auto p = static_cast<std::size_t>(o.degree);
   const std::size_t fewest = std::max<std::size_t>(16, kPointsPerControl * (p + 2) * (p + 2));
   if (data.size() < fewest)
-    throw std::invalid_argument("only " + std::to_string(data.size()) +
-                                " cloud points lie inside the boundary within " + std::to_string(max_distance) +
-                                " of the base surface: too few to fit a surface (at least " +
-                                std::to_string(fewest) + ")");
-  const auto net = o.control_u ? std::pair{o.control_u, o.control_v} : choose_net(data, o, ratio, run, r.report);
+    throw std::invalid_argument(
+        "only " + std::to_string(data.size()) + " cloud points lie inside the boundary within " +
+        std::to_string(max_distance) + " of the base surface: too few to fit a surface (at least " +
+        std::to_string(fewest) + ")");
+  const auto net =
+      o.control_u ? std::pair{o.control_u, o.control_v} : choose_net(data, o, ratio, run, r.report);
   r.surface = clamped_surface(o.degree, o.degree, net.first, net.second);
   fit_controls(r.surface, data, o.smoothing, run);
   std::vector<double> distance;

@@ -10,8 +10,8 @@
 
 namespace lsproj {
 
-SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& boundary, const EngineParams& params,
-                             const SurfaceOptions& options, const RunOptions& run,
+SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& boundary,
+                             const EngineParams& params, const SurfaceOptions& options, const RunOptions& run,
                              const SpatialIndex* index = nullptr);
 
 // What fit_surface_on checks of the options; throws std::invalid_argument naming the option.

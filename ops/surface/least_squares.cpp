@@ -41,8 +41,12 @@ namespace {
 // (i + di, j + dj), |di| <= p, |dj| <= q, at column (di + p) * (2q + 1) + dj + q.
 struct BandSystem {
   BandSystem(const BSplineSurface& s)
-      : p(s.degree_u), q(s.degree_v), nu(s.count_u), nv(s.count_v),
-        width(static_cast<std::size_t>((2 * p + 1) * (2 * q + 1))), band(nu * nv * width, 0.0),
+      : p(s.degree_u),
+        q(s.degree_v),
+        nu(s.count_u),
+        nv(s.count_v),
+        width(static_cast<std::size_t>((2 * p + 1) * (2 * q + 1))),
+        band(nu * nv * width, 0.0),
         rhs(nu * nv, Vec3::Zero()) {}
   double& at(std::size_t i, std::size_t j, std::ptrdiff_t di, std::ptrdiff_t dj) {
     return band[(i * nv + j) * width + static_cast<std::size_t>((di + p) * (2 * q + 1) + dj + q)];
@@ -135,7 +139,8 @@ void add_fairing(BandSystem& sys, const BSplineSurface& s, double weight) {
                 for (std::size_t d = 0; d <= q; ++d) {
                   const double uu2 = du[2][c] * dv[0][d] * hu * hu, uv2 = du[1][c] * dv[1][d] * hu * hv,
                                vv2 = du[0][c] * dv[2][d] * hv * hv;
-                  sys.at(su - p + a, sv - q + b, static_cast<std::ptrdiff_t>(c) - static_cast<std::ptrdiff_t>(a),
+                  sys.at(su - p + a, sv - q + b,
+                         static_cast<std::ptrdiff_t>(c) - static_cast<std::ptrdiff_t>(a),
                          static_cast<std::ptrdiff_t>(d) - static_cast<std::ptrdiff_t>(b)) +=
                       w * (uu * uu2 + 2 * uv * uv2 + vv * vv2);
                 }
@@ -179,7 +184,8 @@ void fit_controls(BSplineSurface& s, const SurfaceSamples& samples, double lambd
   for (std::size_t r = 0; r < m; ++r) s.control[r] = c.row(static_cast<Eigen::Index>(r)).transpose();
   for (const Vec3& c3 : s.control)
     if (!c3.allFinite())
-      throw std::invalid_argument("the surface fit gave non-finite control points: too few points for the net");
+      throw std::invalid_argument(
+          "the surface fit gave non-finite control points: too few points for the net");
 }
 
 }  // namespace lsproj

@@ -22,7 +22,8 @@ BSplineSurface wavy_surface() {
   BSplineSurface s = clamped_surface(3, 2, 6, 5);
   for (std::size_t i = 0; i < s.count_u; ++i)
     for (std::size_t j = 0; j < s.count_v; ++j)
-      s.pole(i, j) = Vec3(static_cast<double>(i), static_cast<double>(j), std::sin(1.3 * i) * std::cos(0.7 * j));
+      s.pole(i, j) =
+          Vec3(static_cast<double>(i), static_cast<double>(j), std::sin(1.3 * i) * std::cos(0.7 * j));
   return s;
 }
 
@@ -75,7 +76,8 @@ TEST_CASE("surface: least squares recovers a surface of its own space; the close
   }
   BSplineSurface fit = clamped_surface(3, 2, 6, 5);
   fit_controls(fit, x, 0.0, {});
-  for (std::size_t i = 0; i < fit.control.size(); ++i) CHECK((fit.control[i] - truth.control[i]).norm() < 1e-8);
+  for (std::size_t i = 0; i < fit.control.size(); ++i)
+    CHECK((fit.control[i] - truth.control[i]).norm() < 1e-8);
   const SurfaceJet j = surface_jet(truth, 0.4, 0.6, 1);
   const Vec3 n = j.su.cross(j.sv).normalized();
   const SurfaceFoot f = closest_point(truth, j.s + 0.05 * n, 0.3, 0.7);
@@ -94,19 +96,32 @@ TEST_CASE("surface: sharpest corners of a sampled rectangle; bad boundaries are 
   CHECK(k == std::array<std::size_t, 4>{0, 20, 40, 60});
   std::vector<Vec3> open = outline;
   open.resize(70);  // the last side stops short: a gap of 10 segments
-  CHECK(error_of([&] { patch_boundary(open, std::nullopt); }).find("open") != std::string::npos);
-  std::vector<Vec3> crossed = {Vec3(0, 0, 0), Vec3(1, 1, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
-  CHECK(error_of([&] { patch_boundary(crossed, std::nullopt); }).find("intersects itself") != std::string::npos);
-  CHECK(error_of([&] { patch_boundary({Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0)}, std::nullopt); })
-            .find("at least 4") != std::string::npos);
-  CHECK(error_of([&] { patch_boundary(outline, std::array<std::size_t, 4>{0, 20, 40, 80}); }).find("out of range") !=
+  CHECK(error_of([&] { patch_boundary(open, std::vector<std::size_t>{}); }).find("open") !=
         std::string::npos);
-  CHECK(error_of([&] { patch_boundary(outline, std::array<std::size_t, 4>{0, 40, 20, 60}); }).find("order") !=
+  std::vector<Vec3> crossed = {Vec3(0, 0, 0), Vec3(1, 1, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
+  CHECK(error_of([&] { patch_boundary(crossed, std::vector<std::size_t>{}); }).find("intersects itself") !=
+        std::string::npos);
+  CHECK(error_of([&] {
+          patch_boundary({Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0)}, std::vector<std::size_t>{});
+        }).find("at least 4") != std::string::npos);
+  CHECK(error_of([&] {
+          patch_boundary(outline, std::vector<std::size_t>{0, 20, 40, 80});
+        }).find("out of range") != std::string::npos);
+  CHECK(error_of([&] {
+          patch_boundary(outline, std::vector<std::size_t>{0, 40, 20, 60});
+        }).find("order") != std::string::npos);
+  CHECK(error_of([&] {
+          patch_boundary(outline, std::vector<std::size_t>{0, 20, 40});
+        }).find("needs 4 corners") != std::string::npos);
+  // A circle has no corners to choose.
+  std::vector<Vec3> circle;
+  for (int i = 0; i < 100; ++i) circle.emplace_back(std::cos(i * 0.0628318), std::sin(i * 0.0628318), 0);
+  CHECK(error_of([&] { patch_boundary(circle, std::vector<std::size_t>{}); }).find("a patch needs 4") !=
         std::string::npos);
   // Closing the polyline with its first point again changes nothing.
   std::vector<Vec3> closed = outline;
   closed.push_back(outline.front());
-  CHECK(patch_boundary(closed, std::nullopt).corners == k);
+  CHECK(patch_boundary(closed, std::vector<std::size_t>{}).corners == k);
 }
 
 TEST_CASE("surface: a noisy folded cylinder is recovered within a third of the noise, no fold-over") {
@@ -117,6 +132,9 @@ TEST_CASE("surface: a noisy folded cylinder is recovered within a third of the n
   const SurfaceResult r = fit_surface(noisy, patch_outline(shape, 40));
   MESSAGE("rms ", r.report.rms / sigma, " sigma, ", r.surface.count_u, " x ", r.surface.count_v, ", used ",
           r.report.points_used, ", dbs rounds ", r.report.iterations);
+  for (double m : r.report.base_moves) MESSAGE("move ", m);
+  for (auto t : r.report.trials)
+    MESSAGE("trial ", t.control_u, "x", t.control_v, " rms ", t.rms, " gcv ", t.gcv);
   CHECK(r.report.fold_overs == 0);
   CHECK(r.surface.check().empty());
   CHECK(r.report.rms > 0.8 * sigma);
@@ -146,7 +164,8 @@ TEST_CASE("surface: a boundary far from the cloud and a region with too few poin
   for (auto& p : far) p.z() += 5;
   CHECK(error_of([&] { fit_surface(cloud, far); }).find("from the cloud") != std::string::npos);
   // A tiny square on the cloud holds a handful of points.
-  const std::vector<Vec3> tiny = {Vec3(0.5, 0.5, 0), Vec3(0.505, 0.5, 0), Vec3(0.505, 0.505, 0), Vec3(0.5, 0.505, 0)};
+  const std::vector<Vec3> tiny = {Vec3(0.5, 0.5, 0), Vec3(0.505, 0.5, 0), Vec3(0.505, 0.505, 0),
+                                  Vec3(0.5, 0.505, 0)};
   Cloud flat = noisy_patch(PatchShape::wave, 20000, 0.0, 0.0, 3);
   for (auto& z : flat.z) z = 0;
   CHECK(error_of([&] { fit_surface(flat, tiny); }).find("too few") != std::string::npos);
