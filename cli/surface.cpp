@@ -48,13 +48,14 @@ int run_surface(const SurfaceArgs& a) {
   const auto r = report_of(surface_file(a.cloud, a.boundary, a.output, c.params, o, c.job));
   if (!c.quiet) {
     const auto& s = r["surface"];
-    std::fprintf(stderr,
-                 "surface: %zu x %zu control points on %zu points (%zu outside, %zu far), rms %.4g, max %.4g, "
-                 "%d base rounds, %zu fold-overs\n",
-                 s["control_u"].get<std::size_t>(), s["control_v"].get<std::size_t>(),
-                 s["points_used"].get<std::size_t>(), s["points_outside"].get<std::size_t>(),
-                 s["points_far"].get<std::size_t>(), s["rms"].get<double>(), s["max"].get<double>(),
-                 s["iterations"].get<int>(), s["fold_overs"].get<std::size_t>());
+    std::fprintf(
+        stderr,
+        "surface: %zu x %zu control points on %zu points (%zu outside, %zu far), rms %.4g, max %.4g, "
+        "%d base rounds, %zu fold-overs\n",
+        s["control_u"].get<std::size_t>(), s["control_v"].get<std::size_t>(),
+        s["points_used"].get<std::size_t>(), s["points_outside"].get<std::size_t>(),
+        s["points_far"].get<std::size_t>(), s["rms"].get<double>(), s["max"].get<double>(),
+        s["iterations"].get<int>(), s["fold_overs"].get<std::size_t>());
   }
   return 0;
 }
@@ -65,11 +66,13 @@ Command add_surface(CLI::App& app) {
   auto a = std::make_shared<SurfaceArgs>();
   SurfaceFileOptions& o = a->options;
   Command c;
-  c.app = app.add_subcommand("surface", "Fit a B-spline surface to the region of a cloud inside a boundary (CAD)");
+  c.app = app.add_subcommand("surface",
+                             "Fit a B-spline surface to the region of a cloud inside a boundary (CAD)");
   c.app->add_option("--cloud", a->cloud, "the scan")->type_name("CLOUD")->required();
   c.app
-      ->add_option("--boundary", a->boundary,
-                   "a closed polyline on or near the cloud, topologically a rectangle (any point format, in order)")
+      ->add_option(
+          "--boundary", a->boundary,
+          "a closed polyline on or near the cloud, topologically a rectangle (any point format, in order)")
       ->type_name("OUTLINE")
       ->required();
   c.app
@@ -81,11 +84,16 @@ Command add_surface(CLI::App& app) {
                    "the surface (degree_u, degree_v, knots_u, knots_v, control_points) and its fit report")
       ->type_name("PATCH.json")
       ->required();
-  c.app->add_option("--step", o.step, "the surface as STEP AP214 (B_SPLINE_SURFACE_WITH_KNOTS)")->type_name("PATCH.step");
+  c.app->add_option("--step", o.step, "the surface as STEP AP214 (B_SPLINE_SURFACE_WITH_KNOTS)")
+      ->type_name("PATCH.step");
   c.app->add_option("--iges", o.iges, "the surface as IGES entity 128")->type_name("PATCH.igs");
-  c.app->add_option("--mesh", o.mesh, "a triangulated evaluation of the surface, for viewing")->type_name("MESH.ply");
-  c.app->add_option("--points", o.points, "each cloud point used, with its u, v and distance")->type_name("POINTS.ply");
-  c.app->add_option("--degree", o.surface.degree, "degree in u and v (default 3)")->type_name("P")->check(kPositive);
+  c.app->add_option("--mesh", o.mesh, "a triangulated evaluation of the surface, for viewing")
+      ->type_name("MESH.ply");
+  c.app->add_option("--points", o.points, "each cloud point used, with its u, v and distance")
+      ->type_name("POINTS.ply");
+  c.app->add_option("--degree", o.surface.degree, "degree in u and v (default 3)")
+      ->type_name("P")
+      ->check(kPositive);
   c.app
       ->add_option("--control", a->control,
                    "control points per direction (default: chosen by generalized cross-validation)")
@@ -101,7 +109,8 @@ Command add_surface(CLI::App& app) {
       ->type_name("D")
       ->check(kFinite);
   c.app
-      ->add_option("--corrections", o.surface.corrections, "parameter corrections of the final fit (default 3)")
+      ->add_option("--corrections", o.surface.corrections,
+                   "parameter corrections of the final fit (default 3)")
       ->type_name("N")
       ->check(kCount);
   c.app

@@ -94,6 +94,17 @@ void basis_derivatives(int p, std::span<const double> U, std::size_t span, doubl
   }
   for (auto& row : ders) row.fill(0.0);
   for (int j = 0; j <= p; ++j) ders[0][static_cast<std::size_t>(j)] = ndu[j][p];
+  if (order == 1 && p >= 1) {
+    // The first derivative directly from the degree p - 1 functions (the general loop below, unrolled for k =
+    // 1).
+    for (int r = 0; r <= p; ++r) {
+      double d = 0.0;
+      if (r >= 1) d += ndu[r - 1][p - 1] / ndu[p][r - 1];
+      if (r <= p - 1) d -= ndu[r][p - 1] / ndu[p][r];
+      ders[1][static_cast<std::size_t>(r)] = p * d;
+    }
+    return;
+  }
   const int nd = std::min(order, p);
   double a[2][kMaxSurfaceDegree + 1];
   for (int r = 0; r <= p; ++r) {

@@ -3,7 +3,6 @@
 
 #include <lsproj/errors.hpp>
 
-
 namespace lsproj::io {
 
 namespace {
@@ -14,9 +13,17 @@ namespace {
 }
 }  // namespace
 
-bool cad_available() { return false; }
-std::string step_text(const BSplineSurface&, const std::string&) { unavailable(); }
-std::string iges_text(const BSplineSurface&, const std::string&) { unavailable(); }
-BSplineSurface read_cad_surface(const std::string&) { unavailable(); }
+bool cad_available() {
+  return false;
+}
+std::string step_text(const BSplineSurface&, const std::string&) {
+  unavailable();
+}
+std::string iges_text(const BSplineSurface&, const std::string&) {
+  unavailable();
+}
+BSplineSurface read_cad_surface(const std::string&) {
+  unavailable();
+}
 
 }  // namespace lsproj::io

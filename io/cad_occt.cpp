@@ -34,13 +34,13 @@
 #include <unistd.h>
 
 #include <atomic>
-#include <functional>
-#include <optional>
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 namespace lsproj::io {
@@ -114,7 +114,9 @@ std::string format_time(const std::tm& tm, const char* format) {
   return text;
 }
 
-Handle(TCollection_HAsciiString) ascii(const std::string& s) { return new TCollection_HAsciiString(s.c_str()); }
+Handle(TCollection_HAsciiString) ascii(const std::string& s) {
+  return new TCollection_HAsciiString(s.c_str());
+}
 
 // The translator writes to a path only: a private temporary file, read back and removed.
 std::string write_through_file(const std::function<bool(const std::string&)>& write, const char* suffix) {
@@ -155,7 +157,9 @@ BSplineSurface from_occt(const Geom_BSplineSurface& g) {
 
 }  // namespace
 
-bool cad_available() { return true; }
+bool cad_available() {
+  return true;
+}
 
 std::string step_text(const BSplineSurface& s, const std::string& name) {
   quiet_translators();
@@ -168,14 +172,15 @@ std::string step_text(const BSplineSurface& s, const std::string& name) {
   header.SetName(ascii(name));
   header.SetOriginatingSystem(ascii(std::string("lsproj ") + LSPROJ_VERSION_STRING));
   if (const auto tm = source_date()) header.SetTimeStamp(ascii(format_time(*tm, "%Y-%m-%dT%H:%M:%S")));
-  return write_through_file([&](const std::string& path) { return writer.Write(path.c_str()) == IFSelect_RetDone; },
-                            ".step");
+  return write_through_file(
+      [&](const std::string& path) { return writer.Write(path.c_str()) == IFSelect_RetDone; }, ".step");
 }
 
 std::string iges_text(const BSplineSurface& s, const std::string& name) {
   quiet_translators();
   IGESControl_Writer writer("MM", 0);
-  if (!writer.AddGeom(to_occt(s))) throw OutputError(name, "OpenCASCADE could not make IGES entity 128 of the surface");
+  if (!writer.AddGeom(to_occt(s)))
+    throw OutputError(name, "OpenCASCADE could not make IGES entity 128 of the surface");
   writer.ComputeModel();
   IGESData_GlobalSection global = writer.Model()->GlobalSection();
   global.SetFileName(ascii(name));
@@ -197,17 +202,20 @@ BSplineSurface read_cad_surface(const std::string& path) {
   TopoDS_Shape shape;
   if (ext == ".igs" || ext == ".iges" || ext == ".IGS" || ext == ".IGES") {
     IGESControl_Reader reader;
-    if (reader.ReadFile(path.c_str()) != IFSelect_RetDone) throw InputError(path, "", "not a readable IGES file");
+    if (reader.ReadFile(path.c_str()) != IFSelect_RetDone)
+      throw InputError(path, "", "not a readable IGES file");
     reader.TransferRoots();
     shape = reader.OneShape();
   } else {
     STEPControl_Reader reader;
-    if (reader.ReadFile(path.c_str()) != IFSelect_RetDone) throw InputError(path, "", "not a readable STEP file");
+    if (reader.ReadFile(path.c_str()) != IFSelect_RetDone)
+      throw InputError(path, "", "not a readable STEP file");
     reader.TransferRoots();
     shape = reader.OneShape();
   }
   for (TopExp_Explorer e(shape, TopAbs_FACE); e.More(); e.Next()) {
-    const Handle(Geom_BSplineSurface) g = Handle(Geom_BSplineSurface)::DownCast(BRep_Tool::Surface(TopoDS::Face(e.Current())));
+    const Handle(Geom_BSplineSurface) g =
+        Handle(Geom_BSplineSurface)::DownCast(BRep_Tool::Surface(TopoDS::Face(e.Current())));
     if (!g.IsNull()) return from_occt(*g);
   }
   throw InputError(path, "", "no B-spline surface in the file");

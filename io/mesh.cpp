@@ -13,11 +13,13 @@ void append(std::string& out, T value) {
 }
 }  // namespace
 
-std::string mesh_ply(const std::vector<Vec3>& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles) {
+std::string mesh_ply(const std::vector<Vec3>& vertices,
+                     const std::vector<std::array<std::uint32_t, 3>>& triangles) {
   std::string out = "ply\nformat binary_little_endian 1.0\ncomment lsproj surface\nelement vertex " +
                     std::to_string(vertices.size()) +
                     "\nproperty double x\nproperty double y\nproperty double z\nelement face " +
-                    std::to_string(triangles.size()) + "\nproperty list uchar uint vertex_indices\nend_header\n";
+                    std::to_string(triangles.size()) +
+                    "\nproperty list uchar uint vertex_indices\nend_header\n";
   out.reserve(out.size() + vertices.size() * 24 + triangles.size() * 13);
   for (const Vec3& v : vertices) {
     append(out, v.x());

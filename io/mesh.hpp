@@ -11,6 +11,7 @@
 
 namespace lsproj::io {
 
-std::string mesh_ply(const std::vector<Vec3>& vertices, const std::vector<std::array<std::uint32_t, 3>>& triangles);
+std::string mesh_ply(const std::vector<Vec3>& vertices,
+                     const std::vector<std::array<std::uint32_t, 3>>& triangles);
 
 }  // namespace lsproj::io

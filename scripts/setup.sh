@@ -5,9 +5,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev libcli11-dev help2man
-  python3-dev pybind11-dev python3-numpy python3-pytest)
+  python3-dev pybind11-dev python3-numpy python3-pytest
+  libocct-data-exchange-dev libocct-modeling-algorithms-dev)
 scripts/install-packages.sh "${packages[@]}"
 
 build_dir=${LSPROJ_BUILD_DIR:-build}
-cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release ${LSPROJ_CMAKE_ARGS:-}
+# STEP and IGES are required here (LSPROJ_REQUIRE_CAD): a build without them is a CMake option away.
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DLSPROJ_REQUIRE_CAD=ON ${LSPROJ_CMAKE_ARGS:-}
 cmake --build "$build_dir" -j"$(nproc)"

@@ -14,6 +14,8 @@
 #include <cstddef>
 #include <memory>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 namespace lsproj {
@@ -159,6 +161,9 @@ struct SurfaceFitReport {
     double rms, gcv;
   };
   std::vector<Trial> trials;
+  // Seconds of each phase: "base" (the DBS rounds), "parameterize", "select" (the cross-validation),
+  // "fit" (the final fit and its corrections).
+  std::vector<std::pair<std::string, double>> seconds;
 };
 
 struct SurfaceResult {

@@ -28,9 +28,11 @@ std::vector<Vec3> read_boundary(const std::string& path, const JobContext& job) 
 
 json report_json(const SurfaceResult& r) {
   const SurfaceFitReport& f = r.report;
-  json trials = json::array();
+  json trials = json::array(), seconds = json::object();
+  for (const auto& [phase, s] : f.seconds) seconds[phase] = s;
   for (const auto& t : f.trials)
-    trials.push_back({{"control_u", t.control_u}, {"control_v", t.control_v}, {"rms", t.rms}, {"gcv", t.gcv}});
+    trials.push_back(
+        {{"control_u", t.control_u}, {"control_v", t.control_v}, {"rms", t.rms}, {"gcv", t.gcv}});
   return {{"rms", f.rms},
           {"max", f.max},
           {"points_used", f.points_used},
@@ -44,7 +46,8 @@ json report_json(const SurfaceResult& r) {
           {"control_u", r.surface.count_u},
           {"control_v", r.surface.count_v},
           {"corners", r.corners},
-          {"trials", trials}};
+          {"trials", trials},
+          {"seconds", seconds}};
 }
 
 std::string mesh_of(const BSplineSurface& s, std::size_t resolution) {
@@ -55,7 +58,8 @@ std::string mesh_of(const BSplineSurface& s, std::size_t resolution) {
   std::vector<std::array<std::uint32_t, 3>> triangles;
   for (std::size_t i = 0; i <= n; ++i)
     for (std::size_t j = 0; j <= n; ++j)
-      vertices.push_back(s.at(static_cast<double>(i) / static_cast<double>(n), static_cast<double>(j) / static_cast<double>(n)));
+      vertices.push_back(s.at(static_cast<double>(i) / static_cast<double>(n),
+                              static_cast<double>(j) / static_cast<double>(n)));
   const auto at = [&](std::size_t i, std::size_t j) { return static_cast<std::uint32_t>(i * (n + 1) + j); };
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = 0; j < n; ++j) {
@@ -83,7 +87,8 @@ Cloud used_points(const CloudView& cloud, const SurfaceResult& r) {
 }
 
 void check_outputs(const SurfaceFileOptions& o) {
-  if ((!o.step.empty() || !o.iges.empty()) && !io::cad_available()) io::step_text({}, "");  // throws, saying how
+  if ((!o.step.empty() || !o.iges.empty()) && !io::cad_available())
+    io::step_text({}, "");  // throws, saying how
   if (o.mesh_resolution > 4096) throw UsageError("--mesh-resolution expects at most 4096");
   if (!o.points.empty() && io::format_of(o.points) != io::Format::ply)
     throw UsageError("--points writes PLY (a .ply path): it carries u, v and distance per point");
@@ -96,8 +101,9 @@ void check_outputs(const SurfaceFileOptions& o) {
 
 }  // namespace
 
-JobReport surface_file(const std::string& cloud_path, const std::string& boundary_path, const std::string& output,
-                       const Params& params, const SurfaceFileOptions& o, const JobOptions& options) {
+JobReport surface_file(const std::string& cloud_path, const std::string& boundary_path,
+                       const std::string& output, const Params& params, const SurfaceFileOptions& o,
+                       const JobOptions& options) {
   require_valid(params);
   check_outputs(o);
   const JobContext job(options);
@@ -119,7 +125,8 @@ JobReport surface_file(const std::string& cloud_path, const std::string& boundar
   const Prepared prep = prepare(cloud.cloud, params, job, timer);
   SurfaceResult r = timer.time("fit", [&] {
     try {
-      return fit_surface_on(cloud.cloud.view(), boundary, prep.params, o.surface, job.run(), prep.index_or_null());
+      return fit_surface_on(cloud.cloud.view(), boundary, prep.params, o.surface, job.run(),
+                            prep.index_or_null());
     } catch (const std::invalid_argument& e) {
       throw InputError(boundary_path, "", e.what());
     }
@@ -133,14 +140,16 @@ JobReport surface_file(const std::string& cloud_path, const std::string& boundar
     if (step_out) step_out->write(io::step_text(surface, name(o.step)));
     if (iges_out) iges_out->write(io::iges_text(surface, name(o.iges)));
     if (mesh_out) mesh_out->write(mesh_of(surface, o.mesh_resolution));
-    if (!o.points.empty()) io::write_cloud(o.points, used_points(cloud.cloud.view(), r), io::Layout{}, job.chunk());
+    if (!o.points.empty())
+      io::write_cloud(o.points, used_points(cloud.cloud.view(), r), io::Layout{}, job.chunk());
     for (auto& f : files) f->commit();
   });
 
   report["cloud"] = cloud_path;
   report["boundary"] = boundary_path;
   report["output"] = output;
-  for (const auto& [key, path] : {std::pair{"step", o.step}, {"iges", o.iges}, {"mesh", o.mesh}, {"points_output", o.points}})
+  for (const auto& [key, path] :
+       {std::pair{"step", o.step}, {"iges", o.iges}, {"mesh", o.mesh}, {"points_output", o.points}})
     if (!path.empty()) report[key] = path;
   report.set_prepared(job, prep.params, prep.estimated_bytes);
   report["points"] = cloud.cloud.size();

@@ -12,38 +12,52 @@
 
 namespace lsproj {
 
-SurfaceFoot closest_point(const BSplineSurface& s, const Vec3& x, double u, double v, int max_iters) {
+namespace {
+// Newton stops once a step would move (u, v) less than this: 1e-10 of the domain is far below any
+// distance that matters (a patch of 1 km, 0.1 um).
+constexpr double kParameterTolerance = 1e-10;
+}  // namespace
+
+SurfaceFoot closest_point(const BSplineSurface& s, const Vec3& x, double u, double v, bool newton,
+                          int max_iters) {
   u = std::clamp(u, 0.0, 1.0);
   v = std::clamp(v, 0.0, 1.0);
-  SurfaceJet j = surface_jet(s, u, v, 2);
+  const int order = newton ? 2 : 1;  // Gauss-Newton needs no second derivatives
+  SurfaceJet j = surface_jet(s, u, v, order);
+  double r2 = (j.s - x).squaredNorm();
   for (int it = 0; it < max_iters; ++it) {
     const Vec3 r = j.s - x;
     const Eigen::Vector2d g(j.su.dot(r), j.sv.dot(r));
     Eigen::Matrix2d gn;  // Gauss-Newton part, positive semi-definite
     gn << j.su.dot(j.su), j.su.dot(j.sv), j.su.dot(j.sv), j.sv.dot(j.sv);
     Eigen::Matrix2d h = gn;
-    h(0, 0) += j.suu.dot(r);
-    h(0, 1) += j.suv.dot(r);
-    h(1, 0) += j.suv.dot(r);
-    h(1, 1) += j.svv.dot(r);
+    if (newton) {
+      h(0, 0) += j.suu.dot(r);
+      h(0, 1) += j.suv.dot(r);
+      h(1, 0) += j.suv.dot(r);
+      h(1, 1) += j.svv.dot(r);
+    }
     Eigen::LLT<Eigen::Matrix2d> llt(h);
     if (llt.info() != Eigen::Success) llt.compute(gn + 1e-12 * gn.trace() * Eigen::Matrix2d::Identity());
     if (llt.info() != Eigen::Success) break;
     const Eigen::Vector2d step = -llt.solve(g);
-    const double nu = std::clamp(u + step(0), 0.0, 1.0), nv = std::clamp(v + step(1), 0.0, 1.0);
-    // Halve a step that does not bring the surface nearer (far from the surface Newton overshoots).
-    SurfaceJet next = surface_jet(s, nu, nv, 2);
-    double tu = nu, tv = nv;
-    for (int half = 0; half < 8 && (next.s - x).squaredNorm() > r.squaredNorm(); ++half) {
+    if (!(step.lpNorm<Eigen::Infinity>() > kParameterTolerance)) break;  // converged (or NaN)
+    double tu = std::clamp(u + step(0), 0.0, 1.0), tv = std::clamp(v + step(1), 0.0, 1.0);
+    if (tu == u && tv == v) break;  // pressed against the domain's edge
+    // Halve a step that takes the surface farther away (far from the surface Newton overshoots).
+    SurfaceJet next = surface_jet(s, tu, tv, order);
+    double next_r2 = (next.s - x).squaredNorm();
+    for (int half = 0; half < 8 && next_r2 > r2; ++half) {
       tu = 0.5 * (tu + u);
       tv = 0.5 * (tv + v);
-      next = surface_jet(s, tu, tv, 2);
+      next = surface_jet(s, tu, tv, order);
+      next_r2 = (next.s - x).squaredNorm();
     }
-    const double moved = std::abs(tu - u) + std::abs(tv - v);
+    if (next_r2 > r2) break;  // no step helps: at the minimum to rounding
     u = tu;
     v = tv;
     j = next;
-    if (moved < 1e-12) break;
+    r2 = next_r2;
   }
   SurfaceFoot f;
   f.u = u;

@@ -16,8 +16,10 @@ struct SurfaceFoot {
 };
 
 // The closest point of `s` to x from the start (u0, v0): Newton on |s(u, v) - x|^2 / 2 (Gauss-Newton
-// where the Hessian is not positive definite), steps clipped to [0, 1]^2.
-SurfaceFoot closest_point(const BSplineSurface& s, const Vec3& x, double u0, double v0, int max_iters = 30);
+// where the Hessian is not positive definite, or everywhere when !newton: for points already near
+// their foot, where it converges as fast for half the work), steps clipped to [0, 1]^2.
+SurfaceFoot closest_point(const BSplineSurface& s, const Vec3& x, double u0, double v0, bool newton = true,
+                          int max_iters = 30);
 
 // A grid of `nu` x `nv` surface samples for seeding closest_point, with a k-d tree over them.
 class SurfaceSeeds {

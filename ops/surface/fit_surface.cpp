@@ -10,6 +10,7 @@
 #include <lsproj/errors.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -26,6 +27,8 @@ constexpr double kBaseSmoothing = 1e-2;
 // The nets the cross-validation tries (spans along the longer side); at least 20 points per control.
 constexpr std::size_t kTrialSpans[] = {4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128};
 constexpr std::size_t kPointsPerControl = 20;
+// A parameter correction is kept going while it cuts the sum of squared distances by 0.1 %.
+constexpr double kCorrectionGain = 1e-3;
 
 // Spans along u and v for `longer` spans along the longer side; ratio = v's length over u's.
 std::pair<std::size_t, std::size_t> spans_for(std::size_t longer, double ratio) {
@@ -155,7 +158,7 @@ double correct_parameters(const BSplineSurface& s, SurfaceSamples& data, std::ve
   distance.resize(data.size());
   for_each_block(data.size(), run, [&](std::size_t begin, std::size_t end) {
     for (std::size_t k = begin; k < end; ++k) {
-      const SurfaceFoot f = closest_point(s, data.x[k], data.u[k], data.v[k]);
+      const SurfaceFoot f = closest_point(s, data.x[k], data.u[k], data.v[k], false);
       data.u[k] = f.u;
       data.v[k] = f.v;
       distance[k] = f.distance;
@@ -166,31 +169,43 @@ double correct_parameters(const BSplineSurface& s, SurfaceSamples& data, std::ve
   return rss;
 }
 
+// A surface fitted on the given parameters, then the parameters corrected onto it: a trial of the
+// cross-validation, and each parameter correction.
+struct Fitted {
+  BSplineSurface surface;
+  SurfaceSamples data;  // with the corrected parameters
+  std::vector<double> distance;
+  double rss = 0;
+};
+
+Fitted fit_and_correct(BSplineSurface s, SurfaceSamples data, double smoothing, const RunOptions& run) {
+  Fitted f{std::move(s), std::move(data), {}, 0};
+  fit_controls(f.surface, f.data, smoothing, run);
+  f.rss = correct_parameters(f.surface, f.data, f.distance, run);
+  return f;
+}
+
 // The net by generalized cross-validation: GCV = N RSS / (N - m)^2 over growing nets, each fitted on
 // the DBS parameters and corrected once; stops after two nets that do not improve on the best.
-std::pair<std::size_t, std::size_t> choose_net(const SurfaceSamples& data, const SurfaceOptions& o,
-                                               double ratio, const RunOptions& run,
-                                               SurfaceFitReport& report) {
+// Returns the best trial.
+Fitted choose_net(const SurfaceSamples& data, const SurfaceOptions& o, double ratio, const RunOptions& run,
+                  SurfaceFitReport& report) {
   const auto p = static_cast<std::size_t>(o.degree);
   const double n = static_cast<double>(data.size());
-  std::pair<std::size_t, std::size_t> best{0, 0};
+  Fitted best;
   double best_gcv = std::numeric_limits<double>::infinity();
   int worse = 0;
-  std::vector<double> distance;
   for (const std::size_t spans : kTrialSpans) {
     const auto [su, sv] = spans_for(spans, ratio);
     const std::size_t cu = su + p, cv = sv + p, m = cu * cv;
-    if (m * kPointsPerControl > data.size() && best.first) break;
+    if (m * kPointsPerControl > data.size() && best_gcv < std::numeric_limits<double>::infinity()) break;
     if (run.cancelled()) throw Cancelled();
-    BSplineSurface s = clamped_surface(o.degree, o.degree, cu, cv);
-    fit_controls(s, data, o.smoothing, run);
-    SurfaceSamples corrected = data;
-    const double rss = correct_parameters(s, corrected, distance, run);
-    const double gcv = n * rss / ((n - static_cast<double>(m)) * (n - static_cast<double>(m)));
-    report.trials.push_back({cu, cv, std::sqrt(rss / n), gcv});
+    Fitted trial = fit_and_correct(clamped_surface(o.degree, o.degree, cu, cv), data, o.smoothing, run);
+    const double gcv = n * trial.rss / ((n - static_cast<double>(m)) * (n - static_cast<double>(m)));
+    report.trials.push_back({cu, cv, std::sqrt(trial.rss / n), gcv});
     if (gcv < best_gcv) {
       best_gcv = gcv;
-      best = {cu, cv};
+      best = std::move(trial);
       worse = 0;
     } else if (++worse == 2) {
       break;
@@ -229,9 +244,17 @@ SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& bo
   const double ratio = (b.lengths[1] + b.lengths[3]) / std::max(b.lengths[0] + b.lengths[2], 1e-300);
   SurfaceResult r;
   r.corners = b.corners;
+  auto clock = std::chrono::steady_clock::now();
+  const auto phase = [&](const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    r.report.seconds.emplace_back(name, std::chrono::duration<double>(now - clock).count());
+    clock = now;
+  };
   r.base = dynamic_base_surface(b, cloud, params, o, run, index, ratio, r.report);
+  phase("base");
   const double max_distance = o.max_distance > 0 ? o.max_distance : 3 * params.h;
   SurfaceSamples data = parameterize(cloud, r.base, max_distance, run, r.used, r.report);
+  phase("parameterize");
   const auto p = static_cast<std::size_t>(o.degree);
   const std::size_t fewest = std::max<std::size_t>(16, kPointsPerControl * (p + 2) * (p + 2));
   if (data.size() < fewest)
@@ -239,24 +262,31 @@ SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& bo
         "only " + std::to_string(data.size()) + " cloud points lie inside the boundary within " +
         std::to_string(max_distance) + " of the base surface: too few to fit a surface (at least " +
         std::to_string(fewest) + ")");
-  const auto net =
-      o.control_u ? std::pair{o.control_u, o.control_v} : choose_net(data, o, ratio, run, r.report);
-  r.surface = clamped_surface(o.degree, o.degree, net.first, net.second);
-  fit_controls(r.surface, data, o.smoothing, run);
-  std::vector<double> distance;
+  Fitted fit = o.control_u ? fit_and_correct(clamped_surface(o.degree, o.degree, o.control_u, o.control_v),
+                                             std::move(data), o.smoothing, run)
+                           : choose_net(data, o, ratio, run, r.report);
+  phase("select");
+  // Parameter corrections while they pay: each refit on the corrected parameters must cut the RSS
+  // by kCorrectionGain, else the better of the two is kept and the corrections stop.
   for (int c = 0; c < o.corrections; ++c) {
     if (run.cancelled()) throw Cancelled();
-    correct_parameters(r.surface, data, distance, run);
-    fit_controls(r.surface, data, o.smoothing, run);
+    Fitted next = fit_and_correct(fit.surface, fit.data, o.smoothing, run);
     r.report.corrections = c + 1;
+    const bool pays = next.rss < (1 - kCorrectionGain) * fit.rss;
+    if (next.rss < fit.rss) fit = std::move(next);
+    if (!pays) break;
   }
-  const double rss = correct_parameters(r.surface, data, r.distance, run);
+  r.surface = std::move(fit.surface);
+  r.distance = std::move(fit.distance);
+  data = std::move(fit.data);
+  const double rss = fit.rss;
   r.u = std::move(data.u);
   r.v = std::move(data.v);
   r.report.points_used = r.used.size();
   r.report.rms = std::sqrt(rss / static_cast<double>(r.used.size()));
   for (const double d : r.distance) r.report.max = std::max(r.report.max, std::abs(d));
   r.report.fold_overs = count_fold_overs(r.surface, run);
+  phase("fit");
   return r;
 }
 

@@ -5,7 +5,9 @@
 
 #include <Eigen/Sparse>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <stdexcept>
 
@@ -57,28 +59,34 @@ struct BandSystem {
   std::vector<Vec3> rhs;
 };
 
-// Each sample's spans and non-zero basis values, computed once.
+// Each sample's spans and non-zero basis values, computed once (degree + 1 values per sample).
 struct SampleBasis {
-  std::vector<std::size_t> span_u, span_v;
-  std::vector<BasisRow> nu, nv;
+  std::size_t pu, pv;  // values per sample in u and v
+  std::vector<std::uint32_t> span_u, span_v;
+  std::vector<double> nu, nv;
+  const double* u_of(std::size_t k) const { return nu.data() + k * pu; }
+  const double* v_of(std::size_t k) const { return nv.data() + k * pv; }
 };
 
 SampleBasis sample_basis(const BSplineSurface& s, const SurfaceSamples& x, const RunOptions& run) {
-  SampleBasis b;
   const std::size_t n = x.size();
+  SampleBasis b{
+      static_cast<std::size_t>(s.degree_u) + 1, static_cast<std::size_t>(s.degree_v) + 1, {}, {}, {}, {}};
   b.span_u.resize(n);
   b.span_v.resize(n);
-  b.nu.resize(n);
-  b.nv.resize(n);
+  b.nu.resize(n * b.pu);
+  b.nv.resize(n * b.pv);
   for_each_block(n, run, [&](std::size_t begin, std::size_t end) {
     std::array<BasisRow, 3> d;
     for (std::size_t k = begin; k < end; ++k) {
-      b.span_u[k] = find_span(s.degree_u, s.knots_u, s.count_u, x.u[k]);
-      basis_derivatives(s.degree_u, s.knots_u, b.span_u[k], x.u[k], 0, d);
-      b.nu[k] = d[0];
-      b.span_v[k] = find_span(s.degree_v, s.knots_v, s.count_v, x.v[k]);
-      basis_derivatives(s.degree_v, s.knots_v, b.span_v[k], x.v[k], 0, d);
-      b.nv[k] = d[0];
+      const std::size_t su = find_span(s.degree_u, s.knots_u, s.count_u, x.u[k]);
+      basis_derivatives(s.degree_u, s.knots_u, su, x.u[k], 0, d);
+      std::copy_n(d[0].begin(), b.pu, b.nu.begin() + static_cast<std::ptrdiff_t>(k * b.pu));
+      const std::size_t sv = find_span(s.degree_v, s.knots_v, s.count_v, x.v[k]);
+      basis_derivatives(s.degree_v, s.knots_v, sv, x.v[k], 0, d);
+      std::copy_n(d[0].begin(), b.pv, b.nv.begin() + static_cast<std::ptrdiff_t>(k * b.pv));
+      b.span_u[k] = static_cast<std::uint32_t>(su);
+      b.span_v[k] = static_cast<std::uint32_t>(sv);
     }
   });
   return b;
@@ -96,17 +104,22 @@ void add_data(BandSystem& sys, const SurfaceSamples& x, const SampleBasis& b, co
     for (std::size_t i = begin; i < end; ++i)
       for (std::size_t su = std::max(i, p); su <= std::min(i + p, sys.nu - 1); ++su) {
         const std::size_t a = i - (su - p);
+        // Row (i, j0 + bb) of sample k: its column (c, d) sits at (c - a + p) (2q + 1) + d - bb + q.
+        const std::size_t stride = 2 * q + 1;
         for (const std::size_t k : by_span[su]) {
           const std::size_t j0 = b.span_v[k] - q;
+          double outer[kMaxSurfaceDegree + 1][kMaxSurfaceDegree + 1];
+          const double *nu = b.u_of(k), *nv = b.v_of(k);
+          for (std::size_t c = 0; c <= p; ++c)
+            for (std::size_t d = 0; d <= q; ++d) outer[c][d] = nu[c] * nv[d];
           for (std::size_t bb = 0; bb <= q; ++bb) {
-            const double wa = b.nu[k][a] * b.nv[k][bb];
+            const double wa = outer[a][bb];
             if (wa == 0.0) continue;
-            sys.rhs[i * sys.nv + j0 + bb] += wa * x.x[k];
-            for (std::size_t c = 0; c <= p; ++c)
-              for (std::size_t d = 0; d <= q; ++d)
-                sys.at(i, j0 + bb, static_cast<std::ptrdiff_t>(c) - static_cast<std::ptrdiff_t>(a),
-                       static_cast<std::ptrdiff_t>(d) - static_cast<std::ptrdiff_t>(bb)) +=
-                    wa * b.nu[k][c] * b.nv[k][d];
+            const std::size_t row = i * sys.nv + j0 + bb;
+            sys.rhs[row] += wa * x.x[k];
+            double* band = sys.band.data() + row * sys.width + (p - a) * stride + (q - bb);
+            for (std::size_t c = 0; c <= p; ++c, band += stride)
+              for (std::size_t d = 0; d <= q; ++d) band[d] += wa * outer[c][d];
           }
         }
       }

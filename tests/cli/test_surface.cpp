@@ -30,9 +30,20 @@ Scene write_scene(const std::string& name, const std::vector<Vec3>& outline) {
 TEST_CASE("cli: surface writes the patch, its STEP, IGES, mesh and points") {
   const Scene s = write_scene("surface-cli", patch_outline(PatchShape::sphere_cap, 25));
   const bool cad = io::cad_available();
-  std::vector<std::string> args = {"surface", "--cloud", s.cloud, "--boundary", s.outline, "-o", s.dir + "/patch.json",
-                                   "--mesh", s.dir + "/mesh.ply", "--points", s.dir + "/used.ply", "--report",
-                                   s.dir + "/report.json", "--quiet"};
+  std::vector<std::string> args = {"surface",
+                                   "--cloud",
+                                   s.cloud,
+                                   "--boundary",
+                                   s.outline,
+                                   "-o",
+                                   s.dir + "/patch.json",
+                                   "--mesh",
+                                   s.dir + "/mesh.ply",
+                                   "--points",
+                                   s.dir + "/used.ply",
+                                   "--report",
+                                   s.dir + "/report.json",
+                                   "--quiet"};
   if (cad) args.insert(args.end(), {"--step", s.dir + "/patch.step", "--iges", s.dir + "/patch.igs"});
   REQUIRE(test::run_cli(args) == 0);
   const auto patch = test::read_json(s.dir + "/patch.json");
@@ -64,10 +75,12 @@ TEST_CASE("cli: surface refuses bad boundaries with exit 3 and writes nothing") 
   const auto outline = patch_outline(PatchShape::sphere_cap, 25);
   std::vector<Vec3> far = outline, open(outline.begin(), outline.begin() + 85);
   for (auto& p : far) p *= 1.5;
-  const std::vector<Vec3> crossed = {patch_point(PatchShape::sphere_cap, 0, 0), patch_point(PatchShape::sphere_cap, 1, 1),
-                                     patch_point(PatchShape::sphere_cap, 1, 0), patch_point(PatchShape::sphere_cap, 0, 1)};
-  const std::vector<Vec3> tiny = {patch_point(PatchShape::sphere_cap, 0.5, 0.5), patch_point(PatchShape::sphere_cap, 0.501, 0.5),
-                                  patch_point(PatchShape::sphere_cap, 0.501, 0.501), patch_point(PatchShape::sphere_cap, 0.5, 0.501)};
+  const std::vector<Vec3> crossed = {
+      patch_point(PatchShape::sphere_cap, 0, 0), patch_point(PatchShape::sphere_cap, 1, 1),
+      patch_point(PatchShape::sphere_cap, 1, 0), patch_point(PatchShape::sphere_cap, 0, 1)};
+  const std::vector<Vec3> tiny = {
+      patch_point(PatchShape::sphere_cap, 0.5, 0.5), patch_point(PatchShape::sphere_cap, 0.501, 0.5),
+      patch_point(PatchShape::sphere_cap, 0.501, 0.501), patch_point(PatchShape::sphere_cap, 0.5, 0.501)};
   struct Case {
     const char* name;
     std::vector<Vec3> outline;
@@ -82,8 +95,9 @@ TEST_CASE("cli: surface refuses bad boundaries with exit 3 and writes nothing") 
   for (const Case& c : cases) {
     CAPTURE(c.name);
     const Scene s = write_scene("surface-bad", c.outline);
-    std::vector<std::string> args = {"surface", "--cloud", s.cloud, "--boundary", s.outline, "-o",
-                                     s.dir + "/patch.json", "--mesh", s.dir + "/mesh.ply", "--quiet"};
+    std::vector<std::string> args = {
+        "surface", "--cloud",           s.cloud,  "--boundary", s.outline, "-o", s.dir + "/patch.json",
+        "--mesh",  s.dir + "/mesh.ply", "--quiet"};
     args.insert(args.end(), c.extra.begin(), c.extra.end());
     CHECK(test::run_cli(args) == 3);
     CHECK_FALSE(test::exists(s.dir + "/patch.json"));

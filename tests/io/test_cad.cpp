@@ -20,11 +20,14 @@ BSplineSurface random_surface(double scale, double offset, std::uint64_t seed) {
   Random rng(seed);
   BSplineSurface s = clamped_surface(3, 2, 7, 5);
   for (auto& c : s.control)
-    c = Vec3(offset + scale * rng.uniform(-1, 1), -offset + scale * rng.uniform(-1, 1), scale * rng.uniform(-1, 1));
+    c = Vec3(offset + scale * rng.uniform(-1, 1), -offset + scale * rng.uniform(-1, 1),
+             scale * rng.uniform(-1, 1));
   return io::round_for_cad(s);
 }
 
-void write_file(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
 
 }  // namespace
 
