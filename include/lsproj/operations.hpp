@@ -155,10 +155,12 @@ struct SurfaceFitReport {
   int corrections = 0;     // parameter corrections of the final surface
   std::size_t fold_overs = 0;
   std::vector<double> base_moves;  // per DBS round: the farthest a grid point moved
-  // The nets tried by the cross-validation: control points per direction and the GCV score.
+  // The nets tried by the cross-validation: control points per direction, the RMS residual at the
+  // DBS parameters, the GCV score and the net's fold-overs.
   struct Trial {
     std::size_t control_u, control_v;
     double rms, gcv;
+    std::size_t fold_overs;
   };
   std::vector<Trial> trials;
   // Seconds of each phase: "base" (the DBS rounds), "parameterize", "select" (the cross-validation),

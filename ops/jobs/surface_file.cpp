@@ -31,8 +31,11 @@ json report_json(const SurfaceResult& r) {
   json trials = json::array(), seconds = json::object();
   for (const auto& [phase, s] : f.seconds) seconds[phase] = s;
   for (const auto& t : f.trials)
-    trials.push_back(
-        {{"control_u", t.control_u}, {"control_v", t.control_v}, {"rms", t.rms}, {"gcv", t.gcv}});
+    trials.push_back({{"control_u", t.control_u},
+                      {"control_v", t.control_v},
+                      {"rms", t.rms},
+                      {"gcv", t.gcv},
+                      {"fold_overs", t.fold_overs}});
   return {{"rms", f.rms},
           {"max", f.max},
           {"points_used", f.points_used},

@@ -169,8 +169,8 @@ double correct_parameters(const BSplineSurface& s, SurfaceSamples& data, std::ve
   return rss;
 }
 
-// A surface fitted on the given parameters, then the parameters corrected onto it: a trial of the
-// cross-validation, and each parameter correction.
+// A surface fitted on the given parameters, then the parameters corrected onto it: the chosen net's
+// first fit, and each parameter correction.
 struct Fitted {
   BSplineSurface surface;
   SurfaceSamples data;  // with the corrected parameters
@@ -178,32 +178,52 @@ struct Fitted {
   double rss = 0;
 };
 
-Fitted fit_and_correct(BSplineSurface s, SurfaceSamples data, double smoothing, const RunOptions& run) {
+Fitted correct(BSplineSurface s, SurfaceSamples data, const RunOptions& run) {
   Fitted f{std::move(s), std::move(data), {}, 0};
-  fit_controls(f.surface, f.data, smoothing, run);
   f.rss = correct_parameters(f.surface, f.data, f.distance, run);
   return f;
 }
 
-// The net by generalized cross-validation: GCV = N RSS / (N - m)^2 over growing nets, each fitted on
-// the DBS parameters and corrected once; stops after two nets that do not improve on the best.
-// Returns the best trial.
-Fitted choose_net(const SurfaceSamples& data, const SurfaceOptions& o, double ratio, const RunOptions& run,
-                  SurfaceFitReport& report) {
+// Sum of |s(u_k, v_k) - x_k|^2 at the samples' own parameters (fixed blocks, summed in order).
+double residual_rss(const BSplineSurface& s, const SurfaceSamples& data, const RunOptions& run) {
+  RunOptions blocks = run;
+  blocks.block_size = 4096;
+  std::vector<double> partial((data.size() + blocks.block_size - 1) / blocks.block_size, 0.0);
+  for_each_block(data.size(), blocks, [&](std::size_t begin, std::size_t end) {
+    double sum = 0;
+    for (std::size_t k = begin; k < end; ++k) sum += (s.at(data.u[k], data.v[k]) - data.x[k]).squaredNorm();
+    partial[begin / blocks.block_size] = sum;
+  });
+  double rss = 0;
+  for (const double x : partial) rss += x;
+  return rss;
+}
+
+// The net by generalized cross-validation over growing nets, each fitted on the DBS parameters:
+// GCV = N RSS / (N - m)^2 with RSS the residuals at those parameters, where the fit is linear and
+// GCV estimates the prediction error (the distances after parameter correction are not: a net that
+// wiggles or folds round the points shortens them). Stops after two nets that do not improve on
+// the best, and at the first that folds over. Returns the best net's surface.
+BSplineSurface choose_net(const SurfaceSamples& data, const SurfaceOptions& o, double ratio,
+                          const RunOptions& run, SurfaceFitReport& report) {
   const auto p = static_cast<std::size_t>(o.degree);
   const double n = static_cast<double>(data.size());
-  Fitted best;
+  BSplineSurface best;
   double best_gcv = std::numeric_limits<double>::infinity();
   int worse = 0;
   for (const std::size_t spans : kTrialSpans) {
     const auto [su, sv] = spans_for(spans, ratio);
     const std::size_t cu = su + p, cv = sv + p, m = cu * cv;
-    if (m * kPointsPerControl > data.size() && best_gcv < std::numeric_limits<double>::infinity()) break;
+    if (m * kPointsPerControl > data.size() && !best.control.empty()) break;
     if (run.cancelled()) throw Cancelled();
-    Fitted trial = fit_and_correct(clamped_surface(o.degree, o.degree, cu, cv), data, o.smoothing, run);
-    const double gcv = n * trial.rss / ((n - static_cast<double>(m)) * (n - static_cast<double>(m)));
-    report.trials.push_back({cu, cv, std::sqrt(trial.rss / n), gcv});
-    if (gcv < best_gcv) {
+    BSplineSurface trial = clamped_surface(o.degree, o.degree, cu, cv);
+    fit_controls(trial, data, o.smoothing, run);
+    const double rss = residual_rss(trial, data, run);
+    const double gcv = n * rss / ((n - static_cast<double>(m)) * (n - static_cast<double>(m)));
+    const std::size_t folds = count_fold_overs(trial, run);
+    report.trials.push_back({cu, cv, std::sqrt(rss / n), gcv, folds});
+    if (folds && !best.control.empty()) break;
+    if (gcv < best_gcv || best.control.empty()) {
       best_gcv = gcv;
       best = std::move(trial);
       worse = 0;
@@ -262,15 +282,22 @@ SurfaceResult fit_surface_on(const CloudView& cloud, const std::vector<Vec3>& bo
         "only " + std::to_string(data.size()) + " cloud points lie inside the boundary within " +
         std::to_string(max_distance) + " of the base surface: too few to fit a surface (at least " +
         std::to_string(fewest) + ")");
-  Fitted fit = o.control_u ? fit_and_correct(clamped_surface(o.degree, o.degree, o.control_u, o.control_v),
-                                             std::move(data), o.smoothing, run)
-                           : choose_net(data, o, ratio, run, r.report);
+  BSplineSurface chosen;
+  if (o.control_u) {
+    chosen = clamped_surface(o.degree, o.degree, o.control_u, o.control_v);
+    fit_controls(chosen, data, o.smoothing, run);
+  } else {
+    chosen = choose_net(data, o, ratio, run, r.report);
+  }
+  Fitted fit = correct(std::move(chosen), std::move(data), run);
   phase("select");
   // Parameter corrections while they pay: each refit on the corrected parameters must cut the RSS
   // by kCorrectionGain, else the better of the two is kept and the corrections stop.
   for (int c = 0; c < o.corrections; ++c) {
     if (run.cancelled()) throw Cancelled();
-    Fitted next = fit_and_correct(fit.surface, fit.data, o.smoothing, run);
+    BSplineSurface refit = fit.surface;
+    fit_controls(refit, fit.data, o.smoothing, run);
+    Fitted next = correct(std::move(refit), fit.data, run);
     r.report.corrections = c + 1;
     const bool pays = next.rss < (1 - kCorrectionGain) * fit.rss;
     if (next.rss < fit.rss) fit = std::move(next);
