@@ -1,8 +1,10 @@
 #include "ops/synthetic.hpp"
 
+#include <Eigen/Dense>
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace lsproj {
@@ -123,9 +125,51 @@ Vec3 patch_point(PatchShape shape, double s, double t) {
     }
     case PatchShape::wave:
       return {s, t, wave_at(0.15, s, t).f};
+    case PatchShape::bowl: {
+      const double lon = 2.8 * (s - 0.5), lat = 2.2 * (t - 0.5);
+      return {std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)};
+    }
+    case PatchShape::saddle: {
+      const double x = 2 * s - 1, y = 2 * t - 1;
+      return {x, y, 0.5 * (x * x - y * y)};
+    }
+    case PatchShape::helicoid: {
+      const double a = 3 * pi * (s - 0.5), r = 0.2 + 0.8 * t;
+      return {r * std::cos(a), r * std::sin(a), 0.3 * a};
+    }
+    case PatchShape::cone: {
+      const double a = 1.5 * pi * (s - 0.5), h = 0.3 + t;
+      return {0.5 * h * std::cos(a), 0.5 * h * std::sin(a), h};
+    }
   }
   return Vec3::Zero();
 }
+
+namespace {
+// The distance to a patch's surface (extended past [0, 1]^2) by Gauss-Newton on (s, t) from the
+// nearest of a coarse grid, with central differences: for the shapes without a closed form.
+double distance_by_newton(PatchShape shape, const Vec3& p) {
+  double s = 0.5, t = 0.5, best = std::numeric_limits<double>::infinity();
+  for (int i = -4; i <= 24; ++i)
+    for (int j = -4; j <= 24; ++j) {
+      const double d = (patch_point(shape, i / 20.0, j / 20.0) - p).squaredNorm();
+      if (d < best) best = d, s = i / 20.0, t = j / 20.0;
+    }
+  const double e = 1e-6;
+  for (int it = 0; it < 50; ++it) {
+    const Vec3 r = patch_point(shape, s, t) - p;
+    const Vec3 ds = (patch_point(shape, s + e, t) - patch_point(shape, s - e, t)) / (2 * e);
+    const Vec3 dt = (patch_point(shape, s, t + e) - patch_point(shape, s, t - e)) / (2 * e);
+    Eigen::Matrix2d a;
+    a << ds.dot(ds), ds.dot(dt), ds.dot(dt), dt.dot(dt);
+    const Eigen::Vector2d step = a.ldlt().solve(Eigen::Vector2d(-ds.dot(r), -dt.dot(r)));
+    s += step(0);
+    t += step(1);
+    if (step.norm() < 1e-13) break;
+  }
+  return (patch_point(shape, s, t) - p).norm();
+}
+}  // namespace
 
 double distance_to_patch(PatchShape shape, const Vec3& p) {
   switch (shape) {
@@ -137,6 +181,17 @@ double distance_to_patch(PatchShape shape, const Vec3& p) {
       return std::abs(std::hypot(std::hypot(p.x(), p.y()) - 1.0, p.z()) - 0.4);
     case PatchShape::wave:
       return distance_to_wave(p, 0.15);
+    case PatchShape::bowl:
+      return std::abs(p.norm() - 1.0);
+    case PatchShape::saddle:
+      return distance_by_newton(shape, p);
+    case PatchShape::helicoid:
+      return distance_by_newton(shape, p);
+    case PatchShape::cone: {
+      // In the plane through the axis: the distance to the line rho = z / 2.
+      const double rho = std::hypot(p.x(), p.y());
+      return std::abs(rho - 0.5 * p.z()) * (2.0 / std::sqrt(5.0));
+    }
   }
   return 0.0;
 }

@@ -43,6 +43,10 @@ enum class PatchShape {
   sphere_cap,       // 1.2 x 1 radians of longitude and latitude on the unit sphere
   torus,            // a quarter turn round the axis of a torus (R = 1, r = 0.4), 3/4 round the tube
   wave,             // the height field of noisy_wave with amplitude 0.15
+  bowl,             // 2.8 x 2.2 radians of the unit sphere: a deep bowl
+  saddle,           // z = (x^2 - y^2) / 2 over [-1, 1]^2
+  helicoid,         // 1.5 turns of (r cos a, r sin a, 0.3 a), r in [0.2, 1]: a long, twisted strip
+  cone,             // 3/4 round a cone of half-angle atan(1/2), height 0.3 to 1.3
 };
 Vec3 patch_point(PatchShape shape, double s, double t);
 double distance_to_patch(PatchShape shape, const Vec3& p);

@@ -64,7 +64,11 @@ int main(int argc, char** argv) {
   const Shape shapes[] = {{"folded cylinder", PatchShape::folded_cylinder},
                           {"sphere cap", PatchShape::sphere_cap},
                           {"torus", PatchShape::torus},
-                          {"wave", PatchShape::wave}};
+                          {"wave", PatchShape::wave},
+                          {"bowl", PatchShape::bowl},
+                          {"saddle", PatchShape::saddle},
+                          {"helicoid", PatchShape::helicoid},
+                          {"cone", PatchShape::cone}};
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   std::printf("%-16s %9s %9s %7s %8s %8s %6s %5s %8s\n", "shape", "inside", "used", "net", "rms/sig",
               "true/sig", "folds", "dbs", "seconds");

@@ -136,7 +136,7 @@ std::array<std::size_t, 4> sharpest_corners(const std::vector<Vec3>& closed) {
   for (const std::size_t i : order) {
     const bool apart = std::all_of(picked.begin(), picked.end(), [&](std::size_t j) {
       const double d = std::abs(start[i] - start[j]);
-      return std::min(d, perimeter - d) >= perimeter / 10;
+      return std::min(d, perimeter - d) >= 2 * w;
     });
     if (turn[i] < kCornerTurn) break;
     if (apart) picked.push_back(i);
@@ -145,7 +145,7 @@ std::array<std::size_t, 4> sharpest_corners(const std::vector<Vec3>& closed) {
   if (picked.size() < 4)
     throw boundary_error(
         "has " + std::to_string(picked.size()) +
-        " corners (turns of 30 degrees or more, a tenth of its perimeter apart): a patch needs 4; "
+        " corners (turns of 30 degrees or more, a 25th of its perimeter apart): a patch needs 4; "
         "give them by index (--corners)");
   std::sort(picked.begin(), picked.end());
   return {picked[0], picked[1], picked[2], picked[3]};
@@ -208,8 +208,8 @@ PatchBoundary patch_boundary(const std::vector<Vec3>& given, const std::vector<s
 }
 
 Vec3 coons_point(const PatchBoundary& b, double u, double v) {
-  const auto f0 = [](double t) { return 1 - 3 * t * t + 2 * t * t * t; };
-  const auto f1 = [](double t) { return 3 * t * t - 2 * t * t * t; };
+  const auto f0 = [](double t) { return 1 - t; };
+  const auto f1 = [](double t) { return t; };
   const Vec3 c0 = side_at(b.sides[0], u), c1 = side_at(b.sides[2], u);
   const Vec3 d0 = side_at(b.sides[3], v), d1 = side_at(b.sides[1], v);
   const Vec3 p00 = side_at(b.sides[0], 0), p10 = side_at(b.sides[0], 1), p01 = side_at(b.sides[2], 0),

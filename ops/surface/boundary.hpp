@@ -1,6 +1,6 @@
 // The boundary of a patch: a closed polyline, topologically a rectangle, checked (closed, not
 // self-intersecting, four distinct corners), cut at its corners into four sides fitted as B-splines,
-// and the bicubically blended Coons patch of those sides (docs/surface.md).
+// and the bilinearly blended Coons patch of those sides (docs/surface.md).
 #pragma once
 
 #include <lsproj/bspline.hpp>
@@ -25,11 +25,12 @@ struct PatchBoundary {
 PatchBoundary patch_boundary(const std::vector<Vec3>& polyline, const std::vector<std::size_t>& corners);
 
 // The four vertices of sharpest turn (each turn measured over a fiftieth of the perimeter), at
-// least a tenth of the perimeter apart, in the polyline's order; throws where fewer than 4 turn by
-// 30 degrees or more (a smooth outline has no corners to choose).
+// least a 25th of the perimeter apart (their windows do not overlap), in the polyline's order; throws where
+// fewer than 4 turn by 30 degrees or more (a smooth outline has no corners to choose).
 std::array<std::size_t, 4> sharpest_corners(const std::vector<Vec3>& closed_polyline);
 
-// The Coons patch at (u, v) in [0, 1]^2: the sides blended by the cubic Hermite functions.
+// The Coons patch at (u, v) in [0, 1]^2: the sides blended linearly (cubic Hermite blending would
+// make the parameterization degenerate at the sides: its derivative across them vanishes).
 Vec3 coons_point(const PatchBoundary& b, double u, double v);
 
 }  // namespace lsproj

@@ -124,37 +124,40 @@ TEST_CASE("surface: sharpest corners of a sampled rectangle; bad boundaries are 
   CHECK(patch_boundary(closed, std::vector<std::size_t>{}).corners == k);
 }
 
-TEST_CASE("surface: a noisy folded cylinder is recovered within a third of the noise, no fold-over") {
-  const PatchShape shape = PatchShape::folded_cylinder;
-  const Cloud cloud = noisy_patch(shape, 60000, 0.0, 0.04, 7);
-  const double sigma = 0.002 * cloud.bounds().diagonal();
-  const Cloud noisy = noisy_patch(shape, 60000, sigma, 0.04, 7);
-  const SurfaceResult r = fit_surface(noisy, patch_outline(shape, 40));
-  MESSAGE("rms ", r.report.rms / sigma, " sigma, ", r.surface.count_u, " x ", r.surface.count_v, ", used ",
-          r.report.points_used, ", dbs rounds ", r.report.iterations);
-  for (double m : r.report.base_moves) MESSAGE("move ", m);
-  for (auto t : r.report.trials)
-    MESSAGE("trial ", t.control_u, "x", t.control_v, " rms ", t.rms, " gcv ", t.gcv);
-  CHECK(r.report.fold_overs == 0);
-  CHECK(r.surface.check().empty());
-  CHECK(r.report.rms > 0.8 * sigma);
-  CHECK(r.report.rms < 1.2 * sigma);
-  double sum = 0;
-  int count = 0;
-  for (int i = 0; i <= 50; ++i)
-    for (int j = 0; j <= 50; ++j) {
-      const double d = distance_to_patch(shape, r.surface.at(i / 50.0, j / 50.0));
-      sum += d * d;
-      ++count;
-    }
-  const double true_rms = std::sqrt(sum / count);
-  MESSAGE("fitted to true rms ", true_rms / sigma, " sigma");
-  CHECK(true_rms < 0.3 * sigma);
-  // Its corners are the boundary's.
-  CHECK((r.surface.at(0, 0) - patch_point(shape, 0, 0)).norm() < 3 * sigma);
-  CHECK((r.surface.at(1, 1) - patch_point(shape, 1, 1)).norm() < 3 * sigma);
-  // The points near the boundary but beyond it are left out.
-  CHECK(r.report.points_outside > 0);
+TEST_CASE("surface: noisy patches are recovered within a third of the noise, edges kept, no fold-over") {
+  // A cylinder folded over every plane, and a long twisted strip (whose edges the DBS once lost).
+  for (const PatchShape shape : {PatchShape::folded_cylinder, PatchShape::helicoid}) {
+    CAPTURE(static_cast<int>(shape));
+    const double margin = 0.04;
+    const Cloud clean = noisy_patch(shape, 60000, 0.0, margin, 7);
+    const double sigma = 0.002 * clean.bounds().diagonal();
+    const Cloud noisy = noisy_patch(shape, 60000, sigma, margin, 7);
+    const SurfaceResult r = fit_surface(noisy, patch_outline(shape, 40));
+    MESSAGE("rms ", r.report.rms / sigma, " sigma, ", r.surface.count_u, " x ", r.surface.count_v, ", used ",
+            r.report.points_used, ", dbs rounds ", r.report.iterations);
+    CHECK(r.report.fold_overs == 0);
+    CHECK(r.surface.check().empty());
+    CHECK(r.report.rms > 0.8 * sigma);
+    CHECK(r.report.rms < 1.2 * sigma);
+    // The points inside the boundary are used, up to those a few sigma from its edges.
+    const double inside = 60000 / ((1 + 2 * margin) * (1 + 2 * margin));
+    CHECK(static_cast<double>(r.report.points_used) > 0.95 * inside);
+    CHECK(r.report.points_outside > 0);
+    double sum = 0;
+    int count = 0;
+    for (int i = 0; i <= 50; ++i)
+      for (int j = 0; j <= 50; ++j) {
+        const double d = distance_to_patch(shape, r.surface.at(i / 50.0, j / 50.0));
+        sum += d * d;
+        ++count;
+      }
+    const double true_rms = std::sqrt(sum / count);
+    MESSAGE("fitted to true rms ", true_rms / sigma, " sigma");
+    CHECK(true_rms < 0.3 * sigma);
+    // Its corners are the boundary's.
+    for (const auto& [u, v] : {std::pair{0.0, 0.0}, {1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}})
+      CHECK((r.surface.at(u, v) - patch_point(shape, u, v)).norm() < 3 * sigma);
+  }
 }
 
 TEST_CASE("surface: a boundary far from the cloud and a region with too few points are refused") {
