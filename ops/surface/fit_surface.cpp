@@ -21,9 +21,8 @@ namespace lsproj {
 namespace {
 
 // The DBS: a bicubic net of 12 spans along the longer side (it only has to carry the
-// parameterization), faired ten times more than the final surface.
+// parameterization), faired as the final surface is.
 constexpr std::size_t kBaseSpans = 12;
-constexpr double kBaseSmoothing = 1e-3;
 constexpr std::size_t kBaseSamples = 25;  // the DBS grid's fewest points per direction (6 per span)
 // The nets the cross-validation tries (spans along the longer side); at least 20 points per control.
 constexpr std::size_t kTrialSpans[] = {4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128};
@@ -73,8 +72,8 @@ void check_near_cloud(const PatchBoundary& b, const CloudView& cloud, const Engi
 // The DBS rounds: each grid point moves along the DBS normal by the normal part of its LSP
 // displacement (the tangential part, the working set's mean drifting along the cloud and inwards
 // at its edges, would pull the patch's sides in), and a new DBS is fitted to the moved grid. The
-// fairing is light: its pull along the surface adds up round after round (at 1e-2 a twisted strip's
-// sides slid by 5 sigma; docs/notes/2026-12-25-surface-fitting.md).
+// fairing is light: its pull along the surface adds up round after round (at 1e-2 the ends of a
+// twisted strip slid by 5 sigma, at 1e-3 by 3; docs/notes/2026-12-25-surface-fitting.md).
 BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& cloud,
                                     const EngineParams& params, const SurfaceOptions& o,
                                     const RunOptions& run, const SpatialIndex* index, double ratio,
@@ -84,7 +83,7 @@ BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& clo
   SurfaceSamples grid = parameter_grid(std::max<std::size_t>(kBaseSamples, 6 * su + 1),
                                        std::max<std::size_t>(kBaseSamples, 6 * sv + 1));
   for (std::size_t k = 0; k < grid.size(); ++k) grid.x[k] = coons_point(b, grid.u[k], grid.v[k]);
-  fit_controls(dbs, grid, kBaseSmoothing, run);
+  fit_controls(dbs, grid, o.smoothing, run);
   const double tolerance = o.base_tolerance > 0 ? o.base_tolerance : params.h / 100;
   std::vector<Vec3> at = evaluate(dbs, grid);
   for (int round = 0; round < o.base_iterations; ++round) {
@@ -100,7 +99,7 @@ BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& clo
       const Vec3 across = (projected[k] - at[k]).dot(n) / n.squaredNorm() * n;
       grid.x[k] = at[k] + across;
     }
-    fit_controls(dbs, grid, kBaseSmoothing, run);
+    fit_controls(dbs, grid, o.smoothing, run);
     // Settled once no grid point moves further across the DBS: the fairing also lets the grid slide
     // slowly along it, which changes the parameterization, not the surface.
     const std::vector<Vec3> next = evaluate(dbs, grid);
