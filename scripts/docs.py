@@ -248,7 +248,16 @@ def table_python_overhead(doc):
             f"{mib(m['bound_bytes'])}: {'within' if m['within_bound'] else 'above'} it.\n")
 
 
-TABLES = {"python_overhead": table_python_overhead, "laz": table_laz, "figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
+def table_surface_fit(doc):
+    rows = [[r["shape"], f"{100 * r['noise_over_diagonal']:g} %", f"{r['points_inside_target']:,}", f"{r['points_used']:,}",
+             f"{r['control_u']} × {r['control_v']}", f"{r['cloud_to_surface_rms_over_sigma']:.3f}",
+             f"{r['surface_to_true_rms_over_sigma']:.3f}", r["fold_overs"], r["base_rounds"], f"{r['seconds']:.2f}"]
+            for r in doc["rows"]]
+    return md_table(["patch", "σ / diagonal", "points inside", "used", "control net", "cloud → surface RMS / σ",
+                     "surface → true RMS / σ", "fold-overs", "DBS rounds", "seconds (whole job)"], rows)
+
+
+TABLES = {"surface_fit": table_surface_fit, "python_overhead": table_python_overhead, "laz": table_laz, "figures": table_figures, "scaling": table_scaling, "fast_path": table_fast_path, "table1": table_table1, "normals": table_normals,
           "min-support-rule": table_min_support_rule, "out-of-core": table_out_of_core, "cluster": table_cluster, "register": table_register, "throughput": table_register,
           "peers": table_register}
 
