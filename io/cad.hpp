@@ -9,8 +9,10 @@
 
 namespace lsproj::io {
 
-// Whether this build writes STEP and IGES.
+// Whether this build writes STEP and IGES; require_cad throws UsageError, saying how to enable
+// them, where it does not.
 bool cad_available();
+void require_cad();
 
 // x rounded to 10 significant digits: what OpenCASCADE's STEP writer keeps of every number (it
 // writes 12 decimals below 0.1 and from 1000 on, and at most 15 characters between), so that a

@@ -56,26 +56,29 @@ void quiet_translators() {
   });
 }
 
-// Distinct knots and their multiplicities.
-void compress_knots(const std::vector<double>& knots, TColStd_Array1OfReal*& values,
-                    TColStd_Array1OfInteger*& mults) {
-  std::vector<double> v;
-  std::vector<int> m;
-  for (const double k : knots) {
-    if (!v.empty() && k == v.back()) {
-      ++m.back();
-    } else {
-      v.push_back(k);
-      m.push_back(1);
+// Distinct knots and their multiplicities, as OpenCASCADE takes them.
+struct OcctKnots {
+  explicit OcctKnots(const std::vector<double>& knots) {
+    std::vector<double> v;
+    std::vector<int> m;
+    for (const double k : knots) {
+      if (!v.empty() && k == v.back()) {
+        ++m.back();
+      } else {
+        v.push_back(k);
+        m.push_back(1);
+      }
+    }
+    values.Resize(1, static_cast<int>(v.size()), false);
+    mults.Resize(1, static_cast<int>(v.size()), false);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      values.SetValue(static_cast<int>(i) + 1, v[i]);
+      mults.SetValue(static_cast<int>(i) + 1, m[i]);
     }
   }
-  values = new TColStd_Array1OfReal(1, static_cast<int>(v.size()));
-  mults = new TColStd_Array1OfInteger(1, static_cast<int>(v.size()));
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    values->SetValue(static_cast<int>(i) + 1, v[i]);
-    mults->SetValue(static_cast<int>(i) + 1, m[i]);
-  }
-}
+  TColStd_Array1OfReal values{1, 1};
+  TColStd_Array1OfInteger mults{1, 1};
+};
 
 Handle(Geom_BSplineSurface) to_occt(const BSplineSurface& s) {
   TColgp_Array2OfPnt poles(1, static_cast<int>(s.count_u), 1, static_cast<int>(s.count_v));
@@ -84,15 +87,9 @@ Handle(Geom_BSplineSurface) to_occt(const BSplineSurface& s) {
       const Vec3& c = s.pole(i, j);
       poles.SetValue(static_cast<int>(i) + 1, static_cast<int>(j) + 1, gp_Pnt(c.x(), c.y(), c.z()));
     }
-  TColStd_Array1OfReal *ku = nullptr, *kv = nullptr;
-  TColStd_Array1OfInteger *mu = nullptr, *mv = nullptr;
-  compress_knots(s.knots_u, ku, mu);
-  compress_knots(s.knots_v, kv, mv);
-  Handle(Geom_BSplineSurface) g = new Geom_BSplineSurface(poles, *ku, *kv, *mu, *mv, s.degree_u, s.degree_v);
-  delete ku;
-  delete kv;
-  delete mu;
-  delete mv;
+  const OcctKnots ku(s.knots_u), kv(s.knots_v);
+  Handle(Geom_BSplineSurface) g =
+      new Geom_BSplineSurface(poles, ku.values, kv.values, ku.mults, kv.mults, s.degree_u, s.degree_v);
   return g;
 }
 

@@ -26,31 +26,37 @@ std::vector<Vec3> read_boundary(const std::string& path, const JobContext& job) 
   return pts;
 }
 
-json report_json(const SurfaceResult& r) {
+// The fit's report; the seconds per phase only where asked (the patch file's bytes do not depend on
+// the run: its report leaves them out).
+json report_json(const SurfaceResult& r, bool with_seconds) {
   const SurfaceFitReport& f = r.report;
-  json trials = json::array(), seconds = json::object();
-  for (const auto& [phase, s] : f.seconds) seconds[phase] = s;
+  json trials = json::array();
   for (const auto& t : f.trials)
     trials.push_back({{"control_u", t.control_u},
                       {"control_v", t.control_v},
                       {"rms", t.rms},
                       {"gcv", t.gcv},
                       {"fold_overs", t.fold_overs}});
-  return {{"rms", f.rms},
-          {"max", f.max},
-          {"points_used", f.points_used},
-          {"points_outside", f.points_outside},
-          {"points_far", f.points_far},
-          {"iterations", f.iterations},
-          {"converged", f.converged},
-          {"base_moves", f.base_moves},
-          {"corrections", f.corrections},
-          {"fold_overs", f.fold_overs},
-          {"control_u", r.surface.count_u},
-          {"control_v", r.surface.count_v},
-          {"corners", r.corners},
-          {"trials", trials},
-          {"seconds", seconds}};
+  json out = {{"rms", f.rms},
+              {"max", f.max},
+              {"points_used", f.points_used},
+              {"points_outside", f.points_outside},
+              {"points_far", f.points_far},
+              {"iterations", f.iterations},
+              {"converged", f.converged},
+              {"base_moves", f.base_moves},
+              {"corrections", f.corrections},
+              {"fold_overs", f.fold_overs},
+              {"control_u", r.surface.count_u},
+              {"control_v", r.surface.count_v},
+              {"corners", r.corners},
+              {"trials", trials}};
+  if (with_seconds) {
+    json seconds = json::object();
+    for (const auto& [phase, s] : f.seconds) seconds[phase] = s;
+    out["seconds"] = seconds;
+  }
+  return out;
 }
 
 std::string mesh_of(const BSplineSurface& s, std::size_t resolution) {
@@ -137,7 +143,7 @@ JobReport surface_file(const std::string& cloud_path, const std::string& boundar
   const BSplineSurface surface = io::round_for_cad(r.surface);
   timer.time("write", [&] {
     json doc = io::surface_json(surface);
-    doc["report"] = report_json(r);
+    doc["report"] = report_json(r, false);
     json_out->write(doc.dump(1) + "\n");
     const auto name = [](const std::string& p) { return std::filesystem::path(p).filename().string(); };
     if (step_out) step_out->write(io::step_text(surface, name(o.step)));
@@ -156,7 +162,7 @@ JobReport surface_file(const std::string& cloud_path, const std::string& boundar
     if (!path.empty()) report[key] = path;
   report.set_prepared(job, prep.params, prep.estimated_bytes);
   report["points"] = cloud.cloud.size();
-  report["surface"] = report_json(r);
+  report["surface"] = report_json(r, true);
   report["degree"] = o.surface.degree;
   report["smoothing"] = o.surface.smoothing;
   report.finish(timer);

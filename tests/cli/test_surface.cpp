@@ -43,6 +43,8 @@ TEST_CASE("cli: surface writes the patch, its STEP, IGES, mesh and points") {
                                    s.dir + "/used.ply",
                                    "--report",
                                    s.dir + "/report.json",
+                                   "--threads",
+                                   "2",
                                    "--quiet"};
   if (cad) args.insert(args.end(), {"--step", s.dir + "/patch.step", "--iges", s.dir + "/patch.igs"});
   REQUIRE(test::run_cli(args) == 0);
@@ -63,6 +65,10 @@ TEST_CASE("cli: surface writes the patch, its STEP, IGES, mesh and points") {
   const auto report = test::read_json(s.dir + "/report.json");
   CHECK(report["command"] == "surface");
   CHECK(report["surface"]["rms"].get<double>() == rms);
+  // The same bytes on one thread.
+  REQUIRE(test::run_cli({"surface", "--cloud", s.cloud, "--boundary", s.outline, "-o", s.dir + "/one.json",
+                         "--threads", "1", "--quiet"}) == 0);
+  CHECK(test::read_bytes(s.dir + "/one.json") == test::read_bytes(s.dir + "/patch.json"));
   if (!test::available(cad, "OpenCASCADE (STEP and IGES)")) return;
   const BSplineSurface step = io::read_cad_surface(s.dir + "/patch.step");
   CHECK(step.control == surface.control);
