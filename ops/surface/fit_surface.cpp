@@ -1,6 +1,7 @@
 #include "ops/surface/fit_surface.hpp"
 
 #include "core/bspline_basis.hpp"
+#include "engine/kdtree.hpp"
 #include "engine/scheduler.hpp"
 #include "ops/curve.hpp"
 #include "ops/surface/boundary.hpp"
@@ -13,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -69,6 +71,27 @@ void check_near_cloud(const PatchBoundary& b, const CloudView& cloud, const Engi
   }
 }
 
+// The squared distance to the nearest cloud point: through the spatial index where there is one,
+// else a k-d tree built for the purpose.
+class NearestPoint {
+ public:
+  NearestPoint(const CloudView& cloud, const SpatialIndex* index) : index_(index) {
+    if (!index_) tree_.emplace(cloud);
+  }
+  double squared_distance(const Vec3& p) const {
+    const double q[3] = {p.x(), p.y(), p.z()};
+    if (index_) return index_->nearest_squared_distance(q);
+    std::size_t i = 0;
+    double d2 = 0;
+    tree_->tree.knnSearch(q, 1, &i, &d2);
+    return d2;
+  }
+
+ private:
+  const SpatialIndex* index_;
+  std::optional<CloudTree> tree_;
+};
+
 // The DBS rounds: each grid point moves along the DBS normal by the normal part of its LSP
 // displacement (the tangential part, the working set's mean drifting along the cloud and inwards
 // at its edges, would pull the patch's sides in), and a new DBS is fitted to the moved grid. The
@@ -85,26 +108,44 @@ BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& clo
   for (std::size_t k = 0; k < grid.size(); ++k) grid.x[k] = coons_point(b, grid.u[k], grid.v[k]);
   fit_controls(dbs, grid, o.smoothing, run);
   const double tolerance = o.base_tolerance > 0 ? o.base_tolerance : params.h / 100;
+  const NearestPoint nearest(cloud, index);
   std::vector<Vec3> at = evaluate(dbs, grid);
   for (int round = 0; round < o.base_iterations; ++round) {
     if (run.cancelled()) throw Cancelled();
     const auto projected = project_points(cloud, at, params, run, index);
+    // The moved grid, less the points with no cloud point within h of where they moved: those lie
+    // over a hole (the LSP projection pulls them towards its rim) and are left to the fairing.
+    SurfaceSamples moved_grid;
+    std::vector<std::size_t> kept;
     for (std::size_t k = 0; k < grid.size(); ++k) {
       const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
       const Vec3 n = j.su.cross(j.sv);
-      if (!(n.norm() > 0)) {
-        grid.x[k] = projected[k];
-        continue;
-      }
-      const Vec3 across = (projected[k] - at[k]).dot(n) / n.squaredNorm() * n;
-      grid.x[k] = at[k] + across;
+      const Vec3 target =
+          n.norm() > 0 ? Vec3(at[k] + (projected[k] - at[k]).dot(n) / n.squaredNorm() * n) : projected[k];
+      if (nearest.squared_distance(target) > params.h * params.h) continue;
+      kept.push_back(k);
+      moved_grid.u.push_back(grid.u[k]);
+      moved_grid.v.push_back(grid.v[k]);
+      moved_grid.x.push_back(target);
     }
-    fit_controls(dbs, grid, o.smoothing, run);
-    // Settled once no grid point moves further across the DBS: the fairing also lets the grid slide
-    // slowly along it, which changes the parameterization, not the surface.
+    // Too few supported points for the net (a first Coons patch far from the cloud): all of them.
+    if (kept.size() < 4 * dbs.control.size()) {
+      moved_grid = grid;
+      kept.clear();
+      for (std::size_t k = 0; k < grid.size(); ++k) {
+        const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
+        const Vec3 n = j.su.cross(j.sv);
+        moved_grid.x[k] =
+            n.norm() > 0 ? Vec3(at[k] + (projected[k] - at[k]).dot(n) / n.squaredNorm() * n) : projected[k];
+        kept.push_back(k);
+      }
+    }
+    fit_controls(dbs, moved_grid, o.smoothing, run);
+    // Settled once no supported grid point moves further across the DBS: the fairing also lets the
+    // grid slide slowly along it, which changes the parameterization, not the surface.
     const std::vector<Vec3> next = evaluate(dbs, grid);
     double moved = 0;
-    for (std::size_t k = 0; k < grid.size(); ++k) {
+    for (const std::size_t k : kept) {
       const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
       const Vec3 n = j.su.cross(j.sv);
       const Vec3 d = next[k] - at[k];

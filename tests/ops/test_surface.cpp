@@ -160,6 +160,29 @@ TEST_CASE("surface: noisy patches are recovered within a third of the noise, edg
   }
 }
 
+TEST_CASE("surface: a hole in the scan is bridged by the fairing") {
+  const double sigma = 0.006;
+  Cloud noisy = noisy_patch(PatchShape::saddle, 60000, sigma, 0.04, 9);
+  Cloud holed;
+  for (std::size_t i = 0; i < noisy.size(); ++i)
+    if (std::hypot(noisy.x[i], noisy.y[i]) > 0.3) holed.push_point(noisy.x[i], noisy.y[i], noisy.z[i]);
+  const SurfaceResult r = fit_surface(holed, patch_outline(PatchShape::saddle, 40));
+  CHECK(r.report.fold_overs == 0);
+  CHECK(r.report.converged);
+  double sum = 0;
+  int count = 0;
+  for (int i = 0; i <= 40; ++i)
+    for (int j = 0; j <= 40; ++j) {
+      const Vec3 p = r.surface.at(i / 40.0, j / 40.0);
+      if (std::hypot(p.x(), p.y()) > 0.3) continue;
+      sum += std::pow(distance_to_patch(PatchShape::saddle, p), 2);
+      ++count;
+    }
+  REQUIRE(count > 50);
+  MESSAGE("in the hole: fitted to true rms ", std::sqrt(sum / count) / sigma, " sigma");
+  CHECK(std::sqrt(sum / count) < 0.3 * sigma);
+}
+
 TEST_CASE("surface: a boundary far from the cloud and a region with too few points are refused") {
   const Cloud cloud = noisy_patch(PatchShape::wave, 20000, 0.002, 0.0, 3);
   auto outline = patch_outline(PatchShape::wave, 10);
