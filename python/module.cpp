@@ -22,6 +22,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 namespace py = pybind11;
@@ -406,6 +407,72 @@ std::optional<ScalarType> scalar_of(const py::dtype& d) {
   return std::nullopt;
 }
 
+// A B-spline surface as a dict of numpy arrays: the keys of the surface command's patch file.
+py::dict surface_dict(const BSplineSurface& s) {
+  py::dict d;
+  d["degree_u"] = s.degree_u;
+  d["degree_v"] = s.degree_v;
+  d["knots_u"] = py::array_t<double>(static_cast<py::ssize_t>(s.knots_u.size()), s.knots_u.data());
+  d["knots_v"] = py::array_t<double>(static_cast<py::ssize_t>(s.knots_v.size()), s.knots_v.data());
+  py::array_t<double> c(
+      {static_cast<py::ssize_t>(s.count_u), static_cast<py::ssize_t>(s.count_v), py::ssize_t{3}});
+  auto w = c.mutable_unchecked<3>();
+  for (std::size_t i = 0; i < s.count_u; ++i)
+    for (std::size_t j = 0; j < s.count_v; ++j)
+      for (int k = 0; k < 3; ++k)
+        w(static_cast<py::ssize_t>(i), static_cast<py::ssize_t>(j), k) = s.pole(i, j)[k];
+  d["control_points"] = c;
+  return d;
+}
+
+py::dict py_fit_surface(const py::handle& xyz, const py::handle& boundary_array,
+                        std::optional<std::vector<std::size_t>> corners, int degree,
+                        std::optional<std::pair<std::size_t, std::size_t>> control, double smoothing,
+                        double max_distance, int corrections, std::optional<int> threads,
+                        const py::kwargs& kw) {
+  const Params params = params_of(kw, "fit_surface");
+  const Cloud cloud = cloud_of(xyz, "xyz");
+  if (cloud.empty()) throw py::value_error("xyz holds no points");
+  const Cloud outline = cloud_of(boundary_array, "boundary");
+  std::vector<Vec3> boundary;
+  for (std::size_t i = 0; i < outline.size(); ++i) boundary.push_back(outline.point(i));
+  SurfaceOptions o;
+  if (corners) o.corners = *corners;
+  o.degree = degree;
+  if (control) std::tie(o.control_u, o.control_v) = *control;
+  o.smoothing = smoothing;
+  o.max_distance = max_distance;
+  o.corrections = corrections;
+  JobOptions job = job_of(threads);
+  const SurfaceResult r = run_released([&](const std::atomic<bool>* cancel) {
+    job.cancel = cancel;
+    const JobContext context(job);
+    return lsproj::fit_surface(cloud, boundary, params, o, context.run());
+  });
+  py::dict d = surface_dict(r.surface);
+  const SurfaceFitReport& f = r.report;
+  py::dict report;
+  report["rms"] = f.rms;
+  report["max"] = f.max;
+  report["points_used"] = f.points_used;
+  report["points_outside"] = f.points_outside;
+  report["points_far"] = f.points_far;
+  report["iterations"] = f.iterations;
+  report["converged"] = f.converged;
+  report["corrections"] = f.corrections;
+  report["fold_overs"] = f.fold_overs;
+  report["corners"] = py::make_tuple(r.corners[0], r.corners[1], r.corners[2], r.corners[3]);
+  d["report"] = report;
+  const auto n = static_cast<py::ssize_t>(r.used.size());
+  py::array_t<std::uint64_t> used(n);
+  for (py::ssize_t k = 0; k < n; ++k) used.mutable_at(k) = r.used[static_cast<std::size_t>(k)];
+  d["used"] = used;
+  d["u"] = py::array_t<double>(n, r.u.data());
+  d["v"] = py::array_t<double>(n, r.v.data());
+  d["distance"] = py::array_t<double>(n, r.distance.data());
+  return d;
+}
+
 py::tuple py_read(const std::string& path) {
   require_file(path);
   PointFile file = run_released([&](const std::atomic<bool>*) { return lsproj::read(path); });
@@ -559,6 +626,27 @@ PYBIND11_MODULE(_lsproj, m) {
           "Oriented unit normals (spec 5.2), as 'lsproj normals' computes them (it writes them as float32). "
           "method: fit (the fitted surface's normal at p*), pca (of the working set) or projection (the "
           "paper's p* - p); orient: mst (one sign over the k-neighbour graph's MST) or none.")
+          .c_str());
+  m.def(
+      "fit_surface", &py_fit_surface, py::arg("xyz"), py::arg("boundary"), py::kw_only(),
+      py::arg("corners") = py::none(), py::arg("degree") = 3, py::arg("control") = py::none(),
+      py::arg("smoothing") = SurfaceOptions{}.smoothing, py::arg("max_distance") = 0.0,
+      py::arg("corrections") = SurfaceOptions{}.corrections, py::arg("threads") = py::none(),
+      with_params(
+          "fit_surface(xyz, boundary, *, corners=None, degree=3, control=None, smoothing=1e-4, "
+          "max_distance=0, corrections=3, threads=None, **params) -> dict\n\n"
+          "The points of the cloud inside the closed polyline `boundary` ((K, 3), in order, topologically a "
+          "rectangle) fitted with one B-spline surface, as 'lsproj surface' fits it (docs/surface.md). "
+          "corners: "
+          "the boundary's four corner indices (None: its four sharpest turns); control: (U, V) control "
+          "points "
+          "(None: generalized cross-validation); max_distance: points farther from the base surface are "
+          "dropped (0: 3 h). Returns degree_u, degree_v, knots_u, knots_v, control_points (U, V, 3), report "
+          "(rms, max, points_used, points_outside, points_far, iterations, converged, corrections, "
+          "fold_overs, "
+          "corners), and per point used: used (its index in xyz), u, v and distance. A bad boundary or "
+          "region "
+          "raises ValueError saying what is wrong.")
           .c_str());
   m.def("_read", &py_read, py::arg("path"));
   m.def("_write", &py_write, py::arg("path"), py::arg("xyz"), py::arg("columns"),

@@ -11,11 +11,11 @@ SLURM_CPUS_PER_TASK set the worker count, and results do not depend on it.
 """
 import json as _json
 
-from ._lsproj import (FormatError, Index, __version__, normals, project, thin, _Job, _Layout,
+from ._lsproj import (FormatError, Index, __version__, fit_surface, normals, project, thin, _Job, _Layout,
                       _normals_file, _param_names, _project_file, _read, _thin_file,
                       _translate_file, _write)
 
-__all__ = ["Attributes", "FormatError", "Index", "__version__", "normals", "normals_file", "project",
+__all__ = ["Attributes", "FormatError", "Index", "__version__", "fit_surface", "normals", "normals_file", "project",
            "project_file", "read", "thin", "thin_file", "translate_file", "write"]
 
 

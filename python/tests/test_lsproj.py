@@ -257,3 +257,28 @@ def test_help_says_what_the_clis_help_says():
     assert "stop before the working set drops below M points" in out
     assert "stop before the working set drops below M points" in doc
     assert "min_support" in lsproj.thin_file.__doc__
+
+
+def test_fit_surface_equals_the_clis_patch_and_refuses_a_bad_boundary(tmp_path):
+    xyz = wave(20000, seed=5)
+    side = np.linspace(0, 1, 30, endpoint=False)
+    outline = np.concatenate([np.column_stack([side, 0 * side]), np.column_stack([1 + 0 * side, side]),
+                              np.column_stack([1 - side, 1 + 0 * side]), np.column_stack([0 * side, 1 - side])])
+    boundary = np.column_stack([outline, np.zeros(len(outline))])
+    r = lsproj.fit_surface(xyz, boundary, threads=2)
+    assert r["report"]["fold_overs"] == 0
+    assert 0.8 * 0.004 < r["report"]["rms"] < 1.2 * 0.004
+    assert r["control_points"].shape == (len(r["knots_u"]) - 4, len(r["knots_v"]) - 4, 3)
+    assert len(r["used"]) == r["report"]["points_used"] == len(r["u"]) == len(r["distance"])
+    lsproj.write(tmp_path / "cloud.ply", xyz)
+    lsproj.write(tmp_path / "outline.xyz", boundary)
+    cli("surface", "--cloud", tmp_path / "cloud.ply", "--boundary", tmp_path / "outline.xyz",
+        "-o", tmp_path / "patch.json")
+    patch = json.loads((tmp_path / "patch.json").read_text())
+    # The file's numbers are the call's rounded to the 10 digits a STEP file keeps.
+    assert np.allclose(np.array(patch["control_points"]), r["control_points"], rtol=1e-9, atol=1e-12)
+    assert patch["report"]["points_used"] == r["report"]["points_used"]
+    with pytest.raises(ValueError, match="open"):
+        lsproj.fit_surface(xyz, boundary[:100])
+    with pytest.raises(ValueError, match="4 corners"):
+        lsproj.fit_surface(xyz, boundary, corners=[0, 30, 60])
