@@ -110,7 +110,8 @@ Command add_surface(CLI::App& app) {
       ->check(kFinite);
   c.app
       ->add_option("--corrections", o.surface.corrections,
-                   "parameter corrections of the final fit (default 3)")
+                   "the most parameter corrections of the final fit, each cutting the squared distances by "
+                   "0.1 % (default 3)")
       ->type_name("N")
       ->check(kCount);
   c.app
