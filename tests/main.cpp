@@ -5,6 +5,7 @@
 #define DOCTEST_CONFIG_IMPLEMENT
 #include <doctest/doctest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -28,6 +29,26 @@ bool skip_unless(bool present, bool required, const std::string& what) {
   skipped = true;
   return false;
 }
+
+// Counts the cases that start, so that a run that selected none can fail.
+std::size_t cases_started = 0;
+
+struct CaseCounter : doctest::IReporter {
+  explicit CaseCounter(const doctest::ContextOptions&) {}
+  void report_query(const doctest::QueryData&) override {}
+  void test_run_start() override {}
+  void test_run_end(const doctest::TestRunStats&) override {}
+  void test_case_start(const doctest::TestCaseData&) override { ++cases_started; }
+  void test_case_reenter(const doctest::TestCaseData&) override {}
+  void test_case_end(const doctest::CurrentTestCaseStats&) override {}
+  void test_case_exception(const doctest::TestCaseException&) override {}
+  void subcase_start(const doctest::SubcaseSignature&) override {}
+  void subcase_end() override {}
+  void log_assert(const doctest::AssertData&) override {}
+  void log_message(const doctest::MessageData&) override {}
+  void test_case_skipped(const doctest::TestCaseData&) override {}
+};
+REGISTER_LISTENER("case-counter", 1, CaseCounter);
 
 }  // namespace
 
@@ -53,5 +74,11 @@ int main(int argc, char** argv) {
   doctest::Context context(argc, argv);
   const int result = context.run();
   if (context.shouldExit() || result != 0) return result;
+  // A filter that selects no case (ctest splits a name at ';', doctest a filter at an unescaped ',')
+  // would pass without running anything: that is a failure.
+  if (cases_started == 0) {
+    std::fprintf(stderr, "no test case matched the filter: nothing ran\n");
+    return 1;
+  }
   return skipped ? 77 : 0;
 }

@@ -418,7 +418,7 @@ TEST_CASE(
   CHECK(options > 100);
 }
 
-TEST_CASE("every command has --help (exit 0); --version; options of other commands are refused") {
+TEST_CASE("every command has --help (exit 0), --version, options of other commands are refused") {
   CHECK(run_cli({"--help"}) == 0);
   CHECK(run_cli({"--version"}) == 0);
   for (const char* cmd :

@@ -41,7 +41,7 @@ int run_parts(const std::string& plan, int parts, const std::string& command = "
 
 }  // namespace
 
-TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS; a rerun part changes nothing") {
+TEST_CASE("plan, parts, merge: the bytes of one thin, in PLY and LAS, a rerun part changes nothing") {
   const auto dir = temp_dir("cli_plan");
   write_scans(dir);
   for (const std::string ext : {"ply", "las"}) {

@@ -27,7 +27,7 @@ Scene write_scene(const std::string& name, const std::vector<Vec3>& outline) {
 
 }  // namespace
 
-TEST_CASE("cli: surface writes the patch, its STEP, IGES, mesh and points") {
+TEST_CASE("surface: writes the patch, its STEP, IGES, mesh and points") {
   const Scene s = write_scene("surface-cli", patch_outline(PatchShape::sphere_cap, 25));
   const bool cad = io::cad_available();
   std::vector<std::string> args = {"surface",
@@ -77,7 +77,7 @@ TEST_CASE("cli: surface writes the patch, its STEP, IGES, mesh and points") {
   CHECK(io::read_cad_surface(s.dir + "/patch.igs").control.size() == surface.control.size());
 }
 
-TEST_CASE("cli: surface refuses bad boundaries with exit 3 and writes nothing") {
+TEST_CASE("surface: refuses bad boundaries with exit 3 and writes nothing") {
   const auto outline = patch_outline(PatchShape::sphere_cap, 25);
   std::vector<Vec3> far = outline, open(outline.begin(), outline.begin() + 85);
   for (auto& p : far) p *= 1.5;

@@ -82,7 +82,7 @@ TEST_CASE("translate: PLY to LAS keeps the fields LAS holds and names the attrib
   }
 }
 
-TEST_CASE("translate: PLY to XYZ to CSV to PLY keeps every value; bad input is exit 3, no output") {
+TEST_CASE("translate: PLY to XYZ to CSV to PLY keeps every value, bad input is exit 3, no output") {
   const auto dir = temp_dir("cli_translate_text");
   Cloud c = noisy_wave(3000, 0.1, 0.003, 4);
   const std::size_t q = c.add_attribute("quality", ScalarType::f64);

@@ -31,7 +31,7 @@ void write_file(const std::string& path, const std::string& text) {
 
 }  // namespace
 
-TEST_CASE("cad: STEP holds the JSON's numbers exactly; IGES to 9 decimals") {
+TEST_CASE("cad: STEP holds the JSON's numbers exactly, IGES to 9 decimals") {
   if (!test::available(io::cad_available(), "OpenCASCADE (STEP and IGES)")) return;
   const std::string dir = test::temp_dir("cad");
   int seed = 1;
@@ -71,7 +71,7 @@ TEST_CASE("cad: STEP holds the JSON's numbers exactly; IGES to 9 decimals") {
     }
 }
 
-TEST_CASE("cad: round_for_cad keeps 10 significant digits; a file with no surface is refused") {
+TEST_CASE("cad: round_for_cad keeps 10 significant digits, a file with no surface is refused") {
   CHECK(io::round_for_cad(1.0 / 3) == 0.3333333333);
   CHECK(io::round_for_cad(-123456.789012345) == -123456.789);
   CHECK(io::round_for_cad(0.0) == 0.0);

@@ -7,7 +7,7 @@
 
 using namespace lsproj;
 
-TEST_CASE("read and write keep a file's encoding; a plain cloud gets a fresh one") {
+TEST_CASE("read and write keep a file's encoding, a plain cloud gets a fresh one") {
   const std::string dir = test::temp_dir("public_io");
   test::write_bytes(
       dir + "/in.ply",

@@ -78,7 +78,7 @@ TEST_CASE("thin_file writes the CLI's bytes, in memory and out of core") {
   CHECK(r["params"]["h"].get<double>() == b.params.h);
 }
 
-TEST_CASE("project_file and normals_file write the CLI's bytes; the report file is the JSON returned") {
+TEST_CASE("project_file and normals_file write the CLI's bytes, the report file is the JSON returned") {
   const auto dir = temp_dir("jobs_project");
   const std::string in = write_scan(dir);
   REQUIRE(run_cli({"project", "--cloud", in, "--queries", in, "-o", dir + "/cli.csv", "--direction", "0,0,1",
@@ -125,7 +125,7 @@ TEST_CASE("a job whose cancel flag is set throws Cancelled and leaves no output,
     }
 }
 
-TEST_CASE("translate_file names the attributes the target drops; bad parameters are UsageError") {
+TEST_CASE("translate_file names the attributes the target drops, bad parameters are UsageError") {
   const auto dir = temp_dir("jobs_translate");
   const std::string in = write_scan(dir);
   const auto r = nlohmann::json::parse(translate_file(in, dir + "/scan.xyz").json);

@@ -38,7 +38,7 @@ std::string error_of(const std::function<void()>& f) {
 
 }  // namespace
 
-TEST_CASE("surface: derivatives equal finite differences; a bilinear net is its plane") {
+TEST_CASE("surface: derivatives equal finite differences, a bilinear net is its plane") {
   const BSplineSurface s = wavy_surface();
   CHECK(s.check().empty());
   const double e = 1e-5;
@@ -65,7 +65,7 @@ TEST_CASE("surface: derivatives equal finite differences; a bilinear net is its 
   CHECK(bad.check().find("u knots") != std::string::npos);
 }
 
-TEST_CASE("surface: least squares recovers a surface of its own space; the closest point is its foot") {
+TEST_CASE("surface: least squares recovers a surface of its own space, the closest point is its foot") {
   const BSplineSurface truth = wavy_surface();
   SurfaceSamples x;
   Random rng(5);
@@ -90,7 +90,7 @@ TEST_CASE("surface: least squares recovers a surface of its own space; the close
   CHECK_FALSE(closest_point(truth, e0.s - 0.5 * e0.su.normalized(), 0.1, 0.5).inside);
 }
 
-TEST_CASE("surface: sharpest corners of a sampled rectangle; bad boundaries are refused") {
+TEST_CASE("surface: sharpest corners of a sampled rectangle, bad boundaries are refused") {
   const auto outline = patch_outline(PatchShape::folded_cylinder, 20);
   const auto k = sharpest_corners(outline);
   CHECK(k == std::array<std::size_t, 4>{0, 20, 40, 60});
