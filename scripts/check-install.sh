@@ -2,7 +2,7 @@
 # Installs the build into a scratch prefix, builds a small consumer project that finds it with
 # find_package(lsproj) and thins a PLY through <lsproj/lsproj.hpp>, in memory (lsproj::thin) and as
 # a file job out of core (lsproj::thin_file within 64 MiB), and through the installed Python package,
-# and compares every output with the CLI's.
+# and compares every output with the CLI's; the consumer also fits a B-spline surface to a patch.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build_dir=${1:-build}
@@ -22,6 +22,7 @@ cat > "$work/consumer/main.cpp" <<'CPP'
 #include <lsproj/lsproj.hpp>
 #include <cstdio>
 #include <string>
+#include <vector>
 // The version macros are numbers and the string is theirs.
 static_assert(LSPROJ_VERSION_MAJOR >= 0 && LSPROJ_VERSION_MINOR >= 0 && LSPROJ_VERSION_PATCH >= 0);
 int main(int argc, char** argv) try {
@@ -35,8 +36,25 @@ int main(int argc, char** argv) try {
   lsproj::JobOptions job;
   job.memory_budget = 64u << 20;  // 64 MiB: the file job runs out of core
   const lsproj::JobReport j = lsproj::thin_file(argv[1], argv[3], {}, job);
-  std::printf("lsproj %s: h = %g, min-support %zu, out of core %d\n", lsproj::kVersion, r.params.h,
-              r.params.min_support, j.out_of_core);
+  // A paraboloid patch inside a square outline fitted with one B-spline surface.
+  lsproj::Cloud patch;
+  for (int i = 0; i < 200; ++i)
+    for (int k = 0; k < 200; ++k) {
+      const double x = -1.1 + 2.2 * i / 199, y = -1.1 + 2.2 * k / 199;
+      patch.push_point(x, y, 0.2 * (x * x + y * y));
+    }
+  std::vector<lsproj::Vec3> outline;
+  const double cx[5] = {-1, 1, 1, -1, -1}, cy[5] = {-1, -1, 1, 1, -1};
+  for (int side = 0; side < 4; ++side)
+    for (int t = 0; t < 20; ++t) {
+      const double x = cx[side] + (cx[side + 1] - cx[side]) * t / 20, y = cy[side] + (cy[side + 1] - cy[side]) * t / 20;
+      outline.emplace_back(x, y, 0.2 * (x * x + y * y));
+    }
+  const lsproj::SurfaceResult fit = lsproj::fit_surface(patch, outline);
+  std::printf("lsproj %s: h = %g, min-support %zu, out of core %d; surface %zu x %zu, rms %g\n", lsproj::kVersion,
+              r.params.h, r.params.min_support, j.out_of_core, fit.surface.count_u, fit.surface.count_v,
+              fit.report.rms);
+  if (fit.report.fold_overs != 0 || !(fit.report.rms < 1e-3) || !fit.surface.check().empty()) return 5;
   return j.out_of_core ? 0 : 4;
 } catch (const lsproj::Error& e) {
   std::fprintf(stderr, "consumer: %s\n", e.what());
