@@ -24,6 +24,7 @@ find_package(TBB REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
+find_package(pugixml REQUIRED)
 if(LSPROJ_SIMD)
   find_package(xsimd REQUIRED)
 endif()
@@ -125,6 +126,7 @@ add_library(lsproj
   io/ply.cpp
   io/xyz.cpp
   io/las.cpp
+  io/e57.cpp
   io/laz/laz.cpp
   io/laz/codec.cpp
   io/laz/items.cpp
@@ -148,7 +150,7 @@ target_include_directories(lsproj PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(lsproj
   PUBLIC Eigen3::Eigen
-  PRIVATE nlohmann_json::nlohmann_json TBB::tbb nanoflann::nanoflann PNG::PNG)
+  PRIVATE nlohmann_json::nlohmann_json TBB::tbb nanoflann::nanoflann PNG::PNG pugixml::pugixml)
 target_compile_options(lsproj PRIVATE -Wall -Wextra -Wpedantic)
 # STEP and IGES (io/cad.hpp): OpenCASCADE's translators where found, else calls that say how to enable them.
 set(LSPROJ_WITH_CAD OFF)

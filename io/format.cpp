@@ -1,5 +1,7 @@
 #include "io/format.hpp"
 
+#include "io/e57.hpp"
+
 #include <lsproj/errors.hpp>
 #include "io/las.hpp"
 #include "io/ply.hpp"
@@ -19,6 +21,7 @@ Format format_of(const std::string& path) {
   if (ext == "csv") return Format::csv;
   if (ext == "las") return Format::las;
   if (ext == "laz") return Format::laz;
+  if (ext == "e57") return Format::e57;
   throw InputError(path, "",
                    "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las .laz)");
 }
@@ -32,6 +35,8 @@ std::unique_ptr<ChunkSource> open_source(const std::string& path) {
     case Format::csv:
       return open_xyz_source(path, ',');
     case Format::las:
+    case Format::e57:
+      return open_e57_source(path);
     case Format::laz:  // the LAS reader decodes LASzip point data
       return open_las_source(path);
   }
@@ -84,6 +89,8 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
       return open_las_sink(path, l ? *l : las_layout_for(schema, bounds, f == Format::laz), schema, count,
                            f == Format::laz);
     }
+    case Format::e57:
+      throw UsageError("E57 is read, not written yet: write LAS, LAZ, PLY or XYZ");
   }
   return nullptr;
 }

@@ -9,9 +9,9 @@
 
 namespace lsproj::io {
 
-enum class Format { ply, xyz, csv, las, laz };
+enum class Format { ply, xyz, csv, las, laz, e57 };
 
-// .ply, .xyz/.txt/.pts, .csv, .las, .laz (case-insensitive); throws InputError otherwise.
+// .ply, .xyz/.txt/.pts, .csv, .las, .laz, .e57 (case-insensitive); throws InputError otherwise.
 Format format_of(const std::string& path);
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path);

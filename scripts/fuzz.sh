@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing of every reader: builds tests/fuzz/ with clang's libFuzzer, ASan and
 # UBSan in build-fuzz/, then runs each harness for SECONDS (default 60) on a copy of its seed
-# corpus (tests/fuzz/corpus/<target>, plus ../shared/data/pdal-las for LAS where present).
-# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ply xyz csv las laz pgm png json txt)
+# corpus (tests/fuzz/corpus/<target>, plus ../shared/data/pdal-las for LAS and ../shared/data/e57 for
+# E57 where present).
+# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]   (targets: ply xyz csv las laz e57 pgm png json txt)
 # With LSPROJ_FUZZ_RUNS=N each target runs N executions instead (a campaign: SECONDS is then a cap),
 # on the committed seeds alone with inputs up to 4 KiB (the shared 18-66 KB LAS/LAZ files cost a
 # campaign most of its rate; the short runs keep them).
@@ -14,7 +15,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 shift || true
 targets=("$@")
-((${#targets[@]})) || targets=(ply xyz csv las laz pgm png json txt)
+((${#targets[@]})) || targets=(ply xyz csv las laz e57 pgm png json txt)
 
 packages=(clang-14 libclang-rt-14-dev)
 scripts/install-packages.sh "${packages[@]}"
@@ -36,6 +37,8 @@ for t in "${targets[@]}"; do
   find tests/fuzz/corpus/"$t" -type f ! -name README.md -exec cp -n {} "$work"/ \;
   seeds=("$work")
   if [ "$t" = las ] && [ -z "${LSPROJ_FUZZ_RUNS:-}" ] && [ -d ../shared/data/pdal-las ]; then seeds+=(../shared/data/pdal-las ../shared/data/pdal-las/permutations); fi
+  # The E57 seeds are the reference files other software wrote (../shared/data/e57, licences there).
+  if [ "$t" = e57 ] && [ -d ../shared/data/e57 ]; then seeds+=(../shared/data/e57); fi
   args=(-max_total_time="$seconds" ${LSPROJ_FUZZ_RUNS:+-runs=$LSPROJ_FUZZ_RUNS} -timeout=2 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len="$max_len"
         -artifact_prefix="build-fuzz/artifacts/$t/" -print_final_stats=1)
   [ -n "${dict[$t]:-}" ] && args+=(-dict="tests/fuzz/${dict[$t]}.dict")

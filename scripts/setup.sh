@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev libcli11-dev help2man
+packages=(build-essential cmake libeigen3-dev libtbb-dev libxsimd-dev libnanoflann-dev doctest-dev nlohmann-json3-dev libpng-dev libpugixml-dev libcli11-dev help2man
   python3-dev pybind11-dev python3-numpy python3-pytest
   libocct-data-exchange-dev libocct-modeling-algorithms-dev)
 scripts/install-packages.sh "${packages[@]}"

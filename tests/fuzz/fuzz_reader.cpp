@@ -1,5 +1,5 @@
 // libFuzzer harness for one reader, chosen at build time by the file extension it reads
-// (LSPROJ_FUZZ_EXT: ".ply", ".xyz", ".csv", ".las", ".laz", ".pgm", ".png", ".json", ".txt").
+// (LSPROJ_FUZZ_EXT: ".ply", ".xyz", ".csv", ".las", ".laz", ".e57", ".pgm", ".png", ".json", ".txt").
 // Each input is written to a scratch file of that extension and read as the CLI reads it: through
 // the bounded readers, ending with the data read or an InputError. Anything else (a crash, a
 // sanitizer report, another exception, an allocation over -malloc_limit_mb, a time-out) is a

@@ -1,0 +1,40 @@
+// E57 (ASTM E2807), the terrestrial scanners' format: the file header, 1024-byte pages each checked
+// against its CRC-32C, the XML section (pugixml; no DTD, no entities but XML's five), and the
+// data3D scans' compressed vectors (the bitpack codec: integers, scaled integers, single and
+// double floats), cartesian or spherical coordinates, each scan's pose applied so that the scans
+// merge into one cloud, read in chunks.
+#pragma once
+
+#include "io/chunk.hpp"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace lsproj::io {
+
+// What `lsproj info` says of an E57 file.
+struct E57Scan {
+  std::string name;
+  std::uint64_t points = 0;
+  std::vector<std::string> fields;  // the prototype's, as the file names them
+  bool spherical = false;
+  double rotation[4] = {1, 0, 0, 0};  // w, x, y, z
+  double translation[3] = {0, 0, 0};
+};
+struct E57Summary {
+  std::uint32_t version_major = 1, version_minor = 0;
+  std::string guid;
+  std::vector<E57Scan> scans;
+  std::size_t images = 0;  // images2D, listed and not read
+};
+E57Summary describe_e57(const std::string& path);
+
+// Every scan's points, posed, one after the other. Columns: red, green, blue (uint16, rescaled
+// from the colour limits to 0-65535), intensity (uint16, from the intensity limits), return_number
+// and number_of_returns (uint8), row and column (int32), gps_time (the time stamp, float64), where
+// some scan has them. Points whose cartesianInvalidState (or sphericalInvalidState) is 2 have no
+// coordinates and are skipped.
+std::unique_ptr<ChunkSource> open_e57_source(const std::string& path);
+
+}  // namespace lsproj::io
