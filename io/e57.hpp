@@ -2,7 +2,7 @@
 // against its CRC-32C, the XML section (pugixml; no DTD, no entities but XML's five), and the
 // data3D scans' compressed vectors (the bitpack codec: integers, scaled integers, single and
 // double floats), cartesian or spherical coordinates, each scan's pose applied so that the scans
-// merge into one cloud, read in chunks.
+// merge into one cloud, read in chunks; and a writer of one scan.
 #pragma once
 
 #include "io/chunk.hpp"
@@ -36,5 +36,11 @@ E57Summary describe_e57(const std::string& path);
 // some scan has them. Points whose cartesianInvalidState (or sphericalInvalidState) is 2 have no
 // coordinates and are skipped.
 std::unique_ptr<ChunkSource> open_e57_source(const std::string& path);
+
+// One scan with the identity pose: cartesian doubles; red, green, blue and intensity where the
+// schema has them (uint16 columns as 16-bit integers with limits 0-65535, others rescaled from
+// [0, 1] or clamped); the pages' CRCs; a GUID made from the points' bytes (the same points, the
+// same file). `count` points are expected.
+std::unique_ptr<ChunkSink> open_e57_sink(const std::string& path, const Cloud& schema, std::uint64_t count);
 
 }  // namespace lsproj::io

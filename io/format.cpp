@@ -22,8 +22,8 @@ Format format_of(const std::string& path) {
   if (ext == "las") return Format::las;
   if (ext == "laz") return Format::laz;
   if (ext == "e57") return Format::e57;
-  throw InputError(path, "",
-                   "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las .laz)");
+  throw InputError(
+      path, "", "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las .laz .e57)");
 }
 
 std::unique_ptr<ChunkSource> open_source(const std::string& path) {
@@ -35,10 +35,10 @@ std::unique_ptr<ChunkSource> open_source(const std::string& path) {
     case Format::csv:
       return open_xyz_source(path, ',');
     case Format::las:
-    case Format::e57:
-      return open_e57_source(path);
     case Format::laz:  // the LAS reader decodes LASzip point data
       return open_las_source(path);
+    case Format::e57:
+      return open_e57_source(path);
   }
   return nullptr;
 }
@@ -90,7 +90,7 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
                            f == Format::laz);
     }
     case Format::e57:
-      throw UsageError("E57 is read, not written yet: write LAS, LAZ, PLY or XYZ");
+      return open_e57_sink(path, schema, count);
   }
   return nullptr;
 }
