@@ -15,7 +15,7 @@ namespace lsproj::cli {
 
 namespace {
 
-constexpr const char* kFooter = R"(Formats by extension: .ply .xyz .txt .pts .csv .las .laz
+constexpr const char* kFooter = R"(Formats by extension: .ply .xyz .txt .pts .csv .las .laz .e57
 Exit codes: 0 ok, 2 usage, 3 bad input, 4 cannot write.
 Run 'lsproj COMMAND --help' for a command's options; docs/ has a page per command.)";
 
