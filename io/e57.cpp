@@ -307,20 +307,6 @@ std::vector<Scan> scans_of(const PagedFile& f, const pugi::xml_node& root) {
   return scans;
 }
 
-// The output columns a field feeds.
-const char* column_of(const std::string& field) {
-  if (field == "colorRed") return "red";
-  if (field == "colorGreen") return "green";
-  if (field == "colorBlue") return "blue";
-  if (field == "intensity") return "intensity";
-  if (field == "returnIndex") return "return_number";
-  if (field == "returnCount") return "number_of_returns";
-  if (field == "rowIndex") return "row";
-  if (field == "columnIndex") return "column";
-  if (field == "timeStamp") return "gps_time";
-  return nullptr;
-}
-
 ScalarType type_of_column(const std::string& column) {
   if (column == "red" || column == "green" || column == "blue" || column == "intensity")
     return ScalarType::u16;
@@ -371,6 +357,32 @@ Role role_of(const std::string& n) {
   for (const auto& [name, role] : roles)
     if (n == name) return role;
   return Role::other;
+}
+
+// The output column a field of this role feeds, or nullptr.
+const char* column_of(Role role) {
+  switch (role) {
+    case Role::red:
+      return "red";
+    case Role::green:
+      return "green";
+    case Role::blue:
+      return "blue";
+    case Role::intensity:
+      return "intensity";
+    case Role::return_index:
+      return "return_number";
+    case Role::return_count:
+      return "number_of_returns";
+    case Role::row:
+      return "row";
+    case Role::column:
+      return "column";
+    case Role::time:
+      return "gps_time";
+    default:
+      return nullptr;
+  }
 }
 
 // One scan's compressed vector decoded in batches: its data packets read one at a time, each
@@ -555,7 +567,7 @@ class E57Source : public ChunkSource {
     scans_ = scans_of(file_, doc.child("e57Root"));
     for (const Scan& s : scans_)
       for (const Field& d : s.fields)
-        if (const char* c = column_of(d.name); c && !schema_.find(c))
+        if (const char* c = column_of(role_of(d.name)); c && !schema_.find(c))
           schema_.add_attribute(c, type_of_column(c));
   }
 
@@ -600,7 +612,7 @@ class E57Source : public ChunkSource {
     columns_.clear();
     for (const Field& d : s.fields) {
       roles_.push_back(role_of(d.name));
-      const char* c = column_of(d.name);
+      const char* c = column_of(roles_.back());
       columns_.push_back(c ? static_cast<std::ptrdiff_t>(schema_.find(c) - schema_.attributes.data()) : -1);
     }
   }

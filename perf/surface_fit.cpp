@@ -17,7 +17,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 using namespace lsproj;
 
@@ -54,11 +53,7 @@ double true_rms(PatchShape shape, const BSplineSurface& s) {
 int main(int argc, char** argv) {
   const auto counts = perf::counts_of(argc > 1 ? argv[1] : "100000,1000000");
   const std::string out = argc > 2 ? argv[2] : "perf/results/surface_fit.json";
-  std::vector<double> noises;
-  {
-    std::stringstream ss(argc > 3 ? argv[3] : "0.002");
-    for (std::string item; std::getline(ss, item, ',');) noises.push_back(std::stod(item));
-  }
+  const std::vector<double> noises = perf::numbers_of(argc > 3 ? argv[3] : "0.002");
   const std::string dir = (std::filesystem::temp_directory_path() / "lsproj-surface-fit").string();
   std::filesystem::create_directories(dir);
   const Shape shapes[] = {{"folded cylinder", PatchShape::folded_cylinder},

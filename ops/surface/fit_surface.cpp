@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -115,30 +116,28 @@ BSplineSurface dynamic_base_surface(const PatchBoundary& b, const CloudView& clo
     const auto projected = project_points(cloud, at, params, run, index);
     // The moved grid, less the points with no cloud point within h of where they moved: those lie
     // over a hole (the LSP projection pulls them towards its rim) and are left to the fairing.
-    SurfaceSamples moved_grid;
-    std::vector<std::size_t> kept;
+    SurfaceSamples moved_grid = grid;
     for (std::size_t k = 0; k < grid.size(); ++k) {
       const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
       const Vec3 n = j.su.cross(j.sv);
-      const Vec3 target =
+      moved_grid.x[k] =
           n.norm() > 0 ? Vec3(at[k] + (projected[k] - at[k]).dot(n) / n.squaredNorm() * n) : projected[k];
-      if (nearest.squared_distance(target) > params.h * params.h) continue;
-      kept.push_back(k);
-      moved_grid.u.push_back(grid.u[k]);
-      moved_grid.v.push_back(grid.v[k]);
-      moved_grid.x.push_back(target);
     }
+    std::vector<std::size_t> kept;
+    for (std::size_t k = 0; k < grid.size(); ++k)
+      if (nearest.squared_distance(moved_grid.x[k]) <= params.h * params.h) kept.push_back(k);
     // Too few supported points for the net (a first Coons patch far from the cloud): all of them.
     if (kept.size() < 4 * dbs.control.size()) {
-      moved_grid = grid;
-      kept.clear();
-      for (std::size_t k = 0; k < grid.size(); ++k) {
-        const SurfaceJet j = surface_jet(dbs, grid.u[k], grid.v[k], 1);
-        const Vec3 n = j.su.cross(j.sv);
-        moved_grid.x[k] =
-            n.norm() > 0 ? Vec3(at[k] + (projected[k] - at[k]).dot(n) / n.squaredNorm() * n) : projected[k];
-        kept.push_back(k);
+      kept.resize(grid.size());
+      std::iota(kept.begin(), kept.end(), std::size_t{0});
+    } else {
+      SurfaceSamples supported;
+      for (const std::size_t k : kept) {
+        supported.u.push_back(grid.u[k]);
+        supported.v.push_back(grid.v[k]);
+        supported.x.push_back(moved_grid.x[k]);
       }
+      moved_grid = std::move(supported);
     }
     fit_controls(dbs, moved_grid, o.smoothing, run);
     // Settled once no supported grid point moves further across the DBS: the fairing also lets the
