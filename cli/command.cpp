@@ -87,6 +87,16 @@ void add_run_options(CLI::App& app, RunArgs& r) {
   app.add_flag("--quiet", r.quiet, "no progress line and no summary")->group(group);
 }
 
+void add_scan_option(CLI::App& app, RunArgs& r) {
+  app.add_option(
+         "--scan", r.scan,
+         "an E57 cloud's one scan to read, numbered from 0 as 'lsproj info' lists them (default: every "
+         "scan, each posed, merged)")
+      ->type_name("N")
+      ->check(kCount)
+      ->group("Input");
+}
+
 void add_out_of_core_options(CLI::App& app, RunArgs& r, PartArgs& part, const std::string& planned) {
   app.add_option("--temp", r.temp,
                  "where an out-of-core job keeps its temporary files (default: the output's directory); "
@@ -142,6 +152,7 @@ JobOptions RunArgs::job() const {
   job.temp_dir = temp.value_or("");
   job.report = report.value_or("");
   job.exact = exact;
+  job.scan = scan;
   if (!quiet && ::isatty(2)) job.progress = progress_printer();
   return job;
 }

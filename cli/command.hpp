@@ -43,6 +43,7 @@ struct RunArgs {
   bool exact = false, quiet = false;
   std::size_t block_size = 256, chunk_size = 65536;
   std::optional<std::string> memory, report, temp;
+  std::optional<std::size_t> scan;
   // The job's options: threads, budget, report, and a progress line on stderr where it is a terminal
   // and the run is not --quiet.
   JobOptions job() const;
@@ -57,6 +58,8 @@ struct PartArgs {
 void add_projection_options(CLI::App& app, ProjectionArgs& p);
 // --threads, --exact, --block-size, --chunk-size, --memory, --report, --quiet.
 void add_run_options(CLI::App& app, RunArgs& r);
+// --scan N: the one scan of an E57 cloud read (the commands that read a cloud from a file).
+void add_scan_option(CLI::App& app, RunArgs& r);
 // What the commands that run out of core and on clusters add (thin, project): --temp, and --plan
 // and --part, one part of a job planned by `planned` ("'lsproj plan' (no INPUT, no -o)").
 void add_out_of_core_options(CLI::App& app, RunArgs& r, PartArgs& part, const std::string& planned);

@@ -55,6 +55,7 @@ Command add_curve(CLI::App& app) {
       ->type_name("OUT.xyz");
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   c.run = [a] { return run_curve(*a); };
   return c;
 }

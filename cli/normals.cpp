@@ -79,6 +79,7 @@ Command add_normals(CLI::App& app) {
       ->check(kCount);
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   c.run = [a] { return run_normals(*a); };
   return c;
 }

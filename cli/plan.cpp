@@ -97,6 +97,7 @@ Command add_plan(CLI::App& app) {
       ->required();
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   c.run = [a] { return run_plan(*a); };
   return c;
 }

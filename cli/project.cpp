@@ -56,6 +56,7 @@ Command add_project(CLI::App& app) {
       ->type_name("X,Y,Z");
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   add_out_of_core_options(*c.app, a->run, a->part, "'lsproj plan --queries' (no --cloud, --queries, -o)");
   c.run = [a] { return run_project(*a); };
   return c;

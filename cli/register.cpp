@@ -58,6 +58,7 @@ Command add_register(CLI::App& app) {
       ->check(kCount);
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   c.run = [a] { return run_register(*a); };
   return c;
 }

@@ -43,6 +43,7 @@ Command add_thin(CLI::App& app) {
       ->type_name("OUTPUT");
   add_projection_options(*c.app, a->projection);
   add_run_options(*c.app, a->run);
+  add_scan_option(*c.app, a->run);
   add_out_of_core_options(*c.app, a->run, a->part, "'lsproj plan' (no INPUT, no -o)");
   c.run = [a] { return run_thin(*a); };
   return c;

@@ -39,7 +39,8 @@ Command add_translate(CLI::App& app) {
   Command c;
   c.app = app.add_subcommand(
       "translate", "Convert a point file to another format, keeping every attribute the target holds");
-  c.app->add_option("INPUT", a->input, "the point file (.ply .xyz .txt .pts .csv .las .laz)")->required();
+  c.app->add_option("INPUT", a->input, "the point file (.ply .xyz .txt .pts .csv .las .laz .e57)")
+      ->required();
   c.app
       ->add_option("-o,--output", a->output,
                    "the converted file, in the format its extension names (the same format keeps the input's "
@@ -63,6 +64,7 @@ Command add_translate(CLI::App& app) {
       ->group("Run");
   c.app->add_flag("--quiet", a->run.quiet, "no summary (dropped attributes are still named on stderr)")
       ->group("Run");
+  add_scan_option(*c.app, a->run);
   c.run = [a] { return run_translate(*a); };
   return c;
 }

@@ -59,7 +59,14 @@ struct LasLayout {
   std::vector<std::uint8_t> tail;  // everything after the point records (waveforms, EVLRs)
 };
 
-using Layout = std::variant<std::monostate, PlyLayout, XyzLayout, LasLayout>;
+// How an E57 file's coordinates were stored (the same in every scan read, with identity poses;
+// doubles otherwise), for a writer to keep their precision.
+struct E57Layout {
+  enum class Coordinates { float64, float32, scaled } coordinates = Coordinates::float64;
+  double scale[3] = {1, 1, 1}, offset[3] = {0, 0, 0};  // scaled: coordinate = raw x scale + offset
+};
+
+using Layout = std::variant<std::monostate, PlyLayout, XyzLayout, LasLayout, E57Layout>;
 
 // ---- Stages. ----
 

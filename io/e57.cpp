@@ -3,6 +3,7 @@
 #include <lsproj/errors.hpp>
 #include <lsproj/version.hpp>
 #include "io/atomic_file.hpp"
+#include "io/scaled.hpp"
 
 #include <pugixml.hpp>
 
@@ -207,7 +208,8 @@ struct Field {
   enum Kind { integer, scaled, single, dbl } kind = integer;
   std::int64_t minimum = 0, maximum = 0;
   double scale = 1, offset = 0;
-  unsigned bits = 0;  // per record in the bytestream
+  unsigned bits = 0;        // per record in the bytestream
+  std::uint64_t range = 0;  // maximum - minimum: the largest raw value of an integer
   double float_minimum = 0, float_maximum = 0;
 };
 
@@ -235,8 +237,8 @@ Field field_of(const PagedFile& f, const pugi::xml_node& n) {
   if (!std::isfinite(d.scale) || !std::isfinite(d.offset) || d.scale == 0)
     throw InputError(f.path(), "XML element " + d.name,
                      "its scale or offset is not a finite non-zero number");
-  const auto range = static_cast<std::uint64_t>(d.maximum) - static_cast<std::uint64_t>(d.minimum);
-  while (d.bits < 64 && (range >> d.bits) != 0) ++d.bits;
+  d.range = static_cast<std::uint64_t>(d.maximum) - static_cast<std::uint64_t>(d.minimum);
+  while (d.bits < 64 && (d.range >> d.bits) != 0) ++d.bits;
   return d;
 }
 
@@ -461,10 +463,13 @@ class ScanDecoder {
         std::memcpy(&v, &raw, 8);
         return v;
       }
+      // minimum + raw, modulo 2^64: exact for every raw within the field's range (checked).
       case Field::integer:
-        return static_cast<double>(d.minimum + static_cast<std::int64_t>(raw));
+        return static_cast<double>(static_cast<std::int64_t>(static_cast<std::uint64_t>(d.minimum) + raw));
       case Field::scaled:
-        return static_cast<double>(d.minimum + static_cast<std::int64_t>(raw)) * d.scale + d.offset;
+        return static_cast<double>(static_cast<std::int64_t>(static_cast<std::uint64_t>(d.minimum) + raw)) *
+                   d.scale +
+               d.offset;
     }
     return 0;
   }
@@ -490,6 +495,7 @@ class ScanDecoder {
       for (std::size_t r = 0; r < n; ++r, p += width) {
         std::uint64_t raw = 0;
         std::memcpy(&raw, p, width);
+        if (raw > d.range) out_of_range(d, r);
         out[r] = value_of(d, raw);
       }
       s.at += n * width;
@@ -506,6 +512,7 @@ class ScanDecoder {
             s.bit = 0;
           }
         }
+        if (raw > d.range && (d.kind == Field::integer || d.kind == Field::scaled)) out_of_range(d, r);
         out[r] = value_of(d, raw);
       }
     }
@@ -513,6 +520,12 @@ class ScanDecoder {
       s.bytes.erase(s.bytes.begin(), s.bytes.begin() + static_cast<std::ptrdiff_t>(s.at));
       s.at = 0;
     }
+  }
+
+  // An integer of more bits than its range (maximum - minimum) needs: the bytes are not the field's.
+  [[noreturn]] void out_of_range(const Field& d, std::size_t r) const {
+    throw InputError(f_.path(), "scan record " + std::to_string(decoded_ + r) + ", field " + d.name,
+                     "a value outside the field's minimum and maximum");
   }
 
   void read_packet() {
@@ -561,10 +574,17 @@ class ScanDecoder {
 
 class E57Source : public ChunkSource {
  public:
-  explicit E57Source(const std::string& path) : file_(path) {
+  E57Source(const std::string& path, std::optional<std::size_t> scan) : file_(path) {
     const Header h = read_header(file_);
     const pugi::xml_document doc = read_xml(file_, h);
     scans_ = scans_of(file_, doc.child("e57Root"));
+    if (scan) {
+      if (*scan >= scans_.size())
+        throw UsageError("scan " + std::to_string(*scan) + " was asked of " + path + ", which holds " +
+                         std::to_string(scans_.size()) + " scans (numbered from 0)");
+      scans_ = {scans_[*scan]};
+      first_scan_ = *scan;
+    }
     for (const Scan& s : scans_)
       for (const Field& d : s.fields)
         if (const char* c = column_of(role_of(d.name)); c && !schema_.find(c))
@@ -572,7 +592,17 @@ class E57Source : public ChunkSource {
   }
 
   Cloud schema() const override { return schema_.empty_like(); }
-  Layout layout() const override { return std::monostate{}; }
+  // The scans' coordinate encoding where they share one and need no pose; doubles otherwise.
+  Layout layout() const override {
+    std::optional<E57Layout> shared;
+    for (const Scan& s : scans_) {
+      const std::optional<E57Layout> e = cartesian_encoding(s);
+      if (!e) return E57Layout{};
+      if (shared && !same_encoding(*shared, *e)) return E57Layout{};
+      shared = e;
+    }
+    return shared.value_or(E57Layout{});
+  }
 
   std::size_t read(Cloud& chunk, std::size_t max_points) override {
     // The caller's chunk keeps its storage when it has this schema (chunks of megabytes otherwise
@@ -668,9 +698,10 @@ class E57Source : public ChunkSource {
       }
       const Eigen::Vector3d p = s.rotation * Eigen::Vector3d(c[0], c[1], c[2]) + s.translation;
       if (!p.allFinite())
-        throw InputError(file_.path(),
-                         "scan " + std::to_string(scan_) + " record " + std::to_string(first + r),
-                         "a coordinate is not finite");
+        throw InputError(
+            file_.path(),
+            "scan " + std::to_string(first_scan_ + scan_) + " record " + std::to_string(first + r),
+            "a coordinate is not finite");
       chunk.x[base + kept] = p.x();
       chunk.y[base + kept] = p.y();
       chunk.z[base + kept] = p.z();
@@ -717,10 +748,39 @@ class E57Source : public ChunkSource {
     }
   }
 
+  // A scan's x, y, z encoding where its coordinates are cartesian and its pose is the identity.
+  static std::optional<E57Layout> cartesian_encoding(const Scan& s) {
+    if (s.spherical || !s.rotation.coeffs().isApprox(Eigen::Quaterniond::Identity().coeffs(), 0.0) ||
+        !s.translation.isZero(0.0))
+      return std::nullopt;
+    E57Layout e;
+    int found = 0;
+    for (const Field& d : s.fields) {
+      const Role r = role_of(d.name);
+      const int k = r == Role::x ? 0 : r == Role::y ? 1 : r == Role::z ? 2 : -1;
+      if (k < 0) continue;
+      ++found;
+      const auto kind = d.kind == Field::scaled   ? E57Layout::Coordinates::scaled
+                        : d.kind == Field::single ? E57Layout::Coordinates::float32
+                        : d.kind == Field::dbl    ? E57Layout::Coordinates::float64
+                                                  : E57Layout::Coordinates::scaled;  // integers: scale 1
+      if (found > 1 && kind != e.coordinates) return std::nullopt;
+      e.coordinates = kind;
+      e.scale[k] = d.kind == Field::scaled ? d.scale : 1.0;
+      e.offset[k] = d.kind == Field::scaled ? d.offset : 0.0;
+    }
+    if (found != 3) return std::nullopt;
+    return e;
+  }
+  static bool same_encoding(const E57Layout& a, const E57Layout& b) {
+    return a.coordinates == b.coordinates && std::equal(a.scale, a.scale + 3, b.scale) &&
+           std::equal(a.offset, a.offset + 3, b.offset);
+  }
+
   PagedFile file_;
   std::vector<Scan> scans_;
   Cloud schema_;
-  std::size_t scan_ = 0;
+  std::size_t scan_ = 0, first_scan_ = 0;  // the scan being read; the file's number of scans_[0]
   std::unique_ptr<ScanDecoder> decoder_;
   std::vector<Role> roles_;
   std::vector<std::ptrdiff_t> columns_;  // each field's attribute column, or -1
@@ -805,8 +865,8 @@ std::string number_text(double v) {
 
 class E57Sink : public ChunkSink {
  public:
-  E57Sink(const std::string& path, const Cloud& schema, std::uint64_t count)
-      : out_(path), pages_(out_), count_(count) {
+  E57Sink(const std::string& path, const Cloud& schema, std::uint64_t count, const Layout& like)
+      : out_(path), pages_(out_), count_(count), coordinates_(coordinates_like(like)) {
     // The fields in the schema's order: colour where its first channel is, intensity where it is.
     order_ = {0, 1, 2};
     for (const AttributeColumn& a : schema.attributes) {
@@ -829,9 +889,9 @@ class E57Sink : public ChunkSink {
 
   void write(const Cloud& chunk) override {
     for (std::size_t i = 0; i < chunk.size(); ++i) {
-      const double p[3] = {chunk.x[i], chunk.y[i], chunk.z[i]};
+      double p[3] = {chunk.x[i], chunk.y[i], chunk.z[i]};
       for (int k = 0; k < 3; ++k) {
-        put(streams_[k], p[k]);
+        p[k] = put_coordinate(k, p[k]);
         lo_[k] = std::min(lo_[k], p[k]);
         hi_[k] = std::max(hi_[k], p[k]);
         std::uint64_t bits;
@@ -888,6 +948,67 @@ class E57Sink : public ChunkSink {
  private:
   static constexpr std::size_t kRecordsPerPacket = 2000;  // at most 32 bytes a record: packets under 64 KiB
   static constexpr std::uint64_t kSectionOffset = 48;
+
+  // The input's precision: a LAS file's scaled integers, an E57 file's coordinates, a PLY file's
+  // single floats; doubles otherwise.
+  static E57Layout coordinates_like(const Layout& like) {
+    E57Layout e;
+    if (const auto* l = std::get_if<LasLayout>(&like)) {
+      e.coordinates = E57Layout::Coordinates::scaled;
+      std::copy(l->scale, l->scale + 3, e.scale);
+      std::copy(l->offset, l->offset + 3, e.offset);
+    } else if (const auto* given = std::get_if<E57Layout>(&like)) {
+      e = *given;
+    } else if (const auto* p = std::get_if<PlyLayout>(&like)) {
+      const auto& props = p->elements.at(p->vertex).properties;
+      const bool single = std::all_of(props.begin(), props.end(), [](const PlyProperty& q) {
+        return (q.name != "x" && q.name != "y" && q.name != "z") || q.type == ScalarType::f32;
+      });
+      if (single) e.coordinates = E57Layout::Coordinates::float32;
+    }
+    return e;
+  }
+
+  // Appends coordinate v of axis k in the file's encoding; returns the value a reader gets back.
+  double put_coordinate(int k, double v) {
+    switch (coordinates_.coordinates) {
+      case E57Layout::Coordinates::float32: {
+        const auto f = static_cast<float>(v);
+        put(streams_[k], f);
+        return f;
+      }
+      case E57Layout::Coordinates::scaled: {
+        const std::optional<std::int32_t> q = scaled_int32(v, coordinates_.scale[k], coordinates_.offset[k]);
+        if (!q)
+          throw OutputError(out_.path(), std::string("coordinate ") + "xyz"[k] + " = " + number_text(v) +
+                                             " does not fit 32-bit integers of scale " +
+                                             number_text(coordinates_.scale[k]) + " and offset " +
+                                             number_text(coordinates_.offset[k]));
+        // The bitpack codec stores raw - minimum: here minimum = INT32_MIN, in 32 bits.
+        put(streams_[k], static_cast<std::uint32_t>(static_cast<std::int64_t>(*q) + 2147483648LL));
+        return static_cast<double>(*q) * coordinates_.scale[k] + coordinates_.offset[k];
+      }
+      case E57Layout::Coordinates::float64:
+        break;
+    }
+    put(streams_[k], v);
+    return v;
+  }
+
+  // A prototype's coordinate field, as the encoding stores it.
+  std::string coordinate_field(int k, const std::string& lo, const std::string& hi) const {
+    switch (coordinates_.coordinates) {
+      case E57Layout::Coordinates::float32:
+        return "type=\"Float\" precision=\"single\" minimum=\"" + lo + "\" maximum=\"" + hi + "\"";
+      case E57Layout::Coordinates::scaled:
+        return "type=\"ScaledInteger\" minimum=\"-2147483648\" maximum=\"2147483647\" scale=\"" +
+               number_text(coordinates_.scale[k]) + "\" offset=\"" + number_text(coordinates_.offset[k]) +
+               "\"";
+      case E57Layout::Coordinates::float64:
+        break;
+    }
+    return "type=\"Float\" precision=\"double\" minimum=\"" + lo + "\" maximum=\"" + hi + "\"";
+  }
 
   static std::uint64_t logical(std::uint64_t physical) {
     return physical / kPage * kPayload + physical % kPage;
@@ -973,8 +1094,7 @@ class E57Sink : public ChunkSink {
       << "        <prototype type=\"Structure\">\n";
     const char* cart[3] = {"cartesianX", "cartesianY", "cartesianZ"};
     for (int k = 0; k < 3; ++k)
-      x << "          <" << cart[k] << " type=\"Float\" precision=\"double\" minimum=\"" << bound(k, true)
-        << "\" maximum=\"" << bound(k, false) << "\"/>\n";
+      x << "          <" << cart[k] << " " << coordinate_field(k, bound(k, true), bound(k, false)) << "/>\n";
     const char* names[7] = {"", "", "", "colorRed", "colorGreen", "colorBlue", "intensity"};
     for (const std::size_t k : order_)
       if (k >= 3) x << "          <" << names[k] << " type=\"Integer\" minimum=\"0\" maximum=\"65535\"/>\n";
@@ -991,6 +1111,7 @@ class E57Sink : public ChunkSink {
   AtomicFile out_;
   PageWriter pages_;
   std::uint64_t count_, written_ = 0, data_offset_ = 0;
+  E57Layout coordinates_;
   bool colour_ = false, intensity_ = false;
   std::vector<std::string> dropped_;
   std::vector<std::size_t> order_;  // stream ids: 0-2 x, y, z; 3-5 colour; 6 intensity
@@ -1005,12 +1126,13 @@ class E57Sink : public ChunkSink {
 
 }  // namespace
 
-std::unique_ptr<ChunkSink> open_e57_sink(const std::string& path, const Cloud& schema, std::uint64_t count) {
-  return std::make_unique<E57Sink>(path, schema, count);
+std::unique_ptr<ChunkSink> open_e57_sink(const std::string& path, const Cloud& schema, std::uint64_t count,
+                                         const Layout& like) {
+  return std::make_unique<E57Sink>(path, schema, count, like);
 }
 
-std::unique_ptr<ChunkSource> open_e57_source(const std::string& path) {
-  return std::make_unique<E57Source>(path);
+std::unique_ptr<ChunkSource> open_e57_source(const std::string& path, std::optional<std::size_t> scan) {
+  return std::make_unique<E57Source>(path, scan);
 }
 
 E57Summary describe_e57(const std::string& path) {

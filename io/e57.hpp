@@ -8,6 +8,7 @@
 #include "io/chunk.hpp"
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,12 +36,16 @@ E57Summary describe_e57(const std::string& path);
 // and number_of_returns (uint8), row and column (int32), gps_time (the time stamp, float64), where
 // some scan has them. Points whose cartesianInvalidState (or sphericalInvalidState) is 2 have no
 // coordinates and are skipped.
-std::unique_ptr<ChunkSource> open_e57_source(const std::string& path);
+// With `scan`, that scan alone (its pose applied); one past the last is a UsageError naming the count.
+std::unique_ptr<ChunkSource> open_e57_source(const std::string& path, std::optional<std::size_t> scan = {});
 
-// One scan with the identity pose: cartesian doubles; red, green, blue and intensity where the
+// One scan with the identity pose: cartesian coordinates in the precision of the file `like` was
+// read from (a LAS file's scale and offset, or an E57 file's, as 32-bit scaled integers; an E57 or
+// PLY file's single floats), doubles otherwise; red, green, blue and intensity where the
 // schema has them (uint16 columns as 16-bit integers with limits 0-65535, others rescaled from
 // [0, 1] or clamped); the pages' CRCs; a GUID made from the points' bytes (the same points, the
 // same file). `count` points are expected.
-std::unique_ptr<ChunkSink> open_e57_sink(const std::string& path, const Cloud& schema, std::uint64_t count);
+std::unique_ptr<ChunkSink> open_e57_sink(const std::string& path, const Cloud& schema, std::uint64_t count,
+                                         const Layout& like = {});
 
 }  // namespace lsproj::io

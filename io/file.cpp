@@ -10,8 +10,8 @@ struct FileLayout {
   io::Layout layout;
 };
 
-PointFile read(const std::string& path) {
-  auto loaded = io::read_cloud(path);
+PointFile read(const std::string& path, std::optional<std::size_t> scan) {
+  auto loaded = io::read_cloud(path, 1 << 16, {scan});
   return {std::move(loaded.cloud), std::make_shared<const FileLayout>(FileLayout{std::move(loaded.layout)})};
 }
 

@@ -26,8 +26,11 @@ Format format_of(const std::string& path) {
       path, "", "unknown point-cloud format '." + ext + "' (known: .ply .xyz .txt .pts .csv .las .laz .e57)");
 }
 
-std::unique_ptr<ChunkSource> open_source(const std::string& path) {
-  switch (format_of(path)) {
+std::unique_ptr<ChunkSource> open_source(const std::string& path, const ReadOptions& options) {
+  const Format f = format_of(path);
+  if (options.scan && f != Format::e57)
+    throw UsageError("a scan was asked of " + path + ": only E57 files hold scans");
+  switch (f) {
     case Format::ply:
       return open_ply_source(path);
     case Format::xyz:
@@ -38,7 +41,7 @@ std::unique_ptr<ChunkSource> open_source(const std::string& path) {
     case Format::laz:  // the LAS reader decodes LASzip point data
       return open_las_source(path);
     case Format::e57:
-      return open_e57_source(path);
+      return open_e57_source(path, options.scan);
   }
   return nullptr;
 }
@@ -60,6 +63,10 @@ std::string describe(const Layout& layout) {
   if (const auto* l = std::get_if<LasLayout>(&layout))
     return "LAS 1." + std::to_string(l->version_minor) + " point format " + std::to_string(l->point_format) +
            " (" + std::to_string(l->record_length) + "-byte records)";
+  if (const auto* e = std::get_if<E57Layout>(&layout))
+    return e->coordinates == E57Layout::Coordinates::scaled    ? "E57, cartesian scaled integers"
+           : e->coordinates == E57Layout::Coordinates::float32 ? "E57, cartesian single floats"
+                                                               : "E57, cartesian doubles";
   return "unknown";
 }
 
@@ -90,13 +97,13 @@ std::unique_ptr<ChunkSink> open_sink(const std::string& path, const Cloud& schem
                            f == Format::laz);
     }
     case Format::e57:
-      return open_e57_sink(path, schema, count);
+      return open_e57_sink(path, schema, count, like);
   }
   return nullptr;
 }
 
-LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size) {
-  auto source = open_source(path);
+LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size, const ReadOptions& options) {
+  auto source = open_source(path, options);
   LoadedCloud out{source->schema(), {}};
   Cloud chunk = source->schema();
   while (source->read(chunk, chunk_size) > 0) out.cloud.append(chunk);

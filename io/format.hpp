@@ -5,6 +5,7 @@
 #include "io/chunk.hpp"
 
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace lsproj::io {
@@ -14,7 +15,13 @@ enum class Format { ply, xyz, csv, las, laz, e57 };
 // .ply, .xyz/.txt/.pts, .csv, .las, .laz, .e57 (case-insensitive); throws InputError otherwise.
 Format format_of(const std::string& path);
 
-std::unique_ptr<ChunkSource> open_source(const std::string& path);
+// What a reader is asked besides the path.
+struct ReadOptions {
+  std::optional<std::size_t> scan;  // E57: the one scan read (0-based); unset: every scan, posed and merged
+};
+
+// The reader for `path`'s format; a scan asked of a format without scans is a UsageError.
+std::unique_ptr<ChunkSource> open_source(const std::string& path, const ReadOptions& options = {});
 
 // One line naming a layout: "PLY binary_little_endian", "LAS 1.4 point format 6 (30-byte records)", ...
 std::string describe(const Layout& layout);
@@ -30,7 +37,8 @@ struct LoadedCloud {
 };
 
 // Reads a whole file in chunks of chunk_size points.
-LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size = 1 << 16);
+LoadedCloud read_cloud(const std::string& path, std::size_t chunk_size = 1 << 16,
+                       const ReadOptions& options = {});
 
 // Passes a whole cloud to a sink in chunks of chunk_size points, then commits it.
 void write_chunks(ChunkSink& sink, const Cloud& cloud, std::size_t chunk_size = 1 << 16);

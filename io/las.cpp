@@ -5,6 +5,7 @@
 #include "io/byte_reader.hpp"
 #include "io/laz/codec.hpp"
 #include "io/laz/laz.hpp"
+#include "io/scaled.hpp"
 
 #include <algorithm>
 #include <array>
@@ -627,13 +628,13 @@ class LasSink final : public ChunkSink {
   }
 
   std::int32_t quantize(double v, int axis) {
-    const double q = std::nearbyint((v - layout_.offset[axis]) / layout_.scale[axis]);
-    if (!(q >= std::numeric_limits<std::int32_t>::min() && q <= std::numeric_limits<std::int32_t>::max()))
+    const std::optional<std::int32_t> q = scaled_int32(v, layout_.scale[axis], layout_.offset[axis]);
+    if (!q)
       throw OutputError(out_.path(), std::string("coordinate ") + "xyz"[axis] + " = " + std::to_string(v) +
                                          " does not fit the LAS scale " +
                                          std::to_string(layout_.scale[axis]) + " and offset " +
                                          std::to_string(layout_.offset[axis]));
-    const auto i = static_cast<std::int32_t>(q);
+    const std::int32_t i = *q;
     const double back = i * layout_.scale[axis] + layout_.offset[axis];
     if (first_) {
       min_[axis] = max_[axis] = back;

@@ -38,7 +38,7 @@ std::string describe_file(const std::string& path, std::size_t chunk_points) {
   std::ostringstream out;
   out << "file: " << path << "\n";
   const bool e57 = io::format_of(path) == io::Format::e57;
-  out << "format: " << (e57 ? std::string("E57") : io::describe(loaded.layout)) << "\n";
+  out << "format: " << io::describe(loaded.layout) << "\n";
   if (e57) out << e57_scans(path);
   out << "points: " << c.size() << "\n";
   if (!b.empty) {

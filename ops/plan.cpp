@@ -193,6 +193,7 @@ void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& i
                                      {"input_bytes", plan.input_bytes},
                                      {"points", plan.points},
                                      {"params", to_json(plan.params)}};
+  if (plan.scan) manifest["scan"] = *plan.scan;
   if (plan.projects()) {
     manifest["queries"] = {{"input", plan.queries_input}, {"count", plan.queries}};
     manifest["direction"] =
@@ -214,6 +215,7 @@ Plan read_plan(const std::string& dir) {
     p.input = j.at("input").get<std::string>();
     p.input_bytes = j.at("input_bytes").get<std::uint64_t>();
     p.points = j.at("points").get<std::size_t>();
+    if (j.contains("scan")) p.scan = j.at("scan").get<std::size_t>();
     p.params = engine_params_from(j.at("params"));
     if (j.at("job").get<std::string>() == "project") {
       p.queries_input = j.at("queries").at("input").get<std::string>();

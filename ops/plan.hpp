@@ -40,6 +40,7 @@ struct PlanPart {
 struct Plan {
   std::string dir, id, input;  // id: names this plan in every part's result
   std::uint64_t input_bytes = 0;
+  std::optional<std::size_t> scan;  // the E57 scan read (JobOptions::scan), for the parts and the merge
   std::size_t points = 0;
   EngineParams params;
   std::vector<PlanPart> parts;

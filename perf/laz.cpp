@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   }
   const std::string dir = argv[1], record = argv[2];
   std::size_t n = 10000000;
-  std::string modules = "build/laz-perf/node_modules", decoder = "tests/laz-perf/decode.cjs";
+  std::string modules = "build/decoders/node_modules", decoder = "tests/decoders/laz-perf.cjs";
   bool keep = false;
   for (int i = 3; i < argc; i += 2) {
     const std::string key = argv[i];

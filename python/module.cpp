@@ -473,9 +473,9 @@ py::dict py_fit_surface(const py::handle& xyz, const py::handle& boundary_array,
   return d;
 }
 
-py::tuple py_read(const std::string& path) {
+py::tuple py_read(const std::string& path, std::optional<std::size_t> scan) {
   require_file(path);
-  PointFile file = run_released([&](const std::atomic<bool>*) { return lsproj::read(path); });
+  PointFile file = run_released([&](const std::atomic<bool>*) { return lsproj::read(path, scan); });
   py::list columns;
   for (const AttributeColumn& a : file.cloud.attributes) {
     py::array column(dtype_of(a.type()), std::vector<py::ssize_t>{static_cast<py::ssize_t>(a.size())});
@@ -521,6 +521,7 @@ struct PyJob {
   std::optional<std::size_t> chunk_size;
   bool exact = false;
   py::object progress = py::none();
+  std::optional<std::size_t> scan;
 };
 
 template <class F>
@@ -534,6 +535,7 @@ std::string run_job(const PyJob& a, F&& call) {
     job.chunk_points = *a.chunk_size;
   }
   job.exact = a.exact;
+  job.scan = a.scan;
   auto callback = std::make_shared<Callback>();
   callback->fn = a.progress;
   const std::string json = run_released([&](const std::atomic<bool>* cancel) {
@@ -648,7 +650,7 @@ PYBIND11_MODULE(_lsproj, m) {
           "region "
           "raises ValueError saying what is wrong.")
           .c_str());
-  m.def("_read", &py_read, py::arg("path"));
+  m.def("_read", &py_read, py::arg("path"), py::arg("scan") = py::none());
   m.def("_write", &py_write, py::arg("path"), py::arg("xyz"), py::arg("columns"),
         py::arg("layout") = py::none());
 
@@ -659,7 +661,8 @@ PYBIND11_MODULE(_lsproj, m) {
         "run out of core past it with the same bytes), threads, temp (the temporaries' directory; "
         "default the output's), chunk_size (points per read), exact (the direct evaluation), report "
         "(a JSON file written as well), progress (a callable(stage, done, total), called with the "
-        "GIL). Returns the report as a dict.");
+        "GIL), scan (an E57 input's one scan, numbered from 0; default every scan, posed and merged). "
+        "Returns the report as a dict.");
   };
   m.def(
       "_thin_file",
@@ -701,15 +704,21 @@ PYBIND11_MODULE(_lsproj, m) {
   py::class_<PyJob>(m, "_Job").def(
       py::init([](std::optional<int> threads, py::object memory, std::optional<std::string> temp,
                   std::optional<std::string> report, std::optional<std::size_t> chunk_size, bool exact,
-                  py::object progress) {
+                  py::object progress, std::optional<std::size_t> scan) {
         if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
           throw py::type_error("progress must be callable");
-        return PyJob{threads, std::move(memory),  std::move(temp), std::move(report), chunk_size,
-                     exact,   std::move(progress)};
+        return PyJob{threads,
+                     std::move(memory),
+                     std::move(temp),
+                     std::move(report),
+                     chunk_size,
+                     exact,
+                     std::move(progress),
+                     scan};
       }),
       py::arg("threads") = py::none(), py::arg("memory") = py::none(), py::arg("temp") = py::none(),
       py::arg("report") = py::none(), py::arg("chunk_size") = py::none(), py::arg("exact") = false,
-      py::arg("progress") = py::none());
+      py::arg("progress") = py::none(), py::arg("scan") = py::none());
   m.attr("_param_names") = [] {
     py::list names;
     for (const ParamDoc& d : param_docs()) names.append(d.spelled(Spelling::python));

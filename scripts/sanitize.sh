@@ -10,6 +10,6 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSPROJ_BUILD_PERF=O
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j"$(nproc)" --target test_io test_engine test_ops test_kernels
-LSPROJ_BUILD_DIR=build-asan scripts/laz-perf.sh  # the LAZ suite compares with it (required under CI)
+LSPROJ_BUILD_DIR=build-asan scripts/decoders.sh  # the LAZ and E57 suites compare with them (required under CI)
 # OpenCASCADE's one-time globals are not leaks of ours (tests/lsan.supp says which).
 (cd build-asan && LSAN_OPTIONS="suppressions=$PWD/../tests/lsan.supp" ctest --output-on-failure -j"$(nproc)" -R "^(io|engine|ops|kernels):")

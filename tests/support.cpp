@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -146,6 +148,70 @@ std::string pdal_dir() {
   if (const char* dir = std::getenv("LSPROJ_PDAL_DIR"))
     return dir;  // elsewhere, or (a test of the gates) none
   return std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/pdal-las";
+}
+
+std::string e57_dir() {
+  if (const char* dir = std::getenv("LSPROJ_E57_DIR")) return dir;
+  return std::string(LSPROJ_SOURCE_DIR) + "/../shared/data/e57";
+}
+
+namespace {
+
+std::uint32_t crc32c(const std::string& data) {
+  std::uint32_t crc = 0xFFFFFFFFu;
+  for (const unsigned char b : data) {
+    crc ^= b;
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ ((crc & 1) ? 0x82F63B78u : 0u);
+  }
+  return crc ^ 0xFFFFFFFFu;
+}
+
+std::uint64_t u64_at(const std::string& bytes, std::size_t at) {
+  std::uint64_t v;
+  std::memcpy(&v, bytes.data() + at, 8);
+  return v;
+}
+
+}  // namespace
+
+std::string with_crcs(std::string bytes) {
+  for (std::size_t page = 0; page + 1024 <= bytes.size(); page += 1024) {
+    const std::uint32_t c = crc32c(bytes.substr(page, 1020));
+    for (int k = 0; k < 4; ++k)
+      bytes[page + 1020 + static_cast<std::size_t>(k)] = static_cast<char>(c >> (24 - 8 * k));
+  }
+  return bytes;
+}
+
+std::string logical_bytes(const std::string& file) {
+  std::string out;
+  for (std::size_t page = 0; page + 1024 <= file.size(); page += 1024) out += file.substr(page, 1020);
+  return out;
+}
+
+std::string e57_with_xml(const std::string& head, const std::string& xml) {
+  std::string logical = head + xml;
+  logical.resize((logical.size() + 1019) / 1020 * 1020, '\0');
+  std::string file;
+  for (std::size_t k = 0; k < logical.size(); k += 1020)
+    file += logical.substr(k, 1020) + std::string(4, '\0');
+  const auto put64 = [&](std::size_t at, std::uint64_t v) { std::memcpy(&file[at], &v, 8); };
+  const std::uint64_t xml_physical = head.size() / 1020 * 1024 + head.size() % 1020;
+  put64(16, file.size());
+  put64(24, xml_physical);
+  put64(32, xml.size());
+  return with_crcs(file);
+}
+
+std::pair<std::string, std::string> e57_head_and_xml(const std::string& file) {
+  const std::string logical = logical_bytes(file);
+  const std::uint64_t xml_physical = u64_at(file, 24);
+  const std::size_t head = xml_physical / 1024 * 1020 + xml_physical % 1024;
+  return {logical.substr(0, head), logical.substr(head, u64_at(file, 32))};
+}
+
+std::string decoder_modules() {
+  return std::string(LSPROJ_TEST_TMP) + "/../../decoders/node_modules";
 }
 
 }  // namespace lsproj::test

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace lsproj::test {
@@ -47,6 +48,21 @@ double outside_box(const double c[3], const double mid[3], const double half[3])
 
 // PDAL's reference LAS/LAZ files (../shared/data/pdal-las beside the checkout, or $LSPROJ_PDAL_DIR).
 std::string pdal_dir();
+
+// The node_modules of the independent decoders (laz-perf, web-e57) scripts/decoders.sh installs
+// in the build directory.
+std::string decoder_modules();
+
+// E57 files to edit (../shared/data/e57 beside the checkout, or $LSPROJ_E57_DIR): the reference
+// files' directory; every page's CRC-32C recomputed after an edit (so that the edit, not the CRC,
+// is what the reader meets); a file's logical bytes (its pages without their CRCs); a file of the
+// logical bytes `head` (file header and binary sections, physical offsets kept) followed by `xml`,
+// the header's XML offset and lengths set; a file's head and XML, as that builder takes them.
+std::string e57_dir();
+std::string with_crcs(std::string bytes);
+std::string logical_bytes(const std::string& file);
+std::string e57_with_xml(const std::string& head, const std::string& xml);
+std::pair<std::string, std::string> e57_head_and_xml(const std::string& file);
 
 // CI=true: what the suite needs to be complete must be there.
 bool under_ci();

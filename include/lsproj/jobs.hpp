@@ -39,6 +39,10 @@ struct JobOptions {
   std::size_t chunk_points = 65536;  // points per read and write
   std::size_t block_size = 256;      // queries per scheduler task; results do not depend on it
   bool exact = false;                // the direct evaluation of spec §4 for every query
+  // Where the job's cloud is an E57 file (the input; project's cloud, not its queries; register's two
+  // clouds), the one scan read, numbered from 0; unset: every scan, posed and merged. A plan keeps it
+  // for its parts and its merge.
+  std::optional<std::size_t> scan;
   // Where set, the job's report (the JSON of JobReport::json) is written there; the file is opened
   // before the work, so an unwritable path fails first.
   std::string report;

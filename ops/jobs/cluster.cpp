@@ -21,7 +21,7 @@ namespace {
 
 // Every point of a file into a spill.
 void spill_file(const std::string& path, PointSpill& spill, const JobContext& job) {
-  auto source = io::open_source(path);
+  auto source = io::open_source(path, job.read_options());
   Cloud chunk = source->schema();
   const auto progress = job.progress("reading");
   while (source->read(chunk, job.chunk()) > 0) {
@@ -134,6 +134,7 @@ JobReport plan_job(const std::string& input, const std::string& dir, std::size_t
   plan.dir = dir;
   plan.input = std::filesystem::absolute(input).string();
   plan.input_bytes = std::filesystem::file_size(input);
+  plan.scan = options.scan;
   plan.points = n;
   plan.params = built.params;
   plan.direction = direction;
@@ -208,10 +209,12 @@ JobReport run_plan_part(const std::string& dir, std::optional<std::size_t> part,
 }
 
 JobReport merge_plan(const std::string& dir, const std::string& output, const JobOptions& options) {
-  const JobContext job(options);
+  const Plan plan = read_plan(dir);
+  JobOptions with_scan = options;  // the input is read as the plan read it
+  with_scan.scan = plan.scan;
+  const JobContext job(with_scan);
   JobRecord record("merge", options.report);
   StageTimer timer;
-  const Plan plan = read_plan(dir);
   if (plan.projects())
     merge_projections(plan, output, job, timer);
   else

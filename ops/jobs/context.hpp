@@ -5,6 +5,7 @@
 #pragma once
 
 #include <lsproj/jobs.hpp>
+#include "io/format.hpp"
 
 #include <tbb/global_control.h>
 
@@ -30,6 +31,8 @@ class JobContext {
   const std::string& threads_from() const { return threads_from_; }
   std::size_t memory_budget() const { return memory_budget_; }
   std::size_t chunk() const { return options_.chunk_points; }
+  // How the job's cloud is read (the E57 scan).
+  io::ReadOptions read_options() const { return {options_.scan}; }
   // Where the temporaries of a job writing `output` go.
   std::string temp_dir_for(const std::string& output) const;
   // Whether the job may leave memory when its estimate crosses the budget: the fast path only.

@@ -50,7 +50,7 @@ Prepared prepare(const Cloud& cloud, const Params& params, const JobContext& job
 
 ReadInput read_within_budget(const std::string& input, const JobContext& job, const std::string& temp_dir,
                              const std::function<bool(std::size_t, std::size_t)>& fits) {
-  auto source = io::open_source(input);
+  auto source = io::open_source(input, job.read_options());
   ReadInput r;
   r.loaded.cloud = source->schema();
   const std::size_t attribute_bytes = attribute_bytes_of(r.loaded.cloud);
@@ -111,7 +111,7 @@ OutOfCorePlan out_of_core_plan(std::size_t points, const JobContext& job, std::s
 }
 
 FileSummary summarize_file(const std::string& path, const JobContext& job) {
-  auto source = io::open_source(path);
+  auto source = io::open_source(path, job.read_options());
   FileSummary s;
   s.schema = source->schema();
   Cloud chunk = source->schema();
@@ -128,14 +128,14 @@ FileSummary summarize_file(const std::string& path, const JobContext& job) {
 }
 
 io::LoadedCloud load_nonempty(const std::string& path, const JobContext& job) {
-  auto loaded = io::read_cloud(path, job.chunk());
+  auto loaded = io::read_cloud(path, job.chunk(), job.read_options());
   if (loaded.cloud.empty()) throw InputError(path, "", "the cloud has no points");
   return loaded;
 }
 
 void write_thinned(const std::string& input, io::ChunkSink& sink, std::size_t n, MovedInInputOrder& moved,
                    const JobContext& job) {
-  auto source = io::open_source(input);
+  auto source = io::open_source(input, job.read_options());
   Cloud chunk = source->schema();
   std::size_t next = 0;
   const auto progress = job.progress("writing");

@@ -29,7 +29,7 @@ bool is_las(const std::string& path) {
 // first pass, which would decode every chunk once more. Else a pass for the count and the bounds.
 FileSummary scan_for_translate(const std::string& input, const std::string& output, const JobContext& job) {
   if (io::format_of(input) == io::Format::laz && is_las(output)) {
-    const auto source = io::open_source(input);
+    const auto source = io::open_source(input, job.read_options());
     FileSummary s;
     s.schema = source->schema();
     s.layout = source->layout();
@@ -49,7 +49,7 @@ JobReport translate_file(const std::string& input, const std::string& output, co
   auto sink = io::open_sink(output, s.schema, s.points, s.layout, s.bounds);
   const std::vector<std::string> dropped = sink->dropped();
   timer.time("write", [&] {
-    auto source = io::open_source(input);
+    auto source = io::open_source(input, job.read_options());
     Cloud chunk = source->schema();
     std::uint64_t written = 0;
     const auto progress = job.progress("writing");

@@ -28,12 +28,14 @@ class Attributes(dict):
         self.layout = layout
 
 
-def read(path):
-    """read(path) -> (xyz, attrs): the points of a PLY, XYZ/TXT/PTS, CSV, LAS or LAZ file as an (N, 3)
-    float64 array and its attributes (LAS dimensions by their names, colours, intensity, ...).
+def read(path, *, scan=None):
+    """read(path, *, scan=None) -> (xyz, attrs): the points of a PLY, XYZ/TXT/PTS, CSV, LAS, LAZ or E57
+    file as an (N, 3) float64 array and its attributes (LAS dimensions by their names, colours,
+    intensity, ...). scan: an E57 file's one scan, numbered from 0 (default: every scan, posed and
+    merged); ValueError past the last or for another format.
     FileNotFoundError where the file is missing; FormatError (a ValueError) naming the file, the
     position and the problem where it is malformed."""
-    xyz, columns, layout = _read(str(path))
+    xyz, columns, layout = _read(str(path), scan)
     return xyz, Attributes(columns, layout)
 
 
@@ -46,44 +48,46 @@ def write(path, xyz, attrs=None):
     _write(str(path), xyz, list(attrs.items()), layout)
 
 
-def _job(threads, memory, temp, report, chunk_size, exact, progress):
+def _job(threads, memory, temp, report, chunk_size, exact, progress, scan=None):
     return _Job(threads=threads, memory=memory, temp=None if temp is None else str(temp),
                 report=None if report is None else str(report), chunk_size=chunk_size, exact=exact,
-                progress=progress)
+                progress=progress, scan=scan)
 
 
 def thin_file(input, output, *, memory=None, threads=None, temp=None, report=None, chunk_size=None,
-              exact=False, progress=None, **params):
+              exact=False, progress=None, scan=None, **params):
     return _json.loads(_thin_file(str(input), str(output),
-                                  _job(threads, memory, temp, report, chunk_size, exact, progress), **params))
+                                  _job(threads, memory, temp, report, chunk_size, exact, progress, scan),
+                                  **params))
 
 
 def project_file(cloud, queries, output, *, direction=None, memory=None, threads=None, temp=None,
-                 report=None, chunk_size=None, exact=False, progress=None, **params):
+                 report=None, chunk_size=None, exact=False, progress=None, scan=None, **params):
     return _json.loads(_project_file(str(cloud), str(queries), str(output),
                                      None if direction is None else [float(v) for v in direction],
-                                     _job(threads, memory, temp, report, chunk_size, exact, progress),
+                                     _job(threads, memory, temp, report, chunk_size, exact, progress, scan),
                                      **params))
 
 
 def normals_file(input, output, *, memory=None, threads=None, report=None, chunk_size=None, exact=False,
-                 progress=None, **params):
+                 progress=None, scan=None, **params):
     return _json.loads(_normals_file(str(input), str(output),
-                                     _job(threads, memory, None, report, chunk_size, exact, progress),
+                                     _job(threads, memory, None, report, chunk_size, exact, progress, scan),
                                      **params))
 
 
-def translate_file(input, output, *, threads=None, report=None, chunk_size=None, progress=None):
+def translate_file(input, output, *, threads=None, report=None, chunk_size=None, progress=None, scan=None):
     """translate_file(input, output, ...) -> dict: the file converted to the format the output's
     extension names, every attribute the target holds kept (the report's attributes_dropped names
     the others), as `lsproj translate`."""
     return _json.loads(_translate_file(str(input), str(output),
-                                       _job(threads, None, None, report, chunk_size, False, progress)))
+                                       _job(threads, None, None, report, chunk_size, False, progress, scan)))
 
 
 thin_file.__doc__ = _thin_file.__doc__.replace("thin_file(input, output, **options)",
                                                "thin_file(input, output, *, memory=None, threads=None, temp=None, "
-                                               "report=None, chunk_size=None, exact=False, progress=None, **params)")
+                                               "report=None, chunk_size=None, exact=False, progress=None, scan=None, "
+                                               "**params)")
 project_file.__doc__ = ("project_file(cloud, queries, output, *, direction=None, ...) -> dict: project_file "
                         "as `lsproj project`, with thin_file's job options and parameters.")
 normals_file.__doc__ = ("normals_file(input, output, ...) -> dict: oriented normals added to every point, "

@@ -18,6 +18,7 @@ import lsproj
 ROOT = Path(__file__).resolve().parents[2]
 LSPROJ = os.environ.get("LSPROJ_BINARY") or shutil.which("lsproj") or str(ROOT / "build" / "lsproj")
 PDAL = Path(os.environ.get("LSPROJ_PDAL_DIR", ROOT.parent / "shared" / "data" / "pdal-las"))
+E57 = Path(os.environ.get("LSPROJ_E57_DIR", ROOT.parent / "shared" / "data" / "e57"))
 
 
 def cli(*args):
@@ -172,6 +173,25 @@ def test_attributes_round_trip_and_a_las_file_keeps_its_bytes(tmp_path):
         assert (tmp_path / name).read_bytes() == (PDAL / name).read_bytes(), name
     xyz, attrs = lsproj.read(PDAL / "simple.las")
     assert len(xyz) == 1065 and "intensity" in attrs and "classification" in attrs
+
+
+def test_an_e57_scan_is_read_by_number_as_the_cli_reads_it(tmp_path):
+    if not (E57 / "A_B.e57").is_file():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the E57 reference files are not at {E57}")
+        pytest.skip(f"the E57 reference files are not at {E57}")
+    merged, _ = lsproj.read(E57 / "A_B.e57")
+    a4, a4_attrs = lsproj.read(E57 / "A4.e57")
+    scan1, attrs = lsproj.read(E57 / "A_B.e57", scan=1)
+    assert len(merged) == 6 and np.array_equal(scan1, a4) and np.array_equal(attrs["green"], a4_attrs["green"])
+    with pytest.raises(ValueError, match="holds 2 scans"):
+        lsproj.read(E57 / "A_B.e57", scan=2)
+    with pytest.raises(ValueError, match="only E57"):
+        lsproj.write(tmp_path / "a.ply", a4)
+        lsproj.read(tmp_path / "a.ply", scan=0)
+    lsproj.translate_file(E57 / "A_B.e57", tmp_path / "py.ply", scan=0)
+    cli("translate", "--scan", "0", E57 / "A_B.e57", "-o", tmp_path / "cli.ply")
+    assert (tmp_path / "py.ply").read_bytes() == (tmp_path / "cli.ply").read_bytes()
 
 
 def test_thin_file_out_of_core_gives_the_clis_bytes_with_progress(tmp_path):

@@ -132,3 +132,32 @@ TEST_CASE("plan --queries, project --plan, merge: the bytes of one project, for 
         2);  // a thinning plan
   CHECK(run_cli({"plan", cloud, "--parts", "2", "-o", dir + "/p", "--direction", "0,0,1", "--quiet"}) == 2);
 }
+
+TEST_CASE("plan, parts, merge of one E57 scan: the bytes of one thin of that scan") {
+  const auto dir = temp_dir("cli_plan_e57");
+  // Two scans of one compressed vector: the wave, and the same points posed 10 units along x.
+  io::write_cloud(dir + "/one.e57", noisy_wave(20000, 0.1, 0.003, 11), io::Layout{});
+  auto [head, xml] = test::e57_head_and_xml(read_bytes(dir + "/one.e57"));
+  const std::size_t begin = xml.find("<vectorChild"), end = xml.find("</vectorChild>") + 14;
+  REQUIRE(begin != std::string::npos);
+  std::string posed = xml.substr(begin, end - begin);
+  const std::size_t t = posed.find("<translation type=\"Structure\"><x type=\"Float\">0</x>");
+  REQUIRE(t != std::string::npos);
+  posed.replace(t, 51, "<translation type=\"Structure\"><x type=\"Float\">10</x>");
+  xml.insert(end, posed);
+  write_bytes(dir + "/two.e57", test::e57_with_xml(head, xml));
+  REQUIRE(io::read_cloud(dir + "/two.e57").cloud.size() == 40000);
+  const auto scan1 = io::read_cloud(dir + "/two.e57", 1 << 16, {1}).cloud;
+  REQUIRE(scan1.size() == 20000);
+  CHECK(scan1.x[0] == io::read_cloud(dir + "/one.e57").cloud.x[0] + 10);
+
+  const std::string single = dir + "/single.e57", merged = dir + "/merged.e57", plan = dir + "/plan";
+  REQUIRE(run_cli({"thin", dir + "/two.e57", "--scan", "1", "-o", single, "--quiet"}) == 0);
+  REQUIRE(run_cli({"plan", dir + "/two.e57", "--scan", "1", "--parts", "3", "-o", plan, "--quiet"}) == 0);
+  REQUIRE(run_parts(plan, 3) == 0);
+  REQUIRE(run_cli({"merge", plan, "-o", merged, "--quiet"}) == 0);  // the plan says which scan
+  CHECK(read_bytes(single) == read_bytes(merged));
+  CHECK(io::read_cloud(merged).cloud.size() == 20000);
+  CHECK(run_cli({"thin", dir + "/two.e57", "--scan", "2", "-o", dir + "/none.e57", "--quiet"}) == 2);
+  CHECK_FALSE(exists(dir + "/none.e57"));
+}

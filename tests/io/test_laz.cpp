@@ -48,16 +48,15 @@ std::string records_of(const std::string& las) {
   return las.substr(offset, static_cast<std::size_t>(count) * length);
 }
 
-// laz-perf (scripts/laz-perf.sh), the independent LAZ decoder the "laz-perf" case compares with.
-const std::string kLazPerfModules = std::string(LSPROJ_TEST_TMP) + "/../../laz-perf/node_modules";
+// laz-perf (scripts/decoders.sh), the independent LAZ decoder the "laz-perf" case compares with.
 bool laz_perf_installed() {
-  return test::exists(kLazPerfModules + "/laz-perf/package.json");
+  return test::exists(test::decoder_modules() + "/laz-perf/package.json");
 }
-// laz-perf's decoding of a LAZ file (tests/laz-perf/decode.cjs): its records.
+// laz-perf's decoding of a LAZ file (tests/decoders/laz-perf.cjs): its records.
 std::string laz_perf_records(const std::string& laz) {
   const std::string out = laz + ".laz-perf";
-  const std::string cmd = "NODE_PATH=" + kLazPerfModules + " node " + std::string(LSPROJ_SOURCE_DIR) +
-                          "/tests/laz-perf/decode.cjs " + laz + " " + out + " > /dev/null";
+  const std::string cmd = "NODE_PATH=" + test::decoder_modules() + " node " + std::string(LSPROJ_SOURCE_DIR) +
+                          "/tests/decoders/laz-perf.cjs " + laz + " " + out + " > /dev/null";
   if (std::system(cmd.c_str()) != 0) return "laz-perf failed";
   return read_bytes(out);
 }
@@ -422,7 +421,7 @@ TEST_CASE(
 TEST_CASE(
     "laz-perf decodes what lsproj writes to the records lsproj wrote: the reference files translated "
     "and thinned, formats 0-3 and 6-8") {
-  if (!test::available(laz_perf_installed(), "laz-perf, the independent LAZ decoder (scripts/laz-perf.sh)"))
+  if (!test::available(laz_perf_installed(), "laz-perf, the independent LAZ decoder (scripts/decoders.sh)"))
     return;
   if (!corpus_here()) return;
   const auto dir = temp_dir("laz_perf");

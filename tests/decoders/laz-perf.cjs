@@ -1,6 +1,6 @@
 // Decodes a LAZ file with laz-perf (the reference C++ LASzip decoder compiled to WASM, from npm) and
 // writes its point records raw to OUTPUT: the independent check of what lsproj writes.
-// Usage: node tests/laz-perf/decode.cjs INPUT.laz OUTPUT   (laz-perf from scripts/laz-perf.sh)
+// Usage: node tests/decoders/laz-perf.cjs INPUT.laz OUTPUT   (laz-perf from scripts/decoders.sh)
 const fs = require('fs');
 const { createLazPerf } = require('laz-perf');
 (async () => {
