@@ -7,6 +7,12 @@
 
 namespace lsproj {
 
+std::span<const double> CoordinateColumn::contiguous() const {
+  if (stride_ != 1 && size_ > 1)
+    throw std::logic_error("a strided coordinate column was read as a contiguous span");
+  return {data_, size_};
+}
+
 std::string_view name_of(ScalarType t) {
   switch (t) {
     case ScalarType::i8:

@@ -147,16 +147,17 @@ void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::s
       return;
     }
     double lo[3], hi[3];
-    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = pts.col[a][order[begin]];
+    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = pts.coord(a, order[begin]);
     for (std::uint32_t k = begin; k < end; ++k)
       for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(lo[a], pts.col[a][order[k]]);
-        hi[a] = std::max(hi[a], pts.col[a][order[k]]);
+        lo[a] = std::min(lo[a], pts.coord(a, order[k]));
+        hi[a] = std::max(hi[a], pts.coord(a, order[k]));
       }
     const std::uint32_t mid = begin + (end - begin) / 2;
-    const double* c = pts.col[split_axis(lo, hi)];
+    const int axis = split_axis(lo, hi);
     std::nth_element(order + begin, order + mid, order + end, [&](std::uint32_t a, std::uint32_t b) {
-      return c[a] < c[b] || (c[a] == c[b] && pts.id(a) < pts.id(b));
+      const double ca = pts.coord(axis, a), cb = pts.coord(axis, b);
+      return ca < cb || (ca == cb && pts.id(a) < pts.id(b));
     });
     if (end - begin > 65536) {
       tbb::parallel_invoke([&] { self(self, 2 * i + 1, begin, mid); },
@@ -275,7 +276,12 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
 
   order_ = allocate<std::uint32_t>(n);
   std::iota(order_.begin(), order_.end(), 0u);
-  split_subtree({{cloud.x.data(), cloud.y.data(), cloud.z.data()}}, order_, 0, 0, first_leaf_, nodes_);
+  // The columns may be strided (interleaved points read in place): they must share one stride.
+  if (cloud.y.stride() != cloud.x.stride() || cloud.z.stride() != cloud.x.stride())
+    throw std::invalid_argument("the coordinate columns of a cloud must share one stride");
+  split_subtree(
+      {{cloud.x.first_value(), cloud.y.first_value(), cloud.z.first_value()}, nullptr, cloud.x.stride()},
+      order_, 0, 0, first_leaf_, nodes_);
 
   x_ = allocate<double>(n);
   y_ = allocate<double>(n);

@@ -20,7 +20,9 @@ std::size_t tree_depth(std::size_t n, std::size_t leaf_size);
 struct SplitPoints {
   const double* col[3];
   const std::uint32_t* ids = nullptr;
+  std::size_t stride = 1;  // doubles from one point's coordinate to the next's (3: interleaved)
   std::uint32_t id(std::uint32_t k) const { return ids ? ids[k] : k; }
+  double coord(int axis, std::uint32_t k) const { return col[axis][k * stride]; }
 };
 
 // The axis a node splits on: the longest of its points' box (the first of equal ones).

@@ -489,6 +489,8 @@ class ScanDecoder {
         out[r] = v;
       }
       s.at += n * 4;
+    } else if (d.bits == 0) {  // minimum = maximum: no bytes, every record that value
+      std::fill(out.begin(), out.end(), value_of(d, 0));
     } else if (d.bits % 8 == 0 && s.bit == 0) {  // whole bytes: little-endian loads
       const std::size_t width = d.bits / 8;
       const std::uint8_t* p = s.bytes.data() + s.at;

@@ -18,45 +18,46 @@ namespace lsproj {
 
 namespace {
 
-void check_nonempty(const Cloud& cloud) {
-  if (cloud.empty()) throw std::invalid_argument("the cloud has no points");
+void check_nonempty(const CloudView& cloud) {
+  if (cloud.size() == 0) throw std::invalid_argument("the cloud has no points");
 }
 
 // What every call starts from: the cloud checked, its index (the one given, or one built for the
 // call) and the parameters resolved against it.
 struct CallSetup {
-  CallSetup(const Cloud& cloud, const Params& user, const RunOptions& run, const Index* given)
+  CallSetup(const CloudView& cloud, const Params& user, const RunOptions& run, const Index* given)
       : index((check_nonempty(cloud), given && !given->empty() ? *given : Index(cloud, run))),
-        params(resolve(user, cloud.view(), *index.get(), run)) {}
+        params(resolve(user, cloud, *index.get(), run)) {}
   const SpatialIndex* spatial() const { return index.get(); }
   Index index;
   EngineParams params;
 };
 
-std::vector<Projection> project_with(const Cloud& cloud, const Cloud& queries,
+std::vector<Projection> project_with(const CloudView& cloud, const CloudView& queries,
                                      const std::optional<Vec3>& direction, const Params& params,
                                      const RunOptions& run, const Index* given, Report* report) {
   const CallSetup setup(cloud, params, run, given);
-  auto results = project_queries(cloud.view(), queries.view(), setup.params, direction, run, setup.spatial());
+  auto results = project_queries(cloud, queries, setup.params, direction, run, setup.spatial());
   if (report) *report = {setup.params, summarize(results)};
   return results;
 }
 
 }  // namespace
 
-Index::Index(const Cloud& cloud, const RunOptions& run)
-    : impl_(std::make_shared<const SpatialIndex>(build_index(cloud.view(), run))) {}
+Index::Index(const CloudView& cloud, const RunOptions& run)
+    : impl_(std::make_shared<const SpatialIndex>(build_index(cloud, run))) {}
 
-ResolvedParams resolve(const Params& params, const Cloud& cloud, const RunOptions& run, const Index* given) {
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const RunOptions& run,
+                       const Index* given) {
   return CallSetup(cloud, params, run, given).params;
 }
 
-std::vector<Projection> project(const Cloud& cloud, const Cloud& queries, const Params& params,
+std::vector<Projection> project(const CloudView& cloud, const CloudView& queries, const Params& params,
                                 const RunOptions& run, const Index* index, Report* report) {
   return project_with(cloud, queries, std::nullopt, params, run, index, report);
 }
 
-std::vector<Projection> project_along(const Cloud& cloud, const Cloud& queries, const Vec3& direction,
+std::vector<Projection> project_along(const CloudView& cloud, const CloudView& queries, const Vec3& direction,
                                       const Params& params, const RunOptions& run, const Index* index,
                                       Report* report) {
   if (!(direction.norm() > 0)) throw std::invalid_argument("the direction must be non-zero");
@@ -68,10 +69,19 @@ Report thin(Cloud& cloud, const Params& params, const RunOptions& run, const Ind
   return {setup.params, thin_in_place(cloud, setup.params, run, setup.spatial())};
 }
 
-std::vector<Vec3> normals(const Cloud& cloud, const Params& params, const NormalOptions& options,
+Report thin(const CloudView& cloud, Cloud& moved, const Params& params, const RunOptions& run,
+            const Index* given) {
+  const CallSetup setup(cloud, params, run, given);
+  Cloud out;  // (`moved` may be the cloud the view reads)
+  const RunStats stats = thin_into(cloud, out, setup.params, run, setup.spatial());
+  moved = std::move(out);
+  return {setup.params, stats};
+}
+
+std::vector<Vec3> normals(const CloudView& cloud, const Params& params, const NormalOptions& options,
                           const RunOptions& run, const Index* given, NormalStats* stats) {
   const CallSetup setup(cloud, params, run, given);
-  return estimate_normals(cloud.view(), setup.params, options, run, setup.spatial(), stats);
+  return estimate_normals(cloud, setup.params, options, run, setup.spatial(), stats);
 }
 
 CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, const Params& params,

@@ -171,9 +171,9 @@ void write_plan(const Plan& plan, const PointSpill& spill, const SpatialIndex& i
     if (entry.path().filename().string().rfind("part-", 0) == 0) fs::remove(entry.path());
   const CloudView cols = spill.columns();
   const auto release = [&] { spill.release_pages(); };
-  write_whole_file(in_dir(plan.dir, "input.x"), cols.x.data(), cols.x.size_bytes(), release);
-  write_whole_file(in_dir(plan.dir, "input.y"), cols.y.data(), cols.y.size_bytes(), release);
-  write_whole_file(in_dir(plan.dir, "input.z"), cols.z.data(), cols.z.size_bytes(), release);
+  write_whole_file(in_dir(plan.dir, "input.x"), cols.x.data(), cols.x.contiguous().size_bytes(), release);
+  write_whole_file(in_dir(plan.dir, "input.y"), cols.y.data(), cols.y.contiguous().size_bytes(), release);
+  write_whole_file(in_dir(plan.dir, "input.z"), cols.z.data(), cols.z.contiguous().size_bytes(), release);
   index.save(plan.dir);
   if (queries)
     write_whole_file(in_dir(plan.dir, kQueriesFile), queries->records.data(), queries->view().size_bytes(),

@@ -14,5 +14,9 @@ namespace lsproj {
 // of the cloud and its index). `index` and `counters` are as for project_queries.
 RunStats thin_in_place(Cloud& cloud, const EngineParams& params, const RunOptions& options,
                        const SpatialIndex* index = nullptr, FastCounters* counters = nullptr);
+// The same with the moved points written to `moved` (its coordinates resized to the cloud's).
+RunStats thin_into(const CloudView& cloud, Cloud& moved, const EngineParams& params,
+                   const RunOptions& options, const SpatialIndex* index = nullptr,
+                   FastCounters* counters = nullptr);
 
 }  // namespace lsproj

@@ -32,9 +32,18 @@ namespace {
 
 // ---- arguments -----------------------------------------------------------------------------
 
-// An (N, 3) array of float64 or float32 as a cloud; ValueError naming `what` and the first row
-// that is not finite.
-Cloud cloud_of(const py::handle& obj, const char* what) {
+// An (N, 3) array's points for one call: float64 in C order is read where it lies (`array` keeps it
+// alive while `view` reads it); float32 and other layouts are converted once, into `owned`. Moving
+// one keeps its view valid (the columns' buffers move with it).
+struct Points {
+  py::array array;
+  Cloud owned;
+  CloudView view;
+  std::size_t size() const { return view.size(); }
+};
+
+// ValueError naming `what` and the first row that is not finite; TypeError for what is not an array.
+Points points_of(const py::handle& obj, const char* what) {
   if (!py::isinstance<py::array>(obj))
     throw py::type_error(std::string(what) + " must be a numpy array of shape (N, 3)");
   const auto a = py::reinterpret_borrow<py::array>(obj);
@@ -45,19 +54,42 @@ Cloud cloud_of(const py::handle& obj, const char* what) {
   if (kind != 'f' || (a.itemsize() != 8 && a.itemsize() != 4))
     throw py::value_error(std::string(what) + " must be float64 or float32, not " +
                           std::string(py::str(a.dtype())));
-  // float64 in C order is read in place; anything else is converted once.
-  const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
-  const auto v = d.unchecked<2>();
-  Cloud c;
-  c.resize(static_cast<std::size_t>(v.shape(0)));
-  for (py::ssize_t i = 0; i < v.shape(0); ++i) {
-    const double x = v(i, 0), y = v(i, 1), z = v(i, 2);
+  Points p;
+  const auto n = static_cast<std::size_t>(a.shape(0));
+  if (py::isinstance<py::array_t<double, py::array::c_style>>(a)) {
+    p.array = a;
+    p.view = CloudView::interleaved(static_cast<const double*>(a.data()), n);
+  } else {
+    const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+    const auto v = d.unchecked<2>();
+    p.owned.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto r = static_cast<py::ssize_t>(i);
+      p.owned.x[i] = v(r, 0);
+      p.owned.y[i] = v(r, 1);
+      p.owned.z[i] = v(r, 2);
+    }
+    p.view = p.owned.view();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = p.view.x[i], y = p.view.y[i], z = p.view.z[i];
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
       throw py::value_error(std::string(what) + " row " + std::to_string(i) + " is not finite (" +
                             std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) + ")");
-    c.x[i] = x;
-    c.y[i] = y;
-    c.z[i] = z;
+  }
+  return p;
+}
+
+// The points as a Cloud of their own, for the calls that take one.
+Cloud cloud_of(const py::handle& obj, const char* what) {
+  Points p = points_of(obj, what);
+  if (!p.owned.empty()) return std::move(p.owned);
+  Cloud c;
+  c.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    c.x[i] = p.view.x[i];
+    c.y[i] = p.view.y[i];
+    c.z[i] = p.view.z[i];
   }
   return c;
 }
@@ -261,16 +293,17 @@ std::shared_ptr<PyIndex> make_index(const py::handle& xyz, std::optional<int> th
 
 py::array_t<double> py_thin(const py::handle& xyz, std::optional<int> threads, const py::kwargs& kw) {
   const Params params = params_of(kw, "thin");
-  Cloud cloud = cloud_of(xyz, "xyz");
-  if (cloud.empty()) throw py::value_error("xyz holds no points");
+  const Points points = points_of(xyz, "xyz");
+  if (points.size() == 0) throw py::value_error("xyz holds no points");
   JobOptions job = job_of(threads);
+  Cloud moved;
   run_released([&](const std::atomic<bool>* cancel) {
     job.cancel = cancel;
     const JobContext context(job);
-    lsproj::thin(cloud, params, context.run());
+    lsproj::thin(points.view, moved, params, context.run());
     return 0;
   });
-  return array_of(cloud);
+  return array_of(moved);
 }
 
 py::object py_project(const py::handle& cloud_or_index, const py::handle& queries_array,
@@ -279,13 +312,14 @@ py::object py_project(const py::handle& cloud_or_index, const py::handle& querie
   const Params params = params_of(kw, "project");
   std::shared_ptr<PyIndex> given;
   if (py::isinstance<PyIndex>(cloud_or_index)) given = cloud_or_index.cast<std::shared_ptr<PyIndex>>();
-  Cloud own;
+  Points own;
   if (!given) {
-    own = cloud_of(cloud_or_index, "cloud");
-    if (own.empty()) throw py::value_error("cloud holds no points");
+    own = points_of(cloud_or_index, "cloud");
+    if (own.size() == 0) throw py::value_error("cloud holds no points");
   }
-  const Cloud& cloud = given ? given->cloud : own;
-  const Cloud queries = cloud_of(queries_array, "queries");
+  const CloudView cloud = given ? given->cloud.view() : own.view;
+  const Points queries_points = points_of(queries_array, "queries");
+  const CloudView& queries = queries_points.view;
   const std::optional<Vec3> d = direction_of(direction);
   JobOptions job = job_of(threads);
   const auto results = run_released([&](const std::atomic<bool>* cancel) {
@@ -345,13 +379,13 @@ py::array_t<double> py_normals(const py::handle& xyz, const std::string& method,
   if (neighbours < 2 || neighbours > 1000)
     throw py::value_error("neighbours expects an integer in [2, 1000]");
   o.neighbours = neighbours;
-  const Cloud cloud = cloud_of(xyz, "xyz");
-  if (cloud.empty()) throw py::value_error("xyz holds no points");
+  const Points points = points_of(xyz, "xyz");
+  if (points.size() == 0) throw py::value_error("xyz holds no points");
   JobOptions job = job_of(threads);
   const auto result = run_released([&](const std::atomic<bool>* cancel) {
     job.cancel = cancel;
     const JobContext context(job);
-    return lsproj::normals(cloud, params, o, context.run());
+    return lsproj::normals(points.view, params, o, context.run());
   });
   return array_of(result);
 }

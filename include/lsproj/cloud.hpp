@@ -87,11 +87,50 @@ class Cloud;
 // A cloud of the given points, no attributes (curves' samples, transformed copies).
 Cloud cloud_of(std::span<const Vec3> points);
 
-// Read-only spans over the coordinate columns of a cloud (what kernels and projections take).
+// One coordinate of a cloud's points, read-only: n values `stride` doubles apart. Stride 1 is a
+// column of a Cloud (what kernels take, as a span); stride 3 is the x, y or z of interleaved points,
+// such as a C-contiguous (N, 3) array holds, read where it lies.
+class CoordinateColumn {
+ public:
+  CoordinateColumn() = default;
+  CoordinateColumn(std::span<const double> values) : data_(values.data()), size_(values.size()) {}
+  CoordinateColumn(std::span<double> values) : data_(values.data()), size_(values.size()) {}
+  CoordinateColumn(const std::vector<double>& values) : data_(values.data()), size_(values.size()) {}
+  CoordinateColumn(const double* first, std::size_t size, std::size_t stride)
+      : data_(first), size_(size), stride_(stride) {}
+
+  double operator[](std::size_t i) const { return data_[i * stride_]; }
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  std::size_t stride() const { return stride_; }
+  const double* first_value() const { return data_; }  // value i lies at first_value()[i * stride()]
+  CoordinateColumn subspan(std::size_t offset, std::size_t count) const {
+    return {data_ + offset * stride_, count, stride_};
+  }
+  CoordinateColumn first(std::size_t count) const { return subspan(0, count); }
+  // The values as a span: a contiguous column only (std::logic_error for a strided one, which only
+  // the points a call reads in place are, never an index's).
+  std::span<const double> contiguous() const;
+  operator std::span<const double>() const { return contiguous(); }
+  const double* data() const { return contiguous().data(); }
+  const double* begin() const { return contiguous().data(); }
+  const double* end() const { return contiguous().data() + size_; }
+
+ private:
+  const double* data_ = nullptr;
+  std::size_t size_ = 0, stride_ = 1;
+};
+
+// Read-only views of the coordinates of a cloud (what kernels and projections take).
 struct CloudView {
-  std::span<const double> x, y, z;
+  CoordinateColumn x, y, z;
   std::size_t size() const { return x.size(); }
   Vec3 point(std::size_t i) const { return {x[i], y[i], z[i]}; }
+  // Interleaved points x0 y0 z0 x1 ..., n of them, `stride` doubles from one point to the next (3:
+  // a C-contiguous (n, 3) array), read in place.
+  static CloudView interleaved(const double* xyz, std::size_t n, std::size_t stride = 3) {
+    return {{xyz, n, stride}, {xyz + 1, n, stride}, {xyz + 2, n, stride}};
+  }
 };
 
 class Cloud {
@@ -102,6 +141,7 @@ class Cloud {
   std::size_t size() const { return x.size(); }
   bool empty() const { return x.empty(); }
   CloudView view() const { return {x, y, z}; }
+  operator CloudView() const { return view(); }  // a Cloud is read wherever a view is
   Vec3 point(std::size_t i) const { return {x[i], y[i], z[i]}; }
 
   // Adds an attribute column (sized to the current point count) and returns its index. Like

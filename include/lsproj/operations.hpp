@@ -22,12 +22,15 @@ namespace lsproj {
 
 class SpatialIndex;
 
+// The calls read a cloud's points through a CloudView: a Cloud converts to one, and
+// CloudView::interleaved reads x y z triples (an (N, 3) array) where they lie, without a copy.
+
 // The spatial index of a cloud (a copy of its points in a k-d tree with the moments the fast path
 // bounds): built once, reused by every call on that cloud.
 class Index {
  public:
   Index() = default;
-  explicit Index(const Cloud& cloud, const RunOptions& run = {});
+  explicit Index(const CloudView& cloud, const RunOptions& run = {});
   bool empty() const { return !impl_; }
   const SpatialIndex* get() const { return impl_.get(); }
 
@@ -42,20 +45,24 @@ struct Report {
 };
 
 // Resolves the automatic parameters against a cloud (its spacing and noise: docs/fit.md).
-ResolvedParams resolve(const Params& params, const Cloud& cloud, const RunOptions& run = {},
+ResolvedParams resolve(const Params& params, const CloudView& cloud, const RunOptions& run = {},
                        const Index* index = nullptr);
 
 // Projects every query onto the cloud (PointLSP, spec §4); results in query order.
-std::vector<Projection> project(const Cloud& cloud, const Cloud& queries, const Params& params = {},
+std::vector<Projection> project(const CloudView& cloud, const CloudView& queries, const Params& params = {},
                                 const RunOptions& run = {}, const Index* index = nullptr,
                                 Report* report = nullptr);
 // Directed projection of every query along `direction` (spec §2; any non-zero vector).
-std::vector<Projection> project_along(const Cloud& cloud, const Cloud& queries, const Vec3& direction,
+std::vector<Projection> project_along(const CloudView& cloud, const CloudView& queries, const Vec3& direction,
                                       const Params& params = {}, const RunOptions& run = {},
                                       const Index* index = nullptr, Report* report = nullptr);
 
 // Thinning (spec §5.1): every point moves to its projection onto the unmodified cloud.
 Report thin(Cloud& cloud, const Params& params = {}, const RunOptions& run = {},
+            const Index* index = nullptr);
+// The same, the cloud read where it lies and its moved points written to `moved` (resized to the
+// cloud's size, coordinates only): the same bits as thinning a copy in place.
+Report thin(const CloudView& cloud, Cloud& moved, const Params& params = {}, const RunOptions& run = {},
             const Index* index = nullptr);
 
 // Oriented normals (spec §5.2).
@@ -84,9 +91,9 @@ struct NormalStats {
   std::size_t components = 0;       // connected parts of the neighbourhood graph (one seed each)
 };
 
-std::vector<Vec3> normals(const Cloud& cloud, const Params& params = {}, const NormalOptions& options = {},
-                          const RunOptions& run = {}, const Index* index = nullptr,
-                          NormalStats* stats = nullptr);
+std::vector<Vec3> normals(const CloudView& cloud, const Params& params = {},
+                          const NormalOptions& options = {}, const RunOptions& run = {},
+                          const Index* index = nullptr, NormalStats* stats = nullptr);
 
 // A curve onto a cloud (spec §5.3): sampled, LSP-projected, smoothed, interpolated by a B-spline.
 struct CurveOptions {

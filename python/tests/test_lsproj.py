@@ -66,11 +66,15 @@ def test_thin_gives_the_clis_bits_on_any_thread_count(scan):
 
 
 def test_float32_and_strided_inputs_are_converted():
+    # C-contiguous float64 is read where it lies, the rest converted once: the same bits either way.
     xyz = wave(3000)
     f32 = xyz.astype(np.float32)
     assert np.array_equal(lsproj.thin(f32), lsproj.thin(f32.astype(np.float64)))
     fortran = np.asfortranarray(xyz)
     assert np.array_equal(lsproj.thin(fortran), lsproj.thin(xyz))
+    queries = xyz[::7] + 0.01
+    assert np.array_equal(lsproj.project(xyz, queries), lsproj.project(fortran, np.asfortranarray(queries)))
+    assert np.array_equal(lsproj.normals(xyz), lsproj.normals(fortran))
     assert np.array_equal(xyz, wave(3000))  # the input is not modified
 
 

@@ -69,6 +69,47 @@ TEST_CASE("thin and project resolve the defaults from the cloud as the stages do
       same_points(along, project_queries(scan.view(), queries.view(), expected, Vec3(0, 0, 1), run, &index)));
 }
 
+TEST_CASE(
+    "interleaved points read in place give the bits of their cloud: thin, project, normals, the index") {
+  const Cloud scan = noisy_sphere(5000, 1.0, 0.01, 5);
+  std::vector<double> xyz;  // x0 y0 z0 x1 ..., as a C-contiguous (N, 3) array holds them
+  for (std::size_t i = 0; i < scan.size(); ++i) xyz.insert(xyz.end(), {scan.x[i], scan.y[i], scan.z[i]});
+  const CloudView interleaved = CloudView::interleaved(xyz.data(), scan.size());
+  CHECK(interleaved.x.stride() == 3);
+  CHECK(interleaved.point(17) == scan.point(17));
+  RunOptions run;
+  run.threads = 2;
+
+  Cloud in_place = scan;
+  const Report expected = thin(in_place, {}, run);
+  Cloud moved;
+  const Report report = thin(interleaved, moved, {}, run);
+  CHECK(report.params.min_support == expected.params.min_support);
+  CHECK(report.params.h == expected.params.h);
+  CHECK(moved.x == in_place.x);
+  CHECK(moved.y == in_place.y);
+  CHECK(moved.z == in_place.z);
+  // The view may read the cloud it writes to.
+  Cloud same = scan;
+  thin(same.view(), same, {}, run);
+  CHECK(same.x == in_place.x);
+
+  const Cloud queries = noisy_sphere(200, 1.05, 0.0, 4);
+  std::vector<double> qxyz;
+  for (std::size_t i = 0; i < queries.size(); ++i)
+    qxyz.insert(qxyz.end(), {queries.x[i], queries.y[i], queries.z[i]});
+  const CloudView qview = CloudView::interleaved(qxyz.data(), queries.size());
+  CHECK(same_points(project(interleaved, qview, {}, run), project(scan, queries, {}, run)));
+  const Index index(interleaved, run);
+  CHECK(same_points(project(interleaved, qview, {}, run, &index), project(scan, queries, {}, run)));
+  CHECK(normals(interleaved, {}, {}, run) == normals(scan, {}, {}, run));
+
+  // A strided column is not a span, and the columns of a view share one stride.
+  CHECK_THROWS_AS(static_cast<void>(interleaved.x.contiguous()), std::logic_error);
+  const CloudView mixed{interleaved.x, scan.y, scan.z};
+  CHECK_THROWS_AS(Index(mixed, run), std::invalid_argument);
+}
+
 TEST_CASE("normals, curve, contour and register run through one call each") {
   const Cloud scan = noisy_sphere(4000, 1.0, 0.005, 5);
   NormalStats stats;
