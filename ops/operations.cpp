@@ -84,40 +84,40 @@ std::vector<Vec3> normals(const CloudView& cloud, const Params& params, const No
   return estimate_normals(cloud, setup.params, options, run, setup.spatial(), stats);
 }
 
-CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, const Params& params,
+CurveResult curve_onto(const CloudView& cloud, const std::vector<Vec3>& polyline, const Params& params,
                        const CurveOptions& options, const RunOptions& run, const Index* given) {
   if (!has_length(polyline)) throw std::invalid_argument("the polyline needs two distinct points");
   const CallSetup setup(cloud, params, run, given);
-  return curve_through(cloud.view(), sample_polyline(polyline, options.samples), setup.params,
-                       options.smoothing, run, setup.spatial());
-}
-
-CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Params& params,
-                       const CurveOptions& options, const RunOptions& run, const Index* given) {
-  if (const std::string err = curve.check(); !err.empty()) throw std::invalid_argument(err);
-  const CallSetup setup(cloud, params, run, given);
-  return curve_through(cloud.view(), sample_curve(curve, options.samples), setup.params, options.smoothing,
+  return curve_through(cloud, sample_polyline(polyline, options.samples), setup.params, options.smoothing,
                        run, setup.spatial());
 }
 
-SurfaceResult fit_surface(const Cloud& cloud, const std::vector<Vec3>& boundary, const Params& params,
+CurveResult curve_onto(const CloudView& cloud, const BSplineCurve& curve, const Params& params,
+                       const CurveOptions& options, const RunOptions& run, const Index* given) {
+  if (const std::string err = curve.check(); !err.empty()) throw std::invalid_argument(err);
+  const CallSetup setup(cloud, params, run, given);
+  return curve_through(cloud, sample_curve(curve, options.samples), setup.params, options.smoothing, run,
+                       setup.spatial());
+}
+
+SurfaceResult fit_surface(const CloudView& cloud, const std::vector<Vec3>& boundary, const Params& params,
                           const SurfaceOptions& options, const RunOptions& run, const Index* given) {
   check_surface_options(options);
   const CallSetup setup(cloud, params, run, given);
-  return fit_surface_on(cloud.view(), boundary, setup.params, options, run, setup.spatial());
+  return fit_surface_on(cloud, boundary, setup.params, options, run, setup.spatial());
 }
 
-ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const Params& params,
+ContourResult contour(const CloudView& cloud, const std::vector<Vec3>& start, const Params& params,
                       const ContourOptions& options, const RunOptions& run, const Index* given) {
   const CallSetup setup(cloud, params, run, given);
-  return fit_contour(cloud.view(), start, setup.params, options, run, setup.spatial());
+  return fit_contour(cloud, start, setup.params, options, run, setup.spatial());
 }
 
-IcpResult register_clouds(const Cloud& source, const Cloud& target, const Params& params,
+IcpResult register_clouds(const CloudView& source, const CloudView& target, const Params& params,
                           const IcpOptions& options, const RunOptions& run, const Index* target_index) {
   check_nonempty(source);
   const CallSetup setup(target, params, run, target_index);
-  return register_icp(source.view(), target.view(), setup.params, options, run, setup.spatial());
+  return register_icp(source, target, setup.params, options, run, setup.spatial());
 }
 
 }  // namespace lsproj

@@ -465,8 +465,9 @@ py::dict py_fit_surface(const py::handle& xyz, const py::handle& boundary_array,
                         double max_distance, int corrections, std::optional<int> threads,
                         const py::kwargs& kw) {
   const Params params = params_of(kw, "fit_surface");
-  const Cloud cloud = cloud_of(xyz, "xyz");
-  if (cloud.empty()) throw py::value_error("xyz holds no points");
+  const Points points = points_of(xyz, "xyz");
+  if (points.size() == 0) throw py::value_error("xyz holds no points");
+  const CloudView& cloud = points.view;
   const Cloud outline = cloud_of(boundary_array, "boundary");
   std::vector<Vec3> boundary;
   for (std::size_t i = 0; i < outline.size(); ++i) boundary.push_back(outline.point(i));

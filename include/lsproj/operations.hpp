@@ -105,10 +105,10 @@ struct CurveResult {
   BSplineCurve curve;  // interpolating `smoothed`
 };
 // The curve given as a polyline (at least two distinct points) or as a B-spline.
-CurveResult curve_onto(const Cloud& cloud, const std::vector<Vec3>& polyline, const Params& params = {},
+CurveResult curve_onto(const CloudView& cloud, const std::vector<Vec3>& polyline, const Params& params = {},
                        const CurveOptions& options = {}, const RunOptions& run = {},
                        const Index* index = nullptr);
-CurveResult curve_onto(const Cloud& cloud, const BSplineCurve& curve, const Params& params = {},
+CurveResult curve_onto(const CloudView& cloud, const BSplineCurve& curve, const Params& params = {},
                        const CurveOptions& options = {}, const RunOptions& run = {},
                        const Index* index = nullptr);
 
@@ -130,7 +130,7 @@ struct ContourResult {
 };
 
 // `start` is the initial closed polyline (circle_points makes a circle).
-ContourResult contour(const Cloud& cloud, const std::vector<Vec3>& start, const Params& params = {},
+ContourResult contour(const CloudView& cloud, const std::vector<Vec3>& start, const Params& params = {},
                       const ContourOptions& options = {}, const RunOptions& run = {},
                       const Index* index = nullptr);
 // n points of the circle about centre (in the z = centre.z plane), counter-clockwise from +x.
@@ -187,9 +187,9 @@ struct SurfaceResult {
 
 // Throws std::invalid_argument saying what is wrong with the boundary (open, self-intersecting,
 // corners) or the region (far from the cloud, too few points inside).
-SurfaceResult fit_surface(const Cloud& cloud, const std::vector<Vec3>& boundary, const Params& params = {},
-                          const SurfaceOptions& options = {}, const RunOptions& run = {},
-                          const Index* index = nullptr);
+SurfaceResult fit_surface(const CloudView& cloud, const std::vector<Vec3>& boundary,
+                          const Params& params = {}, const SurfaceOptions& options = {},
+                          const RunOptions& run = {}, const Index* index = nullptr);
 
 // Rigid registration by ICP with LSP pairs (spec §5.5).
 enum class Correspondence { lsp, closest_point };
@@ -210,7 +210,7 @@ struct IcpResult {
 };
 
 // The transform taking `source` onto `target`; `target_index` indexes the target.
-IcpResult register_clouds(const Cloud& source, const Cloud& target, const Params& params = {},
+IcpResult register_clouds(const CloudView& source, const CloudView& target, const Params& params = {},
                           const IcpOptions& options = {}, const RunOptions& run = {},
                           const Index* target_index = nullptr);
 
