@@ -6,7 +6,12 @@ Reads perf/results/thin-quality-*.json (perf/thinning_quality's output) and writ
     most accurate peer setting (error ratio, throughput ratio) -> stdout, or --markdown FILE;
   - one PNG per shape (--pictures DIR): error against throughput, one panel per noise level, every
     peer setting a point, lsproj's settings a curve, its default marked.
-Usage: scripts/quality-report.py RECORD.json... [--curves SWEEP.json...] [--markdown FILE] [--pictures DIR]
+    The best peer setting is flagged where it lies at the edge of its method's grid in that cell
+    (no setting on both sides of it along one of its numbers, others equal): the grid must grow there
+    before the ratio says what the peer can do. --fit-set names the shapes the defaults were chosen
+    on: their cells go into one table, the others (the validation set) into a second.
+Usage: scripts/quality-report.py RECORD.json... [--curves SWEEP.json...] [--fit-set A,B,...] [--markdown FILE]
+       [--pictures DIR]
 docs/thinning-quality.md and perf/pictures/quality-*.png: the command REGENERATE below.
 (--curves: records whose fixed-support lsproj rows, m=..., draw lsproj's curve; their other rows are
 not used, since they may come from other code.)
@@ -19,8 +24,8 @@ import os
 
 # The command that writes docs/thinning-quality.md and its pictures (from the repository's root).
 REGENERATE = ("scripts/quality-report.py perf/results/thin-quality-1M-noise*.json --curves "
-              "perf/results/thin-quality-1M-fixed-supports-2026-12-17.json --markdown docs/thinning-quality.md "
-              "--pictures perf/pictures")
+              "perf/results/thin-quality-1M-fixed-supports-2026-12-17.json --fit-set camel,fandisk,bull "
+              "--markdown docs/thinning-quality.md --pictures perf/pictures")
 
 
 def load(paths):
@@ -43,13 +48,34 @@ def load(paths):
     return [cells[key] for key in sorted(cells)], docs
 
 
+def numbers(setting):
+    """The numbers of a peer setting: 'k=48/3' -> (48.0, 3.0), 'r=4.5' -> (4.5,)."""
+    return tuple(float(v) for v in setting.split("=", 1)[-1].split("/"))
+
+
+def grid_edge(best, peers):
+    """Which of the best setting's numbers lie at its method's grid edge in the cell ('' if none):
+    along each, among the method's settings equal to it in the other numbers, none smaller or none
+    larger."""
+    mine = numbers(best["setting"])
+    grid = [numbers(r["setting"]) for r in peers if r["method"] == best["method"]]
+    names = ("k", "passes") if "bilateral" in best["method"] else ("r",) if "MovingLeastSquares" in best["method"] else ("k",)
+    edge = []
+    for d in range(len(mine)):
+        line = [g[d] for g in grid if len(g) == len(mine) and all(g[e] == mine[e] for e in range(len(mine)) if e != d)]
+        if not (min(line) < mine[d] < max(line)):
+            edge.append(names[d] if d < len(names) else str(d))
+    return ", ".join(edge)
+
+
 def table(rows):
     by = collections.defaultdict(list)
     for r in rows:
         by[(r["shape"], r["noise_spacings"])].append(r)
-    out = ["| shape | noise (spacings) | input error | lsproj default | points/s | best peer | its error | its points/s | error ratio | speed ratio |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    out = ["| shape | noise (spacings) | input error | lsproj default | points/s | best peer | at its grid's edge | its error | its points/s | error ratio | speed ratio |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     worst = None
+    edges = cells = 0
     per_level = collections.defaultdict(list)  # noise -> (speed ratio, lsproj points/s)
     for (shape, noise), rs in sorted(by.items()):
         inp = next((r for r in rs if r["method"] == "input"), None)
@@ -58,6 +84,9 @@ def table(rows):
         if not default or not peers:
             continue
         best = min(peers, key=lambda r: r["error"])
+        edge = grid_edge(best, peers)
+        edges += bool(edge)
+        cells += 1
         ratio = default["error"] / best["error"]
         speed = default["points_per_second"] / best["points_per_second"]
         worst = ratio if worst is None else max(worst, ratio)
@@ -66,11 +95,12 @@ def table(rows):
         if best["record"] == default["record"]:
             per_level[noise].append((speed, default["points_per_second"]))
         out.append(f"| {shape} | {noise:g} | {inp['error']:.3e} | {default['error']:.3e} | {default['points_per_second']:,.0f} | "
-                   f"{best['method'].split()[0]} {best['setting']} | {best['error']:.3e} | {best['points_per_second']:,.0f} | "
+                   f"{best['method'].split()[0]} {best['setting']} | {edge or 'no'} | {best['error']:.3e} | {best['points_per_second']:,.0f} | "
                    f"{ratio:.3f} | {speed_text} |")
     if worst is not None:
         out.append("")
-        out.append(f"Largest error ratio (lsproj default / most accurate peer setting): {worst:.3f}.")
+        out.append(f"Largest error ratio (lsproj default / most accurate peer setting): {worst:.3f}. "
+                   f"Cells whose best peer setting is at its grid's edge: {edges} of {cells}.")
     if per_level:
         out.append("")
         out.append("| noise (spacings) | speed ratio, lowest – highest | lsproj points/s, lowest – highest |")
@@ -173,11 +203,25 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("records", nargs="+")
     ap.add_argument("--curves", nargs="*", default=[])
+    ap.add_argument("--fit-set", default="")
     ap.add_argument("--markdown")
     ap.add_argument("--pictures")
     a = ap.parse_args()
     rows, docs = load(a.records)
-    text = header(rows, docs) + "\n" + table(rows)
+    fit = {s for s in a.fit_set.split(",") if s}
+    if fit:
+        others = sorted({r["shape"] for r in rows} - fit)
+        text = (header(rows, docs) + "\n## Fit set (" + ", ".join(sorted(fit)) + ")\n\n" +
+                "The shapes a change to the defaults is chosen on.\n\n" +
+                table([r for r in rows if r["shape"] in fit]) +
+                "\n\n## Validation set (" + ", ".join(others) + ")\n\n" +
+                "A change is kept only where these do not get worse. The defaults in the code today were tuned on "
+                "these shapes as well (docs/fit.md), so the split holds for the choices made from 2026-12-25 on; "
+                "shapes no choice has looked at (cow, lion-head, nefertiti) are in the records of "
+                "docs/notes/2026-12-25-noise-estimate-small-clouds.md.\n\n" +
+                table([r for r in rows if r["shape"] not in fit]))
+    else:
+        text = header(rows, docs) + "\n" + table(rows)
     if a.pictures:
         text += ("\n\nPictures: `perf/pictures/quality-<shape>.png`, error against throughput per noise level; "
                  "lsproj's curve of fixed supports (m = 32 … 512, h = 0.7 × the median distance to the m-th nearest point, as the default's rule sets it "
