@@ -195,7 +195,9 @@ std::string e57_with_xml(const std::string& head, const std::string& xml) {
   std::string file;
   for (std::size_t k = 0; k < logical.size(); k += 1020)
     file += logical.substr(k, 1020) + std::string(4, '\0');
-  const auto put64 = [&](std::size_t at, std::uint64_t v) { std::memcpy(&file[at], &v, 8); };
+  const auto put64 = [&](std::size_t at, std::uint64_t v) {  // little-endian, byte by byte
+    for (std::size_t b = 0; b < 8; ++b) file[at + b] = static_cast<char>((v >> (8 * b)) & 0xFF);
+  };
   const std::uint64_t xml_physical = head.size() / 1020 * 1024 + head.size() % 1020;
   put64(16, file.size());
   put64(24, xml_physical);

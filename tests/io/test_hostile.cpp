@@ -105,9 +105,10 @@ Outcome run_reader(const std::string& path, const std::function<void()>& feed = 
 }
 
 // The peak of a child reading a one-line file, forked from this process as it is now (a child's
-// resident set starts with the parent's pages).
+// resident set starts with the parent's pages). Its directory is this process's own: ctest runs the
+// hostile cases in parallel processes, and each would otherwise empty the others' directory.
 long baseline_kb() {
-  const auto dir = test::temp_dir("hostile_baseline");
+  const auto dir = test::temp_dir("hostile_baseline_" + std::to_string(::getpid()));
   test::write_bytes(dir + "/a.xyz", "0 0 0\n");
   return run_reader(dir + "/a.xyz").peak_kb;
 }
