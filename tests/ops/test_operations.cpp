@@ -103,6 +103,18 @@ TEST_CASE(
   const Index index(interleaved, run);
   CHECK(same_points(project(interleaved, qview, {}, run, &index), project(scan, queries, {}, run)));
   CHECK(normals(interleaved, {}, {}, run) == normals(scan, {}, {}, run));
+  const std::vector<Vec3> line{{-1.2, 0, 0.1}, {1.2, 0, 0.1}};
+  CHECK(curve_onto(interleaved, line, {}, {.samples = 40}, run).projected ==
+        curve_onto(scan, line, {}, {.samples = 40}, run).projected);
+  const ContourOptions co{.samples = 32};
+  CHECK(contour(interleaved, circle_points(Vec3::Zero(), 1.3, 32), {}, co, run).points ==
+        contour(scan, circle_points(Vec3::Zero(), 1.3, 32), {}, co, run).points);
+  std::vector<double> shifted = xyz;
+  for (std::size_t i = 0; i < shifted.size(); i += 3) shifted[i] += 0.01;
+  Cloud moved_scan = scan;
+  for (double& x : moved_scan.x) x += 0.01;
+  CHECK(register_clouds(CloudView::interleaved(shifted.data(), scan.size()), interleaved, {}, {}, run)
+            .transform == register_clouds(moved_scan, scan, {}, {}, run).transform);
 
   // A strided column is not a span, and the columns of a view share one stride.
   CHECK_THROWS_AS(static_cast<void>(interleaved.x.contiguous()), std::logic_error);
