@@ -208,8 +208,9 @@ struct Field {
   enum Kind { integer, scaled, single, dbl } kind = integer;
   std::int64_t minimum = 0, maximum = 0;
   double scale = 1, offset = 0;
-  unsigned bits = 0;        // per record in the bytestream
-  std::uint64_t range = 0;  // maximum - minimum: the largest raw value of an integer
+  unsigned bits = 0;  // per record in the bytestream
+  // The largest raw value: maximum - minimum for an integer; any bits of a float.
+  std::uint64_t range = std::numeric_limits<std::uint64_t>::max();
   double float_minimum = 0, float_maximum = 0;
 };
 
@@ -514,7 +515,7 @@ class ScanDecoder {
             s.bit = 0;
           }
         }
-        if (raw > d.range && (d.kind == Field::integer || d.kind == Field::scaled)) out_of_range(d, r);
+        if (raw > d.range) out_of_range(d, r);
         out[r] = value_of(d, raw);
       }
     }

@@ -18,11 +18,20 @@
 
 using namespace lsproj;
 
+namespace {
+
+// Whether ../shared/data/e57 is there: the case is skipped otherwise (a failure under CI).
+bool reference_files_here(const std::string& dir) {
+  return test::available(
+      std::filesystem::exists(dir + "/A_B.e57") && std::filesystem::exists(dir + "/A4.e57"),
+      "the E57 reference files (../shared/data/e57)");
+}
+
+}  // namespace
+
 TEST_CASE("e57: the reference files read with their documented values") {
   const std::string dir = test::e57_dir();
-  if (!test::available(std::filesystem::exists(dir + "/A4.e57"),
-                       "the E57 reference files (../shared/data/e57)"))
-    return;
+  if (!reference_files_here(dir)) return;
   const auto a4 = io::read_cloud(dir + "/A4.e57").cloud;
   REQUIRE(a4.size() == 4);
   CHECK(std::abs(a4.x[0] - -44.300098) < 1e-6);
@@ -55,9 +64,7 @@ TEST_CASE("e57: the reference files read with their documented values") {
 
 TEST_CASE("e57: a bad CRC and hostile headers, sections and counts are InputError naming the file") {
   const std::string dir = test::e57_dir();
-  if (!test::available(std::filesystem::exists(dir + "/A4.e57"),
-                       "the E57 reference files (../shared/data/e57)"))
-    return;
+  if (!reference_files_here(dir)) return;
   const auto refused = [](const std::string& path, const std::string& what) {
     try {
       io::read_cloud(path);
@@ -118,9 +125,7 @@ TEST_CASE("e57: a bad CRC and hostile headers, sections and counts are InputErro
 
 TEST_CASE("e57: written files read back with the same points, colours and bytes") {
   const std::string dir = test::e57_dir();
-  if (!test::available(std::filesystem::exists(dir + "/A4.e57"),
-                       "the E57 reference files (../shared/data/e57)"))
-    return;
+  if (!reference_files_here(dir)) return;
   const std::string tmp = test::temp_dir("e57-write");
   for (const char* name : {"A4", "A_B", "ColouredCubeFloat", "ZeroPoints"}) {
     CAPTURE(name);
@@ -154,9 +159,7 @@ TEST_CASE("e57: written files read back with the same points, colours and bytes"
 
 TEST_CASE("e57: an XML bomb and malformed XML are refused quickly, in bounded memory") {
   const std::string dir = test::e57_dir();
-  if (!test::available(std::filesystem::exists(dir + "/A4.e57"),
-                       "the E57 reference files (../shared/data/e57)"))
-    return;
+  if (!reference_files_here(dir)) return;
   const auto [head, xml] = test::e57_head_and_xml(test::read_bytes(dir + "/A4.e57"));
   const std::string tmp = test::temp_dir("e57-xml");
   // Rebuilt with its own XML, the file reads as before: the builder is right.
@@ -287,9 +290,7 @@ TEST_CASE("e57: bit widths of 0 and 64, values outside their range and byte coun
 
 TEST_CASE("e57: one scan picked by number, and the input's precision kept") {
   const std::string dir = test::e57_dir();
-  if (!test::available(std::filesystem::exists(dir + "/A_B.e57"),
-                       "the E57 reference files (../shared/data/e57)"))
-    return;
+  if (!reference_files_here(dir)) return;
   const auto a4 = io::read_cloud(dir + "/A4.e57").cloud;
   const auto b2 = io::read_cloud(dir + "/B2.e57").cloud;
   const auto scan1 = io::read_cloud(dir + "/A_B.e57", 1 << 16, {1}).cloud;
