@@ -1,22 +1,30 @@
 // Whole-cloud thinning of real shapes against the peers, in one run: each mesh sampled at N points
 // with Gaussian noise of sigma = k x the mean spacing along the true normal; every method smooths
 // the whole cloud; error = mean exact point-to-triangle distance (CGAL's AABB tree) / the mesh's
-// bounding-box diagonal. Peers: CGAL jet_smooth_point_set, PCL MovingLeastSquares order 2.
+// bounding-box diagonal. Peers: CGAL jet_smooth_point_set and bilateral_smooth_point_set, PCL
+// MovingLeastSquares order 2, MeshLab's APSS and RIMLS projections (perf/meshlab_smoothing.hpp).
 //
 // Usage: thinning_quality MESH_DIR [key=value...]
 //   shapes=camel,cow,...  noise=0.25,0.5,1,2,4  points=1000000  json=thinning_quality.json
 //   lsproj=default;fit=mean;m=128,sf=6   (';'-separated settings: default, or fit/m/sf/hx/sc/nw keys)
-//   jet=24,48,96,192  mls=3,4.5,6,9  bilateral=48/1,96/3 (k/passes)  (empty: skip)  seed=1
+//   jet=24,48,96,192  mls=3,4.5,6,9  bilateral=48/1,96/3 (k/passes)  apss=4,6,8  rimls=4,6,8
+//   (MeshLab's filter scale)  sphere=4,6,8 (perf/sphere_probe.hpp's h in spacings; sphere_steps=15,
+//   sphere_normals=pca or true: PCA normals oriented locally or by the true normals)
+//   (empty: skip)  seed=1
+//   grow=N  (up to N more settings a method and cell: while the best setting lies at its grid's
+//   edge along one of its numbers, the next one beyond it is run, so that the best is inside)
 //   dump=DIR  (each result's points and their errors, for perf/error_by_curvature.py)
 #include "engine/auto_params.hpp"
 #include "engine/params.hpp"
 #include "engine/scheduler.hpp"
 #include "engine/spacing.hpp"
 #include "mesh_scan.hpp"
+#include "meshlab_smoothing.hpp"
 #include "ops/params_json.hpp"
 #include "ops/thin.hpp"
 #include "peer_smoothing.hpp"
 #include "record.hpp"
+#include "sphere_probe.hpp"
 
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
@@ -30,7 +38,9 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <optional>
 #include <sstream>
 
 using namespace lsproj;
@@ -158,6 +168,7 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
   double fit_h_times = 1.0, min_support_times = 1.0, core_times = 1.0;
   bool bias_only = false, true_normals = false;
+  int iterations = 1;
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -188,6 +199,8 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
       bias_only = value != "0";
     else if (key == "tn")
       true_normals = value != "0";
+    else if (key == "iter")
+      iterations = std::stoi(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -215,6 +228,17 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
     const SpatialIndex clean_index = build_index(c.view(), options);
     return thin_in_place(c, prm, options, &clean_index, &counters);
   }();
+  // iter=N: the moved points projected again onto the noisy cloud, N - 1 times (an MLS-style
+  // projection whose weights centre on the last point instead of the noisy one).
+  for (int it = 1; it < iterations; ++it) {
+    const std::vector<Projection> again =
+        project_queries(noisy.view(), c.view(), prm, std::nullopt, options, &index, &counters);
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      c.x[i] = again[i].point.x();
+      c.y[i] = again[i].point.y();
+      c.z[i] = again[i].point.z();
+    }
+  }
   Result r{"lsproj", setting, seconds_since(t0), points_of(c)};
   r.extra = {
       {"params", to_json(prm)},
@@ -230,41 +254,138 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   return r;
 }
 
-Result run_jet(const Cloud& noisy, unsigned k) {
-  perf::Smoothed s = perf::cgal_jet_smooth(noisy, k);
-  return {"CGAL jet_smooth_point_set", "k=" + std::to_string(k), s.seconds, std::move(s.points)};
+// A peer method's grid in one cell: its settings are tuples of numbers ("k=48/3": k 48, 3 passes),
+// each run and scored as it is added.
+struct PeerGrid {
+  std::string method;
+  std::vector<std::string> names;  // the numbers', the first names the setting: "k", "r", "s"
+  std::vector<double> floor;       // the smallest meaningful value of each number
+  std::vector<bool> additive;      // grown by steps (passes), not by ratios
+  std::vector<bool> integral;
+  std::function<perf::Smoothed(const std::vector<double>&)> smooth;
+  std::vector<std::vector<double>> done;
+  std::vector<double> errors;
+};
+
+std::string setting_name(const PeerGrid& g, const std::vector<double>& v) {
+  std::string s = g.names[0] + "=";
+  for (std::size_t d = 0; d < v.size(); ++d) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%s%g", d ? "/" : "", v[d]);
+    s += buf;
+  }
+  return s;
 }
 
-// setting "K/P": k neighbours, P passes.
-Result run_bilateral(const Cloud& noisy, const std::string& setting) {
-  const auto slash = setting.find('/');
-  const unsigned k = static_cast<unsigned>(std::stoul(setting.substr(0, slash)));
-  const unsigned passes =
-      slash == std::string::npos ? 1 : static_cast<unsigned>(std::stoul(setting.substr(slash + 1)));
-  perf::Smoothed s = perf::cgal_bilateral_smooth(noisy, k, passes);
-  return {"CGAL bilateral_smooth_point_set", "k=" + std::to_string(k) + "/" + std::to_string(passes),
-          s.seconds, std::move(s.points)};
+std::vector<double> parse_setting(const std::string& text, std::size_t dims) {
+  std::vector<double> v;
+  for (const auto& part : split(text, '/')) v.push_back(std::stod(part));
+  if (v.size() == 1 && dims == 2) v.push_back(1.0);  // bilateral "k": one pass
+  if (v.size() != dims)
+    throw std::runtime_error("setting " + text + " needs " + std::to_string(dims) + " numbers");
+  return v;
+}
+
+// The setting beyond the best one along a number where the best lies at the grid's edge (no
+// setting on both sides of it there, the others equal), stepped as the grid's two last values
+// along that line are (or doubled, halved); none where every number is inside or at its floor.
+std::optional<std::vector<double>> next_setting(const PeerGrid& g) {
+  const std::size_t best =
+      static_cast<std::size_t>(std::min_element(g.errors.begin(), g.errors.end()) - g.errors.begin());
+  const std::vector<double>& b = g.done[best];
+  for (std::size_t d = 0; d < b.size(); ++d) {
+    std::vector<double> line;
+    for (const auto& v : g.done) {
+      bool same = true;
+      for (std::size_t e = 0; e < b.size(); ++e) same = same && (e == d || v[e] == b[e]);
+      if (same) line.push_back(v[d]);
+    }
+    std::sort(line.begin(), line.end());
+    const bool up = b[d] == line.back(), down = b[d] == line.front();
+    if (!up && !down) continue;
+    double next;
+    if (up) {
+      const double prev = line.size() > 1 ? line[line.size() - 2] : (g.additive[d] ? b[d] - 2 : b[d] / 2);
+      next = g.additive[d] ? b[d] + (b[d] - prev) : b[d] * (b[d] / prev);
+    } else {
+      const double after = line.size() > 1 ? line[1] : (g.additive[d] ? b[d] + 2 : b[d] * 2);
+      next = g.additive[d] ? b[d] - (after - b[d]) : b[d] / (after / b[d]);
+      next = std::max(next, g.floor[d]);
+    }
+    if (g.integral[d]) next = std::round(next);
+    if (next == b[d]) continue;  // at its floor
+    std::vector<double> v = b;
+    v[d] = next;
+    if (std::find(g.done.begin(), g.done.end(), v) == g.done.end()) return v;
+  }
+  return std::nullopt;
+}
+
+PeerGrid jet_grid(const Cloud& noisy) {
+  return {"CGAL jet_smooth_point_set", {"k"}, {6}, {false}, {true}, [&noisy](const std::vector<double>& v) {
+            return perf::cgal_jet_smooth(noisy, static_cast<unsigned>(v[0]));
+          }};
+}
+
+// Settings "K/P": k neighbours, P passes.
+PeerGrid bilateral_grid(const Cloud& noisy) {
+  return {"CGAL bilateral_smooth_point_set",
+          {"k", "passes"},
+          {6, 1},
+          {false, true},
+          {true, true},
+          [&noisy](const std::vector<double>& v) {
+            return perf::cgal_bilateral_smooth(noisy, static_cast<unsigned>(v[0]),
+                                               static_cast<unsigned>(v[1]));
+          }};
 }
 
 #if LSPROJ_HAVE_PCL
-Result run_mls(const Cloud& noisy, double radius_spacings, double spacing) {
-  perf::Smoothed s = perf::pcl_mls_smooth(noisy, radius_spacings * spacing);
-  char name[32];
-  std::snprintf(name, sizeof name, "r=%g", radius_spacings);
-  const std::size_t points_out = s.points.size();
-  Result r{"PCL MovingLeastSquares order 2", name, s.seconds, std::move(s.points)};
-  r.extra = {{"points_out", points_out}};
-  return r;
+// The radius in spacings of the cell's sampling.
+PeerGrid mls_grid(const Cloud& noisy, double spacing) {
+  return {"PCL MovingLeastSquares order 2",
+          {"r"},
+          {1.5},
+          {false},
+          {false},
+          [&noisy, spacing](const std::vector<double>& v) {
+            return perf::pcl_mls_smooth(noisy, v[0] * spacing);
+          }};
 }
 #endif
+
+// The probe of perf/sphere_probe.hpp at h spacings.
+PeerGrid sphere_grid(const Cloud& noisy, double spacing, int steps, const std::vector<Vec3>* orient) {
+  return {orient ? "probe: algebraic sphere, normals oriented by the true ones" : "probe: algebraic sphere",
+          {"h"},
+          {1.0},
+          {false},
+          {false},
+          [&noisy, spacing, steps, orient](const std::vector<double>& v) {
+            return perf::sphere_probe_smooth(noisy, v[0] * spacing, steps, orient);
+          }};
+}
+
+PeerGrid meshlab_grid(const Cloud& noisy, perf::MeshlabMls variant) {
+  return {
+      variant == perf::MeshlabMls::apss ? "MeshLab MLS projection (APSS)" : "MeshLab MLS projection (RIMLS)",
+      {"s"},
+      {1.0},
+      {false},
+      {false},
+      [&noisy, variant](const std::vector<double>& v) {
+        return perf::meshlab_mls_smooth(noisy, variant, v[0]);
+      }};
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr,
-                 "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] "
-                 "[jet=...] [mls=...] [bilateral=K/P,...] [json=...] [dump=DIR]\n");
+    std::fprintf(
+        stderr,
+        "usage: thinning_quality MESH_DIR [shapes=...] [noise=...] [points=N] [lsproj=...] "
+        "[jet=...] [mls=...] [bilateral=K/P,...] [apss=...] [rimls=...] [grow=N] [json=...] [dump=DIR]\n");
     return 2;
   }
   std::map<std::string, std::string> opt{
@@ -275,6 +396,12 @@ int main(int argc, char** argv) {
       {"jet", "24,48,96,192"},
       {"mls", "3,4.5,6,9"},
       {"bilateral", ""},
+      {"apss", ""},
+      {"rimls", ""},
+      {"grow", "0"},
+      {"sphere", ""},
+      {"sphere_steps", "15"},
+      {"sphere_normals", "pca"},
       {"json", "thinning_quality.json"},
       {"seed", "1"},
       {"dump", ""}};
@@ -288,8 +415,15 @@ int main(int argc, char** argv) {
     opt[a.substr(0, eq)] = a.substr(eq + 1);
   }
   const std::size_t n = std::stoul(opt["points"]);
+  const int grow = std::stoi(opt["grow"]);
+  const bool meshlab = !(opt["apss"].empty() && opt["rimls"].empty());
+  if (meshlab && !perf::meshlab_available()) {
+    std::fprintf(stderr, "apss= and rimls= need meshlabserver and xvfb-run (apt-get install meshlab xvfb)\n");
+    return 2;
+  }
   const bool bias_wanted = opt["lsproj"].find("bias=") != std::string::npos;
-  const bool true_normals_wanted = opt["lsproj"].find("tn=") != std::string::npos;
+  const bool true_normals_wanted =
+      opt["lsproj"].find("tn=") != std::string::npos || opt["sphere_normals"] == "true";
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   nlohmann::ordered_json doc = perf::record_head("thinning_quality", argc, argv);
   doc["points"] = n;
@@ -327,17 +461,41 @@ int main(int argc, char** argv) {
       };
       add({"input", "", 0.0, points_of(noisy)});
       for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, true_normals, s));
-      for (const auto& s : split(opt["jet"], ',')) add(run_jet(noisy, static_cast<unsigned>(std::stoul(s))));
-      for (const auto& s : split(opt["bilateral"], ',')) add(run_bilateral(noisy, s));
+      std::vector<std::pair<std::string, PeerGrid>> grids;
+      grids.emplace_back("jet", jet_grid(noisy));
+      grids.emplace_back("bilateral", bilateral_grid(noisy));
 #if LSPROJ_HAVE_PCL
-      for (const auto& s : split(opt["mls"], ',')) add(run_mls(noisy, std::stod(s), spacing));
+      grids.emplace_back("mls", mls_grid(noisy, spacing));
 #endif
+      grids.emplace_back("sphere", sphere_grid(noisy, spacing, std::stoi(opt["sphere_steps"]),
+                                               opt["sphere_normals"] == "true" ? &true_normals : nullptr));
+      if (meshlab) {
+        grids.emplace_back("apss", meshlab_grid(noisy, perf::MeshlabMls::apss));
+        grids.emplace_back("rimls", meshlab_grid(noisy, perf::MeshlabMls::rimls));
+      }
+      for (auto& [key, grid] : grids) {
+        const auto run = [&, &grid = grid](const std::vector<double>& v, bool grown) {
+          perf::Smoothed smoothed = grid.smooth(v);
+          Result r{grid.method, setting_name(grid, v), smoothed.seconds, std::move(smoothed.points)};
+          if (grown) r.extra["grown"] = true;
+          add(std::move(r));
+          grid.done.push_back(v);
+          grid.errors.push_back(results.back().error.mean);
+        };
+        for (const auto& text : split(opt[key], ',')) run(parse_setting(text, grid.names.size()), false);
+        for (int step = 0; !grid.done.empty() && step < grow; ++step) {
+          const auto next = next_setting(grid);
+          if (!next) break;
+          run(*next, true);
+        }
+      }
       for (const auto& r : results) {
         const double pps = r.seconds > 0 ? static_cast<double>(n) / r.seconds : 0.0;
         std::printf("%-12s %5s %-32s %-22s %9.2f %11.0f %10.3e %10.3e %6.3f\n", shape.c_str(), level.c_str(),
                     r.method.c_str(), r.setting.c_str(), r.seconds, pps, r.error.mean, r.error.median,
                     r.error.top1_share);
         rows.push_back({{"shape", shape},
+                        {"points", n},
                         {"noise_spacings", k},
                         {"method", r.method},
                         {"setting", r.setting},

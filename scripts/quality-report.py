@@ -23,7 +23,7 @@ import os
 
 
 # The command that writes docs/thinning-quality.md and its pictures (from the repository's root).
-REGENERATE = ("scripts/quality-report.py perf/results/thin-quality-1M-noise*.json --curves "
+REGENERATE = ("scripts/quality-report.py perf/results/thin-quality-*noise*.json --curves "
               "perf/results/thin-quality-1M-fixed-supports-2026-12-17.json --fit-set camel,fandisk,bull "
               "--markdown docs/thinning-quality.md --pictures perf/pictures")
 
@@ -44,8 +44,17 @@ def load(paths):
         for r in doc["rows"]:
             r["record"] = os.path.basename(doc["path"])
             r["commit"] = doc.get("commit", "")
-            cells[(r["shape"], r["noise_spacings"], r["method"], r["setting"])] = r
+            r.setdefault("points", doc.get("points", 1000000))
+            cells[(r["shape"], r["points"], r["noise_spacings"], r["method"], r["setting"])] = r
     return [cells[key] for key in sorted(cells)], docs
+
+
+def short_name(method):
+    """'MeshLab MLS projection (APSS)' -> 'APSS', 'CGAL jet_smooth_point_set' -> 'CGAL jet'."""
+    if "(" in method:
+        return method[method.index("(") + 1:method.index(")")]
+    words = method.split()
+    return words[0] + " " + words[1].split("_")[0] if len(words) > 1 else method
 
 
 def numbers(setting):
@@ -53,31 +62,43 @@ def numbers(setting):
     return tuple(float(v) for v in setting.split("=", 1)[-1].split("/"))
 
 
+# The smallest value a number can take ("passes": one pass of bilateral smoothing): a best setting
+# there is not at an edge the grid could grow past.
+FLOORS = {"passes": 1.0}
+
+
+def number_names(setting):
+    """'k=48/3' -> ('k', 'passes'), 'r=4.5' -> ('r',), 's=6' -> ('s',)."""
+    first = setting.split("=", 1)[0]
+    return (first, "passes") if "/" in setting else (first,)
+
+
 def grid_edge(best, peers):
     """Which of the best setting's numbers lie at its method's grid edge in the cell ('' if none):
     along each, among the method's settings equal to it in the other numbers, none smaller or none
-    larger."""
+    larger (a number at its floor needs only a larger one)."""
     mine = numbers(best["setting"])
     grid = [numbers(r["setting"]) for r in peers if r["method"] == best["method"]]
-    names = ("k", "passes") if "bilateral" in best["method"] else ("r",) if "MovingLeastSquares" in best["method"] else ("k",)
+    names = number_names(best["setting"])
     edge = []
     for d in range(len(mine)):
         line = [g[d] for g in grid if len(g) == len(mine) and all(g[e] == mine[e] for e in range(len(mine)) if e != d)]
-        if not (min(line) < mine[d] < max(line)):
-            edge.append(names[d] if d < len(names) else str(d))
+        low_ok = min(line) < mine[d] or FLOORS.get(names[d]) == mine[d]
+        if not (low_ok and mine[d] < max(line)):
+            edge.append(names[d])
     return ", ".join(edge)
 
 
 def table(rows):
     by = collections.defaultdict(list)
     for r in rows:
-        by[(r["shape"], r["noise_spacings"])].append(r)
-    out = ["| shape | noise (spacings) | input error | lsproj default | points/s | best peer | at its grid's edge | its error | its points/s | error ratio | speed ratio |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        by[(r["shape"], r["points"], r["noise_spacings"])].append(r)
+    out = ["| shape | points | noise (spacings) | input error | lsproj default | points/s | best peer | at its grid's edge | its error | its points/s | error ratio | speed ratio |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     worst = None
     edges = cells = 0
     per_level = collections.defaultdict(list)  # noise -> (speed ratio, lsproj points/s)
-    for (shape, noise), rs in sorted(by.items()):
+    for (shape, points, noise), rs in sorted(by.items()):
         inp = next((r for r in rs if r["method"] == "input"), None)
         default = next((r for r in rs if r["method"] == "lsproj" and r["setting"] == "default"), None)
         peers = [r for r in rs if r["method"] not in ("input", "lsproj")]
@@ -93,9 +114,9 @@ def table(rows):
         # A speed ratio is only shown between rows of one run (the machine is shared and noisy).
         speed_text = f"{speed:.2f}" if best["record"] == default["record"] else "(other runs)"
         if best["record"] == default["record"]:
-            per_level[noise].append((speed, default["points_per_second"]))
-        out.append(f"| {shape} | {noise:g} | {inp['error']:.3e} | {default['error']:.3e} | {default['points_per_second']:,.0f} | "
-                   f"{best['method'].split()[0]} {best['setting']} | {edge or 'no'} | {best['error']:.3e} | {best['points_per_second']:,.0f} | "
+            per_level[(points, noise)].append((speed, default["points_per_second"]))
+        out.append(f"| {shape} | {points:,} | {noise:g} | {inp['error']:.3e} | {default['error']:.3e} | {default['points_per_second']:,.0f} | "
+                   f"{short_name(best['method'])} {best['setting']} | {edge or 'no'} | {best['error']:.3e} | {best['points_per_second']:,.0f} | "
                    f"{ratio:.3f} | {speed_text} |")
     if worst is not None:
         out.append("")
@@ -103,10 +124,10 @@ def table(rows):
                    f"Cells whose best peer setting is at its grid's edge: {edges} of {cells}.")
     if per_level:
         out.append("")
-        out.append("| noise (spacings) | speed ratio, lowest – highest | lsproj points/s, lowest – highest |")
-        out.append("| --- | --- | --- |")
-        for noise, v in sorted(per_level.items()):
-            out.append(f"| {noise:g} | {min(x[0] for x in v):.2f} – {max(x[0] for x in v):.2f} | "
+        out.append("| points | noise (spacings) | speed ratio, lowest – highest | lsproj points/s, lowest – highest |")
+        out.append("| --- | --- | --- | --- |")
+        for (points, noise), v in sorted(per_level.items()):
+            out.append(f"| {points:,} | {noise:g} | {min(x[0] for x in v):.2f} – {max(x[0] for x in v):.2f} | "
                        f"{min(x[1] for x in v):,.0f} – {max(x[1] for x in v):,.0f} |")
     return "\n".join(out)
 
@@ -116,17 +137,20 @@ def header(rows, docs):
     used = collections.defaultdict(set)
     for r in rows:
         if r["method"] != "input":
-            used[r["record"]].add((r["shape"], r["noise_spacings"]))
+            used[r["record"]].add((r["shape"], r["points"], r["noise_spacings"]))
     out = ["# Thinning real shapes against the peers", "",
            "Generated from the records below by `" + REGENERATE + "`; do not edit by hand.", "",
-           "Each mesh is sampled at 1M points uniformly by area, with Gaussian noise of σ = k × √(area/N) along the",
+           "Each mesh is sampled at N points uniformly by area, with Gaussian noise of σ = k × √(area/N) along the",
            "true normal. The error is the mean exact point-to-triangle distance divided by the mesh's bounding-box",
            "diagonal. Throughput is end to end for lsproj (index, noise estimate and thinning) and the peers' own",
-           "call, on 2 threads. \"Best peer\" is the most accurate of the peer settings measured (CGAL",
-           "`jet_smooth_point_set` k = 24, 48, 96, 192 and PCL `MovingLeastSquares` order 2, r = 3, 4.5, 6, 9",
-           "spacings); the ratios are lsproj's default over that setting, error (lower is better) and points/s",
-           "(higher is better), both from the same run. A later record replaces the rows of the settings it ran",
-           "again (`scripts/cgal-meshes.sh` fetches the meshes; `scripts/peers.sh` installs CGAL and PCL).",
+           "call, on 2 threads (MeshLab: its whole process, on one thread). \"Best peer\" is the most accurate of",
+           "the peer settings measured in the cell: CGAL `jet_smooth_point_set` (k neighbours) and",
+           "`bilateral_smooth_point_set` (k/passes), PCL `MovingLeastSquares` order 2 (r spacings), MeshLab's",
+           "APSS and RIMLS projections (filter scale s); each record's command gives its grid, and `grow=N` runs",
+           "up to N settings beyond a best setting at its grid's edge. The ratios are lsproj's default over that",
+           "setting, error (lower is better) and points/s (higher is better), both from the same run. A later",
+           "record replaces the rows of the settings it ran again (`scripts/cgal-meshes.sh` fetches the meshes;",
+           "`scripts/peers.sh` installs CGAL, PCL and MeshLab).",
            "Records made on different machines (the kernels column: the widest instruction set lsproj's kernels",
            "had there) give points/s that compare only within a record.", "",
            "| record | commit | date | kernels | command | cells it supplies rows to |",
@@ -137,10 +161,12 @@ def header(rows, docs):
             continue
         cells = sorted(used[name])
         shapes = sorted({c[0] for c in cells})
-        levels = sorted({c[1] for c in cells})
+        sizes = sorted({c[1] for c in cells})
+        levels = sorted({c[2] for c in cells})
         out.append(f"| `{name}` | {doc.get('commit', '')} | {doc.get('date', '')[:10]} | {doc.get('kernels', '')} | "
                    f"`{doc.get('command', '')}` | "
-                   f"{len(cells)} ({', '.join(shapes)} at {', '.join(f'{l:g}' for l in levels)}) |")
+                   f"{len(cells)} ({', '.join(shapes)}; {', '.join(f'{n:,}' for n in sizes)} points; "
+                   f"noise {', '.join(f'{l:g}' for l in levels)}) |")
     return "\n".join(out) + "\n"
 
 
@@ -234,7 +260,7 @@ def main():
         print(text)
     if a.pictures:
         curves = [r for r in load(a.curves)[0] if r["method"] == "lsproj" and r["setting"].startswith("m=")]
-        pictures(rows + curves, a.pictures)
+        pictures([r for r in rows + curves if r["points"] == 1000000], a.pictures)
 
 
 if __name__ == "__main__":
