@@ -53,6 +53,15 @@ constexpr double kGrownSet = 1.5, kCoreSet = 0.8;
 constexpr std::size_t kReleaseEvery = 64;
 // The sample's queries per task where it runs in parallel (a few tasks per thread).
 constexpr std::size_t kSampleBlock = 16;
+// The smallest set whose residuals measure the noise's level (the quadric needs 24 effective points),
+// and the fall of the median residual variance, set over half of it, that shows misfit: chosen on the
+// fit set (bull, camel, fandisk at 2e4 and 2e5 points), where a halving without misfit lowered it by
+// 2-11 % (the smaller ball cuts off more of the noise) and with misfit by 25-45 %.
+constexpr std::size_t kLeastReferenceSet = 64;
+constexpr double kMisfitDrop = 0.85;
+// How many of the noise's deviations a set's ball must reach for its residuals to measure the noise:
+// 3 of the true one, which the displacements' estimate reads about 25 % low at 4 spacings (docs/fit.md).
+constexpr double kNoiseDeviations = 4.0;
 
 // The rule's supports and set sizes, rounded to a multiple of 16.
 std::size_t round_to_16(double n) {
@@ -155,6 +164,29 @@ double residual_reference(const CloudView& cloud, const SpatialIndex& index, con
   for (const auto& r : project_sample(cloud, index, sample, prm, run, release))
     if (r.surface == FittedSurface::quadric) v.push_back(r.residual);
   return median(std::move(v));
+}
+
+// The noise's level for the per-point choice of scale: the sample's median residual variance on the
+// reference set, or on a half of it, a quarter, ... while each halving shows misfit. Where the surface
+// is not a quadric over a set, its misfit adds to the residuals and falls about 8-fold when the set
+// halves (the cubic terms' share goes as the radius to the 6th); the noise's own share falls only a
+// little (the smaller ball cuts more of it off). So a set is halved while its median falls below
+// kMisfitDrop of the larger set's and the smaller ball still reaches kNoiseDeviations deviations of
+// the noise (its own, and the displacements' estimate), down to kLeastReferenceSet points.
+double noise_reference(const CloudView& cloud, const SpatialIndex& index, const Cloud& sample,
+                       EngineParams at, double spacing, const RunOptions& run, const PageRelease& release) {
+  double level = residual_reference(cloud, index, sample, at, run, release);
+  for (std::size_t smaller = at.min_support / 2; smaller >= kLeastReferenceSet && level > 0.0; smaller /= 2) {
+    at.min_support = round_to_16(static_cast<double>(smaller));
+    const double v = residual_reference(cloud, index, sample, at, run, release);
+    const double radius =
+        support_radius(index, sample, at.min_support, spacing > 0.0 ? spacing : at.h, run, release);
+    if (!(v > 0.0 && v < kMisfitDrop * level &&
+          radius >= kNoiseDeviations * std::max(std::sqrt(v), at.noise)))
+      break;
+    level = v;
+  }
+  return level;
 }
 
 }  // namespace
@@ -299,7 +331,7 @@ EngineParams resolve(const Params& params, const CloudView& cloud, const Spatial
     if (noise.reference_support > 0) at.min_support = noise.reference_support;
     at.tuning.fit_core = 0;  // the noise's level on one set
     at.tuning.fit_whole_where_flat = false;
-    r.tuning.fit_residual = residual_reference(cloud, index, sample, at, run, release);
+    r.tuning.fit_residual = noise_reference(cloud, index, sample, at, spacing, run, release);
   }
   // Without a reference (no quadric on the sample) every point keeps its one fit, as reported.
   r.fit_scales = r.tuning.fit_residual > 0.0 ? scales : 1;

@@ -161,14 +161,16 @@ void use_true_normals(const SpatialIndex& index, double radius, const std::vecto
 // was measured with the defaults, for exploring. bias=1 thins `clean` (the same points without
 // their noise) with the parameters resolved on the noisy cloud: the error the fit's bias alone leaves.
 // tn=1 weighs by the points' true normals (`mesh_normals`) where the normal weights are on (the noisy
-// cloud's index: not with bias=1).
+// cloud's index: not with bias=1). refx=F sets the per-point scale's residual reference to F times the
+// true noise variance (`sigma` squared); iter=N projects the moved points again, N - 1 times.
 Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3>& mesh_normals,
-                  const std::string& setting) {
+                  const std::string& setting, double sigma) {
   Params p;
   double h_times = 1.0, normal_radius_times = 1.0, normal_bandwidth = 0.0;
   double fit_h_times = 1.0, min_support_times = 1.0, core_times = 1.0;
   bool bias_only = false, true_normals = false;
   int iterations = 1;
+  double reference_times_sigma2 = 0.0;  // refx=F: the fit's residual reference F x the true sigma^2
   for (const auto& kv : split(setting, ',')) {
     const auto eq = kv.find('=');
     if (kv == "default") continue;
@@ -201,6 +203,8 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
       true_normals = value != "0";
     else if (key == "iter")
       iterations = std::stoi(value);
+    else if (key == "refx")
+      reference_times_sigma2 = std::stod(value);
     else
       throw std::runtime_error("unknown lsproj key " + key);
   }
@@ -219,6 +223,7 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   prm.tuning.normal_radius *= normal_radius_times;  // after the reference residual: for exploring only
   if (normal_bandwidth > 0.0 && prm.tuning.normal_bandwidth > 0.0)
     prm.tuning.normal_bandwidth = normal_bandwidth;
+  if (reference_times_sigma2 > 0.0) prm.tuning.fit_residual = reference_times_sigma2 * sigma * sigma;
   if (true_normals && prm.tuning.normal_bandwidth > 0.0)
     use_true_normals(index, prm.tuning.normal_radius, mesh_normals);
   FastCounters counters;
@@ -242,6 +247,7 @@ Result run_lsproj(const Cloud& noisy, const Cloud& clean, const std::vector<Vec3
   Result r{"lsproj", setting, seconds_since(t0), points_of(c)};
   r.extra = {
       {"params", to_json(prm)},
+      {"reference_over_sigma2", prm.tuning.fit_residual / (sigma * sigma)},
       {"quadric_share", static_cast<double>(stats.surfaces[2]) / static_cast<double>(stats.count())},
       {"fallbacks", counters.fallbacks + counters.direct_by_cost},
       {"leaves_weighed_per_query",
@@ -460,7 +466,8 @@ int main(int argc, char** argv) {
         results.push_back(std::move(r));
       };
       add({"input", "", 0.0, points_of(noisy)});
-      for (const auto& s : split(opt["lsproj"], ';')) add(run_lsproj(noisy, clean, true_normals, s));
+      for (const auto& s : split(opt["lsproj"], ';'))
+        add(run_lsproj(noisy, clean, true_normals, s, k * spacing));
       std::vector<std::pair<std::string, PeerGrid>> grids;
       grids.emplace_back("jet", jet_grid(noisy));
       grids.emplace_back("bilateral", bilateral_grid(noisy));

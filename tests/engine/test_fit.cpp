@@ -507,6 +507,42 @@ TEST_CASE("noise-adaptive defaults: the support grows with the noise, the choice
   CHECK(r.h == 0.05);
 }
 
+// z = a sin(2 pi f x) sin(2 pi f y) over the unit square, n points uniform in (x, y), each moved
+// along the surface's normal by N(0, sigma^2): bumps of a few spacings where n is small.
+Cloud noisy_bumps(std::size_t n, double a, double f, double sigma, std::uint64_t seed) {
+  Random random(seed);
+  std::vector<Vec3> points;
+  const double w = 2 * M_PI * f;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = random.uniform(), y = random.uniform();
+    const double z = a * std::sin(w * x) * std::sin(w * y);
+    const Vec3 normal =
+        Vec3(-a * w * std::cos(w * x) * std::sin(w * y), -a * w * std::sin(w * x) * std::cos(w * y), 1.0)
+            .normalized();
+    points.push_back(Vec3(x, y, z) + sigma * random.normal() * normal);
+  }
+  return test::make_cloud(points);
+}
+
+TEST_CASE("noise-adaptive defaults: the residual reference is the noise's, not a small cloud's misfit") {
+  // 20,000 points on bumps of radius of curvature about 5 spacings, 1 spacing of noise: the rule's
+  // set spans several bumps, and its residuals hold their misfit (docs/fit.md, "Reference"): 1.80
+  // sigma^2 on the rule's set alone, 1.25 once halved.
+  const double spacing = 1.0 / std::sqrt(20000.0), sigma = spacing;
+  const Cloud bumps = noisy_bumps(20000, 0.02, 6.0, sigma, 5);
+  const auto r = resolve(Params{}, bumps.view(), build_index(bumps.view(), RunOptions{}), RunOptions{});
+  MESSAGE("bumps: reference " << r.tuning.fit_residual / (sigma * sigma) << " sigma^2, min-support "
+                              << r.min_support);
+  CHECK(r.tuning.fit_residual > 0.8 * sigma * sigma);
+  CHECK(r.tuning.fit_residual < 1.5 * sigma * sigma);
+  // A smooth dense scan: the first set's residuals are the noise's, and no halving is kept.
+  const Cloud sphere = noisy_sphere(30000, 1.0, 0.01, 3);
+  const auto s = resolve(Params{}, sphere.view(), build_index(sphere.view(), RunOptions{}), RunOptions{});
+  MESSAGE("sphere: reference " << s.tuning.fit_residual / 1e-4 << " sigma^2");
+  CHECK(s.tuning.fit_residual > 0.85e-4);
+  CHECK(s.tuning.fit_residual < 1.2e-4);
+}
+
 TEST_CASE("noise-adaptive defaults: the same parameters for any thread count") {
   // The sample's queries run in parallel: what they choose must not depend on the schedule. (Its
   // blocks have a fixed size, whatever RunOptions::block_size says.)
