@@ -56,7 +56,7 @@ constexpr std::size_t kSampleBlock = 16;
 // The smallest set whose residuals measure the noise's level (the quadric needs 24 effective points),
 // and the fall of the median residual variance, set over half of it, that shows misfit: chosen on the
 // fit set (bull, camel, fandisk at 2e4 and 2e5 points), where a halving without misfit lowered it by
-// 2-11 % (the smaller ball cuts off more of the noise) and with misfit by 25-45 %.
+// 2-13 % (the smaller ball cuts off more of the noise) and with misfit by 16-45 %.
 constexpr std::size_t kLeastReferenceSet = 64;
 constexpr double kMisfitDrop = 0.85;
 // How many of the noise's deviations a set's ball must reach for its residuals to measure the noise:
