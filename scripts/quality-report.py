@@ -101,7 +101,8 @@ def table(rows):
     for (shape, points, noise), rs in sorted(by.items()):
         inp = next((r for r in rs if r["method"] == "input"), None)
         default = next((r for r in rs if r["method"] == "lsproj" and r["setting"] == "default"), None)
-        peers = [r for r in rs if r["method"] not in ("input", "lsproj")]
+        # Probes (perf/sphere_probe.hpp) are experiments on lsproj's side, not peers.
+        peers = [r for r in rs if r["method"] not in ("input", "lsproj") and not r["method"].startswith("probe")]
         if not default or not peers:
             continue
         best = min(peers, key=lambda r: r["error"])
