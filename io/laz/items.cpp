@@ -72,6 +72,11 @@ std::int32_t wrapped(std::int64_t v) {
 std::int64_t minus(std::int64_t a, std::int64_t b) {
   return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) - static_cast<std::uint64_t>(b));
 }
+// A time's bits plus a difference, wrapping as LASzip's 64-bit arithmetic does: a damaged stream's
+// differences may carry it past the range (never undefined behaviour).
+std::int64_t plus(std::int64_t a, std::int64_t b) {
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(a) + static_cast<std::uint64_t>(b));
+}
 }  // namespace
 
 std::int64_t GpsTimeCoder::decode(Decoder& d) {
@@ -81,7 +86,7 @@ std::int64_t GpsTimeCoder::decode(Decoder& d) {
       const std::uint32_t multi = d.symbol(zero_diff_);
       if (multi == off_) {
         diff_[last_] = ic_.decode(d, 0, 0);
-        time_[last_] += diff_[last_];
+        time_[last_] = plus(time_[last_], diff_[last_]);
         extreme_[last_] = 0;
       } else if (multi == off_ + 1) {
         decode_full(d);
@@ -92,10 +97,10 @@ std::int64_t GpsTimeCoder::decode(Decoder& d) {
     } else {
       const std::uint32_t multi = d.symbol(multi_);
       if (multi == 1) {
-        time_[last_] += ic_.decode(d, diff_[last_], 1);
+        time_[last_] = plus(time_[last_], ic_.decode(d, diff_[last_], 1));
         extreme_[last_] = 0;
       } else if (multi < static_cast<std::uint32_t>(kMulti - kMultiMinus) + 1) {
-        time_[last_] += scaled_difference(d, static_cast<std::int32_t>(multi));
+        time_[last_] = plus(time_[last_], scaled_difference(d, static_cast<std::int32_t>(multi)));
       } else if (multi == code_full) {
         decode_full(d);
       } else if (multi > code_full) {

@@ -302,7 +302,9 @@ TEST_CASE("hostile LAZ: each layer byte count that runs past its chunk, and ever
       check_file(dir + "/layer.laz", bad, "run past the chunk");
     }
   }
-  // The reproducers the fuzzing campaigns found, from the repository and from ../shared.
+  // The reproducers the fuzzing campaigns found, from the repository and from ../shared: each is
+  // refused as damaged, except those named "-reads", whose streams are whole and decode (a GPS time
+  // whose differences wrap past 64 bits, as LASzip's arithmetic does) without undefined behaviour.
   std::vector<std::filesystem::path> files;
   for (const auto& root : {std::filesystem::path(LSPROJ_SOURCE_DIR) / "tests/fuzz/regressions/laz",
                            std::filesystem::path(LSPROJ_SOURCE_DIR) / "../shared/data/hostile"})
@@ -313,6 +315,10 @@ TEST_CASE("hostile LAZ: each layer byte count that runs past its chunk, and ever
   for (const auto& f : files) {
     const Outcome o = run_reader(f.string());
     INFO(f.string() << ": " << o.message);
+    if (f.stem().string().ends_with("-reads")) {
+      CHECK(o.status == 0);
+      continue;
+    }
     CHECK(o.status == 3);
     CHECK(o.message.find("is damaged") != std::string::npos);
   }
