@@ -179,11 +179,11 @@ double noise_reference(const CloudView& cloud, const SpatialIndex& index, const 
   for (std::size_t smaller = at.min_support / 2; smaller >= kLeastReferenceSet && level > 0.0; smaller /= 2) {
     at.min_support = round_to_16(static_cast<double>(smaller));
     const double v = residual_reference(cloud, index, sample, at, run, release);
+    if (!(v > 0.0 && v < kMisfitDrop * level)) break;
+    // The ball's radius only where the halving shows misfit: on most scans the first one does not.
     const double radius =
         support_radius(index, sample, at.min_support, spacing > 0.0 ? spacing : at.h, run, release);
-    if (!(v > 0.0 && v < kMisfitDrop * level &&
-          radius >= kNoiseDeviations * std::max(std::sqrt(v), at.noise)))
-      break;
+    if (radius < kNoiseDeviations * std::max(std::sqrt(v), at.noise)) break;
     level = v;
   }
   return level;
