@@ -8,13 +8,12 @@
 #pragma once
 
 #include <lsproj/cloud.hpp>
+#include <lsproj/io.hpp>
 
 #include "peer_smoothing.hpp"
 
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -60,34 +59,6 @@ inline std::string script(MeshlabMls variant, double filter_scale, int normal_ne
   return s.str();
 }
 
-inline void write_ply(const std::string& path, const Cloud& cloud) {
-  std::ofstream f(path, std::ios::binary);
-  f << "ply\nformat binary_little_endian 1.0\nelement vertex " << cloud.size()
-    << "\nproperty double x\nproperty double y\nproperty double z\nend_header\n";
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const double p[3] = {cloud.x[i], cloud.y[i], cloud.z[i]};
-    f.write(reinterpret_cast<const char*>(p), sizeof p);
-  }
-  if (!f) throw std::runtime_error("cannot write " + path);
-}
-
-// MeshLab's output: `n` vertices of float x, y, z and nothing else (no -m flags), in input order.
-inline std::vector<Vec3> read_ply(const std::string& path, std::size_t n) {
-  std::ifstream f(path, std::ios::binary);
-  std::string line, header;
-  while (std::getline(f, line) && line != "end_header") header += line + "\n";
-  const std::string expected =
-      "element vertex " + std::to_string(n) + "\nproperty float x\nproperty float y\nproperty float z\n";
-  if (!f || header.find(expected) == std::string::npos)
-    throw std::runtime_error("MeshLab's output " + path + " is not " + std::to_string(n) + " float points");
-  std::vector<float> xyz(3 * n);
-  f.read(reinterpret_cast<char*>(xyz.data()), static_cast<std::streamsize>(xyz.size() * sizeof(float)));
-  if (!f) throw std::runtime_error("MeshLab's output " + path + " is short");
-  std::vector<Vec3> out(n);
-  for (std::size_t i = 0; i < n; ++i) out[i] = Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
-  return out;
-}
-
 }  // namespace meshlab_detail
 
 inline Smoothed meshlab_mls_smooth(const Cloud& cloud, MeshlabMls variant, double filter_scale,
@@ -97,7 +68,7 @@ inline Smoothed meshlab_mls_smooth(const Cloud& cloud, MeshlabMls variant, doubl
   if (!mkdtemp(pattern)) throw std::runtime_error("cannot make a temporary directory for MeshLab");
   const fs::path dir = pattern;
   const std::string in = dir / "in.ply", out = dir / "out.ply", mlx = dir / "filter.mlx", log = dir / "log";
-  meshlab_detail::write_ply(in, cloud);
+  lsproj::write(in, cloud);
   std::ofstream(mlx) << meshlab_detail::script(variant, filter_scale, normal_neighbours);
   const std::string command =
       "xvfb-run -a meshlabserver -i " + in + " -o " + out + " -s " + mlx + " >" + log + " 2>&1";
@@ -105,7 +76,13 @@ inline Smoothed meshlab_mls_smooth(const Cloud& cloud, MeshlabMls variant, doubl
   const int rc = std::system(command.c_str());
   Smoothed s{{}, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
   if (rc != 0) throw std::runtime_error("meshlabserver failed (" + std::to_string(rc) + "): see " + log);
-  s.points = meshlab_detail::read_ply(out, cloud.size());
+  // MeshLab writes the points in their order, as single floats, with an empty face element.
+  const Cloud projected = lsproj::read(out).cloud;
+  if (projected.size() != cloud.size())
+    throw std::runtime_error("MeshLab's output " + out + " has " + std::to_string(projected.size()) +
+                             " points, not " + std::to_string(cloud.size()));
+  s.points.reserve(projected.size());
+  for (std::size_t i = 0; i < projected.size(); ++i) s.points.push_back(projected.point(i));
   fs::remove_all(dir);
   return s;
 }

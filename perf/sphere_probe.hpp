@@ -7,10 +7,10 @@
 #pragma once
 
 #include "engine/kdtree.hpp"
+#include "ops/normals.hpp"
 #include "peer_smoothing.hpp"
 
 #include <tbb/parallel_for.h>
-#include <Eigen/Eigenvalues>
 
 #include <chrono>
 #include <cmath>
@@ -18,31 +18,13 @@
 
 namespace lsproj::perf {
 
-inline std::vector<Vec3> pca_normals(const Cloud& cloud, const CloudTree& t, std::size_t k) {
-  std::vector<Vec3> normals(cloud.size());
-  tbb::parallel_for(std::size_t{0}, cloud.size(), [&](std::size_t i) {
-    std::vector<std::size_t> idx(k);
-    std::vector<double> d2(k);
-    const double q[3] = {cloud.x[i], cloud.y[i], cloud.z[i]};
-    const std::size_t found = t.tree.knnSearch(q, k, idx.data(), d2.data());
-    Vec3 mean = Vec3::Zero();
-    for (std::size_t j = 0; j < found; ++j) mean += cloud.point(idx[j]);
-    mean /= static_cast<double>(found);
-    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-    for (std::size_t j = 0; j < found; ++j) {
-      const Vec3 d = cloud.point(idx[j]) - mean;
-      c += d * d.transpose();
-    }
-    normals[i] = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c).eigenvectors().col(0);
-  });
-  return normals;
-}
-
 inline Smoothed sphere_probe_smooth(const Cloud& cloud, double h, int steps,
                                     const std::vector<Vec3>* orient = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   const CloudTree t(cloud.view());
-  std::vector<Vec3> normals = pca_normals(cloud, t, 30);
+  // PCA of each point and its 29 nearest (ops/normals.hpp), unoriented.
+  std::vector<Vec3> normals =
+      pca_normals(cloud.view(), nearest_neighbours(cloud.view(), 29, RunOptions{}), RunOptions{});
   if (orient)
     for (std::size_t i = 0; i < normals.size(); ++i)
       if (normals[i].dot((*orient)[i]) < 0) normals[i] = -normals[i];
