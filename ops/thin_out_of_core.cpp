@@ -12,9 +12,9 @@ namespace {
 // thread's scratch (its pass-1 rows, ball and direct-evaluation columns).
 constexpr std::size_t kFixedBytes = std::size_t{24} << 20;
 constexpr std::size_t kThreadBytes = std::size_t{4} << 20;
-// Bytes a point of the subtree in hand costs: building (its record loaded, 32 B, its permutation,
-// and its reordered columns written, 28 B), projecting (its columns and single-precision copy read,
-// 41 B, its moved point written, 24 B, the scheduler's order, 12 B), with the pages of its
+// Bytes a point of the subtree in hand costs: building (its coordinates and index read, 28 B, its
+// permutation, 4 B, and its reordered columns written, 28 B), projecting (its columns and single-precision
+// copy read, 41 B, its moved point written, 24 B, the scheduler's order, 12 B), with the pages of its
 // neighbours' leaves and a margin.
 constexpr std::size_t kSubtreePointBytes = 192;
 constexpr std::size_t kSmallestSubtree = std::size_t{1} << 12;

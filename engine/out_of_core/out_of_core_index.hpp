@@ -1,7 +1,9 @@
 // The spatial index of a cloud larger than memory: the same tree as SpatialIndex(cloud) builds in
 // memory, node for node and byte for byte, with its columns in mapped temporary files. Its top
-// levels are split by streamed exact selection of the median under (coordinate, original index);
-// each subtree below them is loaded and built as in memory; every node and record stays resident.
+// levels are split by streamed exact selection of the median under (coordinate, original index),
+// reading the spilled columns and rewriting nothing; one pass then scatters the points into their
+// subtrees' ranges of the index's columns, and each subtree is built there as in memory. Every node
+// and record stays resident.
 #pragma once
 
 #include <lsproj/cloud.hpp>
@@ -15,8 +17,8 @@
 
 namespace lsproj {
 
-// The points of a cloud as they stream in, spilled to temporary files: columns in input order (the
-// direct evaluation and the parameter estimates read them) and records for the tree's splits.
+// The points of a cloud as they stream in, spilled to temporary files: columns in input order, which
+// the index's build, the direct evaluation and the parameter estimates read.
 class PointSpill {
  public:
   explicit PointSpill(std::string temp_dir);
@@ -28,15 +30,16 @@ class PointSpill {
   const Bounds& bounds() const { return bounds_; }
   CloudView columns() const;
   void release_pages() const;
+  // The coordinates of the points [begin, end), read by offset (not faulted into the mapping).
+  void read(std::size_t begin, std::size_t end, double* x, double* y, double* z) const;
   const std::string& temp_dir() const { return dir_; }
 
  private:
-  friend class OutOfCoreIndexBuilder;
   std::string dir_;
   std::size_t n_ = 0;
   Bounds bounds_;
-  TempFile records_, col_files_[3];
-  std::unique_ptr<TempWriter> record_writer_, col_writers_[3];
+  TempFile col_files_[3];
+  std::unique_ptr<TempWriter> col_writers_[3];
   MappedBuffer columns_[3];
 };
 
@@ -50,13 +53,14 @@ struct OutOfCoreBuildStats {
 
 struct OutOfCoreBuild {
   std::size_t subtree_points = std::size_t{1} << 22;  // the most points loaded at once
-  std::size_t collect_limit = std::size_t{1} << 20;   // a median's candidates collected once this few
+  std::size_t collect_limit = std::size_t{1} << 20;   // medians' candidates collected, at most, at once
   std::size_t leaf_size = SpatialIndex::kDefaultLeafSize;
+  std::size_t scatter_counts = std::size_t{1} << 22;  // (block, subtree) counts the scatter keeps, at most
   std::function<void(std::size_t, std::size_t)> progress;  // (subtrees built, of how many)
 };
 
-// Builds the index of the spilled points (on the calling task arena). The records file is consumed.
-SpatialIndex build_out_of_core_index(PointSpill& spill, const OutOfCoreBuild& how,
+// Builds the index of the spilled points (on the calling task arena).
+SpatialIndex build_out_of_core_index(const PointSpill& spill, const OutOfCoreBuild& how,
                                      OutOfCoreBuildStats* stats = nullptr);
 
 // The top-level subtrees of such an index, as ranges of the reordered columns: the units an

@@ -63,6 +63,8 @@ class MappedBuffer {
   void* data() const { return data_; }
   std::uint64_t size() const { return bytes_; }
   void release() const;
+  // The file's bytes by offset, without faulting pages into the mapping (a temporary file's only).
+  const TempFile& file() const { return file_; }
   template <class T>
   std::span<T> as(std::size_t count) const {
     return {static_cast<T*>(data_), count};

@@ -90,6 +90,16 @@ TEST_CASE("out-of-core index: the in-memory index, bit for bit, for any subtree 
   }
 }
 
+TEST_CASE("out-of-core index: levels selected in groups, chunks read in parallel, scatter in blocks") {
+  // 140,000 points are three chunks; leaves of 16 make levels of more nodes than one pass selects
+  // (256); a scatter of few counts groups chunks into blocks.
+  const Cloud cloud = random_cloud(140000, 4, false);
+  OutOfCoreBuild how{300, 64, 16};
+  check_same(cloud, how, 50000);
+  how.scatter_counts = 1000;
+  check_same(cloud, how, 50000);
+}
+
 TEST_CASE("out-of-core index: ties, duplicates and one repeated point") {
   check_same(random_cloud(30000, 2, true), {3000, 50, 128});
   check_same(random_cloud(5000, 3, true), {100, 2, 16});
