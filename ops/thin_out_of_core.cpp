@@ -99,32 +99,45 @@ RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, 
 }
 
 RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
-                      const EngineParams& params, const RunOptions& options, const MappedBuffer& moved,
+                      const EngineParams& params, const RunOptions& options, MovedInInputOrder& moved,
                       FastCounters* counters, FarReads* far) {
-  return project_index_range(
-      spill.columns(), index, 0, static_cast<std::uint32_t>(index.size()),
-      std::max<std::size_t>(1, std::min(kProjectPiece, plan.subtree_points)), params, options, counters, far,
-      [&] {
-        spill.release_pages();
-        moved.release();
-      },
-      static_cast<double*>(moved.data()));
+  const std::size_t n = index.size(),
+                    piece = std::max<std::size_t>(1, std::min(kProjectPiece, plan.subtree_points));
+  std::vector<double> xyz(3 * std::min(n, piece));
+  RunStats total;
+  for (std::size_t first = 0; first < n; first += piece) {
+    const std::size_t count = std::min(piece, n - first);
+    RunOptions run = options;
+    if (options.progress)
+      run.progress = [&, first](std::size_t k, std::size_t) { options.progress(first + k, n); };
+    total.add(project_index_range(
+        spill.columns(), index, static_cast<std::uint32_t>(first), static_cast<std::uint32_t>(first + count),
+        count, params, run, counters, far, [&] { spill.release_pages(); }, xyz.data()));
+    const auto order = index.order().subspan(first, count);
+    for (std::size_t k = 0; k < count; ++k) moved.put(order[k], xyz.data() + 3 * k);
+  }
+  moved.finish();
+  index.release_pages();
+  return total;
 }
+
+MovedInInputOrder::MovedInInputOrder(std::size_t n, const OutOfCorePlan& plan, const std::string& temp_dir)
+    : points_(n, 3 * sizeof(double), plan.emit_points, temp_dir) {}
 
 MovedInInputOrder::MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved,
                                      const OutOfCorePlan& plan, const std::string& temp_dir)
-    : points_(index.size(), 3 * sizeof(double), plan.emit_points, temp_dir) {
+    : MovedInInputOrder(index.size(), plan, temp_dir) {
   const auto order = index.order();
   const double* xyz = static_cast<const double*>(moved.data());
   constexpr std::size_t kRelease = std::size_t{1} << 22;  // points between dropped pages
   for (std::size_t k = 0; k < order.size(); ++k) {
-    points_.put(order[k], xyz + 3 * k);
+    put(order[k], xyz + 3 * k);
     if ((k + 1) % kRelease == 0) {
       moved.release();
       index.release_pages();
     }
   }
-  points_.finish();
+  finish();
   moved.release();
   index.release_pages();
 }

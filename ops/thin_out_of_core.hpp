@@ -67,26 +67,30 @@ std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t poi
 // The smallest budget plan_out_of_core accepts for that many points.
 std::size_t smallest_out_of_core_budget(std::size_t points, int threads);
 
-// The moved points of the spilled cloud (index built over it by build_out_of_core_index), every
-// point projected onto the whole cloud in index order, at most plan.subtree_points at a time. Returns the
-// projections' counts; `moved` (3 x index.size() doubles: x, y, z per point, in the index's order) receives
-// them, its pages dropped between pieces like the index's and the spill's.
-RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
-                      const EngineParams& params, const RunOptions& options, const MappedBuffer& moved,
-                      FastCounters* counters, FarReads* far);
-
 // The moved points in input order, read sequentially (engine/out_of_core/input_order.hpp), `plan.emit_points`
 // points of them in memory at a time.
 class MovedInInputOrder {
  public:
-  // `moved`: x, y, z per point in the index's order (thin_spilled's output).
+  // n points, put() in any order, then finish().
+  MovedInInputOrder(std::size_t n, const OutOfCorePlan& plan, const std::string& temp_dir);
+  // `moved`: x, y, z per point in the index's order (a part's results), finished.
   MovedInInputOrder(const SpatialIndex& index, const MappedBuffer& moved, const OutOfCorePlan& plan,
                     const std::string& temp_dir);
+  void put(std::size_t id, const double xyz[3]) { points_.put(id, xyz); }
+  void finish() { points_.finish(); }
   // Input points [first, first + count) into x, y, z; calls go through the points in order.
   void read(std::size_t first, std::size_t count, double* x, double* y, double* z);
 
  private:
   InputOrder points_;
 };
+
+// The moved points of the spilled cloud (index built over it by build_out_of_core_index), every
+// point projected onto the whole cloud in index order, at most plan.subtree_points at a time, each
+// piece's put into `moved` by input index once it is done (then finished). Returns the projections'
+// counts.
+RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
+                      const EngineParams& params, const RunOptions& options, MovedInInputOrder& moved,
+                      FastCounters* counters, FarReads* far);
 
 }  // namespace lsproj

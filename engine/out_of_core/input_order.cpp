@@ -2,20 +2,23 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 
 namespace lsproj {
 
 namespace {
 
-// A bucket file's entry: the input index, then the record.
-constexpr std::size_t kIdBytes = sizeof(std::uint64_t);
+// A bucket file's entry: the input index's offset in its bucket, then the record.
+constexpr std::size_t kIdBytes = sizeof(std::uint32_t);
 constexpr std::size_t kReadEntries = std::size_t{1} << 16;  // entries read at a time
 
 }  // namespace
 
 InputOrder::InputOrder(std::size_t n, std::size_t record_bytes, std::size_t per_bucket,
                        const std::string& temp_dir)
-    : n_(n), bytes_(record_bytes), per_(std::max<std::size_t>(1, std::min(per_bucket, n))) {
+    : n_(n),
+      bytes_(record_bytes),
+      per_(std::clamp<std::size_t>(std::min(per_bucket, n), 1, std::numeric_limits<std::uint32_t>::max())) {
   buckets_ = n_ == 0 ? 0 : (n_ + per_ - 1) / per_;
   if (buckets_ <= 1) {
     slots_.resize(n_ * bytes_);
@@ -36,7 +39,7 @@ void InputOrder::put(std::size_t id, const void* record) {
     return;
   }
   TempWriter& w = *writers_[id / per_];
-  const std::uint64_t key = id;
+  const auto key = static_cast<std::uint32_t>(id % per_);
   w.append(&key, kIdBytes);
   w.append(record, bytes_);
 }
@@ -54,9 +57,10 @@ void InputOrder::load(std::size_t bucket) {
     const std::size_t m = std::min(kReadEntries, count - at);
     file_.read_at((std::uint64_t{first} + at) * entry, entries.data(), m * entry);
     for (std::size_t k = 0; k < m; ++k) {
-      std::uint64_t id;
-      std::memcpy(&id, entries.data() + k * entry, kIdBytes);
-      std::memcpy(slots_.data() + (id - first) * bytes_, entries.data() + k * entry + kIdBytes, bytes_);
+      std::uint32_t offset;
+      std::memcpy(&offset, entries.data() + k * entry, kIdBytes);
+      std::memcpy(slots_.data() + std::size_t{offset} * bytes_, entries.data() + k * entry + kIdBytes,
+                  bytes_);
     }
   }
   loaded_ = bucket;

@@ -46,17 +46,14 @@ void thin_out_of_core(const std::string& input, ReadInput& in, const std::string
   auto sink = io::open_sink(output, in.loaded.cloud, n, in.loaded.layout, spill.bounds());
   const SpilledIndex built = index_spill(spill, plan.subtree_points, params, job, timer);
   const SpatialIndex& index = built.index;
-  MappedBuffer moved(temp_dir, std::uint64_t{n} * 3 * sizeof(double));
+  MovedInInputOrder moved(n, plan, temp_dir);
   FastCounters fast;
   FarReads far;
   const RunStats stats = timer.time("project", [&] {
     return thin_spilled(spill, index, plan, built.params, job.run(), moved, &fast, &far);
   });
   job.check_cancel();
-  timer.time("write", [&] {
-    MovedInInputOrder points(index, moved, plan, temp_dir);
-    write_thinned(input, *sink, n, points, job);
-  });
+  timer.time("write", [&] { write_thinned(input, *sink, n, moved, job); });
   record.set_prepared(job, built.params, planned_out_of_core_bytes(plan, n, job.threads()));
   record["points"] = n;
   record.set_projection(stats, timer["project"], job.options().exact, fast);
