@@ -346,6 +346,7 @@ bool normal_factors(const FitSet& set, const kernels::Nearest& nearest, const Fi
       set.at.size() != set.dx.size())
     return false;
   const PointNormals& n = scales.normals;
+  n.ensure(set.at);
   const std::uint32_t k = set.at[nearest.index];
   const double nq[3] = {n.x[k], n.y[k], n.z[k]};
   if (nq[0] == 0.0 && nq[1] == 0.0 && nq[2] == 0.0) return false;

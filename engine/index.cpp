@@ -136,7 +136,7 @@ int split_axis(const double lo[3], const double hi[3]) {
 }
 
 void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::size_t node,
-                   std::uint32_t base, std::size_t first_leaf, std::vector<IndexNode>& nodes) {
+                   std::uint32_t base, std::size_t first_leaf, std::span<IndexNode> nodes) {
   std::uint32_t* order = perm.data();
   const auto by_id = [&](std::uint32_t a, std::uint32_t b) { return pts.id(a) < pts.id(b); };
   auto split = [&](auto&& self, std::size_t i, std::uint32_t begin, std::uint32_t end) -> void {
@@ -170,8 +170,7 @@ void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::s
   split(split, node, 0, static_cast<std::uint32_t>(perm.size()));
 }
 
-void merge_above(std::vector<IndexNode>& nodes, std::size_t root, std::size_t level_first,
-                 const Vec3& origin) {
+void merge_above(std::span<IndexNode> nodes, std::size_t root, std::size_t level_first, const Vec3& origin) {
   // The subtree's inner levels as ranges of heap ids, root first.
   std::vector<std::pair<std::size_t, std::size_t>> levels;
   for (std::size_t first = root, count = 1; first < level_first; first = 2 * first + 1, count *= 2)
@@ -181,7 +180,7 @@ void merge_above(std::vector<IndexNode>& nodes, std::size_t root, std::size_t le
       merge_children(nodes[2 * i + 1], nodes[2 * i + 2], origin, nodes[i]);
 }
 
-void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::size_t first_leaf,
+void summarize_subtree(std::span<IndexNode> nodes, std::size_t root, std::size_t first_leaf,
                        const CloudView& reordered, const Vec3& origin) {
   std::size_t first = root, count = 1;
   while (first < first_leaf) {
@@ -198,6 +197,9 @@ void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::siz
 using namespace detail;
 
 namespace {
+
+// Nodes (or leaves) between the drops of an out-of-core index's pages where a pass walks them all.
+constexpr std::size_t kReleaseNodes = std::size_t{1} << 16;
 
 // A column of n values: in memory, or a mapped file in temp_dir where it is set (`mapped` then
 // holds it too).
@@ -232,20 +234,34 @@ PointNormals SpatialIndex::point_normals(double radius) const {
   const std::lock_guard lock(c.mutex);
   if (c.radius != radius || c.x.size() != size()) {
     const std::size_t n = size();
-    Column<float> column = make_column<float>(temp_dir_, 3 * n);
-    c.storage = column.owner;
-    const std::span<float> all = column.values;
-    c.x = all.subspan(0, n);
-    c.y = all.subspan(n, n);
-    c.z = all.subspan(2 * n, n);
-    compute_point_normals(*this, radius, c.x, c.y, c.z);
+    float* all = nullptr;
+    if (temp_dir_.empty()) {  // left unwritten until a leaf's are computed: untouched pages cost nothing
+      auto storage = std::shared_ptr<float[]>(new float[3 * n]);
+      all = storage.get();
+      c.storage = storage;
+      c.mapped.reset();
+    } else {
+      Column<float> column = make_column<float>(temp_dir_, 3 * n);
+      all = column.values.data();
+      c.storage = column.owner;
+      c.mapped = column.mapped;
+    }
+    c.x = {all, n};
+    c.y = {all + n, n};
+    c.z = {all + 2 * n, n};
+    c.leaves = std::make_unique<LeafNormals>(*this, radius, c.x, c.y, c.z);
     c.radius = radius;
+    // In memory every point is at hand and one parallel pass is the cheapest; a mapped index (out of
+    // core, or a plan's part) computes only the leaves its queries reach, within their pages.
+    if (!out_of_core()) c.leaves->ensure_all();
   }
-  return {c.x, c.y, c.z, c.radius};
+  return {c.x, c.y, c.z, c.radius, out_of_core() ? c.leaves.get() : nullptr};
 }
 
 void SpatialIndex::release_pages() const {
   for (const auto& m : mapped_) m->release();
+  const std::lock_guard lock(normals_->mutex);
+  if (normals_->mapped) normals_->mapped->release();
 }
 
 std::size_t SpatialIndex::resident_pages_outside(std::uint32_t begin, std::uint32_t end) const {
@@ -264,7 +280,7 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
   leaf_size = std::max<std::size_t>(1, leaf_size);
   const std::size_t depth = tree_depth(n, leaf_size);
   first_leaf_ = (std::size_t{1} << depth) - 1;
-  nodes_.resize((std::size_t{1} << (depth + 1)) - 1);
+  nodes_ = allocate<IndexNode>((std::size_t{1} << (depth + 1)) - 1);
 
   Bounds b;
   b.min = b.max = cloud.point(0);
@@ -300,10 +316,11 @@ SpatialIndex::SpatialIndex(const CloudView& cloud, std::size_t leaf_size) {
 
 void SpatialIndex::build_single() {
   const std::size_t leaves = nodes_.size() - first_leaf_;
-  single_leaves_.assign(leaves, kernels::SingleLeaf{});
+  single_leaves_ = allocate<kernels::SingleLeaf>(leaves);
   std::size_t widest = 0;
   double largest = 0.0;
   for (std::size_t l = 0; l < leaves; ++l) {
+    if (out_of_core() && l % kReleaseNodes == kReleaseNodes - 1) release_pages();
     const IndexNode& nd = nodes_[first_leaf_ + l];
     kernels::SingleLeaf& leaf = single_leaves_[l];
     leaf.node = static_cast<std::uint32_t>(first_leaf_ + l);
@@ -358,8 +375,9 @@ void SpatialIndex::fill_single(std::size_t first, std::size_t last) {
 }
 
 void SpatialIndex::build_records() {
-  records_.assign(nodes_.size(), kernels::NodeRecord{});
+  records_ = allocate<kernels::NodeRecord>(nodes_.size());
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    if (out_of_core() && i % kReleaseNodes == kReleaseNodes - 1) release_pages();
     const IndexNode& nd = nodes_[i];
     kernels::NodeRecord& r = records_[i];
     r.count = static_cast<double>(nd.end - nd.begin);

@@ -60,7 +60,7 @@ class SpatialIndex {
   const Vec3& origin() const { return origin_; }
 
   // Nodes in heap order: root 0, children of i at 2i + 1 and 2i + 2; leaves are the last level.
-  const std::vector<IndexNode>& nodes() const { return nodes_; }
+  std::span<const IndexNode> nodes() const { return nodes_; }
   bool is_leaf(std::size_t i) const { return i >= first_leaf_; }
   // The nodes' data as the far-field bound kernel reads it (kernels/far_field.hpp), in the same order.
   std::span<const kernels::NodeRecord> records() const { return records_; }
@@ -110,15 +110,17 @@ class SpatialIndex {
     std::mutex mutex;
     double radius = 0.0;
     std::shared_ptr<void> storage;
+    std::shared_ptr<MappedBuffer> mapped;  // the storage where it is a mapped file
     std::span<float> x, y, z;
+    std::unique_ptr<LeafNormals> leaves;
   };
   std::shared_ptr<NormalsCache> normals_ = std::make_shared<NormalsCache>();
   std::span<double> x_, y_, z_;
   std::span<std::uint32_t> order_;
-  std::vector<IndexNode> nodes_;
-  std::vector<kernels::NodeRecord> records_;
+  std::span<IndexNode> nodes_;
+  std::span<kernels::NodeRecord> records_;
   std::span<float> xs_, ys_, zs_;
-  std::vector<kernels::SingleLeaf> single_leaves_;
+  std::span<kernels::SingleLeaf> single_leaves_;
   std::size_t single_stride_ = 0;
   double single_scale_ = 1.0;
   std::size_t first_leaf_ = 0;

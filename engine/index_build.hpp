@@ -32,16 +32,15 @@ int split_axis(const double lo[3], const double hi[3]);
 // the median of its range along split_axis under the order (coordinate, id), each leaf in id order.
 // Sets the subtree's nodes' ranges to base + position. In parallel on the calling arena.
 void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::size_t node,
-                   std::uint32_t base, std::size_t first_leaf, std::vector<IndexNode>& nodes);
+                   std::uint32_t base, std::size_t first_leaf, std::span<IndexNode> nodes);
 
 // Box, sums and moments of the subtree's leaves from the reordered columns (in parallel), then of
 // its inner nodes from their children.
-void summarize_subtree(std::vector<IndexNode>& nodes, std::size_t root, std::size_t first_leaf,
+void summarize_subtree(std::span<IndexNode> nodes, std::size_t root, std::size_t first_leaf,
                        const CloudView& reordered, const Vec3& origin);
 
 // Inner nodes of the subtree at `root` from their children, deepest first, above the level whose
 // first heap id is `level_first` (the tree's first leaf: every inner node of the subtree).
-void merge_above(std::vector<IndexNode>& nodes, std::size_t root, std::size_t level_first,
-                 const Vec3& origin);
+void merge_above(std::span<IndexNode> nodes, std::size_t root, std::size_t level_first, const Vec3& origin);
 
 }  // namespace lsproj::detail

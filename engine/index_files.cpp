@@ -29,17 +29,6 @@ std::string file_in(const std::string& dir, const char* name) {
   return (std::filesystem::path(dir) / name).string();
 }
 
-template <class T>
-std::vector<T> read_table(const std::string& path, std::uint64_t count) {
-  std::ifstream in(path, std::ios::binary);
-  std::vector<T> out(count);
-  if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(count * sizeof(T))) ||
-      in.peek() != std::char_traits<char>::eof())
-    throw InputError(path, "",
-                     "not the size its index header gives (" + std::to_string(count * sizeof(T)) + " bytes)");
-  return out;
-}
-
 }  // namespace
 
 void SpatialIndex::save(const std::string& dir) const {
@@ -60,11 +49,9 @@ void SpatialIndex::save(const std::string& dir) const {
   write_whole_file(file_in(dir, "index.xs"), xs_.data(), xs_.size_bytes(), release);
   write_whole_file(file_in(dir, "index.ys"), ys_.data(), ys_.size_bytes(), release);
   write_whole_file(file_in(dir, "index.zs"), zs_.data(), zs_.size_bytes(), release);
-  write_whole_file(file_in(dir, "index.nodes"), nodes_.data(), nodes_.size() * sizeof(IndexNode));
-  write_whole_file(file_in(dir, "index.records"), records_.data(),
-                   records_.size() * sizeof(kernels::NodeRecord));
-  write_whole_file(file_in(dir, "index.leaves"), single_leaves_.data(),
-                   single_leaves_.size() * sizeof(kernels::SingleLeaf));
+  write_whole_file(file_in(dir, "index.nodes"), nodes_.data(), nodes_.size_bytes(), release);
+  write_whole_file(file_in(dir, "index.records"), records_.data(), records_.size_bytes(), release);
+  write_whole_file(file_in(dir, "index.leaves"), single_leaves_.data(), single_leaves_.size_bytes(), release);
 }
 
 SpatialIndex SpatialIndex::open(const std::string& dir) {
@@ -84,9 +71,6 @@ SpatialIndex SpatialIndex::open(const std::string& dir) {
   ix.origin_ = Vec3(h.origin[0], h.origin[1], h.origin[2]);
   ix.single_stride_ = h.single_stride;
   ix.single_scale_ = h.single_scale;
-  ix.nodes_ = read_table<IndexNode>(file_in(dir, "index.nodes"), h.nodes);
-  ix.records_ = read_table<kernels::NodeRecord>(file_in(dir, "index.records"), h.nodes);
-  ix.single_leaves_ = read_table<kernels::SingleLeaf>(file_in(dir, "index.leaves"), h.nodes - h.first_leaf);
   const auto column = [&](const char* name, std::uint64_t count, std::size_t width) {
     auto m = std::make_shared<MappedBuffer>(MappedBuffer::read_only(file_in(dir, name)));
     if (m->size() != count * width)
@@ -102,6 +86,11 @@ SpatialIndex SpatialIndex::open(const std::string& dir) {
   ix.xs_ = column("index.xs", h.single_entries, 4)->as<float>(h.single_entries);
   ix.ys_ = column("index.ys", h.single_entries, 4)->as<float>(h.single_entries);
   ix.zs_ = column("index.zs", h.single_entries, 4)->as<float>(h.single_entries);
+  ix.nodes_ = column("index.nodes", h.nodes, sizeof(IndexNode))->as<IndexNode>(h.nodes);
+  ix.records_ =
+      column("index.records", h.nodes, sizeof(kernels::NodeRecord))->as<kernels::NodeRecord>(h.nodes);
+  ix.single_leaves_ = column("index.leaves", h.nodes - h.first_leaf, sizeof(kernels::SingleLeaf))
+                          ->as<kernels::SingleLeaf>(h.nodes - h.first_leaf);
   // The tables index the columns: every range must lie inside them.
   bool sound = !ix.nodes_.empty() && ix.nodes_[0].begin == 0 && ix.nodes_[0].end == h.points &&
                h.first_leaf < h.nodes && (h.single_entries == 0 || h.single_stride > 0);
@@ -110,6 +99,7 @@ SpatialIndex SpatialIndex::open(const std::string& dir) {
     sound =
         sound && (h.single_entries == 0 || std::uint64_t{leaf.begin} + h.single_stride <= h.single_entries);
   if (!sound) throw InputError(header_path, "", "the node tables do not match the columns");
+  ix.release_pages();
   return ix;
 }
 

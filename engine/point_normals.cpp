@@ -3,11 +3,11 @@
 #include "engine/index.hpp"
 #include "kernels/fit_sums.hpp"
 
-#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -34,9 +34,9 @@ Vec3 normal_of(const kernels::BallScatter& b) {
 }
 
 // The leaves whose boxes come within `radius` of leaf `leaf`'s box, in the index's order.
-void leaves_near(const SpatialIndex& index, std::size_t leaf, double r2, std::vector<std::uint32_t>& stack,
-                 std::vector<std::uint32_t>& out) {
-  const auto& nodes = index.nodes();
+void leaves_near(const LeafNormals::Tree& index, std::size_t leaf, double r2,
+                 std::vector<std::uint32_t>& stack, std::vector<std::uint32_t>& out) {
+  const auto& nodes = index.nodes;
   const Vec3 lo(nodes[leaf].lo[0], nodes[leaf].lo[1], nodes[leaf].lo[2]);
   const Vec3 hi(nodes[leaf].hi[0], nodes[leaf].hi[1], nodes[leaf].hi[2]);
   out.clear();
@@ -46,7 +46,7 @@ void leaves_near(const SpatialIndex& index, std::size_t leaf, double r2, std::ve
     stack.pop_back();
     const IndexNode& nd = nodes[i];
     if (nd.end == nd.begin || box_to_box_squared_distance(nd, lo, hi) > r2) continue;
-    if (index.is_leaf(i)) {
+    if (i >= index.first_leaf) {
       out.push_back(i);
       continue;
     }
@@ -62,15 +62,15 @@ struct Candidates {
   int axis = 0;
   std::vector<std::pair<double, std::uint32_t>> keyed;
   std::vector<double> x, y, z;
-  void gather(const SpatialIndex& index, const IndexNode& leaf, const std::vector<std::uint32_t>& near,
+  void gather(const LeafNormals::Tree& index, const IndexNode& leaf, const std::vector<std::uint32_t>& near,
               double r2) {
-    const CloudView p = index.points();
+    const CloudView& p = index.points;
     axis = 0;
     for (int k = 1; k < 3; ++k)
       if (leaf.hi[k] - leaf.lo[k] > leaf.hi[axis] - leaf.lo[axis]) axis = k;
     keyed.clear();
     for (const std::uint32_t j : near)
-      for (std::uint32_t k = index.nodes()[j].begin; k < index.nodes()[j].end; ++k) {
+      for (std::uint32_t k = index.nodes[j].begin; k < index.nodes[j].end; ++k) {
         const double q[3] = {p.x[k], p.y[k], p.z[k]};
         if (box_min_squared_distance(leaf, q) <= r2) keyed.emplace_back(q[axis], k);
       }
@@ -97,29 +97,102 @@ struct Candidates {
 
 }  // namespace
 
-void compute_point_normals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,
-                           std::span<float> z) {
-  const CloudView p = index.points();
-  const auto& nodes = index.nodes();
-  const double r2 = radius * radius;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(index.first_leaf(), nodes.size()),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
-                      std::vector<std::uint32_t> stack, near;
-                      Candidates c;
-                      for (std::size_t leaf = range.begin(); leaf < range.end(); ++leaf) {
-                        const IndexNode& nl = nodes[leaf];
-                        if (nl.end == nl.begin) continue;
-                        leaves_near(index, leaf, r2, stack, near);
-                        c.gather(index, nl, near, r2);
-                        for (std::uint32_t i = nl.begin; i < nl.end; ++i) {
-                          const double pi[3] = {p.x[i], p.y[i], p.z[i]};
-                          const Vec3 n = c.normal_at(pi, radius);
-                          x[i] = static_cast<float>(n.x());
-                          y[i] = static_cast<float>(n.y());
-                          z[i] = static_cast<float>(n.z());
-                        }
-                      }
-                    });
+void PointNormals::ensure(std::span<const std::uint32_t> at) const {
+  if (leaves) leaves->ensure(at);
+}
+
+void PointNormals::ensure_all() const {
+  if (leaves) leaves->ensure_all();
+}
+
+LeafNormals::LeafNormals(const SpatialIndex& index, double radius, std::span<float> x, std::span<float> y,
+                         std::span<float> z)
+    : index_{index.nodes(), index.first_leaf(), index.points()},
+      radius_(radius),
+      x_(x),
+      y_(y),
+      z_(z),
+      state_(std::make_unique<std::atomic<std::uint8_t>[]>(index.nodes().size() - index.first_leaf())) {
+  static std::atomic<std::uint64_t> ids{0};
+  id_ = ++ids;
+}
+
+LeafNormals::Leaf LeafNormals::leaf_of(std::uint32_t k) const {
+  // Down the median splits (each node's range halved at begin + (end - begin) / 2), reading no node;
+  // without branches, since the side is as often one as the other.
+  Leaf l{0, 0, index_.nodes[0].end};
+  while (l.node < index_.first_leaf) {
+    const std::uint32_t mid = l.begin + (l.end - l.begin) / 2;
+    const bool left = k < mid;
+    l.node = 2 * l.node + 2 - static_cast<std::size_t>(left);
+    l.end = left ? mid : l.end;
+    l.begin = left ? l.begin : mid;
+  }
+  return l;
+}
+
+void LeafNormals::ensure(std::span<const std::uint32_t> at) const {
+  if (at.empty()) return;
+  // The positions a thread found all done last: a thread's queries come in spatial order, so their
+  // sets mostly lie in it.
+  thread_local struct {
+    std::uint64_t normals = 0;  // whose (id_)
+    std::uint32_t begin = 0, end = 0;
+  } done_last;
+  if (done_last.normals == id_ && at.front() >= done_last.begin && at.back() < done_last.end) return;
+  // Positions ascend, so the leaves they lie in lie between the first's and the last's: where those
+  // are few and all done (the common case once a region is), nothing more is needed.
+  const Leaf first = leaf_of(at.front()), last = leaf_of(at.back());
+  constexpr std::size_t kFewLeaves = 64;
+  if (last.node - first.node < kFewLeaves) {
+    bool done = true;
+    for (std::size_t l = first.node; l <= last.node && done; ++l)
+      done = state_[l - index_.first_leaf].load(std::memory_order_acquire) == 2;
+    if (done) {
+      done_last = {id_, first.begin, last.end};
+      return;
+    }
+  }
+  for (auto k = at.begin(); k != at.end();) {
+    const Leaf l = leaf_of(*k);
+    ensure_leaf(l.node - index_.first_leaf);
+    k = std::lower_bound(k + 1, at.end(), l.end);  // the leaf's run skipped at once
+  }
+}
+
+void LeafNormals::ensure_all() const {
+  tbb::parallel_for(std::size_t{0}, index_.nodes.size() - index_.first_leaf,
+                    [&](std::size_t leaf) { ensure_leaf(leaf); });
+}
+
+void LeafNormals::ensure_leaf(std::size_t leaf) const {
+  std::atomic<std::uint8_t>& s = state_[leaf];
+  if (s.load(std::memory_order_acquire) == 2) return;
+  std::uint8_t todo = 0;
+  if (s.compare_exchange_strong(todo, 1, std::memory_order_acq_rel)) {
+    compute_leaf(leaf);
+    s.store(2, std::memory_order_release);
+    return;
+  }
+  while (s.load(std::memory_order_acquire) != 2) std::this_thread::yield();  // another thread has it
+}
+
+void LeafNormals::compute_leaf(std::size_t leaf) const {
+  thread_local std::vector<std::uint32_t> stack, near;
+  thread_local Candidates c;
+  const std::size_t node = index_.first_leaf + leaf;
+  const IndexNode& nl = index_.nodes[node];
+  if (nl.end == nl.begin) return;
+  const CloudView& p = index_.points;
+  leaves_near(index_, node, radius_ * radius_, stack, near);
+  c.gather(index_, nl, near, radius_ * radius_);
+  for (std::uint32_t i = nl.begin; i < nl.end; ++i) {
+    const double pi[3] = {p.x[i], p.y[i], p.z[i]};
+    const Vec3 n = c.normal_at(pi, radius_);
+    x_[i] = static_cast<float>(n.x());
+    y_[i] = static_cast<float>(n.y());
+    z_[i] = static_cast<float>(n.z());
+  }
 }
 
 }  // namespace lsproj

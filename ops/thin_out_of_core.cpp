@@ -8,39 +8,46 @@ namespace lsproj {
 
 namespace {
 
-// Resident bytes beyond the tree's: the process and its libraries, the reader's chunks, every
-// thread's scratch (its pass-1 rows, ball and direct-evaluation columns).
-constexpr std::size_t kFixedBytes = std::size_t{24} << 20;
+// Resident bytes whatever the subtree size: the process and its libraries, the reader's chunks,
+// the input-order buckets' writers, every thread's scratch (its pass-1 rows, ball and
+// direct-evaluation columns).
+constexpr std::size_t kFixedBytes = (std::size_t{24} << 20) + InputOrder::kWriterBytes;
 constexpr std::size_t kThreadBytes = std::size_t{4} << 20;
 // Bytes a point of the subtree in hand costs: building (its coordinates and index read, 28 B, its
 // permutation, 4 B, and its reordered columns written, 28 B), projecting (its columns and single-precision
 // copy read, 41 B, its moved point written, 24 B, the scheduler's order, 12 B), with the pages of its
-// neighbours' leaves and a margin.
+// neighbours' leaves and a margin; its share of the node tables comes on top (subtree_point_bytes).
 constexpr std::size_t kSubtreePointBytes = 192;
 constexpr std::size_t kSmallestSubtree = std::size_t{1} << 12;
 
-std::size_t resident_bytes(std::size_t points, int threads) {
-  return resident_index_bytes(points) + kFixedBytes + static_cast<std::size_t>(threads) * kThreadBytes;
+std::size_t fixed_bytes(int threads) {
+  return kFixedBytes + static_cast<std::size_t>(threads) * kThreadBytes;
+}
+
+// The node tables are mapped and paged with the subtrees: a subtree holds its share of them.
+std::size_t subtree_point_bytes(std::size_t points) {
+  const std::size_t n = std::max<std::size_t>(1, points);
+  return kSubtreePointBytes + (index_table_bytes(n) + n - 1) / n;
 }
 
 }  // namespace
 
 OutOfCorePlan plan_out_of_core(std::size_t points, std::size_t budget, int threads,
                                std::size_t emit_point_bytes) {
-  const std::size_t fixed = resident_bytes(points, threads);
+  const std::size_t fixed = fixed_bytes(threads), per_point = subtree_point_bytes(points);
   const std::size_t smallest = std::min(points, kSmallestSubtree);
-  if (budget < fixed || (budget - fixed) / kSubtreePointBytes < smallest) return {};
+  if (budget < fixed || (budget - fixed) / per_point < smallest) return {};
   const std::size_t free = budget - fixed;
-  return {std::min(points, free / kSubtreePointBytes),
+  return {std::min(points, free / per_point),
           std::max<std::size_t>(1, std::min(points, free / emit_point_bytes))};
 }
 
 std::size_t planned_out_of_core_bytes(const OutOfCorePlan& plan, std::size_t points, int threads) {
-  return resident_bytes(points, threads) + plan.subtree_points * kSubtreePointBytes;
+  return fixed_bytes(threads) + plan.subtree_points * subtree_point_bytes(points);
 }
 
 std::size_t smallest_out_of_core_budget(std::size_t points, int threads) {
-  return resident_bytes(points, threads) + std::min(points, kSmallestSubtree) * kSubtreePointBytes;
+  return fixed_bytes(threads) + std::min(points, kSmallestSubtree) * subtree_point_bytes(points);
 }
 
 RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const QueryPieces& pieces,

@@ -146,6 +146,7 @@ struct Result {
 // keeps the normals it computed in storage of its own, which the probe overwrites in place.
 void use_true_normals(const SpatialIndex& index, double radius, const std::vector<Vec3>& normals) {
   const PointNormals cached = index.point_normals(radius);
+  cached.ensure_all();  // computed first, so that none is computed over the true ones later
   float* columns[3] = {const_cast<float*>(cached.x.data()), const_cast<float*>(cached.y.data()),
                        const_cast<float*>(cached.z.data())};
   const std::span<const std::uint32_t> order = index.order();

@@ -27,8 +27,7 @@ InputOrder::InputOrder(std::size_t n, std::size_t record_bytes, std::size_t per_
   }
   const std::size_t entry = kIdBytes + bytes_;
   file_ = TempFile(temp_dir, std::uint64_t{n_} * entry);
-  // Writers' buffers within 64 MiB together, from 4 KiB to 64 KiB each.
-  const std::size_t buffer = std::clamp<std::size_t>((std::size_t{64} << 20) / buckets_, 4096, 65536);
+  const std::size_t buffer = std::clamp<std::size_t>(kWriterBytes / buckets_, 4096, 65536);
   for (std::size_t b = 0; b < buckets_; ++b)
     writers_.push_back(std::make_unique<TempWriter>(file_, std::uint64_t{b} * per_ * entry, buffer));
 }

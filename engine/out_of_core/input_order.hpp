@@ -15,6 +15,8 @@ namespace lsproj {
 
 class InputOrder {
  public:
+  // The buckets' write buffers together, at most (4 KiB each at least).
+  static constexpr std::size_t kWriterBytes = std::size_t{4} << 20;
   // n records of record_bytes each, at most per_bucket of them in memory at once; where one bucket
   // holds them all they go to memory directly.
   InputOrder(std::size_t n, std::size_t record_bytes, std::size_t per_bucket, const std::string& temp_dir);

@@ -108,7 +108,7 @@ class OutOfCoreIndexBuilder {
     ix_.temp_dir_ = spill.temp_dir();
     depth_ = detail::tree_depth(n, std::max<std::size_t>(1, leaf_size));
     ix_.first_leaf_ = (std::size_t{1} << depth_) - 1;
-    ix_.nodes_.resize((std::size_t{1} << (depth_ + 1)) - 1);
+    ix_.nodes_ = ix_.allocate<IndexNode>((std::size_t{1} << (depth_ + 1)) - 1);
     ix_.origin_ = (spill.bounds().min + spill.bounds().max) / 2;
   }
 
@@ -471,7 +471,7 @@ void PointSpill::read(std::size_t begin, std::size_t end, double* x, double* y, 
     columns_[a].file().read_at(begin * sizeof(double), to[a], (end - begin) * sizeof(double));
 }
 
-std::size_t resident_index_bytes(std::size_t points, std::size_t leaf_size) {
+std::size_t index_table_bytes(std::size_t points, std::size_t leaf_size) {
   const std::size_t depth =
       detail::tree_depth(std::max<std::size_t>(1, points), std::max<std::size_t>(1, leaf_size));
   const std::size_t nodes = (std::size_t{2} << depth) - 1, leaves = std::size_t{1} << depth;

@@ -2,8 +2,8 @@
 // memory, node for node and byte for byte, with its columns in mapped temporary files. Its top
 // levels are split by streamed exact selection of the median under (coordinate, original index),
 // reading the spilled columns and rewriting nothing; one pass then scatters the points into their
-// subtrees' ranges of the index's columns, and each subtree is built there as in memory. Every node
-// and record stays resident.
+// subtrees' ranges of the index's columns, and each subtree is built there as in memory. The node
+// tables are mapped files too, their pages dropped with the columns'.
 #pragma once
 
 #include <lsproj/cloud.hpp>
@@ -43,9 +43,9 @@ class PointSpill {
   MappedBuffer columns_[3];
 };
 
-// Bytes an out-of-core build and projection keep resident whatever the subtree size: nodes and
-// records of the whole tree, single-precision leaf table, fixed buffers.
-std::size_t resident_index_bytes(std::size_t points, std::size_t leaf_size = SpatialIndex::kDefaultLeafSize);
+// Bytes of an index's node tables (nodes, far-field records, single-precision leaf table), which
+// an out-of-core index maps like its columns and pages with the subtrees that use them.
+std::size_t index_table_bytes(std::size_t points, std::size_t leaf_size = SpatialIndex::kDefaultLeafSize);
 
 struct OutOfCoreBuildStats {
   std::size_t subtrees = 0, streamed_levels = 0, selection_passes = 0;

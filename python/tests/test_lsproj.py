@@ -203,7 +203,7 @@ def test_thin_file_out_of_core_gives_the_clis_bytes_with_progress(tmp_path):
     lsproj.write(tmp_path / "scan.ply", xyz)
     cli("thin", tmp_path / "scan.ply", "-o", tmp_path / "cli.ply")
     stages = set()
-    report = lsproj.thin_file(tmp_path / "scan.ply", tmp_path / "ooc.ply", memory="35M", threads=2,
+    report = lsproj.thin_file(tmp_path / "scan.ply", tmp_path / "ooc.ply", memory="40M", threads=2,
                               chunk_size=5000, report=tmp_path / "r.json",
                               progress=lambda stage, done, total: stages.add(stage))
     assert "out_of_core" in report and report["threads"] == 2 and report["threads_from"] == "threads"

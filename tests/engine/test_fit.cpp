@@ -8,6 +8,7 @@
 #include "support.hpp"
 
 #include <doctest/doctest.h>
+#include <tbb/parallel_for.h>
 
 #include <Eigen/Geometry>
 
@@ -585,6 +586,7 @@ TEST_CASE("point normals: a tilted plane's points get its normal, a lone point a
   const SpatialIndex index(c.view(), 32);
   const PointNormals normals = index.point_normals(0.035);
   REQUIRE(normals.x.size() == c.size());
+  normals.ensure_all();
   std::size_t plane = 0, none = 0;
   for (std::size_t k = 0; k < c.size(); ++k) {
     const Vec3 m(normals.x[k], normals.y[k], normals.z[k]);
@@ -599,4 +601,40 @@ TEST_CASE("point normals: a tilted plane's points get its normal, a lone point a
   CHECK(none == 11);
   // A second call with the same radius returns the kept normals.
   CHECK(index.point_normals(0.035).x.data() == normals.x.data());
+}
+
+TEST_CASE("point normals: computed a leaf at a time on demand, from many threads, the one pass's bits") {
+  const Cloud c = noisy_sphere(20000, 1.0, 0.002, 5);
+  const SpatialIndex index(c.view(), 64);
+  const double radius = 0.06;
+  const PointNormals all = index.point_normals(radius);  // in memory: every leaf at once
+  const std::size_t n = index.size();
+  std::vector<float> x(n, -7.0f), y(n, -7.0f), z(n, -7.0f);
+  const LeafNormals lazy(index, radius, x, y, z);
+  // Runs of ascending positions, as sets are, asked for from the threads at once: some twice.
+  std::vector<std::vector<std::uint32_t>> sets;
+  for (std::uint32_t start = 0; start + 300 < n; start += 977) {
+    std::vector<std::uint32_t> at;
+    for (std::uint32_t k = start; k < start + 300; k += 1 + k % 3) at.push_back(k);
+    sets.push_back(at);
+    sets.push_back(at);
+  }
+  tbb::parallel_for(std::size_t{0}, sets.size(), [&](std::size_t i) { lazy.ensure(sets[i]); });
+  std::size_t asked = 0, same = 0, untouched = 0;
+  std::vector<bool> wanted(n);
+  for (const auto& at : sets)
+    for (const std::uint32_t k : at) wanted[k] = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    const bool equal = x[k] == all.x[k] && y[k] == all.y[k] && z[k] == all.z[k];
+    if (wanted[k]) {
+      ++asked;
+      same += equal;
+    }
+    untouched += x[k] == -7.0f;
+  }
+  CHECK(same == asked);
+  CHECK(untouched > n / 2);  // the leaves no set reached were not computed
+  lazy.ensure_all();
+  CHECK(std::equal(x.begin(), x.end(), all.x.begin()));
+  CHECK(std::equal(z.begin(), z.end(), all.z.begin()));
 }
