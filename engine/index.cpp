@@ -153,7 +153,7 @@ void split_subtree(const SplitPoints& pts, std::span<std::uint32_t> perm, std::s
         lo[a] = std::min(lo[a], pts.coord(a, order[k]));
         hi[a] = std::max(hi[a], pts.coord(a, order[k]));
       }
-    const std::uint32_t mid = begin + (end - begin) / 2;
+    const std::uint32_t mid = split_position(begin, end);
     const int axis = split_axis(lo, hi);
     std::nth_element(order + begin, order + mid, order + end, [&](std::uint32_t a, std::uint32_t b) {
       const double ca = pts.coord(axis, a), cb = pts.coord(axis, b);

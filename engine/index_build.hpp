@@ -28,6 +28,12 @@ struct SplitPoints {
 // The axis a node splits on: the longest of its points' box (the first of equal ones).
 int split_axis(const double lo[3], const double hi[3]);
 
+// Where a node's range [begin, end) splits between its children: the left child holds the lower
+// half, so every node's range follows from the root's.
+constexpr std::uint32_t split_position(std::uint32_t begin, std::uint32_t end) {
+  return begin + (end - begin) / 2;
+}
+
 // Orders `perm` (positions in pts) as the subtree rooted at `node` holds them: each node split at
 // the median of its range along split_axis under the order (coordinate, id), each leaf in id order.
 // Sets the subtree's nodes' ranges to base + position. In parallel on the calling arena.

@@ -1,6 +1,7 @@
 #include "engine/point_normals.hpp"
 
 #include "engine/index.hpp"
+#include "engine/index_build.hpp"
 #include "kernels/fit_sums.hpp"
 
 #include <tbb/parallel_for.h>
@@ -112,17 +113,14 @@ LeafNormals::LeafNormals(const SpatialIndex& index, double radius, std::span<flo
       x_(x),
       y_(y),
       z_(z),
-      state_(std::make_unique<std::atomic<std::uint8_t>[]>(index.nodes().size() - index.first_leaf())) {
-  static std::atomic<std::uint64_t> ids{0};
-  id_ = ++ids;
-}
+      state_(std::make_unique<std::atomic<std::uint8_t>[]>(index.nodes().size() - index.first_leaf())) {}
 
 LeafNormals::Leaf LeafNormals::leaf_of(std::uint32_t k) const {
-  // Down the median splits (each node's range halved at begin + (end - begin) / 2), reading no node;
-  // without branches, since the side is as often one as the other.
+  // Down the splits from the root's range, reading no node; without branches, since the side is as
+  // often one as the other.
   Leaf l{0, 0, index_.nodes[0].end};
   while (l.node < index_.first_leaf) {
-    const std::uint32_t mid = l.begin + (l.end - l.begin) / 2;
+    const std::uint32_t mid = detail::split_position(l.begin, l.end);
     const bool left = k < mid;
     l.node = 2 * l.node + 2 - static_cast<std::size_t>(left);
     l.end = left ? mid : l.end;
@@ -132,31 +130,10 @@ LeafNormals::Leaf LeafNormals::leaf_of(std::uint32_t k) const {
 }
 
 void LeafNormals::ensure(std::span<const std::uint32_t> at) const {
-  if (at.empty()) return;
-  // The positions a thread found all done last: a thread's queries come in spatial order, so their
-  // sets mostly lie in it.
-  thread_local struct {
-    std::uint64_t normals = 0;  // whose (id_)
-    std::uint32_t begin = 0, end = 0;
-  } done_last;
-  if (done_last.normals == id_ && at.front() >= done_last.begin && at.back() < done_last.end) return;
-  // Positions ascend, so the leaves they lie in lie between the first's and the last's: where those
-  // are few and all done (the common case once a region is), nothing more is needed.
-  const Leaf first = leaf_of(at.front()), last = leaf_of(at.back());
-  constexpr std::size_t kFewLeaves = 64;
-  if (last.node - first.node < kFewLeaves) {
-    bool done = true;
-    for (std::size_t l = first.node; l <= last.node && done; ++l)
-      done = state_[l - index_.first_leaf].load(std::memory_order_acquire) == 2;
-    if (done) {
-      done_last = {id_, first.begin, last.end};
-      return;
-    }
-  }
   for (auto k = at.begin(); k != at.end();) {
     const Leaf l = leaf_of(*k);
     ensure_leaf(l.node - index_.first_leaf);
-    k = std::lower_bound(k + 1, at.end(), l.end);  // the leaf's run skipped at once
+    k = std::lower_bound(k + 1, at.end(), l.end);  // positions ascend: the leaf's run skipped at once
   }
 }
 

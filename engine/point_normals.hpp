@@ -63,7 +63,6 @@ class LeafNormals {
   double radius_;
   std::span<float> x_, y_, z_;
   std::unique_ptr<std::atomic<std::uint8_t>[]> state_;  // per leaf: 0 to do, 1 being done, 2 done
-  std::uint64_t id_ = 0;                                // distinct for every object of the process
 };
 
 }  // namespace lsproj

@@ -290,8 +290,13 @@ RunStats run_part(const Plan& plan, std::size_t part, const RunOptions& options,
         },
         [&](std::uint32_t, const ProjectionRecord& r) { *out++ = r; });
   } else {
+    auto* out = reinterpret_cast<double*>(results.data());
     total = project_index_range(cloud, index, p.begin(), p.end(), kProjectPiece, plan.params, options,
-                                counters, far, release_columns, reinterpret_cast<double*>(results.data()));
+                                counters, far, release_columns, [&](std::size_t k, const Vec3& moved) {
+                                  out[3 * k] = moved.x();
+                                  out[3 * k + 1] = moved.y();
+                                  out[3 * k + 2] = moved.z();
+                                });
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (seconds) *seconds = secs;

@@ -83,7 +83,9 @@ RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const
 RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
                              std::uint32_t end, std::size_t piece, const EngineParams& params,
                              const RunOptions& options, FastCounters* counters, FarReads* far,
-                             const std::function<void()>& release, double* out) {
+                             const std::function<void()>& release,
+                             const std::function<void(std::size_t, const Vec3&)>& take,
+                             const std::function<void(std::size_t, std::size_t)>& piece_done) {
   const CloudView points = index.points();
   QueryPieces pieces;
   pieces.count = end - begin;
@@ -97,12 +99,9 @@ RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, 
                      static_cast<std::uint32_t>(begin + first + n));
   };
   pieces.release = release;
-  return project_pieces(cloud, index, pieces, params, std::nullopt, options, counters, far,
-                        [&](std::size_t k, const Projection& r) {
-                          out[3 * k] = r.point.x();
-                          out[3 * k + 1] = r.point.y();
-                          out[3 * k + 2] = r.point.z();
-                        });
+  return project_pieces(
+      cloud, index, pieces, params, std::nullopt, options, counters, far,
+      [&](std::size_t k, const Projection& r) { take(k, r.point); }, piece_done);
 }
 
 RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const OutOfCorePlan& plan,
@@ -110,22 +109,22 @@ RunStats thin_spilled(const PointSpill& spill, const SpatialIndex& index, const 
                       FastCounters* counters, FarReads* far) {
   const std::size_t n = index.size(),
                     piece = std::max<std::size_t>(1, std::min(kProjectPiece, plan.subtree_points));
-  std::vector<double> xyz(3 * std::min(n, piece));
-  RunStats total;
-  for (std::size_t first = 0; first < n; first += piece) {
-    const std::size_t count = std::min(piece, n - first);
-    RunOptions run = options;
-    if (options.progress)
-      run.progress = [&, first](std::size_t k, std::size_t) { options.progress(first + k, n); };
-    total.add(project_index_range(
-        spill.columns(), index, static_cast<std::uint32_t>(first), static_cast<std::uint32_t>(first + count),
-        count, params, run, counters, far, [&] { spill.release_pages(); }, xyz.data()));
-    const auto order = index.order().subspan(first, count);
-    for (std::size_t k = 0; k < count; ++k) moved.put(order[k], xyz.data() + 3 * k);
-  }
+  std::vector<double> xyz(3 * std::min(n, piece));  // one piece's moved points: query k at k mod piece
+  const RunStats stats = project_index_range(
+      spill.columns(), index, 0, static_cast<std::uint32_t>(n), piece, params, options, counters, far,
+      [&] { spill.release_pages(); },
+      [&](std::size_t k, const Vec3& p) {
+        double* slot = xyz.data() + 3 * (k % piece);
+        slot[0] = p.x();
+        slot[1] = p.y();
+        slot[2] = p.z();
+      },
+      [&](std::size_t first, std::size_t count) {
+        const auto order = index.order().subspan(first, count);
+        for (std::size_t k = 0; k < count; ++k) moved.put(order[k], xyz.data() + 3 * k);
+      });
   moved.finish();
-  index.release_pages();
-  return total;
+  return stats;
 }
 
 MovedInInputOrder::MovedInInputOrder(std::size_t n, const OutOfCorePlan& plan, const std::string& temp_dir)

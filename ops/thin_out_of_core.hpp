@@ -42,12 +42,14 @@ RunStats project_pieces(const CloudView& cloud, const SpatialIndex& index, const
                         const std::function<void(std::size_t, std::size_t)>& piece_done = {});
 
 // Thinning's queries: the index's points [begin, end) projected onto the cloud in pieces of at most
-// `piece`, each moved point's x, y, z written to out[3 (k - begin) ...] (k its position in the
-// index's order).
+// `piece`, each moved point handed to take(k - begin, point) (k its position in the index's order)
+// from the worker threads, and piece_done(first, n) called as in project_pieces.
 RunStats project_index_range(const CloudView& cloud, const SpatialIndex& index, std::uint32_t begin,
                              std::uint32_t end, std::size_t piece, const EngineParams& params,
                              const RunOptions& options, FastCounters* counters, FarReads* far,
-                             const std::function<void()>& release, double* out);
+                             const std::function<void()>& release,
+                             const std::function<void(std::size_t, const Vec3&)>& take,
+                             const std::function<void(std::size_t, std::size_t)>& piece_done = {});
 
 // How an out-of-core job spends its memory budget.
 struct OutOfCorePlan {

@@ -67,26 +67,19 @@ struct Histogram {
   std::vector<std::uint64_t> count;
   std::vector<Key> lo, hi;
   explicit Histogram(std::size_t bins) : count(bins), lo(bins), hi(bins) {}
-  void add(std::size_t b, const Key& k) {
-    if (count[b]++ == 0) {
-      lo[b] = hi[b] = k;
-    } else {
-      lo[b] = std::min(lo[b], k);
-      hi[b] = std::max(hi[b], k, [](const Key& a, const Key& c) { return a < c; });
-    }
+  void add(std::size_t b, const Key& k) { add(b, 1, k, k); }
+  // n keys from `least` to `greatest` into bin b.
+  void add(std::size_t b, std::uint64_t n, const Key& least, const Key& greatest) {
+    lo[b] = count[b] == 0 ? least : std::min(lo[b], least);
+    hi[b] = count[b] == 0 ? greatest : std::max(hi[b], greatest);
+    count[b] += n;
   }
   template <class Parts>
   static Histogram merged(const Parts& parts, std::size_t bins) {
     Histogram all(bins);
     for (const Histogram& h : parts)
-      for (std::size_t b = 0; b < bins; ++b) {
-        if (h.count[b] == 0) continue;
-        all.lo[b] = all.count[b] == 0 ? h.lo[b] : std::min(all.lo[b], h.lo[b]);
-        all.hi[b] = all.count[b] == 0
-                        ? h.hi[b]
-                        : std::max(all.hi[b], h.hi[b], [](const Key& a, const Key& c) { return a < c; });
-        all.count[b] += h.count[b];
-      }
+      for (std::size_t b = 0; b < bins; ++b)
+        if (h.count[b] > 0) all.add(b, h.count[b], h.lo[b], h.hi[b]);
     return all;
   }
 };
@@ -173,7 +166,7 @@ class OutOfCoreIndexBuilder {
   static std::vector<Segment> children(const std::vector<Segment>& level) {
     std::vector<Segment> next;
     for (const Segment& s : level) {
-      const std::uint32_t mid = s.begin + (s.end - s.begin) / 2;
+      const std::uint32_t mid = detail::split_position(s.begin, s.end);
       next.push_back({2 * s.node + 1, s.begin, mid, {}, {}});
       next.push_back({2 * s.node + 2, mid, s.end, {}, {}});
     }
@@ -205,12 +198,13 @@ class OutOfCoreIndexBuilder {
     });
     for (std::size_t k = 0; k < level.size(); ++k) {
       Box all = empty;
-      for (const std::vector<Box>& boxes : local)
+      for (const std::vector<Box>& boxes : local) {
         for (int a = 0; a < 3; ++a) {
           all.lo[a] = std::min(all.lo[a], boxes[k].lo[a]);
           all.hi[a] = std::max(all.hi[a], boxes[k].hi[a]);
-          all.count += a == 0 ? boxes[k].count : 0;
         }
+        all.count += boxes[k].count;
+      }
       if (all.count != level[k].end - level[k].begin)
         throw std::logic_error("out-of-core split: a median's rank is off");
       std::copy(all.lo, all.lo + 3, level[k].lo);
@@ -239,7 +233,7 @@ class OutOfCoreIndexBuilder {
                      {s.lo[axis], 0},
                      {s.hi[axis], std::numeric_limits<std::uint32_t>::max()},
                      std::uint64_t{s.end} - s.begin,
-                     std::uint64_t{(s.end - s.begin) / 2}});
+                     std::uint64_t{detail::split_position(s.begin, s.end) - s.begin}});
     }
     // The selection of the point's node where it is in this group and in its interval.
     auto find = [&](const SpillChunk& chunk, std::size_t i, Key& key) -> Selection* {
@@ -315,17 +309,23 @@ class OutOfCoreIndexBuilder {
     const std::size_t chunks = (n + kChunkPoints - 1) / kChunkPoints;
     const std::size_t block = kChunkPoints * ((chunks * m + scatter_counts_ - 1) / scatter_counts_);
     const std::size_t blocks = (n + block - 1) / block;
-    std::vector<std::uint32_t> offsets(blocks * m);
     tbb::enumerable_thread_specific<SpillChunk> chunks_read;
-    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
-      SpillChunk& chunk = chunks_read.local();
-      double p[3];
-      for (std::size_t at = b * block, end = std::min(n, at + block); at < end; at += kChunkPoints) {
-        chunk.read(spill_, at, std::min(end, at + kChunkPoints));
-        for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
-          chunk.point(i, p);
-          ++offsets[b * m + route(p, static_cast<std::uint32_t>(i), depth) - first];
+    // Calls f(block, chunk) for every chunk of every block, the blocks in parallel.
+    auto each_block = [&](auto&& f) {
+      tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+        SpillChunk& chunk = chunks_read.local();
+        for (std::size_t at = b * block, end = std::min(n, at + block); at < end; at += kChunkPoints) {
+          chunk.read(spill_, at, std::min(end, at + kChunkPoints));
+          f(b, chunk);
         }
+      });
+    };
+    std::vector<std::uint32_t> offsets(blocks * m);
+    each_block([&](std::size_t b, const SpillChunk& chunk) {
+      double p[3];
+      for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
+        chunk.point(i, p);
+        ++offsets[b * m + route(p, static_cast<std::uint32_t>(i), depth) - first];
       }
     });
     for (std::size_t k = 0; k < m; ++k) {
@@ -334,26 +334,22 @@ class OutOfCoreIndexBuilder {
       if (at != level[k].end) throw std::logic_error("out-of-core split: a median's rank is off");
     }
     tbb::enumerable_thread_specific<ScatterChunk> local(m);
-    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+    each_block([&](std::size_t b, const SpillChunk& chunk) {
       ScatterChunk& c = local.local();
-      SpillChunk& chunk = chunks_read.local();
-      for (std::size_t at = b * block, end = std::min(n, at + block); at < end; at += kChunkPoints) {
-        chunk.read(spill_, at, std::min(end, at + kChunkPoints));
-        c.gather(*this, chunk, depth);
-        c.write(columns_, std::span(offsets).subspan(b * m, m));
-      }
+      c.gather(*this, chunk, depth);
+      c.write(columns_, std::span(offsets).subspan(b * m, m));
     });
   }
 
   // A chunk's points grouped by subtree (in input order within each), for the scatter.
   struct ScatterChunk {
-    std::vector<std::uint32_t> start, id;
+    std::vector<std::uint32_t> start, id, node, next;  // node: each point's subtree; next: its slot
     std::vector<double> xyz[3];
     explicit ScatterChunk(std::size_t subtrees) : start(subtrees + 1) {}
 
     void gather(const OutOfCoreIndexBuilder& b, const SpillChunk& chunk, std::size_t depth) {
       const std::size_t first = (std::size_t{1} << depth) - 1, begin = chunk.begin, n = chunk.end - begin;
-      std::vector<std::uint32_t> node(n);
+      node.resize(n);
       std::fill(start.begin(), start.end(), 0);
       double p[3];
       for (std::size_t i = 0; i < n; ++i) {
@@ -365,7 +361,7 @@ class OutOfCoreIndexBuilder {
       for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
       id.resize(n);
       for (auto& c : xyz) c.resize(n);
-      std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
+      next.assign(start.begin(), start.end() - 1);
       for (std::size_t i = 0; i < n; ++i) {
         const std::uint32_t to = next[node[i]]++;
         chunk.point(begin + i, p);
